@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.16)
+project(hfsd VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+add_compile_options(-Wall -Wextra)
+
+option(HFSD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+if(HFSD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(catkin REQUIRED COMPONENTS roscpp)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Eigen3 REQUIRED)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES hfsd_core
+  DEPENDS OpenCV
+)
+
+# ---------------------------------------------------------------- core (no ROS)
+add_library(hfsd_core
+  src/core/cloud_view.cpp
+  src/core/params.cpp
+  src/core/range_image.cpp
+  src/core/surface_normals.cpp
+  src/core/free_space_detector.cpp
+)
+target_include_directories(hfsd_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
+target_include_directories(hfsd_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
+target_link_libraries(hfsd_core PUBLIC ${OpenCV_LIBS})
+set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Each part of the package has its own fragment.
+include(cmake/sim.cmake OPTIONAL)
+include(cmake/tools.cmake OPTIONAL)
+include(cmake/ros.cmake OPTIONAL)
+
+# ---------------------------------------------------------------- tests
+if(CATKIN_ENABLE_TESTING)
+  include(test/tests.cmake OPTIONAL)
+endif()
+
+install(DIRECTORY include/hfsd/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(TARGETS hfsd_core
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(FILES nodelets.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})

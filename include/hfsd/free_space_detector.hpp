@@ -1,0 +1,73 @@
+// H-FSD: surface normals (paper eq. 2-5), height change features (eq. 6-8) and the
+// whole pipeline. Pure C++ (OpenCV + Eigen), no ROS.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "hfsd/cloud_view.hpp"
+#include "hfsd/params.hpp"
+#include "hfsd/range_image.hpp"
+
+namespace hfsd {
+
+enum Label : std::uint8_t { kInvalid = 0, kGround = 1, kObstacle = 2 };
+
+/// Surface normals of a range image (eq. 2-5): Scharr derivatives of I_x, I_y, I_z along
+/// u (columns) and v (rows), n = dP/du x dP/dv, normalised. The 360-degree seam wraps
+/// (column 0 and w-1 are neighbours); the top and bottom rows replicate their border.
+/// A pixel whose 3x3 stencil touches an invalid pixel gets no normal.
+/// `normals` is CV_32FC3 in the sensor frame (zeros where none), `has_normal` CV_8U (255/0).
+/// `wrap_columns` false: columns 0 and w-1 are image borders (a non-360-degree image).
+void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& has_normal,
+                           bool wrap_columns = true);
+
+/// Everything the detector made for one cloud. Buffers are reused across clouds.
+struct Result {
+  RangeImage image;     ///< I_xyz (sensor frame), validity, point -> pixel
+  cv::Mat normals;      ///< CV_32FC3, unit normals in the target frame (zeros where none)
+  cv::Mat has_normal;   ///< CV_8U 255/0
+  cv::Mat z_target;     ///< CV_32F, z of each valid pixel in the target frame
+  cv::Mat labels;       ///< CV_8U per pixel: kInvalid / kGround / kObstacle
+  std::vector<std::uint8_t> point_labels;  ///< per input point (cloud order)
+
+  // statistics of the last cloud
+  std::size_t n_points = 0;     ///< input points
+  std::size_t n_ground = 0;     ///< input points labelled ground
+  std::size_t n_obstacle = 0;   ///< input points labelled obstacle
+  std::size_t n_invalid = 0;    ///< input points labelled invalid
+  std::size_t n_vertical = 0;   ///< pixels in V (|n_z| >= normal_z_min)
+  double mu_v = 0.0;            ///< mean target-frame z over V
+  double sigma_v = 0.0;         ///< standard deviation of target-frame z over V
+};
+
+class FreeSpaceDetector {
+ public:
+  /// Throws InvalidInput when the parameters are unusable.
+  explicit FreeSpaceDetector(const Params& params = Params());
+
+  /// Replaces the parameters; throws InvalidInput (and keeps the old ones) when unusable.
+  void setParams(const Params& params);
+  const Params& params() const { return params_; }
+
+  /// Runs the whole method on one cloud. `sensor_to_target` maps sensor-frame points into
+  /// the vehicle frame whose z is up (base_link). Throws InvalidInput on a bad cloud.
+  /// The returned reference stays valid until the next call.
+  const Result& detect(const CloudView& cloud,
+                       const Eigen::Isometry3f& sensor_to_target = Eigen::Isometry3f::Identity());
+
+  const Result& result() const { return result_; }
+
+ private:
+  void classifyPaper(const Eigen::Isometry3f& sensor_to_target);
+  void labelPoints();
+
+  Params params_;
+  Result result_;
+};
+
+}  // namespace hfsd

@@ -1,0 +1,81 @@
+// Range image I_xyz and the paper's spherical projection (K matrix, Methods A).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "hfsd/cloud_view.hpp"
+#include "hfsd/params.hpp"
+
+namespace hfsd {
+
+/// The paper's projection model u = K [phi, theta, 1]^T:
+///   u = phi / delta_phi + c_phi,   v = theta / delta_theta + c_theta
+/// with phi = atan2(y, x) the azimuth and theta = asin(z / r) the inclination from the
+/// xy-plane. delta_phi = -2 pi / w and c_phi = w / 2 put azimuth 0 (straight ahead, +x) in the
+/// middle column and let azimuth grow to the left of the image (+y is column < w/2);
+/// delta_theta = -(fov_up - fov_down) / h and c_theta = fov_up / (fov_up - fov_down) * h
+/// put fov_up on the top edge of row 0.
+class SphericalProjection {
+ public:
+  explicit SphericalProjection(const SensorModel& model);
+
+  int rows() const { return rows_; }
+  int cols() const { return cols_; }
+  float deltaPhi() const { return delta_phi_; }
+  float deltaTheta() const { return delta_theta_; }
+  float cPhi() const { return c_phi_; }
+  float cTheta() const { return c_theta_; }
+
+  /// Continuous image coordinates of a direction (pixel centres at k + 0.5).
+  void anglesToImage(float phi, float theta, float& u, float& v) const {
+    u = phi / delta_phi_ + c_phi_;
+    v = theta / delta_theta_ + c_theta_;
+  }
+  /// Angles of the centre of pixel (row, col).
+  void pixelToAngles(int row, int col, float& phi, float& theta) const {
+    phi = (static_cast<float>(col) + 0.5F - c_phi_) * delta_phi_;
+    theta = (static_cast<float>(row) + 0.5F - c_theta_) * delta_theta_;
+  }
+  /// Pixel of a point; rows outside the field of view are clamped to the first/last
+  /// row, the azimuth wraps. Returns false for a point at the origin.
+  bool project(float x, float y, float z, int& row, int& col) const;
+
+ private:
+  int rows_, cols_;
+  float delta_phi_, delta_theta_, c_phi_, c_theta_;
+};
+
+/// I_xyz of one cloud: the sensor-frame points as an image plus bookkeeping.
+struct RangeImage {
+  cv::Mat xyz;     ///< CV_32FC3, sensor frame, zeros where invalid
+  cv::Mat valid;   ///< CV_8U, 255 where a valid return is stored, 0 elsewhere
+  cv::Mat range;   ///< CV_32F, Euclidean range of the stored point (0 where invalid)
+  /// For every input point (in cloud order: row-major), the pixel index row*cols+col it
+  /// landed on, or -1 when the point itself is invalid (NaN, Inf, 0,0,0, out of range).
+  /// A valid point that lost the "nearest range wins" contest still maps to its pixel.
+  std::vector<std::int32_t> point_pixel;
+  bool projected = false;  ///< true when built by spherical projection
+
+  int rows() const { return xyz.rows; }
+  int cols() const { return xyz.cols; }
+};
+
+/// True for a return the sensor reports as "no return" or a range outside the limits.
+inline bool isValidReturn(float x, float y, float z, float min_range, float max_range, float& r) {
+  if (!(x == x) || !(y == y) || !(z == z)) return false;  // NaN
+  const float r2 = x * x + y * y + z * z;
+  if (!(r2 > 0.0F) || !(r2 < 3.0e38F)) return false;  // zero (no return) or Inf
+  r = std::sqrt(r2);
+  return r >= min_range && r <= max_range;
+}
+
+/// Builds the range image: organized clouds as they are (or transposed), unorganized
+/// ones through SphericalProjection with nearest range winning per pixel.
+/// `out` buffers are reused when their size fits. Throws InvalidInput on a bad cloud.
+void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out);
+
+}  // namespace hfsd

@@ -1,0 +1,37 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>hfsd</name>
+  <version>0.1.0</version>
+  <description>
+    Free-space (drivable ground) and obstacle detection in LiDAR point clouds with
+    height change features (H-FSD): spherical projection, Scharr surface normals and a
+    height filter, as a nodelet with zero-copy ground/obstacle outputs.
+  </description>
+  <maintainer email="maintainers@hfsd.invalid">hfsd maintainers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <depend>roscpp</depend>
+  <depend>nodelet</depend>
+  <depend>nodelet_topic_tools</depend>
+  <depend>pluginlib</depend>
+  <depend>sensor_msgs</depend>
+  <depend>tf2</depend>
+  <depend>tf2_ros</depend>
+  <depend>tf2_eigen</depend>
+  <depend>pcl_conversions</depend>
+  <depend>pcl_ros</depend>
+  <depend>dynamic_reconfigure</depend>
+  <depend>diagnostic_updater</depend>
+  <depend>libpcl-all-dev</depend>
+  <depend>libopencv-dev</depend>
+  <depend>eigen</depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>gtest</test_depend>
+
+  <export>
+    <nodelet plugin="${prefix}/nodelets.xml"/>
+  </export>
+</package>

@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Builds hfsd and runs every test (gtest unit tests and rostest integration tests).
+# Ends with the line "N passed, N failed" counting test cases; exits non-zero on any
+# failure or when no test ran.
+# Usage: scripts/test.sh [--sanitize]   (--sanitize: ASan + UBSan build in build_sanitize/)
+set -uo pipefail
+export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
+cd "$(dirname "$0")/.."
+
+BUILD_DIR=build
+BUILD_ARGS=()
+if [[ "${1:-}" == "--sanitize" ]]; then
+  BUILD_DIR=build_sanitize
+  BUILD_ARGS=(--sanitize)
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+fi
+
+./scripts/build.sh "${BUILD_ARGS[@]}" || { echo "test: build failed"; echo "0 passed, 1 failed"; exit 1; }
+JOBS=$(nproc 2>/dev/null || echo 2)
+cmake --build "$BUILD_DIR" --target tests -j"$JOBS" || { echo "test: building tests failed"; echo "0 passed, 1 failed"; exit 1; }
+
+# shellcheck disable=SC1091
+source "$BUILD_DIR/devel/setup.bash"
+# rostest starts its own master; a private port keeps parallel runs apart.
+export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
+export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
+rm -rf "$BUILD_DIR/test_results"
+# -j1: tests measure nothing about time, but rostests start masters and must not overlap.
+make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" | grep -E '^\[( +OK|  FAILED|  SKIPPED|  PASSED|==========)|Skipped|SKIP|FAIL|Error|error:' || true
+
+echo
+catkin_test_results "$BUILD_DIR/test_results"
+results_rc=$?
+
+# Count test cases over all JUnit files (gtest and rostest both write them).
+read -r passed failed skipped < <(/usr/bin/python3 - "$BUILD_DIR/test_results" <<'PY'
+import sys, pathlib, xml.etree.ElementTree as ET
+p = f = s = 0
+for x in pathlib.Path(sys.argv[1]).rglob("*.xml"):
+    try:
+        root = ET.parse(x).getroot()
+    except ET.ParseError:
+        f += 1
+        continue
+    for tc in root.iter("testcase"):
+        if tc.find("failure") is not None or tc.find("error") is not None:
+            f += 1
+        elif tc.find("skipped") is not None or tc.get("status") == "notrun" or tc.get("result") == "skipped":
+            s += 1
+        else:
+            p += 1
+print(p, f, s)
+PY
+)
+rc=0
+if [[ "$results_rc" -ne 0 || "$failed" -ne 0 ]]; then
+  echo "test: FAILED"
+  rc=1
+elif [[ "$passed" -eq 0 ]]; then
+  echo "test: no test ran"
+  rc=1
+fi
+echo "${passed} passed, ${failed} failed, ${skipped} skipped"
+exit "$rc"

@@ -1,0 +1,295 @@
+// Unit tests of the core that need no scene: views, parameters, projection, normals.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+#include "hfsd/free_space_detector.hpp"
+
+namespace {
+
+using hfsd::CloudView;
+using hfsd::FieldType;
+
+struct Xyz {
+  float x, y, z;
+};
+
+// Writes points into a byte buffer with x, y, z at the given offsets (float32).
+std::vector<std::uint8_t> packPoints(const std::vector<Xyz>& pts, std::uint32_t step, std::uint32_t ox,
+                                     std::uint32_t oy, std::uint32_t oz) {
+  std::vector<std::uint8_t> buf(pts.size() * step, 0xAB);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    std::memcpy(&buf[i * step + ox], &pts[i].x, 4);
+    std::memcpy(&buf[i * step + oy], &pts[i].y, 4);
+    std::memcpy(&buf[i * step + oz], &pts[i].z, 4);
+  }
+  return buf;
+}
+
+CloudView viewOf(const std::vector<std::uint8_t>& buf, std::uint32_t w, std::uint32_t h, std::uint32_t step,
+                 std::uint32_t ox = 0, std::uint32_t oy = 4, std::uint32_t oz = 8) {
+  CloudView v;
+  v.data = buf.data();
+  v.data_size = buf.size();
+  v.width = w;
+  v.height = h;
+  v.point_step = step;
+  v.row_step = w * step;
+  v.x = {ox, FieldType::Float32, true};
+  v.y = {oy, FieldType::Float32, true};
+  v.z = {oz, FieldType::Float32, true};
+  return v;
+}
+
+std::string errorOf(const CloudView& v) { return hfsd::checkCloud(v); }
+
+TEST(CloudView, AcceptsWellFormedCloud) {
+  std::vector<std::uint8_t> buf = packPoints({{1, 2, 3}, {4, 5, 6}}, 16, 0, 4, 8);
+  EXPECT_EQ(errorOf(viewOf(buf, 2, 1, 16)), "");
+  const CloudView v = viewOf(buf, 2, 1, 16);
+  EXPECT_FLOAT_EQ(hfsd::readField(v.point(0, 1), v.y), 5.0F);
+}
+
+TEST(CloudView, RejectsMissingField) {
+  std::vector<std::uint8_t> buf(32);
+  CloudView v = viewOf(buf, 2, 1, 16);
+  v.z.present = false;
+  EXPECT_EQ(errorOf(v), "field 'z' missing");
+  v.z.present = true;
+  v.x.present = false;
+  EXPECT_EQ(errorOf(v), "field 'x' missing");
+}
+
+TEST(CloudView, RejectsPointStepTooSmall) {
+  std::vector<std::uint8_t> buf(16);
+  CloudView v = viewOf(buf, 2, 1, 8);
+  EXPECT_EQ(errorOf(v), "point_step 8 < 12 bytes needed by the x, y, z fields");
+  v = viewOf(buf, 1, 1, 16);
+  v.z = {12, FieldType::Float64, true};  // 12 + 8 > 16
+  EXPECT_NE(errorOf(v).find("point_step 16 < 20"), std::string::npos) << errorOf(v);
+}
+
+TEST(CloudView, RejectsShortBufferBigEndianAndEmpty) {
+  std::vector<std::uint8_t> buf(16 * 10);
+  CloudView v = viewOf(buf, 10, 1, 16);
+  v.data_size = 16 * 9;
+  EXPECT_NE(errorOf(v).find("data holds 144 bytes < row_step 160 * height 1"), std::string::npos) << errorOf(v);
+  v = viewOf(buf, 10, 1, 16);
+  v.is_bigendian = true;
+  EXPECT_EQ(errorOf(v), "big-endian point data is not supported");
+  v = viewOf(buf, 0, 1, 16);
+  EXPECT_NE(errorOf(v).find("empty cloud"), std::string::npos);
+  v = viewOf(buf, 10, 1, 16);
+  v.row_step = 100;
+  EXPECT_NE(errorOf(v).find("row_step 100 < width 10 * point_step 16"), std::string::npos) << errorOf(v);
+  v = viewOf(buf, 10, 1, 16);
+  v.data = nullptr;
+  EXPECT_NE(errorOf(v).find("null"), std::string::npos);
+}
+
+TEST(CloudView, DetectorThrowsNamedErrorOnBadCloud) {
+  std::vector<std::uint8_t> buf(16 * 4);
+  CloudView v = viewOf(buf, 4, 1, 16);
+  v.y.present = false;
+  hfsd::FreeSpaceDetector det;
+  try {
+    det.detect(v);
+    FAIL() << "expected InvalidInput";
+  } catch (const hfsd::InvalidInput& e) {
+    EXPECT_STREQ(e.what(), "field 'y' missing");
+  }
+}
+
+TEST(Params, DefaultsAreThePapersAndValid) {
+  const hfsd::Params p;
+  EXPECT_EQ(hfsd::checkParams(p), "");
+  EXPECT_FLOAT_EQ(p.normal_z_min, 0.90F);
+  EXPECT_FLOAT_EQ(p.sigma_factor, 1.0F);
+  EXPECT_EQ(p.sensor.rows, 64);
+  EXPECT_EQ(p.sensor.cols, 2048);
+  EXPECT_EQ(p.method, hfsd::Method::Paper);
+}
+
+TEST(Params, RejectsBadValuesWithMessage) {
+  hfsd::Params p;
+  p.normal_z_min = 1.5F;
+  EXPECT_NE(hfsd::checkParams(p).find("normal_z_min 1.5 must be in [0, 1]"), std::string::npos);
+  p = hfsd::Params();
+  p.sensor.rows = 0;
+  EXPECT_NE(hfsd::checkParams(p).find("rows 0"), std::string::npos);
+  p = hfsd::Params();
+  p.sensor.fov_up_deg = -30.0F;
+  EXPECT_NE(hfsd::checkParams(p).find("must be greater than fov_down"), std::string::npos);
+  p = hfsd::Params();
+  p.max_range = 0.5F;
+  p.min_range = 1.0F;
+  EXPECT_NE(hfsd::checkParams(p).find("max_range"), std::string::npos);
+  p = hfsd::Params();
+  p.sigma_factor = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(hfsd::checkParams(p).find("sigma_factor"), std::string::npos);
+  p.sigma_factor = 1.0F;
+  EXPECT_THROW(hfsd::FreeSpaceDetector{p}.setParams([] {
+    hfsd::Params q;
+    q.normal_z_min = -0.1F;
+    return q;
+  }()),
+               hfsd::InvalidInput);
+}
+
+TEST(Params, SetParamsKeepsOldValuesOnError) {
+  hfsd::FreeSpaceDetector det;
+  hfsd::Params bad;
+  bad.sensor.cols = 0;
+  EXPECT_THROW(det.setParams(bad), hfsd::InvalidInput);
+  EXPECT_EQ(det.params().sensor.cols, 2048);
+}
+
+TEST(Params, SensorPresets) {
+  const hfsd::SensorModel k = hfsd::sensorPreset("kitti");
+  EXPECT_EQ(k.rows, 64);
+  EXPECT_EQ(k.cols, 2048);
+  EXPECT_FLOAT_EQ(k.fov_up_deg, 2.0F);
+  EXPECT_FLOAT_EQ(k.fov_down_deg, -24.9F);
+  EXPECT_EQ(hfsd::sensorPreset("vlp16").rows, 16);
+  const hfsd::SensorModel os0 = hfsd::sensorPreset("os0-128");
+  EXPECT_EQ(os0.rows, 128);
+  EXPECT_FLOAT_EQ(os0.fov_up_deg, 45.0F);
+  EXPECT_EQ(hfsd::sensorPreset("os1-32").rows, 32);
+  EXPECT_EQ(hfsd::sensorPreset("os2-64").rows, 64);
+  try {
+    hfsd::sensorPreset("hdl32");
+    FAIL();
+  } catch (const hfsd::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown sensor preset 'hdl32'"), std::string::npos);
+  }
+  EXPECT_EQ(hfsd::parseMethod("paper"), hfsd::Method::Paper);
+  EXPECT_THROW(hfsd::parseMethod("magic"), hfsd::InvalidInput);
+  EXPECT_EQ(hfsd::parseProjection("spherical"), hfsd::ProjectionMode::Spherical);
+}
+
+TEST(SphericalProjection, KMatrixPixelCentresRoundTrip) {
+  const hfsd::SphericalProjection proj(hfsd::sensorPreset("kitti"));
+  EXPECT_FLOAT_EQ(proj.cPhi(), 1024.0F);
+  EXPECT_NEAR(proj.deltaPhi(), -2.0 * M_PI / 2048.0, 1e-9);
+  for (int row : {0, 17, 63}) {
+    for (int col : {0, 1, 1023, 1024, 2047}) {
+      float phi, theta;
+      proj.pixelToAngles(row, col, phi, theta);
+      const float x = 10.0F * std::cos(theta) * std::cos(phi);
+      const float y = 10.0F * std::cos(theta) * std::sin(phi);
+      const float z = 10.0F * std::sin(theta);
+      int r, c;
+      ASSERT_TRUE(proj.project(x, y, z, r, c));
+      EXPECT_EQ(r, row);
+      EXPECT_EQ(c, col);
+    }
+  }
+  // Straight ahead is the middle column; +y (left) is left of it; above fov clamps to row 0.
+  int r, c;
+  proj.project(10.0F, 0.0F, 0.0F, r, c);
+  EXPECT_EQ(c, 1024);
+  proj.project(0.0F, 10.0F, 0.0F, r, c);
+  EXPECT_EQ(c, 512);
+  proj.project(1.0F, 0.0F, 5.0F, r, c);
+  EXPECT_EQ(r, 0);
+  proj.project(1.0F, 0.0F, -5.0F, r, c);
+  EXPECT_EQ(r, 63);
+  EXPECT_FALSE(proj.project(0.0F, 0.0F, 0.0F, r, c));
+}
+
+TEST(RangeImage, NearestRangeWinsAndInvalidPointsMapNowhere) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  // Two points on the same ray (same pixel), one NaN, one Inf, one zero, one too far.
+  const std::vector<Xyz> pts = {{20, 0, 0}, {10, 0, 0}, {nan, 1, 1}, {inf, 0, 0}, {0, 0, 0}, {500, 0, 1}};
+  auto buf = packPoints(pts, 16, 0, 4, 8);
+  hfsd::Params p;
+  p.max_range = 300.0F;
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, 6, 1, 16), p, img);
+  ASSERT_TRUE(img.projected);
+  ASSERT_EQ(img.point_pixel.size(), 6U);
+  EXPECT_EQ(img.point_pixel[0], img.point_pixel[1]);
+  ASSERT_GE(img.point_pixel[1], 0);
+  EXPECT_FLOAT_EQ(img.xyz.ptr<cv::Vec3f>()[img.point_pixel[1]][0], 10.0F);
+  EXPECT_FLOAT_EQ(img.range.ptr<float>()[img.point_pixel[1]], 10.0F);
+  for (int i = 2; i < 6; ++i) EXPECT_EQ(img.point_pixel[i], -1) << "point " << i;
+  EXPECT_EQ(cv::countNonZero(img.valid), 1);
+}
+
+TEST(RangeImage, OrganizedUsedAsIsOrTransposed) {
+  // 3 rows x 4 columns, point (r, c) = (r + 1, c + 1, 1).
+  std::vector<Xyz> pts;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) pts.push_back({float(r + 1), float(c + 1), 1.0F});
+  auto buf = packPoints(pts, 12, 0, 4, 8);
+  hfsd::Params p;
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, 4, 3, 12), p, img);
+  EXPECT_FALSE(img.projected);
+  ASSERT_EQ(img.rows(), 3);
+  ASSERT_EQ(img.cols(), 4);
+  EXPECT_FLOAT_EQ(img.xyz.at<cv::Vec3f>(2, 1)[0], 3.0F);
+  EXPECT_FLOAT_EQ(img.xyz.at<cv::Vec3f>(2, 1)[1], 2.0F);
+  EXPECT_EQ(img.point_pixel[2 * 4 + 1], 2 * 4 + 1);
+
+  p.organized_transposed = true;  // cloud rows are firings, columns lasers
+  hfsd::buildRangeImage(viewOf(buf, 4, 3, 12), p, img);
+  ASSERT_EQ(img.rows(), 4);
+  ASSERT_EQ(img.cols(), 3);
+  EXPECT_FLOAT_EQ(img.xyz.at<cv::Vec3f>(1, 2)[0], 3.0F);  // cloud (2, 1) -> image (1, 2)
+  EXPECT_EQ(img.point_pixel[2 * 4 + 1], 1 * 3 + 2);
+
+  p = hfsd::Params();
+  p.projection = hfsd::ProjectionMode::Organized;
+  auto flat = packPoints(pts, 12, 0, 4, 8);
+  EXPECT_THROW(hfsd::buildRangeImage(viewOf(flat, 12, 1, 12), p, img), hfsd::InvalidInput);
+}
+
+TEST(RangeImage, Float64CoordinatesAccepted) {
+  std::vector<std::uint8_t> buf(2 * 32, 0);
+  const double a[3] = {5.0, 1.0, -1.0}, b[3] = {6.0, -1.0, -1.0};
+  std::memcpy(&buf[4], a, 24);
+  std::memcpy(&buf[32 + 4], b, 24);
+  CloudView v = viewOf(buf, 2, 1, 32);
+  v.x = {4, FieldType::Float64, true};
+  v.y = {12, FieldType::Float64, true};
+  v.z = {20, FieldType::Float64, true};
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(v, hfsd::Params(), img);
+  ASSERT_GE(img.point_pixel[1], 0);
+  EXPECT_FLOAT_EQ(img.xyz.ptr<cv::Vec3f>()[img.point_pixel[1]][0], 6.0F);
+}
+
+// An analytic tilted plane z = 0.1 x in a small organized image: every interior normal is
+// the plane's, and a hole removes the normals of its 3x3 neighbourhood only.
+TEST(SurfaceNormals, PlaneNormalAndHoleNeighbourhood) {
+  hfsd::RangeImage img;
+  const int rows = 8, cols = 16;
+  img.xyz.create(rows, cols, CV_32FC3);
+  img.valid.create(rows, cols, CV_8U);
+  img.valid.setTo(255);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const float x = 2.0F + 0.3F * r, y = 0.2F * c;
+      img.xyz.at<cv::Vec3f>(r, c) = cv::Vec3f(x, y, 0.1F * x);
+    }
+  img.valid.at<std::uint8_t>(4, 8) = 0;
+  cv::Mat n, has;
+  hfsd::computeSurfaceNormals(img, n, has, /*wrap_columns=*/false);
+  const cv::Vec3f expect = cv::normalize(cv::Vec3f(-0.1F, 0.0F, 1.0F));
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const bool near_hole = std::abs(r - 4) <= 1 && std::abs(c - 8) <= 1;
+      EXPECT_EQ(has.at<std::uint8_t>(r, c) != 0, !near_hole) << r << "," << c;
+      if (!near_hole) {
+        const cv::Vec3f v = n.at<cv::Vec3f>(r, c);
+        EXPECT_NEAR(std::abs(v.dot(expect)), 1.0F, 1e-4F) << r << "," << c;
+      }
+    }
+}
+
+}  // namespace
