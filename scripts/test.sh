@@ -20,8 +20,11 @@ fi
 JOBS=$(nproc 2>/dev/null || echo 2)
 cmake --build "$BUILD_DIR" --target tests -j"$JOBS" || { echo "test: building tests failed"; echo "0 passed, 1 failed"; exit 1; }
 
+# setup.bash reads unset variables: relax -u while sourcing it.
+set +u
 # shellcheck disable=SC1091
 source "$BUILD_DIR/devel/setup.bash"
+set -u
 # rostest starts its own master; a private port keeps parallel runs apart.
 export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
 export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
