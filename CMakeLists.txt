@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.16)
-project(hfsd VERSION 0.1.0 LANGUAGES CXX)
+project(hfsd VERSION 0.1.0 LANGUAGES C CXX)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -15,13 +15,22 @@ if(HFSD_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-find_package(catkin REQUIRED COMPONENTS roscpp)
+find_package(catkin REQUIRED COMPONENTS
+  roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs tf2 tf2_ros tf2_eigen
+  pcl_conversions dynamic_reconfigure diagnostic_updater)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
 
+# dynamic_reconfigure must generate before catkin_package() (cfg/HFSD.cfg -> hfsd/HFSDConfig.h).
+if(EXISTS ${PROJECT_SOURCE_DIR}/cfg/HFSD.cfg)
+  generate_dynamic_reconfigure_options(cfg/HFSD.cfg)
+endif()
+
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES hfsd_core
+  LIBRARIES hfsd_core hfsd_sim
+  CATKIN_DEPENDS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs tf2 tf2_ros tf2_eigen
+                 pcl_conversions dynamic_reconfigure diagnostic_updater
   DEPENDS OpenCV
 )
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <random>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
@@ -214,7 +215,7 @@ TEST(RangeImage, NearestRangeWinsAndInvalidPointsMapNowhere) {
   ASSERT_EQ(img.point_pixel.size(), 6U);
   EXPECT_EQ(img.point_pixel[0], img.point_pixel[1]);
   ASSERT_GE(img.point_pixel[1], 0);
-  EXPECT_FLOAT_EQ(img.xyz.ptr<cv::Vec3f>()[img.point_pixel[1]][0], 10.0F);
+  EXPECT_FLOAT_EQ(img.x.ptr<float>()[img.point_pixel[1]], 10.0F);
   EXPECT_FLOAT_EQ(img.range.ptr<float>()[img.point_pixel[1]], 10.0F);
   for (int i = 2; i < 6; ++i) EXPECT_EQ(img.point_pixel[i], -1) << "point " << i;
   EXPECT_EQ(cv::countNonZero(img.valid), 1);
@@ -232,15 +233,16 @@ TEST(RangeImage, OrganizedUsedAsIsOrTransposed) {
   EXPECT_FALSE(img.projected);
   ASSERT_EQ(img.rows(), 3);
   ASSERT_EQ(img.cols(), 4);
-  EXPECT_FLOAT_EQ(img.xyz.at<cv::Vec3f>(2, 1)[0], 3.0F);
-  EXPECT_FLOAT_EQ(img.xyz.at<cv::Vec3f>(2, 1)[1], 2.0F);
+  EXPECT_FLOAT_EQ(img.x.at<float>(2, 1), 3.0F);
+  EXPECT_FLOAT_EQ(img.y.at<float>(2, 1), 2.0F);
+  EXPECT_EQ(img.xyz().at<cv::Vec3f>(2, 1), cv::Vec3f(3.0F, 2.0F, 1.0F));
   EXPECT_EQ(img.point_pixel[2 * 4 + 1], 2 * 4 + 1);
 
   p.organized_transposed = true;  // cloud rows are firings, columns lasers
   hfsd::buildRangeImage(viewOf(buf, 4, 3, 12), p, img);
   ASSERT_EQ(img.rows(), 4);
   ASSERT_EQ(img.cols(), 3);
-  EXPECT_FLOAT_EQ(img.xyz.at<cv::Vec3f>(1, 2)[0], 3.0F);  // cloud (2, 1) -> image (1, 2)
+  EXPECT_FLOAT_EQ(img.x.at<float>(1, 2), 3.0F);  // cloud (2, 1) -> image (1, 2)
   EXPECT_EQ(img.point_pixel[2 * 4 + 1], 1 * 3 + 2);
 
   p = hfsd::Params();
@@ -261,7 +263,7 @@ TEST(RangeImage, Float64CoordinatesAccepted) {
   hfsd::RangeImage img;
   hfsd::buildRangeImage(v, hfsd::Params(), img);
   ASSERT_GE(img.point_pixel[1], 0);
-  EXPECT_FLOAT_EQ(img.xyz.ptr<cv::Vec3f>()[img.point_pixel[1]][0], 6.0F);
+  EXPECT_FLOAT_EQ(img.x.ptr<float>()[img.point_pixel[1]], 6.0F);
 }
 
 // An analytic tilted plane z = 0.1 x in a small organized image: every interior normal is
@@ -269,13 +271,15 @@ TEST(RangeImage, Float64CoordinatesAccepted) {
 TEST(SurfaceNormals, PlaneNormalAndHoleNeighbourhood) {
   hfsd::RangeImage img;
   const int rows = 8, cols = 16;
-  img.xyz.create(rows, cols, CV_32FC3);
+  for (cv::Mat* m : {&img.x, &img.y, &img.z}) m->create(rows, cols, CV_32F);
   img.valid.create(rows, cols, CV_8U);
   img.valid.setTo(255);
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       const float x = 2.0F + 0.3F * r, y = 0.2F * c;
-      img.xyz.at<cv::Vec3f>(r, c) = cv::Vec3f(x, y, 0.1F * x);
+      img.x.at<float>(r, c) = x;
+      img.y.at<float>(r, c) = y;
+      img.z.at<float>(r, c) = 0.1F * x;
     }
   img.valid.at<std::uint8_t>(4, 8) = 0;
   cv::Mat n, has;
@@ -290,6 +294,137 @@ TEST(SurfaceNormals, PlaneNormalAndHoleNeighbourhood) {
         EXPECT_NEAR(std::abs(v.dot(expect)), 1.0F, 1e-4F) << r << "," << c;
       }
     }
+}
+
+// The fast projection (polynomial atan2 with exact re-evaluation near pixel borders) must
+// give exactly the pixel of SphericalProjection::project, also for points on the borders.
+TEST(SphericalProjection, FastPathGivesTheExactPixels) {
+  hfsd::Params p;  // KITTI preset, rows from inclination
+  const hfsd::SphericalProjection proj(p.sensor);
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<float> u(-60.0F, 60.0F), h(-4.0F, 2.0F), jitter(-2e-4F, 2e-4F);
+  std::vector<Xyz> pts;
+  for (int i = 0; i < 20000; ++i) pts.push_back({u(rng), u(rng), h(rng)});
+  for (int row = 0; row < p.sensor.rows; row += 3) {
+    for (int col = 0; col < p.sensor.cols; col += 7) {
+      float phi, theta;  // a pixel corner: both borders at once, plus a hair either side
+      proj.pixelToAngles(row, col, phi, theta);
+      phi -= 0.5F * proj.deltaPhi();
+      theta -= 0.5F * proj.deltaTheta();
+      phi += jitter(rng) * 0.01F;
+      const float r = 5.0F + static_cast<float>(col % 50);
+      pts.push_back({r * std::cos(theta) * std::cos(phi), r * std::cos(theta) * std::sin(phi), r * std::sin(theta)});
+    }
+  }
+  auto buf = packPoints(pts, 12, 0, 4, 8);
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+  ASSERT_FALSE(img.rows_from_order);
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    int r, c;
+    ASSERT_TRUE(proj.project(pts[i].x, pts[i].y, pts[i].z, r, c));
+    ASSERT_EQ(img.point_pixel[i], r * p.sensor.cols + c) << "point " << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 25000U);
+}
+
+// Rows from the firing order: a ring starts where the sweep crosses +x from right to left.
+TEST(RangeImage, RowsFromFiringOrder) {
+  hfsd::Params p;
+  p.sensor = {4, 360, 10.0F, -30.0F};
+  p.row_source = hfsd::RowSource::FiringOrder;
+  std::vector<Xyz> pts;
+  for (int ring = 0; ring < 4; ++ring) {
+    // Start just left of straight ahead, sweep counter-clockwise, end just right of it.
+    for (int k = 0; k < 350; ++k) {
+      const float phi = (0.5F + static_cast<float>(k)) * 2.0F * 3.14159265F / 350.0F;
+      const float elev = 0.02F * static_cast<float>(ring);  // inclinations all in one row band
+      pts.push_back({10.0F * std::cos(phi), 10.0F * std::sin(phi), elev});
+    }
+  }
+  auto buf = packPoints(pts, 12, 0, 4, 8);
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+  ASSERT_TRUE(img.rows_from_order);
+  for (int ring = 0; ring < 4; ++ring) {
+    EXPECT_EQ(img.point_pixel[ring * 350 + 10] / 360, ring);
+    EXPECT_EQ(img.point_pixel[ring * 350 + 340] / 360, ring);
+  }
+  // Three rings for a four-row image: an error naming both counts; auto falls back.
+  pts.resize(3 * 350);
+  buf = packPoints(pts, 12, 0, 4, 8);
+  try {
+    hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+    FAIL() << "expected InvalidInput";
+  } catch (const hfsd::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("gives 3 rings, the image has 4 rows"), std::string::npos) << e.what();
+  }
+  p.row_source = hfsd::RowSource::Auto;
+  hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+  EXPECT_FALSE(img.rows_from_order);
+}
+
+// The detector's fused kernel equals the OpenCV reference (six Scharr convolutions, cross
+// product, normalisation) followed by the rotation into the target frame.
+TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
+  hfsd::RangeImage img;
+  const int rows = 24, cols = 96;
+  for (cv::Mat* m : {&img.x, &img.y, &img.z}) m->create(rows, cols, CV_32F);
+  img.valid.create(rows, cols, CV_8U);
+  img.valid.setTo(255);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const float phi = 6.2831853F * (c + 0.5F) / cols, d = 3.0F + 0.4F * r;
+      img.x.at<float>(r, c) = d * std::cos(phi);
+      img.y.at<float>(r, c) = d * std::sin(phi);
+      img.z.at<float>(r, c) = -1.5F + 0.2F * std::sin(0.7F * d) + 0.05F * std::cos(3.0F * phi);
+    }
+  for (int k = 0; k < 40; ++k) {
+    const int r = (k * 7) % rows, c = (k * 37) % cols;
+    img.valid.at<std::uint8_t>(r, c) = 0;
+    img.x.at<float>(r, c) = img.y.at<float>(r, c) = img.z.at<float>(r, c) = 0.0F;
+  }
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.rotate(Eigen::AngleAxisf(0.17F, Eigen::Vector3f::UnitY()) * Eigen::AngleAxisf(-0.05F, Eigen::Vector3f::UnitX()));
+  T.translation() = Eigen::Vector3f(0.3F, -0.1F, 1.8F);
+
+  cv::Mat ref_n, ref_has;
+  hfsd::computeSurfaceNormals(img, ref_n, ref_has);
+  cv::Mat nz, has, zt, n3;
+  hfsd::computeNormalsInTarget(img, T, nz, has, zt, &n3);
+  int with_normal = 0;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      ASSERT_EQ(has.at<std::uint8_t>(r, c), ref_has.at<std::uint8_t>(r, c)) << r << "," << c;
+      const Eigen::Vector3f p(img.x.at<float>(r, c), img.y.at<float>(r, c), img.z.at<float>(r, c));
+      if (img.valid.at<std::uint8_t>(r, c)) EXPECT_NEAR(zt.at<float>(r, c), (T * p).z(), 1e-5F);
+      if (!has.at<std::uint8_t>(r, c)) continue;
+      ++with_normal;
+      const cv::Vec3f rn = ref_n.at<cv::Vec3f>(r, c);
+      const Eigen::Vector3f expect = T.linear() * Eigen::Vector3f(rn[0], rn[1], rn[2]);
+      const cv::Vec3f got = n3.at<cv::Vec3f>(r, c);
+      EXPECT_NEAR(got[0], expect.x(), 1e-5F);
+      EXPECT_NEAR(got[1], expect.y(), 1e-5F);
+      EXPECT_NEAR(got[2], expect.z(), 1e-5F);
+      EXPECT_FLOAT_EQ(nz.at<float>(r, c), got[2]);
+    }
+  EXPECT_GT(with_normal, rows * cols / 2);
+}
+
+TEST(Params, LocalMethodParametersValidated) {
+  hfsd::Params p;
+  p.method = hfsd::parseMethod("local");
+  EXPECT_EQ(hfsd::checkParams(p), "");
+  p.height_tolerance = -0.1F;
+  EXPECT_NE(hfsd::checkParams(p).find("height_tolerance -0.1 must be in [0, 100]"), std::string::npos);
+  p = hfsd::Params();
+  p.step_normal_z_min = 2.0F;
+  EXPECT_NE(hfsd::checkParams(p).find("step_normal_z_min"), std::string::npos);
+  EXPECT_STREQ(hfsd::toString(hfsd::Method::Local), "local");
+  EXPECT_EQ(hfsd::parseRowSource("firing_order"), hfsd::RowSource::FiringOrder);
+  EXPECT_THROW(hfsd::parseRowSource("rings"), hfsd::InvalidInput);
 }
 
 }  // namespace

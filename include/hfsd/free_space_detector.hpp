@@ -26,10 +26,20 @@ enum Label : std::uint8_t { kInvalid = 0, kGround = 1, kObstacle = 2 };
 void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& has_normal,
                            bool wrap_columns = true);
 
+/// The fused kernel used by the detector: the same Scharr stencils, cross product and seam
+/// handling as computeSurfaceNormals, but in one sweep that also transforms into the target
+/// frame. Writes the normal's z in the target frame (`normal_z`, 0 where none), `has_normal`
+/// (255/0), the target-frame height of each valid pixel (`z_target`), and, when `normals` is
+/// not null, the unit normals in the target frame (CV_32FC3).
+void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals);
+
 /// Everything the detector made for one cloud. Buffers are reused across clouds.
 struct Result {
   RangeImage image;     ///< I_xyz (sensor frame), validity, point -> pixel
-  cv::Mat normals;      ///< CV_32FC3, unit normals in the target frame (zeros where none)
+  cv::Mat normals;      ///< CV_32FC3, unit normals in the target frame (zeros where none);
+                        ///< only filled when Params::keep_normals
+  cv::Mat normal_z;     ///< CV_32F, z of the unit normal in the target frame = cos(gamma)
   cv::Mat has_normal;   ///< CV_8U 255/0
   cv::Mat z_target;     ///< CV_32F, z of each valid pixel in the target frame
   cv::Mat labels;       ///< CV_8U per pixel: kInvalid / kGround / kObstacle
@@ -63,11 +73,13 @@ class FreeSpaceDetector {
   const Result& result() const { return result_; }
 
  private:
-  void classifyPaper(const Eigen::Isometry3f& sensor_to_target);
+  void classifyPaper();
+  void classifyLocal(const Eigen::Isometry3f& sensor_to_target);
   void labelPoints();
 
   Params params_;
   Result result_;
+  std::vector<float> col_z_, col_d_, col_slope_;  // per-column state of the local method
 };
 
 }  // namespace hfsd

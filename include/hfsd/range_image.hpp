@@ -49,26 +49,29 @@ class SphericalProjection {
   float delta_phi_, delta_theta_, c_phi_, c_theta_;
 };
 
-/// I_xyz of one cloud: the sensor-frame points as an image plus bookkeeping.
+/// I_xyz of one cloud: the sensor-frame points as an image plus bookkeeping. The three
+/// channels are kept as planes I_x, I_y, I_z (contiguous, so the stencils vectorise).
 struct RangeImage {
-  cv::Mat xyz;     ///< CV_32FC3, sensor frame, zeros where invalid
-  cv::Mat valid;   ///< CV_8U, 255 where a valid return is stored, 0 elsewhere
-  cv::Mat range;   ///< CV_32F, Euclidean range of the stored point (0 where invalid)
+  cv::Mat x, y, z;  ///< CV_32F each, sensor frame, zeros where invalid
+  cv::Mat valid;    ///< CV_8U, 255 where a valid return is stored, 0 elsewhere
+  cv::Mat range;    ///< CV_32F, Euclidean range of the stored point (0 where invalid)
   /// For every input point (in cloud order: row-major), the pixel index row*cols+col it
   /// landed on, or -1 when the point itself is invalid (NaN, Inf, 0,0,0, out of range).
   /// A valid point that lost the "nearest range wins" contest still maps to its pixel.
   std::vector<std::int32_t> point_pixel;
-  bool projected = false;  ///< true when built by spherical projection
+  bool projected = false;        ///< true when built by spherical projection
+  bool rows_from_order = false;  ///< true when the rows came from the firing order
 
-  int rows() const { return xyz.rows; }
-  int cols() const { return xyz.cols; }
+  int rows() const { return x.rows; }
+  int cols() const { return x.cols; }
+  /// I_xyz as one CV_32FC3 image (a copy; for display and tests).
+  cv::Mat xyz() const;
 };
 
 /// True for a return the sensor reports as "no return" or a range outside the limits.
 inline bool isValidReturn(float x, float y, float z, float min_range, float max_range, float& r) {
-  if (!(x == x) || !(y == y) || !(z == z)) return false;  // NaN
   const float r2 = x * x + y * y + z * z;
-  if (!(r2 > 0.0F) || !(r2 < 3.0e38F)) return false;  // zero (no return) or Inf
+  if (!(r2 > 0.0F && r2 < 3.0e38F)) return false;  // zero (no return), NaN or Inf
   r = std::sqrt(r2);
   return r >= min_range && r <= max_range;
 }

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <map>
+#include <utility>
 #include <sstream>
 
 #include "hfsd/cloud_view.hpp"
@@ -63,6 +64,23 @@ std::string checkParams(const Params& p) {
     s << "normal_z_min " << p.normal_z_min << " must be in [0, 1]";
   } else if (!finite(p.sigma_factor) || p.sigma_factor <= 0.0F) {
     s << "sigma_factor " << p.sigma_factor << " must be > 0";
+  } else if (!finite(p.ground_height) || std::abs(p.ground_height) > 100.0F) {
+    s << "ground_height " << p.ground_height << " must be finite, |value| <= 100 m";
+  } else if (!finite(p.local_normal_z_min) || p.local_normal_z_min < 0.0F || p.local_normal_z_min > 1.0F) {
+    s << "local_normal_z_min " << p.local_normal_z_min << " must be in [0, 1]";
+  } else if (!finite(p.step_normal_z_min) || p.step_normal_z_min < 0.0F || p.step_normal_z_min > 1.0F) {
+    s << "step_normal_z_min " << p.step_normal_z_min << " must be in [0, 1]";
+  } else {
+    const std::pair<const char*, float> non_negative[] = {
+        {"tight_tolerance", p.tight_tolerance}, {"height_tolerance", p.height_tolerance},
+        {"tolerance_slope", p.tolerance_slope}, {"step_height", p.step_height},
+        {"max_slope", p.max_slope},             {"reflection_depth", p.reflection_depth}};
+    for (const auto& [name, v] : non_negative) {
+      if (!finite(v) || v < 0.0F || v > 100.0F) {
+        s << name << " " << v << " must be in [0, 100]";
+        break;
+      }
+    }
   }
   return s.str();
 }
@@ -75,6 +93,7 @@ void validateParams(const Params& p) {
 const char* toString(Method m) {
   switch (m) {
     case Method::Paper: return "paper";
+    case Method::Local: return "local";
   }
   return "?";
 }
@@ -90,7 +109,8 @@ const char* toString(ProjectionMode m) {
 
 Method parseMethod(const std::string& s) {
   if (s == "paper") return Method::Paper;
-  throw InvalidInput("unknown method '" + s + "' (known: paper)");
+  if (s == "local") return Method::Local;
+  throw InvalidInput("unknown method '" + s + "' (known: paper, local)");
 }
 
 ProjectionMode parseProjection(const std::string& s) {
@@ -98,6 +118,22 @@ ProjectionMode parseProjection(const std::string& s) {
   if (s == "organized") return ProjectionMode::Organized;
   if (s == "spherical") return ProjectionMode::Spherical;
   throw InvalidInput("unknown projection '" + s + "' (known: auto, organized, spherical)");
+}
+
+const char* toString(RowSource s) {
+  switch (s) {
+    case RowSource::Inclination: return "inclination";
+    case RowSource::FiringOrder: return "firing_order";
+    case RowSource::Auto: return "auto";
+  }
+  return "?";
+}
+
+RowSource parseRowSource(const std::string& s) {
+  if (s == "inclination") return RowSource::Inclination;
+  if (s == "firing_order") return RowSource::FiringOrder;
+  if (s == "auto") return RowSource::Auto;
+  throw InvalidInput("unknown row source '" + s + "' (known: inclination, firing_order, auto)");
 }
 
 }  // namespace hfsd
