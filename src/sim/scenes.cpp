@@ -1,0 +1,217 @@
+// The named scenes (layouts documented at makeScene in the header).
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "hfsd/sim/simulator.hpp"
+
+namespace hfsd {
+namespace sim {
+
+namespace {
+
+using Eigen::Vector3f;
+
+class Rng {
+ public:
+  explicit Rng(std::uint32_t seed) : gen_(seed) {}
+  float uniform(float lo, float hi) { return std::uniform_real_distribution<float>(lo, hi)(gen_); }
+  bool chance(float p) { return uniform(0.0F, 1.0F) < p; }
+  float sign() { return chance(0.5F) ? 1.0F : -1.0F; }
+  template <typename T>
+  const T& pick(const std::vector<T>& v) {
+    return v[std::uniform_int_distribution<std::size_t>(0, v.size() - 1)(gen_)];
+  }
+
+ private:
+  std::mt19937 gen_;
+};
+
+// Rejection sampler for floor objects: keeps them apart and away from the origin.
+class Placer {
+ public:
+  explicit Placer(float min_origin_dist) : r0_(min_origin_dist) {}
+
+  // A free (x, y) with x in [x_lo, x_hi], |y| in [y_lo, y_hi], at least `clearance` (the
+  // footprint radius) plus the other's clearance away from everything placed before.
+  Eigen::Vector2f place(Rng& rng, float clearance, float x_lo, float x_hi, float y_lo, float y_hi) {
+    Eigen::Vector2f p(x_hi, y_hi);
+    for (int attempt = 0; attempt < 500; ++attempt) {
+      p = Eigen::Vector2f(rng.uniform(x_lo, x_hi), rng.sign() * rng.uniform(y_lo, y_hi));
+      if (p.norm() < r0_ + clearance) continue;
+      bool free = true;
+      for (const auto& q : placed_)
+        if ((p - q.head<2>()).norm() < clearance + q.z()) free = false;
+      if (free) break;
+    }
+    placed_.emplace_back(p.x(), p.y(), clearance);
+    return p;
+  }
+
+ private:
+  float r0_;
+  std::vector<Vector3f> placed_;  // x, y, clearance
+};
+
+Box box(const Vector3f& centre, const Vector3f& size, std::uint32_t label, float yaw_deg = 0.0F) {
+  Box b;
+  b.centre = centre;
+  b.size = size;
+  b.label = label;
+  b.yaw_deg = yaw_deg;
+  return b;
+}
+
+// A box standing on z = base.
+Box standing(float x, float y, float base, const Vector3f& size, std::uint32_t label, float yaw_deg = 0.0F) {
+  return box(Vector3f(x, y, base + size.z() * 0.5F), size, label, yaw_deg);
+}
+
+Cylinder person(float x, float y, float base_z = 0.0F) {
+  Cylinder c;
+  c.base = Vector3f(x, y, base_z);
+  c.radius = 0.25F;
+  c.height = 1.75F;
+  c.label = kPerson;
+  return c;
+}
+
+GroundPatch patch(float x0, float x1, float y0, float y1, float z0, float slope, std::uint32_t label,
+                  std::uint32_t side_label) {
+  GroundPatch g;
+  g.x0 = x0;
+  g.x1 = x1;
+  g.y0 = y0;
+  g.y1 = y1;
+  g.z0 = z0;
+  g.slope = slope;
+  g.label = label;
+  g.side_label = side_label;
+  return g;
+}
+
+// One rack row along x centred at y_c: uprights every bay, shelf decks, goods on some shelves.
+void addRackRow(Scene& s, Rng& rng, float y_c, float x0, int bays, float height) {
+  constexpr float kBay = 2.7F, kDepth = 1.1F, kPost = 0.1F, kDeck = 0.08F, kLevel = 1.4F;
+  const float length = kBay * static_cast<float>(bays);
+  for (int k = 0; k <= bays; ++k) {
+    const float x = x0 + kBay * static_cast<float>(k);
+    for (float side : {-1.0F, 1.0F})
+      s.add(standing(x, y_c + side * (kDepth - kPost) * 0.5F, 0.0F, Vector3f(kPost, kPost, height), kBuilding));
+  }
+  // Deck tops: every kLevel while clear of the top, plus the top deck.
+  std::vector<float> levels{0.0F};  // goods also stand on the floor
+  for (float z = kLevel; z <= height - 0.5F; z += kLevel) levels.push_back(z);
+  for (std::size_t l = 1; l < levels.size(); ++l)
+    s.add(box(Vector3f(x0 + length * 0.5F, y_c, levels[l] - kDeck * 0.5F), Vector3f(length, kDepth, kDeck), kBuilding));
+  s.add(box(Vector3f(x0 + length * 0.5F, y_c, height - kDeck * 0.5F), Vector3f(length, kDepth, kDeck), kBuilding));
+  levels.push_back(height - kDeck);  // the ceiling of the last gap
+
+  for (int k = 0; k < bays; ++k) {
+    const float xm = x0 + kBay * (static_cast<float>(k) + 0.5F);
+    for (std::size_t l = 0; l + 1 < levels.size(); ++l) {
+      if (!rng.chance(0.5F)) continue;
+      const float gap = levels[l + 1] - kDeck - levels[l];
+      const float h = std::min(rng.uniform(0.5F, 1.1F), gap - 0.1F);
+      if (h < 0.2F) continue;
+      const float w = rng.uniform(1.0F, 2.3F);
+      s.add(standing(xm, y_c, levels[l], Vector3f(w, 0.9F, h), kBuilding));
+    }
+  }
+}
+
+Scene makeFlat() { return Scene(); }
+
+Scene makeHall(std::uint32_t seed) {
+  Rng rng(seed);
+  Scene s;
+  constexpr float kHx = 30.0F, kHy = 20.0F, kH = 8.0F, kWall = 0.3F;
+  s.add(standing(kHx + kWall * 0.5F, 0.0F, 0.0F, Vector3f(kWall, 2 * (kHy + kWall), kH), kBuilding));
+  s.add(standing(-kHx - kWall * 0.5F, 0.0F, 0.0F, Vector3f(kWall, 2 * (kHy + kWall), kH), kBuilding));
+  s.add(standing(0.0F, kHy + kWall * 0.5F, 0.0F, Vector3f(2 * (kHx + kWall), kWall, kH), kBuilding));
+  s.add(standing(0.0F, -kHy - kWall * 0.5F, 0.0F, Vector3f(2 * (kHx + kWall), kWall, kH), kBuilding));
+
+  Plane ceiling;
+  ceiling.point = Vector3f(0.0F, 0.0F, kH);
+  ceiling.normal = -Vector3f::UnitZ();
+  ceiling.label = kBuilding;
+  ceiling.bounded = true;
+  ceiling.axis_u = Vector3f::UnitX();
+  ceiling.half_u = kHx + kWall;
+  ceiling.half_v = kHy + kWall;
+  s.add(ceiling);
+
+  const std::vector<float> heights{2.5F, 3.5F, 4.5F, 6.0F};
+  for (float y : {-15.5F, -10.5F, -5.5F, 5.5F, 10.5F, 15.5F}) addRackRow(s, rng, y, -24.3F, 18, rng.pick(heights));
+
+  // The aisle |y| < 4.95 between the inner rows; footprints stay 1.2 m off the x axis so the
+  // sensor can drive along it.
+  Placer aisle(3.0F);
+
+  // Forklift behind the origin: body, mast and forks.
+  const Eigen::Vector2f f = aisle.place(rng, 1.6F, -12.0F, -8.0F, 2.6F, 3.4F);
+  const float fx = f.x(), fy = f.y();
+  const float fyaw = rng.uniform(-20.0F, 20.0F);
+  const float c = std::cos(fyaw * static_cast<float>(M_PI) / 180.0F);
+  const float sn = std::sin(fyaw * static_cast<float>(M_PI) / 180.0F);
+  s.add(standing(fx, fy, 0.0F, Vector3f(2.2F, 1.2F, 2.0F), kCar, fyaw));
+  s.add(standing(fx + 1.2F * c, fy + 1.2F * sn, 0.0F, Vector3f(0.15F, 1.0F, 3.0F), kCar, fyaw));
+  for (float side : {-0.3F, 0.3F})
+    s.add(standing(fx + 1.85F * c - side * sn, fy + 1.85F * sn + side * c, 0.05F, Vector3f(1.1F, 0.12F, 0.05F), kCar,
+                   fyaw));
+  // One person ahead of the origin so every seed shows one, three more after the pallets.
+  const Eigen::Vector2f p0 = aisle.place(rng, 0.4F, 3.5F, 8.0F, 1.5F, 3.0F);
+  s.add(person(p0.x(), p0.y()));
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector2f p = aisle.place(rng, 0.75F, -25.0F, 25.0F, 1.9F, 4.2F);
+    const float yaw = (rng.chance(0.5F) ? 0.0F : 90.0F) + rng.uniform(-8.0F, 8.0F);
+    s.add(standing(p.x(), p.y(), 0.0F, Vector3f(1.2F, 0.8F, 0.15F), kOtherObject, yaw));
+    if (rng.chance(0.5F))  // a load on the pallet: still "other object"
+      s.add(standing(p.x(), p.y(), 0.15F, Vector3f(1.1F, 0.7F, rng.uniform(0.4F, 1.2F)), kOtherObject, yaw));
+  }
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector2f p = aisle.place(rng, 0.4F, -25.0F, 25.0F, 1.5F, 4.4F);
+    s.add(person(p.x(), p.y()));
+  }
+  return s;
+}
+
+Scene makeYard(std::uint32_t seed) {
+  Rng rng(seed);
+  Scene s;
+  // The road ahead: flat, 6 %, 12 %, level; retaining walls along its sides.
+  s.add(patch(10.0F, 18.0F, -6.0F, 6.0F, 0.0F, 0.06F, kRoad, kOtherStructure));
+  s.add(patch(18.0F, 34.0F, -6.0F, 6.0F, 0.48F, 0.12F, kRoad, kOtherStructure));
+  s.add(patch(34.0F, 60.0F, -6.0F, 6.0F, 2.4F, 0.0F, kRoad, kOtherStructure));
+  // Sidewalks behind 0.15 m curbs.
+  s.add(patch(-20.0F, 10.0F, -8.0F, -6.0F, 0.15F, 0.0F, kSidewalk, kOtherStructure));
+  s.add(patch(-20.0F, 10.0F, 6.0F, 8.0F, 0.15F, 0.0F, kSidewalk, kOtherStructure));
+  // 20 % loading ramp up to a dock platform in front of a building.
+  s.add(patch(-15.0F, -8.0F, 10.0F, 14.0F, 0.0F, 0.20F, kOtherGround, kOtherStructure));
+  s.add(patch(-8.0F, -3.0F, 10.0F, 14.0F, 1.4F, 0.0F, kOtherGround, kOtherStructure));
+  s.add(standing(-10.0F, 17.0F, 0.0F, Vector3f(20.0F, 6.0F, 6.0F), kBuilding));
+  // Low walls.
+  s.add(standing(-10.0F, -12.0F, 0.0F, Vector3f(40.0F, 0.25F, 1.0F), kBuilding));
+  s.add(standing(-30.0F, -1.0F, 0.0F, Vector3f(0.25F, 22.0F, 1.0F), kBuilding));
+  // A parked truck and a person.
+  s.add(standing(-10.0F + rng.uniform(-1.0F, 1.0F), -3.5F, 0.0F, Vector3f(8.0F, 2.5F, 3.5F), kCar,
+                 rng.uniform(-5.0F, 5.0F)));
+  s.add(person(6.0F + rng.uniform(-0.5F, 0.5F), 2.5F + rng.uniform(-0.3F, 0.3F)));
+  return s;
+}
+
+}  // namespace
+
+std::vector<std::string> sceneNames() { return {"flat", "hall", "yard"}; }
+
+Scene makeScene(const std::string& name, std::uint32_t seed) {
+  if (name == "flat") return makeFlat();
+  if (name == "hall") return makeHall(seed);
+  if (name == "yard") return makeYard(seed);
+  std::string known;
+  for (const auto& n : sceneNames()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown scene '" + name + "' (known: " + known + ")");
+}
+
+}  // namespace sim
+}  // namespace hfsd
