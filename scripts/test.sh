@@ -30,7 +30,10 @@ export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
 export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
 rm -rf "$BUILD_DIR/test_results"
 # -j1: tests measure nothing about time, but rostests start masters and must not overlap.
-make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" | grep -E '^\[( +OK|  FAILED|  SKIPPED|  PASSED|==========)|Skipped|SKIP|FAIL|Error|error:' || true
+# Show results, failures and every skip with its reason (the line after gtest's "Skipped").
+make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" |
+  awk '/^\[( +OK|  FAILED|  SKIPPED|  PASSED|==========)/ || /FAIL|Failure|error:/ {print; next}
+       /: Skipped$/ {print; getline; print "    skip reason: " $0}' || true
 
 echo
 catkin_test_results "$BUILD_DIR/test_results"
