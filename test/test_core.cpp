@@ -271,17 +271,19 @@ TEST(RangeImage, Float64CoordinatesAccepted) {
 TEST(SurfaceNormals, PlaneNormalAndHoleNeighbourhood) {
   hfsd::RangeImage img;
   const int rows = 8, cols = 16;
-  for (cv::Mat* m : {&img.x, &img.y, &img.z}) m->create(rows, cols, CV_32F);
+  for (cv::Mat* m : {&img.x, &img.y, &img.z, &img.range}) m->create(rows, cols, CV_32F);
   img.valid.create(rows, cols, CV_8U);
   img.valid.setTo(255);
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       const float x = 2.0F + 0.3F * r, y = 0.2F * c;
+      img.range.at<float>(r, c) = std::sqrt(x * x + y * y + 0.01F * x * x);
       img.x.at<float>(r, c) = x;
       img.y.at<float>(r, c) = y;
       img.z.at<float>(r, c) = 0.1F * x;
     }
   img.valid.at<std::uint8_t>(4, 8) = 0;
+  img.range.at<float>(4, 8) = 0.0F;
   cv::Mat n, has;
   hfsd::computeSurfaceNormals(img, n, has, /*wrap_columns=*/false);
   const cv::Vec3f expect = cv::normalize(cv::Vec3f(-0.1F, 0.0F, 1.0F));
@@ -371,7 +373,7 @@ TEST(RangeImage, RowsFromFiringOrder) {
 TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
   hfsd::RangeImage img;
   const int rows = 24, cols = 96;
-  for (cv::Mat* m : {&img.x, &img.y, &img.z}) m->create(rows, cols, CV_32F);
+  for (cv::Mat* m : {&img.x, &img.y, &img.z, &img.range}) m->create(rows, cols, CV_32F);
   img.valid.create(rows, cols, CV_8U);
   img.valid.setTo(255);
   for (int r = 0; r < rows; ++r)
@@ -380,11 +382,12 @@ TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
       img.x.at<float>(r, c) = d * std::cos(phi);
       img.y.at<float>(r, c) = d * std::sin(phi);
       img.z.at<float>(r, c) = -1.5F + 0.2F * std::sin(0.7F * d) + 0.05F * std::cos(3.0F * phi);
+      img.range.at<float>(r, c) = std::hypot(d, img.z.at<float>(r, c));
     }
   for (int k = 0; k < 40; ++k) {
     const int r = (k * 7) % rows, c = (k * 37) % cols;
     img.valid.at<std::uint8_t>(r, c) = 0;
-    img.x.at<float>(r, c) = img.y.at<float>(r, c) = img.z.at<float>(r, c) = 0.0F;
+    img.x.at<float>(r, c) = img.y.at<float>(r, c) = img.z.at<float>(r, c) = img.range.at<float>(r, c) = 0.0F;
   }
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
   T.rotate(Eigen::AngleAxisf(0.17F, Eigen::Vector3f::UnitY()) * Eigen::AngleAxisf(-0.05F, Eigen::Vector3f::UnitX()));
@@ -399,7 +402,9 @@ TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
     for (int c = 0; c < cols; ++c) {
       ASSERT_EQ(has.at<std::uint8_t>(r, c), ref_has.at<std::uint8_t>(r, c)) << r << "," << c;
       const Eigen::Vector3f p(img.x.at<float>(r, c), img.y.at<float>(r, c), img.z.at<float>(r, c));
-      if (img.valid.at<std::uint8_t>(r, c)) EXPECT_NEAR(zt.at<float>(r, c), (T * p).z(), 1e-5F);
+      if (img.valid.at<std::uint8_t>(r, c)) {
+        EXPECT_NEAR(zt.at<float>(r, c), (T * p).z(), 1e-5F);
+      }
       if (!has.at<std::uint8_t>(r, c)) continue;
       ++with_normal;
       const cv::Vec3f rn = ref_n.at<cv::Vec3f>(r, c);

@@ -138,7 +138,9 @@ TEST(PaperScenes, PitchedSensorWithMatchingTransformSeesGround) {
   const float cos1 = std::cos(1.0F * kPi / 180.0F);
   for (int r = 0; r < res.normal_z.rows; ++r)
     for (int c = 0; c < res.normal_z.cols; ++c)
-      if (res.has_normal.at<std::uint8_t>(r, c)) ASSERT_GE(std::abs(res.normal_z.at<float>(r, c)), cos1) << r << "," << c;
+      if (res.has_normal.at<std::uint8_t>(r, c)) {
+        ASSERT_GE(std::abs(res.normal_z.at<float>(r, c)), cos1) << r << "," << c;
+      }
 
   // Without the transform, the floor is tilted by 10 degrees in the frame used: cos(10) =
   // 0.985 still passes 0.90, but a threshold of 0.99 rejects all of it.

@@ -52,13 +52,9 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
       // Eq. 5: normalised cross product of the two tangent vectors.
       const cv::Vec3f cr = a.cross(b);
       const float len = std::sqrt(cr.dot(cr));
-      if (ok[c] && len > 0.0F && std::isfinite(len)) {
-        n[c] = cr * (1.0F / len);
-        hn[c] = 255;
-      } else {
-        n[c] = cv::Vec3f(0.0F, 0.0F, 0.0F);
-        hn[c] = 0;
-      }
+      // A degenerate stencil (all points on a line) has a zero normal that no bound accepts.
+      n[c] = ok[c] && len > 0.0F ? cr * (1.0F / len) : cv::Vec3f(0.0F, 0.0F, 0.0F);
+      hn[c] = ok[c] ? 255 : 0;
     }
   }
 }
@@ -66,56 +62,63 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 // ------------------------------------------------------------------------------------------
 // The fused kernel: one sweep over the rows computes, per pixel, the Scharr stencils of
 // I_x, I_y, I_z (the same sums as the separable filters above), the cross product, the
-// normal's z in the target frame and the target-frame height. Planes are contiguous, so the
-// inner loop over columns vectorises; the wrapped seam columns are done separately.
+// normal's z in the target frame and the target-frame height. Planes are contiguous and
+// the inner loop has no branches, so it vectorises; the seam columns wrap.
 namespace {
-
-struct RowPtrs {
-  const float *x[3], *y[3], *z[3];
-  const std::uint8_t* v[3];
-};
-
-struct KernelOut {
-  float* nz;          // target-frame n_z (0 where none)
-  std::uint8_t* has;  // 255 / 0
-  float* zt;          // target-frame z (0 where invalid)
-  float* n3;          // optional CV_32FC3 row (target frame), nullptr when not kept
-};
 
 struct Rot {
   float r00, r01, r02, r10, r11, r12, r20, r21, r22, tz;
 };
 
-// Pixel c with left neighbour column l and right neighbour column rr.
-inline void stencil(const RowPtrs& p, int l, int c, int rr, const Rot& R, KernelOut& o) {
-  // d/du (Scharr x): row differences, then [3 10 3] down the column (symmetric form).
-  auto du = [&](const float* const* P) {
-    const float d0 = P[0][rr] - P[0][l], d1 = P[1][rr] - P[1][l], d2 = P[2][rr] - P[2][l];
-    return d1 * 10.0F + (d0 + d2) * 3.0F;
-  };
-  // d/dv (Scharr y): [3 10 3] along the row, then the difference down the column.
-  auto dv = [&](const float* const* P) {
-    const float h0 = P[0][c] * 10.0F + (P[0][l] + P[0][rr]) * 3.0F;
-    const float h2 = P[2][c] * 10.0F + (P[2][l] + P[2][rr]) * 3.0F;
-    return h2 - h0;
-  };
-  const float ax = du(p.x), ay = du(p.y), az = du(p.z);
-  const float bx = dv(p.x), by = dv(p.y), bz = dv(p.z);
-  const float nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
-  const float len2 = nx * nx + ny * ny + nz * nz;
-  const bool ok = (p.v[0][l] & p.v[0][c] & p.v[0][rr] & p.v[1][l] & p.v[1][c] & p.v[1][rr] & p.v[2][l] & p.v[2][c] &
-                   p.v[2][rr]) != 0 &&
-                  len2 > 0.0F && len2 < 3.0e38F;
-  const float inv = ok ? 1.0F / std::sqrt(len2) : 0.0F;
-  const float ux = nx * inv, uy = ny * inv, uz = nz * inv;
-  o.nz[c] = R.r20 * ux + R.r21 * uy + R.r22 * uz;
-  o.has[c] = ok ? 255 : 0;
-  const bool valid = p.v[1][c] != 0;
-  o.zt[c] = valid ? R.r20 * p.x[1][c] + R.r21 * p.y[1][c] + R.r22 * p.z[1][c] + R.tz : 0.0F;
-  if (o.n3) {
-    o.n3[3 * c + 0] = R.r00 * ux + R.r01 * uy + R.r02 * uz;
-    o.n3[3 * c + 1] = R.r10 * ux + R.r11 * uy + R.r12 * uz;
-    o.n3[3 * c + 2] = o.nz[c];
+// Columns [c0, c1) of one row; column c's neighbours are c - 1 and c + 1 (the caller passes
+// shifted pointers for the wrapped seam columns). Validity is range > 0 (an invalid pixel
+// has range 0), so the loop is float-only.
+template <bool kKeepNormals>
+void kernelRow(const float* const* X, const float* const* Y, const float* const* Z, const float* const* Rg, int c0,
+               int c1, int left_off, int right_off, const Rot& R, float* __restrict nz_out,
+               float* __restrict zt_out, float* __restrict n3_out) {
+  const float *__restrict x0 = X[0], *__restrict x1 = X[1], *__restrict x2 = X[2];
+  const float *__restrict y0 = Y[0], *__restrict y1 = Y[1], *__restrict y2 = Y[2];
+  const float *__restrict z0 = Z[0], *__restrict z1 = Z[1], *__restrict z2 = Z[2];
+  const float *__restrict g0 = Rg[0], *__restrict g1 = Rg[1], *__restrict g2 = Rg[2];
+  for (int c = c0; c < c1; ++c) {
+    const int l = c + left_off, r = c + right_off;
+    // d/du (Scharr x): differences along the row, then [3 10 3] down the column.
+    const float ax = (x1[r] - x1[l]) * 10.0F + ((x0[r] - x0[l]) + (x2[r] - x2[l])) * 3.0F;
+    const float ay = (y1[r] - y1[l]) * 10.0F + ((y0[r] - y0[l]) + (y2[r] - y2[l])) * 3.0F;
+    const float az = (z1[r] - z1[l]) * 10.0F + ((z0[r] - z0[l]) + (z2[r] - z2[l])) * 3.0F;
+    // d/dv (Scharr y): [3 10 3] along the row, then the difference down the column.
+    const float bx = (x2[c] * 10.0F + (x2[l] + x2[r]) * 3.0F) - (x0[c] * 10.0F + (x0[l] + x0[r]) * 3.0F);
+    const float by = (y2[c] * 10.0F + (y2[l] + y2[r]) * 3.0F) - (y0[c] * 10.0F + (y0[l] + y0[r]) * 3.0F);
+    const float bz = (z2[c] * 10.0F + (z2[l] + z2[r]) * 3.0F) - (z0[c] * 10.0F + (z0[l] + z0[r]) * 3.0F);
+    // Eq. 5: cross product, normalised.
+    const float nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
+    const float len2 = nx * nx + ny * ny + nz * nz;
+    const float gmin = std::min(std::min(std::min(g0[l], g0[c]), std::min(g0[r], g1[l])),
+                                std::min(std::min(g1[c], g1[r]), std::min(std::min(g2[l], g2[c]), g2[r])));
+    // Masks by arithmetic, not branches, so the loop vectorises: a valid range is >= 1e-30,
+    // so min(range * 1e30, 1) is 1 for a complete stencil and 0 otherwise.
+    const float ok = std::min(gmin * 1e30F, 1.0F);
+    const float inv = ok / std::sqrt(std::max(len2, 1e-30F));
+    const float ux = nx * inv, uy = ny * inv, uz = nz * inv;
+    const float nzt = R.r20 * ux + R.r21 * uy + R.r22 * uz;
+    nz_out[c] = nzt;
+    zt_out[c] = std::min(g1[c] * 1e30F, 1.0F) * (R.r20 * x1[c] + R.r21 * y1[c] + R.r22 * z1[c] + R.tz);
+    if (kKeepNormals) {
+      n3_out[3 * c + 0] = R.r00 * ux + R.r01 * uy + R.r02 * uz;
+      n3_out[3 * c + 1] = R.r10 * ux + R.r11 * uy + R.r12 * uz;
+      n3_out[3 * c + 2] = nzt;
+    }
+  }
+}
+
+// has_normal of columns [c0, c1): the whole 3x3 stencil is valid (bytes are 255 or 0).
+void stencilValidRow(const std::uint8_t* const* V, int c0, int c1, int left_off, int right_off,
+                     std::uint8_t* __restrict has_out) {
+  const std::uint8_t *__restrict v0 = V[0], *__restrict v1 = V[1], *__restrict v2 = V[2];
+  for (int c = c0; c < c1; ++c) {
+    const int l = c + left_off, r = c + right_off;
+    has_out[c] = v0[l] & v0[c] & v0[r] & v1[l] & v1[c] & v1[r] & v2[l] & v2[c] & v2[r];
   }
 }
 
@@ -124,6 +127,11 @@ inline void stencil(const RowPtrs& p, int l, int c, int rr, const Rot& R, Kernel
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
                             cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals) {
   const int rows = image.rows(), cols = image.cols();
+  for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
+    if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
+      throw InvalidInput("range image planes x, y, z, range and valid must be continuous and of one size");
+    }
+  }
   normal_z.create(rows, cols, CV_32F);
   has_normal.create(rows, cols, CV_8U);
   z_target.create(rows, cols, CV_32F);
@@ -132,20 +140,33 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2),
               sensor_to_target.translation().z()};
   for (int r = 0; r < rows; ++r) {
-    const int ra = std::max(r - 1, 0), rb = std::min(r + 1, rows - 1);  // rows replicate
-    RowPtrs p;
-    const int rr[3] = {ra, r, rb};
+    const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
+    const float *X[3], *Y[3], *Z[3], *G[3];
+    const std::uint8_t* V[3];
     for (int k = 0; k < 3; ++k) {
-      p.x[k] = image.x.ptr<float>(rr[k]);
-      p.y[k] = image.y.ptr<float>(rr[k]);
-      p.z[k] = image.z.ptr<float>(rr[k]);
-      p.v[k] = image.valid.ptr<std::uint8_t>(rr[k]);
+      X[k] = image.x.ptr<float>(rr[k]);
+      Y[k] = image.y.ptr<float>(rr[k]);
+      Z[k] = image.z.ptr<float>(rr[k]);
+      G[k] = image.range.ptr<float>(rr[k]);
+      V[k] = image.valid.ptr<std::uint8_t>(rr[k]);
     }
-    KernelOut o{normal_z.ptr<float>(r), has_normal.ptr<std::uint8_t>(r), z_target.ptr<float>(r),
-                normals ? normals->ptr<float>(r) : nullptr};
-    stencil(p, cols - 1, 0, 1, R, o);  // the seam wraps: column 0's left is w-1
-    for (int c = 1; c + 1 < cols; ++c) stencil(p, c - 1, c, c + 1, R, o);
-    stencil(p, cols - 2, cols - 1, 0, R, o);
+    float* nz = normal_z.ptr<float>(r);
+    std::uint8_t* has = has_normal.ptr<std::uint8_t>(r);
+    float* zt = z_target.ptr<float>(r);
+    float* n3 = normals ? normals->ptr<float>(r) : nullptr;
+    const auto run = n3 ? kernelRow<true> : kernelRow<false>;
+    if (cols == 1) {
+      run(X, Y, Z, G, 0, 1, 0, 0, R, nz, zt, n3);
+      stencilValidRow(V, 0, 1, 0, 0, has);
+      continue;
+    }
+    // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
+    run(X, Y, Z, G, 0, 1, cols - 1, 1, R, nz, zt, n3);
+    run(X, Y, Z, G, 1, cols - 1, -1, 1, R, nz, zt, n3);
+    run(X, Y, Z, G, cols - 1, cols, -1, 1 - cols, R, nz, zt, n3);
+    stencilValidRow(V, 0, 1, cols - 1, 1, has);
+    stencilValidRow(V, 1, cols - 1, -1, 1, has);
+    stencilValidRow(V, cols - 1, cols, -1, 1 - cols, has);
   }
 }
 
