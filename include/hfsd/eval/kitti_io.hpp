@@ -1,0 +1,37 @@
+// SemanticKITTI files: velodyne/NNNNNN.bin (float32 x, y, z, remission per point) and
+// labels/NNNNNN.label (uint32 per point: lower 16 bits class, upper 16 bits instance).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hfsd {
+namespace eval {
+
+constexpr std::uint32_t kKittiFloatsPerPoint = 4;
+
+/// Reads a KITTI .bin scan: 4 floats per point. Throws EvalError naming the file when it is
+/// missing, unreadable, empty, or its size is not a multiple of 16 bytes.
+std::vector<float> readKittiBin(const std::string& path);
+
+/// Writes a KITTI .bin scan (size must be a multiple of 4 floats). Throws EvalError.
+void writeKittiBin(const std::string& path, const std::vector<float>& xyzi);
+
+/// Reads a SemanticKITTI .label file and checks that it holds exactly `expected_points`
+/// labels. Throws EvalError naming the file on a missing/unreadable file or a length mismatch.
+std::vector<std::uint32_t> readKittiLabels(const std::string& path, std::size_t expected_points);
+
+/// The semantic class of a raw label (lower 16 bits).
+inline std::uint32_t semanticClass(std::uint32_t raw_label) { return raw_label & 0xFFFFU; }
+
+/// DIR/sequences/SS/velodyne/NNNNNN.bin and DIR/sequences/SS/labels/NNNNNN.label.
+std::string kittiScanPath(const std::string& root, const std::string& sequence, int index);
+std::string kittiLabelPath(const std::string& root, const std::string& sequence, int index);
+
+/// Throws EvalError naming the directory when DIR/sequences/SS/velodyne does not exist.
+void checkKittiSequence(const std::string& root, const std::string& sequence);
+
+}  // namespace eval
+}  // namespace hfsd

@@ -1,0 +1,87 @@
+#include "hfsd/eval/metrics.hpp"
+
+#include <limits>
+#include <sstream>
+
+#include "hfsd/eval/errors.hpp"
+#include "hfsd/eval/kitti_io.hpp"
+#include "hfsd/free_space_detector.hpp"
+
+namespace hfsd {
+namespace eval {
+namespace {
+
+double ratio(std::uint64_t num, std::uint64_t den) {
+  return den == 0 ? std::numeric_limits<double>::quiet_NaN()
+                  : static_cast<double>(num) / static_cast<double>(den);
+}
+
+}  // namespace
+
+Protocol parseProtocol(const std::string& s) {
+  if (s == "hfsd") return Protocol::Hfsd;
+  if (s == "benchmark") return Protocol::Benchmark;
+  throw UsageError("unknown protocol '" + s + "' (known: hfsd, benchmark)");
+}
+
+const char* toString(Protocol p) {
+  switch (p) {
+    case Protocol::Hfsd: return "hfsd";
+    case Protocol::Benchmark: return "benchmark";
+  }
+  return "?";
+}
+
+const char* describe(Protocol p) {
+  switch (p) {
+    case Protocol::Hfsd:
+      return "hfsd: ground = {40 road, 44 parking, 48 sidewalk, 49 other-ground, 60 lane-marking}; "
+             "all other classes (terrain 72, vegetation 70 included) non-ground; 0, 1 not scored";
+    case Protocol::Benchmark:
+      return "benchmark: ground = {40, 44, 48, 49, 60, 72 terrain}; 70 vegetation, 0, 1 not scored; "
+             "all other classes non-ground";
+  }
+  return "?";
+}
+
+Truth groundTruth(Protocol protocol, std::uint32_t raw_label) {
+  const std::uint32_t c = semanticClass(raw_label);
+  if (c == 0 || c == 1) return Truth::Unscored;
+  switch (c) {
+    case 40: case 44: case 48: case 49: case 60: return Truth::Ground;
+    default: break;
+  }
+  if (protocol == Protocol::Benchmark) {
+    if (c == 72) return Truth::Ground;
+    if (c == 70) return Truth::Unscored;
+  }
+  return Truth::NonGround;
+}
+
+Metrics computeMetrics(const Confusion& c) {
+  Metrics m;
+  m.iou = ratio(c.tp, c.tp + c.fp + c.fn);
+  m.precision = ratio(c.tp, c.tp + c.fp);
+  m.recall = ratio(c.tp, c.tp + c.fn);
+  m.f1 = ratio(2 * c.tp, 2 * c.tp + c.fp + c.fn);
+  m.iou_nonground = ratio(c.tn, c.tn + c.fn + c.fp);
+  m.miou = 0.5 * (m.iou + m.iou_nonground);
+  return m;
+}
+
+Confusion score(Protocol protocol, const std::vector<std::uint8_t>& predicted,
+                const std::vector<std::uint32_t>& raw_labels) {
+  if (predicted.size() != raw_labels.size()) {
+    std::ostringstream s;
+    s << "prediction has " << predicted.size() << " points but there are " << raw_labels.size() << " labels";
+    throw EvalError(s.str());
+  }
+  Confusion c;
+  for (std::size_t i = 0; i < predicted.size(); ++i) {
+    c.add(predicted[i] == hfsd::kGround, groundTruth(protocol, raw_labels[i]));
+  }
+  return c;
+}
+
+}  // namespace eval
+}  // namespace hfsd

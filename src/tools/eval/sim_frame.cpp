@@ -1,0 +1,68 @@
+// Simulated frames: compiled with HFSD_HAVE_SIM when the hfsd_sim target exists.
+#include <cstdio>
+#include <stdexcept>
+
+#include "hfsd/eval/errors.hpp"
+#include "hfsd/eval/frame.hpp"
+
+#ifdef HFSD_HAVE_SIM
+#include "hfsd/sim/simulator.hpp"
+#endif
+
+namespace hfsd {
+namespace eval {
+
+#ifdef HFSD_HAVE_SIM
+
+bool simAvailable() { return true; }
+
+Frame simulateFrame(const SimRequest& req) {
+  sim::Scene scene;
+  sim::SensorSpec spec;
+  try {
+    scene = sim::makeScene(req.scene, req.seed);
+    spec = sim::sensorSpec(req.sensor);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--sim: ") + e.what());
+  }
+  sim::SimOptions opt;
+  opt.seed = req.seed + static_cast<std::uint32_t>(req.index);
+  opt.base_to_world = Eigen::Isometry3f::Identity();
+  opt.base_to_world.translation() = Eigen::Vector3f(static_cast<float>(req.index) * req.step_m, 0.0F, 0.0F);
+  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+
+  // Organized (Ouster) clouds in the ouster-ros layout, unorganized (KITTI-like) in 16 bytes.
+  const sim::PointLayout layout =
+      cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16;
+  auto packed = std::make_shared<sim::PackedCloud>(sim::pack(cloud, layout));
+
+  Frame f;
+  char name[96];
+  std::snprintf(name, sizeof name, "%s_%s_%03d", req.scene.c_str(), req.sensor.c_str(), req.index);
+  f.name = name;
+  f.view = packed->view();
+  f.labels.reserve(cloud.points.size());
+  for (const sim::SimPoint& p : cloud.points) f.labels.push_back(p.label);
+  f.sensor_to_target = cloud.sensor_to_base;
+  f.has_sensor_model = true;
+  f.sensor_model = cloud.model;
+  f.storage = packed;
+  if (f.labels.size() != f.view.size()) {
+    throw EvalError("simulator returned " + std::to_string(f.labels.size()) + " labels for " +
+                    std::to_string(f.view.size()) + " points");
+  }
+  return f;
+}
+
+#else
+
+bool simAvailable() { return false; }
+
+Frame simulateFrame(const SimRequest&) {
+  throw EvalError("--sim: this build has no simulator (target hfsd_sim was not built)");
+}
+
+#endif
+
+}  // namespace eval
+}  // namespace hfsd

@@ -1,0 +1,54 @@
+#include "hfsd/eval/stage_timer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace hfsd {
+namespace eval {
+
+TimingStats summarize(std::vector<double> s) {
+  TimingStats t;
+  t.count = s.size();
+  if (s.empty()) return t;
+  std::sort(s.begin(), s.end());
+  const std::size_t n = s.size();
+  t.median_ms = n % 2 ? s[n / 2] : 0.5 * (s[n / 2 - 1] + s[n / 2]);
+  // Nearest rank: the smallest sample with at least 95 % of the samples at or below it.
+  const std::size_t rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(n)));
+  t.p95_ms = s[std::max<std::size_t>(rank, 1) - 1];
+  t.mean_ms = std::accumulate(s.begin(), s.end(), 0.0) / static_cast<double>(n);
+  t.min_ms = s.front();
+  t.max_ms = s.back();
+  return t;
+}
+
+StageTimes::Stage& StageTimes::get(const std::string& name) {
+  for (Stage& s : stages_) {
+    if (s.name == name) return s;
+  }
+  stages_.push_back(Stage{name, "", {}});
+  return stages_.back();
+}
+
+void StageTimes::declare(const std::string& name, const std::string& note) {
+  Stage& s = get(name);
+  if (!note.empty()) s.note = note;
+}
+
+void StageTimes::add(const std::string& name, double ms) { get(name).samples_ms.push_back(ms); }
+
+const StageTimes::Stage* StageTimes::find(const std::string& name) const {
+  for (const Stage& s : stages_) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
+
+TimingStats StageTimes::stats(const std::string& name) const {
+  const Stage* s = find(name);
+  return s ? summarize(s->samples_ms) : TimingStats();
+}
+
+}  // namespace eval
+}  // namespace hfsd

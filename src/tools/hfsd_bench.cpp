@@ -1,0 +1,333 @@
+// hfsd_bench: run time of the detector per stage (range image, normals, classification +
+// labels), of the whole detect(), and of a RANSAC plane fit on the same clouds.
+// Prints a table whose last line is machine-readable. Never asserts anything about time.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/utility.hpp>
+
+#include "hfsd/eval/cli.hpp"
+#include "hfsd/eval/errors.hpp"
+#include "hfsd/eval/frame.hpp"
+#include "hfsd/eval/kitti_io.hpp"
+#include "hfsd/eval/ransac_baseline.hpp"
+#include "hfsd/eval/stage_timer.hpp"
+#include "hfsd/eval/tool_params.hpp"
+#include "hfsd/free_space_detector.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace hfsd::eval;
+
+// Stage names: one place, so a later stage (e.g. the nodelet's "output") is one more entry.
+const char* const kRangeImage = "range_image";
+const char* const kNormals = "normals";
+const char* const kClassify = "classify+labels";
+const char* const kDetect = "detect (total)";
+const char* const kRansac = "ransac (PCL plane)";
+
+void printUsage(std::ostream& out) {
+  out << R"(usage: hfsd_bench INPUT [options]
+
+Times the detector stage by stage on each cloud (clouds are loaded before timing).
+
+INPUT (exactly one):
+  --kitti FILE.bin...                       KITTI scans (float32 x, y, z, remission)
+  --root DIR --sequence SS [--first N] [--last M]
+                                            DIR/sequences/SS/velodyne/NNNNNN.bin; without
+                                            --last up to the last existing scan
+  --pcd FILE...                             PCD files (any field layout)
+  --sim hall|yard|flat [--sensor os0-128|hdl64] [--seed N] [--frames N]
+                                            simulated in memory; Ouster sensors are packed
+                                            in the ouster-ros 48-byte point layout
+
+Options:
+  --repeat N          timed runs per cloud (default 50)
+  --warmup N          untimed runs per cloud first (default 5)
+  --method NAME       detector method (default paper; any hfsd::parseMethod name, e.g.
+                      local), or "ransac" to make the RANSAC row the RESULT
+  --param name=value  repeatable, as in hfsd_eval (normal_z_min, sigma_factor, min_range,
+                      max_range, rows, cols, fov_up, fov_down, projection, row_source,
+                      method local's tolerances, ransac_distance, ransac_iterations);
+                      unknown name: exit 2
+  --sensor NAME       sensor preset (default kitti for KITTI input)
+  --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
+  --threads N         OpenCV threads (default 1: cv::setNumThreads(0), i.e. no threading;
+                      N > 1: cv::setNumThreads(N))
+  --no-ransac         skip the RANSAC row
+  --help              this text
+
+Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all clouds):
+  range_image      hfsd::buildRangeImage()
+  normals          hfsd::computeSurfaceNormals() on that image
+  classify+labels  detect() minus the two stages above in the same run (derived; the core
+                   has no public entry point for the classification alone)
+  detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method
+  ransac           PCL SACSegmentation plane fit (SACMODEL_PLANE, SAC_RANSAC, 0.2 m,
+                   100 iterations) + labelling; the conversion to pcl::PointXYZ is excluded
+
+Last line: RESULT input=... clouds=N points=N median_ms=... p95_ms=... hz=...
+(of detect(), or of the RANSAC fit with --method ransac; points = sum over the clouds).
+Exit status: 0 ok, 1 data error, 2 usage.
+)";
+}
+
+struct Options {
+  std::vector<std::string> kitti;
+  std::string root, sequence;
+  int first = 0, last = -1;
+  bool have_last = false;
+  std::vector<std::string> pcds;
+  std::string sim_scene, sensor;
+  std::uint32_t seed = 1;
+  int frames = 1;
+  int repeat = 50, warmup = 5, threads = 1;
+  std::string method = "paper";
+  std::vector<std::string> params;
+  float sensor_height = 1.73F;
+  bool ransac = true;
+};
+
+Options parseArgs(int argc, char** argv, bool& help) {
+  Options o;
+  ArgReader a(argc, argv);
+  help = false;
+  while (!a.done()) {
+    const std::string f = a.next();
+    if (f == "--help" || f == "-h") {
+      help = true;
+      return o;
+    } else if (f == "--kitti") {
+      for (auto& p : a.values(f)) o.kitti.push_back(p);
+    } else if (f == "--root") {
+      o.root = a.value(f);
+    } else if (f == "--sequence") {
+      o.sequence = a.value(f);
+    } else if (f == "--first") {
+      o.first = parseInt(a.value(f), f);
+    } else if (f == "--last") {
+      o.last = parseInt(a.value(f), f);
+      o.have_last = true;
+    } else if (f == "--pcd") {
+      for (auto& p : a.values(f)) o.pcds.push_back(p);
+    } else if (f == "--sim") {
+      o.sim_scene = a.value(f);
+    } else if (f == "--sensor") {
+      o.sensor = a.value(f);
+    } else if (f == "--seed") {
+      const int s = parseInt(a.value(f), f);
+      if (s < 0) throw UsageError("--seed must be >= 0");
+      o.seed = static_cast<std::uint32_t>(s);
+    } else if (f == "--frames") {
+      o.frames = parseInt(a.value(f), f);
+      if (o.frames < 1) throw UsageError("--frames must be >= 1");
+    } else if (f == "--repeat") {
+      o.repeat = parseInt(a.value(f), f);
+      if (o.repeat < 1) throw UsageError("--repeat must be >= 1");
+    } else if (f == "--warmup") {
+      o.warmup = parseInt(a.value(f), f);
+      if (o.warmup < 0) throw UsageError("--warmup must be >= 0");
+    } else if (f == "--threads") {
+      o.threads = parseInt(a.value(f), f);
+      if (o.threads < 1) throw UsageError("--threads must be >= 1");
+    } else if (f == "--method") {
+      o.method = a.value(f);
+    } else if (f == "--param") {
+      o.params.push_back(a.value(f));
+    } else if (f == "--sensor-height") {
+      o.sensor_height = parseFloat(a.value(f), f);
+    } else if (f == "--no-ransac") {
+      o.ransac = false;
+    } else {
+      throw UsageError("unknown argument '" + f + "' (see --help)");
+    }
+  }
+  const int inputs = !o.kitti.empty() + (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() +
+                     !o.sim_scene.empty();
+  if (inputs != 1) throw UsageError("give exactly one input: --kitti, --root/--sequence, --pcd or --sim");
+  if (!o.root.empty() && o.sequence.empty()) throw UsageError("--root needs --sequence");
+  if (o.root.empty() && !o.sequence.empty()) throw UsageError("--sequence needs --root");
+  if (o.first < 0) throw UsageError("--first must be >= 0");
+  if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
+  if (o.method == "ransac" && !o.ransac) throw UsageError("--method ransac and --no-ransac exclude each other");
+  return o;
+}
+
+std::vector<Frame> loadFrames(const Options& o, std::string& input) {
+  std::vector<Frame> frames;
+  const float h = o.sensor_height;
+  if (!o.kitti.empty()) {
+    input = "kitti";
+    for (const std::string& p : o.kitti) frames.push_back(loadKittiFrame(p, "", h));
+  } else if (!o.root.empty()) {
+    input = "kitti";
+    checkKittiSequence(o.root, o.sequence);
+    std::error_code ec;
+    int last = o.last;
+    if (!o.have_last) {
+      last = o.first - 1;
+      while (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec)) ++last;
+      if (last < o.first) throw EvalError("no scan at " + kittiScanPath(o.root, o.sequence, o.first));
+    }
+    for (int i = o.first; i <= last; ++i) frames.push_back(loadKittiFrame(kittiScanPath(o.root, o.sequence, i), "", h));
+  } else if (!o.pcds.empty()) {
+    input = "pcd";
+    for (const std::string& p : o.pcds) frames.push_back(loadPcdFrame(p, false, h));
+  } else {
+    SimRequest r;
+    r.scene = o.sim_scene;
+    r.sensor = o.sensor.empty() ? "os0-128" : o.sensor;
+    r.seed = o.seed;
+    input = "sim:" + r.scene + ":" + r.sensor;
+    for (int i = 0; i < o.frames; ++i) {
+      r.index = i;
+      frames.push_back(simulateFrame(r));
+    }
+  }
+  return frames;
+}
+
+void printStatsRow(const std::string& name, const TimingStats& t, const std::string& note) {
+  std::printf("%-20s %7zu %10.3f %10.3f %10.3f %10.3f %9.1f  %s\n", name.c_str(), t.count, t.median_ms, t.p95_ms,
+              t.mean_ms, t.max_ms, t.hz(), note.c_str());
+}
+
+int run(const Options& o) {
+  ToolParams params;
+  for (const std::string& a : o.params) applyParamOverride(params, a);  // unknown names: exit 2, before I/O
+  const bool ransac_result = o.method == "ransac";
+  if (!ransac_result) hfsd::parseMethod(o.method);
+  if (!o.sensor.empty() && o.sim_scene.empty()) hfsd::sensorPreset(o.sensor);
+
+  std::string input;
+  const std::vector<Frame> frames = loadFrames(o, input);
+
+  // Parameters: preset (or the simulator's beam model), then the overrides.
+  params = ToolParams();
+  if (frames.front().has_sensor_model) {
+    params.detector.sensor = frames.front().sensor_model;
+  } else if (!o.sensor.empty()) {
+    params.detector.sensor = hfsd::sensorPreset(o.sensor);
+  } else if (input == "kitti") {
+    params.detector.sensor = hfsd::sensorPreset("kitti");
+  }
+  if (!ransac_result) params.detector.method = hfsd::parseMethod(o.method);
+  for (const std::string& a : o.params) applyParamOverride(params, a);
+  hfsd::validateParams(params.detector);
+  params.syncRanges();
+
+  cv::setNumThreads(o.threads <= 1 ? 0 : o.threads);  // 0 = OpenCV runs sequentially
+
+  hfsd::FreeSpaceDetector detector(params.detector);
+  RansacBaseline ransac(params.ransac);
+  hfsd::RangeImage image;
+  cv::Mat normals, has_normal;
+
+  StageTimes times;
+  if (!ransac_result) {
+    times.declare(kRangeImage, "hfsd::buildRangeImage");
+    times.declare(kNormals, "hfsd::computeSurfaceNormals");
+    times.declare(kClassify, "derived: detect - range_image - normals (same run)");
+    times.declare(kDetect, "hfsd::FreeSpaceDetector::detect");
+  }
+  if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
+
+  const hfsd::Params& d = params.detector;
+  // With OpenCV's TBB backend getNumThreads() reports the TBB default after setNumThreads(0),
+  // although parallel_for_ then runs sequentially: say what was asked for.
+  const std::string threading = o.threads <= 1 ? std::string("sequential (cv::setNumThreads(0))")
+                                               : std::to_string(cv::getNumThreads()) + " threads";
+  std::printf("hfsd_bench: input %s, %zu clouds, repeat %d, warmup %d, OpenCV %s\n", input.c_str(), frames.size(),
+              o.repeat, o.warmup, threading.c_str());
+  std::printf("params     method=%s projection=%s row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g normal_z_min=%g "
+              "sigma_factor=%g; ransac_distance=%g ransac_iterations=%d\n\n",
+              ransac_result ? "ransac" : hfsd::toString(d.method), hfsd::toString(d.projection),
+              hfsd::toString(d.row_source), d.sensor.rows,
+              d.sensor.cols, d.sensor.fov_up_deg, d.sensor.fov_down_deg, d.normal_z_min, d.sigma_factor,
+              params.ransac.distance_threshold, params.ransac.max_iterations);
+  std::printf("%-20s %9s %7s %9s %9s %12s %12s\n", "cloud", "points", "image", "valid_px", "ground",
+              "detect_med", "ransac_med");
+
+  std::uint64_t total_points = 0;
+  for (const Frame& f : frames) {
+    total_points += f.view.size();
+    std::vector<double> cloud_detect, cloud_ransac;
+    try {
+      if (!ransac_result) {
+        for (int i = 0; i < o.warmup + o.repeat; ++i) {
+          const double t_range = timeMs([&] { hfsd::buildRangeImage(f.view, d, image); });
+          const double t_normals = timeMs([&] { hfsd::computeSurfaceNormals(image, normals, has_normal); });
+          const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
+          if (i < o.warmup) continue;
+          times.add(kRangeImage, t_range);
+          times.add(kNormals, t_normals);
+          times.add(kClassify, std::max(0.0, t_detect - t_range - t_normals));
+          times.add(kDetect, t_detect);
+          cloud_detect.push_back(t_detect);
+        }
+      }
+      if (o.ransac) {
+        ransac.setInput(f.view);  // conversion to pcl::PointXYZ: not timed
+        for (int i = 0; i < o.warmup + o.repeat; ++i) {
+          const double t = timeMs([&] { ransac.segment(); });
+          if (i < o.warmup) continue;
+          times.add(kRansac, t);
+          cloud_ransac.push_back(t);
+        }
+      }
+    } catch (const hfsd::InvalidInput& e) {
+      throw EvalError("cloud '" + f.name + "': " + e.what());
+    }
+    const hfsd::Result& res = detector.result();
+    char image_size[32];
+    std::snprintf(image_size, sizeof image_size, "%dx%d", res.image.rows(), res.image.cols());
+    const auto median = [](const std::vector<double>& v) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.3f", summarize(v).median_ms);
+      return v.empty() ? std::string("-") : std::string(b);
+    };
+    std::printf("%-20s %9zu %7s %9d %9zu %12s %12s\n", f.name.substr(0, 20).c_str(), f.view.size(),
+                ransac_result ? "-" : image_size, ransac_result ? 0 : cv::countNonZero(res.image.valid),
+                ransac_result ? ransac.inliers() : res.n_ground, median(cloud_detect).c_str(),
+                median(cloud_ransac).c_str());
+    std::fflush(stdout);
+  }
+
+  std::printf("\n%-20s %7s %10s %10s %10s %10s %9s  %s\n", "stage", "runs", "median_ms", "p95_ms", "mean_ms",
+              "max_ms", "hz", "how");
+  for (const StageTimes::Stage& s : times.stages()) printStatsRow(s.name, summarize(s.samples_ms), s.note);
+
+  const TimingStats r = times.stats(ransac_result ? kRansac : kDetect);
+  std::printf("\nRESULT input=%s clouds=%zu points=%llu median_ms=%.3f p95_ms=%.3f hz=%.1f\n", input.c_str(),
+              frames.size(), static_cast<unsigned long long>(total_points), r.median_ms, r.p95_ms, r.hz());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    bool help = false;
+    const Options o = parseArgs(argc, argv, help);
+    if (help) {
+      printUsage(std::cout);
+      return 0;
+    }
+    return run(o);
+  } catch (const UsageError& e) {
+    std::cerr << "hfsd_bench: " << e.what() << '\n';
+    return 2;
+  } catch (const hfsd::InvalidInput& e) {
+    std::cerr << "hfsd_bench: " << e.what() << '\n';
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "hfsd_bench: error: " << e.what() << '\n';
+    return 1;
+  }
+}

@@ -1,0 +1,428 @@
+// hfsd_eval: ground-segmentation accuracy of the detector (or a RANSAC baseline) on labelled
+// scans — SemanticKITTI sequences, labelled PCD files or simulated scenes — under the two
+// evaluation protocols. One table row per scan, a TOTAL row, and a machine-readable last line.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "hfsd/eval/birds_eye.hpp"
+#include "hfsd/eval/cli.hpp"
+#include "hfsd/eval/errors.hpp"
+#include "hfsd/eval/frame.hpp"
+#include "hfsd/eval/kitti_io.hpp"
+#include "hfsd/eval/metrics.hpp"
+#include "hfsd/eval/ransac_baseline.hpp"
+#include "hfsd/eval/stage_timer.hpp"
+#include "hfsd/eval/tool_params.hpp"
+#include "hfsd/free_space_detector.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace hfsd::eval;
+
+void printUsage(std::ostream& out) {
+  out << R"(usage: hfsd_eval INPUT [options]
+
+Scores per-point ground predictions against SemanticKITTI labels.
+
+INPUT (exactly one):
+  --root DIR --sequence SS [--first N] [--last M]
+        SemanticKITTI layout: DIR/sequences/SS/velodyne/NNNNNN.bin (float32 x,y,z,remission)
+        and DIR/sequences/SS/labels/NNNNNN.label (uint32, lower 16 bits = class).
+        --first defaults to 0; without --last the frames run up to the last one that has
+        both files. Every frame in an explicit range must have both files.
+        Sensor preset "kitti" (64 x 2048, +2 .. -24.9 deg) unless --sensor is given.
+  --pcd FILE...
+        PCD files with x, y, z (float32/float64) and an integer "label" field; any field
+        offsets and point_step. Organized files are used as the range image.
+  --sim hall|yard|flat [--sensor os0-128|hdl64] [--seed N] [--frames N] [--step M]
+        Labelled scenes simulated in memory (frame i moves the vehicle i*M m along +x,
+        M = 1 by default); sensor_to_target = the simulated sensor_to_base.
+
+Options:
+  --protocol hfsd|benchmark   default benchmark
+        hfsd:      ground = {40,44,48,49,60}; all other classes non-ground; 0, 1 not scored
+        benchmark: ground = {40,44,48,49,60,72}; 70 (vegetation), 0, 1 not scored
+  --method paper|ransac|...   default paper; any name but ransac goes to hfsd::parseMethod
+                              (e.g. local) and runs hfsd::FreeSpaceDetector::detect()
+        paper:  the paper's H-FSD (normal threshold + global k-sigma height filter)
+        ransac: PCL SACSegmentation<PointXYZ>, SACMODEL_PLANE + SAC_RANSAC, one plane for
+                the whole cloud, inliers = ground; distance 0.2 m, 100 iterations,
+                coefficient refinement on, PCL's fixed seed (12345) so runs repeat exactly
+  --param name=value          repeatable; normal_z_min, sigma_factor, min_range, max_range,
+                              rows, cols, fov_up, fov_down (deg), projection
+                              (auto|organized|spherical), row_source
+                              (inclination|firing_order|auto), method local's
+                              ground_height, tight_tolerance, height_tolerance,
+                              tolerance_slope, local_normal_z_min, step_height,
+                              step_normal_z_min, max_slope, reflection_depth;
+                              ransac_distance (m), ransac_iterations.
+                              Unknown name or bad value: exit 2.
+  --sensor NAME               sensor preset for the projection (kitti, hdl64, os0-128, ...)
+  --sensor-height H           KITTI / PCD: sensor H m above the target frame's origin,
+                              sensor_to_target = translation (0, 0, H); default 1.73
+  --csv FILE                  per-scan rows (counts and percentages)
+  --png DIR                   bird's-eye PNG per scan (DIR/<scan>.png): 800 x 800 px,
+                              0.1 m/px, sensor in the centre, x forward = up, y left = left.
+                              Colours: green = ground predicted ground (TP), magenta =
+                              non-ground predicted ground (FP), blue = ground missed (FN),
+                              light grey = non-ground predicted non-ground (TN), dark grey =
+                              not scored, black = no point; errors are drawn on top.
+  --help                      this text
+
+Scoring: predicted ground = label kGround. kObstacle AND kInvalid (no return, out of
+[min_range, max_range]) are predicted non-ground, so a ground point the detector could not
+use counts as a miss. Totals are summed over all scored points of all scans (not a mean of
+per-scan values). hz = scans / total time of detect() (or the RANSAC fit) alone, steady_clock,
+file I/O and the PCL conversion excluded.
+
+Last line: RESULT protocol=... method=... scans=N points=N iou=.. precision=.. recall=..
+f1=.. miou=.. hz=..   (percentages, points = all input points).
+Exit status: 0 ok, 1 data error (missing/unreadable file, label count mismatch), 2 usage.
+)";
+}
+
+struct Options {
+  std::string root, sequence;
+  int first = 0;
+  int last = -1;
+  bool have_last = false;
+  std::vector<std::string> pcds;
+  std::string sim_scene;
+  std::string sensor;
+  std::uint32_t seed = 1;
+  int frames = 1;
+  float step = 1.0F;
+  float sensor_height = 1.73F;
+  Protocol protocol = Protocol::Benchmark;
+  std::string method = "paper";
+  std::vector<std::string> params;
+  std::string csv, png_dir;
+};
+
+Options parseArgs(int argc, char** argv, bool& help) {
+  Options o;
+  ArgReader a(argc, argv);
+  help = false;
+  while (!a.done()) {
+    const std::string f = a.next();
+    if (f == "--help" || f == "-h") {
+      help = true;
+      return o;
+    } else if (f == "--root") {
+      o.root = a.value(f);
+    } else if (f == "--sequence") {
+      o.sequence = a.value(f);
+    } else if (f == "--first") {
+      o.first = parseInt(a.value(f), f);
+    } else if (f == "--last") {
+      o.last = parseInt(a.value(f), f);
+      o.have_last = true;
+    } else if (f == "--pcd") {
+      for (auto& p : a.values(f)) o.pcds.push_back(p);
+    } else if (f == "--sim") {
+      o.sim_scene = a.value(f);
+    } else if (f == "--sensor") {
+      o.sensor = a.value(f);
+    } else if (f == "--seed") {
+      const int s = parseInt(a.value(f), f);
+      if (s < 0) throw UsageError("--seed must be >= 0");
+      o.seed = static_cast<std::uint32_t>(s);
+    } else if (f == "--frames") {
+      o.frames = parseInt(a.value(f), f);
+      if (o.frames < 1) throw UsageError("--frames must be >= 1");
+    } else if (f == "--step") {
+      o.step = parseFloat(a.value(f), f);
+    } else if (f == "--sensor-height") {
+      o.sensor_height = parseFloat(a.value(f), f);
+    } else if (f == "--protocol") {
+      o.protocol = parseProtocol(a.value(f));
+    } else if (f == "--method") {
+      o.method = a.value(f);
+    } else if (f == "--param") {
+      o.params.push_back(a.value(f));
+    } else if (f == "--csv") {
+      o.csv = a.value(f);
+    } else if (f == "--png") {
+      o.png_dir = a.value(f);
+    } else {
+      throw UsageError("unknown argument '" + f + "' (see --help)");
+    }
+  }
+  const int inputs = (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() + !o.sim_scene.empty();
+  if (inputs != 1) throw UsageError("give exactly one input: --root/--sequence, --pcd or --sim (see --help)");
+  if (!o.root.empty() && o.sequence.empty()) throw UsageError("--root needs --sequence");
+  if (o.root.empty() && !o.sequence.empty()) throw UsageError("--sequence needs --root");
+  if (o.first < 0) throw UsageError("--first must be >= 0");
+  if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
+  return o;
+}
+
+std::string pct(double v) {
+  if (std::isnan(v)) return "nan";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", 100.0 * v);
+  return b;
+}
+
+struct Loader {
+  std::string name;
+  std::function<Frame()> load;
+};
+
+std::vector<Loader> makeLoaders(const Options& o) {
+  std::vector<Loader> out;
+  if (!o.root.empty()) {
+    checkKittiSequence(o.root, o.sequence);
+    std::error_code ec;
+    int last = o.last;
+    if (!o.have_last) {
+      last = o.first - 1;
+      while (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec) &&
+             fs::exists(kittiLabelPath(o.root, o.sequence, last + 1), ec)) {
+        ++last;
+      }
+      if (last < o.first) {
+        throw EvalError("no labelled frame at " + kittiScanPath(o.root, o.sequence, o.first) + " / " +
+                        kittiLabelPath(o.root, o.sequence, o.first));
+      }
+      if (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec)) {
+        std::cerr << "note: frame " << last + 1 << " has no label file; evaluating frames " << o.first << ".."
+                  << last << " (use --last to choose)\n";
+      }
+    }
+    for (int i = o.first; i <= last; ++i) {
+      const std::string bin = kittiScanPath(o.root, o.sequence, i);
+      const std::string label = kittiLabelPath(o.root, o.sequence, i);
+      const float h = o.sensor_height;
+      out.push_back({fs::path(bin).stem().string(), [bin, label, h] { return loadKittiFrame(bin, label, h); }});
+    }
+  } else if (!o.pcds.empty()) {
+    for (const std::string& p : o.pcds) {
+      const float h = o.sensor_height;
+      out.push_back({fs::path(p).stem().string(), [p, h] { return loadPcdFrame(p, true, h); }});
+    }
+  } else {
+    for (int i = 0; i < o.frames; ++i) {
+      SimRequest r;
+      r.scene = o.sim_scene;
+      r.sensor = o.sensor.empty() ? "os0-128" : o.sensor;
+      r.seed = o.seed;
+      r.index = i;
+      r.step_m = o.step;
+      out.push_back({o.sim_scene + "#" + std::to_string(i), [r] { return simulateFrame(r); }});
+    }
+  }
+  return out;
+}
+
+// Detector parameters for this input: sensor preset (or the simulator's beam model), then
+// the --param overrides, then validation.
+ToolParams finalParams(const Options& o, const Frame& first) {
+  ToolParams p;
+  if (first.has_sensor_model) {
+    p.detector.sensor = first.sensor_model;
+  } else if (!o.sensor.empty()) {
+    p.detector.sensor = hfsd::sensorPreset(o.sensor);
+  } else if (!o.root.empty()) {
+    p.detector.sensor = hfsd::sensorPreset("kitti");
+  }
+  if (o.method != "ransac") p.detector.method = hfsd::parseMethod(o.method);
+  for (const std::string& a : o.params) applyParamOverride(p, a);
+  hfsd::validateParams(p.detector);
+  p.syncRanges();
+  return p;
+}
+
+void printRowHeader() {
+  std::printf("%-20s %8s %8s %7s %8s %8s %8s %8s %7s %7s %7s %7s %7s %7s %8s\n", "scan", "points", "scored",
+              "invalid", "TP", "FP", "FN", "TN", "IoU%", "prec%", "rec%", "F1%", "IoUng%", "mIoU%", "ms");
+}
+
+void printRow(const std::string& name, std::uint64_t points, std::uint64_t invalid, const Confusion& c,
+              double ms) {
+  const Metrics m = computeMetrics(c);
+  std::printf("%-20s %8llu %8llu %7llu %8llu %8llu %8llu %8llu %7s %7s %7s %7s %7s %7s %8.2f\n",
+              name.substr(0, 20).c_str(), static_cast<unsigned long long>(points),
+              static_cast<unsigned long long>(c.scored()), static_cast<unsigned long long>(invalid),
+              static_cast<unsigned long long>(c.tp), static_cast<unsigned long long>(c.fp),
+              static_cast<unsigned long long>(c.fn), static_cast<unsigned long long>(c.tn), pct(m.iou).c_str(),
+              pct(m.precision).c_str(), pct(m.recall).c_str(), pct(m.f1).c_str(), pct(m.iou_nonground).c_str(),
+              pct(m.miou).c_str(), ms);
+}
+
+int run(const Options& o) {
+  // Catch unknown --param names and bad values before any I/O (exit 2).
+  {
+    ToolParams dry;
+    for (const std::string& a : o.params) applyParamOverride(dry, a);
+    if (o.method != "ransac") hfsd::parseMethod(o.method);
+    if (!o.sensor.empty() && o.sim_scene.empty()) hfsd::sensorPreset(o.sensor);
+  }
+  const std::vector<Loader> loaders = makeLoaders(o);
+
+  if (!o.png_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(o.png_dir, ec);
+    if (ec || !fs::is_directory(o.png_dir)) {
+      throw EvalError("--png '" + o.png_dir + "': cannot create directory" + (ec ? ": " + ec.message() : ""));
+    }
+  }
+  std::ofstream csv;
+  if (!o.csv.empty()) {
+    csv.open(o.csv, std::ios::trunc);
+    if (!csv) throw EvalError("--csv '" + o.csv + "': cannot create file");
+    csv << "scan,points,scored,unscored,pred_ground,pred_obstacle,pred_invalid,tp,fp,fn,tn,"
+           "iou_pct,precision_pct,recall_pct,f1_pct,iou_nonground_pct,miou_pct,time_ms\n";
+  }
+
+  const std::string input = !o.root.empty() ? "kitti:" + o.root + " sequence " + o.sequence
+                            : !o.pcds.empty() ? "pcd (" + std::to_string(o.pcds.size()) + " files)"
+                                              : "sim:" + o.sim_scene + " sensor " + (o.sensor.empty() ? "os0-128" : o.sensor);
+  std::unique_ptr<hfsd::FreeSpaceDetector> detector;
+  std::unique_ptr<RansacBaseline> ransac;
+  ToolParams params;
+  Confusion total;
+  std::uint64_t total_points = 0, total_invalid = 0;
+  double total_ms = 0.0;
+  std::size_t scans = 0;
+
+  for (const Loader& l : loaders) {
+    Frame f = l.load();
+    if (!f.hasLabels()) throw EvalError("scan '" + l.name + "': no labels");
+    if (scans == 0) {
+      params = finalParams(o, f);
+      const hfsd::Params& d = params.detector;
+      std::printf("hfsd_eval: input %s, method %s, protocol %s\n", input.c_str(), o.method.c_str(),
+                  toString(o.protocol));
+      std::printf("protocol  %s\n", describe(o.protocol));
+      std::printf("scoring   predicted ground = kGround; kObstacle and kInvalid (no return / out of range) are "
+                  "predicted non-ground\n");
+      std::printf("totals    summed over all scored points of all scans; hz = scans / time of %s alone\n",
+                  o.method == "ransac" ? "the RANSAC fit" : "detect()");
+      if (o.method == "ransac") {
+        std::printf("params    ransac_distance=%g ransac_iterations=%d min_range=%g max_range=%g\n",
+                    params.ransac.distance_threshold, params.ransac.max_iterations, params.ransac.min_range,
+                    params.ransac.max_range);
+      } else {
+        std::printf("params    method=%s normal_z_min=%g sigma_factor=%g min_range=%g max_range=%g projection=%s "
+                    "row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g\n",
+                    hfsd::toString(d.method), d.normal_z_min, d.sigma_factor, d.min_range, d.max_range,
+                    hfsd::toString(d.projection), hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg,
+                    d.sensor.fov_down_deg);
+      }
+      const Eigen::Vector3f t = f.sensor_to_target.translation();
+      std::printf("transform sensor_to_target translation (%g, %g, %g)%s\n\n", t.x(), t.y(), t.z(),
+                  f.sensor_to_target.linear().isIdentity(1e-6F) ? ", no rotation" : ", with rotation");
+      printRowHeader();
+      if (o.method == "ransac") {
+        ransac = std::make_unique<RansacBaseline>(params.ransac);
+      } else {
+        detector = std::make_unique<hfsd::FreeSpaceDetector>(params.detector);
+      }
+    }
+
+    const std::vector<std::uint8_t>* predicted = nullptr;
+    double ms = 0.0;
+    try {
+      if (ransac) {
+        ransac->setInput(f.view);  // PCL conversion, not timed
+        const Stopwatch w;
+        predicted = &ransac->segment();
+        ms = w.elapsedMs();
+      } else {
+        const Stopwatch w;
+        const hfsd::Result& res = detector->detect(f.view, f.sensor_to_target);
+        ms = w.elapsedMs();
+        predicted = &res.point_labels;
+      }
+    } catch (const hfsd::InvalidInput& e) {
+      throw EvalError("scan '" + l.name + "': " + e.what());
+    }
+
+    const Confusion c = score(o.protocol, *predicted, f.labels);
+    std::uint64_t n_ground = 0, n_obstacle = 0, n_invalid = 0;
+    for (const std::uint8_t p : *predicted) {
+      n_ground += p == hfsd::kGround;
+      n_obstacle += p == hfsd::kObstacle;
+      n_invalid += p != hfsd::kGround && p != hfsd::kObstacle;
+    }
+    printRow(f.name, f.view.size(), n_invalid, c, ms);
+    std::fflush(stdout);
+    total += c;
+    total_points += f.view.size();
+    total_invalid += n_invalid;
+    total_ms += ms;
+    ++scans;
+
+    if (csv.is_open()) {
+      const Metrics m = computeMetrics(c);
+      csv << f.name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ','
+          << n_obstacle << ',' << n_invalid << ',' << c.tp << ',' << c.fp << ',' << c.fn << ',' << c.tn << ','
+          << pct(m.iou) << ',' << pct(m.precision) << ',' << pct(m.recall) << ',' << pct(m.f1) << ','
+          << pct(m.iou_nonground) << ',' << pct(m.miou) << ',' << ms << '\n';
+      if (!csv) throw EvalError("--csv '" + o.csv + "': write failed");
+    }
+    if (!o.png_dir.empty()) {
+      std::string file = f.name;
+      for (char& ch : file) {
+        if (ch == '/' || ch == '#' || ch == ' ') ch = '_';
+      }
+      const std::string path = (fs::path(o.png_dir) / (file + ".png")).string();
+      const cv::Mat img = renderBirdsEye(f.view, f.sensor_to_target, *predicted, f.labels, o.protocol);
+      bool ok = false;
+      try {
+        ok = cv::imwrite(path, img);
+      } catch (const cv::Exception& e) {
+        throw EvalError("--png '" + path + "': " + e.what());
+      }
+      if (!ok) throw EvalError("--png '" + path + "': cv::imwrite failed");
+    }
+  }
+
+  printRow("TOTAL", total_points, total_invalid, total, total_ms);
+  const Metrics m = computeMetrics(total);
+  const double hz = total_ms > 0.0 ? 1000.0 * static_cast<double>(scans) / total_ms : 0.0;
+  std::printf("\nRESULT protocol=%s method=%s scans=%zu points=%llu iou=%s precision=%s recall=%s f1=%s miou=%s "
+              "hz=%.1f\n",
+              toString(o.protocol), o.method.c_str(), scans, static_cast<unsigned long long>(total_points),
+              pct(m.iou).c_str(), pct(m.precision).c_str(), pct(m.recall).c_str(), pct(m.f1).c_str(),
+              pct(m.miou).c_str(), hz);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    bool help = false;
+    const Options o = parseArgs(argc, argv, help);
+    if (help) {
+      printUsage(std::cout);
+      return 0;
+    }
+    return run(o);
+  } catch (const UsageError& e) {
+    std::cerr << "hfsd_eval: " << e.what() << '\n';
+    return 2;
+  } catch (const hfsd::InvalidInput& e) {  // bad --param value, method or sensor preset
+    std::cerr << "hfsd_eval: " << e.what() << '\n';
+    return 2;
+  } catch (const EvalError& e) {
+    std::cerr << "hfsd_eval: error: " << e.what() << '\n';
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "hfsd_eval: error: " << e.what() << '\n';
+    return 1;
+  }
+}

@@ -1,0 +1,323 @@
+// Tests of the evaluation library behind hfsd_eval / hfsd_bench: metrics, protocols,
+// SemanticKITTI I/O, PCD layouts, the RANSAC baseline, and the paper method on a real frame.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "hfsd/eval/birds_eye.hpp"
+#include "hfsd/eval/errors.hpp"
+#include "hfsd/eval/frame.hpp"
+#include "hfsd/eval/kitti_io.hpp"
+#include "hfsd/eval/metrics.hpp"
+#include "hfsd/eval/ransac_baseline.hpp"
+#include "hfsd/eval/stage_timer.hpp"
+#include "hfsd/eval/tool_params.hpp"
+#include "hfsd/free_space_detector.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace hfsd::eval;
+
+// A fresh temporary directory per test, removed afterwards.
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    path_ = fs::temp_directory_path() / ("hfsd_test_eval_" + std::string(info->name()) + "_" +
+                                         std::to_string(::getpid()));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  fs::path path_;
+};
+
+void writeLabels(const std::string& path, const std::vector<std::uint32_t>& labels) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(labels.data()), static_cast<std::streamsize>(labels.size() * 4));
+}
+
+// Error message of a throwing call, empty when it does not throw EvalError.
+template <class F>
+std::string evalErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const EvalError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Metrics, HandCountedTenPoints) {
+  // 4 TP, 1 FP, 2 FN, 3 TN. The upper 16 bits (instance ids) must be ignored.
+  const std::uint32_t road = 40 | (7U << 16), car = 10 | (3U << 16);
+  const std::vector<std::uint32_t> truth = {road, road, road, road, car, road, road, car, car, car};
+  const std::vector<std::uint8_t> pred = {hfsd::kGround,   hfsd::kGround,   hfsd::kGround,   hfsd::kGround,
+                                          hfsd::kGround,   hfsd::kObstacle, hfsd::kObstacle, hfsd::kObstacle,
+                                          hfsd::kObstacle, hfsd::kObstacle};
+  const Confusion c = score(Protocol::Hfsd, pred, truth);
+  EXPECT_EQ(c.tp, 4U);
+  EXPECT_EQ(c.fp, 1U);
+  EXPECT_EQ(c.fn, 2U);
+  EXPECT_EQ(c.tn, 3U);
+  EXPECT_EQ(c.unscored, 0U);
+  const Metrics m = computeMetrics(c);
+  EXPECT_DOUBLE_EQ(m.iou, 4.0 / 7.0);
+  EXPECT_DOUBLE_EQ(m.precision, 4.0 / 5.0);
+  EXPECT_DOUBLE_EQ(m.recall, 4.0 / 6.0);
+  EXPECT_DOUBLE_EQ(m.f1, 8.0 / 11.0);
+  EXPECT_DOUBLE_EQ(m.iou_nonground, 3.0 / 6.0);
+  EXPECT_DOUBLE_EQ(m.miou, 0.5 * (4.0 / 7.0 + 0.5));
+
+  // Summing two scans sums the counts (not the per-scan ratios).
+  Confusion sum = c;
+  Confusion other;
+  other.add(true, Truth::Ground);
+  sum += other;
+  EXPECT_DOUBLE_EQ(computeMetrics(sum).iou, 5.0 / 8.0);
+  // Undefined ratios are NaN, never a made-up 0 or 100.
+  EXPECT_TRUE(std::isnan(computeMetrics(Confusion()).iou));
+}
+
+TEST(Metrics, InvalidPredictionCountsAsNonGround) {
+  const Confusion c = score(Protocol::Benchmark, {hfsd::kInvalid, hfsd::kInvalid}, {40, 50});
+  EXPECT_EQ(c.fn, 1U);  // ground the detector could not use: a miss
+  EXPECT_EQ(c.tn, 1U);
+  EXPECT_THROW(score(Protocol::Benchmark, {hfsd::kGround}, {40, 40}), EvalError);
+}
+
+TEST(Protocols, ClassMapping) {
+  for (const Protocol p : {Protocol::Hfsd, Protocol::Benchmark}) {
+    for (const std::uint32_t g : {40U, 44U, 48U, 49U, 60U}) EXPECT_EQ(groundTruth(p, g), Truth::Ground) << g;
+    EXPECT_EQ(groundTruth(p, 0), Truth::Unscored);
+    EXPECT_EQ(groundTruth(p, 1), Truth::Unscored);
+    EXPECT_EQ(groundTruth(p, 1 | (5U << 16)), Truth::Unscored);
+    EXPECT_EQ(groundTruth(p, 50), Truth::NonGround);  // building
+    EXPECT_EQ(groundTruth(p, 252), Truth::NonGround);  // moving car
+    EXPECT_EQ(groundTruth(p, 40 | (9U << 16)), Truth::Ground);
+  }
+  // Terrain: ground only in the benchmark protocol.
+  EXPECT_EQ(groundTruth(Protocol::Benchmark, 72), Truth::Ground);
+  EXPECT_EQ(groundTruth(Protocol::Hfsd, 72), Truth::NonGround);
+  // Vegetation: not scored in the benchmark, non-ground in hfsd.
+  EXPECT_EQ(groundTruth(Protocol::Benchmark, 70), Truth::Unscored);
+  EXPECT_EQ(groundTruth(Protocol::Hfsd, 70), Truth::NonGround);
+
+  EXPECT_EQ(parseProtocol("hfsd"), Protocol::Hfsd);
+  EXPECT_EQ(parseProtocol("benchmark"), Protocol::Benchmark);
+  EXPECT_THROW(parseProtocol("patchwork"), UsageError);
+}
+
+TEST(KittiIo, BinRoundTripAndFrame) {
+  TempDir dir;
+  const std::vector<float> xyzi = {1.0F, 2.0F, -1.5F, 0.25F, -3.0F, 0.5F, 0.0F, 1.0F, 10.0F, -20.0F, 0.125F, 0.0F};
+  const std::string bin = dir.file("000000.bin");
+  writeKittiBin(bin, xyzi);
+  EXPECT_EQ(fs::file_size(bin), xyzi.size() * 4);
+  EXPECT_EQ(readKittiBin(bin), xyzi);
+
+  writeLabels(dir.file("000000.label"), {40, 72 | (1U << 16), 10});
+  const Frame f = loadKittiFrame(bin, dir.file("000000.label"), 1.73F);
+  ASSERT_EQ(f.view.size(), 3U);
+  EXPECT_EQ(f.view.point_step, 16U);
+  EXPECT_FLOAT_EQ(hfsd::readField(f.view.point(0, 2), f.view.x), 10.0F);
+  EXPECT_FLOAT_EQ(hfsd::readField(f.view.point(0, 1), f.view.z), 0.0F);
+  EXPECT_EQ(f.labels, (std::vector<std::uint32_t>{40, 72 | (1U << 16), 10}));
+  EXPECT_FLOAT_EQ(f.sensor_to_target.translation().z(), 1.73F);
+  EXPECT_TRUE(f.sensor_to_target.linear().isIdentity());
+
+  // A size that is not a multiple of 16 bytes is an error naming the file.
+  std::ofstream(dir.file("bad.bin"), std::ios::binary).write("0123456789", 10);
+  const std::string e = evalErrorOf([&] { readKittiBin(dir.file("bad.bin")); });
+  EXPECT_NE(e.find("bad.bin"), std::string::npos) << e;
+  EXPECT_NE(e.find("multiple of 16"), std::string::npos) << e;
+  const std::string missing = evalErrorOf([&] { readKittiBin(dir.file("nope.bin")); });
+  EXPECT_NE(missing.find("nope.bin"), std::string::npos) << missing;
+  EXPECT_NE(missing.find("no such file"), std::string::npos) << missing;
+}
+
+TEST(KittiIo, LabelLengthMismatchIsAnError) {
+  TempDir dir;
+  writeLabels(dir.file("a.label"), {40, 40, 50});
+  EXPECT_EQ(readKittiLabels(dir.file("a.label"), 3).size(), 3U);
+  const std::string e = evalErrorOf([&] { readKittiLabels(dir.file("a.label"), 4); });
+  EXPECT_NE(e.find("a.label"), std::string::npos) << e;
+  EXPECT_NE(e.find("3 labels"), std::string::npos) << e;
+  EXPECT_NE(e.find("4 points"), std::string::npos) << e;
+  // A truncated file (not whole uint32s) as well.
+  std::ofstream(dir.file("b.label"), std::ios::binary).write("abcdef", 6);
+  EXPECT_NE(evalErrorOf([&] { readKittiLabels(dir.file("b.label"), 1); }).find("multiple of 4"), std::string::npos);
+  // And through the frame loader.
+  writeKittiBin(dir.file("s.bin"), std::vector<float>(4 * 4, 1.0F));
+  EXPECT_THROW(loadKittiFrame(dir.file("s.bin"), dir.file("a.label"), 1.73F), EvalError);
+}
+
+TEST(PcdFrame, HonoursFieldOffsetsAndReadsLabels) {
+  TempDir dir;
+  // label first, x last: nothing about the layout may be assumed.
+  const std::string path = dir.file("odd.pcd");
+  std::ofstream(path) << "# .PCD v0.7\nVERSION 0.7\nFIELDS label intensity z y x\nSIZE 4 4 4 4 4\n"
+                         "TYPE U F F F F\nCOUNT 1 1 1 1 1\nWIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\n"
+                         "POINTS 4\nDATA ascii\n"
+                         "40 0.5 -1.7 0.5 5\n72 0.5 -1.6 1.5 6\n50 0.1 1.0 2.5 7\n0 0 0 0 0\n";
+  const Frame f = loadPcdFrame(path, true, 0.0F);
+  ASSERT_EQ(f.view.width, 2U);
+  ASSERT_EQ(f.view.height, 2U);
+  EXPECT_EQ(f.view.point_step, 20U);
+  EXPECT_EQ(f.view.x.offset, 16U);
+  EXPECT_FLOAT_EQ(hfsd::readField(f.view.point(1, 0), f.view.x), 7.0F);
+  EXPECT_FLOAT_EQ(hfsd::readField(f.view.point(1, 0), f.view.y), 2.5F);
+  EXPECT_FLOAT_EQ(hfsd::readField(f.view.point(0, 1), f.view.z), -1.6F);
+  EXPECT_EQ(f.labels, (std::vector<std::uint32_t>{40, 72, 50, 0}));
+
+  // Without a label field: an error when labels are required, fine otherwise.
+  const std::string nolabel = dir.file("nolabel.pcd");
+  std::ofstream(nolabel) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
+                            "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1\nDATA ascii\n1 2 3\n";
+  const std::string e = evalErrorOf([&] { loadPcdFrame(nolabel, true, 0.0F); });
+  EXPECT_NE(e.find("nolabel.pcd"), std::string::npos) << e;
+  EXPECT_NE(e.find("label"), std::string::npos) << e;
+  EXPECT_FALSE(loadPcdFrame(nolabel, false, 0.0F).hasLabels());
+  EXPECT_THROW(loadPcdFrame(dir.file("absent.pcd"), false, 0.0F), EvalError);
+}
+
+TEST(ToolParams, OverridesAndUnknownNames) {
+  ToolParams p;
+  applyParamOverride(p, "normal_z_min=0.8");
+  applyParamOverride(p, "rows=128");
+  applyParamOverride(p, "fov_down=-45");
+  applyParamOverride(p, "projection=spherical");
+  applyParamOverride(p, "ransac_distance=0.3");
+  applyParamOverride(p, "step_height=0.3");
+  EXPECT_FLOAT_EQ(p.detector.normal_z_min, 0.8F);
+  EXPECT_EQ(p.detector.sensor.rows, 128);
+  EXPECT_FLOAT_EQ(p.detector.sensor.fov_down_deg, -45.0F);
+  EXPECT_EQ(p.detector.projection, hfsd::ProjectionMode::Spherical);
+  EXPECT_DOUBLE_EQ(p.ransac.distance_threshold, 0.3F);
+  EXPECT_FLOAT_EQ(p.detector.step_height, 0.3F);
+  EXPECT_THROW(applyParamOverride(p, "normal_zmin=0.8"), UsageError);  // typo: unknown name
+  EXPECT_THROW(applyParamOverride(p, "rows=12x"), UsageError);         // trailing garbage
+  EXPECT_THROW(applyParamOverride(p, "sigma_factor"), UsageError);     // no value
+  EXPECT_THROW(applyParamOverride(p, "projection=cylindrical"), UsageError);
+}
+
+TEST(StageTimes, MedianAndNearestRankP95) {
+  std::vector<double> s;
+  for (int i = 20; i >= 1; --i) s.push_back(i);  // 1..20 ms, unsorted
+  const TimingStats t = summarize(s);
+  EXPECT_EQ(t.count, 20U);
+  EXPECT_DOUBLE_EQ(t.median_ms, 10.5);
+  EXPECT_DOUBLE_EQ(t.p95_ms, 19.0);  // ceil(0.95 * 20) = 19th smallest
+  EXPECT_DOUBLE_EQ(t.hz(), 1000.0 / 10.5);
+  StageTimes st;
+  st.declare("b");
+  st.add("a", 1.0);
+  st.add("b", 2.0);
+  ASSERT_EQ(st.stages().size(), 2U);
+  EXPECT_EQ(st.stages()[0].name, "b");  // first-declared order kept
+  EXPECT_DOUBLE_EQ(st.stats("a").median_ms, 1.0);
+}
+
+TEST(Ransac, PlaneInliersAreGroundAndRunsRepeat) {
+  // A 20 x 20 m floor grid at z = -1.7 plus a 3 m high wall of points and one no-return.
+  std::vector<float> pts;
+  for (int i = 0; i < 40; ++i) {
+    for (int j = 0; j < 40; ++j) pts.insert(pts.end(), {-10.0F + 0.5F * i, -10.0F + 0.5F * j, -1.7F});
+  }
+  const std::size_t n_floor = pts.size() / 3;
+  for (int i = 0; i < 20; ++i) {
+    for (int k = 0; k < 10; ++k) pts.insert(pts.end(), {5.0F, -5.0F + 0.5F * i, -1.6F + 0.3F * k});
+  }
+  pts.insert(pts.end(), {0.0F, 0.0F, 0.0F});
+  const hfsd::CloudView v = hfsd::packedFloatView(pts.data(), pts.size() / 3, 3);
+
+  RansacBaseline r;
+  r.setInput(v);
+  const std::vector<std::uint8_t> first = r.segment();
+  ASSERT_EQ(first.size(), v.size());
+  std::size_t ground_on_floor = 0, ground_on_wall = 0;
+  for (std::size_t i = 0; i < first.size() - 1; ++i) {
+    (i < n_floor ? ground_on_floor : ground_on_wall) += first[i] == hfsd::kGround;
+  }
+  EXPECT_EQ(ground_on_floor, n_floor);
+  EXPECT_EQ(ground_on_wall, 20U);  // only the wall's lowest row (0.1 m up) is within 0.2 m
+  EXPECT_EQ(first.back(), hfsd::kInvalid);
+  EXPECT_NEAR(std::abs(r.plane()[2]), 1.0F, 1e-3F);
+  EXPECT_EQ(r.segment(), first);  // fixed seed: the same answer again
+}
+
+TEST(BirdsEye, ColoursAndPlacement) {
+  // Ground point 5 m ahead predicted ground (TP), non-ground 5 m to the left predicted ground (FP).
+  const std::vector<float> pts = {5.0F, 0.0F, -1.7F, 0.0F, 5.0F, -1.0F};
+  const hfsd::CloudView v = hfsd::packedFloatView(pts.data(), 2, 3);
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.translation().z() = 1.73F;
+  const cv::Mat img = renderBirdsEye(v, T, {hfsd::kGround, hfsd::kGround}, {40, 50}, Protocol::Hfsd);
+  ASSERT_EQ(img.rows, 800);
+  EXPECT_EQ(img.at<cv::Vec3b>(400 - 50, 400), colours::kTruePositive);  // ahead = up
+  EXPECT_EQ(img.at<cv::Vec3b>(400, 400 - 50), colours::kFalsePositive);  // left = left
+  EXPECT_THROW(renderBirdsEye(v, T, {hfsd::kGround}, {40, 50}, Protocol::Hfsd), EvalError);
+}
+
+TEST(SimFrame, LabelsMatchPointsWhenSimulatorBuilt) {
+  if (!simAvailable()) GTEST_SKIP() << "built without hfsd_sim";
+  SimRequest r;
+  r.scene = "flat";
+  r.sensor = "os0-128";
+  const Frame f = simulateFrame(r);
+  ASSERT_TRUE(f.hasLabels());
+  EXPECT_EQ(f.labels.size(), f.view.size());
+  EXPECT_EQ(f.view.point_step, 48U);  // ouster-ros layout
+  // On the flat floor the RANSAC plane is the floor: every scored ground point is an inlier.
+  RansacBaseline rb;
+  rb.setInput(f.view);
+  const Metrics m = computeMetrics(score(Protocol::Hfsd, rb.segment(), f.labels));
+  EXPECT_GT(m.recall, 0.99);
+  EXPECT_THROW(
+      [] {
+        SimRequest bad;
+        bad.scene = "moon";
+        simulateFrame(bad);
+      }(),
+      UsageError);
+}
+
+std::string dataDir() {
+  const fs::path p = fs::path(HFSD_SOURCE_DIR) / ".." / "shared" / "data";
+  std::error_code ec;
+  return fs::is_directory(p / "semantickitti", ec) ? p.string() : std::string();
+}
+
+TEST(RealData, PaperOnKittiFrame0) {
+  const std::string data = dataDir();
+  if (data.empty()) GTEST_SKIP() << "no ../shared/data next to the source tree (" << HFSD_SOURCE_DIR << ")";
+  const std::string root = data + "/semantickitti";
+  const Frame f = loadKittiFrame(kittiScanPath(root, "00", 0), kittiLabelPath(root, "00", 0), 1.73F);
+  hfsd::Params p;
+  p.sensor = hfsd::sensorPreset("kitti");
+  hfsd::FreeSpaceDetector det(p);
+  const hfsd::Result& res = det.detect(f.view, f.sensor_to_target);
+  ASSERT_EQ(res.point_labels.size(), f.view.size());
+  // Every KITTI point is a real return, so each gets ground or obstacle.
+  for (const std::uint8_t l : res.point_labels) ASSERT_TRUE(l == hfsd::kGround || l == hfsd::kObstacle);
+  const Metrics m = computeMetrics(score(Protocol::Benchmark, res.point_labels, f.labels));
+  std::printf("[ RealData ] frame 000000 benchmark ground IoU %.2f %% (precision %.2f, recall %.2f)\n",
+              100 * m.iou, 100 * m.precision, 100 * m.recall);
+  EXPECT_GT(m.iou, 0.30);
+  EXPECT_LT(m.iou, 0.95);
+}
+
+}  // namespace
