@@ -47,10 +47,14 @@ target_include_directories(hfsd_core PUBLIC
 target_include_directories(hfsd_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(hfsd_core PUBLIC ${OpenCV_LIBS})
 set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# No errno from sqrt and no FP traps: lets the hot loops vectorise. Neither changes a
+# result (no reassociation, no contraction into FMA), so the paper mode stays bit-exact.
+target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math)
 
 # Each part of the package has its own fragment.
 include(cmake/sim.cmake OPTIONAL)
 include(cmake/tools.cmake OPTIONAL)
+include(cmake/pcl.cmake OPTIONAL)
 include(cmake/ros.cmake OPTIONAL)
 
 # ---------------------------------------------------------------- tests

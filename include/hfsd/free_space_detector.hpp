@@ -28,7 +28,7 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 
 /// The fused kernel used by the detector: the same Scharr stencils, cross product and seam
 /// handling as computeSurfaceNormals, but in one sweep that also transforms into the target
-/// frame. Writes the normal's z in the target frame (`normal_z`, 0 where none), `has_normal`
+/// frame. Writes the normal's z in the target frame (`normal_z`, NaN where none), `has_normal`
 /// (255/0), the target-frame height of each valid pixel (`z_target`), and, when `normals` is
 /// not null, the unit normals in the target frame (CV_32FC3).
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
@@ -39,7 +39,7 @@ struct Result {
   RangeImage image;     ///< I_xyz (sensor frame), validity, point -> pixel
   cv::Mat normals;      ///< CV_32FC3, unit normals in the target frame (zeros where none);
                         ///< only filled when Params::keep_normals
-  cv::Mat normal_z;     ///< CV_32F, z of the unit normal in the target frame = cos(gamma)
+  cv::Mat normal_z;     ///< CV_32F, z of the unit normal in the target frame = cos(gamma), NaN where none
   cv::Mat has_normal;   ///< CV_8U 255/0
   cv::Mat z_target;     ///< CV_32F, z of each valid pixel in the target frame
   cv::Mat labels;       ///< CV_8U per pixel: kInvalid / kGround / kObstacle
@@ -80,6 +80,7 @@ class FreeSpaceDetector {
   Params params_;
   Result result_;
   std::vector<float> col_z_, col_d_, col_slope_;  // per-column state of the local method
+  std::vector<std::int32_t> row_labels_;
 };
 
 }  // namespace hfsd

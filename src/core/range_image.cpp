@@ -1,4 +1,5 @@
 #include "hfsd/range_image.hpp"
+#include "hfsd/simd.hpp"
 
 #include <cmath>
 #include <algorithm>
@@ -45,7 +46,7 @@ cv::Mat RangeImage::xyz() const {
 
 namespace {
 
-// atan2 with |error| < 2e-5 rad (odd minimax polynomial on [0, 1] plus octant folding).
+// atan2 with |error| < 2e-6 rad (measured over the circle) (odd minimax polynomial on [0, 1] plus octant folding).
 // Callers re-evaluate std::atan2 where the result is this close to a pixel border, so the
 // pixel is the one the exact formula gives.
 inline float fastAtan2(float y, float x) {
@@ -59,7 +60,7 @@ inline float fastAtan2(float y, float x) {
   if (x < 0.0F) r = 3.14159274F - r;
   return y < 0.0F ? -r : r;
 }
-constexpr float kFastAtanMaxErr = 2.0e-5F;
+constexpr float kFastAtanMaxErr = 4.0e-6F;  // twice the measured maximum
 
 // Reads x, y, z of one point: a fast path for the common float32 "x y z" run.
 struct Reader {
@@ -94,22 +95,19 @@ struct FastProjector {
       : p(proj),
         inv_dphi(1.0F / proj.deltaPhi()),
         inv_dtheta(1.0F / proj.deltaTheta()),
-        guard_u(4.0F * kFastAtanMaxErr * std::abs(inv_dphi) + 1e-4F),
-        guard_v(4.0F * kFastAtanMaxErr * std::abs(inv_dtheta) + 1e-4F) {}
+        guard_u(4.0F * kFastAtanMaxErr * std::abs(inv_dphi) + 5e-4F),
+        guard_v(4.0F * kFastAtanMaxErr * std::abs(inv_dtheta) + 5e-4F) {}
 
-  static bool nearBorder(float u, float guard) { return std::abs(u - std::nearbyint(u)) < guard; }
-
-  int col(float x, float y) const {
-    float u = fastAtan2(y, x) * inv_dphi + p.cPhi();
-    if (nearBorder(u, guard_u)) u = std::atan2(y, x) / p.deltaPhi() + p.cPhi();
+  // The exact formulas of SphericalProjection::project, for points near a pixel border.
+  int colExact(float x, float y) const {
+    const float u = std::atan2(y, x) / p.deltaPhi() + p.cPhi();
     int c = static_cast<int>(std::floor(u));
     if (c >= p.cols()) c -= p.cols();
     if (c < 0) c += p.cols();
     return c;
   }
-  int row(float x, float y, float z, float r) const {
-    float v = fastAtan2(z, std::sqrt(x * x + y * y)) * inv_dtheta + p.cTheta();
-    if (nearBorder(v, guard_v)) v = std::asin(z / r) / p.deltaTheta() + p.cTheta();
+  int rowExact(float z, float r) const {
+    const float v = std::asin(z / r) / p.deltaTheta() + p.cTheta();
     int rr = static_cast<int>(std::floor(v));
     if (rr < 0) rr = 0;
     if (rr >= p.rows()) rr = p.rows() - 1;
@@ -126,8 +124,45 @@ void allocate(RangeImage& out, int rows, int cols) {
   out.valid.setTo(cv::Scalar::all(0));
 }
 
+// The projection runs in blocks: the per-point maths (range, validity, fast atan2, pixel
+// border test) is branch-free over small contiguous arrays so it vectorises; the scatter
+// into the image (nearest range wins) stays scalar.
+constexpr int kBlock = 256;
+
+struct Block {
+  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], u[kBlock], v[kBlock];
+  std::int32_t ok[kBlock], exact_u[kBlock], exact_v[kBlock];
+};
+
+struct BlockParams {
+  float min2, max2, inv_dphi, c_phi, guard_u, inv_dtheta, c_theta, guard_v;
+};
+
+template <bool kRowsFromInclination>
+HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
+  for (int i = 0; i < n; ++i) {
+    const float r2 = b.x[i] * b.x[i] + b.y[i] * b.y[i] + b.z[i] * b.z[i];
+    const bool ok = (r2 > 0.0F) & (r2 < 3.0e38F) & (r2 >= q.min2) & (r2 <= q.max2);
+    b.r2[i] = r2;
+    b.ok[i] = ok ? 1 : 0;
+    const float x = ok ? b.x[i] : 1.0F, y = ok ? b.y[i] : 0.0F, z = ok ? b.z[i] : 0.0F;  // no NaN below
+    const float u = fastAtan2(y, x) * q.inv_dphi + q.c_phi;
+    const float fu = u - static_cast<float>(static_cast<int>(u));
+    b.u[i] = u;
+    b.exact_u[i] = ((u < q.guard_u) | (fu < q.guard_u) | (fu > 1.0F - q.guard_u)) ? 1 : 0;
+    if (kRowsFromInclination) {
+      const float v = fastAtan2(z, std::sqrt(x * x + y * y)) * q.inv_dtheta + q.c_theta;
+      const float vc = std::max(v, 0.0F);
+      const float fv = vc - static_cast<float>(static_cast<int>(vc));
+      b.v[i] = v;
+      b.exact_v[i] = ((v >= 1.0F - q.guard_v) & ((fv < q.guard_v) | (fv > 1.0F - q.guard_v))) ? 1 : 0;
+    }
+  }
+}
+
 // Spherical projection of every point; rows from the firing order when `use_order`.
 // Returns false (image incomplete) when the firing order gives more rings than rows.
+// The range plane holds squared ranges until the caller takes the square root.
 bool project(const CloudView& cloud, const Params& params, bool use_order, int& rings, RangeImage& out) {
   const SphericalProjection proj(params.sensor);
   const FastProjector fast(proj);
@@ -136,23 +171,46 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
   float* X = out.x.ptr<float>();
   float* Y = out.y.ptr<float>();
   float* Z = out.z.ptr<float>();
-  float* range = out.range.ptr<float>();
+  float* R2 = out.range.ptr<float>();
   std::uint8_t* valid = out.valid.ptr<std::uint8_t>();
   std::int32_t* pixel = out.point_pixel.data();
+  const BlockParams q{params.min_range * params.min_range,
+                      params.max_range * params.max_range,
+                      fast.inv_dphi,
+                      proj.cPhi(),
+                      fast.guard_u,
+                      fast.inv_dtheta,
+                      proj.cTheta(),
+                      fast.guard_v};
 
+  Block b;
   int ring = 0;
   bool have_prev = false;
   float prev_x = 0.0F, prev_y = 0.0F;
-  std::size_t i = 0;
-  for (std::uint32_t r = 0; r < cloud.height; ++r) {
-    const std::uint8_t* pt = cloud.point(r, 0);
-    for (std::uint32_t c = 0; c < cloud.width; ++c, ++i, pt += cloud.point_step) {
-      float x, y, z, rng;
-      read(pt, x, y, z);
-      if (!isValidReturn(x, y, z, params.min_range, params.max_range, rng)) {
+  const std::size_t n_points = cloud.size();
+  const std::uint8_t* row_base = cloud.data;
+  std::uint32_t col_in_row = 0;
+  for (std::size_t first = 0; first < n_points; first += kBlock) {
+    const int n = static_cast<int>(std::min<std::size_t>(kBlock, n_points - first));
+    for (int k = 0; k < n; ++k) {  // gather the block (any layout, row_step honoured)
+      read(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, b.x[k], b.y[k], b.z[k]);
+      if (++col_in_row == cloud.width) {
+        col_in_row = 0;
+        row_base += cloud.row_step;
+      }
+    }
+    if (use_order) {
+      blockMaths<false>(b, n, q);
+    } else {
+      blockMaths<true>(b, n, q);
+    }
+    for (int k = 0; k < n; ++k) {
+      const std::size_t i = first + static_cast<std::size_t>(k);
+      if (!b.ok[k]) {
         pixel[i] = -1;
         continue;
       }
+      const float x = b.x[k], y = b.y[k], z = b.z[k];
       int row;
       if (use_order) {
         // A new ring starts where the sweep crosses straight ahead (+x) from right to left.
@@ -163,21 +221,33 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
         prev_y = y;
         have_prev = true;
         row = ring;
+      } else if (b.exact_v[k]) {
+        row = fast.rowExact(z, std::sqrt(b.r2[k]));
       } else {
-        row = fast.row(x, y, z, rng);
+        row = b.v[k] < 1.0F ? 0 : std::min(static_cast<int>(b.v[k]), rows - 1);
       }
-      const int pix = row * cols + fast.col(x, y);
+      int col = b.exact_u[k] ? fast.colExact(x, y) : static_cast<int>(b.u[k]);
+      if (col >= cols) col -= cols;
+      const int pix = row * cols + col;
       pixel[i] = pix;
-      if (valid[pix] && range[pix] <= rng) continue;  // nearest range wins (Methods A)
+      const float r2 = b.r2[k];
+      if (valid[pix] && R2[pix] <= r2) continue;  // nearest range wins (Methods A)
       X[pix] = x;
       Y[pix] = y;
       Z[pix] = z;
-      range[pix] = rng;
+      R2[pix] = r2;
       valid[pix] = 255;
     }
   }
   rings = have_prev ? ring + 1 : 0;
   return true;
+}
+
+// Squared ranges to ranges, in place (vectorised).
+void sqrtInPlace(cv::Mat& m) {
+  float* p = m.ptr<float>();
+  const std::size_t n = m.total();
+  for (std::size_t i = 0; i < n; ++i) p[i] = std::sqrt(p[i]);
 }
 
 void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out) {
@@ -244,6 +314,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
     const bool fits = project(cloud, params, /*use_order=*/true, rings, out);
     if (fits && rings == params.sensor.rows) {
       out.rows_from_order = true;
+      sqrtInPlace(out.range);
       return;
     }
     if (params.row_source == RowSource::FiringOrder) {
@@ -255,6 +326,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   }
   int rings = 0;
   project(cloud, params, /*use_order=*/false, rings, out);
+  sqrtInPlace(out.range);
 }
 
 }  // namespace hfsd

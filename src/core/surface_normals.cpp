@@ -1,9 +1,11 @@
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/simd.hpp"
 
 namespace hfsd {
 
@@ -74,7 +76,7 @@ struct Rot {
 // shifted pointers for the wrapped seam columns). Validity is range > 0 (an invalid pixel
 // has range 0), so the loop is float-only.
 template <bool kKeepNormals>
-void kernelRow(const float* const* X, const float* const* Y, const float* const* Z, const float* const* Rg, int c0,
+HFSD_SIMD_CLONES void kernelRow(const float* const* X, const float* const* Y, const float* const* Z, const float* const* Rg, int c0,
                int c1, int left_off, int right_off, const Rot& R, float* __restrict nz_out,
                float* __restrict zt_out, float* __restrict n3_out) {
   const float *__restrict x0 = X[0], *__restrict x1 = X[1], *__restrict x2 = X[2];
@@ -102,7 +104,7 @@ void kernelRow(const float* const* X, const float* const* Y, const float* const*
     const float inv = ok / std::sqrt(std::max(len2, 1e-30F));
     const float ux = nx * inv, uy = ny * inv, uz = nz * inv;
     const float nzt = R.r20 * ux + R.r21 * uy + R.r22 * uz;
-    nz_out[c] = nzt;
+    nz_out[c] = ok > 0.5F ? nzt : std::numeric_limits<float>::quiet_NaN();  // NaN: no normal
     zt_out[c] = std::min(g1[c] * 1e30F, 1.0F) * (R.r20 * x1[c] + R.r21 * y1[c] + R.r22 * z1[c] + R.tz);
     if (kKeepNormals) {
       n3_out[3 * c + 0] = R.r00 * ux + R.r01 * uy + R.r02 * uz;
