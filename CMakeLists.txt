@@ -28,7 +28,7 @@ endif()
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES hfsd_core hfsd_sim
+  LIBRARIES hfsd_core hfsd_sim hfsd_pcl
   CATKIN_DEPENDS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs tf2 tf2_ros tf2_eigen
                  pcl_conversions dynamic_reconfigure diagnostic_updater
   DEPENDS OpenCV

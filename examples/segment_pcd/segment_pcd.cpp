@@ -1,0 +1,159 @@
+// segment_pcd: free space of one LiDAR scan stored as PCD, with hfsd::FreeSpaceSegmentation.
+//
+//   segment_pcd scan.pcd [--sensor-height M] [--preset NAME] [--method paper|local]
+//               [--projection auto|organized|spherical] [--out-dir DIR]
+//
+// Reads any PCD with x, y, z (as pcl::PointXYZI when it has an intensity field, else
+// pcl::PointXYZ; organized clouds stay organized), writes DIR/ground.pcd and DIR/obstacles.pcd
+// (binary, the input's point type) and prints the counts; the last line is machine-readable.
+// The cloud is taken to be in the sensor frame of a level sensor mounted --sensor-height m above
+// the ground (base_link = sensor frame shifted down by that height).
+#include <cstdlib>
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <pcl/common/io.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
+#include "hfsd/pcl/free_space_segmentation.h"
+
+namespace {
+
+struct Options {
+  std::string input;
+  float sensor_height = 1.73F;  // KITTI's HDL-64E
+  std::string preset = "kitti";
+  std::string method = "paper";
+  std::string projection = "auto";
+  std::string out_dir = ".";
+};
+
+void usage(std::ostream& os) {
+  os << "usage: segment_pcd INPUT.pcd [--sensor-height M (1.73)] [--preset NAME (kitti)]\n"
+        "                   [--method paper|local (paper)] [--projection auto|organized|spherical (auto)]\n"
+        "                   [--out-dir DIR (.)]\n"
+        "presets:";
+  for (const std::string& n : hfsd::sensorPresetNames()) os << ' ' << n;
+  os << '\n';
+}
+
+// Returns 0 to go on, otherwise the exit code.
+int parse(int argc, char** argv, Options& o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* name) -> std::string {
+      if (i + 1 >= argc) throw std::invalid_argument(std::string(name) + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      usage(std::cout);
+      return -1;
+    } else if (a == "--sensor-height") {
+      o.sensor_height = std::stof(value("--sensor-height"));
+    } else if (a == "--preset") {
+      o.preset = value("--preset");
+    } else if (a == "--method") {
+      o.method = value("--method");
+    } else if (a == "--projection") {
+      o.projection = value("--projection");
+    } else if (a == "--out-dir") {
+      o.out_dir = value("--out-dir");
+    } else if (!a.empty() && a[0] == '-') {
+      throw std::invalid_argument("unknown option '" + a + "'");
+    } else if (o.input.empty()) {
+      o.input = a;
+    } else {
+      throw std::invalid_argument("more than one input file ('" + o.input + "', '" + a + "')");
+    }
+  }
+  if (o.input.empty()) throw std::invalid_argument("no input file");
+  return 0;
+}
+
+template <typename PointT>
+int run(const Options& o, const hfsd::Params& params, const char* type_name) {
+  typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
+  if (pcl::io::loadPCDFile<PointT>(o.input, *cloud) != 0) {
+    std::cerr << "segment_pcd: cannot read '" << o.input << "'\n";
+    return 1;
+  }
+
+  hfsd::FreeSpaceSegmentation<PointT> seg(params);
+  Eigen::Isometry3f sensor_to_base = Eigen::Isometry3f::Identity();
+  sensor_to_base.translation().z() = o.sensor_height;
+  seg.setSensorTransform(sensor_to_base);
+  seg.setInputCloud(cloud);
+  pcl::PointIndices ground, obstacles;
+  if (!seg.segment(ground, obstacles)) {  // the reason was printed by PCL_ERROR
+    std::cerr << "segment_pcd: segmentation failed\n";
+    return 1;
+  }
+
+  pcl::PointCloud<PointT> out;
+  const std::string ground_path = o.out_dir + "/ground.pcd", obstacles_path = o.out_dir + "/obstacles.pcd";
+  pcl::copyPointCloud(*cloud, ground.indices, out);
+  if (pcl::io::savePCDFileBinary(ground_path, out) != 0) return 1;
+  pcl::copyPointCloud(*cloud, obstacles.indices, out);
+  if (pcl::io::savePCDFileBinary(obstacles_path, out) != 0) return 1;
+
+  const std::size_t n = cloud->size();
+  const std::size_t invalid = n - ground.indices.size() - obstacles.indices.size();
+  std::cout << o.input << ": " << n << " points (" << cloud->width << " x " << cloud->height << ", " << type_name
+            << "), method " << o.method << ", preset " << o.preset << ", sensor height " << o.sensor_height << " m\n"
+            << "ground     " << ground.indices.size() << " -> " << ground_path << '\n'
+            << "obstacles  " << obstacles.indices.size() << " -> " << obstacles_path << '\n'
+            << "invalid    " << invalid << '\n'
+            << "points=" << n << " ground=" << ground.indices.size() << " obstacles=" << obstacles.indices.size()
+            << " invalid=" << invalid << '\n';
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  hfsd::Params params;
+  try {
+    if (const int rc = parse(argc, argv, o)) return rc < 0 ? 0 : rc;
+    params.method = hfsd::parseMethod(o.method);
+    params.projection = hfsd::parseProjection(o.projection);
+    params.sensor = hfsd::sensorPreset(o.preset);
+    params.keep_normals = false;
+    hfsd::validateParams(params);
+  } catch (const std::exception& e) {
+    std::cerr << "segment_pcd: " << e.what() << '\n';
+    usage(std::cerr);
+    return 2;
+  }
+
+  // Pick the point type from the file's fields.
+  pcl::PCLPointCloud2 header;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0, data_type = 0;
+  unsigned int data_idx = 0;
+  if (pcl::PCDReader().readHeader(o.input, header, origin, orientation, version, data_type, data_idx) != 0) {
+    std::cerr << "segment_pcd: cannot read the header of '" << o.input << "'\n";
+    return 1;
+  }
+  bool has_intensity = false;
+  for (const char* needed : {"x", "y", "z"}) {
+    bool found = false;
+    for (const pcl::PCLPointField& f : header.fields) found = found || f.name == needed;
+    if (!found) {
+      std::cerr << "segment_pcd: '" << o.input << "' has no field '" << needed << "'\n";
+      return 1;
+    }
+  }
+  for (const pcl::PCLPointField& f : header.fields) has_intensity = has_intensity || f.name == "intensity";
+
+  try {
+    return has_intensity ? run<pcl::PointXYZI>(o, params, "PointXYZI") : run<pcl::PointXYZ>(o, params, "PointXYZ");
+  } catch (const std::exception& e) {
+    std::cerr << "segment_pcd: " << e.what() << '\n';
+    return 1;
+  }
+}

@@ -1,0 +1,182 @@
+// Template definitions of hfsd::FreeSpaceSegmentation. Include this (or define
+// PCL_NO_PRECOMPILE before free_space_segmentation.h) to use a point type that libhfsd_pcl
+// does not precompile.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <type_traits>
+#include <utility>
+
+#include <pcl/console/print.h>
+#include <pcl/impl/pcl_base.hpp>
+
+#include "hfsd/cloud_view.hpp"
+#include "hfsd/pcl/free_space_segmentation.h"
+
+namespace hfsd {
+namespace pcl_detail {
+
+template <typename T>
+constexpr FieldType coordinateType() {
+  static_assert(std::is_same<T, float>::value || std::is_same<T, double>::value,
+                "hfsd::FreeSpaceSegmentation: the point type's x, y, z must be float or double");
+  return std::is_same<T, double>::value ? FieldType::Float64 : FieldType::Float32;
+}
+
+template <typename PointT>
+using CoordinateT = std::remove_cv_t<std::remove_reference_t<decltype(std::declval<const PointT&>().x)>>;
+
+// Byte offset of a member inside its point. Taken from addresses rather than offsetof, which
+// is only guaranteed for standard-layout types (PCL's points hold x, y, z in an anonymous union).
+template <typename PointT, typename M>
+std::uint32_t memberOffset(const PointT& p, const M& member) {
+  return static_cast<std::uint32_t>(reinterpret_cast<const std::uint8_t*>(&member) -
+                                    reinterpret_cast<const std::uint8_t*>(&p));
+}
+
+inline Params segmentationDefaults() {
+  Params p;
+  p.keep_normals = false;  // the class returns indices, not images
+  return p;
+}
+
+}  // namespace pcl_detail
+
+template <typename PointT>
+FreeSpaceSegmentation<PointT>::FreeSpaceSegmentation() : detector_(pcl_detail::segmentationDefaults()) {}
+
+template <typename PointT>
+FreeSpaceSegmentation<PointT>::FreeSpaceSegmentation(const Params& params) : detector_(params) {}
+
+template <typename PointT>
+void FreeSpaceSegmentation<PointT>::setParams(const Params& params) {
+  detector_.setParams(params);
+}
+
+template <typename PointT>
+void FreeSpaceSegmentation<PointT>::setSensorTransform(const Eigen::Affine3f& sensor_to_target) {
+  if (!sensor_to_target.matrix().allFinite()) throw InvalidInput("sensor transform is not finite");
+  const Eigen::Matrix3f r = sensor_to_target.linear();
+  const float off_identity = (r.transpose() * r - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff();
+  if (off_identity > 1e-3F || r.determinant() <= 0.0F) {
+    throw InvalidInput("sensor transform is not rigid: its linear part is not a rotation (scale, shear or mirror)");
+  }
+  Eigen::Isometry3f iso = Eigen::Isometry3f::Identity();
+  iso.linear() = r;
+  iso.translation() = sensor_to_target.translation();
+  sensor_to_target_ = iso;
+}
+
+template <typename PointT>
+CloudView FreeSpaceSegmentation<PointT>::inputView() const {
+  const PointCloud& cloud = *input_;
+  const PointT& p0 = cloud.points.front();
+  constexpr FieldType type = pcl_detail::coordinateType<pcl_detail::CoordinateT<PointT>>();
+  CloudView v;
+  v.data = reinterpret_cast<const std::uint8_t*>(cloud.points.data());
+  v.data_size = cloud.points.size() * sizeof(PointT);
+  v.width = cloud.width;
+  v.height = cloud.height;
+  v.point_step = static_cast<std::uint32_t>(sizeof(PointT));
+  v.row_step = static_cast<std::uint32_t>(static_cast<std::size_t>(cloud.width) * sizeof(PointT));
+  v.x = FieldLayout{pcl_detail::memberOffset(p0, p0.x), type, true};
+  v.y = FieldLayout{pcl_detail::memberOffset(p0, p0.y), type, true};
+  v.z = FieldLayout{pcl_detail::memberOffset(p0, p0.z), type, true};
+  return v;
+}
+
+template <typename PointT>
+bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles) {
+  ground.indices.clear();
+  obstacles.indices.clear();
+  if (!input_) {
+    PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] No input cloud: call setInputCloud() first.\n");
+    return false;
+  }
+  ground.header = obstacles.header = input_->header;
+  if (input_->empty()) {
+    PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] The input cloud is empty (width %u, height %u).\n",
+              input_->width, input_->height);
+    return false;
+  }
+  if (static_cast<std::size_t>(input_->width) * input_->height != input_->size()) {
+    PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] Inconsistent input cloud: width %u * height %u != %zu points.\n",
+              input_->width, input_->height, input_->size());
+    return false;
+  }
+  if (!initCompute()) return false;
+  bool ok = false;
+  try {
+    ok = run(ground, obstacles);
+  } catch (const InvalidInput& e) {
+    PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] %s\n", e.what());
+    ok = false;
+  }
+  if (!ok) {
+    ground.indices.clear();
+    obstacles.indices.clear();
+  }
+  deinitCompute();
+  return ok;
+}
+
+template <typename PointT>
+bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointIndices& obstacles) {
+  const PointCloud& cloud = *input_;
+  const std::size_t n = cloud.size();
+
+  if (fake_indices_) {  // no indices given: the whole cloud, in place
+    const Result& res = detector_.detect(inputView(), sensor_to_target_);
+    ground.indices.reserve(res.n_ground);
+    obstacles.indices.reserve(res.n_obstacle);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint8_t l = res.point_labels[i];
+      if (l == kGround) ground.indices.push_back(static_cast<pcl::index_t>(i));
+      else if (l == kObstacle) obstacles.indices.push_back(static_cast<pcl::index_t>(i));
+    }
+    return true;
+  }
+
+  // Indices given: check and deduplicate them, keeping their order.
+  taken_.assign(n, 0);
+  order_.clear();
+  order_.reserve(indices_->size());
+  for (const pcl::index_t idx : *indices_) {
+    if (idx < 0 || static_cast<std::size_t>(idx) >= n) {
+      PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] Index %d is outside the input cloud of %zu points.\n",
+                static_cast<int>(idx), n);
+      return false;
+    }
+    if (!taken_[idx]) {
+      taken_[idx] = 1;
+      order_.push_back(idx);
+    }
+  }
+  if (order_.empty()) return true;  // nothing asked for, nothing to do
+
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const bool organized = cloud.height > 1;
+  const std::size_t m = organized ? n : order_.size();
+  // Organized: the full image with non-indexed points as no-returns (NaN). Unorganized: the
+  // indexed points alone, in index order.
+  xyz_.assign(3 * m, nan);
+  for (std::size_t k = 0; k < order_.size(); ++k) {
+    const PointT& p = cloud.points[static_cast<std::size_t>(order_[k])];
+    float* dst = &xyz_[3 * (organized ? static_cast<std::size_t>(order_[k]) : k)];
+    dst[0] = static_cast<float>(p.x);
+    dst[1] = static_cast<float>(p.y);
+    dst[2] = static_cast<float>(p.z);
+  }
+  const CloudView view = packedFloatView(xyz_.data(), m, 3, organized ? cloud.height : 1);
+  const Result& res = detector_.detect(view, sensor_to_target_);
+  for (std::size_t k = 0; k < order_.size(); ++k) {
+    const std::uint8_t l = res.point_labels[organized ? static_cast<std::size_t>(order_[k]) : k];
+    if (l == kGround) ground.indices.push_back(order_[k]);
+    else if (l == kObstacle) obstacles.indices.push_back(order_[k]);
+  }
+  return true;
+}
+
+}  // namespace hfsd
