@@ -1,0 +1,35 @@
+# Parameters of hfsd/FreeSpaceNodelet (private namespace). Loaded by launch/hfsd.launch;
+# every tunable below can also be changed live with dynamic_reconfigure (cfg/HFSD.cfg),
+# except queue_size and lazy, which are read once when the nodelet loads.
+
+method: paper               # detector: paper (H-FSD exactly as published) | local (column-wise height continuity)
+sensor: kitti               # preset for spherical projection: kitti hdl64 vlp16 os0-32 os0-64 os0-128
+                            #   os1-32 os1-64 os1-128 os2-32 os2-64 os2-128
+projection: auto            # auto (organized clouds as they are, others projected) | organized | spherical
+rows: 0                     # image rows h; 0 = from the preset
+cols: 0                     # image columns w; 0 = from the preset
+fov_up: 0.0                 # deg, top edge of row 0; fov_up = fov_down = 0 -> from the preset
+fov_down: 0.0               # deg, bottom edge of the last row
+row_source: inclination     # rows of projected points: inclination (K matrix) | firing_order (KITTI ring order) | auto
+organized_transposed: false # organized input has firings as rows, lasers as columns
+normal_z_min: 0.90          # cos(gamma) lower bound of the vertical set V (paper eq. 7)
+sigma_factor: 1.0           # k of |z - mu_V| < k sigma_V (paper eq. 8)
+min_range: 0.0              # m, closer returns are invalid
+max_range: 300.0            # m, farther returns are invalid
+# method local only (rules in include/hfsd/params.hpp)
+ground_height: 0.0          # m, ground height at the vehicle in target_frame
+tight_tolerance: 0.05       # m
+height_tolerance: 0.10      # m
+tolerance_slope: 0.05       # m of tolerance per m of horizontal distance
+local_normal_z_min: 0.80    # relaxed cos(gamma) bound
+step_height: 0.20           # m, largest step onto a flat surface (curb)
+step_normal_z_min: 0.95     # cos(gamma) bound behind a step
+max_slope: 0.25             # largest ground slope tracked; 0 = no tracking
+reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections); 0 = keep
+target_frame: base_link     # vehicle frame, z up; the height features are computed in it
+output_frame: target        # target: ground/obstacles x/y/z in target_frame | sensor: as received
+organized_output: false     # true: ground/obstacles keep H x W with NaN x/y/z for non-members
+tf_timeout: 0.1             # s, longest wait for the sensor -> target_frame transform
+log_clouds: false           # one info line per processed cloud
+queue_size: 1               # input queue (1: the newest cloud wins)
+lazy: true                  # subscribe to points only while someone subscribes to an output

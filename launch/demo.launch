@@ -1,0 +1,49 @@
+<launch>
+  <!-- hfsd_replay -> hfsd/FreeSpaceNodelet (own manager) -> hfsd_demo_monitor (bird's-eye PNG),
+       optionally rviz. Without data:= it replays a simulated scene (hfsd_sim), with data:= a
+       KITTI .bin / PCD file or a directory of them. -->
+  <arg name="scene" default="hall" doc="simulated scene: hall | yard | flat"/>
+  <arg name="sim_sensor" default="os0-128" doc="simulated sensor: os0-128 | os1-128 | os0-64 | hdl64 | vlp16"/>
+  <arg name="sim_frames" default="3" doc="distinct simulated clouds, 2 m apart along x"/>
+  <arg name="data" default="" doc="file or directory of .bin / .pcd clouds; empty: simulate"/>
+  <arg name="sensor" default="$(eval 'kitti' if arg('data') else arg('sim_sensor'))"
+       doc="detector sensor preset (used for unorganized clouds)"/>
+  <arg name="frame_id" default="$(eval 'velodyne' if arg('data') else 'os_sensor')"/>
+  <arg name="x" default="0.0"/> <arg name="y" default="0.0"/>
+  <arg name="z" default="$(eval 1.73 if arg('data') else 1.8)" doc="sensor height above base_link, m"/>
+  <arg name="roll" default="0.0"/> <arg name="pitch" default="0.0"/> <arg name="yaw" default="0.0"/>
+  <arg name="rate" default="5" doc="clouds per second"/>
+  <arg name="monitor" default="true" doc="run hfsd_demo_monitor"/>
+  <arg name="clouds" default="5" doc="monitor exits (ending the launch) after this many clouds; 0 = never"/>
+  <arg name="out_dir" default="$(env PWD)/demo_out" doc="where the monitor writes PNGs"/>
+  <arg name="prefix" default="$(eval 'data' if arg('data') else arg('scene'))" doc="PNG name"/>
+  <arg name="numbered" default="$(eval arg('data') != '')" doc="one PNG per cloud (data) or one per run (scenes)"/>
+  <arg name="log_clouds" default="true"/>
+  <arg name="rviz" default="false"/>
+
+  <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
+    <param name="path" value="$(arg data)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <param name="sim_sensor" value="$(arg sim_sensor)"/>
+    <param name="sim_frames" value="$(arg sim_frames)"/>
+    <param name="rate" value="$(arg rate)"/>
+    <param name="frame_id" value="$(arg frame_id)"/>
+    <param name="x" value="$(arg x)"/> <param name="y" value="$(arg y)"/> <param name="z" value="$(arg z)"/>
+    <param name="roll" value="$(arg roll)"/> <param name="pitch" value="$(arg pitch)"/> <param name="yaw" value="$(arg yaw)"/>
+  </node>
+
+  <include file="$(find hfsd)/launch/hfsd.launch">
+    <arg name="sensor" value="$(arg sensor)"/>
+    <arg name="log_clouds" value="$(arg log_clouds)"/>
+  </include>
+
+  <node if="$(arg monitor)" pkg="hfsd" type="hfsd_demo_monitor" name="monitor" output="screen"
+        required="$(eval arg('clouds') != 0)">
+    <param name="clouds" value="$(arg clouds)"/>
+    <param name="out_dir" value="$(arg out_dir)"/>
+    <param name="prefix" value="$(arg prefix)"/>
+    <param name="numbered" value="$(arg numbered)"/>
+  </node>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hfsd)/rviz/hfsd.rviz"/>
+</launch>

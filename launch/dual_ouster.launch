@@ -1,0 +1,47 @@
+<launch>
+  <!-- Two Ouster OS0-128 on one vehicle (as on the paper's forklift): one nodelet manager, one
+       hfsd/FreeSpaceNodelet per sensor in namespaces front/ and rear/, both targeting
+       base_link. Without front_data/rear_data each sensor replays the simulated scene. -->
+  <arg name="scene" default="yard"/>
+  <arg name="front_data" default="" doc="PCD/.bin file or directory for the front sensor; empty: simulate"/>
+  <arg name="rear_data" default="" doc="same for the rear sensor"/>
+  <arg name="rate" default="5"/>
+  <arg name="manager" default="lidar_manager"/>
+  <arg name="log_clouds" default="false"/>
+
+  <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen">
+    <param name="num_worker_threads" value="4"/>
+  </node>
+
+  <group ns="front">
+    <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
+      <param name="path" value="$(arg front_data)"/>
+      <param name="scene" value="$(arg scene)"/>
+      <param name="sim_sensor" value="os0-128"/>
+      <param name="frame_id" value="front_os_sensor"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="x" value="1.2"/> <param name="z" value="2.2"/> <param name="pitch" value="0.0"/>
+    </node>
+    <include file="$(find hfsd)/launch/hfsd.launch">
+      <arg name="manager" value="/$(arg manager)"/>
+      <arg name="sensor" value="os0-128"/>
+      <arg name="log_clouds" value="$(arg log_clouds)"/>
+    </include>
+  </group>
+
+  <group ns="rear">
+    <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
+      <param name="path" value="$(arg rear_data)"/>
+      <param name="scene" value="$(arg scene)"/>
+      <param name="sim_sensor" value="os0-128"/>
+      <param name="frame_id" value="rear_os_sensor"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="x" value="-1.0"/> <param name="z" value="2.2"/> <param name="yaw" value="3.14159265"/>
+    </node>
+    <include file="$(find hfsd)/launch/hfsd.launch">
+      <arg name="manager" value="/$(arg manager)"/>
+      <arg name="sensor" value="os0-128"/>
+      <arg name="log_clouds" value="$(arg log_clouds)"/>
+    </include>
+  </group>
+</launch>

@@ -1,0 +1,37 @@
+<launch>
+  <!-- hfsd/FreeSpaceNodelet: subscribes `points` (remap with points:=), publishes ground,
+       obstacles (PointCloud2), labels (mono8 0/1/2), labels_color (rgb8) and normals (32FC3)
+       in the namespace this file is included in (one namespace per sensor). -->
+  <arg name="manager" default="" doc="nodelet manager to load into; empty: start our own, named after the nodelet + _manager"/>
+  <arg name="name" default="hfsd" doc="nodelet name (its private parameters live under it)"/>
+  <arg name="points" default="points" doc="input PointCloud2 topic"/>
+  <arg name="target_frame" default="base_link" doc="vehicle frame, z up"/>
+  <arg name="sensor" default="kitti" doc="sensor preset for spherical projection (kitti, os0-128, ...)"/>
+  <arg name="method" default="paper" doc="detector method"/>
+  <arg name="output_frame" default="target" doc="target | sensor: frame of ground/obstacles x/y/z"/>
+  <arg name="organized_output" default="false" doc="keep H x W in ground/obstacles (NaN for non-members)"/>
+  <arg name="log_clouds" default="false" doc="one info line per processed cloud"/>
+  <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="parameter file loaded first"/>
+  <arg name="num_worker_threads" default="4" doc="threads of the manager we start"/>
+  <arg name="output" default="screen"/>
+
+  <arg name="own_manager" value="$(eval arg('manager') == '')"/>
+  <arg name="manager_name" value="$(eval arg('name') + '_manager' if arg('manager') == '' else arg('manager'))"/>
+
+  <node if="$(arg own_manager)" pkg="nodelet" type="nodelet" name="$(arg manager_name)" args="manager"
+        output="$(arg output)">
+    <param name="num_worker_threads" value="$(arg num_worker_threads)"/>
+  </node>
+
+  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load hfsd/FreeSpaceNodelet $(arg manager_name)"
+        output="$(arg output)">
+    <remap from="points" to="$(arg points)"/>
+    <rosparam file="$(arg config)" command="load"/>
+    <param name="method" value="$(arg method)"/>
+    <param name="sensor" value="$(arg sensor)"/>
+    <param name="target_frame" value="$(arg target_frame)"/>
+    <param name="output_frame" value="$(arg output_frame)"/>
+    <param name="organized_output" value="$(arg organized_output)"/>
+    <param name="log_clouds" value="$(arg log_clouds)"/>
+  </node>
+</launch>

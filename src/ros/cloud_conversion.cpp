@@ -1,0 +1,262 @@
+#include "hfsd/ros/cloud_conversion.h"
+
+#include <cstring>
+#include <limits>
+#include <sstream>
+
+#include <sensor_msgs/PointField.h>
+
+#include "hfsd/free_space_detector.hpp"
+
+namespace hfsd {
+namespace ros_conversion {
+
+using sensor_msgs::PointField;
+
+std::string datatypeName(std::uint8_t datatype) {
+  switch (datatype) {
+    case PointField::INT8: return "INT8";
+    case PointField::UINT8: return "UINT8";
+    case PointField::INT16: return "INT16";
+    case PointField::UINT16: return "UINT16";
+    case PointField::INT32: return "INT32";
+    case PointField::UINT32: return "UINT32";
+    case PointField::FLOAT32: return "FLOAT32";
+    case PointField::FLOAT64: return "FLOAT64";
+    default: return "unknown (" + std::to_string(static_cast<int>(datatype)) + ")";
+  }
+}
+
+std::uint32_t datatypeSize(std::uint8_t datatype) {
+  switch (datatype) {
+    case PointField::INT8:
+    case PointField::UINT8: return 1;
+    case PointField::INT16:
+    case PointField::UINT16: return 2;
+    case PointField::INT32:
+    case PointField::UINT32:
+    case PointField::FLOAT32: return 4;
+    case PointField::FLOAT64: return 8;
+    default: return 0;
+  }
+}
+
+namespace {
+
+// Parses the field list into x/y/z layouts; returns "" or the first problem found.
+std::string parseFields(const sensor_msgs::PointCloud2& msg, CloudView& view) {
+  const char* names[3] = {"x", "y", "z"};
+  FieldLayout* layouts[3] = {&view.x, &view.y, &view.z};
+  for (const PointField& f : msg.fields) {
+    const std::uint32_t size = datatypeSize(f.datatype);
+    if (size == 0) {
+      return "field '" + f.name + "' has " + datatypeName(f.datatype) + " datatype";
+    }
+    // Every field must lie inside the point: outputs copy whole points and promise the
+    // input's field list, so a field hanging over the end would describe bytes we do not have.
+    const std::uint64_t end = static_cast<std::uint64_t>(f.offset) + static_cast<std::uint64_t>(size) * f.count;
+    if (end > msg.point_step) {
+      std::ostringstream s;
+      s << "field '" << f.name << "' at offset " << f.offset << " (" << f.count << " x " << size
+        << " bytes) does not fit in point_step " << msg.point_step;
+      return s.str();
+    }
+    for (int k = 0; k < 3; ++k) {
+      if (f.name != names[k]) continue;
+      if (layouts[k]->present) {
+        std::ostringstream s;
+        s << "field '" << f.name << "' appears twice (offsets " << layouts[k]->offset << " and " << f.offset << ")";
+        return s.str();
+      }
+      if (f.count != 1) {
+        return "field '" + f.name + "' has count " + std::to_string(f.count) + ", 1 needed";
+      }
+      if (f.datatype != PointField::FLOAT32 && f.datatype != PointField::FLOAT64) {
+        return "field '" + f.name + "' has datatype " + datatypeName(f.datatype) + ", FLOAT32 or FLOAT64 needed";
+      }
+      layouts[k]->offset = f.offset;
+      layouts[k]->type = f.datatype == PointField::FLOAT64 ? FieldType::Float64 : FieldType::Float32;
+      layouts[k]->present = true;
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (layouts[k]->present) continue;
+    std::string have;
+    for (const PointField& f : msg.fields) have += (have.empty() ? "" : " ") + f.name;
+    return std::string("field '") + names[k] + "' missing (fields: " + (have.empty() ? "none" : have) + ")";
+  }
+  return {};
+}
+
+CloudView unchecked(const sensor_msgs::PointCloud2& msg) {
+  CloudView v;
+  v.data = msg.data.data();
+  v.data_size = msg.data.size();
+  v.width = msg.width;
+  v.height = msg.height;
+  v.point_step = msg.point_step;
+  v.row_step = msg.row_step;
+  v.is_bigendian = msg.is_bigendian != 0;
+  return v;
+}
+
+std::string check(const sensor_msgs::PointCloud2& msg, CloudView& view) {
+  view = unchecked(msg);
+  std::string e = parseFields(msg, view);
+  if (e.empty()) e = checkCloud(view);
+  return e;
+}
+
+void writeCoordinate(std::uint8_t* pt, const FieldLayout& f, double v) {
+  if (f.type == FieldType::Float32) {
+    const float fv = static_cast<float>(v);
+    std::memcpy(pt + f.offset, &fv, sizeof fv);
+  } else {
+    std::memcpy(pt + f.offset, &v, sizeof v);
+  }
+}
+
+double readCoordinate(const std::uint8_t* pt, const FieldLayout& f) {
+  if (f.type == FieldType::Float32) {
+    float v;
+    std::memcpy(&v, pt + f.offset, sizeof v);
+    return v;
+  }
+  double v;
+  std::memcpy(&v, pt + f.offset, sizeof v);
+  return v;
+}
+
+void prepareOutput(const sensor_msgs::PointCloud2& in, const OutputOptions& o, std::size_t n_members,
+                   sensor_msgs::PointCloud2& out) {
+  out.header = in.header;
+  if (!o.frame_id.empty()) out.header.frame_id = o.frame_id;
+  out.fields = in.fields;
+  out.is_bigendian = in.is_bigendian;
+  out.point_step = in.point_step;
+  if (o.organized) {
+    out.height = in.height;
+    out.width = in.width;
+    out.is_dense = false;
+  } else {
+    out.height = 1;
+    out.width = static_cast<std::uint32_t>(n_members);
+    out.is_dense = true;
+  }
+  out.row_step = out.width * out.point_step;
+  out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
+}
+
+}  // namespace
+
+std::string checkCloudMsg(const sensor_msgs::PointCloud2& msg) {
+  CloudView view;
+  return check(msg, view);
+}
+
+CloudView viewOf(const sensor_msgs::PointCloud2& msg) {
+  CloudView view;
+  const std::string e = check(msg, view);
+  if (!e.empty()) throw InvalidInput(e);
+  return view;
+}
+
+void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
+                  const std::vector<std::uint8_t>& point_labels, const OutputOptions& o,
+                  sensor_msgs::PointCloud2* ground, sensor_msgs::PointCloud2* obstacles) {
+  if (point_labels.size() != view.size()) {
+    throw InvalidInput("point_labels has " + std::to_string(point_labels.size()) + " labels for a cloud of " +
+                       std::to_string(view.size()) + " points");
+  }
+  if (!ground && !obstacles) return;
+  std::size_t n_ground = 0, n_obstacle = 0;
+  for (const std::uint8_t l : point_labels) {
+    n_ground += l == kGround;
+    n_obstacle += l == kObstacle;
+  }
+  if (ground) prepareOutput(in, o, n_ground, *ground);
+  if (obstacles) prepareOutput(in, o, n_obstacle, *obstacles);
+
+  // With an identity transform the member points are plain byte copies.
+  const bool transform = !o.sensor_to_output.matrix().isIdentity(0.0);
+  const Eigen::Matrix3d R = o.sensor_to_output.linear();
+  const Eigen::Vector3d t = o.sensor_to_output.translation();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::uint32_t step = view.point_step;
+
+  std::uint8_t* dst_ground = ground ? ground->data.data() : nullptr;
+  std::uint8_t* dst_obstacle = obstacles ? obstacles->data.data() : nullptr;
+  std::size_t i = 0;
+  for (std::uint32_t r = 0; r < view.height; ++r) {
+    for (std::uint32_t c = 0; c < view.width; ++c, ++i) {
+      const std::uint8_t* src = view.point(r, c);
+      const std::uint8_t label = point_labels[i];
+      std::uint8_t* member = nullptr;
+      if (o.organized) {
+        // Every point goes to both outputs; the one it does not belong to gets NaN x/y/z.
+        for (auto [dst, cls] : {std::pair<std::uint8_t**, std::uint8_t>{&dst_ground, kGround}, {&dst_obstacle, kObstacle}}) {
+          if (!*dst) continue;
+          std::memcpy(*dst, src, step);
+          if (label == cls) {
+            member = *dst;
+          } else {
+            writeCoordinate(*dst, view.x, nan);
+            writeCoordinate(*dst, view.y, nan);
+            writeCoordinate(*dst, view.z, nan);
+          }
+          *dst += step;
+        }
+      } else {
+        if (label == kGround && dst_ground) {
+          member = dst_ground;
+          dst_ground += step;
+        } else if (label == kObstacle && dst_obstacle) {
+          member = dst_obstacle;
+          dst_obstacle += step;
+        }
+        if (member) std::memcpy(member, src, step);
+      }
+      if (member && transform) {
+        const Eigen::Vector3d p(readCoordinate(src, view.x), readCoordinate(src, view.y), readCoordinate(src, view.z));
+        const Eigen::Vector3d q = R * p + t;
+        writeCoordinate(member, view.x, q.x());
+        writeCoordinate(member, view.y, q.y());
+        writeCoordinate(member, view.z, q.z());
+      }
+    }
+  }
+}
+
+void toImageMsg(const cv::Mat& image, const std_msgs::Header& header, sensor_msgs::Image& out) {
+  out.header = header;
+  switch (image.type()) {
+    case CV_8UC1: out.encoding = "mono8"; break;
+    case CV_8UC3: out.encoding = "rgb8"; break;
+    case CV_32FC3: out.encoding = "32FC3"; break;
+    case CV_32FC1: out.encoding = "32FC1"; break;
+    default: throw InvalidInput("toImageMsg: unsupported OpenCV type " + std::to_string(image.type()));
+  }
+  out.height = static_cast<std::uint32_t>(image.rows);
+  out.width = static_cast<std::uint32_t>(image.cols);
+  out.is_bigendian = 0;
+  const std::size_t row_bytes = static_cast<std::size_t>(image.cols) * image.elemSize();
+  out.step = static_cast<std::uint32_t>(row_bytes);
+  out.data.resize(row_bytes * static_cast<std::size_t>(image.rows));
+  for (int r = 0; r < image.rows; ++r) {
+    std::memcpy(out.data.data() + row_bytes * static_cast<std::size_t>(r), image.ptr(r), row_bytes);
+  }
+}
+
+void labelsToColor(const cv::Mat& labels, cv::Mat& rgb) {
+  rgb.create(labels.rows, labels.cols, CV_8UC3);
+  for (int r = 0; r < labels.rows; ++r) {
+    const auto* l = labels.ptr<std::uint8_t>(r);
+    auto* p = rgb.ptr<cv::Vec3b>(r);
+    for (int c = 0; c < labels.cols; ++c) {
+      p[c] = l[c] == kGround ? cv::Vec3b(0, 200, 0) : l[c] == kObstacle ? cv::Vec3b(230, 0, 0) : cv::Vec3b(0, 0, 0);
+    }
+  }
+}
+
+}  // namespace ros_conversion
+}  // namespace hfsd

@@ -1,0 +1,146 @@
+// hfsd_demo_monitor: subscribes `ground` and `obstacles`, prints one line per cloud and
+// writes a bird's-eye PNG (ground green, obstacles red, 5 m grid, vehicle at the centre)
+// of the latest cloud; exits after ~clouds clouds (0 = never) or ~timeout s without one.
+//
+// Private parameters: clouds (5), out_dir (demo_out), prefix (cloud), half_size (m, 30),
+// resolution (m per pixel, 0.05), timeout (s, 60), max_z (m; higher points are not drawn, 3),
+// numbered (false: one <prefix>.png overwritten; true: <prefix>_01.png, _02.png, ...).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+
+#include "hfsd/ros/cloud_conversion.h"
+
+namespace {
+
+class Monitor {
+ public:
+  Monitor(ros::NodeHandle& nh, ros::NodeHandle& pnh) {
+    pnh.param("clouds", clouds_, 5);
+    pnh.param<std::string>("out_dir", out_dir_, "demo_out");
+    pnh.param<std::string>("prefix", prefix_, "cloud");
+    pnh.param("half_size", half_size_, 30.0);
+    pnh.param("resolution", resolution_, 0.05);
+    pnh.param("timeout", timeout_, 60.0);
+    pnh.param("max_z", max_z_, 3.0);
+    pnh.param("numbered", numbered_, false);
+    std::filesystem::create_directories(out_dir_);
+    ground_sub_ = nh.subscribe("ground", 2, &Monitor::groundCb, this);
+    obstacles_sub_ = nh.subscribe("obstacles", 2, &Monitor::obstaclesCb, this);
+    last_ = ros::WallTime::now();
+  }
+
+  /// -1 while running, else the exit code: 0 done, 1 timed out before the first cloud.
+  int status() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (clouds_ > 0 && seen_ >= clouds_) return 0;
+    if ((ros::WallTime::now() - last_).toSec() > timeout_) return seen_ > 0 ? 0 : 1;
+    return -1;
+  }
+
+ private:
+  void groundCb(const sensor_msgs::PointCloud2ConstPtr& m) { add(m, true); }
+  void obstaclesCb(const sensor_msgs::PointCloud2ConstPtr& m) { add(m, false); }
+
+  void add(const sensor_msgs::PointCloud2ConstPtr& m, bool ground) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto& pair = pending_[m->header.stamp];
+    (ground ? pair.first : pair.second) = m;
+    if (!pair.first || !pair.second) return;
+    try {
+      render(*pair.first, *pair.second);
+    } catch (const std::exception& e) {
+      ROS_ERROR("hfsd_demo_monitor: %s", e.what());
+    }
+    // Drop this pair and anything older (a partner that never came).
+    pending_.erase(pending_.begin(), std::next(pending_.find(m->header.stamp)));
+    last_ = ros::WallTime::now();
+  }
+
+  void render(const sensor_msgs::PointCloud2& ground, const sensor_msgs::PointCloud2& obstacles) {
+    const int size = static_cast<int>(2.0 * half_size_ / resolution_);
+    cv::Mat img(size, size, CV_8UC3, cv::Scalar(30, 30, 30));
+    for (int m = -static_cast<int>(half_size_); m <= static_cast<int>(half_size_); m += 5) {
+      const int p = static_cast<int>((half_size_ - m) / resolution_);
+      const cv::Scalar grid = m == 0 ? cv::Scalar(110, 110, 110) : cv::Scalar(60, 60, 60);
+      cv::line(img, {p, 0}, {p, size - 1}, grid, 1);
+      cv::line(img, {0, p}, {size - 1, p}, grid, 1);
+    }
+    const auto draw = [&](const sensor_msgs::PointCloud2& cloud, const cv::Vec3b& bgr) {
+      const hfsd::CloudView v = hfsd::ros_conversion::viewOf(cloud);
+      std::size_t n = 0;
+      for (std::uint32_t r = 0; r < v.height; ++r) {
+        for (std::uint32_t c = 0; c < v.width; ++c) {
+          const std::uint8_t* pt = v.point(r, c);
+          const float x = hfsd::readField(pt, v.x), y = hfsd::readField(pt, v.y), z = hfsd::readField(pt, v.z);
+          if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) continue;
+          ++n;
+          if (z > max_z_) continue;  // ceilings and roofs would hide the floor
+          // x forward = up, y left = left (REP-103 seen from above).
+          const int row = static_cast<int>((half_size_ - x) / resolution_);
+          const int col = static_cast<int>((half_size_ - y) / resolution_);
+          if (row >= 0 && row < size && col >= 0 && col < size) img.at<cv::Vec3b>(row, col) = bgr;
+        }
+      }
+      return n;
+    };
+    // Obstacles first: free space drawn over them stays visible under overhangs.
+    const std::size_t n_obstacles = draw(obstacles, cv::Vec3b(0, 0, 230));
+    const std::size_t n_ground = draw(ground, cv::Vec3b(0, 200, 0));
+    const cv::Point centre(size / 2, size / 2);
+    cv::circle(img, centre, 6, cv::Scalar(255, 255, 255), 2);
+    cv::line(img, centre, centre - cv::Point(0, 18), cv::Scalar(255, 255, 255), 2);
+    char text[200];
+    std::snprintf(text, sizeof text, "%s  ground %zu (green)  obstacles %zu (red)  frame %s  grid 5 m  z > %.1f m not drawn",
+                  prefix_.c_str(), n_ground, n_obstacles, ground.header.frame_id.c_str(), max_z_);
+    cv::putText(img, text, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+
+    char number[16] = "";
+    if (numbered_) std::snprintf(number, sizeof number, "_%02d", seen_ + 1);
+    const std::string file = out_dir_ + "/" + prefix_ + number + ".png";
+    if (!cv::imwrite(file, img)) throw std::runtime_error("cannot write " + file);
+    ++seen_;
+    const std::size_t total = n_ground + n_obstacles;
+    std::printf("monitor %s #%d: ground %zu (%.1f %%), obstacles %zu, frame %s -> %s\n", prefix_.c_str(), seen_,
+                n_ground, total ? 100.0 * static_cast<double>(n_ground) / static_cast<double>(total) : 0.0,
+                n_obstacles, ground.header.frame_id.c_str(), file.c_str());
+    std::fflush(stdout);
+  }
+
+  int clouds_ = 5;
+  std::string out_dir_, prefix_;
+  double half_size_ = 30.0, resolution_ = 0.05, timeout_ = 60.0, max_z_ = 3.0;
+  ros::Subscriber ground_sub_, obstacles_sub_;
+  std::mutex mutex_;
+  std::map<ros::Time, std::pair<sensor_msgs::PointCloud2ConstPtr, sensor_msgs::PointCloud2ConstPtr>> pending_;
+  bool numbered_ = false;
+  int seen_ = 0;
+  ros::WallTime last_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "hfsd_demo_monitor");
+  ros::NodeHandle nh, pnh("~");
+  try {
+    Monitor monitor(nh, pnh);
+    ros::AsyncSpinner spinner(1);
+    spinner.start();
+    int code = -1;
+    while (ros::ok() && (code = monitor.status()) < 0) ros::WallDuration(0.05).sleep();
+    if (code == 1) ROS_ERROR("hfsd_demo_monitor: no ground/obstacles cloud within the timeout");
+    return code < 0 ? 0 : code;
+  } catch (const std::exception& e) {
+    ROS_FATAL("hfsd_demo_monitor: %s", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,408 @@
+// hfsd/FreeSpaceNodelet: subscribe a cloud, look up sensor -> target_frame, run the core,
+// publish ground / obstacles / labels / normals. Everything else (conversion, output
+// building) lives in cloud_conversion.cpp; the algorithm lives in the core.
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
+#include <nodelet_topic_tools/nodelet_lazy.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+
+#include "hfsd/HFSDConfig.h"
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/ros/cloud_conversion.h"
+
+namespace hfsd {
+
+namespace {
+
+std::string stripSlash(const std::string& frame) {
+  return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
+}
+
+/// What one dynamic_reconfigure config means to the nodelet.
+struct Settings {
+  Params params;
+  std::string target_frame = "base_link";
+  bool output_in_sensor_frame = false;
+  bool organized_output = false;
+  double tf_timeout = 0.1;
+  bool log_clouds = false;
+};
+
+/// Throws InvalidInput naming the first value the detector cannot use.
+Settings settingsFrom(const HFSDConfig& c) {
+  Settings s;
+  s.params.method = parseMethod(c.method);
+  s.params.projection = parseProjection(c.projection);
+  s.params.sensor = sensorPreset(c.sensor);
+  if (c.rows > 0) s.params.sensor.rows = c.rows;
+  if (c.cols > 0) s.params.sensor.cols = c.cols;
+  if (c.fov_up != 0.0 || c.fov_down != 0.0) {
+    s.params.sensor.fov_up_deg = static_cast<float>(c.fov_up);
+    s.params.sensor.fov_down_deg = static_cast<float>(c.fov_down);
+  }
+  s.params.row_source = parseRowSource(c.row_source);
+  s.params.organized_transposed = c.organized_transposed;
+  s.params.normal_z_min = static_cast<float>(c.normal_z_min);
+  s.params.sigma_factor = static_cast<float>(c.sigma_factor);
+  s.params.min_range = static_cast<float>(c.min_range);
+  s.params.max_range = static_cast<float>(c.max_range);
+  s.params.ground_height = static_cast<float>(c.ground_height);
+  s.params.tight_tolerance = static_cast<float>(c.tight_tolerance);
+  s.params.height_tolerance = static_cast<float>(c.height_tolerance);
+  s.params.tolerance_slope = static_cast<float>(c.tolerance_slope);
+  s.params.local_normal_z_min = static_cast<float>(c.local_normal_z_min);
+  s.params.step_height = static_cast<float>(c.step_height);
+  s.params.step_normal_z_min = static_cast<float>(c.step_normal_z_min);
+  s.params.max_slope = static_cast<float>(c.max_slope);
+  s.params.reflection_depth = static_cast<float>(c.reflection_depth);
+  s.params.keep_normals = false;  // switched on per cloud while someone subscribes to `normals`
+  validateParams(s.params);
+
+  s.target_frame = stripSlash(c.target_frame);
+  if (s.target_frame.empty()) throw InvalidInput("target_frame is empty");
+  if (c.output_frame != "target" && c.output_frame != "sensor") {
+    throw InvalidInput("output_frame '" + c.output_frame + "' is neither 'target' nor 'sensor'");
+  }
+  s.output_in_sensor_frame = c.output_frame == "sensor";
+  s.organized_output = c.organized_output;
+  if (!(c.tf_timeout >= 0.0)) throw InvalidInput("tf_timeout " + std::to_string(c.tf_timeout) + " must be >= 0");
+  s.tf_timeout = c.tf_timeout;
+  s.log_clouds = c.log_clouds;
+  return s;
+}
+
+/// Counters for diagnostics; guarded by FreeSpaceNodelet::stats_mutex_.
+struct Stats {
+  std::size_t received = 0, processed = 0;
+  std::size_t dropped_tf = 0, dropped_malformed = 0, dropped_exception = 0;
+  std::size_t repeated = 0;  // the same in-process message delivered again (skipped)
+  std::size_t window_received = 0, window_dropped = 0, window_processed = 0;
+  double window_ms_sum = 0.0, window_ms_max = 0.0, last_ms = 0.0;
+  std::string last_problem;
+  ros::WallTime window_start = ros::WallTime::now();
+};
+
+}  // namespace
+
+class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
+ public:
+  ~FreeSpaceNodelet() override {
+    // Stop the callers first: reconfigure server, timer, subscriber all reference us.
+    server_.reset();
+    diag_timer_.stop();
+    sub_.shutdown();
+  }
+
+ private:
+  enum class Drop { Tf, Malformed, Exception };
+
+  void onInit() override {
+    NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
+    pnh_->param("queue_size", queue_size_, 1);
+    if (queue_size_ < 1) queue_size_ = 1;
+
+    tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
+
+    {
+      // Held until every publisher is assigned: a subscriber that connects meanwhile makes
+      // NodeletLazy subscribe to `points`, and a cloud arriving then must see the publishers.
+      std::lock_guard<std::mutex> lock(state_mutex_);
+      ground_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "ground", 1);
+      obstacles_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "obstacles", 1);
+      labels_pub_ = advertise<sensor_msgs::Image>(*nh_, "labels", 1);
+      labels_color_pub_ = advertise<sensor_msgs::Image>(*nh_, "labels_color", 1);
+      normals_pub_ = advertise<sensor_msgs::Image>(*nh_, "normals", 1);
+    }
+
+    updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
+    updater_->setHardwareID(nh_->resolveName("points"));
+    updater_->add("clouds", this, &FreeSpaceNodelet::diagnose);
+    diag_timer_ = nh_->createTimer(ros::Duration(0.5), [this](const ros::TimerEvent&) {
+      try {
+        updater_->update();
+      } catch (const std::exception& e) {
+        NODELET_ERROR_THROTTLE(10.0, "diagnostics update failed: %s", e.what());
+      }
+    });
+
+    // The first callback (inside setCallback) applies the parameter server's values.
+    config_ = HFSDConfig::__getDefault__();
+    server_ = std::make_unique<dynamic_reconfigure::Server<HFSDConfig>>(*pnh_);
+    server_->setCallback([this](HFSDConfig& config, std::uint32_t level) { reconfigure(config, level); });
+
+    NODELET_INFO("ready: points '%s' -> ground/obstacles in '%s' (method %s, sensor %s)",
+                 nh_->resolveName("points").c_str(), settings().target_frame.c_str(), config_.method.c_str(),
+                 config_.sensor.c_str());
+    onInitPostProcess();  // subscribes right away when ~lazy is false
+  }
+
+  // NodeletLazy calls these with its connection mutex held.
+  void subscribe() override {
+    try {
+      sub_ = nh_->subscribe("points", static_cast<std::uint32_t>(queue_size_), &FreeSpaceNodelet::cloudCallback,
+                            this, ros::TransportHints().tcpNoDelay());
+      subscribed_ = true;
+    } catch (const std::exception& e) {  // e.g. an invalid remapped name: report, never throw into roscpp
+      NODELET_ERROR("cannot subscribe to '%s': %s", nh_->resolveName("points").c_str(), e.what());
+    }
+  }
+  void unsubscribe() override {
+    sub_.shutdown();
+    subscribed_ = false;
+  }
+
+  // ----------------------------------------------------------------------- the story
+  void cloudCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
+    try {
+      if (isRepeatedDelivery(msg)) return;
+      countReceived();
+      const CloudView view = ros_conversion::viewOf(*msg);  // zero-copy, throws on a bad layout
+      const Settings s = settings();
+
+      Eigen::Isometry3d sensor_to_target;
+      if (!lookupSensorToTarget(msg->header, s, sensor_to_target)) return;
+
+      std::lock_guard<std::mutex> lock(state_mutex_);  // the detector's buffers are shared state
+      keepNormals(normals_pub_.getNumSubscribers() > 0);
+      const auto t0 = std::chrono::steady_clock::now();
+      const Result& result = detector_.detect(view, sensor_to_target.cast<float>());
+      publish(*msg, view, result, s, sensor_to_target);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+
+      countProcessed(ms);
+      if (s.log_clouds) logCloud(*msg, result, ms);
+    } catch (const InvalidInput& e) {
+      countDropped(Drop::Malformed, e.what());
+      if (throttle(last_error_)) {
+        NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", msg->header.frame_id.c_str(), msg->width,
+                      msg->height, e.what());
+      }
+    } catch (const std::exception& e) {
+      countDropped(Drop::Exception, e.what());
+      if (throttle(last_error_)) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
+    } catch (...) {
+      countDropped(Drop::Exception, "unknown exception");
+      if (throttle(last_error_)) NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
+    }
+  }
+
+  /// Per-instance throttling (the *_THROTTLE macros keep one timer per call site, shared by
+  /// every instance in the manager, so one sensor's errors would hide another's).
+  bool throttle(ros::WallTime& last, double period = 5.0) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    const ros::WallTime now = ros::WallTime::now();
+    if (!last.isZero() && (now - last).toSec() < period) return false;
+    last = now;
+    return true;
+  }
+
+  /// roscpp can link an in-process publisher to a subscription twice when the nodelet
+  /// subscribes while the publisher advertises (both sides add an intra-process link), and
+  /// then hands over every message twice: the same object again is skipped, not reprocessed.
+  bool isRepeatedDelivery(const sensor_msgs::PointCloud2ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    if (last_msg_.lock() == msg) {
+      ++stats_.repeated;
+      return true;
+    }
+    last_msg_ = msg;
+    return false;
+  }
+
+  /// sensor -> target_frame at the cloud's stamp; identity when the frames are equal.
+  bool lookupSensorToTarget(const std_msgs::Header& header, const Settings& s, Eigen::Isometry3d& out) {
+    const std::string source = stripSlash(header.frame_id);
+    if (source == s.target_frame) {
+      out = Eigen::Isometry3d::Identity();
+      return true;
+    }
+    try {
+      out = tf2::transformToEigen(
+          tf_buffer_->lookupTransform(s.target_frame, source, header.stamp, ros::Duration(s.tf_timeout)));
+      return true;
+    } catch (const tf2::TransformException& e) {
+      countDropped(Drop::Tf, e.what());
+      if (throttle(last_tf_warning_)) {
+        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(),
+                     s.target_frame.c_str(), header.stamp.toSec(), e.what());
+      }
+      return false;
+    }
+  }
+
+  /// The normals image costs time; the detector makes it only while it is wanted.
+  void keepNormals(bool keep) {
+    if (detector_.params().keep_normals == keep) return;
+    Params p = detector_.params();
+    p.keep_normals = keep;
+    detector_.setParams(p);
+  }
+
+  /// Builds and publishes only what someone listens to; messages are never touched again.
+  void publish(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
+               const Settings& s, const Eigen::Isometry3d& sensor_to_target) {
+    ros_conversion::OutputOptions o;
+    o.organized = s.organized_output;
+    if (s.output_in_sensor_frame) {
+      o.frame_id = stripSlash(in.header.frame_id);
+    } else {
+      o.sensor_to_output = sensor_to_target;
+      o.frame_id = s.target_frame;
+    }
+    boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles;
+    if (ground_pub_.getNumSubscribers() > 0) ground = boost::make_shared<sensor_msgs::PointCloud2>();
+    if (obstacles_pub_.getNumSubscribers() > 0) obstacles = boost::make_shared<sensor_msgs::PointCloud2>();
+    ros_conversion::splitByLabel(in, view, result.point_labels, o, ground.get(), obstacles.get());
+    if (ground) ground_pub_.publish(ground);
+    if (obstacles) obstacles_pub_.publish(obstacles);
+
+    // The images have the range image's layout; labels are per pixel of the sensor's image,
+    // normals are unit vectors in target_frame (zero where none).
+    if (labels_pub_.getNumSubscribers() > 0) {
+      auto img = boost::make_shared<sensor_msgs::Image>();
+      ros_conversion::toImageMsg(result.labels, in.header, *img);
+      labels_pub_.publish(img);
+    }
+    if (labels_color_pub_.getNumSubscribers() > 0) {
+      ros_conversion::labelsToColor(result.labels, color_);
+      auto img = boost::make_shared<sensor_msgs::Image>();
+      ros_conversion::toImageMsg(color_, in.header, *img);
+      labels_color_pub_.publish(img);
+    }
+    if (normals_pub_.getNumSubscribers() > 0) {
+      std_msgs::Header h = in.header;
+      h.frame_id = s.target_frame;
+      auto img = boost::make_shared<sensor_msgs::Image>();
+      ros_conversion::toImageMsg(result.normals, h, *img);
+      normals_pub_.publish(img);
+    }
+  }
+
+  void logCloud(const sensor_msgs::PointCloud2& in, const Result& r, double ms) {
+    const std::size_t valid = r.n_ground + r.n_obstacle;
+    NODELET_INFO("cloud %.3f '%s': %zu points, %zu valid, ground %zu (%.1f %% of valid), obstacles %zu, %.1f ms",
+                 in.header.stamp.toSec(), in.header.frame_id.c_str(), r.n_points, valid, r.n_ground,
+                 valid ? 100.0 * static_cast<double>(r.n_ground) / static_cast<double>(valid) : 0.0,
+                 r.n_obstacle, ms);
+  }
+
+  // ----------------------------------------------------------------------- parameters
+  void reconfigure(HFSDConfig& config, std::uint32_t /*level*/) {
+    try {
+      const Settings s = settingsFrom(config);  // throws InvalidInput on a value we cannot use
+      std::lock_guard<std::mutex> lock(state_mutex_);
+      Params p = s.params;
+      p.keep_normals = detector_.params().keep_normals;
+      detector_.setParams(p);
+      settings_ = s;
+      config_ = config;
+    } catch (const std::exception& e) {
+      NODELET_ERROR("refused parameter change: %s; keeping the previous values", e.what());
+      std::lock_guard<std::mutex> lock(state_mutex_);
+      config = config_;  // the server publishes (and stores) what we actually use
+    }
+  }
+
+  Settings settings() {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    return settings_;
+  }
+
+  // ----------------------------------------------------------------------- diagnostics
+  void countReceived() {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++stats_.received;
+    ++stats_.window_received;
+  }
+  void countProcessed(double ms) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++stats_.processed;
+    ++stats_.window_processed;
+    stats_.last_ms = ms;
+    stats_.window_ms_sum += ms;
+    stats_.window_ms_max = std::max(stats_.window_ms_max, ms);
+  }
+  void countDropped(Drop why, const std::string& problem) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++stats_.window_dropped;
+    stats_.last_problem = problem;
+    switch (why) {
+      case Drop::Tf: ++stats_.dropped_tf; break;
+      case Drop::Malformed: ++stats_.dropped_malformed; break;
+      case Drop::Exception: ++stats_.dropped_exception; break;
+    }
+  }
+
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    Stats& st = stats_;
+    const ros::WallTime now = ros::WallTime::now();
+    const double dt = (now - st.window_start).toSec();
+    const double rate = dt > 0.0 ? static_cast<double>(st.window_received) / dt : 0.0;
+    const bool subscribed = subscribed_;
+    if (st.window_dropped > 0) {
+      stat.summaryf(diagnostic_msgs::DiagnosticStatus::WARN, "dropped %zu of %zu clouds: %s", st.window_dropped,
+                    st.window_received, st.last_problem.c_str());
+    } else if (!subscribed) {
+      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "idle: nobody subscribes to the outputs");
+    } else {
+      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
+    }
+    stat.add("subscribed to input", subscribed);
+    stat.addf("input rate (Hz)", "%.2f", rate);
+    stat.addf("processing time last (ms)", "%.2f", st.last_ms);
+    stat.addf("processing time mean (ms)", "%.2f",
+              st.window_processed ? st.window_ms_sum / static_cast<double>(st.window_processed) : 0.0);
+    stat.addf("processing time max (ms)", "%.2f", st.window_ms_max);
+    stat.add("clouds received", st.received);
+    stat.add("clouds processed", st.processed);
+    stat.add("dropped: tf", st.dropped_tf);
+    stat.add("dropped: malformed", st.dropped_malformed);
+    stat.add("dropped: exception", st.dropped_exception);
+    stat.add("repeated deliveries skipped", st.repeated);
+    stat.add("last problem", st.last_problem);
+    st.window_received = st.window_dropped = st.window_processed = 0;
+    st.window_ms_sum = st.window_ms_max = 0.0;
+    st.window_start = now;
+  }
+
+  int queue_size_ = 1;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+
+  std::mutex state_mutex_;  // detector_, settings_, config_, color_, publishers during onInit
+  FreeSpaceDetector detector_;
+  Settings settings_;
+  HFSDConfig config_;
+  cv::Mat color_;
+  ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
+  ros::Subscriber sub_;           // touched only by NodeletLazy's connection callbacks
+  std::atomic<bool> subscribed_{false};
+
+  std::mutex stats_mutex_;  // stats_, last_msg_, last_error_, last_tf_warning_
+  Stats stats_;
+  ros::WallTime last_error_, last_tf_warning_;
+  boost::weak_ptr<const sensor_msgs::PointCloud2> last_msg_;
+  std::unique_ptr<diagnostic_updater::Updater> updater_;
+  ros::Timer diag_timer_;
+
+  std::unique_ptr<dynamic_reconfigure::Server<HFSDConfig>> server_;
+};
+
+}  // namespace hfsd
+
+PLUGINLIB_EXPORT_CLASS(hfsd::FreeSpaceNodelet, nodelet::Nodelet)

@@ -1,0 +1,325 @@
+// hfsd_replay: publishes KITTI .bin files, PCD files (organized or not) or simulated scenes
+// (hfsd_sim, with a per-point SemanticKITTI `label` field) as sensor_msgs/PointCloud2 at a
+// fixed rate, plus the static base_frame -> frame_id transform, so the package demos and
+// tests itself without a rosbag.
+//
+// Private parameters:
+//   path        "" (simulate) | a .bin / .pcd file | a directory searched recursively for them
+//   scene       hall | yard | flat              (simulation; default hall)
+//   seed        scene and noise seed            (default 1)
+//   sim_sensor  hdl64 | os0-128 | os1-128 | os0-64 | vlp16   (default os0-128)
+//   sim_layout  xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz (default ouster_ros48)
+//   sim_frames  distinct simulated clouds, the vehicle moving sim_step m along x between them (1)
+//   sim_step    m (default 2.0); sim_noise: range noise sigma, m (default 0.01)
+//   rate        Hz (default 10); loop: start over after the last cloud (default true)
+//   max_clouds  exit after publishing this many (0 = never; default 0)
+//   wait_for_subscriber  do not publish before someone subscribes to `points` (default true)
+//   frame_id    frame of the clouds (default lidar); base_frame (default base_link)
+//   x y z roll pitch yaw   sensor pose in base_frame, m and rad (simulation: also the mount it
+//                          simulates; default z = 1.8 there, 0 for files)
+//   publish_tf  publish the static base_frame -> frame_id transform (default true)
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <geometry_msgs/TransformStamped.h>
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl_conversions/pcl_conversions.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/PointField.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include "hfsd/ros/cloud_conversion.h"
+#ifdef HFSD_HAVE_SIM
+#include "hfsd/sim/simulator.hpp"
+#endif
+
+namespace fs = std::filesystem;
+
+namespace {
+
+bool hasExtension(const fs::path& p, const char* ext) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return e == ext;
+}
+
+std::vector<std::string> collectFiles(const std::string& path) {
+  std::vector<std::string> files;
+  const fs::path p(path);
+  if (fs::is_directory(p)) {
+    for (const auto& entry : fs::recursive_directory_iterator(p, fs::directory_options::follow_directory_symlink)) {
+      if (entry.is_regular_file() && (hasExtension(entry.path(), ".bin") || hasExtension(entry.path(), ".pcd"))) {
+        files.push_back(entry.path().string());
+      }
+    }
+    std::sort(files.begin(), files.end());
+  } else if (fs::exists(p)) {
+    files.push_back(path);
+  }
+  return files;
+}
+
+sensor_msgs::PointField field(const std::string& name, std::uint32_t offset, std::uint8_t type) {
+  sensor_msgs::PointField f;
+  f.name = name;
+  f.offset = offset;
+  f.datatype = type;
+  f.count = 1;
+  return f;
+}
+
+/// KITTI velodyne .bin: float32 x, y, z, remission per point, unorganized.
+bool loadKittiBin(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) {
+    error = "cannot open";
+    return false;
+  }
+  const std::streamsize bytes = in.tellg();
+  if (bytes <= 0 || bytes % 16 != 0) {
+    error = "size " + std::to_string(bytes) + " is not a positive multiple of 16 bytes (x y z intensity float32)";
+    return false;
+  }
+  in.seekg(0);
+  msg.data.resize(static_cast<std::size_t>(bytes));
+  if (!in.read(reinterpret_cast<char*>(msg.data.data()), bytes)) {
+    error = "read failed";
+    return false;
+  }
+  using sensor_msgs::PointField;
+  msg.fields = {field("x", 0, PointField::FLOAT32), field("y", 4, PointField::FLOAT32),
+                field("z", 8, PointField::FLOAT32), field("intensity", 12, PointField::FLOAT32)};
+  msg.height = 1;
+  msg.width = static_cast<std::uint32_t>(bytes / 16);
+  msg.point_step = 16;
+  msg.row_step = msg.width * 16;
+  msg.is_bigendian = false;
+  msg.is_dense = false;
+  return true;
+}
+
+bool loadPcd(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
+  pcl::PCLPointCloud2 cloud;
+  if (pcl::io::loadPCDFile(path, cloud) < 0) {
+    error = "pcl::io::loadPCDFile failed";
+    return false;
+  }
+  pcl_conversions::moveFromPCL(cloud, msg);
+  return true;
+}
+
+/// The clouds to publish: files (loaded when published) or simulated ones (made once).
+class Source {
+ public:
+  virtual ~Source() = default;
+  virtual std::size_t size() const = 0;
+  /// Fills `msg` (data and fields) with cloud i; false (and a message) when it cannot.
+  virtual bool get(std::size_t i, sensor_msgs::PointCloud2& msg, std::string& error) = 0;
+  virtual std::string name(std::size_t i) const = 0;
+};
+
+class FileSource : public Source {
+ public:
+  explicit FileSource(std::vector<std::string> files) : files_(std::move(files)) {}
+  std::size_t size() const override { return files_.size(); }
+  bool get(std::size_t i, sensor_msgs::PointCloud2& msg, std::string& error) override {
+    const std::string& f = files_[i];
+    return hasExtension(f, ".pcd") ? loadPcd(f, msg, error) : loadKittiBin(f, msg, error);
+  }
+  std::string name(std::size_t i) const override { return files_[i]; }
+
+ private:
+  std::vector<std::string> files_;
+};
+
+#ifdef HFSD_HAVE_SIM
+class SimSource : public Source {
+ public:
+  SimSource(const std::string& scene_name, std::uint32_t seed, const std::string& sensor, const std::string& layout,
+            int frames, double step, double noise, const hfsd::sim::SimOptions& mount)
+      : scene_name_(scene_name) {
+    namespace sim = hfsd::sim;
+    const sim::Scene scene = sim::makeScene(scene_name, seed);
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    sim::PointLayout point_layout = sim::PointLayout::OusterRos48;
+    bool known = false;
+    for (const sim::PointLayout l : sim::allPointLayouts()) {
+      if (layout == sim::toString(l)) {
+        point_layout = l;
+        known = true;
+      }
+    }
+    if (!known) throw std::invalid_argument("unknown sim_layout '" + layout + "'");
+    for (int k = 0; k < std::max(frames, 1); ++k) {
+      sim::SimOptions o = mount;
+      o.seed = seed + static_cast<std::uint32_t>(k);
+      o.range_noise_sigma = static_cast<float>(noise);
+      o.base_to_world = Eigen::Isometry3f::Identity();
+      o.base_to_world.translate(Eigen::Vector3f(static_cast<float>(step * k), 0.0F, 0.0F));
+      const sim::SimCloud cloud = sim::simulate(scene, spec, o);
+      sensor_to_base_ = cloud.sensor_to_base;
+      const sim::PackedCloud packed = sim::pack(cloud, point_layout, /*with_label_field=*/true);
+      sensor_msgs::PointCloud2 msg;
+      for (const auto& f : packed.fields) {
+        sensor_msgs::PointField pf = field(f.name, f.offset, f.datatype);
+        pf.count = f.count;
+        msg.fields.push_back(pf);
+      }
+      msg.width = packed.width;
+      msg.height = packed.height;
+      msg.point_step = packed.point_step;
+      msg.row_step = packed.row_step;
+      msg.is_bigendian = false;
+      msg.is_dense = false;
+      msg.data = packed.bytes;
+      clouds_.push_back(std::move(msg));
+    }
+  }
+  std::size_t size() const override { return clouds_.size(); }
+  bool get(std::size_t i, sensor_msgs::PointCloud2& msg, std::string&) override {
+    msg = clouds_[i];
+    return true;
+  }
+  std::string name(std::size_t i) const override { return "sim " + scene_name_ + " #" + std::to_string(i); }
+  const Eigen::Isometry3f& sensorToBase() const { return sensor_to_base_; }
+
+ private:
+  std::string scene_name_;
+  std::vector<sensor_msgs::PointCloud2> clouds_;
+  Eigen::Isometry3f sensor_to_base_ = Eigen::Isometry3f::Identity();
+};
+#endif
+
+geometry_msgs::TransformStamped staticTransform(const std::string& parent, const std::string& child,
+                                                const Eigen::Isometry3d& child_to_parent) {
+  geometry_msgs::TransformStamped t = tf2::eigenToTransform(child_to_parent);
+  t.header.stamp = ros::Time::now();
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  return t;
+}
+
+int run() {
+  ros::NodeHandle nh, pnh("~");
+  const std::string path = pnh.param<std::string>("path", "");
+  const double rate = pnh.param("rate", 10.0);
+  const bool loop = pnh.param("loop", true);
+  const int max_clouds = pnh.param("max_clouds", 0);
+  const bool wait_for_subscriber = pnh.param("wait_for_subscriber", true);
+  const std::string frame_id = pnh.param<std::string>("frame_id", "lidar");
+  const std::string base_frame = pnh.param<std::string>("base_frame", "base_link");
+  const bool publish_tf = pnh.param("publish_tf", true);
+  const double default_z = path.empty() ? 1.8 : 0.0;
+  const double x = pnh.param("x", 0.0), y = pnh.param("y", 0.0), z = pnh.param("z", default_z);
+  const double roll = pnh.param("roll", 0.0), pitch = pnh.param("pitch", 0.0), yaw = pnh.param("yaw", 0.0);
+  if (!(rate > 0.0)) {
+    ROS_FATAL("hfsd_replay: rate %.3f must be > 0", rate);
+    return 2;
+  }
+
+  Eigen::Isometry3d sensor_to_base = Eigen::Isometry3d::Identity();
+  sensor_to_base.translate(Eigen::Vector3d(x, y, z));
+  sensor_to_base.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                        Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                        Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()));
+
+  std::unique_ptr<Source> source;
+  std::string what;
+  if (!path.empty()) {
+    std::vector<std::string> files = collectFiles(path);
+    if (files.empty()) {
+      ROS_FATAL("hfsd_replay: no .bin or .pcd file at '%s'", path.c_str());
+      return 2;
+    }
+    what = std::to_string(files.size()) + " file(s) from " + path;
+    source = std::make_unique<FileSource>(std::move(files));
+  } else {
+#ifdef HFSD_HAVE_SIM
+    const std::string scene = pnh.param<std::string>("scene", "hall");
+    const std::string sensor = pnh.param<std::string>("sim_sensor", "os0-128");
+    constexpr double kRadToDeg = 57.29577951308232;
+    hfsd::sim::SimOptions mount;
+    mount.mount_x = static_cast<float>(x);
+    mount.mount_y = static_cast<float>(y);
+    mount.mount_height = static_cast<float>(z);
+    mount.roll_deg = static_cast<float>(roll * kRadToDeg);
+    mount.pitch_deg = static_cast<float>(pitch * kRadToDeg);
+    mount.yaw_deg = static_cast<float>(yaw * kRadToDeg);
+    const int frames = pnh.param("sim_frames", 1);
+    const ros::WallTime t0 = ros::WallTime::now();
+    auto sim = std::make_unique<SimSource>(scene, static_cast<std::uint32_t>(pnh.param("seed", 1)), sensor,
+                                           pnh.param<std::string>("sim_layout", "ouster_ros48"), frames,
+                                           pnh.param("sim_step", 2.0), pnh.param("sim_noise", 0.01), mount);
+    sensor_to_base = sim->sensorToBase().cast<double>();  // exactly the mount it simulated
+    what = "simulated scene '" + scene + "' seen by " + sensor + " (" + std::to_string(sim->size()) +
+           " cloud(s), made in " + std::to_string(static_cast<int>((ros::WallTime::now() - t0).toSec() * 1000)) +
+           " ms)";
+    source = std::move(sim);
+#else
+    ROS_FATAL("hfsd_replay: built without hfsd_sim; set ~path to a .bin/.pcd file or directory");
+    return 2;
+#endif
+  }
+
+  ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>("points", 2);
+  tf2_ros::StaticTransformBroadcaster tf_broadcaster;
+  if (publish_tf) tf_broadcaster.sendTransform(staticTransform(base_frame, frame_id, sensor_to_base));
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+
+  ROS_INFO("hfsd_replay: %s on %s, frame '%s', %.1f Hz%s", what.c_str(), pub.getTopic().c_str(), frame_id.c_str(),
+           rate, loop ? ", looping" : "");
+  if (wait_for_subscriber) {
+    while (ros::ok() && pub.getNumSubscribers() == 0) ros::WallDuration(0.02).sleep();
+  }
+
+  ros::Rate r(rate);
+  int published = 0;
+  std::size_t failures = 0;
+  for (std::size_t i = 0; ros::ok(); ++i) {
+    if (i == source->size()) {
+      if (!loop) break;
+      i = 0;
+    }
+    auto msg = boost::make_shared<sensor_msgs::PointCloud2>();
+    std::string error;
+    if (!source->get(i, *msg, error)) {
+      ROS_ERROR("hfsd_replay: skipping '%s': %s", source->name(i).c_str(), error.c_str());
+      if (++failures >= source->size() * 2) {
+        ROS_FATAL("hfsd_replay: no cloud could be loaded");
+        return 1;
+      }
+      continue;
+    }
+    msg->header.stamp = ros::Time::now();
+    msg->header.frame_id = frame_id;
+    pub.publish(msg);  // shared_ptr: zero-copy to nodelets in this process; never touched again
+    ROS_DEBUG("hfsd_replay: published %s (%u x %u)", source->name(i).c_str(), msg->width, msg->height);
+    if (max_clouds > 0 && ++published >= max_clouds) break;
+    r.sleep();
+  }
+  ros::WallDuration(0.2).sleep();  // let the last message leave
+  ROS_INFO("hfsd_replay: done");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "hfsd_replay");
+  try {
+    return run();
+  } catch (const std::exception& e) {
+    ROS_FATAL("hfsd_replay: %s", e.what());
+    return 1;
+  }
+}

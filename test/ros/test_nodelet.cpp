@@ -1,0 +1,657 @@
+// hfsd/FreeSpaceNodelet in one process: a nodelet::Loader inside this test executable (run
+// under rostest for its own master) loads the plugin through pluginlib, plus a recording test
+// nodelet, so zero-copy delivery can be checked by object address. Each test uses its own
+// namespace (/t_<name>) so instances never see each other's topics.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <dynamic_reconfigure/Reconfigure.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <gtest/gtest.h>
+#include <nodelet/loader.h>
+#include <nodelet/nodelet.h>
+#include <pluginlib/class_loader.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/PointField.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/ros/cloud_conversion.h"
+#include "test_clouds.h"
+
+using sensor_msgs::PointCloud2;
+using sensor_msgs::PointCloud2ConstPtr;
+
+namespace {
+
+// ------------------------------------------------------------------------ the process
+
+/// A nodelet that records the address of every `ground` message it receives.
+class RecorderNodelet : public nodelet::Nodelet {
+ public:
+  std::vector<const void*> addresses() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return addresses_;
+  }
+
+ private:
+  void onInit() override {
+    sub_ = getNodeHandle().subscribe<PointCloud2>("ground", 5, [this](const PointCloud2ConstPtr& m) {
+      std::lock_guard<std::mutex> l(mutex_);
+      addresses_.push_back(m.get());
+    });
+  }
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::vector<const void*> addresses_;
+};
+
+struct Process {
+  pluginlib::ClassLoader<nodelet::Nodelet> plugins{"nodelet", "nodelet::Nodelet"};
+  // by type name; weak: the loader owns nodelets (and their callback queues) alone
+  std::map<std::string, boost::weak_ptr<RecorderNodelet>> recorders;
+  std::unique_ptr<nodelet::Loader> loader;
+  std::unique_ptr<tf2_ros::StaticTransformBroadcaster> tf;
+  std::vector<geometry_msgs::TransformStamped> transforms;  // the static broadcaster keeps all
+};
+Process* g_process = nullptr;
+
+boost::shared_ptr<nodelet::Nodelet> createInstance(const std::string& type) {
+  if (type == "hfsd_test/Recorder") {
+    auto r = boost::make_shared<RecorderNodelet>();
+    g_process->recorders[type] = r;
+    return r;
+  }
+  return g_process->plugins.createInstance(type);
+}
+
+/// Loads hfsd/FreeSpaceNodelet as `name` (e.g. /t_known/hfsd) after setting its parameters.
+void loadDetector(const std::string& name, const std::map<std::string, std::string>& params = {},
+                  const nodelet::M_string& remappings = {}) {
+  ros::param::del(name);  // nothing left over from an earlier run against the same master
+  for (const auto& [k, v] : params) {
+    if (v == "true" || v == "false") {
+      ros::param::set(name + "/" + k, v == "true");
+    } else if (!v.empty() && (std::isdigit(static_cast<unsigned char>(v[0])) || v[0] == '-')) {
+      if (v.find('.') == std::string::npos) {
+        ros::param::set(name + "/" + k, std::stoi(v));
+      } else {
+        ros::param::set(name + "/" + k, std::stod(v));
+      }
+    } else {
+      ros::param::set(name + "/" + k, v);
+    }
+  }
+  ASSERT_TRUE(g_process->loader->load(name, "hfsd/FreeSpaceNodelet", remappings, {})) << name;
+}
+
+/// base_link -> frame, sensor `height` m above base_link, optionally yawed.
+void sendStaticTf(const std::string& frame, double height, double yaw = 0.0) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translate(Eigen::Vector3d(0.5, -0.2, height));
+  t.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+  geometry_msgs::TransformStamped ts = tf2::eigenToTransform(t);
+  ts.header.stamp = ros::Time::now();
+  ts.header.frame_id = "base_link";
+  ts.child_frame_id = frame;
+  g_process->transforms.push_back(ts);
+  g_process->tf->sendTransform(g_process->transforms);
+}
+
+Eigen::Isometry3d sensorToBase(double height, double yaw = 0.0) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translate(Eigen::Vector3d(0.5, -0.2, height));
+  t.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+  return t;
+}
+
+bool waitFor(const std::function<bool()>& done, double seconds) {
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+  while (ros::ok() && ros::WallTime::now() < end) {
+    if (done()) return true;
+    ros::WallDuration(0.005).sleep();
+  }
+  return done();
+}
+
+/// Latest messages of one topic, by stamp.
+template <typename M>
+class Catcher {
+ public:
+  Catcher(const std::string& topic, std::uint32_t queue = 10) {
+    sub_ = ros::NodeHandle().subscribe<M>(topic, queue, [this](const boost::shared_ptr<const M>& m) {
+      std::lock_guard<std::mutex> l(mutex_);
+      by_stamp_[m->header.stamp] = m;
+      ++count_;
+    });
+  }
+  boost::shared_ptr<const M> get(const ros::Time& stamp) {
+    std::lock_guard<std::mutex> l(mutex_);
+    auto it = by_stamp_.find(stamp);
+    return it == by_stamp_.end() ? nullptr : it->second;
+  }
+  boost::shared_ptr<const M> waitFor(const ros::Time& stamp, double seconds = 5.0) {
+    boost::shared_ptr<const M> m;
+    ::waitFor([&] { return (m = get(stamp)) != nullptr; }, seconds);
+    return m;
+  }
+  std::size_t count() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return count_;
+  }
+  void shutdown() { sub_.shutdown(); }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::map<ros::Time, boost::shared_ptr<const M>> by_stamp_;
+  std::size_t count_ = 0;
+};
+
+/// Publishes input clouds on `topic` as shared_ptr (zero-copy into the nodelet).
+class Feeder {
+ public:
+  explicit Feeder(const std::string& topic) : pub_(ros::NodeHandle().advertise<PointCloud2>(topic, 10)) {}
+  /// Waits until the (lazy) nodelet subscribed.
+  bool waitSubscribed(double seconds = 5.0) {
+    return ::waitFor([&] { return pub_.getNumSubscribers() > 0; }, seconds);
+  }
+  ros::Time publish(const PointCloud2& cloud) {
+    auto m = boost::make_shared<PointCloud2>(cloud);
+    m->header.stamp = ros::Time(1000 + next_++, 250000000);
+    pub_.publish(m);
+    return m->header.stamp;
+  }
+  std::uint32_t subscribers() const { return pub_.getNumSubscribers(); }
+
+ private:
+  ros::Publisher pub_;
+  std::uint32_t next_ = 0;
+};
+
+/// Diagnostics values of the status whose name starts with `prefix`.
+class DiagnosticsCatcher {
+ public:
+  DiagnosticsCatcher() {
+    sub_ = ros::NodeHandle().subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 20, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& a) {
+          std::lock_guard<std::mutex> l(mutex_);
+          for (const auto& s : a->status) {
+            for (const auto& kv : s.values) latest_[s.name][kv.key] = kv.value;
+          }
+        });
+  }
+  /// Waits for `key` of status `name` to satisfy `pred`.
+  bool waitValue(const std::string& name, const std::string& key, const std::function<bool(const std::string&)>& pred,
+                 double seconds, std::string* value = nullptr) {
+    return waitFor(
+        [&] {
+          std::lock_guard<std::mutex> l(mutex_);
+          auto s = latest_.find(name);
+          if (s == latest_.end()) return false;
+          auto v = s->second.find(key);
+          if (v == s->second.end()) return false;
+          if (value) *value = v->second;
+          return pred(v->second);
+        },
+        seconds);
+  }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::map<std::string, std::map<std::string, std::string>> latest_;
+};
+
+/// Runs the core on `cloud` the way the nodelet must have done.
+hfsd::Result coreResult(const PointCloud2& cloud, const Eigen::Isometry3d& sensor_to_target,
+                        const hfsd::Params& params = hfsd::Params()) {
+  hfsd::FreeSpaceDetector d(params);
+  return d.detect(hfsd::ros_conversion::viewOf(cloud), sensor_to_target.cast<float>());
+}
+
+/// Input point index -> output column, read from the `index` field.
+std::map<std::uint32_t, std::uint32_t> indexOf(const PointCloud2& out) {
+  std::map<std::uint32_t, std::uint32_t> m;
+  for (std::uint32_t c = 0; c < out.width; ++c) {
+    m[static_cast<std::uint32_t>(hfsd_test::readAs(out, 0, c, "index"))] = c;
+  }
+  return m;
+}
+
+void expectSameFields(const PointCloud2& in, const PointCloud2& out) {
+  ASSERT_EQ(in.fields.size(), out.fields.size());
+  for (std::size_t k = 0; k < in.fields.size(); ++k) {
+    EXPECT_EQ(in.fields[k].name, out.fields[k].name);
+    EXPECT_EQ(in.fields[k].offset, out.fields[k].offset);
+    EXPECT_EQ(in.fields[k].datatype, out.fields[k].datatype);
+    EXPECT_EQ(in.fields[k].count, out.fields[k].count);
+  }
+  EXPECT_EQ(in.point_step, out.point_step);
+  EXPECT_EQ(in.is_bigendian, out.is_bigendian);
+}
+
+/// Checks a dense output against the input: members are exactly the points of `label`, every
+/// byte but x/y/z kept, x/y/z = T * input.
+void expectDenseClass(const PointCloud2& in, const PointCloud2& out, const hfsd::Result& core, std::uint8_t label,
+                      const Eigen::Isometry3d& T, double tol) {
+  expectSameFields(in, out);
+  EXPECT_EQ(out.height, 1U);
+  EXPECT_TRUE(out.is_dense);
+  EXPECT_EQ(out.row_step, out.width * out.point_step);
+  ASSERT_EQ(out.data.size(), static_cast<std::size_t>(out.row_step));
+  const std::size_t expected = label == hfsd::kGround ? core.n_ground : core.n_obstacle;
+  ASSERT_EQ(out.width, expected);
+  const auto idx = indexOf(out);
+  ASSERT_EQ(idx.size(), out.width) << "an input point appears twice";
+  const int x_off = hfsd_test::fieldOffset(in, "x");
+  const std::uint32_t xyz_bytes = in.fields[0].datatype == sensor_msgs::PointField::FLOAT64 ? 24 : 12;
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < core.point_labels.size(); ++i) {
+    const std::uint32_t r = static_cast<std::uint32_t>(i / in.width), c = static_cast<std::uint32_t>(i % in.width);
+    const auto it = idx.find(static_cast<std::uint32_t>(hfsd_test::readAs(in, r, c, "index")));
+    ASSERT_EQ(core.point_labels[i] == label, it != idx.end()) << "point " << i;
+    if (it == idx.end()) continue;
+    const Eigen::Vector3d p(hfsd_test::readAs(in, r, c, "x"), hfsd_test::readAs(in, r, c, "y"),
+                            hfsd_test::readAs(in, r, c, "z"));
+    const Eigen::Vector3d q(hfsd_test::readAs(out, 0, it->second, "x"), hfsd_test::readAs(out, 0, it->second, "y"),
+                            hfsd_test::readAs(out, 0, it->second, "z"));
+    ASSERT_LT((T * p - q).norm(), tol) << "point " << i;
+    // All bytes after x/y/z (padding, intensity, index, trailing padding) are the input's.
+    const std::uint8_t* a = in.data.data() + static_cast<std::size_t>(r) * in.row_step + c * in.point_step;
+    const std::uint8_t* b = out.data.data() + static_cast<std::size_t>(it->second) * out.point_step;
+    ASSERT_EQ(0, std::memcmp(a + x_off + xyz_bytes, b + x_off + xyz_bytes, in.point_step - xyz_bytes)) << i;
+    ++checked;
+  }
+  EXPECT_EQ(checked, expected);
+}
+
+// ------------------------------------------------------------------------ tests
+
+TEST(FreeSpaceNodelet, KnownSceneCountsFramesFieldsStamps) {
+  sendStaticTf("sensor_known", 1.8);
+  loadDetector("/t_known/hfsd", {{"tf_timeout", "0.5"}});
+  Catcher<PointCloud2> ground("/t_known/ground"), obstacles("/t_known/obstacles");
+  Catcher<sensor_msgs::Image> labels("/t_known/labels"), normals("/t_known/normals");
+  Feeder feed("/t_known/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+
+  for (const bool f64 : {false, true}) {
+    SCOPED_TRACE(f64 ? "FLOAT64 x/y/z, padded rows" : "FLOAT32 x/y/z");
+    hfsd_test::ScanOptions o;
+    o.frame_id = "sensor_known";
+    o.float64 = f64;
+    o.row_padding = f64 ? 24 : 0;
+    const PointCloud2 cloud = hfsd_test::makeScan(o);
+    const ros::Time stamp = feed.publish(cloud);
+    auto g = ground.waitFor(stamp), ob = obstacles.waitFor(stamp);
+    auto lab = labels.waitFor(stamp), nor = normals.waitFor(stamp);
+    ASSERT_TRUE(g && ob && lab && nor) << "no output for the cloud";
+
+    const Eigen::Isometry3d T = sensorToBase(1.8);
+    const hfsd::Result core = coreResult(cloud, T);
+    EXPECT_GT(core.n_ground, 1000U);
+    EXPECT_GT(core.n_obstacle, 100U);
+    EXPECT_GT(core.n_invalid, 0U);
+    EXPECT_EQ(g->width + ob->width + core.n_invalid, cloud.width * cloud.height);
+    EXPECT_EQ(g->header.frame_id, "base_link");
+    EXPECT_EQ(ob->header.frame_id, "base_link");
+    EXPECT_EQ(g->header.stamp, stamp);
+    EXPECT_EQ(ob->header.stamp, stamp);
+    expectDenseClass(cloud, *g, core, hfsd::kGround, T, f64 ? 1e-9 : 1e-4);
+    expectDenseClass(cloud, *ob, core, hfsd::kObstacle, T, f64 ? 1e-9 : 1e-4);
+
+    // In base_link the floor is near z = 0 (in the sensor frame it is at -1.8).
+    double zsum = 0.0;
+    for (std::uint32_t c = 0; c < g->width; ++c) zsum += hfsd_test::readAs(*g, 0, c, "z");
+    EXPECT_NEAR(zsum / g->width, 0.0, 0.1);
+
+    EXPECT_EQ(lab->encoding, "mono8");
+    EXPECT_EQ(lab->header.frame_id, "sensor_known");
+    EXPECT_EQ(lab->header.stamp, stamp);
+    ASSERT_EQ(lab->height, static_cast<std::uint32_t>(o.rows));
+    ASSERT_EQ(lab->width, static_cast<std::uint32_t>(o.cols));
+    EXPECT_EQ(0, std::memcmp(lab->data.data(), core.labels.ptr(), lab->data.size()));
+    EXPECT_EQ(nor->encoding, "32FC3");
+    EXPECT_EQ(nor->header.frame_id, "base_link");
+    EXPECT_EQ(nor->step, static_cast<std::uint32_t>(o.cols) * 12U);
+  }
+
+  // An unorganized cloud goes through the spherical projection; counts still add up.
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_known";
+  o.organized = false;
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const ros::Time stamp = feed.publish(cloud);
+  auto g = ground.waitFor(stamp), ob = obstacles.waitFor(stamp);
+  ASSERT_TRUE(g && ob);
+  const hfsd::Result core = coreResult(cloud, sensorToBase(1.8));
+  EXPECT_EQ(g->width, core.n_ground);
+  EXPECT_EQ(ob->width, core.n_obstacle);
+  EXPECT_EQ(g->width + ob->width, cloud.width);  // all points are valid returns
+  auto lab = labels.waitFor(stamp);
+  ASSERT_TRUE(lab);
+  EXPECT_EQ(lab->height, 64U);  // kitti preset image
+  EXPECT_EQ(lab->width, 2048U);
+}
+
+TEST(FreeSpaceNodelet, ZeroCopyToSubscribersAndNodeletsInTheSameProcess) {
+  sendStaticTf("sensor_zc", 1.8);
+  loadDetector("/t_zc/hfsd");
+  ASSERT_TRUE(g_process->loader->load("/t_zc/recorder", "hfsd_test/Recorder", {}, {}));
+  std::mutex m;
+  std::vector<const void*> a, b;
+  ros::NodeHandle nh;
+  ros::Subscriber sa = nh.subscribe<PointCloud2>("/t_zc/ground", 5, [&](const PointCloud2ConstPtr& msg) {
+    std::lock_guard<std::mutex> l(m);
+    a.push_back(msg.get());
+  });
+  ros::Subscriber sb = nh.subscribe<PointCloud2>("/t_zc/ground", 5, [&](const PointCloud2ConstPtr& msg) {
+    std::lock_guard<std::mutex> l(m);
+    b.push_back(msg.get());
+  });
+  Feeder feed("/t_zc/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_zc";
+  feed.publish(hfsd_test::makeScan(o));
+  auto rec = g_process->recorders["hfsd_test/Recorder"].lock();
+  ASSERT_TRUE(rec);
+  ASSERT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(m);
+        return !a.empty() && !b.empty() && !rec->addresses().empty();
+      },
+      5.0));
+  std::lock_guard<std::mutex> l(m);
+  EXPECT_EQ(a[0], b[0]) << "two subscribers got different objects: the message was copied";
+  EXPECT_EQ(a[0], rec->addresses()[0]) << "the nodelet got a different object: the message was copied";
+}
+
+TEST(FreeSpaceNodelet, LazySubscription) {
+  loadDetector("/t_lazy/hfsd");
+  Feeder feed("/t_lazy/points");
+  ros::WallDuration(0.3).sleep();
+  EXPECT_EQ(feed.subscribers(), 0U) << "subscribed to points with nobody listening";
+  {
+    Catcher<sensor_msgs::Image> labels("/t_lazy/labels");
+    EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 1; }, 3.0)) << "did not subscribe for a listener";
+    Catcher<PointCloud2> ground("/t_lazy/ground");  // a second listener: still one subscription
+    ros::WallDuration(0.2).sleep();
+    EXPECT_EQ(feed.subscribers(), 1U);
+  }
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, 3.0)) << "kept the subscription after all left";
+}
+
+TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
+  DiagnosticsCatcher diag;
+  loadDetector("/t_tf/hfsd", {{"tf_timeout", "0.02"}});
+  Catcher<PointCloud2> ground("/t_tf/ground");
+  Feeder feed("/t_tf/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_tf";  // nobody publishes base_link -> sensor_tf yet
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  for (int k = 0; k < 5; ++k) {
+    feed.publish(cloud);
+    ros::WallDuration(0.1).sleep();
+  }
+  EXPECT_EQ(ground.count(), 0U) << "published a cloud without its transform";
+  EXPECT_TRUE(diag.waitValue("t_tf/hfsd: clouds", "dropped: tf", [](const std::string& v) { return std::stoi(v) > 0; },
+                             3.0))
+      << "tf drops not in diagnostics";
+
+  sendStaticTf("sensor_tf", 2.0, 0.3);
+  ros::Time stamp;
+  ASSERT_TRUE(waitFor(
+      [&] {
+        stamp = feed.publish(cloud);
+        return ground.waitFor(stamp, 0.3) != nullptr;
+      },
+      5.0))
+      << "no output after the transform appeared";
+  auto g = ground.get(stamp);
+  EXPECT_EQ(g->header.frame_id, "base_link");
+  EXPECT_EQ(g->width, coreResult(cloud, sensorToBase(2.0, 0.3)).n_ground);
+}
+
+TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
+  DiagnosticsCatcher diag;
+  loadDetector("/t_bad/hfsd", {{"queue_size", "50"}});  // count every bad cloud, drop none
+  Catcher<PointCloud2> ground("/t_bad/ground");
+  Feeder feed("/t_bad/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "base_link";  // identity: only the cloud can be wrong
+  const PointCloud2 good = hfsd_test::makeScan(o);
+
+  std::vector<std::pair<std::string, PointCloud2>> bad;
+  const auto variant = [&](const std::string& what, const std::function<void(PointCloud2&)>& f) {
+    PointCloud2 c = good;
+    f(c);
+    bad.emplace_back(what, c);
+  };
+  variant("missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); });
+  variant("duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); });
+  variant("x count 3", [](PointCloud2& c) { c.fields[0].count = 3; });
+  variant("x INT16", [](PointCloud2& c) { c.fields[0].datatype = sensor_msgs::PointField::INT16; });
+  variant("short buffer", [](PointCloud2& c) { c.data.resize(c.data.size() / 2); });
+  variant("big-endian", [](PointCloud2& c) { c.is_bigendian = true; });
+  variant("empty", [](PointCloud2& c) {
+    c.width = c.height = 0;
+    c.row_step = 0;
+    c.data.clear();
+  });
+  variant("no fields", [](PointCloud2& c) { c.fields.clear(); });
+  variant("point_step 8", [](PointCloud2& c) { c.point_step = 8; });
+  variant("row_step too small", [](PointCloud2& c) { c.row_step = c.point_step; });
+  variant("field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; });
+  variant("NaN/zero everywhere", [](PointCloud2& c) { std::fill(c.data.begin(), c.data.end(), 0); });
+
+  for (const auto& [what, cloud] : bad) {
+    EXPECT_FALSE(hfsd::ros_conversion::checkCloudMsg(cloud).empty() && what != "NaN/zero everywhere") << what;
+    const ros::Time stamp = feed.publish(cloud);
+    ros::WallDuration(0.05).sleep();
+    auto g = ground.get(stamp);
+    if (what == "NaN/zero everywhere") {
+      // Well-formed but no valid return: processed, nothing is ground.
+      g = ground.waitFor(stamp, 2.0);
+      ASSERT_TRUE(g) << what;
+      EXPECT_EQ(g->width, 0U);
+    } else {
+      EXPECT_FALSE(g) << what << " produced output";
+    }
+  }
+  const ros::Time stamp = feed.publish(good);
+  auto g = ground.waitFor(stamp);
+  ASSERT_TRUE(g) << "the good cloud after the bad ones was not processed";
+  EXPECT_EQ(g->width, coreResult(good, Eigen::Isometry3d::Identity()).n_ground);
+  const std::size_t n_malformed = bad.size() - 1;
+  std::string counted;
+  EXPECT_TRUE(diag.waitValue(
+      "t_bad/hfsd: clouds", "dropped: malformed",
+      [&](const std::string& v) { return std::stoul(v) == n_malformed; }, 3.0, &counted))
+      << "diagnostics count " << counted << " malformed clouds, not " << n_malformed;
+  std::string received;
+  diag.waitValue("t_bad/hfsd: clouds", "clouds received", [](const std::string&) { return true; }, 1.0, &received);
+  std::string repeated;
+  diag.waitValue("t_bad/hfsd: clouds", "repeated deliveries skipped", [](const std::string&) { return true; }, 1.0, &repeated);
+  std::printf("bad clouds: published %zu + 1 good, nodelet received %s (%s repeated deliveries skipped)\n", bad.size(),
+              received.c_str(), repeated.c_str());
+}
+
+dynamic_reconfigure::Config reconfigure(const std::string& node, const std::vector<std::pair<std::string, double>>& d,
+                                        const std::vector<std::pair<std::string, std::string>>& s = {},
+                                        const std::vector<std::pair<std::string, bool>>& b = {}) {
+  dynamic_reconfigure::Reconfigure srv;
+  for (const auto& [k, v] : d) {
+    dynamic_reconfigure::DoubleParameter p;
+    p.name = k;
+    p.value = v;
+    srv.request.config.doubles.push_back(p);
+  }
+  for (const auto& [k, v] : s) {
+    dynamic_reconfigure::StrParameter p;
+    p.name = k;
+    p.value = v;
+    srv.request.config.strs.push_back(p);
+  }
+  for (const auto& [k, v] : b) {
+    dynamic_reconfigure::BoolParameter p;
+    p.name = k;
+    p.value = v;
+    srv.request.config.bools.push_back(p);
+  }
+  EXPECT_TRUE(ros::service::waitForService(node + "/set_parameters", 3000));
+  EXPECT_TRUE(ros::service::call(node + "/set_parameters", srv));
+  return srv.response.config;
+}
+
+double doubleOf(const dynamic_reconfigure::Config& c, const std::string& name) {
+  for (const auto& p : c.doubles) {
+    if (p.name == name) return p.value;
+  }
+  return std::nan("");
+}
+
+TEST(FreeSpaceNodelet, DynamicReconfigureTakesEffectOnTheNextCloud) {
+  sendStaticTf("sensor_dr", 1.8);
+  loadDetector("/t_dr/hfsd");
+  Catcher<PointCloud2> ground("/t_dr/ground"), obstacles("/t_dr/obstacles");
+  Feeder feed("/t_dr/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_dr";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const Eigen::Isometry3d T = sensorToBase(1.8);
+
+  auto g0 = ground.waitFor(feed.publish(cloud));
+  ASSERT_TRUE(g0);
+  EXPECT_EQ(g0->width, coreResult(cloud, T).n_ground);
+
+  // max_range 6 m: everything farther becomes invalid.
+  auto cfg = reconfigure("/t_dr/hfsd", {{"max_range", 6.0}});
+  EXPECT_DOUBLE_EQ(doubleOf(cfg, "max_range"), 6.0);
+  hfsd::Params p;
+  p.max_range = 6.0F;
+  const hfsd::Result near = coreResult(cloud, T, p);
+  ros::Time stamp = feed.publish(cloud);
+  auto g1 = ground.waitFor(stamp), o1 = obstacles.waitFor(stamp);
+  ASSERT_TRUE(g1 && o1);
+  EXPECT_EQ(g1->width, near.n_ground);
+  EXPECT_EQ(o1->width, near.n_obstacle);
+  EXPECT_LT(g1->width + o1->width, g0->width + coreResult(cloud, T).n_obstacle);
+
+  // Invalid changes are refused and the previous values stay (and are reported back).
+  cfg = reconfigure("/t_dr/hfsd", {{"min_range", 10.0}, {"max_range", 5.0}});
+  EXPECT_DOUBLE_EQ(doubleOf(cfg, "max_range"), 6.0);
+  EXPECT_DOUBLE_EQ(doubleOf(cfg, "min_range"), 0.0);
+  reconfigure("/t_dr/hfsd", {}, {{"sensor", "no-such-lidar"}});
+  reconfigure("/t_dr/hfsd", {}, {{"output_frame", "elsewhere"}});
+  stamp = feed.publish(cloud);
+  auto g2 = ground.waitFor(stamp);
+  ASSERT_TRUE(g2);
+  EXPECT_EQ(g2->width, near.n_ground) << "a refused change altered the detector";
+
+  // organized_output and output_frame: sensor.
+  reconfigure("/t_dr/hfsd", {{"max_range", 300.0}}, {{"output_frame", "sensor"}}, {{"organized_output", true}});
+  stamp = feed.publish(cloud);
+  auto g3 = ground.waitFor(stamp);
+  ASSERT_TRUE(g3);
+  EXPECT_EQ(g3->header.frame_id, "sensor_dr");
+  ASSERT_EQ(g3->height, cloud.height);
+  ASSERT_EQ(g3->width, cloud.width);
+  EXPECT_FALSE(g3->is_dense);
+  const hfsd::Result full = coreResult(cloud, T);
+  std::size_t members = 0;
+  for (std::uint32_t r = 0; r < cloud.height; ++r) {
+    for (std::uint32_t c = 0; c < cloud.width; ++c) {
+      const std::size_t i = static_cast<std::size_t>(r) * cloud.width + c;
+      const std::uint8_t* a = cloud.data.data() + r * cloud.row_step + c * cloud.point_step;
+      const std::uint8_t* b = g3->data.data() + r * g3->row_step + c * g3->point_step;
+      if (full.point_labels[i] == hfsd::kGround) {
+        ++members;
+        ASSERT_EQ(0, std::memcmp(a, b, cloud.point_step)) << "sensor-frame member not byte-identical at " << i;
+      } else {
+        ASSERT_TRUE(std::isnan(hfsd_test::readAs(*g3, r, c, "x"))) << i;
+        ASSERT_EQ(0, std::memcmp(a + 12, b + 12, cloud.point_step - 12)) << "other fields changed at " << i;
+      }
+    }
+  }
+  EXPECT_EQ(members, full.n_ground);
+}
+
+TEST(FreeSpaceNodelet, TwoInstancesInOneManager) {
+  sendStaticTf("sensor_two", 1.8);
+  // Both read /t_two/points; a targets base_link, b the sensor frame itself (identity).
+  loadDetector("/t_two/a/hfsd", {}, {{"/t_two/a/points", "/t_two/points"}});
+  loadDetector("/t_two/b/hfsd", {{"target_frame", "sensor_two"}}, {{"/t_two/b/points", "/t_two/points"}});
+  Catcher<PointCloud2> ga("/t_two/a/ground", 100), gb("/t_two/b/ground", 100);
+  Feeder feed("/t_two/points");
+  // One process has one link per topic, however many subscribe in it: publish until both answer.
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_two";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const ros::Time t = feed.publish(cloud);
+        return ga.waitFor(t, 0.2) && gb.waitFor(t, 0.2);
+      },
+      5.0));
+  std::vector<ros::Time> stamps;
+  for (int k = 0; k < 10; ++k) {
+    stamps.push_back(feed.publish(cloud));
+    ros::WallDuration(0.03).sleep();
+  }
+  auto a = ga.waitFor(stamps.back()), b = gb.waitFor(stamps.back());
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->header.frame_id, "base_link");
+  EXPECT_EQ(b->header.frame_id, "sensor_two");
+  EXPECT_EQ(a->width, coreResult(cloud, sensorToBase(1.8)).n_ground);
+  EXPECT_EQ(b->width, coreResult(cloud, Eigen::Isometry3d::Identity()).n_ground);
+  EXPECT_GE(ga.count(), 6U);
+  EXPECT_GE(gb.count(), 6U);
+  EXPECT_TRUE(g_process->loader->unload("/t_two/b/hfsd"));
+  // a keeps working after b is gone.
+  EXPECT_TRUE(ga.waitFor(feed.publish(cloud)));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_ros_nodelet");
+  ros::NodeHandle nh;
+  ros::AsyncSpinner spinner(2);  // test subscribers' callbacks
+  spinner.start();
+  int result = 1;
+  {
+    Process process;
+    g_process = &process;
+    process.tf = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
+    process.loader = std::make_unique<nodelet::Loader>(boost::function<boost::shared_ptr<nodelet::Nodelet>(const std::string&)>(&createInstance));
+    result = RUN_ALL_TESTS();
+    process.loader->clear();
+    process.loader.reset();
+    g_process = nullptr;
+  }
+  spinner.stop();
+  ros::shutdown();
+  return result;
+}
