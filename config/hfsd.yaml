@@ -2,7 +2,7 @@
 # every tunable below can also be changed live with dynamic_reconfigure (cfg/HFSD.cfg),
 # except queue_size and lazy, which are read once when the nodelet loads.
 
-method: paper               # detector: paper (H-FSD exactly as published) | local (column-wise height continuity)
+method: local               # detector: local (column-wise height continuity, default) | paper (H-FSD as published)
 sensor: kitti               # preset for spherical projection: kitti hdl64 vlp16 os0-32 os0-64 os0-128
                             #   os1-32 os1-64 os1-128 os2-32 os2-64 os2-128
 projection: auto            # auto (organized clouds as they are, others projected) | organized | spherical
@@ -10,7 +10,7 @@ rows: 0                     # image rows h; 0 = from the preset
 cols: 0                     # image columns w; 0 = from the preset
 fov_up: 0.0                 # deg, top edge of row 0; fov_up = fov_down = 0 -> from the preset
 fov_down: 0.0               # deg, bottom edge of the last row
-row_source: inclination     # rows of projected points: inclination (K matrix) | firing_order (KITTI ring order) | auto
+row_source: auto            # rows of projected points: auto (firing order when it gives `rows` rings) | inclination (K matrix) | firing_order
 organized_transposed: false # organized input has firings as rows, lasers as columns
 normal_z_min: 0.90          # cos(gamma) lower bound of the vertical set V (paper eq. 7)
 sigma_factor: 1.0           # k of |z - mu_V| < k sigma_V (paper eq. 8)
@@ -18,13 +18,17 @@ min_range: 0.0              # m, closer returns are invalid
 max_range: 300.0            # m, farther returns are invalid
 # method local only (rules in include/hfsd/params.hpp)
 ground_height: 0.0          # m, ground height at the vehicle in target_frame
+ground_search: 1.0          # m, estimate the ground height per cloud within +- this (0 = trust ground_height)
 tight_tolerance: 0.05       # m
 height_tolerance: 0.10      # m
 tolerance_slope: 0.05       # m of tolerance per m of horizontal distance
 local_normal_z_min: 0.80    # relaxed cos(gamma) bound
 step_height: 0.20           # m, largest step onto a flat surface (curb)
 step_normal_z_min: 0.95     # cos(gamma) bound behind a step
-max_slope: 0.25             # largest ground slope tracked; 0 = no tracking
+min_step_surface: 1.0       # m, smallest extent of a surface reached by a jump up (else: obstacle, e.g. a pallet)
+max_gradient: 0.35          # rise over run allowed from the last ground pixel (stops wall climbing)
+height_noise: 0.02          # m, height noise allowed with no horizontal progress
+stencil_range_ratio: 1.5    # normals trusted when the stencil ranges stay within this ratio; 0 = off
 reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections); 0 = keep
 target_frame: base_link     # vehicle frame, z up; the height features are computed in it
 output_frame: target        # target: ground/obstacles x/y/z in target_frame | sensor: as received

@@ -7,7 +7,7 @@
   <arg name="points" default="points" doc="input PointCloud2 topic"/>
   <arg name="target_frame" default="base_link" doc="vehicle frame, z up"/>
   <arg name="sensor" default="kitti" doc="sensor preset for spherical projection (kitti, os0-128, ...)"/>
-  <arg name="method" default="paper" doc="detector method"/>
+  <arg name="method" default="local" doc="detector method: local (default) or paper"/>
   <arg name="output_frame" default="target" doc="target | sensor: frame of ground/obstacles x/y/z"/>
   <arg name="organized_output" default="false" doc="keep H x W in ground/obstacles (NaN for non-members)"/>
   <arg name="log_clouds" default="false" doc="one info line per processed cloud"/>

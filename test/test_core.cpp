@@ -104,14 +104,15 @@ TEST(CloudView, DetectorThrowsNamedErrorOnBadCloud) {
   }
 }
 
-TEST(Params, DefaultsAreThePapersAndValid) {
+TEST(Params, DefaultsAreValidAndThePapersWhereThePaperHasOne) {
   const hfsd::Params p;
   EXPECT_EQ(hfsd::checkParams(p), "");
   EXPECT_FLOAT_EQ(p.normal_z_min, 0.90F);
   EXPECT_FLOAT_EQ(p.sigma_factor, 1.0F);
   EXPECT_EQ(p.sensor.rows, 64);
   EXPECT_EQ(p.sensor.cols, 2048);
-  EXPECT_EQ(p.method, hfsd::Method::Paper);
+  EXPECT_EQ(p.method, hfsd::Method::Local);
+  EXPECT_EQ(p.row_source, hfsd::RowSource::Auto);
 }
 
 TEST(Params, RejectsBadValuesWithMessage) {
@@ -209,6 +210,7 @@ TEST(RangeImage, NearestRangeWinsAndInvalidPointsMapNowhere) {
   auto buf = packPoints(pts, 16, 0, 4, 8);
   hfsd::Params p;
   p.max_range = 300.0F;
+  p.row_source = hfsd::RowSource::Inclination;
   hfsd::RangeImage img;
   hfsd::buildRangeImage(viewOf(buf, 6, 1, 16), p, img);
   ASSERT_TRUE(img.projected);
@@ -301,7 +303,8 @@ TEST(SurfaceNormals, PlaneNormalAndHoleNeighbourhood) {
 // The fast projection (polynomial atan2 with exact re-evaluation near pixel borders) must
 // give exactly the pixel of SphericalProjection::project, also for points on the borders.
 TEST(SphericalProjection, FastPathGivesTheExactPixels) {
-  hfsd::Params p;  // KITTI preset, rows from inclination
+  hfsd::Params p;  // KITTI preset
+  p.row_source = hfsd::RowSource::Inclination;
   const hfsd::SphericalProjection proj(p.sensor);
   std::mt19937 rng(42);
   std::uniform_real_distribution<float> u(-60.0F, 60.0F), h(-4.0F, 2.0F), jitter(-2e-4F, 2e-4F);

@@ -307,6 +307,7 @@ TEST(RealData, PaperOnKittiFrame0) {
   const std::string root = data + "/semantickitti";
   const Frame f = loadKittiFrame(kittiScanPath(root, "00", 0), kittiLabelPath(root, "00", 0), 1.73F);
   hfsd::Params p;
+  p.method = hfsd::Method::Paper;
   p.sensor = hfsd::sensorPreset("kitti");
   hfsd::FreeSpaceDetector det(p);
   const hfsd::Result& res = det.detect(f.view, f.sensor_to_target);

@@ -381,6 +381,7 @@ std::size_t writeScanPcd(const std::string& path) {
   for (std::size_t i = 0; i < cloud->size(); i += 97) cloud->points[i].x = kNaN;
   EXPECT_EQ(pcl::io::savePCDFileBinary(path, *cloud), 0);
   Params p;
+  p.method = hfsd::Method::Paper;  // as the example is run below
   p.sensor = hfsd::sensorPreset("hdl64");
   FreeSpaceSegmentation<pcl::PointXYZI> seg(p);
   Eigen::Isometry3f tf = Eigen::Isometry3f::Identity();

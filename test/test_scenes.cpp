@@ -21,6 +21,14 @@ using hfsd::Result;
 
 constexpr float kPi = 3.14159265358979323846F;
 
+// The paper's method (these tests pin its behaviour; the default method is `local`).
+Params paper() {
+  Params p;
+  p.method = hfsd::Method::Paper;
+  p.keep_normals = true;
+  return p;
+}
+
 sim::SensorSpec kittiLikeOrganized() {
   sim::SensorSpec s = sim::sensorSpec("hdl64");
   s.layout = sim::Layout::Organized;
@@ -68,7 +76,7 @@ TEST(PaperScenes, FlatFloorIsGroundWithVerticalNormals) {
   const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), opt);
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
 
-  Params p;
+  Params p = paper();
   p.sigma_factor = 3.0F;
   FreeSpaceDetector det(p);
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
@@ -99,7 +107,7 @@ TEST(PaperScenes, OneSigmaFilterKeepsAboutTwoThirdsOfNoisyFloor) {
   opt.seed = 7;
   const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), opt);
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
-  Params p;
+  Params p = paper();
   p.normal_z_min = 0.0F;  // every normal passes: V = all floor pixels with a normal
   FreeSpaceDetector det(p);
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
@@ -124,7 +132,7 @@ TEST(PaperScenes, PitchedSensorWithMatchingTransformSeesGround) {
   opt.pitch_deg = 10.0F;  // nose down
   const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), opt);
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
-  Params p;
+  Params p = paper();
   p.sigma_factor = 3.0F;
   FreeSpaceDetector det(p);
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
@@ -171,7 +179,7 @@ TEST(PaperScenes, WallAndBoxSidesAreNeverGround) {
   scene.add(box);
   const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), sim::SimOptions());
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
-  FreeSpaceDetector det;
+  FreeSpaceDetector det(paper());
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
 
   std::size_t wall_pts = 0, side_pts = 0, wall_base_ground = 0;
@@ -213,7 +221,7 @@ TEST(PaperScenes, NanInfAndZeroPointsAreInvalidNeverGround) {
     bad.push_back(i);
   }
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Xyz12);
-  FreeSpaceDetector det;
+  FreeSpaceDetector det(paper());
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
   for (std::size_t i : bad) {
     EXPECT_EQ(res.point_labels[i], hfsd::kInvalid) << i;
@@ -228,7 +236,7 @@ TEST(PaperScenes, SeamHasNoHoleInNormals) {
   const sim::Scene scene = sim::makeScene("flat");
   const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), sim::SimOptions());
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
-  FreeSpaceDetector det;
+  FreeSpaceDetector det(paper());
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
   const int w = res.has_normal.cols;
   int checked = 0;
@@ -260,7 +268,7 @@ TEST(PaperScenes, OrganizedAndUnorganizedGiveSameLabels) {
   const sim::PackedCloud po = sim::pack(organized, sim::PointLayout::Kitti16);
   const sim::PackedCloud pf = sim::pack(flat, sim::PointLayout::Kitti16);
 
-  FreeSpaceDetector det_o, det_f;
+  FreeSpaceDetector det_o(paper()), det_f(paper());
   const Result& ro = det_o.detect(po.view(), organized.sensor_to_base);
   const Result& rf = det_f.detect(pf.view(), organized.sensor_to_base);
   ASSERT_FALSE(ro.image.projected);
@@ -281,7 +289,7 @@ TEST(PaperScenes, OrganizedAndUnorganizedGiveSameLabels) {
 TEST(PaperScenes, PointLayoutsGiveEqualLabels) {
   const sim::Scene scene = sim::makeScene("hall", 5);
   const sim::SimCloud cloud = sim::simulate(scene, sim::sensorSpec("os0-128"), sim::SimOptions());
-  FreeSpaceDetector det;
+  FreeSpaceDetector det(paper());
   std::vector<std::uint8_t> reference;
   for (sim::PointLayout layout : sim::allPointLayouts()) {
     for (bool with_label : {false, true}) {
@@ -320,7 +328,7 @@ TEST(PaperKitti, LabelsEveryPointOfFrame0) {
   const std::size_t n = bin.size() / 16;
   ASSERT_EQ(lab.size() / 4, n);
   const hfsd::CloudView view = hfsd::packedFloatView(reinterpret_cast<const float*>(bin.data()), n, 4);
-  FreeSpaceDetector det;  // paper mode, KITTI preset
+  FreeSpaceDetector det(paper());  // KITTI preset
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
   T.translation().z() = 1.73F;  // KITTI Velodyne ~1.73 m above the road
   const Result& res = det.detect(view, T);

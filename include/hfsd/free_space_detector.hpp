@@ -30,9 +30,11 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 /// handling as computeSurfaceNormals, but in one sweep that also transforms into the target
 /// frame. Writes the normal's z in the target frame (`normal_z`, NaN where none), `has_normal`
 /// (255/0), the target-frame height of each valid pixel (`z_target`), and, when `normals` is
-/// not null, the unit normals in the target frame (CV_32FC3).
+/// not null, the unit normals in the target frame (CV_32FC3). With `max_range_ratio` > 0, a
+/// stencil whose largest range exceeds that many times its smallest (a depth jump: the
+/// stencil mixes surfaces) gets normal_z = 0, "not up", although has_normal is set.
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals);
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio = 0.0F);
 
 /// Everything the detector made for one cloud. Buffers are reused across clouds.
 struct Result {
@@ -53,6 +55,7 @@ struct Result {
   std::size_t n_vertical = 0;   ///< pixels in V (|n_z| >= normal_z_min)
   double mu_v = 0.0;            ///< mean target-frame z over V
   double sigma_v = 0.0;         ///< standard deviation of target-frame z over V
+  float ground_height = 0.0F;   ///< local: ground height at the vehicle the column walks start from
 };
 
 class FreeSpaceDetector {
@@ -75,12 +78,16 @@ class FreeSpaceDetector {
  private:
   void classifyPaper();
   void classifyLocal(const Eigen::Isometry3f& sensor_to_target);
+  void resolveStepRuns(float min_length);
+  float estimateGroundHeight(const Eigen::Isometry3f& sensor_to_target);
   void labelPoints();
 
   Params params_;
   Result result_;
-  std::vector<float> col_z_, col_d_, col_slope_;  // per-column state of the local method
+  std::vector<float> col_z_, col_d_, col_run_, col_base_;  // per-column state of the local method
   std::vector<std::int32_t> row_labels_;
+  cv::Mat dist_;  // horizontal distance of each pixel (local method)
+  std::vector<std::uint32_t> hist_;  // ground height histogram
 };
 
 }  // namespace hfsd

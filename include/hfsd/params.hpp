@@ -22,7 +22,8 @@ enum class RowSource {
   Auto,         ///< firing order when the recovered ring count equals `rows`, else inclination
 };
 
-/// Detector configuration (the value of the `method` parameter).
+/// Detector configuration (the value of the `method` parameter). `paper` with
+/// row_source inclination reproduces the paper's K-matrix discretisation exactly.
 enum class Method {
   Paper,  ///< the paper's H-FSD exactly: normal threshold + one global k-sigma height filter
   Local,  ///< height continuity walked outward along each image column (local ground height)
@@ -44,7 +45,7 @@ std::vector<std::string> sensorPresetNames();
 SensorModel sensorPreset(const std::string& name);
 
 struct Params {
-  Method method = Method::Paper;
+  Method method = Method::Local;
 
   // --- range image (paper: Spherical Projection) ---
   ProjectionMode projection = ProjectionMode::Auto;
@@ -52,7 +53,7 @@ struct Params {
   /// organized output): the image is the transpose of the cloud.
   bool organized_transposed = false;
   SensorModel sensor;  ///< used for spherical projection; default KITTI HDL-64E
-  RowSource row_source = RowSource::Inclination;  ///< rows of projected points
+  RowSource row_source = RowSource::Auto;  ///< rows of projected points
   float min_range = 0.0F;    ///< m; returns closer than this are invalid (no return)
   float max_range = 300.0F;  ///< m; returns farther than this are invalid
 
@@ -61,25 +62,37 @@ struct Params {
   float sigma_factor = 1.0F;   ///< k in |z - mu_V| < k sigma_V
 
   // --- method local: walk each image column from the vehicle outward (bottom row first) ---
-  // A pixel is ground when its height continues the last ground pixel of its column:
-  //   |dz| <= tight_tolerance + 0.02 * dd                         (any normal), or
-  //   |dz| <= height_tolerance + tolerance_slope * dd, normal missing or |n_z| >= local_normal_z_min, or
-  //   |dz| <= step_height + tolerance_slope * dd and |n_z| >= step_normal_z_min  (curbs, sidewalks)
-  // with dz the height difference to the expected ground height (the last ground pixel,
-  // continued with the tracked slope) and dd the horizontal distance beyond it.
+  // A pixel is ground when its height continues the last ground pixel of its column, with
+  // dz the height difference to that pixel and dd the horizontal distance beyond it:
+  //   (a) |dz| <= tight_tolerance + min(0.02 dd, 0.1)            whatever the normal, or
+  //   (b) |dz| <= height_tolerance + tolerance_slope dd, normal missing or |n_z| >= local_normal_z_min, or
+  //   (c) |dz| <= step_height + tolerance_slope dd and |n_z| >= step_normal_z_min   (curbs)
+  // (a) and (b) also need a plausible gradient, |dz| <= height_noise + max_gradient dd, unless
+  // the normal points up: a wall climbed ring by ring rises with no horizontal progress.
+  // A jump up that only (b) or (c) accepted opens a tentative surface; it stays ground only
+  // when it extends min_step_surface m (a sidewalk, the floor behind a rack), and, when it
+  // ends in a step back down to where it started, 1.6 m (longer than a pallet's diagonal);
+  // else it is an obstacle (a pallet top, a wall foot seen across a gap).
   float ground_height = 0.0F;        ///< m; ground height at the vehicle in the target frame
+  float ground_search = 1.0F;        ///< m; estimate the ground height within +- this of
+                                     ///< ground_height per cloud (0 = trust ground_height)
   float tight_tolerance = 0.05F;     ///< m
   float height_tolerance = 0.10F;    ///< m
-  float tolerance_slope = 0.05F;     ///< m of tolerance per m of horizontal distance
-  float local_normal_z_min = 0.80F;  ///< relaxed cos(gamma) bound of the second rule
+  float tolerance_slope = 0.05F;     ///< m of tolerance per m of horizontal distance (slopes, far rings)
+  float local_normal_z_min = 0.80F;  ///< relaxed cos(gamma) bound of rule (b)
   float step_height = 0.20F;         ///< m; largest step onto a flat surface (curb)
   float step_normal_z_min = 0.95F;   ///< cos(gamma) bound for a flat surface behind a step
-  float max_slope = 0.25F;           ///< largest ground slope tracked (rise over run); 0 = no tracking
-  float reflection_depth = 0.50F;    ///< m; points this far below the expected ground are
-                                     ///< invalid (wet-floor reflections); 0 = keep them
+  float min_step_surface = 1.0F;     ///< m; smallest extent of a surface reached by a jump up
+  float max_gradient = 0.35F;        ///< rise over run allowed from the last ground pixel
+  float height_noise = 0.02F;        ///< m; height noise allowed with no horizontal progress
+  float stencil_range_ratio = 1.5F;  ///< a normal is trusted only when the ranges in its 3x3
+                                     ///< stencil stay within this ratio (no depth jump); 0 = off
+  float reflection_depth = 0.50F;    ///< m; points this far below the last ground are invalid
+                                     ///< (wet-floor reflections); 0 = keep them as obstacles
 
-  /// Keep the unit normals in the target frame as an image (Result::normals, for display).
-  bool keep_normals = true;
+  /// Keep the unit normals in the target frame as an image (Result::normals, for display;
+  /// costs about a third of the normal stage).
+  bool keep_normals = false;
 };
 
 /// Returns an empty string when the parameters are usable, else what is wrong.

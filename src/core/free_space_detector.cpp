@@ -19,7 +19,8 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   buildRangeImage(cloud, params_, res.image);
   // Eq. 2-6: normals and heights in the target frame, one fused sweep.
   computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
-                         params_.keep_normals ? &res.normals : nullptr);
+                         params_.keep_normals ? &res.normals : nullptr,
+                         params_.method == Method::Local ? params_.stencil_range_ratio : 0.0F);
   if (!params_.keep_normals) res.normals.release();
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);
   res.n_vertical = 0;
@@ -78,8 +79,16 @@ void FreeSpaceDetector::classifyPaper() {
 
 namespace {
 
+constexpr float kTightSlope = 0.02F;  // growth of the tight tolerance, m per m of run
+constexpr float kTightCap = 0.10F;    // m; the tight rule never grows more than this (gaps)
+constexpr float kWallNormalZ = 0.5F;  // |n_z| below this is a wall-like (not up) normal
+constexpr std::uint8_t kTentative = 3;  // ground on a stepped-up surface, not yet confirmed
+constexpr float kObjectMaxLength = 1.6F;  // m; longest thing on the floor called an object (a
+                                          // EUR pallet's diagonal is 1.44 m)
+constexpr std::uint8_t kBackDown = 4;   // ground reached by a step back down to a run's base
+
 struct LocalRule {
-  float tight, tol, slope, lnz, step, snz, max_slope, refl, refl_on, slope_on;
+  float tight, tol, slope, lnz, step, snz, refl, refl_on, noise, gradient;
   float r00, r01, r02, r10, r11, r12, tx, ty;
 };
 
@@ -87,68 +96,178 @@ struct LocalRule {
 // own state, so the loop is branch-free and vectorises. Labels go out as int32 first.
 HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict X, const float* __restrict Y,
               const float* __restrict Z, const float* __restrict rng, const float* __restrict zt,
-              const float* __restrict nz, float* __restrict cz, float* __restrict cd, float* __restrict cs,
-              std::int32_t* __restrict lab) {
+              const float* __restrict nz, float* __restrict cz, float* __restrict cd, float* __restrict crun,
+              float* __restrict cbase, float* __restrict dist, std::int32_t* __restrict lab) {
   // Conditions are 0/1 floats combined with max (or) and * (and): selects, not branches.
   for (int c = 0; c < cols; ++c) {
     const float valid = rng[c] > 0.0F ? 1.0F : 0.0F;
     const float xt = q.r00 * X[c] + q.r01 * Y[c] + q.r02 * Z[c] + q.tx;
     const float yt = q.r10 * X[c] + q.r11 * Y[c] + q.r12 * Z[c] + q.ty;
     const float d = std::sqrt(xt * xt + yt * yt);
-    const float z = zt[c], z_last = cz[c], d_last = cd[c], slope_last = cs[c];  // state in locals
+    const float z = zt[c], z_last = cz[c], d_last = cd[c];  // state in locals
     const float dd = std::max(d - d_last, 0.0F);
-    const float dz = z - (z_last + slope_last * dd);
+    const float dz = z - z_last;
     const float adz = std::abs(dz);
     const float n = std::abs(nz[c]);                      // NaN: no normal
     const float normal_ok = std::max(n >= q.lnz ? 1.0F : 0.0F, n != n ? 1.0F : 0.0F);
     const float grow = q.slope * dd;
-    const float a = adz <= q.tight + 0.02F * dd ? 1.0F : 0.0F;
-    const float b = (adz <= q.tol + grow ? 1.0F : 0.0F) * normal_ok;
+    // Continuity also needs a plausible gradient from the last ground pixel: a wall climbed
+    // ring by ring rises with no horizontal progress, however small each rise is.
+    const float wall_like = n < kWallNormalZ ? 1.0F : 0.0F;  // a normal clearly not up (NaN: no)
+    const float gradient_ok = std::max(adz <= q.noise + q.gradient * dd ? 1.0F : 0.0F, 1.0F - wall_like);
+    const float a = (adz <= q.tight + std::min(kTightSlope * dd, kTightCap) ? 1.0F : 0.0F) * gradient_ok;
+    const float b = (adz <= q.tol + grow ? 1.0F : 0.0F) * normal_ok * gradient_ok;
     const float st = (adz <= q.step + grow ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
     const float ground = valid * std::max(a, std::max(b, st));
     const float below = dz < -(q.refl + grow) ? q.refl_on : 0.0F;
-    // Follow slopes (ramps, yards): the slope of the last step, limited and smoothed.
-    const float s = std::min(std::max((z - z_last) / std::max(dd, 1e-3F), -q.max_slope), q.max_slope);
-    const float follow = dd > 0.5F ? ground * q.slope_on : 0.0F;
     // Blends with 0/1 weights (exact: every value is finite): GCC if-converts only a few
     // selects per loop, arithmetic keeps the loop vectorised.
-    cs[c] = follow * (0.5F * (slope_last + s)) + (1.0F - follow) * slope_last;
     cz[c] = ground * z + (1.0F - ground) * z_last;
     cd[c] = ground * d + (1.0F - ground) * d_last;
+    // A jump up that only a loose rule accepted (the step rule, or a tolerance grown over a
+    // gap behind an occlusion) opens a tentative run of ground on the new surface; a jump
+    // back down closes it. classifyLocal keeps a run only when it extends far enough to be
+    // ground (a sidewalk, the floor behind a rack), not the top of a pallet or a wall foot.
+    const float loose = ground * (1.0F - a);
+    const float up = loose * (dz > q.tol ? 1.0F : 0.0F);
+    const float down = loose * (dz < -q.tol ? 1.0F : 0.0F);
+    const float was_open = crun[c];
+    const float run = up + (1.0F - up) * (1.0F - down) * was_open;
+    crun[c] = run;
+    // A step down back to the height the run started from closes it as an object on the
+    // floor (a pallet, a box), however long its top.
+    const float base = up * z_last + (1.0F - up) * cbase[c];
+    cbase[c] = base;
+    const float back = down * was_open * (std::abs(z - base) <= q.tol ? 1.0F : 0.0F);
+    dist[c] = d;
     const float obstacle = valid * (1.0F - ground) * (1.0F - below);
-    lab[c] = static_cast<std::int32_t>(ground * kGround + obstacle * kObstacle);  // kInvalid = 0
+    // kInvalid = 0, kGround = 1, kObstacle = 2, tentative ground = 3, ground closing a run
+    // as an object = 4
+    lab[c] = static_cast<std::int32_t>(ground * (1.0F + 2.0F * run + 3.0F * back) + obstacle * 2.0F);
   }
 }
 
 }  // namespace
 
 // Local ground: sweep the rows from the bottom (nearest ground for a spinning LiDAR) to the
-// top, keeping per column the last ground pixel's height, horizontal distance and the
-// ground slope seen so far. Ground is connected and continuous in the range image, so a
-// pixel is ground when its height continues that column's ground (see Params). Points far
-// below the expected ground are reflections: invalid, not ground.
+// top, keeping per column the last ground pixel's height and horizontal distance. Ground is
+// connected and continuous in the range image, so a pixel is ground when its height
+// continues that column's ground (rules in Params). Points far below it are reflections:
+// invalid, not ground.
 void FreeSpaceDetector::classifyLocal(const Eigen::Isometry3f& T) {
   Result& res = result_;
   const Params& p = params_;
   const int rows = res.image.rows(), cols = res.image.cols();
-  col_z_.assign(cols, p.ground_height);
+  res.ground_height = p.ground_search > 0.0F ? estimateGroundHeight(T) : p.ground_height;
+  col_z_.assign(cols, res.ground_height);
   col_d_.assign(cols, 0.0F);
-  col_slope_.assign(cols, 0.0F);
   row_labels_.resize(cols);
+  col_run_.assign(cols, 0.0F);
+  col_base_.assign(cols, res.ground_height);
+  dist_.create(rows, cols, CV_32F);
   const Eigen::Matrix3f& R = T.linear();
   const LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
-                    p.step_height,     p.step_normal_z_min, p.max_slope,      p.reflection_depth,
-                    p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.max_slope > 0.0F ? 1.0F : 0.0F,
+                    p.step_height,     p.step_normal_z_min, p.reflection_depth,
+                    p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient,
                     R(0, 0),           R(0, 1),             R(0, 2),          R(1, 0),
                     R(1, 1),           R(1, 2),             T.translation().x(), T.translation().y()};
   for (int r = rows - 1; r >= 0; --r) {
     localRow(q, cols, res.image.x.ptr<float>(r), res.image.y.ptr<float>(r), res.image.z.ptr<float>(r),
              res.image.range.ptr<float>(r), res.z_target.ptr<float>(r), res.normal_z.ptr<float>(r), col_z_.data(),
-             col_d_.data(), col_slope_.data(), row_labels_.data());
+             col_d_.data(), col_run_.data(), col_base_.data(), dist_.ptr<float>(r), row_labels_.data());
     std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
     for (int c = 0; c < cols; ++c) lab[c] = static_cast<std::uint8_t>(row_labels_[c]);
   }
+  if (p.min_step_surface > 0.0F) {
+    resolveStepRuns(p.min_step_surface);
+  } else {
+    for (int r = 0; r < rows; ++r) {
+      std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+      for (int c = 0; c < cols; ++c) {
+        lab[c] = lab[c] == kTentative || lab[c] == kBackDown ? static_cast<std::uint8_t>(kGround) : lab[c];
+      }
+    }
+  }
   res.n_vertical = 0;
+}
+
+// The ground height near the vehicle: the most common height (2 cm bins) of upward-facing
+// pixels within kNearField m, searched within ground_search of the configured ground_height.
+// A pallet or a ceiling covers fewer pixels than the floor around the vehicle; a wrong
+// mount height in tf no longer starts every column walk off the floor.
+float FreeSpaceDetector::estimateGroundHeight(const Eigen::Isometry3f& T) {
+  const Result& res = result_;
+  const Params& p = params_;
+  constexpr float kBin = 0.02F, kNearField = 15.0F;
+  constexpr int kColumnStride = 4;  // a quarter of the columns is plenty for a histogram
+  const int bins = static_cast<int>(2.0F * p.ground_search / kBin) + 1;
+  hist_.assign(static_cast<std::size_t>(bins), 0);
+  const float lo = p.ground_height - p.ground_search;
+  const Eigen::Matrix3f& R = T.linear();
+  const Eigen::Vector3f& t = T.translation();
+  std::size_t n = 0;
+  for (int r = 0; r < res.image.rows(); ++r) {
+    const float* X = res.image.x.ptr<float>(r);
+    const float* Y = res.image.y.ptr<float>(r);
+    const float* Z = res.image.z.ptr<float>(r);
+    const float* nz = res.normal_z.ptr<float>(r);
+    const float* zt = res.z_target.ptr<float>(r);
+    for (int c = 0; c < res.image.cols(); c += kColumnStride) {
+      if (!(std::abs(nz[c]) >= p.step_normal_z_min)) continue;  // NaN (no normal) fails too
+      const float xt = R(0, 0) * X[c] + R(0, 1) * Y[c] + R(0, 2) * Z[c] + t.x();
+      const float yt = R(1, 0) * X[c] + R(1, 1) * Y[c] + R(1, 2) * Z[c] + t.y();
+      if (xt * xt + yt * yt > kNearField * kNearField) continue;
+      const int b = static_cast<int>((zt[c] - lo) / kBin);
+      if (b < 0 || b >= bins) continue;
+      ++hist_[static_cast<std::size_t>(b)];
+      ++n;
+    }
+  }
+  if (n < 20) return p.ground_height;  // too little upward-facing surface near the vehicle
+  const auto best = std::max_element(hist_.begin(), hist_.end()) - hist_.begin();
+  return lo + (static_cast<float>(best) + 0.5F) * kBin;
+}
+
+// Tentative runs (ground on a surface reached by a step up) become ground when they extend
+// at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).
+void FreeSpaceDetector::resolveStepRuns(float min_length) {
+  Result& res = result_;
+  const int rows = res.labels.rows, cols = res.labels.cols;
+  const std::size_t step = res.labels.step1();
+  std::uint8_t* L = res.labels.ptr<std::uint8_t>();
+  const float* D = dist_.ptr<float>();
+  const std::size_t dstep = dist_.step1();
+  for (int c = 0; c < cols; ++c) {
+    int first = -1;  // bottom-most row of the open run
+    float lo = 0.0F, hi = 0.0F;
+    auto close = [&](int last, bool object) {  // rows first .. last (last < first: walking upwards)
+      // An object: short, or ended by a step back down to where it started (a pallet top);
+      // longer surfaces that end so are ground (a sidewalk between two roads).
+      const float extent = hi - lo;
+      const std::uint8_t to = extent >= min_length && !(object && extent < kObjectMaxLength) ? kGround : kObstacle;
+      for (int r = first; r >= last; --r) {
+        std::uint8_t& l = L[static_cast<std::size_t>(r) * step + c];
+        if (l == kTentative) l = to;
+      }
+      first = -1;
+    };
+    for (int r = rows - 1; r >= 0; --r) {
+      const std::uint8_t l = L[static_cast<std::size_t>(r) * step + c];
+      if (l == kTentative) {
+        const float d = D[static_cast<std::size_t>(r) * dstep + c];
+        if (first < 0) {
+          first = r;
+          lo = hi = d;
+        }
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      } else if ((l == kGround || l == kBackDown) && first >= 0) {
+        close(r + 1, l == kBackDown);
+      }
+      if (l == kBackDown) L[static_cast<std::size_t>(r) * step + c] = kGround;
+    }
+    if (first >= 0) close(0, false);
+  }
 }
 
 void FreeSpaceDetector::labelPoints() {

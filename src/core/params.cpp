@@ -74,12 +74,17 @@ std::string checkParams(const Params& p) {
     const std::pair<const char*, float> non_negative[] = {
         {"tight_tolerance", p.tight_tolerance}, {"height_tolerance", p.height_tolerance},
         {"tolerance_slope", p.tolerance_slope}, {"step_height", p.step_height},
-        {"max_slope", p.max_slope},             {"reflection_depth", p.reflection_depth}};
+        {"reflection_depth", p.reflection_depth}, {"ground_search", p.ground_search},
+        {"min_step_surface", p.min_step_surface}, {"max_gradient", p.max_gradient},
+        {"height_noise", p.height_noise}, {"stencil_range_ratio", p.stencil_range_ratio}};
     for (const auto& [name, v] : non_negative) {
       if (!finite(v) || v < 0.0F || v > 100.0F) {
         s << name << " " << v << " must be in [0, 100]";
         break;
       }
+    }
+    if (s.tellp() == 0 && p.stencil_range_ratio != 0.0F && p.stencil_range_ratio < 1.0F) {
+      s << "stencil_range_ratio " << p.stencil_range_ratio << " must be 0 (off) or >= 1";
     }
   }
   return s.str();

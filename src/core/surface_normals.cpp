@@ -70,6 +70,7 @@ namespace {
 
 struct Rot {
   float r00, r01, r02, r10, r11, r12, r20, r21, r22, tz;
+  float coherence;  // largest max/min range ratio in a stencil with a trusted normal
 };
 
 // Columns [c0, c1) of one row; column c's neighbours are c - 1 and c + 1 (the caller passes
@@ -100,11 +101,15 @@ HFSD_SIMD_CLONES void kernelRow(const float* const* X, const float* const* Y, co
                                 std::min(std::min(g1[c], g1[r]), std::min(std::min(g2[l], g2[c]), g2[r])));
     // Masks by arithmetic, not branches, so the loop vectorises: a valid range is >= 1e-30,
     // so min(range * 1e30, 1) is 1 for a complete stencil and 0 otherwise.
+    const float gmax = std::max(std::max(std::max(g0[l], g0[c]), std::max(g0[r], g1[l])),
+                                std::max(std::max(g1[c], g1[r]), std::max(std::max(g2[l], g2[c]), g2[r])));
     const float ok = std::min(gmin * 1e30F, 1.0F);
     const float inv = ok / std::sqrt(std::max(len2, 1e-30F));
     const float ux = nx * inv, uy = ny * inv, uz = nz * inv;
     const float nzt = R.r20 * ux + R.r21 * uy + R.r22 * uz;
-    nz_out[c] = ok > 0.5F ? nzt : std::numeric_limits<float>::quiet_NaN();  // NaN: no normal
+    // A stencil across a depth jump mixes surfaces: its normal means nothing (0, "not up").
+    const float trusted = gmax <= R.coherence * gmin ? nzt : 0.0F;
+    nz_out[c] = ok > 0.5F ? trusted : std::numeric_limits<float>::quiet_NaN();  // NaN: no normal
     zt_out[c] = std::min(g1[c] * 1e30F, 1.0F) * (R.r20 * x1[c] + R.r21 * y1[c] + R.r22 * z1[c] + R.tz);
     if (kKeepNormals) {
       n3_out[3 * c + 0] = R.r00 * ux + R.r01 * uy + R.r02 * uz;
@@ -127,7 +132,7 @@ void stencilValidRow(const std::uint8_t* const* V, int c0, int c1, int left_off,
 }  // namespace
 
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals) {
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio) {
   const int rows = image.rows(), cols = image.cols();
   for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
     if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
@@ -140,7 +145,8 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   if (normals) normals->create(rows, cols, CV_32FC3);
   const Eigen::Matrix3f& M = sensor_to_target.linear();
   const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2),
-              sensor_to_target.translation().z()};
+              sensor_to_target.translation().z(),
+              max_range_ratio > 0.0F ? max_range_ratio : std::numeric_limits<float>::infinity()};
   for (int r = 0; r < rows; ++r) {
     const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
     const float *X[3], *Y[3], *Z[3], *G[3];

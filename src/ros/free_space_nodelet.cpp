@@ -60,13 +60,17 @@ Settings settingsFrom(const HFSDConfig& c) {
   s.params.min_range = static_cast<float>(c.min_range);
   s.params.max_range = static_cast<float>(c.max_range);
   s.params.ground_height = static_cast<float>(c.ground_height);
+  s.params.ground_search = static_cast<float>(c.ground_search);
   s.params.tight_tolerance = static_cast<float>(c.tight_tolerance);
   s.params.height_tolerance = static_cast<float>(c.height_tolerance);
   s.params.tolerance_slope = static_cast<float>(c.tolerance_slope);
   s.params.local_normal_z_min = static_cast<float>(c.local_normal_z_min);
   s.params.step_height = static_cast<float>(c.step_height);
   s.params.step_normal_z_min = static_cast<float>(c.step_normal_z_min);
-  s.params.max_slope = static_cast<float>(c.max_slope);
+  s.params.min_step_surface = static_cast<float>(c.min_step_surface);
+  s.params.max_gradient = static_cast<float>(c.max_gradient);
+  s.params.height_noise = static_cast<float>(c.height_noise);
+  s.params.stencil_range_ratio = static_cast<float>(c.stencil_range_ratio);
   s.params.reflection_depth = static_cast<float>(c.reflection_depth);
   s.params.keep_normals = false;  // switched on per cloud while someone subscribes to `normals`
   validateParams(s.params);

@@ -53,7 +53,7 @@ Options:
   --protocol hfsd|benchmark   default benchmark
         hfsd:      ground = {40,44,48,49,60}; all other classes non-ground; 0, 1 not scored
         benchmark: ground = {40,44,48,49,60,72}; 70 (vegetation), 0, 1 not scored
-  --method paper|ransac|...   default paper; any name but ransac goes to hfsd::parseMethod
+  --method local|paper|ransac default local; any name but ransac goes to hfsd::parseMethod
                               (e.g. local) and runs hfsd::FreeSpaceDetector::detect()
         paper:  the paper's H-FSD (normal threshold + global k-sigma height filter)
         ransac: PCL SACSegmentation<PointXYZ>, SACMODEL_PLANE + SAC_RANSAC, one plane for
@@ -65,7 +65,8 @@ Options:
                               (inclination|firing_order|auto), method local's
                               ground_height, tight_tolerance, height_tolerance,
                               tolerance_slope, local_normal_z_min, step_height,
-                              step_normal_z_min, max_slope, reflection_depth;
+                              step_normal_z_min, min_step_surface, max_gradient,
+                              height_noise, stencil_range_ratio, reflection_depth;
                               ransac_distance (m), ransac_iterations.
                               Unknown name or bad value: exit 2.
   --sensor NAME               sensor preset for the projection (kitti, hdl64, os0-128, ...)
@@ -105,7 +106,7 @@ struct Options {
   float step = 1.0F;
   float sensor_height = 1.73F;
   Protocol protocol = Protocol::Benchmark;
-  std::string method = "paper";
+  std::string method = "local";
   std::vector<std::string> params;
   std::string csv, png_dir;
 };

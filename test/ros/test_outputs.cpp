@@ -5,7 +5,9 @@
 //
 // Private parameters: namespaces (list), frames (list, expected frame_id per namespace),
 // clouds (matched clouds needed per namespace, 3), organized (bool: outputs keep H x W),
-// require_file (path), timeout (s, 30), min_ground_fraction (of valid points, 0.02).
+// require_file (path), timeout (s, 30), min_ground_fraction (of valid points, 0.02),
+// max_dropped_fraction (of valid points the detector may declare invalid as reflections far
+// below the ground, method local; 0: ground + obstacles must hold every valid point).
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -89,6 +91,7 @@ TEST(LaunchOutputs, GroundAndObstaclesMatchTheirInput) {
   const bool organized = pnh.param("organized", false);
   const double timeout = pnh.param("timeout", 30.0);
   const double min_ground_fraction = pnh.param("min_ground_fraction", 0.02);
+  const double max_dropped_fraction = pnh.param("max_dropped_fraction", 0.0);
 
   std::mutex mutex;
   std::vector<Stream> streams(namespaces.size());
@@ -144,7 +147,10 @@ TEST(LaunchOutputs, GroundAndObstaclesMatchTheirInput) {
         const std::size_t valid = validReturns(input);
         std::size_t members = 0;
         for (const PointCloud2* out : {g.get(), ob->second.get()}) members += validReturns(*out);
-        EXPECT_EQ(members, valid) << "ground + obstacles != valid input points";
+        EXPECT_LE(members, valid) << "ground + obstacles hold more points than the input's valid ones";
+        EXPECT_LE(static_cast<double>(valid - std::min(members, valid)), max_dropped_fraction * static_cast<double>(valid))
+            << "ground + obstacles (" << members << ") miss more valid input points (" << valid
+            << ") than the reflections allowed";
         EXPECT_GE(static_cast<double>(validReturns(*g)), min_ground_fraction * static_cast<double>(valid));
         // Label field (simulated clouds): every valid input point's bytes arrive in one output.
         auto h_in = labelHistogram(input, true), h_g = labelHistogram(*g, false), h_o = labelHistogram(*ob->second, false);

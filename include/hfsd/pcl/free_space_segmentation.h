@@ -82,7 +82,7 @@ class FreeSpaceSegmentation : public pcl::PCLBase<PointT> {
   using Ptr = std::shared_ptr<FreeSpaceSegmentation<PointT>>;
   using ConstPtr = std::shared_ptr<const FreeSpaceSegmentation<PointT>>;
 
-  /// Default parameters: hfsd::Params() (the paper's values) with keep_normals = false,
+  /// Default parameters: hfsd::Params() (method local) with keep_normals = false,
   /// because this class returns indices, not images.
   FreeSpaceSegmentation();
   /// Throws hfsd::InvalidInput when `params` are unusable.

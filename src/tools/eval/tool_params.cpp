@@ -49,14 +49,18 @@ const FloatField kFloatFields[] = {
     {"max_range", &hfsd::Params::max_range},
     // method local
     {"ground_height", &hfsd::Params::ground_height},
+    {"ground_search", &hfsd::Params::ground_search},
     {"tight_tolerance", &hfsd::Params::tight_tolerance},
     {"height_tolerance", &hfsd::Params::height_tolerance},
     {"tolerance_slope", &hfsd::Params::tolerance_slope},
     {"local_normal_z_min", &hfsd::Params::local_normal_z_min},
     {"step_height", &hfsd::Params::step_height},
     {"step_normal_z_min", &hfsd::Params::step_normal_z_min},
-    {"max_slope", &hfsd::Params::max_slope},
     {"reflection_depth", &hfsd::Params::reflection_depth},
+    {"min_step_surface", &hfsd::Params::min_step_surface},
+    {"max_gradient", &hfsd::Params::max_gradient},
+    {"height_noise", &hfsd::Params::height_noise},
+    {"stencil_range_ratio", &hfsd::Params::stencil_range_ratio},
 };
 
 }  // namespace

@@ -1,0 +1,263 @@
+// Method `local` (the default): regression floors measured on simulated scenes and on the
+// shared KITTI frames, and the behaviours it adds over the paper (slopes, pallets,
+// reflections, a mount height that tf gets wrong).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/sim/simulator.hpp"
+
+namespace {
+
+namespace sim = hfsd::sim;
+using hfsd::FreeSpaceDetector;
+using hfsd::Params;
+using hfsd::Result;
+
+struct SimScore {
+  std::size_t tp = 0, fp = 0, fn = 0;
+  float max_ground_height = -1e9F;  ///< highest point labelled ground, above the true floor
+  double iou() const { return static_cast<double>(tp) / static_cast<double>(tp + fp + fn); }
+};
+
+Params paramsFor(const sim::SensorSpec& spec, hfsd::Method method) {
+  Params p;
+  p.method = method;
+  p.sensor = spec.model;
+  return p;
+}
+
+// Scores a simulated cloud in the benchmark sense (outliers unscored).
+SimScore scoreSim(const sim::Scene& scene, const sim::SimCloud& cloud, const Result& res) {
+  SimScore s;
+  const Eigen::Isometry3f to_world = cloud.base_to_world * cloud.sensor_to_base;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const sim::SimPoint& p = cloud.points[i];
+    if (p.range_mm == 0 || p.label <= sim::kOutlier) continue;
+    const bool truth = sim::isGroundLabel(p.label);
+    const bool ground = res.point_labels[i] == hfsd::kGround;
+    s.tp += truth && ground;
+    s.fp += !truth && ground;
+    s.fn += truth && !ground;
+    if (ground) {
+      const Eigen::Vector3f w = to_world * Eigen::Vector3f(p.x, p.y, p.z);
+      s.max_ground_height = std::max(s.max_ground_height, w.z() - scene.groundHeight(w.x(), w.y()));
+    }
+  }
+  return s;
+}
+
+SimScore runSim(const std::string& scene_name, const std::string& sensor, hfsd::Method method,
+                const sim::SimOptions& opt = sim::SimOptions(), float tf_height_error = 0.0F) {
+  const sim::Scene scene = sim::makeScene(scene_name, 1);
+  const sim::SensorSpec spec = sim::sensorSpec(sensor);
+  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  FreeSpaceDetector det(paramsFor(spec, method));
+  Eigen::Isometry3f tf = cloud.sensor_to_base;
+  tf.translation().z() += tf_height_error;
+  const Result& res = det.detect(packed.view(), tf);
+  return scoreSim(scene, cloud, res);
+}
+
+// Issue goal: ground IoU >= 97 % on hall and yard, and nothing higher than 0.25 m above the
+// true floor labelled ground. Measured 2026-12-12: hall 98.8 / 97.7, yard 97.1 / 97.4 %
+// (os0-128 / hdl64), highest ground point 0.17 m.
+TEST(LocalSim, HallAndYardAboveNinetySevenPercentNothingHighIsGround) {
+  for (const char* scene : {"hall", "yard"}) {
+    for (const char* sensor : {"os0-128", "hdl64"}) {
+      const SimScore s = runSim(scene, sensor, hfsd::Method::Local);
+      std::printf("[ INFO     ] local %s %s: ground IoU %.2f %%, highest ground point %.3f m\n", scene, sensor,
+                  100.0 * s.iou(), s.max_ground_height);
+      EXPECT_GE(s.iou(), 0.97) << scene << " " << sensor;
+      EXPECT_LE(s.max_ground_height, 0.25F) << scene << " " << sensor;
+    }
+  }
+}
+
+// The hall defeats the paper's global statistics (the ceiling and rack decks are in V) and
+// the local method does not care.
+TEST(LocalSim, HallWherePaperFails) {
+  const SimScore paper = runSim("hall", "os0-128", hfsd::Method::Paper);
+  const SimScore local = runSim("hall", "os0-128", hfsd::Method::Local);
+  std::printf("[ INFO     ] hall os0-128 ground IoU: paper %.2f %%, local %.2f %%\n", 100.0 * paper.iou(),
+              100.0 * local.iou());
+  EXPECT_LT(paper.iou(), 0.90);
+  EXPECT_GT(local.iou(), paper.iou() + 0.08);
+}
+
+// The yard's 12 % slope and 20 % ramp: points on the sloped patches.
+TEST(LocalSim, SlopesAreGround) {
+  const sim::Scene scene = sim::makeScene("yard", 1);
+  const sim::SensorSpec spec = sim::sensorSpec("os0-128");
+  const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  std::size_t slope_points = 0, paper_ground = 0, local_ground = 0;
+  FreeSpaceDetector paper(paramsFor(spec, hfsd::Method::Paper)), local(paramsFor(spec, hfsd::Method::Local));
+  const Result& rp = paper.detect(packed.view(), cloud.sensor_to_base);
+  const Result& rl = local.detect(packed.view(), cloud.sensor_to_base);
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const sim::SimPoint& p = cloud.points[i];
+    if (p.range_mm == 0 || !sim::isGroundLabel(p.label)) continue;
+    const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+    const int patch = scene.patchAt(w.x(), w.y());
+    if (patch < 0 || scene.patches()[static_cast<std::size_t>(patch)].slope < 0.05F) continue;
+    ++slope_points;
+    paper_ground += rp.point_labels[i] == hfsd::kGround;
+    local_ground += rl.point_labels[i] == hfsd::kGround;
+  }
+  ASSERT_GT(slope_points, 2000U);
+  const double fp = static_cast<double>(paper_ground) / slope_points;
+  const double fl = static_cast<double>(local_ground) / slope_points;
+  std::printf("[ INFO     ] yard slope points labelled ground: paper %.1f %%, local %.1f %%\n", 100 * fp, 100 * fl);
+  // Measured 2026-12-12: paper 36.4 %, local 92.4 % (the misses are far rings of the 12 %
+  // section, where the ring spacing outgrows the tolerance).
+  EXPECT_GE(fl, 0.90);
+  EXPECT_GT(fl, fp + 0.40);
+}
+
+// A pallet (0.15 m, flat top) in front of the vehicle is an obstacle, not a step onto a
+// sidewalk: its top ends in a step back down to the floor. Measured 2026-12-12: 8 % of its
+// points (the rim pixels, whose stencils reach the floor) are ground, 72 % without the check.
+TEST(LocalSim, PalletTopIsAnObstacle) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::Box pallet;
+  pallet.centre = Eigen::Vector3f(4.0F, 0.0F, 0.075F);
+  pallet.size = Eigen::Vector3f(1.2F, 0.8F, 0.15F);
+  pallet.label = sim::kOtherObject;
+  scene.add(pallet);
+  const sim::SensorSpec spec = sim::sensorSpec("os0-128");
+  const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+  const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+  std::size_t pallet_pts = 0, pallet_ground = 0;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    if (cloud.points[i].label != sim::kOtherObject) continue;
+    ++pallet_pts;
+    pallet_ground += res.point_labels[i] == hfsd::kGround;
+  }
+  ASSERT_GT(pallet_pts, 200U);
+  EXPECT_LE(pallet_ground, pallet_pts / 10) << pallet_ground << " of " << pallet_pts << " pallet points are ground";
+
+  // Without the extent check (min_step_surface 0) the step rule takes the flat top as ground.
+  Params p = paramsFor(spec, hfsd::Method::Local);
+  p.min_step_surface = 0.0F;
+  det.setParams(p);
+  const Result& loose = det.detect(packed.view(), cloud.sensor_to_base);
+  std::size_t loose_ground = 0;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    loose_ground += cloud.points[i].label == sim::kOtherObject && loose.point_labels[i] == hfsd::kGround;
+  }
+  EXPECT_GT(loose_ground, 5 * pallet_ground);
+}
+
+// Wet-floor reflections (points mirrored below the floor) are invalid, never ground or obstacles.
+TEST(LocalSim, ReflectionsBelowTheFloorAreInvalid) {
+  sim::SimOptions opt;
+  opt.n_below_floor = 300;
+  opt.seed = 11;
+  const sim::Scene scene = sim::makeScene("hall", 1);
+  const sim::SensorSpec spec = sim::sensorSpec("os0-128");
+  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+  const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+  std::size_t reflections = 0, invalid = 0, ground = 0;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const sim::SimPoint& p = cloud.points[i];
+    if (p.label != sim::kOutlier || p.range_mm == 0) continue;
+    const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+    if (w.z() > -0.6F) continue;  // a reflection shallower than reflection_depth: allowed either way
+    ++reflections;
+    invalid += res.point_labels[i] == hfsd::kInvalid;
+    ground += res.point_labels[i] == hfsd::kGround;
+  }
+  ASSERT_GT(reflections, 100U);
+  EXPECT_EQ(ground, 0U);
+  EXPECT_GE(invalid, reflections * 95 / 100) << invalid << " of " << reflections;
+  EXPECT_EQ(res.n_ground + res.n_obstacle + res.n_invalid, cloud.points.size());
+}
+
+// tf says the sensor is 0.5 m lower or higher than it is: the ground height is estimated
+// per cloud, so the walk still starts on the floor. With the estimate off, it does not.
+TEST(LocalSim, WrongMountHeightInTfIsTolerated) {
+  for (float err : {-0.5F, 0.5F}) {
+    const SimScore s = runSim("hall", "os0-128", hfsd::Method::Local, sim::SimOptions(), err);
+    EXPECT_GE(s.iou(), 0.97) << "tf height error " << err;
+  }
+  const sim::Scene scene = sim::makeScene("hall", 1);
+  const sim::SensorSpec spec = sim::sensorSpec("os0-128");
+  const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  Params fixed = paramsFor(spec, hfsd::Method::Local);
+  fixed.ground_search = 0.0F;
+  FreeSpaceDetector det(fixed);
+  Eigen::Isometry3f tf = cloud.sensor_to_base;
+  tf.translation().z() += 0.5F;
+  EXPECT_LT(scoreSim(scene, cloud, det.detect(packed.view(), tf)).iou(), 0.5);
+}
+
+// ---------------------------------------------------------------- shared KITTI frames
+
+bool readFile(const std::string& path, std::vector<char>& out) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return false;
+  out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+  return true;
+}
+
+// Issue goal on frames 0-2, summed over points: benchmark ground IoU >= 98 %, hfsd protocol
+// >= 90 %, precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
+TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
+  const std::string dir = std::string(HFSD_SOURCE_DIR) + "/../shared/data/semantickitti/sequences/00";
+  FreeSpaceDetector det;  // the defaults: method local, KITTI preset, rows from the firing order
+  std::size_t tp[2] = {0, 0}, fp[2] = {0, 0}, fn[2] = {0, 0};
+  for (int frame = 0; frame < 3; ++frame) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%06d", frame);
+    std::vector<char> bin, lab;
+    if (!readFile(dir + "/velodyne/" + name + ".bin", bin) || !readFile(dir + "/labels/" + name + ".label", lab)) {
+      GTEST_SKIP() << "no KITTI data at " << dir << " (../shared/data is absent in this clone)";
+    }
+    const std::size_t n = bin.size() / 16;
+    ASSERT_EQ(lab.size() / 4, n);
+    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+    T.translation().z() = 1.73F;
+    const Result& res = det.detect(hfsd::packedFloatView(reinterpret_cast<const float*>(bin.data()), n, 4), T);
+    EXPECT_TRUE(res.image.rows_from_order);
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t l;
+      std::memcpy(&l, &lab[i * 4], 4);
+      l &= 0xFFFFU;
+      if (l <= 1) continue;
+      const bool pred = res.point_labels[i] == hfsd::kGround;
+      const bool road = l == 40 || l == 44 || l == 48 || l == 49 || l == 60;
+      for (int proto = 0; proto < 2; ++proto) {  // 0: benchmark, 1: hfsd
+        if (proto == 0 && l == 70) continue;
+        const bool truth = proto == 0 ? (road || l == 72) : road;
+        tp[proto] += truth && pred;
+        fp[proto] += !truth && pred;
+        fn[proto] += truth && !pred;
+      }
+    }
+  }
+  const auto iou = [&](int k) { return static_cast<double>(tp[k]) / static_cast<double>(tp[k] + fp[k] + fn[k]); };
+  const double precision = static_cast<double>(tp[0]) / static_cast<double>(tp[0] + fp[0]);
+  const double recall = static_cast<double>(tp[0]) / static_cast<double>(tp[0] + fn[0]);
+  std::printf("[ INFO     ] local, KITTI 00/000000-000002: benchmark IoU %.2f %% (P %.2f, R %.2f), hfsd IoU %.2f %%\n",
+              100 * iou(0), 100 * precision, 100 * recall, 100 * iou(1));
+  EXPECT_GE(iou(0), 0.98);
+  EXPECT_GE(iou(1), 0.90);
+  EXPECT_GE(precision, 0.97);
+  EXPECT_GE(recall, 0.99);
+}
+
+}  // namespace
