@@ -14,6 +14,11 @@ add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp)
 target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(TARGET hfsd_bench)
+  # hfsd_bench times the nodelet's per-cloud path through the same functions.
+  target_link_libraries(hfsd_bench PRIVATE hfsd_ros_conversion)
+  target_compile_definitions(hfsd_bench PRIVATE HFSD_HAVE_ROS_CONVERSION=1)
+endif()
 
 # The nodelet plugin; nodelets.xml names it lib/libhfsd_nodelet.
 add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp)

@@ -86,6 +86,7 @@ class FreeSpaceDetector {
   Result result_;
   std::vector<float> col_z_, col_d_, col_run_, col_base_;  // per-column state of the local method
   std::vector<std::int32_t> row_labels_;
+  std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
   cv::Mat dist_;  // horizontal distance of each pixel (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram
 };

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace hfsd {
 
@@ -163,6 +164,7 @@ void FreeSpaceDetector::classifyLocal(const Eigen::Isometry3f& T) {
   col_d_.assign(cols, 0.0F);
   row_labels_.resize(cols);
   col_run_.assign(cols, 0.0F);
+  col_has_run_.assign(cols, 0);
   col_base_.assign(cols, res.ground_height);
   dist_.create(rows, cols, CV_32F);
   const Eigen::Matrix3f& R = T.linear();
@@ -176,7 +178,11 @@ void FreeSpaceDetector::classifyLocal(const Eigen::Isometry3f& T) {
              res.image.range.ptr<float>(r), res.z_target.ptr<float>(r), res.normal_z.ptr<float>(r), col_z_.data(),
              col_d_.data(), col_run_.data(), col_base_.data(), dist_.ptr<float>(r), row_labels_.data());
     std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    for (int c = 0; c < cols; ++c) lab[c] = static_cast<std::uint8_t>(row_labels_[c]);
+    std::uint8_t* runs = col_has_run_.data();
+    for (int c = 0; c < cols; ++c) {
+      lab[c] = static_cast<std::uint8_t>(row_labels_[c]);
+      runs[c] |= static_cast<std::uint8_t>((lab[c] + 1) >> 2);  // 1 for kTentative and kBackDown
+    }
   }
   if (p.min_step_surface > 0.0F) {
     resolveStepRuns(p.min_step_surface);
@@ -238,6 +244,7 @@ void FreeSpaceDetector::resolveStepRuns(float min_length) {
   const float* D = dist_.ptr<float>();
   const std::size_t dstep = dist_.step1();
   for (int c = 0; c < cols; ++c) {
+    if (!col_has_run_[c]) continue;  // most columns never step up: skip their strided walk
     int first = -1;  // bottom-most row of the open run
     float lo = 0.0F, hi = 0.0F;
     auto close = [&](int last, bool object) {  // rows first .. last (last < first: walking upwards)
@@ -277,15 +284,22 @@ void FreeSpaceDetector::labelPoints() {
   res.n_points = pix.size();
   res.n_ground = res.n_obstacle = 0;
   const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
-  std::size_t counts[3] = {0, 0, 0};
-  for (std::size_t i = 0; i < pix.size(); ++i) {
-    const std::uint8_t l = pix[i] < 0 ? static_cast<std::uint8_t>(kInvalid) : lab[pix[i]];
-    res.point_labels[i] = l;
-    ++counts[l];
+  std::uint8_t* out = res.point_labels.data();
+  const bool identity = !res.image.projected && !params_.organized_transposed;
+  if (identity) {
+    // The cloud is the image and invalid pixels are labelled kInvalid: a plain copy.
+    std::memcpy(out, lab, pix.size());
+  } else {
+    for (std::size_t i = 0; i < pix.size(); ++i) out[i] = pix[i] < 0 ? static_cast<std::uint8_t>(kInvalid) : lab[pix[i]];
   }
-  res.n_ground = counts[kGround];
-  res.n_obstacle = counts[kObstacle];
-  res.n_invalid = counts[kInvalid];
+  std::size_t n_ground = 0, n_obstacle = 0;
+  for (std::size_t i = 0; i < pix.size(); ++i) {
+    n_ground += out[i] == kGround;
+    n_obstacle += out[i] == kObstacle;
+  }
+  res.n_ground = n_ground;
+  res.n_obstacle = n_obstacle;
+  res.n_invalid = res.n_points - n_ground - n_obstacle;
 }
 
 }  // namespace hfsd

@@ -115,13 +115,14 @@ struct FastProjector {
   }
 };
 
-void allocate(RangeImage& out, int rows, int cols) {
+// Sizes the planes; `zero` clears them (the projection leaves pixels no point lands on).
+void allocate(RangeImage& out, int rows, int cols, bool zero) {
   for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range}) {
     m->create(rows, cols, CV_32F);
-    m->setTo(cv::Scalar::all(0));
+    if (zero) m->setTo(cv::Scalar::all(0));
   }
   out.valid.create(rows, cols, CV_8U);
-  out.valid.setTo(cv::Scalar::all(0));
+  if (zero) out.valid.setTo(cv::Scalar::all(0));
 }
 
 // The projection runs in blocks: the per-point maths (range, validity, fast atan2, pixel
@@ -250,6 +251,22 @@ void sqrtInPlace(cv::Mat& m) {
   for (std::size_t i = 0; i < n; ++i) p[i] = std::sqrt(p[i]);
 }
 
+// Validity and range of one image row whose x, y, z are filled in: invalid pixels are
+// zeroed, `pixel` gets the point's pixel index or -1. Branch-free, so it vectorises.
+HFSD_SIMD_CLONES void finishRow(float* __restrict X, float* __restrict Y, float* __restrict Z, float* __restrict R,
+                                std::int32_t* __restrict pixel, int n, std::int32_t first_pixel, float min2,
+                                float max2) {
+  for (int c = 0; c < n; ++c) {
+    const float r2 = X[c] * X[c] + Y[c] * Y[c] + Z[c] * Z[c];
+    const bool ok = (r2 > 0.0F) & (r2 < 3.0e38F) & (r2 >= min2) & (r2 <= max2);
+    X[c] = ok ? X[c] : 0.0F;
+    Y[c] = ok ? Y[c] : 0.0F;
+    Z[c] = ok ? Z[c] : 0.0F;
+    R[c] = ok ? std::sqrt(r2) : 0.0F;
+    pixel[c] = ok ? first_pixel + c : -1;
+  }
+}
+
 void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out) {
   const Reader read(cloud);
   const int cols = out.cols();
@@ -259,24 +276,34 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
   float* range = out.range.ptr<float>();
   std::uint8_t* valid = out.valid.ptr<std::uint8_t>();
   std::int32_t* pixel = out.point_pixel.data();
+  if (!params.organized_transposed) {
+    // Every cloud row is an image row: gather it, then finish it in one vector pass.
+    const float min2 = params.min_range * params.min_range, max2 = params.max_range * params.max_range;
+    for (std::uint32_t r = 0; r < cloud.height; ++r) {
+      const std::size_t o = static_cast<std::size_t>(r) * cloud.width;
+      const std::uint8_t* pt = cloud.point(r, 0);
+      for (std::uint32_t c = 0; c < cloud.width; ++c, pt += cloud.point_step) read(pt, X[o + c], Y[o + c], Z[o + c]);
+      finishRow(X + o, Y + o, Z + o, range + o, pixel + o, static_cast<int>(cloud.width), static_cast<std::int32_t>(o),
+                min2, max2);
+    }
+    const std::size_t n = cloud.size();
+    for (std::size_t i = 0; i < n; ++i) valid[i] = range[i] > 0.0F ? 255 : 0;
+    return;
+  }
   std::size_t i = 0;
   for (std::uint32_t r = 0; r < cloud.height; ++r) {
     const std::uint8_t* pt = cloud.point(r, 0);
     for (std::uint32_t c = 0; c < cloud.width; ++c, ++i, pt += cloud.point_step) {
       float x, y, z, rng;
       read(pt, x, y, z);
-      if (!isValidReturn(x, y, z, params.min_range, params.max_range, rng)) {
-        pixel[i] = -1;
-        continue;
-      }
-      const int pix = params.organized_transposed ? static_cast<int>(c) * cols + static_cast<int>(r)
-                                                  : static_cast<int>(i);
-      X[pix] = x;
-      Y[pix] = y;
-      Z[pix] = z;
-      range[pix] = rng;
-      valid[pix] = 255;
-      pixel[i] = pix;
+      const int pix = static_cast<int>(c) * cols + static_cast<int>(r);
+      const bool ok = isValidReturn(x, y, z, params.min_range, params.max_range, rng);
+      X[pix] = ok ? x : 0.0F;
+      Y[pix] = ok ? y : 0.0F;
+      Z[pix] = ok ? z : 0.0F;
+      range[pix] = ok ? rng : 0.0F;
+      valid[pix] = ok ? 255 : 0;
+      pixel[i] = ok ? pix : -1;
     }
   }
 }
@@ -303,12 +330,14 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
 
   if (!spherical) {
     const bool t = params.organized_transposed;
-    allocate(out, static_cast<int>(t ? cloud.width : cloud.height), static_cast<int>(t ? cloud.height : cloud.width));
+    // Every pixel is written: no clearing.
+    allocate(out, static_cast<int>(t ? cloud.width : cloud.height), static_cast<int>(t ? cloud.height : cloud.width),
+             false);
     copyOrganized(cloud, params, out);
     return;
   }
 
-  allocate(out, params.sensor.rows, params.sensor.cols);
+  allocate(out, params.sensor.rows, params.sensor.cols, true);
   if (params.row_source != RowSource::Inclination) {
     int rings = 0;
     const bool fits = project(cloud, params, /*use_order=*/true, rings, out);
@@ -322,7 +351,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
                          (fits ? std::to_string(rings) : std::string("more than ") + std::to_string(params.sensor.rows)) +
                          " rings, the image has " + std::to_string(params.sensor.rows) + " rows");
     }
-    allocate(out, params.sensor.rows, params.sensor.cols);  // not in firing order: start again
+    allocate(out, params.sensor.rows, params.sensor.cols, true);  // not in firing order: start again
   }
   int rings = 0;
   project(cloud, params, /*use_order=*/false, rings, out);

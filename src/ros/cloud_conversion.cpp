@@ -144,7 +144,46 @@ void prepareOutput(const sensor_msgs::PointCloud2& in, const OutputOptions& o, s
     out.is_dense = true;
   }
   out.row_step = out.width * out.point_step;
-  out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
+  if (o.organized) {
+    out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
+  } else {
+    out.data.clear();  // filled by appending runs: no zero-fill of bytes about to be copied
+    out.data.reserve(static_cast<std::size_t>(out.row_step));
+  }
+}
+
+// Appends the runs of consecutive points labelled `cls` (within each row) to `out`, one
+// memcpy per run.
+void appendRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, std::uint8_t cls,
+                std::vector<std::uint8_t>& out) {
+  const std::size_t step = view.point_step;
+  std::size_t i = 0;
+  for (std::uint32_t r = 0; r < view.height; ++r) {
+    const std::uint8_t* row = view.point(r, 0);
+    const std::uint8_t* lab = labels.data() + i;
+    std::uint32_t c = 0;
+    while (c < view.width) {
+      while (c < view.width && lab[c] != cls) ++c;
+      const std::uint32_t begin = c;
+      while (c < view.width && lab[c] == cls) ++c;
+      if (c > begin) out.insert(out.end(), row + begin * step, row + c * step);
+    }
+    i += view.width;
+  }
+}
+
+// x/y/z of every point of a dense cloud, mapped in place.
+void transformInPlace(std::vector<std::uint8_t>& data, const CloudView& view, const Eigen::Isometry3d& T) {
+  const Eigen::Matrix3d R = T.linear();
+  const Eigen::Vector3d t = T.translation();
+  for (std::size_t o = 0; o + view.point_step <= data.size(); o += view.point_step) {
+    std::uint8_t* p = data.data() + o;
+    const Eigen::Vector3d q = R * Eigen::Vector3d(readCoordinate(p, view.x), readCoordinate(p, view.y),
+                                                  readCoordinate(p, view.z)) + t;
+    writeCoordinate(p, view.x, q.x());
+    writeCoordinate(p, view.y, q.y());
+    writeCoordinate(p, view.z, q.z());
+  }
 }
 
 }  // namespace
@@ -179,6 +218,14 @@ void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
 
   // With an identity transform the member points are plain byte copies.
   const bool transform = !o.sensor_to_output.matrix().isIdentity(0.0);
+  if (!o.organized) {
+    for (auto [out, cls] : {std::pair<sensor_msgs::PointCloud2*, std::uint8_t>{ground, kGround}, {obstacles, kObstacle}}) {
+      if (!out) continue;
+      appendRuns(view, point_labels, cls, out->data);
+      if (transform) transformInPlace(out->data, view, o.sensor_to_output);
+    }
+    return;
+  }
   const Eigen::Matrix3d R = o.sensor_to_output.linear();
   const Eigen::Vector3d t = o.sensor_to_output.translation();
   const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -192,29 +239,18 @@ void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
       const std::uint8_t* src = view.point(r, c);
       const std::uint8_t label = point_labels[i];
       std::uint8_t* member = nullptr;
-      if (o.organized) {
-        // Every point goes to both outputs; the one it does not belong to gets NaN x/y/z.
-        for (auto [dst, cls] : {std::pair<std::uint8_t**, std::uint8_t>{&dst_ground, kGround}, {&dst_obstacle, kObstacle}}) {
-          if (!*dst) continue;
-          std::memcpy(*dst, src, step);
-          if (label == cls) {
-            member = *dst;
-          } else {
-            writeCoordinate(*dst, view.x, nan);
-            writeCoordinate(*dst, view.y, nan);
-            writeCoordinate(*dst, view.z, nan);
-          }
-          *dst += step;
+      // Organized: every point goes to both outputs; the one it does not belong to gets NaN x/y/z.
+      for (auto [dst, cls] : {std::pair<std::uint8_t**, std::uint8_t>{&dst_ground, kGround}, {&dst_obstacle, kObstacle}}) {
+        if (!*dst) continue;
+        std::memcpy(*dst, src, step);
+        if (label == cls) {
+          member = *dst;
+        } else {
+          writeCoordinate(*dst, view.x, nan);
+          writeCoordinate(*dst, view.y, nan);
+          writeCoordinate(*dst, view.z, nan);
         }
-      } else {
-        if (label == kGround && dst_ground) {
-          member = dst_ground;
-          dst_ground += step;
-        } else if (label == kObstacle && dst_obstacle) {
-          member = dst_obstacle;
-          dst_obstacle += step;
-        }
-        if (member) std::memcpy(member, src, step);
+        *dst += step;
       }
       if (member && transform) {
         const Eigen::Vector3d p(readCoordinate(src, view.x), readCoordinate(src, view.y), readCoordinate(src, view.z));

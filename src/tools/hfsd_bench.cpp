@@ -19,6 +19,13 @@
 #include "hfsd/eval/stage_timer.hpp"
 #include "hfsd/eval/tool_params.hpp"
 #include "hfsd/free_space_detector.hpp"
+#ifdef HFSD_HAVE_ROS_CONVERSION
+#include <boost/make_shared.hpp>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+
+#include "hfsd/ros/cloud_conversion.h"
+#endif
 
 namespace {
 
@@ -31,6 +38,49 @@ const char* const kNormals = "normals";
 const char* const kClassify = "classify+labels";
 const char* const kDetect = "detect (total)";
 const char* const kRansac = "ransac (PCL plane)";
+const char* const kNodeletPath = "nodelet path";
+
+#ifdef HFSD_HAVE_ROS_CONVERSION
+// The frame as the PointCloud2 the nodelet would receive: the same bytes, x/y/z described
+// at the view's offsets (other bytes travel as unnamed padding, copied all the same).
+sensor_msgs::PointCloud2 toMessage(const hfsd::CloudView& v) {
+  sensor_msgs::PointCloud2 m;
+  m.header.frame_id = "sensor";
+  m.height = v.height;
+  m.width = v.width;
+  m.point_step = v.point_step;
+  m.row_step = v.row_step;
+  m.is_bigendian = false;
+  m.is_dense = false;
+  const char* names[3] = {"x", "y", "z"};
+  const hfsd::FieldLayout* f[3] = {&v.x, &v.y, &v.z};
+  for (int k = 0; k < 3; ++k) {
+    sensor_msgs::PointField pf;
+    pf.name = names[k];
+    pf.offset = f[k]->offset;
+    pf.datatype = f[k]->type == hfsd::FieldType::Float64 ? sensor_msgs::PointField::FLOAT64
+                                                          : sensor_msgs::PointField::FLOAT32;
+    pf.count = 1;
+    m.fields.push_back(pf);
+  }
+  m.data.assign(v.data, v.data + static_cast<std::size_t>(v.row_step) * v.height);
+  return m;
+}
+
+// What FreeSpaceNodelet does per cloud with ground, obstacles and labels subscribed.
+void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det) {
+  const hfsd::CloudView view = hfsd::ros_conversion::viewOf(msg);
+  const hfsd::Result& res = det.detect(view, tf);
+  hfsd::ros_conversion::OutputOptions o;
+  o.sensor_to_output = tf.cast<double>();
+  o.frame_id = "base_link";
+  auto ground = boost::make_shared<sensor_msgs::PointCloud2>();
+  auto obstacles = boost::make_shared<sensor_msgs::PointCloud2>();
+  auto labels = boost::make_shared<sensor_msgs::Image>();
+  hfsd::ros_conversion::splitByLabel(msg, view, res.point_labels, o, ground.get(), obstacles.get());
+  hfsd::ros_conversion::toImageMsg(res.labels, msg.header, *labels);
+}
+#endif
 
 void printUsage(std::ostream& out) {
   out << R"(usage: hfsd_bench INPUT [options]
@@ -227,14 +277,17 @@ int run(const Options& o) {
   hfsd::FreeSpaceDetector detector(params.detector);
   RansacBaseline ransac(params.ransac);
   hfsd::RangeImage image;
-  cv::Mat normals, has_normal;
+  cv::Mat normal_z, has_normal, z_target;
 
   StageTimes times;
   if (!ransac_result) {
     times.declare(kRangeImage, "hfsd::buildRangeImage");
-    times.declare(kNormals, "hfsd::computeSurfaceNormals");
+    times.declare(kNormals, "hfsd::computeNormalsInTarget (the detector's fused kernel)");
     times.declare(kClassify, "derived: detect - range_image - normals (same run)");
     times.declare(kDetect, "hfsd::FreeSpaceDetector::detect");
+#ifdef HFSD_HAVE_ROS_CONVERSION
+    times.declare(kNodeletPath, "PointCloud2 in -> detect -> ground + obstacles clouds + labels image");
+#endif
   }
   if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
 
@@ -262,7 +315,10 @@ int run(const Options& o) {
       if (!ransac_result) {
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
           const double t_range = timeMs([&] { hfsd::buildRangeImage(f.view, d, image); });
-          const double t_normals = timeMs([&] { hfsd::computeSurfaceNormals(image, normals, has_normal); });
+          const double t_normals = timeMs([&] {
+            hfsd::computeNormalsInTarget(image, f.sensor_to_target, normal_z, has_normal, z_target, nullptr,
+                                         d.method == hfsd::Method::Local ? d.stencil_range_ratio : 0.0F);
+          });
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
           if (i < o.warmup) continue;
           times.add(kRangeImage, t_range);
@@ -271,6 +327,14 @@ int run(const Options& o) {
           times.add(kDetect, t_detect);
           cloud_detect.push_back(t_detect);
         }
+#ifdef HFSD_HAVE_ROS_CONVERSION
+        const sensor_msgs::PointCloud2 msg = toMessage(f.view);  // not timed: the driver's work
+        hfsd::FreeSpaceDetector path_detector(d);
+        for (int i = 0; i < o.warmup + o.repeat; ++i) {
+          const double t = timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector); });
+          if (i >= o.warmup) times.add(kNodeletPath, t);
+        }
+#endif
       }
       if (o.ransac) {
         ransac.setInput(f.view);  // conversion to pcl::PointXYZ: not timed
