@@ -19,3 +19,9 @@ if(TARGET hfsd_sim)
   target_link_libraries(test_reference hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
   target_compile_definitions(test_reference PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+if(TARGET hfsd_sim)
+  # Its own executable: it replaces the global operator new.
+  catkin_add_gtest(test_alloc test/test_alloc.cpp)
+  target_link_libraries(test_alloc hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
+endif()

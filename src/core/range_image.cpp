@@ -116,13 +116,12 @@ struct FastProjector {
 };
 
 // Sizes the planes; `zero` clears them (the projection leaves pixels no point lands on).
+// memset, not Mat::setTo: setTo allocates a temporary for the scalar on every call.
 void allocate(RangeImage& out, int rows, int cols, bool zero) {
-  for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range}) {
-    m->create(rows, cols, CV_32F);
-    if (zero) m->setTo(cv::Scalar::all(0));
+  for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid}) {
+    m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
+    if (zero) std::memset(m->data, 0, m->total() * m->elemSize());
   }
-  out.valid.create(rows, cols, CV_8U);
-  if (zero) out.valid.setTo(cv::Scalar::all(0));
 }
 
 // The projection runs in blocks: the per-point maths (range, validity, fast atan2, pixel

@@ -1,0 +1,67 @@
+// The core allocates nothing per cloud once its buffers are sized: global operator new is
+// counted while detect() runs again on clouds of the same size (both methods, organized and
+// unorganized input).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/sim/simulator.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+long allocationsDuring(hfsd::FreeSpaceDetector& det, const hfsd::CloudView& view, const Eigen::Isometry3f& tf) {
+  g_allocations = 0;
+  g_counting = true;
+  det.detect(view, tf);
+  g_counting = false;
+  return g_allocations.load();
+}
+
+TEST(Allocations, NoneOncePerCloudBuffersAreSized) {
+  namespace sim = hfsd::sim;
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (hfsd::Method method : {hfsd::Method::Local, hfsd::Method::Paper}) {
+      const sim::SensorSpec spec = sim::sensorSpec(sensor);
+      const sim::Scene scene = sim::makeScene("hall", 1);
+      sim::SimOptions a, b;
+      b.seed = 2;
+      b.range_noise_sigma = 0.01F;
+      b.mount_x = 0.5F;  // a different cloud of the same sensor
+      const sim::PackedCloud first = sim::pack(sim::simulate(scene, spec, a), sim::PointLayout::OusterRos48);
+      const sim::SimCloud second_cloud = sim::simulate(scene, spec, b);
+      const sim::PackedCloud second = sim::pack(second_cloud, sim::PointLayout::OusterRos48);
+      hfsd::Params p;
+      p.method = method;
+      p.sensor = spec.model;
+      hfsd::FreeSpaceDetector det(p);
+      // The first two clouds size the buffers (an unorganized cloud's point count varies:
+      // the larger one sets the capacity); after that, no cloud allocates.
+      const long sizing = allocationsDuring(det, first.view(), second_cloud.sensor_to_base) +
+                          allocationsDuring(det, second.view(), second_cloud.sensor_to_base);
+      EXPECT_GT(sizing, 0) << "the counter counts";
+      for (const sim::PackedCloud* c : {&first, &second, &first}) {
+        EXPECT_EQ(allocationsDuring(det, c->view(), second_cloud.sensor_to_base), 0) << sensor << " "
+                                                                                     << hfsd::toString(method);
+      }
+      EXPECT_GT(det.result().n_ground, 1000U);
+    }
+  }
+}
+
+}  // namespace
