@@ -20,6 +20,7 @@
   <arg name="numbered" default="$(eval arg('data') != '')" doc="one PNG per cloud (data) or one per run (scenes)"/>
   <arg name="log_clouds" default="true"/>
   <arg name="rviz" default="false"/>
+  <arg name="method" default="local" doc="detector method: local | paper"/>
 
   <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
     <param name="path" value="$(arg data)"/>
@@ -34,6 +35,7 @@
 
   <include file="$(find hfsd)/launch/hfsd.launch">
     <arg name="sensor" value="$(arg sensor)"/>
+    <arg name="method" value="$(arg method)"/>
     <arg name="log_clouds" value="$(arg log_clouds)"/>
   </include>
 

@@ -12,6 +12,8 @@
 #   --clouds N    clouds per scene (default 3; --data: default 6)
 #   --no-build    use the existing build
 #   --build-dir   build directory (default build)
+#   --arg A:=V    pass an argument to launch/demo.launch (repeatable), e.g. --arg z:=0.6 for
+#                 the sensor height above base_link, --arg method:=paper
 set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 cd "$(dirname "$0")/.."
@@ -23,6 +25,7 @@ CLOUDS=""
 BUILD=1
 BUILD_DIR=build
 OUT="$ROOT/demo_out"
+LAUNCH_ARGS=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --data) DATA="$(realpath "$2")"; shift ;;
@@ -30,6 +33,7 @@ while [[ $# -gt 0 ]]; do
     --clouds) CLOUDS="$2"; shift ;;
     --no-build) BUILD=0 ;;
     --build-dir) BUILD_DIR="$2"; shift ;;
+    --arg) LAUNCH_ARGS+=("$2"); shift ;;
     -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "demo: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -111,10 +115,10 @@ run() {
 }
 
 if [[ -n "$DATA" ]]; then
-  run data data:="$DATA"
+  run data data:="$DATA" "${LAUNCH_ARGS[@]}"
 else
-  run hall scene:=hall
-  run yard scene:=yard
+  run hall scene:=hall "${LAUNCH_ARGS[@]}"
+  run yard scene:=yard "${LAUNCH_ARGS[@]}"
 fi
 
 if [[ $RVIZ == 1 ]]; then

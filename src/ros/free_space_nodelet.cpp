@@ -184,8 +184,11 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       keepNormals(normals_pub_.getNumSubscribers() > 0);
       const auto t0 = std::chrono::steady_clock::now();
       const Result& result = detector_.detect(view, sensor_to_target.cast<float>());
-      publish(*msg, view, result, s, sensor_to_target);
+      Outputs out = build(*msg, view, result, s, sensor_to_target);
+      // Processing time: detection and building the messages. Publishing is not in it: to an
+      // out-of-process subscriber roscpp serializes the message inside publish().
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      send(out);
 
       countProcessed(ms);
       if (s.log_clouds) logCloud(*msg, result, ms);
@@ -256,9 +259,25 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     detector_.setParams(p);
   }
 
-  /// Builds and publishes only what someone listens to; messages are never touched again.
-  void publish(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
-               const Settings& s, const Eigen::Isometry3d& sensor_to_target) {
+  /// The messages of one cloud; null where nobody listens.
+  struct Outputs {
+    boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles;
+    boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
+  };
+
+  /// Publishes the messages; they are never touched again.
+  void send(const Outputs& o) {
+    if (o.ground) ground_pub_.publish(o.ground);
+    if (o.obstacles) obstacles_pub_.publish(o.obstacles);
+    if (o.labels) labels_pub_.publish(o.labels);
+    if (o.labels_color) labels_color_pub_.publish(o.labels_color);
+    if (o.normals) normals_pub_.publish(o.normals);
+  }
+
+  /// Builds only what someone listens to.
+  Outputs build(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
+                const Settings& s, const Eigen::Isometry3d& sensor_to_target) {
+    Outputs out;
     ros_conversion::OutputOptions o;
     o.organized = s.organized_output;
     if (s.output_in_sensor_frame) {
@@ -267,33 +286,28 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       o.sensor_to_output = sensor_to_target;
       o.frame_id = s.target_frame;
     }
-    boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles;
-    if (ground_pub_.getNumSubscribers() > 0) ground = boost::make_shared<sensor_msgs::PointCloud2>();
-    if (obstacles_pub_.getNumSubscribers() > 0) obstacles = boost::make_shared<sensor_msgs::PointCloud2>();
-    ros_conversion::splitByLabel(in, view, result.point_labels, o, ground.get(), obstacles.get());
-    if (ground) ground_pub_.publish(ground);
-    if (obstacles) obstacles_pub_.publish(obstacles);
+    if (ground_pub_.getNumSubscribers() > 0) out.ground = boost::make_shared<sensor_msgs::PointCloud2>();
+    if (obstacles_pub_.getNumSubscribers() > 0) out.obstacles = boost::make_shared<sensor_msgs::PointCloud2>();
+    ros_conversion::splitByLabel(in, view, result.point_labels, o, out.ground.get(), out.obstacles.get());
 
     // The images have the range image's layout; labels are per pixel of the sensor's image,
     // normals are unit vectors in target_frame (zero where none).
     if (labels_pub_.getNumSubscribers() > 0) {
-      auto img = boost::make_shared<sensor_msgs::Image>();
-      ros_conversion::toImageMsg(result.labels, in.header, *img);
-      labels_pub_.publish(img);
+      out.labels = boost::make_shared<sensor_msgs::Image>();
+      ros_conversion::toImageMsg(result.labels, in.header, *out.labels);
     }
     if (labels_color_pub_.getNumSubscribers() > 0) {
       ros_conversion::labelsToColor(result.labels, color_);
-      auto img = boost::make_shared<sensor_msgs::Image>();
-      ros_conversion::toImageMsg(color_, in.header, *img);
-      labels_color_pub_.publish(img);
+      out.labels_color = boost::make_shared<sensor_msgs::Image>();
+      ros_conversion::toImageMsg(color_, in.header, *out.labels_color);
     }
-    if (normals_pub_.getNumSubscribers() > 0) {
+    if (normals_pub_.getNumSubscribers() > 0 && !result.normals.empty()) {
       std_msgs::Header h = in.header;
       h.frame_id = s.target_frame;
-      auto img = boost::make_shared<sensor_msgs::Image>();
-      ros_conversion::toImageMsg(result.normals, h, *img);
-      normals_pub_.publish(img);
+      out.normals = boost::make_shared<sensor_msgs::Image>();
+      ros_conversion::toImageMsg(result.normals, h, *out.normals);
     }
+    return out;
   }
 
   void logCloud(const sensor_msgs::PointCloud2& in, const Result& r, double ms) {
