@@ -115,12 +115,15 @@ struct FastProjector {
   }
 };
 
-// Sizes the planes; `zero` clears them (the projection leaves pixels no point lands on).
-// memset, not Mat::setTo: setTo allocates a temporary for the scalar on every call.
-void allocate(RangeImage& out, int rows, int cols, bool zero) {
+// Bytes 0x7F make the float 3.39e38: the squared range of a pixel no point landed on yet.
+constexpr float kEmpty = 3.0e38F;
+
+// Sizes the planes. `projecting`: clear x, y, z and mark every pixel empty for the
+// nearest-range contest (memset, not Mat::setTo: setTo allocates a temporary every call).
+void allocate(RangeImage& out, int rows, int cols, bool projecting) {
   for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid}) {
     m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
-    if (zero) std::memset(m->data, 0, m->total() * m->elemSize());
+    if (projecting && m != &out.valid) std::memset(m->data, m == &out.range ? 0x7F : 0, m->total() * m->elemSize());
   }
 }
 
@@ -162,7 +165,7 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
 
 // Spherical projection of every point; rows from the firing order when `use_order`.
 // Returns false (image incomplete) when the firing order gives more rings than rows.
-// The range plane holds squared ranges until the caller takes the square root.
+// The range plane holds squared ranges (kEmpty where no point is) until finishProjection().
 bool project(const CloudView& cloud, const Params& params, bool use_order, int& rings, RangeImage& out) {
   const SphericalProjection proj(params.sensor);
   const FastProjector fast(proj);
@@ -172,7 +175,6 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
   float* Y = out.y.ptr<float>();
   float* Z = out.z.ptr<float>();
   float* R2 = out.range.ptr<float>();
-  std::uint8_t* valid = out.valid.ptr<std::uint8_t>();
   std::int32_t* pixel = out.point_pixel.data();
   const BlockParams q{params.min_range * params.min_range,
                       params.max_range * params.max_range,
@@ -231,23 +233,25 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
       const int pix = row * cols + col;
       pixel[i] = pix;
       const float r2 = b.r2[k];
-      if (valid[pix] && R2[pix] <= r2) continue;  // nearest range wins (Methods A)
+      if (R2[pix] <= r2) continue;  // nearest range wins (Methods A); empty pixels hold kEmpty
       X[pix] = x;
       Y[pix] = y;
       Z[pix] = z;
       R2[pix] = r2;
-      valid[pix] = 255;
     }
   }
   rings = have_prev ? ring + 1 : 0;
   return true;
 }
 
-// Squared ranges to ranges, in place (vectorised).
-void sqrtInPlace(cv::Mat& m) {
-  float* p = m.ptr<float>();
-  const std::size_t n = m.total();
-  for (std::size_t i = 0; i < n; ++i) p[i] = std::sqrt(p[i]);
+// After the projection: squared ranges to ranges, empty pixels (kEmpty) to 0, and the
+// validity mask. Vectorised.
+void finishProjection(RangeImage& out) {
+  float* p = out.range.ptr<float>();
+  std::uint8_t* v = out.valid.ptr<std::uint8_t>();
+  const std::size_t n = out.range.total();
+  for (std::size_t i = 0; i < n; ++i) p[i] = p[i] < kEmpty ? std::sqrt(p[i]) : 0.0F;
+  for (std::size_t i = 0; i < n; ++i) v[i] = p[i] > 0.0F ? 255 : 0;
 }
 
 // Validity and range of one image row whose x, y, z are filled in: invalid pixels are
@@ -342,7 +346,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
     const bool fits = project(cloud, params, /*use_order=*/true, rings, out);
     if (fits && rings == params.sensor.rows) {
       out.rows_from_order = true;
-      sqrtInPlace(out.range);
+      finishProjection(out);
       return;
     }
     if (params.row_source == RowSource::FiringOrder) {
@@ -354,7 +358,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   }
   int rings = 0;
   project(cloud, params, /*use_order=*/false, rings, out);
-  sqrtInPlace(out.range);
+  finishProjection(out);
 }
 
 }  // namespace hfsd
