@@ -1,27 +1,16 @@
 # Unit tests of the core (gtest, run by `make run_tests`).
-catkin_add_gtest(test_core test/test_core.cpp)
-target_link_libraries(test_core hfsd_core ${GTEST_MAIN_LIBRARIES})
+# hfsd_core_test(name [sim]): test/<name>.cpp linked with the core (and the simulator);
+# HFSD_SOURCE_DIR lets a test find ../shared/data next to the source tree.
+function(hfsd_core_test name)
+  catkin_add_gtest(${name} test/${name}.cpp)
+  target_link_libraries(${name} hfsd_core ${ARGN} ${GTEST_MAIN_LIBRARIES})
+  target_compile_definitions(${name} PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endfunction()
 
+hfsd_core_test(test_core)
 if(TARGET hfsd_sim)
-  catkin_add_gtest(test_scenes test/test_scenes.cpp)
-  target_link_libraries(test_scenes hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
-  target_compile_definitions(test_scenes PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
-
-if(TARGET hfsd_sim)
-  catkin_add_gtest(test_local test/test_local.cpp)
-  target_link_libraries(test_local hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
-  target_compile_definitions(test_local PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
-
-if(TARGET hfsd_sim)
-  catkin_add_gtest(test_reference test/test_reference.cpp)
-  target_link_libraries(test_reference hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
-  target_compile_definitions(test_reference PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
-
-if(TARGET hfsd_sim)
-  # Its own executable: it replaces the global operator new.
-  catkin_add_gtest(test_alloc test/test_alloc.cpp)
-  target_link_libraries(test_alloc hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
+  hfsd_core_test(test_scenes hfsd_sim)
+  hfsd_core_test(test_local hfsd_sim)
+  hfsd_core_test(test_reference hfsd_sim)
+  hfsd_core_test(test_alloc hfsd_sim)  # its own executable: it replaces the global operator new
 endif()

@@ -48,6 +48,18 @@ struct CloudView {
   }
 };
 
+/// Reads a coordinate field of one point at full precision (unaligned-safe).
+inline double readFieldDouble(const std::uint8_t* pt, const FieldLayout& f) {
+  if (f.type == FieldType::Float32) {
+    float v;
+    std::memcpy(&v, pt + f.offset, sizeof v);
+    return v;
+  }
+  double v;
+  std::memcpy(&v, pt + f.offset, sizeof v);
+  return v;
+}
+
 /// Reads a coordinate field of one point (unaligned-safe).
 inline float readField(const std::uint8_t* pt, const FieldLayout& f) {
   if (f.type == FieldType::Float32) {

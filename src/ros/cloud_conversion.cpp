@@ -116,16 +116,7 @@ void writeCoordinate(std::uint8_t* pt, const FieldLayout& f, double v) {
   }
 }
 
-double readCoordinate(const std::uint8_t* pt, const FieldLayout& f) {
-  if (f.type == FieldType::Float32) {
-    float v;
-    std::memcpy(&v, pt + f.offset, sizeof v);
-    return v;
-  }
-  double v;
-  std::memcpy(&v, pt + f.offset, sizeof v);
-  return v;
-}
+double readCoordinate(const std::uint8_t* pt, const FieldLayout& f) { return readFieldDouble(pt, f); }
 
 void prepareOutput(const sensor_msgs::PointCloud2& in, const OutputOptions& o, std::size_t n_members,
                    sensor_msgs::PointCloud2& out) {
