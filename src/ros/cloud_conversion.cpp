@@ -163,8 +163,22 @@ void appendRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, 
   }
 }
 
-// x/y/z of every point of a dense cloud, mapped in place.
+// x/y/z of every point of a dense cloud, mapped in place (float maths for the common
+// float32 "x y z" run: the values are float anyway).
 void transformInPlace(std::vector<std::uint8_t>& data, const CloudView& view, const Eigen::Isometry3d& T) {
+  if (view.x.type == FieldType::Float32 && view.y.type == FieldType::Float32 && view.z.type == FieldType::Float32 &&
+      view.y.offset == view.x.offset + 4 && view.z.offset == view.x.offset + 8) {
+    const Eigen::Matrix3f Rf = T.linear().cast<float>();
+    const Eigen::Vector3f tf = T.translation().cast<float>();
+    for (std::size_t o = 0; o + view.point_step <= data.size(); o += view.point_step) {
+      float v[3];
+      std::uint8_t* p = data.data() + o + view.x.offset;
+      std::memcpy(v, p, sizeof v);
+      const Eigen::Vector3f q = Rf * Eigen::Vector3f(v[0], v[1], v[2]) + tf;
+      std::memcpy(p, q.data(), sizeof v);
+    }
+    return;
+  }
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d t = T.translation();
   for (std::size_t o = 0; o + view.point_step <= data.size(); o += view.point_step) {
