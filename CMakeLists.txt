@@ -41,6 +41,8 @@ add_library(hfsd_core
   src/core/range_image.cpp
   src/core/surface_normals.cpp
   src/core/free_space_detector.cpp
+  src/core/occupancy_grid.cpp
+  src/core/obstacle_clusters.cpp
 )
 target_include_directories(hfsd_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})

@@ -19,3 +19,8 @@ if(TARGET hfsd_sim)
   target_link_libraries(test_reference hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
   target_compile_definitions(test_reference PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+if(TARGET hfsd_sim)
+  catkin_add_gtest(test_grid test/test_grid.cpp)
+  target_link_libraries(test_grid hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
+endif()

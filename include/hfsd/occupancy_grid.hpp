@@ -1,0 +1,99 @@
+// Free-space occupancy grid from one detector result (beyond the paper: its future work).
+// Pure C++17 + Eigen, no ROS: the nodelet copies `FreeSpaceGrid::data` into a
+// nav_msgs/OccupancyGrid as it is (same cell order and values).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "hfsd/free_space_detector.hpp"
+
+namespace hfsd {
+
+/// Cell values, those of nav_msgs/OccupancyGrid.
+enum GridCell : std::int8_t { kCellUnknown = -1, kCellFree = 0, kCellOccupied = 100 };
+
+struct GridParams {
+  float resolution = 0.10F;  ///< m per cell
+  float size = 40.0F;        ///< m, side of the square grid (centred on the vehicle)
+  /// Obstacle height band, m above the local ground (the last ground pixel below the obstacle
+  /// in its image column): obstacle points outside it neither occupy a cell nor block a ray
+  /// (a rack beam above the mast, debris flatter than min_height).
+  float min_height = 0.05F;
+  float max_height = 2.50F;
+};
+
+/// Returns an empty string when the grid parameters are usable, else what is wrong.
+std::string checkGridParams(const GridParams& p);
+
+/// A square grid of `width` x `height` cells, row-major with x fastest (cell (ix, iy) is
+/// data[iy * width + ix]), cell (0, 0) covering [origin, origin + resolution) in x and y of
+/// the grid frame (z up).
+struct FreeSpaceGrid {
+  int width = 0, height = 0;
+  float resolution = 0.0F;
+  Eigen::Vector2f origin = Eigen::Vector2f::Zero();  ///< grid frame, m, corner of cell (0, 0)
+  std::vector<std::int8_t> data;                     ///< kCellUnknown / kCellFree / kCellOccupied
+
+  /// The cell holding grid-frame (x, y); false when outside the grid.
+  bool cellOf(float x, float y, int& ix, int& iy) const;
+  /// Value at grid-frame (x, y); kCellUnknown outside the grid.
+  std::int8_t at(float x, float y) const;
+};
+
+/// Builds the grid. Per image column, walked from the bottom row (nearest the vehicle) up,
+/// like the detector's local method:
+///  - an obstacle pixel whose height above the column's last ground pixel (Result::z_target;
+///    before any ground pixel, Result::ground_height) lies in [min_height, max_height]
+///    occupies its cell and blocks the column from its horizontal distance on;
+///  - a ground pixel nearer than the column's first blocking obstacle frees the cells along
+///    the segment from the previous free point of the column (the sensor's cell for the first)
+///    to its own cell: the beam swept that floor and hit nothing in between;
+///  - ground pixels beyond a blocking obstacle free nothing: behind an obstacle stays unknown
+///    unless another column (or sensor) sees it.
+/// Occupied wins over free, free over unknown. Buffers are reused across calls.
+class OccupancyGridBuilder {
+ public:
+  explicit OccupancyGridBuilder(const GridParams& params = GridParams());
+
+  /// Throws InvalidInput (keeping the old ones) when the parameters are unusable.
+  void setParams(const GridParams& params);
+  const GridParams& params() const { return params_; }
+
+  /// `sensor_to_grid` maps the sensor-frame image (Result::image) into the grid frame (z up);
+  /// `centre` is the grid-frame point the grid is centred on (the vehicle), snapped so cell
+  /// borders fall on multiples of the resolution (cells keep their place while the vehicle
+  /// moves in a world-fixed grid frame). Heights come from the target frame of the detector
+  /// (Result::z_target), so only x/y of the grid frame matter.
+  const FreeSpaceGrid& build(const Result& result, const Eigen::Isometry3f& sensor_to_grid,
+                             const Eigen::Vector2f& centre);
+
+  const FreeSpaceGrid& grid() const { return grid_; }
+
+ private:
+  void traceFree(float x0, float y0, float x1, float y1);
+
+  GridParams params_;
+  FreeSpaceGrid grid_;
+  std::vector<std::uint8_t> flags_;  // per cell: 1 free, 2 occupied
+  // per image column: last ground height (target frame), squared horizontal distance of the
+  // nearest blocking obstacle, last free point (grid frame) and its cell
+  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_;
+  std::vector<std::int32_t> col_cell_;
+};
+
+/// The geometry (origin, size, resolution) of a grid of `params` centred on `centre`, cell
+/// borders on multiples of the resolution; `data` all kCellUnknown.
+void resetGrid(const GridParams& params, const Eigen::Vector2f& centre, FreeSpaceGrid& grid);
+
+/// Fuses `src` into `dst` (several sensors, one grid): each dst cell takes the value of the
+/// src cell holding its centre (moved by the inverse of `src_to_dst`, grid frame of src ->
+/// grid frame of dst, planar part only), combined so that occupied wins over free and free
+/// over unknown (values >= 50 count as occupied, 0-49 as free). Grids of the same geometry
+/// and an identity transform combine cell by cell.
+void fuseGrid(const FreeSpaceGrid& src, const Eigen::Isometry3f& src_to_dst, FreeSpaceGrid& dst);
+
+}  // namespace hfsd

@@ -1,0 +1,240 @@
+#include "hfsd/occupancy_grid.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace hfsd {
+
+namespace {
+
+constexpr std::uint8_t kFreeFlag = 1, kOccupiedFlag = 2;
+constexpr int kMaxCellsPerSide = 20000;
+
+// Rank of a cell value for fusion: unknown < free < occupied. Grids from elsewhere may hold
+// probabilities: 50 and above count as occupied, 0-49 as free.
+inline int rank(std::int8_t v) { return v >= 50 ? 2 : v >= 0 ? 1 : 0; }
+constexpr std::int8_t kByRank[3] = {kCellUnknown, kCellFree, kCellOccupied};
+
+}  // namespace
+
+std::string checkGridParams(const GridParams& p) {
+  if (!(p.resolution > 0.0F) || !std::isfinite(p.resolution)) {
+    return "grid_resolution " + std::to_string(p.resolution) + " must be > 0";
+  }
+  if (!(p.size > 0.0F) || !std::isfinite(p.size)) return "grid_size " + std::to_string(p.size) + " must be > 0";
+  if (p.size / p.resolution > static_cast<float>(kMaxCellsPerSide)) {
+    return "grid_size / grid_resolution = " + std::to_string(p.size / p.resolution) + " cells per side > " +
+           std::to_string(kMaxCellsPerSide);
+  }
+  if (!std::isfinite(p.min_height) || !std::isfinite(p.max_height) || !(p.min_height < p.max_height)) {
+    return "grid_min_height " + std::to_string(p.min_height) + " must be < grid_max_height " +
+           std::to_string(p.max_height);
+  }
+  return "";
+}
+
+bool FreeSpaceGrid::cellOf(float x, float y, int& ix, int& iy) const {
+  if (resolution <= 0.0F) return false;
+  const float u = (x - origin.x()) / resolution, v = (y - origin.y()) / resolution;
+  if (!(u >= 0.0F && v >= 0.0F && u < static_cast<float>(width) && v < static_cast<float>(height))) return false;
+  ix = std::min(static_cast<int>(u), width - 1);
+  iy = std::min(static_cast<int>(v), height - 1);
+  return true;
+}
+
+std::int8_t FreeSpaceGrid::at(float x, float y) const {
+  int ix = 0, iy = 0;
+  if (!cellOf(x, y, ix, iy)) return kCellUnknown;
+  return data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(width) + static_cast<std::size_t>(ix)];
+}
+
+void resetGrid(const GridParams& params, const Eigen::Vector2f& centre, FreeSpaceGrid& grid) {
+  const std::string problem = checkGridParams(params);
+  if (!problem.empty()) throw InvalidInput(problem);
+  const float res = params.resolution;
+  const int n = std::max(1, static_cast<int>(std::ceil(params.size / res - 1e-3F)));
+  const float half = 0.5F * static_cast<float>(n) * res;
+  // Cell borders on multiples of the resolution: a world-fixed grid keeps its cells.
+  grid.origin = Eigen::Vector2f(std::round((centre.x() - half) / res) * res, std::round((centre.y() - half) / res) * res);
+  grid.width = grid.height = n;
+  grid.resolution = res;
+  grid.data.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), kCellUnknown);
+}
+
+OccupancyGridBuilder::OccupancyGridBuilder(const GridParams& params) { setParams(params); }
+
+void OccupancyGridBuilder::setParams(const GridParams& params) {
+  const std::string problem = checkGridParams(params);
+  if (!problem.empty()) throw InvalidInput(problem);
+  params_ = params;
+}
+
+// Marks the cells a segment crosses (grid-frame metres) free: clipped to the grid, then a
+// cell-by-cell walk (each crossed cell once, in the order the ray meets them).
+void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1) {
+  const FreeSpaceGrid& g = grid_;
+  const float inv = 1.0F / g.resolution;
+  float u0 = (x0 - g.origin.x()) * inv, v0 = (y0 - g.origin.y()) * inv;
+  float u1 = (x1 - g.origin.x()) * inv, v1 = (y1 - g.origin.y()) * inv;
+  const float W = static_cast<float>(g.width), H = static_cast<float>(g.height);
+  // Liang-Barsky clip to [0, W) x [0, H) (a hair inside, so the last cell index stays valid).
+  const float du = u1 - u0, dv = v1 - v0;
+  float t0 = 0.0F, t1 = 1.0F;
+  const float eps = 1e-4F;
+  const auto clip = [&](float p, float q) {  // p t <= q
+    if (p == 0.0F) return q >= 0.0F;
+    const float t = q / p;
+    if (p < 0.0F) {
+      if (t > t1) return false;
+      t0 = std::max(t0, t);
+    } else {
+      if (t < t0) return false;
+      t1 = std::min(t1, t);
+    }
+    return true;
+  };
+  if (!clip(-du, u0) || !clip(du, W - eps - u0) || !clip(-dv, v0) || !clip(dv, H - eps - v0)) return;
+  if (t0 > t1) return;
+  const float su = u0 + t0 * du, sv = v0 + t0 * dv, eu = u0 + t1 * du, ev = v0 + t1 * dv;
+  int iu = std::clamp(static_cast<int>(su), 0, g.width - 1), iv = std::clamp(static_cast<int>(sv), 0, g.height - 1);
+  const int ju = std::clamp(static_cast<int>(eu), 0, g.width - 1), jv = std::clamp(static_cast<int>(ev), 0, g.height - 1);
+  // Grid traversal: one step per crossed cell border, |ju - iu| + |jv - iv| steps in all; a
+  // step never goes past the end cell's column or row, so the walk stays inside the grid.
+  const std::ptrdiff_t w = g.width;
+  std::uint8_t* p = flags_.data() + static_cast<std::ptrdiff_t>(iv) * w + iu;
+  *p |= kFreeFlag;
+  const int step_u = ju > iu ? 1 : -1, step_v = jv > iv ? 1 : -1;
+  const float inf = std::numeric_limits<float>::infinity();
+  const float adu = std::abs(du), adv = std::abs(dv);
+  const float delta_u = adu > 0.0F ? 1.0F / adu : inf, delta_v = adv > 0.0F ? 1.0F / adv : inf;
+  float next_u = adu > 0.0F ? (step_u > 0 ? (static_cast<float>(iu) + 1.0F - su) : (su - static_cast<float>(iu))) / adu : inf;
+  float next_v = adv > 0.0F ? (step_v > 0 ? (static_cast<float>(iv) + 1.0F - sv) : (sv - static_cast<float>(iv))) / adv : inf;
+  int left_u = std::abs(ju - iu), left_v = std::abs(jv - iv);
+  while (left_u + left_v > 0) {
+    if (left_v == 0 || (left_u > 0 && next_u < next_v)) {
+      p += step_u;
+      next_u += delta_u;
+      --left_u;
+    } else {
+      p += step_v * w;
+      next_v += delta_v;
+      --left_v;
+    }
+    *p |= kFreeFlag;
+  }
+}
+
+const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen::Isometry3f& sensor_to_grid,
+                                                 const Eigen::Vector2f& centre) {
+  if (!sensor_to_grid.matrix().allFinite()) throw InvalidInput("sensor-to-grid transform is not finite");
+  if (!centre.allFinite()) throw InvalidInput("grid centre is not finite");
+  resetGrid(params_, centre, grid_);
+  flags_.assign(grid_.data.size(), 0);
+
+  const RangeImage& img = res.image;
+  const int rows = img.rows(), cols = img.cols();
+  if (rows == 0 || cols == 0) return grid_;
+  if (res.labels.rows != rows || res.labels.cols != cols || res.z_target.rows != rows || res.z_target.cols != cols) {
+    throw InvalidInput("result images do not match the range image");
+  }
+
+  const Eigen::Matrix3f& R = sensor_to_grid.linear();
+  const Eigen::Vector3f& t = sensor_to_grid.translation();
+  const float sx = t.x(), sy = t.y();  // the sensor's cell: where every column's beams start
+  const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
+  const std::size_t w = static_cast<std::size_t>(grid_.width);
+  const float lo = params_.min_height, hi = params_.max_height;
+  const float inf = std::numeric_limits<float>::infinity();
+  const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
+
+  // Per-column state of the walk outward (bottom row first).
+  col_ground_z_.assign(static_cast<std::size_t>(cols), res.ground_height);
+  col_block_.assign(static_cast<std::size_t>(cols), inf);
+  col_px_.assign(static_cast<std::size_t>(cols), sx);
+  col_py_.assign(static_cast<std::size_t>(cols), sy);
+  col_cell_.assign(static_cast<std::size_t>(cols), -2);  // no cell freed yet (-1: outside)
+  std::uint8_t* flags = flags_.data();
+
+  for (int r = rows - 1; r >= 0; --r) {
+    const float* X = img.x.ptr<float>(r);
+    const float* Y = img.y.ptr<float>(r);
+    const float* Z = img.z.ptr<float>(r);
+    const float* zt = res.z_target.ptr<float>(r);
+    const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+    for (int c = 0; c < cols; ++c) {
+      const std::uint8_t l = lab[c];
+      if (l != kGround && l != kObstacle) continue;
+      const float gx = R(0, 0) * X[c] + R(0, 1) * Y[c] + R(0, 2) * Z[c] + t.x();
+      const float gy = R(1, 0) * X[c] + R(1, 1) * Y[c] + R(1, 2) * Z[c] + t.y();
+      const float d2 = (gx - sx) * (gx - sx) + (gy - sy) * (gy - sy);  // squared horizontal distance
+      const std::size_t k = static_cast<std::size_t>(c);
+      if (l == kGround) {
+        col_ground_z_[k] = zt[c];
+        if (d2 < col_block_[k]) {
+          // Most steps near the vehicle stay in the cell already freed: nothing to walk.
+          const float u = (gx - ox) * inv, v = (gy - oy) * inv;
+          const std::int32_t cell = u >= 0.0F && v >= 0.0F && u < W && v < H
+                                        ? static_cast<std::int32_t>(v) * grid_.width + static_cast<std::int32_t>(u)
+                                        : -1;
+          if (cell < 0 || cell != col_cell_[k]) traceFree(col_px_[k], col_py_[k], gx, gy);
+          col_px_[k] = gx;
+          col_py_[k] = gy;
+          col_cell_[k] = cell;
+        }
+        continue;
+      }
+      const float h = zt[c] - col_ground_z_[k];
+      if (!(h >= lo && h <= hi)) continue;  // outside the band: neither occupies nor blocks
+      // The obstacle blocks its column and both neighbours (the seam wraps): a single column
+      // the detector saw as ground through an object (a pixel of a pallet top) frees nothing
+      // behind it.
+      const std::size_t left = c > 0 ? k - 1 : static_cast<std::size_t>(cols - 1);
+      const std::size_t right = c + 1 < cols ? k + 1 : 0;
+      col_block_[left] = std::min(col_block_[left], d2);
+      col_block_[k] = std::min(col_block_[k], d2);
+      col_block_[right] = std::min(col_block_[right], d2);
+      const float u = (gx - ox) * inv, v = (gy - oy) * inv;
+      if (u >= 0.0F && v >= 0.0F && u < W && v < H) {
+        flags[static_cast<std::size_t>(v) * w + static_cast<std::size_t>(u)] |= kOccupiedFlag;
+      }
+    }
+  }
+
+  std::int8_t* out = grid_.data.data();
+  for (std::size_t i = 0; i < flags_.size(); ++i) {
+    out[i] = (flags[i] & kOccupiedFlag) ? kCellOccupied : (flags[i] & kFreeFlag) ? kCellFree : kCellUnknown;
+  }
+  return grid_;
+}
+
+void fuseGrid(const FreeSpaceGrid& src, const Eigen::Isometry3f& src_to_dst, FreeSpaceGrid& dst) {
+  if (src.width <= 0 || src.height <= 0 || src.resolution <= 0.0F) return;
+  if (src.data.size() != static_cast<std::size_t>(src.width) * static_cast<std::size_t>(src.height) ||
+      dst.data.size() != static_cast<std::size_t>(dst.width) * static_cast<std::size_t>(dst.height)) {
+    throw InvalidInput("grid data size does not match width x height");
+  }
+  if (!src_to_dst.matrix().allFinite()) throw InvalidInput("grid transform is not finite");
+  const Eigen::Isometry3f dst_to_src = src_to_dst.inverse();
+  // Planar part: a dst cell centre (x, y, 0) -> src (x', y').
+  const float a = dst_to_src(0, 0), b = dst_to_src(0, 1), tx = dst_to_src(0, 3);
+  const float c = dst_to_src(1, 0), d = dst_to_src(1, 1), ty = dst_to_src(1, 3);
+  const float sinv = 1.0F / src.resolution;
+  for (int iy = 0; iy < dst.height; ++iy) {
+    const float y = dst.origin.y() + (static_cast<float>(iy) + 0.5F) * dst.resolution;
+    std::int8_t* row = dst.data.data() + static_cast<std::size_t>(iy) * static_cast<std::size_t>(dst.width);
+    for (int ix = 0; ix < dst.width; ++ix) {
+      if (row[ix] == kCellOccupied) continue;
+      const float x = dst.origin.x() + (static_cast<float>(ix) + 0.5F) * dst.resolution;
+      const float u = (a * x + b * y + tx - src.origin.x()) * sinv;
+      const float v = (c * x + d * y + ty - src.origin.y()) * sinv;
+      if (!(u >= 0.0F && v >= 0.0F && u < static_cast<float>(src.width) && v < static_cast<float>(src.height))) continue;
+      const std::int8_t s = src.data[static_cast<std::size_t>(v) * static_cast<std::size_t>(src.width) +
+                                     static_cast<std::size_t>(u)];
+      const int rs = rank(s);
+      if (rs > rank(row[ix])) row[ix] = kByRank[rs];
+    }
+  }
+}
+
+}  // namespace hfsd

@@ -1,0 +1,598 @@
+// Free-space occupancy grid and obstacle clusters (hfsd::OccupancyGridBuilder,
+// hfsd::ObstacleClusterer) on hand-made images and on the simulated hall.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/occupancy_grid.hpp"
+#include "hfsd/sim/simulator.hpp"
+
+namespace {
+
+namespace sim = hfsd::sim;
+using hfsd::FreeSpaceGrid;
+using hfsd::Result;
+
+/// Cells of `g` over a grid-frame rectangle.
+struct CellCount {
+  std::size_t unknown = 0, free = 0, occupied = 0;
+  std::size_t all() const { return unknown + free + occupied; }
+  void add(std::int8_t v) {
+    unknown += v == hfsd::kCellUnknown;
+    free += v == hfsd::kCellFree;
+    occupied += v == hfsd::kCellOccupied;
+  }
+};
+CellCount countCells(const FreeSpaceGrid& g, float x0, float x1, float y0, float y1) {
+  CellCount n;
+  for (float y = y0 + 0.5F * g.resolution; y < y1; y += g.resolution) {
+    for (float x = x0 + 0.5F * g.resolution; x < x1; x += g.resolution) n.add(g.at(x, y));
+  }
+  return n;
+}
+
+// ------------------------------------------------------------------------ small scenes
+
+/// A sensor 1.8 m above an empty floor with what `add` puts into the scene.
+struct SmallScene {
+  sim::Scene scene;
+  sim::SimCloud cloud;
+  sim::PackedCloud packed;
+  hfsd::FreeSpaceDetector detector;
+
+  SmallScene(const std::vector<sim::Box>& boxes, const std::string& sensor = "os0-128") : scene(sim::makeScene("flat")) {
+    for (const sim::Box& b : boxes) scene.add(b);
+    cloud = sim::simulate(scene, sim::sensorSpec(sensor), sim::SimOptions());
+    packed = sim::pack(cloud, cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16);
+    hfsd::Params p;
+    p.sensor = cloud.model;
+    detector.setParams(p);
+    detector.detect(packed.view(), cloud.sensor_to_base);
+  }
+  const Result& result() const { return detector.result(); }
+};
+
+sim::Box box(float x, float y, float z, float sx, float sy, float sz, std::uint32_t label = sim::kOtherObject) {
+  sim::Box b;
+  b.centre = Eigen::Vector3f(x, y, z);
+  b.size = Eigen::Vector3f(sx, sy, sz);
+  b.label = label;
+  return b;
+}
+
+TEST(OccupancyGrid, ParamsAreChecked) {
+  EXPECT_EQ(hfsd::checkGridParams(hfsd::GridParams()), "");
+  hfsd::GridParams p;
+  p.resolution = 0.0F;
+  EXPECT_NE(hfsd::checkGridParams(p).find("grid_resolution"), std::string::npos);
+  p = hfsd::GridParams();
+  p.size = -1.0F;
+  EXPECT_NE(hfsd::checkGridParams(p).find("grid_size"), std::string::npos);
+  p = hfsd::GridParams();
+  p.size = 1000.0F;
+  p.resolution = 0.01F;  // 100000 cells a side
+  EXPECT_NE(hfsd::checkGridParams(p).find("cells per side"), std::string::npos);
+  p = hfsd::GridParams();
+  p.min_height = 2.0F;
+  p.max_height = 1.0F;
+  EXPECT_NE(hfsd::checkGridParams(p).find("grid_min_height"), std::string::npos);
+  hfsd::OccupancyGridBuilder b;
+  EXPECT_THROW(b.setParams(p), hfsd::InvalidInput);
+  EXPECT_FLOAT_EQ(b.params().max_height, hfsd::GridParams().max_height);  // kept
+}
+
+TEST(OccupancyGrid, GeometryIsCentredAndSnappedToTheResolution) {
+  hfsd::GridParams p;
+  p.size = 4.0F;
+  FreeSpaceGrid g;
+  hfsd::resetGrid(p, Eigen::Vector2f(0.04F, -0.06F), g);
+  EXPECT_EQ(g.width, 40);
+  EXPECT_EQ(g.height, 40);
+  EXPECT_NEAR(g.origin.x(), -2.0F, 1e-5F);
+  EXPECT_NEAR(g.origin.y(), -2.1F, 1e-5F);
+  EXPECT_EQ(g.data.size(), 1600U);
+  for (std::int8_t v : g.data) ASSERT_EQ(v, hfsd::kCellUnknown);
+  int ix = -1, iy = -1;
+  ASSERT_TRUE(g.cellOf(-2.0F, -2.1F, ix, iy));
+  EXPECT_EQ(ix, 0);
+  EXPECT_EQ(iy, 0);
+  ASSERT_TRUE(g.cellOf(1.99F, 1.89F, ix, iy));
+  EXPECT_EQ(ix, 39);
+  EXPECT_EQ(iy, 39);
+  EXPECT_FALSE(g.cellOf(2.01F, 0.0F, ix, iy));
+  EXPECT_FALSE(g.cellOf(0.0F, -2.11F, ix, iy));
+  p.size = 4.05F;  // not a multiple: rounded up
+  hfsd::resetGrid(p, Eigen::Vector2f::Zero(), g);
+  EXPECT_EQ(g.width, 41);
+}
+
+TEST(OccupancyGrid, EmptyResultIsAllUnknown) {
+  hfsd::OccupancyGridBuilder b;
+  const FreeSpaceGrid& g = b.build(Result(), Eigen::Isometry3f::Identity(), Eigen::Vector2f::Zero());
+  EXPECT_EQ(g.width, 400);
+  for (std::int8_t v : g.data) ASSERT_EQ(v, hfsd::kCellUnknown);
+}
+
+// A 1 m cube 6 m ahead, a beam 3.0-3.2 m above the floor 6 m to the right.
+TEST(OccupancyGrid, FreeOccupiedUnknownAndTheHeightBand) {
+  const SmallScene s({box(6.0F, 0.0F, 0.5F, 1.0F, 1.0F, 1.0F), box(0.0F, -6.0F, 3.1F, 4.0F, 0.3F, 0.2F, sim::kBuilding)});
+  hfsd::OccupancyGridBuilder b;
+  const FreeSpaceGrid& g = b.build(s.result(), s.cloud.sensor_to_base, Eigen::Vector2f::Zero());
+  EXPECT_EQ(g.at(5.55F, 0.0F), hfsd::kCellOccupied);  // the cube's front face
+  EXPECT_GT(countCells(g, 5.5F, 6.5F, -0.5F, 0.5F).occupied, 5U);
+  EXPECT_EQ(countCells(g, 1.0F, 5.3F, -0.3F, 0.3F).free, countCells(g, 1.0F, 5.3F, -0.3F, 0.3F).all());  // before it
+  const CellCount behind = countCells(g, 7.0F, 12.0F, -0.2F, 0.2F);
+  EXPECT_EQ(behind.unknown, behind.all()) << "floor behind the cube is not seen";
+  const CellCount beside = countCells(g, 7.0F, 12.0F, 2.0F, 2.4F);
+  EXPECT_EQ(beside.free, beside.all());
+  // Under the beam (above grid_max_height 2.5 m) the floor is free; the vehicle's own cells too.
+  const CellCount under = countCells(g, -1.8F, 1.8F, -6.1F, -5.9F);
+  EXPECT_EQ(under.free, under.all());
+  EXPECT_EQ(g.at(0.0F, 0.0F), hfsd::kCellFree);
+  std::size_t occupied = 0;
+  for (std::int8_t v : g.data) occupied += v == hfsd::kCellOccupied;
+
+  // With the band up to 3.5 m, the beam occupies its cells.
+  hfsd::GridParams p;
+  p.max_height = 3.5F;
+  b.setParams(p);
+  const FreeSpaceGrid& g2 = b.build(s.result(), s.cloud.sensor_to_base, Eigen::Vector2f::Zero());
+  EXPECT_GT(countCells(g2, -1.8F, 1.8F, -6.2F, -5.8F).occupied, 20U);
+  std::size_t occupied2 = 0;
+  for (std::int8_t v : g2.data) occupied2 += v == hfsd::kCellOccupied;
+  EXPECT_GT(occupied2, occupied);
+  // With the band starting above the cube, the cube occupies nothing.
+  p.min_height = 1.2F;
+  p.max_height = 2.5F;
+  b.setParams(p);
+  const FreeSpaceGrid& g3 = b.build(s.result(), s.cloud.sensor_to_base, Eigen::Vector2f::Zero());
+  EXPECT_EQ(countCells(g3, 5.5F, 6.5F, -0.5F, 0.5F).occupied, 0U);
+}
+
+// A grid in a world-fixed frame (odom): the vehicle at (100, 50) facing +y.
+TEST(OccupancyGrid, GridFrameOtherThanTheTarget) {
+  const SmallScene s({box(6.0F, 0.0F, 0.5F, 1.0F, 1.0F, 1.0F)});
+  Eigen::Isometry3f odom_from_base = Eigen::Isometry3f::Identity();
+  odom_from_base.translate(Eigen::Vector3f(100.0F, 50.0F, 0.0F));
+  odom_from_base.rotate(Eigen::AngleAxisf(static_cast<float>(M_PI / 2), Eigen::Vector3f::UnitZ()));
+  hfsd::OccupancyGridBuilder b;
+  const FreeSpaceGrid& g = b.build(s.result(), odom_from_base * s.cloud.sensor_to_base, Eigen::Vector2f(100.0F, 50.0F));
+  EXPECT_NEAR(g.origin.x(), 80.0F, 1e-4F);
+  EXPECT_NEAR(g.origin.y(), 30.0F, 1e-4F);
+  // base (6, 0) is odom (100, 56); its front face (5.5 ahead) at y = 55.5.
+  EXPECT_EQ(g.at(100.0F, 55.55F), hfsd::kCellOccupied);
+  EXPECT_EQ(g.at(100.0F, 53.0F), hfsd::kCellFree);
+  EXPECT_EQ(g.at(100.0F, 60.0F), hfsd::kCellUnknown);
+  EXPECT_EQ(g.at(103.0F, 60.0F), hfsd::kCellFree);
+}
+
+TEST(OccupancyGrid, FuseOccupiedWinsOverFreeOverUnknown) {
+  hfsd::GridParams p;
+  p.size = 1.0F;  // 10 x 10
+  FreeSpaceGrid a, b;
+  hfsd::resetGrid(p, Eigen::Vector2f::Zero(), a);
+  hfsd::resetGrid(p, Eigen::Vector2f::Zero(), b);
+  a.data[0] = hfsd::kCellFree;
+  a.data[1] = hfsd::kCellOccupied;
+  a.data[2] = hfsd::kCellFree;
+  b.data[0] = hfsd::kCellOccupied;
+  b.data[1] = hfsd::kCellFree;
+  b.data[3] = hfsd::kCellFree;
+  b.data[4] = 30;  // a probability from elsewhere: free
+  b.data[5] = 70;  // occupied
+  hfsd::fuseGrid(b, Eigen::Isometry3f::Identity(), a);
+  EXPECT_EQ(a.data[0], hfsd::kCellOccupied);
+  EXPECT_EQ(a.data[1], hfsd::kCellOccupied);
+  EXPECT_EQ(a.data[2], hfsd::kCellFree);
+  EXPECT_EQ(a.data[3], hfsd::kCellFree);
+  EXPECT_EQ(a.data[4], hfsd::kCellFree);
+  EXPECT_EQ(a.data[5], hfsd::kCellOccupied);
+  EXPECT_EQ(a.data[6], hfsd::kCellUnknown);
+  // Moved: b's frame is 0.3 m along x of a's, so b's cell (0, 0) lands on a's cell (3, 0).
+  FreeSpaceGrid c;
+  hfsd::resetGrid(p, Eigen::Vector2f::Zero(), c);
+  Eigen::Isometry3f b_to_c = Eigen::Isometry3f::Identity();
+  b_to_c.translate(Eigen::Vector3f(0.3F, 0.0F, 0.0F));
+  hfsd::fuseGrid(b, b_to_c, c);
+  EXPECT_EQ(c.data[3], hfsd::kCellOccupied);
+  EXPECT_EQ(c.data[4], hfsd::kCellFree);
+  EXPECT_EQ(c.data[0], hfsd::kCellUnknown);
+  FreeSpaceGrid bad = b;
+  bad.data.resize(3);
+  EXPECT_THROW(hfsd::fuseGrid(bad, Eigen::Isometry3f::Identity(), c), hfsd::InvalidInput);
+}
+
+TEST(ObstacleClusters, ParamsAreChecked) {
+  EXPECT_EQ(hfsd::checkClusterParams(hfsd::ClusterParams()), "");
+  hfsd::ClusterParams p;
+  p.tolerance = 0.0F;
+  EXPECT_NE(hfsd::checkClusterParams(p).find("cluster_tolerance"), std::string::npos);
+  p = hfsd::ClusterParams();
+  p.min_points = 0;
+  EXPECT_NE(hfsd::checkClusterParams(p).find("cluster_min_points"), std::string::npos);
+  p = hfsd::ClusterParams();
+  p.max_points = 5;
+  EXPECT_NE(hfsd::checkClusterParams(p).find("cluster_max_points"), std::string::npos);
+  hfsd::ObstacleClusterer c;
+  EXPECT_THROW(c.setParams(p), hfsd::InvalidInput);
+  EXPECT_EQ(c.params().max_points, hfsd::ClusterParams().max_points);
+}
+
+TEST(ObstacleClusters, BoxGeometryIdsAndMinMaxPoints) {
+  // 1.5 m tall, its top only 0.3 m below the sensor: one cluster (a lower box's top, seen at
+  // a grazing angle, may be a thin cluster of its own; see ClusterParams::tolerance).
+  const SmallScene s({box(5.0F, 3.0F, 0.75F, 1.0F, 1.0F, 1.5F)});
+  hfsd::ObstacleClusterer clusterer;
+  const hfsd::ClusterResult& r = clusterer.cluster(s.result(), s.cloud.sensor_to_base);
+  ASSERT_EQ(r.clusters.size(), 1U);
+  const hfsd::ObstacleCluster& c = r.clusters[0];
+  EXPECT_EQ(c.id, 0U);
+  EXPECT_GT(c.pixels, 200U);
+  EXPECT_EQ(c.points, c.pixels);  // organized: one point per pixel
+  // The visible faces (front x = 4.5, side y = 2.5) lie in the box, up to its top z = 1.5.
+  EXPECT_NEAR(c.min.x(), 4.5F, 0.05F);
+  EXPECT_NEAR(c.min.y(), 2.5F, 0.05F);
+  EXPECT_NEAR(c.max.z(), 1.5F, 0.05F);
+  EXPECT_LE(c.max.x(), 5.55F);
+  EXPECT_LE(c.max.y(), 3.55F);
+  EXPECT_GE(c.min.z(), 0.0F);
+  EXPECT_TRUE((c.centroid.array() >= c.min.array()).all() && (c.centroid.array() <= c.max.array()).all());
+  // Per point and per pixel agree; every obstacle pixel is the box's.
+  std::size_t members = 0;
+  for (std::size_t i = 0; i < r.point_cluster.size(); ++i) {
+    const std::int32_t pix = s.result().image.point_pixel[i];
+    ASSERT_EQ(r.point_cluster[i], pix < 0 ? -1 : r.pixel_cluster.ptr<std::int32_t>()[pix]);
+    if (r.point_cluster[i] == 0) {
+      ++members;
+      ASSERT_EQ(s.result().point_labels[i], hfsd::kObstacle);
+    }
+  }
+  EXPECT_EQ(members, c.points);
+
+  hfsd::ClusterParams p;
+  p.min_points = static_cast<int>(c.pixels) + 1;
+  p.max_points = p.min_points + 10;
+  clusterer.setParams(p);
+  const hfsd::ClusterResult& none = clusterer.cluster(s.result(), s.cloud.sensor_to_base);
+  EXPECT_TRUE(none.clusters.empty());
+  EXPECT_GE(none.groups, 1U);
+  for (std::int32_t id : none.point_cluster) ASSERT_EQ(id, -1);
+  p.min_points = 1;
+  p.max_points = static_cast<int>(c.pixels) - 1;
+  clusterer.setParams(p);
+  EXPECT_TRUE(clusterer.cluster(s.result(), s.cloud.sensor_to_base).clusters.empty());
+}
+
+// A cube straight behind the sensor lies across the image's seam (columns w-1 and 0).
+TEST(ObstacleClusters, SeamWraps) {
+  const SmallScene s({box(-5.0F, 0.0F, 0.5F, 1.0F, 1.0F, 1.0F)});
+  hfsd::ObstacleClusterer clusterer;
+  const hfsd::ClusterResult& r = clusterer.cluster(s.result(), s.cloud.sensor_to_base);
+  ASSERT_EQ(r.clusters.size(), 1U);
+  bool first = false, last = false;
+  const cv::Mat& pc = r.pixel_cluster;
+  for (int row = 0; row < pc.rows; ++row) {
+    first |= pc.at<std::int32_t>(row, 0) == 0;
+    last |= pc.at<std::int32_t>(row, pc.cols - 1) == 0;
+  }
+  EXPECT_TRUE(first && last) << "the cube does not touch both image edges";
+  EXPECT_EQ(clusterer.cluster(s.result(), s.cloud.sensor_to_base, false).clusters.size(), 2U);
+}
+
+// A projected (unorganized) cloud: a pixel keeps one of several points, all get its cluster.
+TEST(ObstacleClusters, UnorganizedCloudCountsEveryPoint) {
+  const SmallScene s({box(5.0F, 3.0F, 0.5F, 1.0F, 1.0F, 1.0F), box(-4.0F, -4.0F, 0.9F, 0.6F, 0.6F, 1.8F)}, "hdl64");
+  ASSERT_FALSE(s.cloud.organized());
+  hfsd::ObstacleClusterer clusterer;
+  const hfsd::ClusterResult& r = clusterer.cluster(s.result(), s.cloud.sensor_to_base);
+  ASSERT_EQ(r.clusters.size(), 2U);
+  std::size_t labelled = 0, counted = 0;
+  for (std::int32_t id : r.point_cluster) labelled += id >= 0;
+  for (const hfsd::ObstacleCluster& c : r.clusters) {
+    counted += c.points;
+    EXPECT_GE(c.points, c.pixels);
+  }
+  EXPECT_EQ(labelled, counted);
+}
+
+// ------------------------------------------------------------------------ the simulated hall
+
+/// A simulated object of the hall: a person (one cylinder), a pallet (its box and the load on
+/// it) or the forklift (body, mast, forks).
+struct Object {
+  std::string kind;
+  std::uint32_t label = 0;
+  Eigen::Vector2f centre = Eigen::Vector2f::Zero();  ///< world x/y of the footprint centre
+  float radius = 0.0F;                               ///< footprint radius around the centre
+};
+
+std::vector<Object> hallObjects(const sim::Scene& scene) {
+  std::vector<Object> out;
+  for (const sim::Cylinder& c : scene.cylinders()) {
+    if (c.label == sim::kPerson) out.push_back({"person", c.label, c.base.head<2>(), c.radius});
+  }
+  Object fork{"forklift", sim::kCar, Eigen::Vector2f::Zero(), 0.0F};
+  int fork_parts = 0;
+  for (const sim::Box& b : scene.boxes()) {
+    const float r = 0.5F * b.size.head<2>().norm();
+    if (b.label == sim::kOtherObject) {
+      bool load = false;  // a load stands on a pallet at the same x/y
+      for (Object& o : out) {
+        if (o.label == sim::kOtherObject && (o.centre - b.centre.head<2>()).norm() < 0.05F) load = true;
+      }
+      if (!load) out.push_back({"pallet", b.label, b.centre.head<2>(), r});
+    } else if (b.label == sim::kCar) {
+      if (fork_parts++ == 0) fork.centre = b.centre.head<2>();  // the body comes first
+      fork.radius = std::max(fork.radius, (b.centre.head<2>() - fork.centre).norm() + r);
+    }
+  }
+  if (fork_parts > 0) out.push_back(fork);
+  return out;
+}
+
+/// Index into `objects` of the object a simulated point belongs to, -1 for none.
+int objectOf(const std::vector<Object>& objects, std::uint32_t label, const Eigen::Vector3f& world) {
+  int best = -1;
+  float best_d = 1e9F;
+  for (std::size_t k = 0; k < objects.size(); ++k) {
+    if (objects[k].label != label) continue;
+    const float d = (objects[k].centre - world.head<2>()).norm();
+    if (d <= objects[k].radius + 0.1F && d < best_d) {
+      best = static_cast<int>(k);
+      best_d = d;
+    }
+  }
+  return best;
+}
+
+/// The smallest distance between a seen point of object k and one of another object.
+float nearestOther(const std::vector<std::vector<Eigen::Vector3f>>& seen, std::size_t k) {
+  float best = 1e9F;
+  for (std::size_t j = 0; j < seen.size(); ++j) {
+    if (j == k) continue;
+    for (const Eigen::Vector3f& a : seen[k]) {
+      for (const Eigen::Vector3f& b : seen[j]) best = std::min(best, (a - b).norm());
+    }
+  }
+  return best;
+}
+
+struct HallRun {
+  sim::Scene scene;
+  sim::SimCloud cloud;
+  sim::PackedCloud packed;
+  hfsd::FreeSpaceDetector detector;
+  hfsd::ObstacleClusterer clusterer;
+  hfsd::OccupancyGridBuilder grid;
+  std::vector<Object> objects;
+  std::vector<std::vector<Eigen::Vector3f>> seen;  ///< per object: its obstacle points, world
+  std::vector<std::vector<int>> seen_cluster;      ///< their cluster ids
+
+  HallRun(std::uint32_t seed, const std::string& sensor)
+      : scene(sim::makeScene("hall", seed)),
+        cloud(sim::simulate(scene, sim::sensorSpec(sensor), sim::SimOptions())),
+        packed(sim::pack(cloud, cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16)) {
+    hfsd::Params p;
+    p.sensor = cloud.model;
+    detector.setParams(p);
+    const Result& res = detector.detect(packed.view(), cloud.sensor_to_base);
+    const hfsd::ClusterResult& cl = clusterer.cluster(res, cloud.sensor_to_base);
+    grid.build(res, cloud.sensor_to_base, Eigen::Vector2f::Zero());  // base_link = world here
+    objects = hallObjects(scene);
+    seen.resize(objects.size());
+    seen_cluster.resize(objects.size());
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& q = cloud.points[i];
+      if (q.range_mm == 0 || res.point_labels[i] != hfsd::kObstacle) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(q.x, q.y, q.z);
+      const int obj = objectOf(objects, q.label, w);
+      if (obj < 0) continue;
+      seen[static_cast<std::size_t>(obj)].push_back(w);
+      seen_cluster[static_cast<std::size_t>(obj)].push_back(cl.point_cluster[i]);
+    }
+  }
+};
+
+// Objects with fewer obstacle points are not judged (hidden behind others, or a bare pallet
+// 15 m away that the detector barely sees).
+constexpr std::size_t kVisible = 30;
+// Objects whose seen points come closer than this to another object's are not expected to
+// be told apart: at 23 m the OS0-128's rows are 0.28 m apart (two pallets 0.24 m apart,
+// seed 3, are one cluster).
+constexpr float kMinSeparation = 0.6F;
+
+TEST(ObstacleClustersHall, EachPersonPalletAndForkliftIsOneCluster) {
+  std::size_t checked = 0, checked_separate = 0;
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (std::uint32_t seed : {1U, 2U, 3U}) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      const HallRun run(seed, sensor);
+      const hfsd::ClusterResult& cl = run.clusterer.result();
+      // points of each cluster that belong to which object (-1: none of them)
+      std::map<int, std::size_t> cluster_points;
+      for (int id : cl.point_cluster) {
+        if (id >= 0) ++cluster_points[id];
+      }
+      for (std::size_t k = 0; k < run.objects.size(); ++k) {
+        std::map<int, std::size_t> by_id;
+        for (int id : run.seen_cluster[k]) ++by_id[id];
+        std::size_t best = 0;
+        int best_id = -1;
+        for (const auto& [id, n] : by_id) {
+          if (id >= 0 && n > best) {
+            best = n;
+            best_id = id;
+          }
+        }
+        const std::size_t total = run.seen[k].size();
+        const std::size_t in_cluster = best_id >= 0 ? cluster_points[best_id] : 0;
+        const float gap = nearestOther(run.seen, k);
+        std::printf("[ INFO     ] %s seed %u %-8s at (%5.1f, %4.1f): %4zu obstacle points, %4zu in cluster %d of %4zu "
+                    "points; nearest other object %.2f m\n",
+                    sensor, seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(),
+                    total, best, best_id, in_cluster, gap);
+        if (total < kVisible) continue;
+        ++checked;
+        // Not split: one cluster holds (nearly) all of the object's obstacle points.
+        EXPECT_GE(static_cast<double>(best), 0.9 * static_cast<double>(total)) << run.objects[k].kind << " split";
+        if (gap < kMinSeparation) continue;
+        ++checked_separate;
+        // Not merged: that cluster holds (nearly) nothing else, neither rack nor another object.
+        EXPECT_LE(static_cast<double>(in_cluster), 1.05 * static_cast<double>(best))
+            << run.objects[k].kind << " merged with something else";
+        const hfsd::ObstacleCluster& c = cl.clusters[static_cast<std::size_t>(best_id)];
+        EXPECT_EQ(c.points, in_cluster);
+        // The box lies around the object's footprint.
+        EXPECT_LT((c.centroid.head<2>() - run.objects[k].centre).norm(), run.objects[k].radius + 0.1F);
+        EXPECT_GE(c.min.z(), -0.05F);
+        EXPECT_LE(c.max.z(), 3.05F);
+      }
+    }
+  }
+  std::printf("[ INFO     ] %zu visible objects, %zu of them at least %.1f m from the others\n", checked,
+              checked_separate, kMinSeparation);
+  EXPECT_GE(checked, 60U);
+  EXPECT_GE(checked_separate, 56U);
+}
+
+// The central aisle: nothing stands within 1.2 m of the x axis (the sensor's path), so the
+// strip |y| < 0.8 m is seen floor over the whole grid.
+TEST(OccupancyGridHall, AisleIsFree) {
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (std::uint32_t seed : {1U, 2U, 3U}) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      const HallRun run(seed, sensor);
+      const FreeSpaceGrid& g = run.grid.grid();
+      ASSERT_EQ(g.width, 400);
+      ASSERT_EQ(g.height, 400);
+      const CellCount aisle = countCells(g, -19.5F, 19.5F, -0.8F, 0.8F);
+      EXPECT_EQ(aisle.occupied, 0U);
+      EXPECT_GE(static_cast<double>(aisle.free), 0.99 * static_cast<double>(aisle.all()));
+      // Every visible object in the grid occupies a cell within its footprint.
+      for (std::size_t k = 0; k < run.objects.size(); ++k) {
+        const Object& o = run.objects[k];
+        if (run.seen[k].size() < kVisible || std::abs(o.centre.x()) + o.radius > 20.0F) continue;
+        const CellCount c = countCells(g, o.centre.x() - o.radius, o.centre.x() + o.radius, o.centre.y() - o.radius,
+                                       o.centre.y() + o.radius);
+        EXPECT_GT(c.occupied, 0U) << o.kind << " at " << o.centre.transpose();
+      }
+    }
+  }
+}
+
+// The two inner rack rows (y = +-5.5 m, 1.1 m deep): their front uprights (every 2.7 m at
+// |y| = 5.0 m) are occupied, and most of the row's length shows occupied cells (deck edges,
+// goods, uprights). The floor under the lowest deck is seen between them and may be free.
+/// True when a ray from the sensor (1.8 m above the origin) reaches the upright at (x, y) at
+/// some height, i.e. no person, pallet or forklift hides all of it.
+bool postVisible(const sim::Scene& scene, float x, float y) {
+  const Eigen::Vector3f origin(0.0F, 0.0F, 1.8F);
+  for (float z = 0.2F; z < 1.8F; z += 0.1F) {
+    const Eigen::Vector3f target(x, y, z);
+    const Eigen::Vector3f dir = (target - origin).normalized();
+    sim::Hit hit;
+    if (scene.raycast(origin, dir, 100.0F, hit) && hit.label == sim::kBuilding &&
+        hit.t > (target - origin).norm() - 0.2F) {
+      return true;
+    }
+  }
+  return false;
+}
+
+TEST(OccupancyGridHall, RacksAreOccupied) {
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (std::uint32_t seed : {1U, 2U, 3U}) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      const HallRun run(seed, sensor);
+      const FreeSpaceGrid& g = run.grid.grid();
+      for (const float yc : {-5.5F, 5.5F}) {
+        const float front = yc > 0.0F ? yc - 0.5F : yc + 0.5F;
+        std::size_t posts = 0, posts_occupied = 0;
+        for (float x = -24.3F; x < 20.0F; x += 2.7F) {
+          if (std::abs(x) > 19.0F || !postVisible(run.scene, x, front)) continue;
+          ++posts;
+          const CellCount c = countCells(g, x - 0.15F, x + 0.15F, front - 0.15F, front + 0.15F);
+          posts_occupied += c.occupied > 0;
+        }
+        std::size_t slices = 0, slices_occupied = 0;
+        for (float x = -11.95F; x < 12.0F; x += 0.1F) {
+          ++slices;
+          slices_occupied += countCells(g, x - 0.05F, x + 0.05F, yc - 0.6F, yc + 0.6F).occupied > 0;
+        }
+        std::printf("[ INFO     ] %s seed %u rack row y = %.1f: %zu of %zu front uprights occupied, %zu of %zu "
+                    "0.1 m slices within |x| < 12 m\n",
+                    sensor, seed, yc, posts_occupied, posts, slices_occupied, slices);
+        EXPECT_EQ(posts_occupied, posts);
+        EXPECT_GE(static_cast<double>(slices_occupied), 0.75 * static_cast<double>(slices));
+      }
+    }
+  }
+}
+
+// Behind each visible object along the sensor's rays the floor stays unknown. A cell is
+// "behind" when horizontal rays 0.12 m above the floor, from below the sensor towards each of
+// the cell's corners, hit the object first: every part of it taller than what the detector's height
+// tolerance may call floor (the forklift's 0.1 m forks are ground to it). That includes floor
+// the sensor sees over a bare pallet: the column walk frees nothing beyond the pallet.
+TEST(OccupancyGridHall, BehindObstaclesIsUnknown) {
+  std::size_t judged_objects = 0, judged_cells = 0;
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (std::uint32_t seed : {1U, 2U, 3U}) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      const HallRun run(seed, sensor);
+      const FreeSpaceGrid& g = run.grid.grid();
+      for (std::size_t k = 0; k < run.objects.size(); ++k) {
+        if (run.seen[k].size() < kVisible) continue;
+        // The sector the object's points cover (azimuth relative to its centre: no wrap).
+        const float a0 = std::atan2(run.objects[k].centre.y(), run.objects[k].centre.x());
+        float lo = 1e9F, hi = -1e9F, near = 1e9F, far = 0.0F;
+        for (const Eigen::Vector3f& p : run.seen[k]) {
+          const float a = std::remainder(std::atan2(p.y(), p.x()) - a0, 2.0F * static_cast<float>(M_PI));
+          lo = std::min(lo, a);
+          hi = std::max(hi, a);
+          near = std::min(near, p.head<2>().norm());
+          far = std::max(far, p.head<2>().norm());
+        }
+        CellCount c;
+        for (int iy = 0; iy < g.height; ++iy) {
+          for (int ix = 0; ix < g.width; ++ix) {
+            const Eigen::Vector2f p = g.origin + (Eigen::Vector2f(ix, iy) + Eigen::Vector2f::Constant(0.5F)) * g.resolution;
+            const float r = p.norm();
+            if (r < near || r > far + 2.0F || std::abs(p.y()) > 4.8F) continue;  // near it, in the aisle
+            const float a = std::remainder(std::atan2(p.y(), p.x()) - a0, 2.0F * static_cast<float>(M_PI));
+            if (a < lo - 0.05F || a > hi + 0.05F) continue;
+            // The whole cell is behind: the rays to its four corners hit the object.
+            bool behind = true;
+            for (int corner = 0; corner < 4 && behind; ++corner) {
+              const Eigen::Vector2f q =
+                  p + 0.5F * g.resolution * Eigen::Vector2f(corner & 1 ? 1.0F : -1.0F, corner & 2 ? 1.0F : -1.0F);
+              const Eigen::Vector3f origin(0.0F, 0.0F, 0.12F), dir = Eigen::Vector3f(q.x(), q.y(), 0.0F) / q.norm();
+              sim::Hit hit;
+              behind = run.scene.raycast(origin, dir, q.norm(), hit) &&
+                       objectOf(run.objects, hit.label, origin + hit.t * dir) == static_cast<int>(k);
+            }
+            if (!behind) continue;
+            c.add(g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(ix)]);
+          }
+        }
+        if (c.all() == 0) continue;
+        ++judged_objects;
+        judged_cells += c.all();
+        std::printf("[ INFO     ] %s seed %u behind %-8s at (%5.1f, %4.1f): %4zu cells, %zu free, %zu occupied\n", sensor,
+                    seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(), c.all(),
+                    c.free, c.occupied);
+        EXPECT_LE(static_cast<double>(c.free), 0.02 * static_cast<double>(c.all())) << run.objects[k].kind;
+      }
+    }
+  }
+  std::printf("[ INFO     ] %zu cells behind %zu objects judged\n", judged_cells, judged_objects);
+  EXPECT_GE(judged_objects, 40U);
+}
+
+}  // namespace
