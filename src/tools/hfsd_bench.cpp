@@ -19,6 +19,8 @@
 #include "hfsd/eval/stage_timer.hpp"
 #include "hfsd/eval/tool_params.hpp"
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/occupancy_grid.hpp"
 
 namespace {
 
@@ -30,6 +32,8 @@ const char* const kRangeImage = "range_image";
 const char* const kNormals = "normals";
 const char* const kClassify = "classify+labels";
 const char* const kDetect = "detect (total)";
+const char* const kGrid = "grid";
+const char* const kClusters = "clusters";
 const char* const kRansac = "ransac (PCL plane)";
 
 void printUsage(std::ostream& out) {
@@ -60,6 +64,8 @@ Options:
   --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
   --threads N         OpenCV threads (default 1: cv::setNumThreads(0), i.e. no threading;
                       N > 1: cv::setNumThreads(N))
+  --grid-size S       free-space grid side, m (default 40)
+  --grid-resolution R free-space grid cell size, m (default 0.1)
   --no-ransac         skip the RANSAC row
   --help              this text
 
@@ -69,6 +75,10 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
   classify+labels  detect() minus the two stages above in the same run (derived; the core
                    has no public entry point for the classification alone)
   detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method
+  grid             hfsd::OccupancyGridBuilder::build() on that result (in the target frame,
+                   centred on the vehicle): the nodelet's free_space_grid before the copy
+                   into the message
+  clusters         hfsd::ObstacleClusterer::cluster() on that result (obstacle_clusters)
   ransac           PCL SACSegmentation plane fit (SACMODEL_PLANE, SAC_RANSAC, 0.2 m,
                    100 iterations) + labelling; the conversion to pcl::PointXYZ is excluded
 
@@ -92,6 +102,7 @@ struct Options {
   std::vector<std::string> params;
   float sensor_height = 1.73F;
   bool ransac = true;
+  hfsd::GridParams grid;
 };
 
 Options parseArgs(int argc, char** argv, bool& help) {
@@ -142,6 +153,10 @@ Options parseArgs(int argc, char** argv, bool& help) {
       o.params.push_back(a.value(f));
     } else if (f == "--sensor-height") {
       o.sensor_height = parseFloat(a.value(f), f);
+    } else if (f == "--grid-size") {
+      o.grid.size = parseFloat(a.value(f), f);
+    } else if (f == "--grid-resolution") {
+      o.grid.resolution = parseFloat(a.value(f), f);
     } else if (f == "--no-ransac") {
       o.ransac = false;
     } else {
@@ -156,6 +171,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
   if (o.first < 0) throw UsageError("--first must be >= 0");
   if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
   if (o.method == "ransac" && !o.ransac) throw UsageError("--method ransac and --no-ransac exclude each other");
+  const std::string grid_problem = hfsd::checkGridParams(o.grid);
+  if (!grid_problem.empty()) throw UsageError(grid_problem);
   return o;
 }
 
@@ -225,6 +242,8 @@ int run(const Options& o) {
   cv::setNumThreads(o.threads <= 1 ? 0 : o.threads);  // 0 = OpenCV runs sequentially
 
   hfsd::FreeSpaceDetector detector(params.detector);
+  hfsd::OccupancyGridBuilder grid(o.grid);
+  hfsd::ObstacleClusterer clusterer;
   RansacBaseline ransac(params.ransac);
   hfsd::RangeImage image;
   cv::Mat normals, has_normal;
@@ -235,6 +254,11 @@ int run(const Options& o) {
     times.declare(kNormals, "hfsd::computeSurfaceNormals");
     times.declare(kClassify, "derived: detect - range_image - normals (same run)");
     times.declare(kDetect, "hfsd::FreeSpaceDetector::detect");
+    char grid_note[96];
+    std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m", o.grid.size,
+                  o.grid.resolution);
+    times.declare(kGrid, grid_note);
+    times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
   }
   if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
 
@@ -264,7 +288,12 @@ int run(const Options& o) {
           const double t_range = timeMs([&] { hfsd::buildRangeImage(f.view, d, image); });
           const double t_normals = timeMs([&] { hfsd::computeSurfaceNormals(image, normals, has_normal); });
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
+          const double t_grid =
+              timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
+          const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
           if (i < o.warmup) continue;
+          times.add(kGrid, t_grid);
+          times.add(kClusters, t_clusters);
           times.add(kRangeImage, t_range);
           times.add(kNormals, t_normals);
           times.add(kClassify, std::max(0.0, t_detect - t_range - t_normals));
