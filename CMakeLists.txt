@@ -16,7 +16,7 @@ if(HFSD_SANITIZE)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs tf2 tf2_ros tf2_eigen
+  roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs nav_msgs visualization_msgs tf2 tf2_ros tf2_eigen
   pcl_conversions dynamic_reconfigure diagnostic_updater)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
@@ -29,8 +29,8 @@ endif()
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES hfsd_core hfsd_sim hfsd_pcl
-  CATKIN_DEPENDS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs tf2 tf2_ros tf2_eigen
-                 pcl_conversions dynamic_reconfigure diagnostic_updater
+  CATKIN_DEPENDS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs nav_msgs visualization_msgs tf2 tf2_ros
+                 tf2_eigen pcl_conversions dynamic_reconfigure diagnostic_updater
   DEPENDS OpenCV
 )
 

@@ -17,6 +17,8 @@
   <depend>nodelet_topic_tools</depend>
   <depend>pluginlib</depend>
   <depend>sensor_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>visualization_msgs</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_eigen</depend>

@@ -3,14 +3,16 @@
 #
 # Needs, at the top of CMakeLists.txt (catkin allows them only before catkin_package()):
 #   find_package(catkin REQUIRED COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib
-#     sensor_msgs tf2 tf2_ros tf2_eigen pcl_conversions dynamic_reconfigure diagnostic_updater)
+#     sensor_msgs nav_msgs visualization_msgs tf2 tf2_ros tf2_eigen pcl_conversions
+#     dynamic_reconfigure diagnostic_updater)
 #   generate_dynamic_reconfigure_options(cfg/HFSD.cfg)
 #   catkin_package(... CATKIN_DEPENDS <the same components> ...)
 
 find_package(PCL REQUIRED COMPONENTS common io)
 
-# PointCloud2 <-> hfsd::CloudView and output building: plain functions (hfsd_bench may link it).
-add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp)
+# PointCloud2 <-> hfsd::CloudView, OccupancyGrid / MarkerArray from the grid and clusters, and
+# output building: plain functions (hfsd_bench may link it).
+add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid_conversion.cpp)
 target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)

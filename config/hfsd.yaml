@@ -35,5 +35,14 @@ output_frame: target        # target: ground/obstacles x/y/z in target_frame | s
 organized_output: false     # true: ground/obstacles keep H x W with NaN x/y/z for non-members
 tf_timeout: 0.1             # s, longest wait for the sensor -> target_frame transform
 log_clouds: false           # one info line per processed cloud
+# free_space_grid (nav_msgs/OccupancyGrid: 0 free, 100 occupied, -1 unknown) and obstacle_clusters
+grid_resolution: 0.10       # m per cell
+grid_size: 40.0             # m, side of the square grid, centred on the vehicle (target_frame origin)
+grid_min_height: 0.05       # m above the local ground; lower obstacle points neither occupy nor block
+grid_max_height: 2.5        # m above the local ground; higher ones (a rack beam over the mast) neither
+grid_frame: ""              # grid frame, z up (e.g. odom; looked up in tf); empty = target_frame
+cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this + 2 beam spacings are one object
+cluster_min_points: 10      # range-image points; smaller groups are no cluster
+cluster_max_points: 100000  # larger groups are no cluster (walls, racks)
 queue_size: 1               # input queue (1: the newest cloud wins)
 lazy: true                  # subscribe to points only while someone subscribes to an output

@@ -227,6 +227,60 @@ void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
   }
 }
 
+void clusterCloud(const sensor_msgs::PointCloud2& in, const CloudView& view,
+                  const std::vector<std::int32_t>& point_cluster, const OutputOptions& o,
+                  sensor_msgs::PointCloud2& out) {
+  if (point_cluster.size() != view.size()) {
+    throw InvalidInput("point_cluster has " + std::to_string(point_cluster.size()) + " ids for a cloud of " +
+                       std::to_string(view.size()) + " points");
+  }
+  std::size_t n = 0;
+  for (const std::int32_t id : point_cluster) n += id >= 0;
+  out.header = in.header;
+  if (!o.frame_id.empty()) out.header.frame_id = o.frame_id;
+  out.fields.clear();
+  for (const auto& f : in.fields) {
+    if (f.name != "cluster") out.fields.push_back(f);
+  }
+  sensor_msgs::PointField cluster;
+  cluster.name = "cluster";
+  cluster.offset = (in.point_step + 3U) & ~3U;
+  cluster.datatype = sensor_msgs::PointField::UINT32;
+  cluster.count = 1;
+  out.fields.push_back(cluster);
+  out.is_bigendian = in.is_bigendian;
+  out.point_step = cluster.offset + 4U;
+  out.height = 1;
+  out.width = static_cast<std::uint32_t>(n);
+  out.is_dense = true;
+  out.row_step = out.width * out.point_step;
+  out.data.assign(static_cast<std::size_t>(out.row_step), 0);
+
+  const bool transform = !o.sensor_to_output.matrix().isIdentity(0.0);
+  const Eigen::Matrix3d R = o.sensor_to_output.linear();
+  const Eigen::Vector3d t = o.sensor_to_output.translation();
+  std::uint8_t* dst = out.data.data();
+  std::size_t i = 0;
+  for (std::uint32_t r = 0; r < view.height; ++r) {
+    for (std::uint32_t c = 0; c < view.width; ++c, ++i) {
+      const std::int32_t id = point_cluster[i];
+      if (id < 0) continue;
+      const std::uint8_t* src = view.point(r, c);
+      std::memcpy(dst, src, view.point_step);
+      if (transform) {
+        const Eigen::Vector3d p(readCoordinate(src, view.x), readCoordinate(src, view.y), readCoordinate(src, view.z));
+        const Eigen::Vector3d q = R * p + t;
+        writeCoordinate(dst, view.x, q.x());
+        writeCoordinate(dst, view.y, q.y());
+        writeCoordinate(dst, view.z, q.z());
+      }
+      const std::uint32_t u = static_cast<std::uint32_t>(id);
+      std::memcpy(dst + cluster.offset, &u, sizeof u);
+      dst += out.point_step;
+    }
+  }
+}
+
 void toImageMsg(const cv::Mat& image, const std_msgs::Header& header, sensor_msgs::Image& out) {
   out.header = header;
   switch (image.type()) {

@@ -1,15 +1,18 @@
 // hfsd/FreeSpaceNodelet: subscribe a cloud, look up sensor -> target_frame, run the core,
-// publish ground / obstacles / labels / normals. Everything else (conversion, output
-// building) lives in cloud_conversion.cpp; the algorithm lives in the core.
+// publish ground / obstacles / labels / normals, and the free-space grid and obstacle
+// clusters built from the same result. Everything else (conversion, output building) lives in
+// cloud_conversion.cpp and grid_conversion.cpp; the algorithm lives in the core.
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
+#include <nav_msgs/OccupancyGrid.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
@@ -18,10 +21,14 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "hfsd/HFSDConfig.h"
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/occupancy_grid.hpp"
 #include "hfsd/ros/cloud_conversion.h"
+#include "hfsd/ros/grid_conversion.h"
 
 namespace hfsd {
 
@@ -39,6 +46,9 @@ struct Settings {
   bool organized_output = false;
   double tf_timeout = 0.1;
   bool log_clouds = false;
+  GridParams grid;
+  std::string grid_frame;  ///< "" = target_frame
+  ClusterParams clusters;
 };
 
 /// Throws InvalidInput naming the first value the detector cannot use.
@@ -85,6 +95,19 @@ Settings settingsFrom(const HFSDConfig& c) {
   if (!(c.tf_timeout >= 0.0)) throw InvalidInput("tf_timeout " + std::to_string(c.tf_timeout) + " must be >= 0");
   s.tf_timeout = c.tf_timeout;
   s.log_clouds = c.log_clouds;
+
+  s.grid.resolution = static_cast<float>(c.grid_resolution);
+  s.grid.size = static_cast<float>(c.grid_size);
+  s.grid.min_height = static_cast<float>(c.grid_min_height);
+  s.grid.max_height = static_cast<float>(c.grid_max_height);
+  const std::string grid_problem = checkGridParams(s.grid);
+  if (!grid_problem.empty()) throw InvalidInput(grid_problem);
+  s.grid_frame = stripSlash(c.grid_frame);
+  s.clusters.tolerance = static_cast<float>(c.cluster_tolerance);
+  s.clusters.min_points = c.cluster_min_points;
+  s.clusters.max_points = c.cluster_max_points;
+  const std::string cluster_problem = checkClusterParams(s.clusters);
+  if (!cluster_problem.empty()) throw InvalidInput(cluster_problem);
   return s;
 }
 
@@ -93,6 +116,7 @@ struct Stats {
   std::size_t received = 0, processed = 0;
   std::size_t dropped_tf = 0, dropped_malformed = 0, dropped_exception = 0;
   std::size_t repeated = 0;  // the same in-process message delivered again (skipped)
+  std::size_t grid_skipped_tf = 0;  // clouds without free_space_grid: no target -> grid_frame
   std::size_t window_received = 0, window_dropped = 0, window_processed = 0;
   double window_ms_sum = 0.0, window_ms_max = 0.0, last_ms = 0.0;
   std::string last_problem;
@@ -130,6 +154,9 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       labels_pub_ = advertise<sensor_msgs::Image>(*nh_, "labels", 1);
       labels_color_pub_ = advertise<sensor_msgs::Image>(*nh_, "labels_color", 1);
       normals_pub_ = advertise<sensor_msgs::Image>(*nh_, "normals", 1);
+      grid_pub_ = advertise<nav_msgs::OccupancyGrid>(*nh_, "free_space_grid", 1);
+      markers_pub_ = advertise<visualization_msgs::MarkerArray>(*nh_, "obstacle_clusters", 1);
+      clusters_cloud_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "obstacle_clusters_cloud", 1);
     }
 
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
@@ -179,12 +206,15 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
 
       Eigen::Isometry3d sensor_to_target;
       if (!lookupSensorToTarget(msg->header, s, sensor_to_target)) return;
+      // Looked up before the detector is locked (it may wait tf_timeout); a miss costs the grid only.
+      const std::optional<Eigen::Isometry3d> target_to_grid =
+          grid_pub_.getNumSubscribers() > 0 ? lookupTargetToGrid(msg->header, s) : std::nullopt;
 
       std::lock_guard<std::mutex> lock(state_mutex_);  // the detector's buffers are shared state
       keepNormals(normals_pub_.getNumSubscribers() > 0);
       const auto t0 = std::chrono::steady_clock::now();
       const Result& result = detector_.detect(view, sensor_to_target.cast<float>());
-      publish(*msg, view, result, s, sensor_to_target);
+      publish(*msg, view, result, s, sensor_to_target, target_to_grid);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
       countProcessed(ms);
@@ -258,7 +288,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
 
   /// Builds and publishes only what someone listens to; messages are never touched again.
   void publish(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
-               const Settings& s, const Eigen::Isometry3d& sensor_to_target) {
+               const Settings& s, const Eigen::Isometry3d& sensor_to_target,
+               const std::optional<Eigen::Isometry3d>& target_to_grid) {
     ros_conversion::OutputOptions o;
     o.organized = s.organized_output;
     if (s.output_in_sensor_frame) {
@@ -294,6 +325,56 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       ros_conversion::toImageMsg(result.normals, h, *img);
       normals_pub_.publish(img);
     }
+
+    if (target_to_grid && grid_pub_.getNumSubscribers() > 0) {
+      const std::string& frame = s.grid_frame.empty() ? s.target_frame : s.grid_frame;
+      const FreeSpaceGrid& grid = grid_builder_.build(result, (*target_to_grid * sensor_to_target).cast<float>(),
+                                                      target_to_grid->translation().head<2>().cast<float>());
+      std_msgs::Header h = in.header;
+      h.frame_id = frame;
+      auto msg = boost::make_shared<nav_msgs::OccupancyGrid>();
+      ros_conversion::toGridMsg(grid, h, *msg);
+      grid_pub_.publish(msg);
+    }
+
+    const bool markers = markers_pub_.getNumSubscribers() > 0;
+    const bool clusters_cloud = clusters_cloud_pub_.getNumSubscribers() > 0;
+    if (markers || clusters_cloud) {
+      const ClusterResult& clusters = clusterer_.cluster(result, sensor_to_target.cast<float>());
+      if (markers) {
+        std_msgs::Header h = in.header;
+        h.frame_id = s.target_frame;  // the boxes are in the detector's frame
+        auto msg = boost::make_shared<visualization_msgs::MarkerArray>();
+        ros_conversion::clusterMarkers(clusters, h, *msg);
+        markers_pub_.publish(msg);
+      }
+      if (clusters_cloud) {
+        auto msg = boost::make_shared<sensor_msgs::PointCloud2>();
+        ros_conversion::clusterCloud(in, view, clusters.point_cluster, o, *msg);
+        clusters_cloud_pub_.publish(msg);
+      }
+    }
+  }
+
+  /// target_frame -> grid_frame at the cloud's stamp (identity without grid_frame): the grid is
+  /// centred on the vehicle, the target_frame origin. Without the transform only the grid is
+  /// skipped (counted, warned).
+  std::optional<Eigen::Isometry3d> lookupTargetToGrid(const std_msgs::Header& header, const Settings& s) {
+    if (s.grid_frame.empty() || s.grid_frame == s.target_frame) return Eigen::Isometry3d::Identity();
+    try {
+      return tf2::transformToEigen(
+          tf_buffer_->lookupTransform(s.grid_frame, s.target_frame, header.stamp, ros::Duration(s.tf_timeout)));
+    } catch (const tf2::TransformException& e) {
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex_);
+        ++stats_.grid_skipped_tf;
+      }
+      if (throttle(last_grid_warning_)) {
+        NODELET_WARN("no free_space_grid: no transform from '%s' to grid_frame '%s' at t = %.3f: %s",
+                     s.target_frame.c_str(), s.grid_frame.c_str(), header.stamp.toSec(), e.what());
+      }
+      return std::nullopt;
+    }
   }
 
   void logCloud(const sensor_msgs::PointCloud2& in, const Result& r, double ms) {
@@ -312,6 +393,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       Params p = s.params;
       p.keep_normals = detector_.params().keep_normals;
       detector_.setParams(p);
+      grid_builder_.setParams(s.grid);
+      clusterer_.setParams(s.clusters);
       settings_ = s;
       config_ = config;
     } catch (const std::exception& e) {
@@ -378,6 +461,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     stat.add("dropped: malformed", st.dropped_malformed);
     stat.add("dropped: exception", st.dropped_exception);
     stat.add("repeated deliveries skipped", st.repeated);
+    stat.add("free_space_grid skipped: tf", st.grid_skipped_tf);
     stat.add("last problem", st.last_problem);
     st.window_received = st.window_dropped = st.window_processed = 0;
     st.window_ms_sum = st.window_ms_max = 0.0;
@@ -388,18 +472,22 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
-  std::mutex state_mutex_;  // detector_, settings_, config_, color_, publishers during onInit
+  std::mutex state_mutex_;  // detector_, grid_builder_, clusterer_, settings_, config_, color_,
+                            // publishers during onInit
   FreeSpaceDetector detector_;
+  OccupancyGridBuilder grid_builder_;
+  ObstacleClusterer clusterer_;
   Settings settings_;
   HFSDConfig config_;
   cv::Mat color_;
   ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
+  ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_;
   ros::Subscriber sub_;           // touched only by NodeletLazy's connection callbacks
   std::atomic<bool> subscribed_{false};
 
-  std::mutex stats_mutex_;  // stats_, last_msg_, last_error_, last_tf_warning_
+  std::mutex stats_mutex_;  // stats_, last_msg_, last_error_, last_tf_warning_, last_grid_warning_
   Stats stats_;
-  ros::WallTime last_error_, last_tf_warning_;
+  ros::WallTime last_error_, last_tf_warning_, last_grid_warning_;
   boost::weak_ptr<const sensor_msgs::PointCloud2> last_msg_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   ros::Timer diag_timer_;

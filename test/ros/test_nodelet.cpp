@@ -20,6 +20,7 @@
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <gtest/gtest.h>
+#include <nav_msgs/OccupancyGrid.h>
 #include <nodelet/loader.h>
 #include <nodelet/nodelet.h>
 #include <pluginlib/class_loader.hpp>
@@ -29,9 +30,13 @@
 #include <sensor_msgs/PointField.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/static_transform_broadcaster.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/occupancy_grid.hpp"
 #include "hfsd/ros/cloud_conversion.h"
+#include "hfsd/ros/grid_conversion.h"
 #include "test_clouds.h"
 
 using sensor_msgs::PointCloud2;
@@ -113,6 +118,16 @@ void sendStaticTf(const std::string& frame, double height, double yaw = 0.0) {
   g_process->tf->sendTransform(g_process->transforms);
 }
 
+/// parent -> child, a pure translation.
+void sendStaticTranslation(const std::string& parent, const std::string& child, const Eigen::Vector3d& t) {
+  geometry_msgs::TransformStamped ts = tf2::eigenToTransform(Eigen::Isometry3d(Eigen::Translation3d(t)));
+  ts.header.stamp = ros::Time::now();
+  ts.header.frame_id = parent;
+  ts.child_frame_id = child;
+  g_process->transforms.push_back(ts);
+  g_process->tf->sendTransform(g_process->transforms);
+}
+
 Eigen::Isometry3d sensorToBase(double height, double yaw = 0.0) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.translate(Eigen::Vector3d(0.5, -0.2, height));
@@ -129,6 +144,15 @@ bool waitFor(const std::function<bool()>& done, double seconds) {
   return done();
 }
 
+template <typename M>
+ros::Time stampOf(const M& m) {
+  return m.header.stamp;
+}
+/// A MarkerArray has no header: its first marker's stamp.
+ros::Time stampOf(const visualization_msgs::MarkerArray& m) {
+  return m.markers.empty() ? ros::Time() : m.markers.front().header.stamp;
+}
+
 /// Latest messages of one topic, by stamp.
 template <typename M>
 class Catcher {
@@ -136,7 +160,7 @@ class Catcher {
   Catcher(const std::string& topic, std::uint32_t queue = 10) {
     sub_ = ros::NodeHandle().subscribe<M>(topic, queue, [this](const boost::shared_ptr<const M>& m) {
       std::lock_guard<std::mutex> l(mutex_);
-      by_stamp_[m->header.stamp] = m;
+      by_stamp_[stampOf(*m)] = m;
       ++count_;
     });
   }
@@ -630,6 +654,145 @@ TEST(FreeSpaceNodelet, TwoInstancesInOneManager) {
   EXPECT_TRUE(g_process->loader->unload("/t_two/b/hfsd"));
   // a keeps working after b is gone.
   EXPECT_TRUE(ga.waitFor(feed.publish(cloud)));
+}
+
+// ------------------------------------------------------------------------ grid and clusters
+
+/// Index of field `name` in a cloud, -1 when absent.
+int fieldIndex(const PointCloud2& cloud, const std::string& name) {
+  for (std::size_t k = 0; k < cloud.fields.size(); ++k) {
+    if (cloud.fields[k].name == name) return static_cast<int>(k);
+  }
+  return -1;
+}
+
+TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
+  sendStaticTf("sensor_grid", 1.8);
+  loadDetector("/t_grid/hfsd", {{"tf_timeout", "0.5"}});
+  Feeder feed("/t_grid/points");
+  ros::WallDuration(0.3).sleep();
+  EXPECT_EQ(feed.subscribers(), 0U) << "subscribed to points with nobody listening";
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_grid";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const Eigen::Isometry3d T = sensorToBase(1.8);
+  const hfsd::Result core = coreResult(cloud, T);
+
+  {  // free_space_grid alone makes the nodelet subscribe; the grid is the core's, cell by cell
+    Catcher<nav_msgs::OccupancyGrid> grid("/t_grid/free_space_grid");
+    ASSERT_TRUE(feed.waitSubscribed()) << "free_space_grid does not count as an output";
+    const ros::Time stamp = feed.publish(cloud);
+    auto g = grid.waitFor(stamp);
+    ASSERT_TRUE(g) << "no free_space_grid";
+    hfsd::OccupancyGridBuilder builder;
+    const hfsd::FreeSpaceGrid& expected = builder.build(core, T.cast<float>(), Eigen::Vector2f::Zero());
+    EXPECT_EQ(g->header.frame_id, "base_link");
+    EXPECT_EQ(g->info.width, 400U);
+    EXPECT_EQ(g->info.height, 400U);
+    EXPECT_FLOAT_EQ(g->info.resolution, 0.1F);
+    EXPECT_NEAR(g->info.origin.position.x, -20.0, 1e-6);
+    EXPECT_NEAR(g->info.origin.position.y, -20.0, 1e-6);
+    EXPECT_DOUBLE_EQ(g->info.origin.orientation.w, 1.0);
+    ASSERT_EQ(g->data.size(), expected.data.size());
+    EXPECT_EQ(0, std::memcmp(g->data.data(), expected.data.data(), expected.data.size()));
+    std::size_t n[3] = {0, 0, 0};
+    for (std::int8_t v : g->data) ++n[v == hfsd::kCellUnknown ? 0 : v == hfsd::kCellFree ? 1 : 2];
+    EXPECT_GT(n[1], 1000U);
+    EXPECT_GT(n[2], 10U);
+    std::printf("free_space_grid: %zu unknown, %zu free, %zu occupied cells\n", n[0], n[1], n[2]);
+  }
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, 3.0)) << "kept the subscription after all left";
+
+  {  // obstacle_clusters: DELETEALL first, then a box and a label per cluster
+    Catcher<visualization_msgs::MarkerArray> markers("/t_grid/obstacle_clusters");
+    ASSERT_TRUE(feed.waitSubscribed()) << "obstacle_clusters does not count as an output";
+    const ros::Time stamp = feed.publish(cloud);
+    auto m = markers.waitFor(stamp);
+    ASSERT_TRUE(m) << "no obstacle_clusters";
+    hfsd::ObstacleClusterer clusterer;
+    const hfsd::ClusterResult& expected = clusterer.cluster(core, T.cast<float>());
+    ASSERT_GE(expected.clusters.size(), 1U);
+    ASSERT_EQ(m->markers.size(), 1 + 2 * expected.clusters.size());
+    EXPECT_EQ(m->markers[0].action, visualization_msgs::Marker::DELETEALL);
+    for (std::size_t k = 0; k < expected.clusters.size(); ++k) {
+      const visualization_msgs::Marker& box = m->markers[1 + 2 * k];
+      const hfsd::ObstacleCluster& c = expected.clusters[k];
+      EXPECT_EQ(box.header.frame_id, "base_link");
+      EXPECT_EQ(box.header.stamp, stamp);
+      EXPECT_EQ(box.type, visualization_msgs::Marker::CUBE);
+      EXPECT_EQ(box.id, static_cast<int>(c.id));
+      EXPECT_NEAR(box.pose.position.x, 0.5 * (c.min.x() + c.max.x()), 1e-4);
+      EXPECT_NEAR(box.scale.z, std::max(0.02F, c.max.z() - c.min.z()), 1e-4);
+      EXPECT_EQ(m->markers[2 + 2 * k].type, visualization_msgs::Marker::TEXT_VIEW_FACING);
+    }
+  }
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, 3.0));
+  {  // obstacle_clusters_cloud: the clustered points with their ids
+    Catcher<PointCloud2> clusters("/t_grid/obstacle_clusters_cloud");
+    ASSERT_TRUE(feed.waitSubscribed());
+    const ros::Time stamp = feed.publish(cloud);
+    auto c = clusters.waitFor(stamp);
+    ASSERT_TRUE(c) << "no obstacle_clusters_cloud";
+    hfsd::ObstacleClusterer clusterer;
+    const hfsd::ClusterResult& expected = clusterer.cluster(core, T.cast<float>());
+    const int f = fieldIndex(*c, "cluster");
+    ASSERT_GE(f, 0) << "no `cluster` field";
+    EXPECT_EQ(c->fields[static_cast<std::size_t>(f)].datatype, sensor_msgs::PointField::UINT32);
+    EXPECT_EQ(c->header.frame_id, "base_link");
+    std::size_t points = 0;
+    for (const auto& cl : expected.clusters) points += cl.points;
+    ASSERT_EQ(c->width, points);
+    // Point by point (the `index` field names the input point): its cluster id and x/y/z.
+    for (std::uint32_t k = 0; k < c->width; ++k) {
+      const auto i = static_cast<std::size_t>(hfsd_test::readAs(*c, 0, k, "index"));
+      ASSERT_LT(i, expected.point_cluster.size());
+      ASSERT_EQ(hfsd_test::readAs(*c, 0, k, "cluster"), expected.point_cluster[i]) << "point " << i;
+    }
+  }
+}
+
+TEST(FreeSpaceNodelet, GridFrameFromTfAndGridParameters) {
+  sendStaticTranslation("odom_gf", "base_link_gf", Eigen::Vector3d(10.0, 5.0, 0.0));
+  sendStaticTranslation("base_link_gf", "sensor_gf2", Eigen::Vector3d(0.5, -0.2, 1.8));
+  loadDetector("/t_gf/hfsd", {{"tf_timeout", "0.5"}, {"target_frame", "base_link_gf"}, {"grid_frame", "odom_gf"}});
+  Catcher<nav_msgs::OccupancyGrid> grid("/t_gf/free_space_grid");
+  Catcher<PointCloud2> ground("/t_gf/ground");
+  Feeder feed("/t_gf/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_gf2";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const Eigen::Isometry3d T = sensorToBase(1.8);
+  const Eigen::Isometry3d odom_from_base(Eigen::Translation3d(10.0, 5.0, 0.0));
+
+  ros::Time stamp = feed.publish(cloud);
+  auto g = grid.waitFor(stamp);
+  ASSERT_TRUE(g) << "no free_space_grid in grid_frame";
+  EXPECT_EQ(g->header.frame_id, "odom_gf");
+  EXPECT_NEAR(g->info.origin.position.x, -10.0, 1e-5);  // centred on the vehicle at (10, 5)
+  EXPECT_NEAR(g->info.origin.position.y, -15.0, 1e-5);
+  hfsd::OccupancyGridBuilder builder;
+  const hfsd::FreeSpaceGrid& expected =
+      builder.build(coreResult(cloud, T), (odom_from_base * T).cast<float>(), Eigen::Vector2f(10.0F, 5.0F));
+  ASSERT_EQ(g->data.size(), expected.data.size());
+  EXPECT_EQ(0, std::memcmp(g->data.data(), expected.data.data(), expected.data.size()));
+
+  // Grid parameters take effect on the next cloud; a refused band keeps the old values.
+  reconfigure("/t_gf/hfsd", {{"grid_resolution", 0.2}, {"grid_size", 30.0}});
+  stamp = feed.publish(cloud);
+  g = grid.waitFor(stamp);
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->info.width, 150U);
+  EXPECT_FLOAT_EQ(g->info.resolution, 0.2F);
+  auto cfg = reconfigure("/t_gf/hfsd", {{"grid_min_height", 3.0}, {"grid_max_height", 1.0}});
+  EXPECT_DOUBLE_EQ(doubleOf(cfg, "grid_min_height"), 0.05);
+
+  // Without the transform to grid_frame only the grid is missing.
+  reconfigure("/t_gf/hfsd", {}, {{"grid_frame", "nowhere_gf"}});
+  stamp = feed.publish(cloud);
+  EXPECT_TRUE(ground.waitFor(stamp)) << "a missing grid_frame transform cost the ground cloud";
+  ros::WallDuration(0.6).sleep();
+  EXPECT_FALSE(grid.get(stamp)) << "published a grid without its transform";
 }
 
 }  // namespace

@@ -56,6 +56,16 @@ void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
                   const std::vector<std::uint8_t>& point_labels, const OutputOptions& options,
                   sensor_msgs::PointCloud2* ground, sensor_msgs::PointCloud2* obstacles);
 
+/// Builds the cloud of the points with a cluster (hfsd::ClusterResult::point_cluster >= 0), in
+/// cloud order, dense 1 x N: every input field byte-for-byte (x/y/z in the output frame, as
+/// splitByLabel) plus a UINT32 field `cluster` (the cluster id) appended at the next 4-byte
+/// boundary of the input's point_step (a `cluster` field already in the input is dropped
+/// from the field list). options.organized is ignored.
+/// Throws hfsd::InvalidInput when point_cluster does not match the cloud.
+void clusterCloud(const sensor_msgs::PointCloud2& in, const CloudView& view,
+                  const std::vector<std::int32_t>& point_cluster, const OutputOptions& options,
+                  sensor_msgs::PointCloud2& out);
+
 /// Copies an image (CV_8UC1 -> mono8, CV_32FC3 -> 32FC3, CV_8UC3 -> rgb8) into `out`.
 void toImageMsg(const cv::Mat& image, const std_msgs::Header& header, sensor_msgs::Image& out);
 
