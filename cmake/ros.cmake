@@ -1,4 +1,4 @@
-# ROS wrapper: hfsd/FreeSpaceNodelet (lib/libhfsd_nodelet, see nodelets.xml), the conversion
+# ROS wrapper: hfsd/FreeSpaceNodelet and hfsd/GridFusionNodelet (lib/libhfsd_nodelet, see nodelets.xml), the conversion
 # library the tools share, hfsd_replay, hfsd_demo_monitor and the rostest integration tests.
 #
 # Needs, at the top of CMakeLists.txt (catkin allows them only before catkin_package()):
@@ -17,8 +17,9 @@ target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DI
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# The nodelet plugin; nodelets.xml names it lib/libhfsd_nodelet.
-add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp)
+# The nodelet plugins (hfsd/FreeSpaceNodelet, hfsd/GridFusionNodelet); nodelets.xml names the
+# library lib/libhfsd_nodelet.
+add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp src/ros/grid_fusion_nodelet.cpp)
 target_link_libraries(hfsd_nodelet PRIVATE hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
 add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 

@@ -795,6 +795,76 @@ TEST(FreeSpaceNodelet, GridFrameFromTfAndGridParameters) {
   EXPECT_FALSE(grid.get(stamp)) << "published a grid without its transform";
 }
 
+/// A grid of `n` x `n` cells of 0.1 m with origin (x0, y0) in `frame`, all unknown.
+nav_msgs::OccupancyGrid makeGrid(const std::string& frame, int n, double x0, double y0) {
+  nav_msgs::OccupancyGrid g;
+  g.header.frame_id = frame;
+  g.info.resolution = 0.1F;
+  g.info.width = g.info.height = static_cast<std::uint32_t>(n);
+  g.info.origin.position.x = x0;
+  g.info.origin.position.y = y0;
+  g.info.origin.orientation.w = 1.0;
+  g.data.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), -1);
+  return g;
+}
+
+TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
+  sendStaticTranslation("base_fuse", "rear_fuse", Eigen::Vector3d(-1.0, 0.0, 0.0));
+  ros::param::set("/t_fuse/fusion/inputs", std::vector<std::string>{"/t_fuse/front/free_space_grid",
+                                                                     "/t_fuse/rear/free_space_grid"});
+  ros::param::set("/t_fuse/fusion/frame", std::string("base_fuse"));
+  ros::param::set("/t_fuse/fusion/grid_size", 2.0);
+  ros::param::set("/t_fuse/fusion/max_age", 10.0);
+  ASSERT_TRUE(g_process->loader->load("/t_fuse/fusion", "hfsd/GridFusionNodelet", {}, {}));
+  ros::NodeHandle nh;
+  ros::Publisher front = nh.advertise<nav_msgs::OccupancyGrid>("/t_fuse/front/free_space_grid", 1);
+  ros::Publisher rear = nh.advertise<nav_msgs::OccupancyGrid>("/t_fuse/rear/free_space_grid", 1);
+  ros::WallDuration(0.3).sleep();
+  EXPECT_EQ(front.getNumSubscribers(), 0U) << "subscribed to the inputs with nobody listening";
+
+  Catcher<nav_msgs::OccupancyGrid> fused("/t_fuse/free_space_grid");
+  ASSERT_TRUE(waitFor([&] { return front.getNumSubscribers() > 0 && rear.getNumSubscribers() > 0; }, 5.0));
+
+  const auto index = [](const nav_msgs::OccupancyGrid& g, double x, double y) {
+    const auto ix = static_cast<std::size_t>((x - g.info.origin.position.x) / g.info.resolution);
+    const auto iy = static_cast<std::size_t>((y - g.info.origin.position.y) / g.info.resolution);
+    return iy * g.info.width + ix;
+  };
+  const auto cell = [&](const nav_msgs::OccupancyGrid& g, double x, double y) { return g.data[index(g, x, y)]; };
+  // front, in base_fuse: cell (x, y) = (0.05, 0.05) free, (0.15, 0.05) occupied.
+  nav_msgs::OccupancyGrid a = makeGrid("base_fuse", 20, -1.0, -1.0);
+  a.data[index(a, 0.05, 0.05)] = 0;
+  a.data[index(a, 0.15, 0.05)] = 100;
+  a.header.stamp = ros::Time(2000, 0);
+  // rear, in rear_fuse (1 m behind base_fuse): its (1.05, 0.05) is base (0.05, 0.05): occupied;
+  // its (1.15, 0.05) free (loses to front's occupied); its (1.55, 0.05) = base (0.55, 0.05) free.
+  nav_msgs::OccupancyGrid b = makeGrid("rear_fuse", 20, 0.0, -1.0);
+  b.data[index(b, 1.05, 0.05)] = 100;
+  b.data[index(b, 1.15, 0.05)] = 0;
+  b.data[index(b, 1.55, 0.05)] = 0;
+  b.header.stamp = ros::Time(2000, 50000000);
+
+  front.publish(boost::make_shared<nav_msgs::OccupancyGrid>(a));
+  ASSERT_TRUE(fused.waitFor(a.header.stamp)) << "no fused grid for the front input";
+  ros::WallDuration(0.1).sleep();
+  rear.publish(boost::make_shared<nav_msgs::OccupancyGrid>(b));
+  auto f = fused.waitFor(b.header.stamp);
+  ASSERT_TRUE(f) << "no fused grid for the rear input";
+  EXPECT_EQ(f->header.frame_id, "base_fuse");
+  EXPECT_EQ(f->info.width, 20U);
+  EXPECT_NEAR(f->info.origin.position.x, -1.0, 1e-6);
+  EXPECT_EQ(cell(*f, 0.05, 0.05), 100) << "rear's occupied must beat front's free";
+  EXPECT_EQ(cell(*f, 0.15, 0.05), 100) << "front's occupied must beat rear's free";
+  EXPECT_EQ(cell(*f, 0.55, 0.05), 0) << "rear's free cell is missing";
+  EXPECT_EQ(cell(*f, -0.55, 0.05), -1);
+  std::size_t known = 0;
+  for (std::int8_t v : f->data) known += v != -1;
+  EXPECT_EQ(known, 3U);
+
+  fused.shutdown();
+  EXPECT_TRUE(waitFor([&] { return front.getNumSubscribers() == 0; }, 3.0)) << "kept the inputs after all left";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
