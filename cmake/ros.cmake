@@ -66,6 +66,13 @@ if(CATKIN_ENABLE_TESTING AND EXISTS ${PROJECT_SOURCE_DIR}/test/ros/test_nodelet.
     target_link_libraries(test_ros_outputs hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
     add_dependencies(test_ros_outputs hfsd_nodelet hfsd_replay)
   endif()
+  # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
+  # sensors' grids; obstacle_clusters arrive.
+  add_rostest_gtest(test_ros_grid test/ros/dual_grid.test test/ros/test_grid_outputs.cpp)
+  if(TARGET test_ros_grid)
+    target_link_libraries(test_ros_grid ${catkin_LIBRARIES})
+    add_dependencies(test_ros_grid hfsd_nodelet hfsd_replay)
+  endif()
   # The data folder is found as $(find hfsd)/../shared/data (= ${PROJECT_SOURCE_DIR}/../shared/data).
   add_rostest(test/ros/ouster_replay.test DEPENDENCIES test_ros_outputs hfsd_nodelet hfsd_replay)
 endif()

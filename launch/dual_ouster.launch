@@ -1,13 +1,16 @@
 <launch>
   <!-- Two Ouster OS0-128 on one vehicle (as on the paper's forklift): one nodelet manager, one
        hfsd/FreeSpaceNodelet per sensor in namespaces front/ and rear/, both targeting
-       base_link. Without front_data/rear_data each sensor replays the simulated scene. -->
+       base_link, and one hfsd/GridFusionNodelet fusing their free_space_grid into
+       /free_space_grid (occupied over free over unknown). Without front_data/rear_data each
+       sensor replays the simulated scene. -->
   <arg name="scene" default="yard"/>
   <arg name="front_data" default="" doc="PCD/.bin file or directory for the front sensor; empty: simulate"/>
   <arg name="rear_data" default="" doc="same for the rear sensor"/>
   <arg name="rate" default="5"/>
   <arg name="manager" default="lidar_manager"/>
   <arg name="log_clouds" default="false"/>
+  <arg name="grid_frame" default="base_link" doc="frame of the fused grid (e.g. odom, if tf has it)"/>
 
   <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen">
     <param name="num_worker_threads" value="4"/>
@@ -44,4 +47,16 @@
       <arg name="log_clouds" value="$(arg log_clouds)"/>
     </include>
   </group>
+
+  <!-- One grid for the planner: each detector builds its grid in base_link, centred on the
+       vehicle (same cells for both), only while this nodelet listens, i.e. while someone
+       subscribes to /free_space_grid. -->
+  <node pkg="nodelet" type="nodelet" name="grid_fusion" args="load hfsd/GridFusionNodelet $(arg manager)"
+        output="screen">
+    <rosparam param="inputs">[front/free_space_grid, rear/free_space_grid]</rosparam>
+    <param name="frame" value="$(arg grid_frame)"/>
+    <param name="centre_frame" value="base_link"/>
+    <param name="grid_resolution" value="0.1"/>
+    <param name="grid_size" value="40.0"/>
+  </node>
 </launch>

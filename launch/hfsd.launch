@@ -1,7 +1,9 @@
 <launch>
   <!-- hfsd/FreeSpaceNodelet: subscribes `points` (remap with points:=), publishes ground,
-       obstacles (PointCloud2), labels (mono8 0/1/2), labels_color (rgb8) and normals (32FC3)
-       in the namespace this file is included in (one namespace per sensor). -->
+       obstacles (PointCloud2), labels (mono8 0/1/2), labels_color (rgb8), normals (32FC3),
+       free_space_grid (nav_msgs/OccupancyGrid), obstacle_clusters (MarkerArray) and
+       obstacle_clusters_cloud (PointCloud2 with a `cluster` field) in the namespace this file
+       is included in (one namespace per sensor); each only while someone subscribes. -->
   <arg name="manager" default="" doc="nodelet manager to load into; empty: start our own, named after the nodelet + _manager"/>
   <arg name="name" default="hfsd" doc="nodelet name (its private parameters live under it)"/>
   <arg name="points" default="points" doc="input PointCloud2 topic"/>
@@ -11,6 +13,7 @@
   <arg name="output_frame" default="target" doc="target | sensor: frame of ground/obstacles x/y/z"/>
   <arg name="organized_output" default="false" doc="keep H x W in ground/obstacles (NaN for non-members)"/>
   <arg name="log_clouds" default="false" doc="one info line per processed cloud"/>
+  <arg name="grid_frame" default="" doc="frame of free_space_grid (z up, e.g. odom); empty: target_frame"/>
   <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="parameter file loaded first"/>
   <arg name="num_worker_threads" default="4" doc="threads of the manager we start"/>
   <arg name="output" default="screen"/>
@@ -33,5 +36,6 @@
     <param name="output_frame" value="$(arg output_frame)"/>
     <param name="organized_output" value="$(arg organized_output)"/>
     <param name="log_clouds" value="$(arg log_clouds)"/>
+    <param name="grid_frame" value="$(arg grid_frame)"/>
   </node>
 </launch>

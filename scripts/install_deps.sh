@@ -13,7 +13,7 @@ PKGS=(
   libtf2-sensor-msgs-dev libtf2-eigen-dev tf2-tools
   libcv-bridge-dev libopencv-dev libeigen3-dev
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
-  libdiagnostic-updater-dev python3-sensor-msgs
+  libdiagnostic-updater-dev python3-sensor-msgs libnav-msgs-dev libvisualization-msgs-dev
   libgtest-dev libgmock-dev python3-nose libbenchmark-dev
 )
 if [[ "${1:-}" == "--rviz" ]]; then
