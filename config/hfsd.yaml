@@ -38,8 +38,8 @@ log_clouds: false           # one info line per processed cloud
 # free_space_grid (nav_msgs/OccupancyGrid: 0 free, 100 occupied, -1 unknown) and obstacle_clusters
 grid_resolution: 0.10       # m per cell
 grid_size: 40.0             # m, side of the square grid, centred on the vehicle (target_frame origin)
-grid_min_height: 0.05       # m above the local ground; lower obstacle points neither occupy nor block
-grid_max_height: 2.5        # m above the local ground; higher ones (a rack beam over the mast) neither
+grid_min_height: 0.05       # m above the local ground; lower obstacle points neither occupy, block nor cluster
+grid_max_height: 2.5        # m above the local ground; higher ones (a beam over the mast, a ceiling) neither
 grid_frame: ""              # grid frame, z up (e.g. odom; looked up in tf); empty = target_frame
 cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this + 2 beam spacings are one object
 cluster_min_points: 10      # range-image points; smaller groups are no cluster

@@ -219,6 +219,10 @@ TEST(ObstacleClusters, ParamsAreChecked) {
   p = hfsd::ClusterParams();
   p.max_points = 5;
   EXPECT_NE(hfsd::checkClusterParams(p).find("cluster_max_points"), std::string::npos);
+  p = hfsd::ClusterParams();
+  p.min_height = 1.0F;
+  p.max_height = 0.5F;
+  EXPECT_NE(hfsd::checkClusterParams(p).find("height band"), std::string::npos);
   hfsd::ObstacleClusterer c;
   EXPECT_THROW(c.setParams(p), hfsd::InvalidInput);
   EXPECT_EQ(c.params().max_points, hfsd::ClusterParams().max_points);
@@ -374,7 +378,7 @@ struct HallRun {
   std::vector<std::vector<Eigen::Vector3f>> seen;  ///< per object: its obstacle points, world
   std::vector<std::vector<int>> seen_cluster;      ///< their cluster ids
 
-  HallRun(std::uint32_t seed, const std::string& sensor)
+  HallRun(std::uint32_t seed, const std::string& sensor, const hfsd::ClusterParams& cluster_params = {})
       : scene(sim::makeScene("hall", seed)),
         cloud(sim::simulate(scene, sim::sensorSpec(sensor), sim::SimOptions())),
         packed(sim::pack(cloud, cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16)) {
@@ -382,6 +386,7 @@ struct HallRun {
     p.sensor = cloud.model;
     detector.setParams(p);
     const Result& res = detector.detect(packed.view(), cloud.sensor_to_base);
+    clusterer.setParams(cluster_params);
     const hfsd::ClusterResult& cl = clusterer.cluster(res, cloud.sensor_to_base);
     grid.build(res, cloud.sensor_to_base, Eigen::Vector2f::Zero());  // base_link = world here
     objects = hallObjects(scene);
@@ -407,13 +412,20 @@ constexpr std::size_t kVisible = 30;
 // seed 3, are one cluster).
 constexpr float kMinSeparation = 0.6F;
 
-TEST(ObstacleClustersHall, EachPersonPalletAndForkliftIsOneCluster) {
+/// Checks the hall's objects against the clusters made with `params`; returns (visible objects,
+/// those also far enough from the others to be told apart). With a height band some of an
+/// object's points are no cluster's by design: the split check then counts clustered points.
+std::pair<std::size_t, std::size_t> checkHallClusters(const hfsd::ClusterParams& params) {
+  const bool band = std::isfinite(params.max_height);
   std::size_t checked = 0, checked_separate = 0;
   for (const char* sensor : {"os0-128", "hdl64"}) {
     for (std::uint32_t seed : {1U, 2U, 3U}) {
       SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
-      const HallRun run(seed, sensor);
+      const HallRun run(seed, sensor, params);
       const hfsd::ClusterResult& cl = run.clusterer.result();
+      if (band) {  // nothing above the band: the ceiling (8 m) and the rack tops are no clusters
+        for (const hfsd::ObstacleCluster& c : cl.clusters) EXPECT_LE(c.min.z(), params.max_height + 0.3F);
+      }
       // points of each cluster that belong to which object (-1: none of them)
       std::map<int, std::size_t> cluster_points;
       for (int id : cl.point_cluster) {
@@ -430,14 +442,19 @@ TEST(ObstacleClustersHall, EachPersonPalletAndForkliftIsOneCluster) {
             best_id = id;
           }
         }
-        const std::size_t total = run.seen[k].size();
+        std::size_t clustered = 0;
+        for (int id : run.seen_cluster[k]) clustered += id >= 0;
+        const std::size_t total = band ? clustered : run.seen[k].size();
         const std::size_t in_cluster = best_id >= 0 ? cluster_points[best_id] : 0;
         const float gap = nearestOther(run.seen, k);
         std::printf("[ INFO     ] %s seed %u %-8s at (%5.1f, %4.1f): %4zu obstacle points, %4zu in cluster %d of %4zu "
                     "points; nearest other object %.2f m\n",
                     sensor, seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(),
                     total, best, best_id, in_cluster, gap);
-        if (total < kVisible) continue;
+        if (run.seen[k].size() < kVisible) continue;
+        if (band) {
+          EXPECT_GE(2 * clustered, run.seen[k].size()) << run.objects[k].kind << " mostly outside the band";
+        }
         ++checked;
         // Not split: one cluster holds (nearly) all of the object's obstacle points.
         EXPECT_GE(static_cast<double>(best), 0.9 * static_cast<double>(total)) << run.objects[k].kind << " split";
@@ -451,14 +468,31 @@ TEST(ObstacleClustersHall, EachPersonPalletAndForkliftIsOneCluster) {
         // The box lies around the object's footprint.
         EXPECT_LT((c.centroid.head<2>() - run.objects[k].centre).norm(), run.objects[k].radius + 0.1F);
         EXPECT_GE(c.min.z(), -0.05F);
-        EXPECT_LE(c.max.z(), 3.05F);
+        // (the band is above the column's last ground pixel, which may lie a little above the
+        // floor, e.g. on a pallet edge the detector called ground)
+        EXPECT_LE(c.max.z(), band ? params.max_height + 0.2F : 3.05F);
       }
     }
   }
   std::printf("[ INFO     ] %zu visible objects, %zu of them at least %.1f m from the others\n", checked,
               checked_separate, kMinSeparation);
+  return {checked, checked_separate};
+}
+
+TEST(ObstacleClustersHall, EachPersonPalletAndForkliftIsOneCluster) {
+  const auto [checked, separate] = checkHallClusters(hfsd::ClusterParams());
   EXPECT_GE(checked, 60U);
-  EXPECT_GE(checked_separate, 56U);
+  EXPECT_GE(separate, 56U);
+}
+
+// The nodelet clusters within the grid's height band (0.05-2.5 m above the local ground).
+TEST(ObstacleClustersHall, WithinTheHeightBandToo) {
+  hfsd::ClusterParams p;
+  p.min_height = 0.05F;
+  p.max_height = 2.5F;
+  const auto [checked, separate] = checkHallClusters(p);
+  EXPECT_GE(checked, 60U);
+  EXPECT_GE(separate, 56U);
 }
 
 // The central aisle: nothing stands within 1.2 m of the x axis (the sensor's path), so the

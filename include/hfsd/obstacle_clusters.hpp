@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,11 @@ struct ClusterParams {
   float tolerance = 0.40F;
   int min_points = 10;      ///< smaller groups are no cluster (noise, a stray return)
   int max_points = 100000;  ///< larger groups are no cluster (walls, racks: structure, not objects)
+  /// Height band, m above the local ground (the last ground pixel below in the image column,
+  /// as in OccupancyGridBuilder): only obstacle pixels inside it take part, so a ceiling or a
+  /// beam above the vehicle is no cluster and boxes end at max_height. Default: all heights.
+  float min_height = -std::numeric_limits<float>::infinity();
+  float max_height = std::numeric_limits<float>::infinity();
 };
 
 /// Returns an empty string when the parameters are usable, else what is wrong.
@@ -72,6 +78,7 @@ class ObstacleClusterer {
   std::vector<std::int32_t> parent_;  // union-find forest over pixels, -1 not an obstacle
   std::vector<std::int32_t> size_;    // per root pixel: group size, then cluster id (-1 rejected)
   std::vector<Eigen::Vector3d> sums_;  // per cluster
+  std::vector<float> col_ground_z_;    // per column: last ground height walking up the image
 };
 
 }  // namespace hfsd

@@ -42,6 +42,10 @@ std::string checkClusterParams(const ClusterParams& p) {
     return "cluster_tolerance " + std::to_string(p.tolerance) + " must be > 0";
   }
   if (p.min_points < 1) return "cluster_min_points " + std::to_string(p.min_points) + " must be >= 1";
+  if (std::isnan(p.min_height) || std::isnan(p.max_height) || !(p.min_height < p.max_height)) {
+    return "cluster height band [" + std::to_string(p.min_height) + ", " + std::to_string(p.max_height) +
+           "] is empty";
+  }
   if (p.max_points < p.min_points) {
     return "cluster_max_points " + std::to_string(p.max_points) + " must be >= cluster_min_points " +
            std::to_string(p.min_points);
@@ -80,6 +84,24 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   parent_.resize(n);
   std::int32_t* P = parent_.data();
   for (std::size_t i = 0; i < n; ++i) P[i] = L[i] == kObstacle ? static_cast<std::int32_t>(i) : -1;
+  if (std::isfinite(params_.min_height) || std::isfinite(params_.max_height)) {
+    // The band above the local ground: walk each column up from the bottom row, as the grid.
+    const float* Zt = res.z_target.ptr<float>();
+    col_ground_z_.assign(static_cast<std::size_t>(cols), res.ground_height);
+    for (int r = rows - 1; r >= 0; --r) {
+      const std::size_t row0 = static_cast<std::size_t>(r) * static_cast<std::size_t>(cols);
+      for (int c = 0; c < cols; ++c) {
+        const std::size_t i = row0 + static_cast<std::size_t>(c);
+        float& ground = col_ground_z_[static_cast<std::size_t>(c)];
+        if (L[i] == kGround) {
+          ground = Zt[i];
+        } else if (P[i] >= 0) {
+          const float h = Zt[i] - ground;
+          if (!(h >= params_.min_height && h <= params_.max_height)) P[i] = -1;
+        }
+      }
+    }
+  }
 
   const float tol = params_.tolerance;
   const auto close = [&](std::size_t a, std::size_t b) {

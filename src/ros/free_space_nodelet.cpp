@@ -106,6 +106,9 @@ Settings settingsFrom(const HFSDConfig& c) {
   s.clusters.tolerance = static_cast<float>(c.cluster_tolerance);
   s.clusters.min_points = c.cluster_min_points;
   s.clusters.max_points = c.cluster_max_points;
+  // What is in the way: the grid's height band (no ceiling or overhead beam is a cluster).
+  s.clusters.min_height = s.grid.min_height;
+  s.clusters.max_height = s.grid.max_height;
   const std::string cluster_problem = checkClusterParams(s.clusters);
   if (!cluster_problem.empty()) throw InvalidInput(cluster_problem);
   return s;

@@ -78,7 +78,8 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
   grid             hfsd::OccupancyGridBuilder::build() on that result (in the target frame,
                    centred on the vehicle): the nodelet's free_space_grid before the copy
                    into the message
-  clusters         hfsd::ObstacleClusterer::cluster() on that result (obstacle_clusters)
+  clusters         hfsd::ObstacleClusterer::cluster() on that result (obstacle_clusters;
+                   default parameters, the grid's height band 0.05-2.5 m, as the nodelet)
   ransac           PCL SACSegmentation plane fit (SACMODEL_PLANE, SAC_RANSAC, 0.2 m,
                    100 iterations) + labelling; the conversion to pcl::PointXYZ is excluded
 
@@ -243,7 +244,10 @@ int run(const Options& o) {
 
   hfsd::FreeSpaceDetector detector(params.detector);
   hfsd::OccupancyGridBuilder grid(o.grid);
-  hfsd::ObstacleClusterer clusterer;
+  hfsd::ClusterParams cluster_params;  // as the nodelet: within the grid's height band
+  cluster_params.min_height = o.grid.min_height;
+  cluster_params.max_height = o.grid.max_height;
+  hfsd::ObstacleClusterer clusterer(cluster_params);
   RansacBaseline ransac(params.ransac);
   hfsd::RangeImage image;
   cv::Mat normals, has_normal;

@@ -666,6 +666,14 @@ int fieldIndex(const PointCloud2& cloud, const std::string& name) {
   return -1;
 }
 
+/// The nodelet clusters within the grid's height band (grid_min_height, grid_max_height).
+hfsd::ClusterParams nodeletClusterParams() {
+  hfsd::ClusterParams p;
+  p.min_height = 0.05F;
+  p.max_height = 2.5F;
+  return p;
+}
+
 TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
   sendStaticTf("sensor_grid", 1.8);
   loadDetector("/t_grid/hfsd", {{"tf_timeout", "0.5"}});
@@ -709,7 +717,7 @@ TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
     const ros::Time stamp = feed.publish(cloud);
     auto m = markers.waitFor(stamp);
     ASSERT_TRUE(m) << "no obstacle_clusters";
-    hfsd::ObstacleClusterer clusterer;
+    hfsd::ObstacleClusterer clusterer(nodeletClusterParams());
     const hfsd::ClusterResult& expected = clusterer.cluster(core, T.cast<float>());
     ASSERT_GE(expected.clusters.size(), 1U);
     ASSERT_EQ(m->markers.size(), 1 + 2 * expected.clusters.size());
@@ -733,7 +741,7 @@ TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
     const ros::Time stamp = feed.publish(cloud);
     auto c = clusters.waitFor(stamp);
     ASSERT_TRUE(c) << "no obstacle_clusters_cloud";
-    hfsd::ObstacleClusterer clusterer;
+    hfsd::ObstacleClusterer clusterer(nodeletClusterParams());
     const hfsd::ClusterResult& expected = clusterer.cluster(core, T.cast<float>());
     const int f = fieldIndex(*c, "cluster");
     ASSERT_GE(f, 0) << "no `cluster` field";
