@@ -20,6 +20,7 @@
   <arg name="numbered" default="$(eval arg('data') != '')" doc="one PNG per cloud (data) or one per run (scenes)"/>
   <arg name="log_clouds" default="true"/>
   <arg name="rviz" default="false"/>
+  <arg name="rviz_config" default="hfsd.rviz" doc="rviz/ file: hfsd.rviz (points, grid, boxes) or grid.rviz (the planner's view from above)"/>
 
   <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
     <param name="path" value="$(arg data)"/>
@@ -45,5 +46,5 @@
     <param name="numbered" value="$(arg numbered)"/>
   </node>
 
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hfsd)/rviz/hfsd.rviz"/>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hfsd)/rviz/$(arg rviz_config)"/>
 </launch>

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The first command to run: builds hfsd, starts a private ROS master, replays the simulated
 # hall and yard scenes through hfsd/FreeSpaceNodelet (launch/demo.launch, headless), prints
-# one line per cloud and writes bird's-eye images (ground green, obstacles red) to demo_out/.
+# one line per cloud and writes bird's-eye images (ground green, obstacles red; *_grid.png: the
+# free-space grid with the obstacle cluster boxes) to demo_out/.
 # Everything it starts is stopped on exit.
 #
 # Usage: scripts/demo.sh [--data PATH] [--rviz] [--clouds N] [--no-build] [--build-dir DIR]
 #   --data PATH   replay KITTI .bin / PCD files (a file or a directory, e.g. ../shared/data)
 #                 instead of the simulated scenes; one PNG per cloud
-#   --rviz        also save an rviz screenshot (demo_out/rviz.png) taken under Xvfb;
+#   --rviz        also save rviz screenshots of the hall (demo_out/rviz.png, rviz_grid.png: grid
+#                 and cluster boxes from above) taken under Xvfb;
 #                 installs rviz, xvfb, xauth and imagemagick when they are missing
 #   --clouds N    clouds per scene (default 3; --data: default 6)
 #   --no-build    use the existing build
@@ -119,16 +121,20 @@ fi
 
 if [[ $RVIZ == 1 ]]; then
   echo "demo: rviz screenshot under Xvfb"
-  SCENE_ARGS=(scene:=yard)
+  SCENE_ARGS=(scene:=hall)  # the hall shows the grid and the cluster boxes best
   [[ -n "$DATA" ]] && SCENE_ARGS=(data:="$DATA")
-  xvfb-run -a -s "-screen 0 1280x800x24" bash -c '
-    roslaunch hfsd demo.launch rviz:=true monitor:=false "$@" > "'"$OUT"'/rviz.log" 2>&1 &
-    L=$!
-    for _ in $(seq 60); do rosnode list 2>/dev/null | grep -q /rviz && break; sleep 0.5; done
-    sleep 12   # rviz window up, a few clouds drawn
-    import -window root "'"$OUT"'/rviz.png"
-    kill -INT $L; wait $L || true' _ "${SCENE_ARGS[@]}"
-  if [[ -s "$OUT/rviz.png" ]]; then echo "demo: wrote $OUT/rviz.png"; else echo "demo: no rviz screenshot (see $OUT/rviz.log)"; exit 1; fi
+  shot() {  # rviz config, PNG name
+    xvfb-run -a -s "-screen 0 1280x800x24" bash -c '
+      roslaunch hfsd demo.launch rviz:=true rviz_config:="'"$1"'" monitor:=false "$@" > "'"$OUT"'/rviz.log" 2>&1 &
+      L=$!
+      for _ in $(seq 60); do rosnode list 2>/dev/null | grep -q /rviz && break; sleep 0.5; done
+      sleep 12   # rviz window up, a few clouds drawn
+      import -window root "'"$OUT/$2"'"
+      kill -INT $L; wait $L || true' _ "${SCENE_ARGS[@]}"
+    if [[ -s "$OUT/$2" ]]; then echo "demo: wrote $OUT/$2"; else echo "demo: no rviz screenshot (see $OUT/rviz.log)"; exit 1; fi
+  }
+  shot hfsd.rviz rviz.png
+  shot grid.rviz rviz_grid.png   # free-space grid, cluster boxes and clustered points from above
 fi
 
 echo "demo: done; images:"

@@ -1,10 +1,14 @@
 // hfsd_demo_monitor: subscribes `ground` and `obstacles`, prints one line per cloud and
 // writes a bird's-eye PNG (ground green, obstacles red, 5 m grid, vehicle at the centre)
 // of the latest cloud; exits after ~clouds clouds (0 = never) or ~timeout s without one.
+// With ~grid it also subscribes `free_space_grid` and `obstacle_clusters` and writes
+// <prefix>_grid.png: the occupancy grid (free light grey, occupied red, unknown dark) with the
+// cluster boxes (yellow outlines) of the same cloud.
 //
 // Private parameters: clouds (5), out_dir (demo_out), prefix (cloud), half_size (m, 30),
 // resolution (m per pixel, 0.05), timeout (s, 60), max_z (m; higher points are not drawn, 3),
-// numbered (false: one <prefix>.png overwritten; true: <prefix>_01.png, _02.png, ...).
+// numbered (false: one <prefix>.png overwritten; true: <prefix>_01.png, _02.png, ...),
+// grid (true).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,8 +18,10 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <nav_msgs/OccupancyGrid.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include "hfsd/ros/cloud_conversion.h"
 
@@ -32,9 +38,15 @@ class Monitor {
     pnh.param("timeout", timeout_, 60.0);
     pnh.param("max_z", max_z_, 3.0);
     pnh.param("numbered", numbered_, false);
+    bool grid = true;
+    pnh.param("grid", grid, true);
     std::filesystem::create_directories(out_dir_);
     ground_sub_ = nh.subscribe("ground", 2, &Monitor::groundCb, this);
     obstacles_sub_ = nh.subscribe("obstacles", 2, &Monitor::obstaclesCb, this);
+    if (grid) {
+      grid_sub_ = nh.subscribe("free_space_grid", 2, &Monitor::gridCb, this);
+      markers_sub_ = nh.subscribe("obstacle_clusters", 2, &Monitor::markersCb, this);
+    }
     last_ = ros::WallTime::now();
   }
 
@@ -47,6 +59,83 @@ class Monitor {
   }
 
  private:
+  void gridCb(const nav_msgs::OccupancyGridConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    grids_[m->header.stamp] = m;
+    renderGrids();
+  }
+  void markersCb(const visualization_msgs::MarkerArrayConstPtr& m) {
+    if (m->markers.empty()) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    markers_[m->markers.front().header.stamp] = m;
+    renderGrids();
+  }
+
+  // Writes <prefix>_grid.png for the newest grid whose boxes have arrived (the two topics come
+  // in either order); older entries are dropped.
+  void renderGrids() {
+    for (auto g = grids_.rbegin(); g != grids_.rend(); ++g) {
+      auto m = markers_.find(g->first);
+      if (m == markers_.end()) continue;
+      try {
+        renderGrid(*g->second, *m->second);
+      } catch (const std::exception& e) {
+        ROS_ERROR("hfsd_demo_monitor: %s", e.what());
+      }
+      const ros::Time stamp = g->first;
+      grids_.erase(grids_.begin(), grids_.upper_bound(stamp));
+      markers_.erase(markers_.begin(), markers_.upper_bound(stamp));
+      return;
+    }
+    while (grids_.size() > 5) grids_.erase(grids_.begin());
+    while (markers_.size() > 5) markers_.erase(markers_.begin());
+  }
+
+  void renderGrid(const nav_msgs::OccupancyGrid& grid, const visualization_msgs::MarkerArray& markers) {
+    constexpr int kPx = 3;  // pixels per cell
+    const int w = static_cast<int>(grid.info.width), h = static_cast<int>(grid.info.height);
+    const double res = grid.info.resolution, ox = grid.info.origin.position.x, oy = grid.info.origin.position.y;
+    // x forward = up, y left = left: cell (ix, iy) -> row (h - 1 - ix), column (w - 1 - iy)
+    cv::Mat img(w * kPx, h * kPx, CV_8UC3);
+    std::size_t n[3] = {0, 0, 0};
+    for (int iy = 0; iy < h; ++iy) {
+      for (int ix = 0; ix < w; ++ix) {
+        const std::int8_t v = grid.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(w) + ix];
+        const int k = v < 0 ? 0 : v >= 50 ? 2 : 1;
+        ++n[k];
+        const cv::Scalar colour = k == 0 ? cv::Scalar(45, 45, 45) : k == 1 ? cv::Scalar(200, 200, 200) : cv::Scalar(0, 0, 220);
+        cv::rectangle(img, cv::Rect((h - 1 - iy) * kPx, (w - 1 - ix) * kPx, kPx, kPx), colour, cv::FILLED);
+      }
+    }
+    const auto pixel = [&](double x, double y) {
+      return cv::Point(static_cast<int>((static_cast<double>(h) - (y - oy) / res) * kPx),
+                       static_cast<int>((static_cast<double>(w) - (x - ox) / res) * kPx));
+    };
+    std::size_t boxes = 0;
+    for (const auto& mk : markers.markers) {
+      if (mk.type != visualization_msgs::Marker::CUBE || mk.header.frame_id != grid.header.frame_id) continue;
+      const double x = mk.pose.position.x, y = mk.pose.position.y, sx = mk.scale.x / 2, sy = mk.scale.y / 2;
+      if (mk.scale.x > 5.0 || mk.scale.y > 5.0) continue;  // walls and racks: the grid shows them
+      cv::rectangle(img, pixel(x + sx, y + sy), pixel(x - sx, y - sy), cv::Scalar(0, 230, 255), 2);
+      ++boxes;
+    }
+    const cv::Point vehicle = pixel(ox + w * res / 2, oy + h * res / 2);
+    cv::circle(img, vehicle, 6, cv::Scalar(255, 128, 0), 2);
+    cv::line(img, vehicle, vehicle - cv::Point(0, 18), cv::Scalar(255, 128, 0), 2);
+    char text[240];
+    std::snprintf(text, sizeof text, "%s  free_space_grid %dx%d at %.2f m in %s: free %zu, occupied %zu, unknown %zu; %zu boxes",
+                  prefix_.c_str(), w, h, res, grid.header.frame_id.c_str(), n[1], n[2], n[0], boxes);
+    cv::putText(img, text, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    const std::string file = out_dir_ + "/" + prefix_ + "_grid.png";
+    if (!cv::imwrite(file, img)) throw std::runtime_error("cannot write " + file);
+    if (!grid_written_) {
+      std::printf("monitor %s: free_space_grid %dx%d, %zu free, %zu occupied, %zu unknown cells, %zu cluster boxes -> %s\n",
+                  prefix_.c_str(), w, h, n[1], n[2], n[0], boxes, file.c_str());
+      std::fflush(stdout);
+      grid_written_ = true;
+    }
+  }
+
   void groundCb(const sensor_msgs::PointCloud2ConstPtr& m) { add(m, true); }
   void obstaclesCb(const sensor_msgs::PointCloud2ConstPtr& m) { add(m, false); }
 
@@ -118,7 +207,10 @@ class Monitor {
   int clouds_ = 5;
   std::string out_dir_, prefix_;
   double half_size_ = 30.0, resolution_ = 0.05, timeout_ = 60.0, max_z_ = 3.0;
-  ros::Subscriber ground_sub_, obstacles_sub_;
+  ros::Subscriber ground_sub_, obstacles_sub_, grid_sub_, markers_sub_;
+  std::map<ros::Time, nav_msgs::OccupancyGridConstPtr> grids_;
+  std::map<ros::Time, visualization_msgs::MarkerArrayConstPtr> markers_;
+  bool grid_written_ = false;
   std::mutex mutex_;
   std::map<ros::Time, std::pair<sensor_msgs::PointCloud2ConstPtr, sensor_msgs::PointCloud2ConstPtr>> pending_;
   bool numbered_ = false;
