@@ -1,16 +1,18 @@
-# ROS wrapper: hfsd/FreeSpaceNodelet (lib/libhfsd_nodelet, see nodelets.xml), the conversion
+# ROS wrapper: hfsd/FreeSpaceNodelet and hfsd/GridFusionNodelet (lib/libhfsd_nodelet, see nodelets.xml), the conversion
 # library the tools share, hfsd_replay, hfsd_demo_monitor and the rostest integration tests.
 #
 # Needs, at the top of CMakeLists.txt (catkin allows them only before catkin_package()):
 #   find_package(catkin REQUIRED COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib
-#     sensor_msgs tf2 tf2_ros tf2_eigen pcl_conversions dynamic_reconfigure diagnostic_updater)
+#     sensor_msgs nav_msgs visualization_msgs tf2 tf2_ros tf2_eigen pcl_conversions
+#     dynamic_reconfigure diagnostic_updater)
 #   generate_dynamic_reconfigure_options(cfg/HFSD.cfg)
 #   catkin_package(... CATKIN_DEPENDS <the same components> ...)
 
 find_package(PCL REQUIRED COMPONENTS common io)
 
-# PointCloud2 <-> hfsd::CloudView and output building: plain functions (hfsd_bench may link it).
-add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp)
+# PointCloud2 <-> hfsd::CloudView, OccupancyGrid / MarkerArray from the grid and clusters, and
+# output building: plain functions (hfsd_bench may link it).
+add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid_conversion.cpp)
 target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -20,8 +22,9 @@ if(TARGET hfsd_bench)
   target_compile_definitions(hfsd_bench PRIVATE HFSD_HAVE_ROS_CONVERSION=1)
 endif()
 
-# The nodelet plugin; nodelets.xml names it lib/libhfsd_nodelet.
-add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp)
+# The nodelet plugins (hfsd/FreeSpaceNodelet, hfsd/GridFusionNodelet); nodelets.xml names the
+# library lib/libhfsd_nodelet.
+add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp src/ros/grid_fusion_nodelet.cpp)
 target_link_libraries(hfsd_nodelet PRIVATE hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
 add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 
@@ -67,6 +70,13 @@ if(CATKIN_ENABLE_TESTING AND EXISTS ${PROJECT_SOURCE_DIR}/test/ros/test_nodelet.
   if(TARGET test_ros_outputs)
     target_link_libraries(test_ros_outputs hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
     add_dependencies(test_ros_outputs hfsd_nodelet hfsd_replay)
+  endif()
+  # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
+  # sensors' grids; obstacle_clusters arrive.
+  add_rostest_gtest(test_ros_grid test/ros/dual_grid.test test/ros/test_grid_outputs.cpp)
+  if(TARGET test_ros_grid)
+    target_link_libraries(test_ros_grid ${catkin_LIBRARIES})
+    add_dependencies(test_ros_grid hfsd_nodelet hfsd_replay)
   endif()
   # The data folder is found as $(find hfsd)/../shared/data (= ${PROJECT_SOURCE_DIR}/../shared/data).
   add_rostest(test/ros/ouster_replay.test DEPENDENCIES test_ros_outputs hfsd_nodelet hfsd_replay)

@@ -14,3 +14,8 @@ if(TARGET hfsd_sim)
   hfsd_core_test(test_reference hfsd_sim)
   hfsd_core_test(test_alloc hfsd_sim)  # its own executable: it replaces the global operator new
 endif()
+
+if(TARGET hfsd_sim)
+  catkin_add_gtest(test_grid test/test_grid.cpp)
+  target_link_libraries(test_grid hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})
+endif()

@@ -19,6 +19,8 @@
 #include "hfsd/eval/stage_timer.hpp"
 #include "hfsd/eval/tool_params.hpp"
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/occupancy_grid.hpp"
 #ifdef HFSD_HAVE_ROS_CONVERSION
 #include <boost/make_shared.hpp>
 #include <sensor_msgs/Image.h>
@@ -37,6 +39,8 @@ const char* const kRangeImage = "range_image";
 const char* const kNormals = "normals";
 const char* const kClassify = "classify+labels";
 const char* const kDetect = "detect (total)";
+const char* const kGrid = "grid";
+const char* const kClusters = "clusters";
 const char* const kRansac = "ransac (PCL plane)";
 const char* const kNodeletPath = "nodelet path";
 
@@ -110,6 +114,8 @@ Options:
   --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
   --threads N         OpenCV threads (default 1: cv::setNumThreads(0), i.e. no threading;
                       N > 1: cv::setNumThreads(N))
+  --grid-size S       free-space grid side, m (default 40)
+  --grid-resolution R free-space grid cell size, m (default 0.1)
   --no-ransac         skip the RANSAC row
   --help              this text
 
@@ -119,6 +125,11 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
   classify+labels  detect() minus the two stages above in the same run (derived; the core
                    has no public entry point for the classification alone)
   detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method
+  grid             hfsd::OccupancyGridBuilder::build() on that result (in the target frame,
+                   centred on the vehicle): the nodelet's free_space_grid before the copy
+                   into the message
+  clusters         hfsd::ObstacleClusterer::cluster() on that result (obstacle_clusters;
+                   default parameters, the grid's height band 0.05-2.5 m, as the nodelet)
   ransac           PCL SACSegmentation plane fit (SACMODEL_PLANE, SAC_RANSAC, 0.2 m,
                    100 iterations) + labelling; the conversion to pcl::PointXYZ is excluded
 
@@ -142,6 +153,7 @@ struct Options {
   std::vector<std::string> params;
   float sensor_height = 1.73F;
   bool ransac = true;
+  hfsd::GridParams grid;
 };
 
 Options parseArgs(int argc, char** argv, bool& help) {
@@ -192,6 +204,10 @@ Options parseArgs(int argc, char** argv, bool& help) {
       o.params.push_back(a.value(f));
     } else if (f == "--sensor-height") {
       o.sensor_height = parseFloat(a.value(f), f);
+    } else if (f == "--grid-size") {
+      o.grid.size = parseFloat(a.value(f), f);
+    } else if (f == "--grid-resolution") {
+      o.grid.resolution = parseFloat(a.value(f), f);
     } else if (f == "--no-ransac") {
       o.ransac = false;
     } else {
@@ -206,6 +222,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
   if (o.first < 0) throw UsageError("--first must be >= 0");
   if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
   if (o.method == "ransac" && !o.ransac) throw UsageError("--method ransac and --no-ransac exclude each other");
+  const std::string grid_problem = hfsd::checkGridParams(o.grid);
+  if (!grid_problem.empty()) throw UsageError(grid_problem);
   return o;
 }
 
@@ -275,6 +293,11 @@ int run(const Options& o) {
   cv::setNumThreads(o.threads <= 1 ? 0 : o.threads);  // 0 = OpenCV runs sequentially
 
   hfsd::FreeSpaceDetector detector(params.detector);
+  hfsd::OccupancyGridBuilder grid(o.grid);
+  hfsd::ClusterParams cluster_params;  // as the nodelet: within the grid's height band
+  cluster_params.min_height = o.grid.min_height;
+  cluster_params.max_height = o.grid.max_height;
+  hfsd::ObstacleClusterer clusterer(cluster_params);
   RansacBaseline ransac(params.ransac);
   hfsd::RangeImage image;
   cv::Mat normal_z, has_normal, z_target;
@@ -285,6 +308,11 @@ int run(const Options& o) {
     times.declare(kNormals, "hfsd::computeNormalsInTarget (the detector's fused kernel)");
     times.declare(kClassify, "derived: detect - range_image - normals (same run)");
     times.declare(kDetect, "hfsd::FreeSpaceDetector::detect");
+    char grid_note[96];
+    std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m", o.grid.size,
+                  o.grid.resolution);
+    times.declare(kGrid, grid_note);
+    times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
 #ifdef HFSD_HAVE_ROS_CONVERSION
     times.declare(kNodeletPath, "PointCloud2 in -> detect -> ground + obstacles clouds + labels image");
 #endif
@@ -320,7 +348,12 @@ int run(const Options& o) {
                                          d.method == hfsd::Method::Local ? d.stencil_range_ratio : 0.0F);
           });
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
+          const double t_grid =
+              timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
+          const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
           if (i < o.warmup) continue;
+          times.add(kGrid, t_grid);
+          times.add(kClusters, t_clusters);
           times.add(kRangeImage, t_range);
           times.add(kNormals, t_normals);
           times.add(kClassify, std::max(0.0, t_detect - t_range - t_normals));
