@@ -19,6 +19,7 @@ done
 
 ./scripts/install_deps.sh
 JOBS=$(nproc 2>/dev/null || echo 2)
-cmake -S . -B "$BUILD_DIR" "${CMAKE_ARGS[@]}" > "$BUILD_DIR.cmake.log" 2>&1 || { cat "$BUILD_DIR.cmake.log"; exit 1; }
+mkdir -p "$BUILD_DIR"
+cmake -S . -B "$BUILD_DIR" "${CMAKE_ARGS[@]}" > "$BUILD_DIR/cmake.log" 2>&1 || { cat "$BUILD_DIR/cmake.log"; exit 1; }
 cmake --build "$BUILD_DIR" -j"$JOBS"
 echo "build: done in $BUILD_DIR (source $BUILD_DIR/devel/setup.bash)"
