@@ -11,8 +11,11 @@ add_compile_options(-Wall -Wextra)
 
 option(HFSD_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 if(HFSD_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow is not part of GCC's "undefined" set (it is of clang's): a float too
+  # large for an int is undefined behaviour the fuzzer found in the core.
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined,float-cast-overflow)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS

@@ -2,6 +2,10 @@
 catkin_add_gtest(test_core test/test_core.cpp)
 target_link_libraries(test_core hfsd_core ${GTEST_MAIN_LIBRARIES})
 
+# Bad input the core must survive (no valid return, huge clouds, degenerate parameters).
+catkin_add_gtest(test_robustness test/test_robustness.cpp)
+target_link_libraries(test_robustness hfsd_core ${GTEST_MAIN_LIBRARIES})
+
 if(TARGET hfsd_sim)
   catkin_add_gtest(test_scenes test/test_scenes.cpp)
   target_link_libraries(test_scenes hfsd_core hfsd_sim ${GTEST_MAIN_LIBRARIES})

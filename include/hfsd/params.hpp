@@ -95,6 +95,10 @@ struct Params {
   bool keep_normals = false;
 };
 
+/// Largest spherical image (rows x cols) checkParams accepts: 16 times a 128 x 2048 sensor.
+/// Every pixel costs about 30 bytes of buffers; 4096 x 65536 would ask for 8 GB.
+constexpr long kMaxImagePixels = 1L << 22;
+
 /// Returns an empty string when the parameters are usable, else what is wrong.
 std::string checkParams(const Params& p);
 /// Throws InvalidInput with checkParams' message.

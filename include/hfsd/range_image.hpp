@@ -41,7 +41,7 @@ class SphericalProjection {
     theta = (static_cast<float>(row) + 0.5F - c_theta_) * delta_theta_;
   }
   /// Pixel of a point; rows outside the field of view are clamped to the first/last
-  /// row, the azimuth wraps. Returns false for a point at the origin.
+  /// row, the azimuth wraps. Returns false for a point at the origin or a non-finite one.
   bool project(float x, float y, float z, int& row, int& col) const;
 
  private:

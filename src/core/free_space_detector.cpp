@@ -217,7 +217,11 @@ float FreeSpaceDetector::estimateGroundHeight(const Eigen::Isometry3f& T) {
       const float xt = R(0, 0) * X[c] + R(0, 1) * Y[c] + R(0, 2) * Z[c] + t.x();
       const float yt = R(1, 0) * X[c] + R(1, 1) * Y[c] + R(1, 2) * Z[c] + t.y();
       if (xt * xt + yt * yt > kNearField * kNearField) continue;
-      const int b = static_cast<int>((zt[c] - lo) / kBin);
+      // Tested as a float first: a height far outside the window (an absurd transform) must
+      // not be converted to int (undefined behaviour).
+      const float fb = (zt[c] - lo) / kBin;
+      if (!(fb > -1.0F && fb < static_cast<float>(bins))) continue;
+      const int b = static_cast<int>(fb);
       if (b < 0 || b >= bins) continue;
       ++hist_[static_cast<std::size_t>(b)];
       ++n;

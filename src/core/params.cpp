@@ -50,6 +50,10 @@ std::string checkParams(const Params& p) {
     s << "rows " << p.sensor.rows << " must be in [1, 4096]";
   } else if (p.sensor.cols < 3 || p.sensor.cols > 65536) {
     s << "cols " << p.sensor.cols << " must be in [3, 65536]";
+  } else if (static_cast<long>(p.sensor.rows) * p.sensor.cols > kMaxImagePixels) {
+    s << "rows x cols = " << p.sensor.rows << " x " << p.sensor.cols << " = "
+      << static_cast<long>(p.sensor.rows) * p.sensor.cols << " pixels exceeds " << kMaxImagePixels
+      << " (the image buffers would take gigabytes)";
   } else if (!finite(p.sensor.fov_up_deg) || !finite(p.sensor.fov_down_deg) ||
              p.sensor.fov_up_deg > 90.0F || p.sensor.fov_down_deg < -90.0F) {
     s << "fov_up " << p.sensor.fov_up_deg << " / fov_down " << p.sensor.fov_down_deg

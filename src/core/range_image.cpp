@@ -11,6 +11,18 @@ namespace hfsd {
 namespace {
 constexpr float kPi = 3.14159265358979323846F;
 constexpr float kDeg = kPi / 180.0F;
+
+// theta = asin(z / r). Rounding can make |z| / r exceed 1 for a point straight up or down
+// (r is computed from rounded squares): that is +-90 degrees, not NaN.
+inline float inclination(float z, float r) { return std::asin(std::min(1.0F, std::max(-1.0F, z / r))); }
+
+// floor(v) clamped to the rows [0, rows - 1], without converting a float that an int cannot
+// hold (undefined behaviour; NaN goes to row 0).
+inline int clampedRow(float v, int rows) {
+  if (!(v >= 0.0F)) return 0;
+  if (v >= static_cast<float>(rows)) return rows - 1;
+  return static_cast<int>(v);
+}
 }  // namespace
 
 SphericalProjection::SphericalProjection(const SensorModel& m) : rows_(m.rows), cols_(m.cols) {
@@ -24,15 +36,13 @@ SphericalProjection::SphericalProjection(const SensorModel& m) : rows_(m.rows), 
 
 bool SphericalProjection::project(float x, float y, float z, int& row, int& col) const {
   const float r = std::sqrt(x * x + y * y + z * z);
-  if (!(r > 0.0F)) return false;
+  if (!(r > 0.0F) || !std::isfinite(r)) return false;
   float u, v;
-  anglesToImage(std::atan2(y, x), std::asin(z / r), u, v);
+  anglesToImage(std::atan2(y, x), inclination(z, r), u, v);
   col = static_cast<int>(std::floor(u));
   if (col >= cols_) col -= cols_;  // phi == -pi lands on column w: wrap
   if (col < 0) col += cols_;
-  row = static_cast<int>(std::floor(v));
-  if (row < 0) row = 0;
-  if (row >= rows_) row = rows_ - 1;
+  row = clampedRow(v, rows_);
   return true;
 }
 
@@ -107,11 +117,7 @@ struct FastProjector {
     return c;
   }
   int rowExact(float z, float r) const {
-    const float v = std::asin(z / r) / p.deltaTheta() + p.cTheta();
-    int rr = static_cast<int>(std::floor(v));
-    if (rr < 0) rr = 0;
-    if (rr >= p.rows()) rr = p.rows() - 1;
-    return rr;
+    return clampedRow(inclination(z, r) / p.deltaTheta() + p.cTheta(), p.rows());
   }
 };
 
@@ -152,7 +158,7 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
     b.exact_u[i] = ((u < q.guard_u) | (fu < q.guard_u) | (fu > 1.0F - q.guard_u)) ? 1 : 0;
     if (kRowsFromInclination) {
       const float v = fastAtan2(z, std::sqrt(x * x + y * y)) * q.inv_dtheta + q.c_theta;
-      const float vc = std::max(v, 0.0F);
+      const float vc = std::min(1.0e9F, std::max(0.0F, v));  // int-convertible (NaN: 0)
       const float fv = vc - static_cast<float>(static_cast<int>(vc));
       b.v[i] = v;
       b.exact_v[i] = ((v >= 1.0F - q.guard_v) & ((fv < q.guard_v) | (fv > 1.0F - q.guard_v))) ? 1 : 0;
@@ -224,7 +230,7 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
       } else if (b.exact_v[k]) {
         row = fast.rowExact(z, std::sqrt(b.r2[k]));
       } else {
-        row = b.v[k] < 1.0F ? 0 : std::min(static_cast<int>(b.v[k]), rows - 1);
+        row = clampedRow(b.v[k], rows);
       }
       int col = b.exact_u[k] ? fast.colExact(x, y) : static_cast<int>(b.u[k]);
       if (col >= cols) col -= cols;
