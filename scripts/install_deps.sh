@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs every Debian package hfsd needs. Idempotent: when everything is present it only
 # checks (about a second); `apt-get update` runs only when something is missing.
-# Usage: scripts/install_deps.sh [--rviz]   (--rviz adds rviz, Xvfb and ImageMagick)
+# Usage: scripts/install_deps.sh [--rviz] [--fuzz]
+#   --rviz adds rviz, Xvfb and ImageMagick; --fuzz adds clang 14 and its libFuzzer/sanitizer
+#   runtimes (scripts/fuzz.sh)
 set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 
@@ -16,9 +18,13 @@ PKGS=(
   libdiagnostic-updater-dev python3-sensor-msgs
   libgtest-dev libgmock-dev python3-nose libbenchmark-dev
 )
-if [[ "${1:-}" == "--rviz" ]]; then
-  PKGS+=(rviz xvfb xauth imagemagick)
-fi
+for opt in "$@"; do
+  case "$opt" in
+    --rviz) PKGS+=(rviz xvfb xauth imagemagick) ;;
+    --fuzz) PKGS+=(clang-14 libclang-rt-14-dev) ;;
+    *) echo "install_deps: unknown option '$opt'" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PKGS[@]}"; do

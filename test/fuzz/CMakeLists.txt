@@ -1,0 +1,36 @@
+# libFuzzer harnesses (scripts/fuzz.sh builds this with clang; not part of the catkin build).
+# The core and the PointCloud2 conversion are compiled here again with coverage
+# instrumentation and ASan + UBSan; OpenCV and the ROS libraries are used as installed.
+cmake_minimum_required(VERSION 3.16)
+project(hfsd_fuzz CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "the fuzz harnesses need clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+endif()
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(Eigen3 REQUIRED)
+set(HFSD_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+file(GLOB HFSD_CORE_SOURCES ${HFSD_ROOT}/src/core/*.cpp)
+
+# Every UBSan finding aborts (libFuzzer then reports it with the input).
+set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+
+add_library(hfsd_core_fuzz STATIC ${HFSD_CORE_SOURCES} ${HFSD_ROOT}/src/ros/cloud_conversion.cpp)
+target_include_directories(hfsd_core_fuzz PUBLIC ${HFSD_ROOT}/include ${OpenCV_INCLUDE_DIRS})
+target_include_directories(hfsd_core_fuzz SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
+# The same math flags as the real build (CMakeLists.txt), so the fuzzed code is that code.
+target_compile_options(hfsd_core_fuzz PRIVATE -fno-math-errno -fno-trapping-math)
+target_compile_options(hfsd_core_fuzz PUBLIC ${SANITIZE} -fsanitize=fuzzer-no-link)
+target_link_libraries(hfsd_core_fuzz PUBLIC ${OpenCV_LIBS} rostime)
+target_link_options(hfsd_core_fuzz PUBLIC -fsanitize=address,undefined)
+
+foreach(harness detector cloud_msg)
+  add_executable(fuzz_${harness} fuzz_${harness}.cpp)
+  target_link_libraries(fuzz_${harness} PRIVATE hfsd_core_fuzz)
+  target_link_options(fuzz_${harness} PRIVATE -fsanitize=fuzzer)
+endforeach()
+
+# Plain program that writes the seed corpus (corpus/ is committed; this documents it).
+add_executable(make_seeds make_seeds.cpp)

@@ -1,0 +1,167 @@
+// Writes the seed corpus of the fuzz harnesses (test/fuzz/corpus/<harness>/), in the layout of
+// fuzz_input.hpp: small synthetic scans (a sensor 1.8 m above a floor with a box) in the
+// layouts drivers use, for both methods and every projection, plus degenerate clouds.
+// Usage: make_seeds OUT_DIR   (writes OUT_DIR/detector/* and OUT_DIR/cloud_msg/*)
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <algorithm>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "fuzz_input.hpp"
+
+namespace {
+
+struct Layout {
+  std::uint32_t point_step = 12, x = 0, y = 4, z = 8;
+  bool f64 = false;
+  std::uint32_t row_padding = 0;
+};
+
+// rows x cols returns of a spinning sensor 1.8 m above the floor; `kind` 0 scene, 1 NaN,
+// 2 zeros, 3 every third point Inf.
+std::vector<std::uint8_t> scan(int rows, int cols, const Layout& l, int kind, std::uint32_t& row_step) {
+  row_step = cols * l.point_step + l.row_padding;
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(row_step) * rows, 0);
+  const double kPi = 3.14159265358979323846;
+  for (int r = 0; r < rows; ++r) {
+    const double el = (2.0 - 24.0 * (r + 0.5) / rows) * kPi / 180.0;
+    for (int c = 0; c < cols; ++c) {
+      const double az = kPi - 2.0 * kPi * (c + 0.5) / cols;
+      const double d[3] = {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+      double t = d[2] < -1e-3 ? 1.8 / -d[2] : 40.0;
+      if (d[0] > 0.0 && std::abs(4.0 / d[0] * d[1]) < 1.0 && 4.0 / d[0] * d[2] > -1.8) t = std::min(t, 4.0 / d[0]);
+      double p[3] = {t * d[0], t * d[1], t * d[2]};
+      if (t >= 40.0) p[0] = p[1] = p[2] = 0.0;  // no return
+      for (double& v : p) {
+        if (kind == 1) v = std::numeric_limits<double>::quiet_NaN();
+        if (kind == 2) v = 0.0;
+        if (kind == 3 && (r * cols + c) % 3 == 0) v = std::numeric_limits<double>::infinity();
+      }
+      std::uint8_t* pt = out.data() + static_cast<std::size_t>(r) * row_step + static_cast<std::size_t>(c) * l.point_step;
+      const std::uint32_t off[3] = {l.x, l.y, l.z};
+      for (int k = 0; k < 3; ++k) {
+        if (l.f64) {
+          std::memcpy(pt + off[k], &p[k], 8);
+        } else {
+          const float f = static_cast<float>(p[k]);
+          std::memcpy(pt + off[k], &f, 4);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+void write(const std::string& path, const std::vector<std::uint8_t>& bytes) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f || std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size()) {
+    std::perror(path.c_str());
+    std::exit(1);
+  }
+  std::fclose(f);
+}
+
+struct DetectorSeed {
+  std::string name;
+  int rows, cols;  // of the cloud (rows 1: unorganized)
+  Layout layout;
+  int kind;
+  hfsd_fuzz::DetectorHeader h;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: make_seeds OUT_DIR\n");
+    return 2;
+  }
+  const std::string out = argv[1];
+  Layout packed;                                    // x y z float32
+  Layout kitti{16, 0, 4, 8, false, 0};              // x y z intensity
+  Layout ouster{48, 0, 4, 8, false, 0};             // ouster-ros point
+  Layout f64{40, 0, 8, 16, true, 24};               // FLOAT64, padded rows
+  Layout odd{22, 2, 6, 10, false, 0};               // Ouster PCD, unaligned
+
+  std::vector<DetectorSeed> seeds;
+  const auto add = [&](const std::string& name, int rows, int cols, const Layout& l, int kind,
+                       const std::function<void(hfsd_fuzz::DetectorHeader&)>& f) {
+    DetectorSeed s{name, rows, cols, l, kind, {}};
+    f(s.h);
+    seeds.push_back(s);
+  };
+  using H = hfsd_fuzz::DetectorHeader;
+  add("organized_paper", 16, 64, packed, 0, [](H& h) { h.method = 0; });
+  add("organized_local", 16, 64, ouster, 0, [](H& h) { h.method = 1; h.transform_mode = 1; h.tf[5] = 1.8F; });
+  add("organized_f64_transposed", 8, 32, f64, 0, [](H& h) { h.method = 1; h.flags = 1 | 2 | 8; });
+  add("unorganized_spherical_paper", 1, 600, kitti, 0, [](H& h) { h.method = 0; h.row_source = 0; });
+  add("unorganized_firing_order_local", 1, 600, kitti, 0, [](H& h) {
+    h.method = 1;
+    h.row_source = 2;
+    h.rows = 8;
+  });
+  add("organized_spherical_unaligned", 8, 48, odd, 0, [](H& h) { h.projection = 2; h.method = 1; });
+  add("all_nan", 8, 32, packed, 1, [](H& h) { h.method = 1; });
+  add("all_zero", 8, 32, packed, 2, [](H& h) { h.method = 0; });
+  add("inf_points", 8, 32, packed, 3, [](H& h) { h.method = 1; h.transform_mode = 2; h.tf[0] = h.tf[4] = h.tf[8] = 1; });
+  for (DetectorSeed& s : seeds) {
+    std::uint32_t row_step = 0;
+    const std::vector<std::uint8_t> pts =
+        scan(s.rows, s.rows == 1 ? s.cols : s.cols, s.layout, s.kind, row_step);
+    s.h.width = static_cast<std::uint32_t>(s.cols);
+    s.h.height = static_cast<std::uint32_t>(s.rows);
+    s.h.point_step = s.layout.point_step;
+    s.h.row_step = row_step;
+    s.h.x_off = s.layout.x;
+    s.h.y_off = s.layout.y;
+    s.h.z_off = s.layout.z;
+    s.h.types = s.layout.f64 ? 7 : 0;
+    hfsd_fuzz::Writer w;
+    s.h.visit(w);
+    w.bytes.insert(w.bytes.end(), pts.begin(), pts.end());
+    write(out + "/detector/" + s.name, w.bytes);
+  }
+
+  // cloud_msg: field lists as drivers send them, plus a few broken ones.
+  struct MsgSeed {
+    std::string name;
+    int rows, cols;
+    Layout layout;
+    std::vector<hfsd_fuzz::CloudMsgHeader::Field> fields;
+    std::uint8_t flags;
+  };
+  using F = hfsd_fuzz::CloudMsgHeader::Field;
+  const F x{0, 0, 7, 1}, y{1, 4, 7, 1}, z{2, 8, 7, 1};
+  const std::vector<MsgSeed> msgs = {
+      {"xyz", 16, 64, packed, {x, y, z}, 0},
+      {"xyzi_dense_transformed", 1, 600, kitti, {x, y, z, F{3, 12, 7, 1}}, 2},
+      {"ouster_organized", 16, 64, ouster, {x, y, z, F{3, 16, 7, 1}, F{4, 20, 4, 1}, F{5, 24, 2, 1}}, 1 | 4},
+      {"f64_padded", 8, 32, f64, {F{0, 0, 8, 1}, F{1, 8, 8, 1}, F{2, 16, 8, 1}, F{3, 24, 7, 1}}, 2 | 8},
+      {"duplicate_x", 4, 16, packed, {x, y, z, F{0, 0, 7, 1}}, 0},
+      {"x_int16", 4, 16, packed, {F{0, 0, 3, 1}, y, z}, 0},
+      {"wrong_labels", 4, 16, packed, {x, y, z}, 16},
+  };
+  for (const MsgSeed& m : msgs) {
+    std::uint32_t row_step = 0;
+    const std::vector<std::uint8_t> pts = scan(m.rows, m.cols, m.layout, 0, row_step);
+    hfsd_fuzz::CloudMsgHeader h;
+    h.n_fields = static_cast<std::uint8_t>(m.fields.size());
+    for (std::size_t k = 0; k < m.fields.size(); ++k) h.fields[k] = m.fields[k];
+    h.width = static_cast<std::uint32_t>(m.cols);
+    h.height = static_cast<std::uint32_t>(m.rows);
+    h.point_step = m.layout.point_step;
+    h.row_step = row_step;
+    h.flags = m.flags;
+    hfsd_fuzz::Writer w;
+    h.visit(w);
+    w.bytes.insert(w.bytes.end(), pts.begin(), pts.end());
+    write(out + "/cloud_msg/" + m.name, w.bytes);
+  }
+  std::printf("make_seeds: %zu detector and %zu cloud_msg seeds in %s\n", seeds.size(), msgs.size(), out.c_str());
+  return 0;
+}
