@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -88,11 +89,24 @@ Settings settingsFrom(const HFSDConfig& c) {
   return s;
 }
 
+/// What is wrong with a header the detector could otherwise use; "" when nothing.
+std::string checkHeader(const std_msgs::Header& h) {
+  if (stripSlash(h.frame_id).empty()) return "header.frame_id is empty: no sensor frame to transform from";
+  if (h.stamp.isZero()) return "header.stamp is zero: no acquisition time to look the transform up at";
+  return {};
+}
+
+/// The part of a problem's text before its first digit: "data holds 96 bytes < ..." and
+/// "data holds 120 bytes < ..." are one cause for throttling, "field 'z' missing" another.
+std::string causeOf(const std::string& problem) { return problem.substr(0, problem.find_first_of("0123456789")); }
+
 /// Counters for diagnostics; guarded by FreeSpaceNodelet::stats_mutex_.
 struct Stats {
   std::size_t received = 0, processed = 0;
   std::size_t dropped_tf = 0, dropped_malformed = 0, dropped_exception = 0;
   std::size_t repeated = 0;  // the same in-process message delivered again (skipped)
+  std::size_t no_valid_return = 0;  // processed clouds without a single valid point
+  std::size_t time_jumps = 0;       // ros::Time went backwards (a looping rosbag)
   std::size_t window_received = 0, window_dropped = 0, window_processed = 0;
   double window_ms_sum = 0.0, window_ms_max = 0.0, last_ms = 0.0;
   std::string last_problem;
@@ -137,7 +151,16 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     updater_->add("clouds", this, &FreeSpaceNodelet::diagnose);
     diag_timer_ = nh_->createTimer(ros::Duration(0.5), [this](const ros::TimerEvent&) {
       try {
-        updater_->update();
+        // Updater::update() waits until ros::Time reaches its next due time: after a jump
+        // back (a looping rosbag with use_sim_time) that is one bag length of silence.
+        const ros::Time now = ros::Time::now();
+        const bool jumped = now < last_diag_time_;
+        last_diag_time_ = now;
+        if (jumped) {
+          updater_->force_update();
+        } else {
+          updater_->update();
+        }
       } catch (const std::exception& e) {
         NODELET_ERROR_THROTTLE(10.0, "diagnostics update failed: %s", e.what());
       }
@@ -174,7 +197,10 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     try {
       if (isRepeatedDelivery(msg)) return;
       countReceived();
+      noticeTimeJump();
       const CloudView view = ros_conversion::viewOf(*msg);  // zero-copy, throws on a bad layout
+      const std::string header_problem = checkHeader(msg->header);
+      if (!header_problem.empty()) throw InvalidInput(header_problem);
       const Settings s = settings();
 
       Eigen::Isometry3d sensor_to_target;
@@ -187,31 +213,66 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       publish(*msg, view, result, s, sensor_to_target);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
-      countProcessed(ms);
+      countProcessed(ms, result.n_ground + result.n_obstacle == 0);
+      if (result.n_ground + result.n_obstacle == 0 && throttle("no valid return")) {
+        // Published anyway (empty outputs): "no free space seen" is the truth for this cloud.
+        NODELET_WARN("cloud from '%s' (%u x %u) has no valid return: every point is NaN, Inf, (0, 0, 0) or "
+                     "outside [min_range, max_range]",
+                     msg->header.frame_id.c_str(), msg->width, msg->height);
+      }
       if (s.log_clouds) logCloud(*msg, result, ms);
     } catch (const InvalidInput& e) {
       countDropped(Drop::Malformed, e.what());
-      if (throttle(last_error_)) {
+      if (throttle(e.what())) {
         NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", msg->header.frame_id.c_str(), msg->width,
                       msg->height, e.what());
       }
     } catch (const std::exception& e) {
       countDropped(Drop::Exception, e.what());
-      if (throttle(last_error_)) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
+      if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
     } catch (...) {
       countDropped(Drop::Exception, "unknown exception");
-      if (throttle(last_error_)) NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
+      if (throttle("unknown exception")) {
+        NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
+      }
     }
   }
 
-  /// Per-instance throttling (the *_THROTTLE macros keep one timer per call site, shared by
-  /// every instance in the manager, so one sensor's errors would hide another's).
-  bool throttle(ros::WallTime& last, double period = 5.0) {
+  /// Per-instance, per-cause throttling: each cause (causeOf) is logged at most every 5 s, a
+  /// new cause at once. (The *_THROTTLE macros keep one timer per call site, shared by every
+  /// instance in the manager, so one sensor's errors would hide another's, and one cause
+  /// would hide the next.)
+  bool throttle(const std::string& problem, double period = 5.0) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     const ros::WallTime now = ros::WallTime::now();
+    if (last_logged_.size() > 64) last_logged_.clear();  // bounded, whatever the input
+    ros::WallTime& last = last_logged_[causeOf(problem)];
     if (!last.isZero() && (now - last).toSec() < period) return false;
     last = now;
     return true;
+  }
+
+  /// ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per
+  /// jump. tf2_ros's TransformListener clears the tf buffer itself when the first tf message
+  /// after the jump arrives ("Detected jump back in time ... Clearing TF buffer"), and a
+  /// lookup waiting meanwhile sees the fresh transforms; clearing here as well could drop
+  /// those again. The detector keeps no state across clouds; diagnostics: see diag_timer_.
+  void noticeTimeJump() {
+    const ros::Time now = ros::Time::now();
+    double back = 0.0;
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      if (now < last_cloud_time_) {
+        back = (last_cloud_time_ - now).toSec();
+        ++stats_.time_jumps;
+      }
+      last_cloud_time_ = now;
+    }
+    if (back > 0.0) {
+      NODELET_WARN("ros::Time jumped back by %.3f s (a looping rosbag?): transforms from before the jump are "
+                   "discarded, clouds are processed again once tf arrives for the new time",
+                   back);
+    }
   }
 
   /// roscpp can link an in-process publisher to a subscription twice when the nodelet
@@ -240,7 +301,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
       return true;
     } catch (const tf2::TransformException& e) {
       countDropped(Drop::Tf, e.what());
-      if (throttle(last_tf_warning_)) {
+      if (throttle("tf " + source + " -> " + s.target_frame + ": " + e.what())) {
         NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(),
                      s.target_frame.c_str(), header.stamp.toSec(), e.what());
       }
@@ -332,9 +393,10 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     ++stats_.received;
     ++stats_.window_received;
   }
-  void countProcessed(double ms) {
+  void countProcessed(double ms, bool no_valid_return) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++stats_.processed;
+    stats_.no_valid_return += no_valid_return;
     ++stats_.window_processed;
     stats_.last_ms = ms;
     stats_.window_ms_sum += ms;
@@ -378,6 +440,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     stat.add("dropped: malformed", st.dropped_malformed);
     stat.add("dropped: exception", st.dropped_exception);
     stat.add("repeated deliveries skipped", st.repeated);
+    stat.add("clouds with no valid return", st.no_valid_return);
+    stat.add("time jumps back", st.time_jumps);
     stat.add("last problem", st.last_problem);
     st.window_received = st.window_dropped = st.window_processed = 0;
     st.window_ms_sum = st.window_ms_max = 0.0;
@@ -397,9 +461,11 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
   ros::Subscriber sub_;           // touched only by NodeletLazy's connection callbacks
   std::atomic<bool> subscribed_{false};
 
-  std::mutex stats_mutex_;  // stats_, last_msg_, last_error_, last_tf_warning_
+  std::mutex stats_mutex_;  // stats_, last_msg_, last_logged_, last_cloud_time_
   Stats stats_;
-  ros::WallTime last_error_, last_tf_warning_;
+  std::map<std::string, ros::WallTime> last_logged_;  // by causeOf(problem)
+  ros::Time last_cloud_time_;
+  ros::Time last_diag_time_;  // only the diagnostics timer touches it
   boost::weak_ptr<const sensor_msgs::PointCloud2> last_msg_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   ros::Timer diag_timer_;

@@ -29,9 +29,11 @@
 #include <sensor_msgs/PointField.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_ros/transform_broadcaster.h>
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/ros/cloud_conversion.h"
+#include "ros_test_util.h"
 #include "test_clouds.h"
 
 using sensor_msgs::PointCloud2;
@@ -83,20 +85,7 @@ boost::shared_ptr<nodelet::Nodelet> createInstance(const std::string& type) {
 /// Loads hfsd/FreeSpaceNodelet as `name` (e.g. /t_known/hfsd) after setting its parameters.
 void loadDetector(const std::string& name, const std::map<std::string, std::string>& params = {},
                   const nodelet::M_string& remappings = {}) {
-  ros::param::del(name);  // nothing left over from an earlier run against the same master
-  for (const auto& [k, v] : params) {
-    if (v == "true" || v == "false") {
-      ros::param::set(name + "/" + k, v == "true");
-    } else if (!v.empty() && (std::isdigit(static_cast<unsigned char>(v[0])) || v[0] == '-')) {
-      if (v.find('.') == std::string::npos) {
-        ros::param::set(name + "/" + k, std::stoi(v));
-      } else {
-        ros::param::set(name + "/" + k, std::stod(v));
-      }
-    } else {
-      ros::param::set(name + "/" + k, v);
-    }
-  }
+  hfsd_test::setParams(name, params);
   ASSERT_TRUE(g_process->loader->load(name, "hfsd/FreeSpaceNodelet", remappings, {})) << name;
 }
 
@@ -120,14 +109,7 @@ Eigen::Isometry3d sensorToBase(double height, double yaw = 0.0) {
   return t;
 }
 
-bool waitFor(const std::function<bool()>& done, double seconds) {
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (ros::ok() && ros::WallTime::now() < end) {
-    if (done()) return true;
-    ros::WallDuration(0.005).sleep();
-  }
-  return done();
-}
+using hfsd_test::waitFor;
 
 /// Latest messages of one topic, by stamp.
 template <typename M>
@@ -184,39 +166,8 @@ class Feeder {
   std::uint32_t next_ = 0;
 };
 
-/// Diagnostics values of the status whose name starts with `prefix`.
-class DiagnosticsCatcher {
- public:
-  DiagnosticsCatcher() {
-    sub_ = ros::NodeHandle().subscribe<diagnostic_msgs::DiagnosticArray>(
-        "/diagnostics", 20, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& a) {
-          std::lock_guard<std::mutex> l(mutex_);
-          for (const auto& s : a->status) {
-            for (const auto& kv : s.values) latest_[s.name][kv.key] = kv.value;
-          }
-        });
-  }
-  /// Waits for `key` of status `name` to satisfy `pred`.
-  bool waitValue(const std::string& name, const std::string& key, const std::function<bool(const std::string&)>& pred,
-                 double seconds, std::string* value = nullptr) {
-    return waitFor(
-        [&] {
-          std::lock_guard<std::mutex> l(mutex_);
-          auto s = latest_.find(name);
-          if (s == latest_.end()) return false;
-          auto v = s->second.find(key);
-          if (v == s->second.end()) return false;
-          if (value) *value = v->second;
-          return pred(v->second);
-        },
-        seconds);
-  }
-
- private:
-  ros::Subscriber sub_;
-  std::mutex mutex_;
-  std::map<std::string, std::map<std::string, std::string>> latest_;
-};
+using hfsd_test::DiagnosticsCatcher;
+using hfsd_test::LogCatcher;
 
 /// Runs the core on `cloud` the way the nodelet must have done.
 hfsd::Result coreResult(const PointCloud2& cloud, const Eigen::Isometry3d& sensor_to_target,
@@ -430,8 +381,12 @@ TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
   EXPECT_EQ(g->width, coreResult(cloud, sensorToBase(2.0, 0.3)).n_ground);
 }
 
+/// The part of a problem's text the nodelet throttles by (before the first digit).
+std::string causeOf(const std::string& problem) { return problem.substr(0, problem.find_first_of("0123456789")); }
+
 TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
   DiagnosticsCatcher diag;
+  LogCatcher log;
   loadDetector("/t_bad/hfsd", {{"queue_size", "50"}});  // count every bad cloud, drop none
   Catcher<PointCloud2> ground("/t_bad/ground");
   Feeder feed("/t_bad/points");
@@ -439,60 +394,248 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
   hfsd_test::ScanOptions o;
   o.frame_id = "base_link";  // identity: only the cloud can be wrong
   const PointCloud2 good = hfsd_test::makeScan(o);
+  const std::size_t good_ground = coreResult(good, Eigen::Isometry3d::Identity()).n_ground;
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  const auto setXyz = [](PointCloud2& c, const std::function<float(std::size_t)>& value) {
+    for (std::size_t i = 0; i < static_cast<std::size_t>(c.width) * c.height; ++i) {
+      const float v = value(i);
+      for (int k = 0; k < 3; ++k) std::memcpy(c.data.data() + i * c.point_step + 4 * k, &v, 4);
+    }
+  };
 
-  std::vector<std::pair<std::string, PointCloud2>> bad;
-  const auto variant = [&](const std::string& what, const std::function<void(PointCloud2&)>& f) {
+  // Refused clouds: the error must contain what checkCloudMsg says (or the header problem).
+  struct Bad {
+    std::string what;
+    PointCloud2 cloud;
+    std::string cause;
+  };
+  std::vector<Bad> bad;
+  const auto variant = [&](const std::string& what, const std::function<void(PointCloud2&)>& f,
+                           const std::string& header_cause = "") {
     PointCloud2 c = good;
     f(c);
-    bad.emplace_back(what, c);
+    const std::string cause = header_cause.empty() ? hfsd::ros_conversion::checkCloudMsg(c) : header_cause;
+    ASSERT_FALSE(cause.empty()) << what << " is not refused";
+    bad.push_back({what, c, cause});
   };
   variant("missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); });
+  variant("no fields", [](PointCloud2& c) { c.fields.clear(); });
   variant("duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); });
+  variant("duplicate z at another offset", [](PointCloud2& c) {
+    c.fields.push_back(c.fields[2]);
+    c.fields.back().offset = 16;
+  });
   variant("x count 3", [](PointCloud2& c) { c.fields[0].count = 3; });
   variant("x INT16", [](PointCloud2& c) { c.fields[0].datatype = sensor_msgs::PointField::INT16; });
+  variant("y UINT32", [](PointCloud2& c) { c.fields[1].datatype = sensor_msgs::PointField::UINT32; });
+  variant("z unknown datatype 9", [](PointCloud2& c) { c.fields[2].datatype = 9; });
+  variant("point_step 8", [](PointCloud2& c) { c.point_step = 8; });
+  variant("field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; });
+  variant("row_step < width * point_step", [](PointCloud2& c) { c.row_step = c.point_step; });
   variant("short buffer", [](PointCloud2& c) { c.data.resize(c.data.size() / 2); });
+  variant("height 1, width 10 million, small buffer", [](PointCloud2& c) {
+    c.height = 1;
+    c.width = 10000000;
+    c.row_step = c.width * c.point_step;
+  });
   variant("big-endian", [](PointCloud2& c) { c.is_bigendian = true; });
-  variant("empty", [](PointCloud2& c) {
+  variant("width * height == 0", [](PointCloud2& c) {
     c.width = c.height = 0;
     c.row_step = 0;
     c.data.clear();
   });
-  variant("no fields", [](PointCloud2& c) { c.fields.clear(); });
-  variant("point_step 8", [](PointCloud2& c) { c.point_step = 8; });
-  variant("row_step too small", [](PointCloud2& c) { c.row_step = c.point_step; });
-  variant("field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; });
-  variant("NaN/zero everywhere", [](PointCloud2& c) { std::fill(c.data.begin(), c.data.end(), 0); });
+  variant("height 0 with data", [](PointCloud2& c) { c.height = 0; });
+  variant("empty frame_id", [](PointCloud2& c) { c.header.frame_id.clear(); }, "header.frame_id is empty");
+  variant("frame_id '/'", [](PointCloud2& c) { c.header.frame_id = "/"; }, "header.frame_id is empty");
 
-  for (const auto& [what, cloud] : bad) {
-    EXPECT_FALSE(hfsd::ros_conversion::checkCloudMsg(cloud).empty() && what != "NaN/zero everywhere") << what;
-    const ros::Time stamp = feed.publish(cloud);
-    ros::WallDuration(0.05).sleep();
-    auto g = ground.get(stamp);
-    if (what == "NaN/zero everywhere") {
-      // Well-formed but no valid return: processed, nothing is ground.
-      g = ground.waitFor(stamp, 2.0);
-      ASSERT_TRUE(g) << what;
-      EXPECT_EQ(g->width, 0U);
+  std::set<std::string> logged_causes;
+  for (const auto& b : bad) {
+    SCOPED_TRACE(b.what + ": " + b.cause);
+    const std::size_t logged_before = log.count(rosgraph_msgs::Log::ERROR, b.cause);
+    const ros::Time bad_stamp = feed.publish(b.cloud);
+    const ros::Time good_stamp = feed.publish(good);
+    auto g = ground.waitFor(good_stamp);
+    ASSERT_TRUE(g) << "the good cloud after the bad one was not processed";
+    EXPECT_EQ(g->width, good_ground);
+    EXPECT_FALSE(ground.get(bad_stamp)) << "the bad cloud produced output";
+    // A new cause is logged at once; one logged less than 5 s ago is throttled.
+    const bool first = logged_causes.insert(causeOf(b.cause)).second;
+    if (first) {
+      EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, b.cause)) << "no error naming the cause";
     } else {
-      EXPECT_FALSE(g) << what << " produced output";
+      ros::WallDuration(0.1).sleep();
+      EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, b.cause), logged_before) << "a repeated cause was not throttled";
     }
   }
-  const ros::Time stamp = feed.publish(good);
-  auto g = ground.waitFor(stamp);
-  ASSERT_TRUE(g) << "the good cloud after the bad ones was not processed";
-  EXPECT_EQ(g->width, coreResult(good, Eigen::Isometry3d::Identity()).n_ground);
-  const std::size_t n_malformed = bad.size() - 1;
+  // Zero stamp: the feeder stamps every cloud, so publish this one directly.
+  {
+    auto zero = boost::make_shared<PointCloud2>(good);
+    zero->header.stamp = ros::Time(0);
+    ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>("/t_bad/points", 10);
+    ASSERT_TRUE(waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0));
+    pub.publish(zero);
+    EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, "header.stamp is zero"));
+    EXPECT_FALSE(ground.get(ros::Time(0)));
+  }
+  const std::size_t n_malformed = bad.size() + 1;
   std::string counted;
-  EXPECT_TRUE(diag.waitValue(
-      "t_bad/hfsd: clouds", "dropped: malformed",
-      [&](const std::string& v) { return std::stoul(v) == n_malformed; }, 3.0, &counted))
+  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "dropped: malformed", std::to_string(n_malformed), 3.0, &counted))
       << "diagnostics count " << counted << " malformed clouds, not " << n_malformed;
-  std::string received;
-  diag.waitValue("t_bad/hfsd: clouds", "clouds received", [](const std::string&) { return true; }, 1.0, &received);
-  std::string repeated;
-  diag.waitValue("t_bad/hfsd: clouds", "repeated deliveries skipped", [](const std::string&) { return true; }, 1.0, &repeated);
-  std::printf("bad clouds: published %zu + 1 good, nodelet received %s (%s repeated deliveries skipped)\n", bad.size(),
-              received.c_str(), repeated.c_str());
+
+  // Well-formed clouds without a valid return are processed: empty outputs, one warning.
+  std::vector<std::pair<std::string, PointCloud2>> empty;
+  for (const auto& [what, v] : std::vector<std::pair<std::string, float>>{{"all NaN", nan}, {"all zero", 0.0F},
+                                                                          {"all +Inf", inf}, {"all -Inf", -inf}}) {
+    PointCloud2 c = good;
+    const float value = v;
+    setXyz(c, [&](std::size_t) { return value; });
+    empty.emplace_back(what, c);
+  }
+  for (const auto& [what, c] : empty) {
+    auto g = ground.waitFor(feed.publish(c));
+    ASSERT_TRUE(g) << what << " was not processed";
+    EXPECT_EQ(g->width, 0U) << what;
+  }
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN, "has no valid return"));
+  EXPECT_EQ(log.count(rosgraph_msgs::Log::WARN, "has no valid return"), 1U) << "not throttled";
+  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "clouds with no valid return", std::to_string(empty.size()), 3.0,
+                              &counted))
+      << counted;
+
+  // Inf coordinates among good points: those points are invalid, the rest is processed.
+  PointCloud2 some_inf = good;
+  std::size_t n_inf = 0;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(some_inf.width) * some_inf.height; i += 3) {
+    const float v = (i / 3) % 2 ? inf : -inf;
+    std::memcpy(some_inf.data.data() + i * some_inf.point_step + 4 * (i % 3), &v, 4);
+    ++n_inf;
+  }
+  const hfsd::Result core = coreResult(some_inf, Eigen::Isometry3d::Identity());
+  EXPECT_GE(core.n_invalid, n_inf);
+  auto g = ground.waitFor(feed.publish(some_inf));
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->width, core.n_ground);
+  for (std::uint32_t c = 0; c < g->width; ++c) {
+    ASSERT_TRUE(std::isfinite(hfsd_test::readAs(*g, 0, c, "x") + hfsd_test::readAs(*g, 0, c, "y") +
+                              hfsd_test::readAs(*g, 0, c, "z")))
+        << "a non-finite point in the ground output";
+  }
+  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "dropped: exception", "0", 3.0, &counted)) << counted;
+}
+
+TEST(FreeSpaceNodelet, RepeatedBadCloudsAreCountedAndTheErrorThrottled) {
+  DiagnosticsCatcher diag;
+  LogCatcher log;
+  loadDetector("/t_thr/hfsd", {{"queue_size", "50"}});
+  Catcher<PointCloud2> ground("/t_thr/ground");
+  Feeder feed("/t_thr/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "base_link";
+  const PointCloud2 good = hfsd_test::makeScan(o);
+  PointCloud2 bad = good;
+  bad.data.resize(bad.data.size() - 7);  // "data holds N bytes < ..."
+  for (int k = 0; k < 20; ++k) feed.publish(bad);
+  ASSERT_TRUE(ground.waitFor(feed.publish(good)));
+  std::string counted;
+  EXPECT_TRUE(diag.waitEquals("t_thr/hfsd: clouds", "dropped: malformed", "20", 3.0, &counted)) << counted;
+  EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, "data holds"), 1U) << "20 identical errors within 5 s";
+}
+
+TEST(FreeSpaceNodelet, TfArrivingLateIsWaitedForWithinTheTimeout) {
+  DiagnosticsCatcher diag;
+  loadDetector("/t_late/hfsd", {{"tf_timeout", "3.0"}});
+  Catcher<PointCloud2> ground("/t_late/ground");
+  Feeder feed("/t_late/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_late";  // no transform yet
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const ros::Time stamp = feed.publish(cloud);
+  ros::WallDuration(0.3).sleep();  // the nodelet is waiting in the lookup now
+  EXPECT_FALSE(ground.get(stamp));
+  // A dynamic transform around the cloud's stamp, as a tf publisher that started late sends it.
+  tf2_ros::TransformBroadcaster tf;
+  for (const double dt : {-0.05, 0.05}) {
+    geometry_msgs::TransformStamped ts = tf2::eigenToTransform(sensorToBase(1.5));
+    ts.header.stamp = stamp + ros::Duration(dt);
+    ts.header.frame_id = "base_link";
+    ts.child_frame_id = "sensor_late";
+    tf.sendTransform(ts);
+  }
+  auto g = ground.waitFor(stamp, 5.0);
+  ASSERT_TRUE(g) << "the cloud was dropped although its transform arrived within tf_timeout";
+  EXPECT_EQ(g->width, coreResult(cloud, sensorToBase(1.5)).n_ground);
+  std::string counted;
+  EXPECT_TRUE(diag.waitEquals("t_late/hfsd: clouds", "dropped: tf", "0", 3.0, &counted)) << counted;
+
+  // Later than the timeout: dropped (counted), and the next cloud with its tf is processed.
+  loadDetector("/t_late2/hfsd", {{"tf_timeout", "0.05"}});
+  Catcher<PointCloud2> ground2("/t_late2/ground");
+  Feeder feed2("/t_late2/points");
+  ASSERT_TRUE(feed2.waitSubscribed());
+  o.frame_id = "sensor_late2";
+  const PointCloud2 cloud2 = hfsd_test::makeScan(o);
+  const ros::Time s1 = feed2.publish(cloud2);
+  EXPECT_TRUE(diag.waitEquals("t_late2/hfsd: clouds", "dropped: tf", "1", 3.0, &counted)) << counted;
+  sendStaticTf("sensor_late2", 1.5);
+  ros::Time s2;
+  ASSERT_TRUE(waitFor([&] { return ground2.waitFor(s2 = feed2.publish(cloud2), 0.3) != nullptr; }, 5.0));
+  EXPECT_FALSE(ground2.get(s1));
+}
+
+TEST(FreeSpaceNodelet, BurstAt100HzWithQueue1NewestWins) {
+  sendStaticTf("sensor_burst", 1.8);
+  loadDetector("/t_burst/hfsd");  // queue_size 1 (the default)
+  // The costliest outputs too, so the detector is slower than the burst and the queue must drop.
+  Catcher<sensor_msgs::Image> normals("/t_burst/normals", 1000), color("/t_burst/labels_color", 1000);
+  Catcher<PointCloud2> ground("/t_burst/ground", 1000);
+  std::atomic<std::uint32_t> published{0};
+  std::mutex m;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> out;  // (input index, clouds published by then)
+  ros::Subscriber sub = ros::NodeHandle().subscribe<PointCloud2>(
+      "/t_burst/obstacles", 1000, [&](const PointCloud2ConstPtr& msg) {
+        std::lock_guard<std::mutex> l(m);
+        out.emplace_back(msg->header.stamp.sec - 1000, published.load());
+      });
+  Feeder feed("/t_burst/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_burst";
+  o.rows = 128;
+  o.cols = 2048;
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  published = 1;
+  ASSERT_TRUE(ground.waitFor(feed.publish(cloud), 10.0));  // warm-up, index 0
+  const std::uint32_t n = 200;
+  ros::Time last;
+  for (std::uint32_t k = 0; k < n; ++k) {
+    ++published;  // counted first: a cloud is never seen as published later than it was
+    last = feed.publish(cloud);
+    ros::WallDuration(0.01).sleep();  // 100 Hz
+  }
+  std::size_t at_end = 0;
+  {
+    std::lock_guard<std::mutex> l(m);
+    at_end = out.size();
+  }
+  ASSERT_TRUE(ground.waitFor(last, 10.0)) << "the newest cloud of the burst was not processed";
+  ros::WallDuration(0.3).sleep();
+  std::lock_guard<std::mutex> l(m);
+  const std::size_t processed = out.size() - 1;
+  std::printf("burst: %u clouds at 100 Hz, %zu processed, %zu dropped by the queue, %zu came out after the burst\n",
+              n, processed, n - processed, out.size() - at_end);
+  EXPECT_EQ(out.back().first, last.sec - 1000U) << "newest wins";
+  for (std::size_t k = 1; k < out.size(); ++k) {
+    EXPECT_GT(out[k].first, out[k - 1].first) << "out of order at " << k;
+    // No backlog: the cloud processed next is the one queued when the previous one came out, or
+    // a newer one (one more of margin for the delivery to this subscriber). A queue of old
+    // clouds fails this as soon as the detector is slower than the burst.
+    EXPECT_GE(out[k].first + 3, out[k - 1].second) << "output " << k << " is a stale cloud";
+  }
+  // Once the burst ends at most the cloud in work and the one queued come out.
+  EXPECT_LE(out.size() - at_end, 3U);
+  EXPECT_EQ(ground.count(), out.size());
 }
 
 dynamic_reconfigure::Config reconfigure(const std::string& node, const std::vector<std::pair<std::string, double>>& d,
