@@ -56,6 +56,20 @@ if(CATKIN_ENABLE_TESTING AND EXISTS ${PROJECT_SOURCE_DIR}/test/ros/test_nodelet.
     add_dependencies(test_ros_nodelet hfsd_nodelet ${PROJECT_NAME}_gencfg)
   endif()
 
+  # use_sim_time and a clock jumping back (a looping rosbag), in-process.
+  add_rostest_gtest(test_ros_time_jump test/ros/time_jump.test test/ros/test_time_jump.cpp test/ros/test_clouds.cpp)
+  if(TARGET test_ros_time_jump)
+    target_link_libraries(test_ros_time_jump hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
+    add_dependencies(test_ros_time_jump hfsd_nodelet)
+  endif()
+
+  # Soak: 10,000 clouds, 100 load/unload cycles, a 4-thread manager with two instances, in-process.
+  add_rostest_gtest(test_ros_soak test/ros/soak.test test/ros/test_soak.cpp test/ros/test_clouds.cpp)
+  if(TARGET test_ros_soak)
+    target_link_libraries(test_ros_soak hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
+    add_dependencies(test_ros_soak hfsd_nodelet)
+  endif()
+
   # Through launch files: a manager process with two instances fed by hfsd_replay, and a
   # replay of a real Ouster PCD (skipped with a message when ../shared/data is absent).
   add_rostest_gtest(test_ros_outputs test/ros/manager.test test/ros/test_outputs.cpp)

@@ -1,0 +1,286 @@
+// Soak (issue 7): the manager is this test process (nodelet::Loader in-process, so VmRSS of
+// /proc/self/status is the manager's resident memory). soak.test sets ~num_worker_threads 4.
+//  1. 10,000 clouds (a 32 x 512 scan) through one instance, each published as soon as the
+//     previous one came out, every output subscribed: no drop, no error, RSS growth < 2 MiB
+//     after warm-up.
+//  2. 100 load / unload cycles of the nodelet, each one processing a cloud: no crash, no leak.
+//  3. Two instances in the 4-thread manager, fed concurrently while a third thread keeps
+//     reconfiguring one of them: every cloud processed right, none dropped.
+// Counts are parameters (~clouds, ~cycles, ~mt_clouds) so a slow build can run fewer.
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <mutex>
+#include <thread>
+
+#include <dynamic_reconfigure/Reconfigure.h>
+#include <gtest/gtest.h>
+#include <nodelet/loader.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/ros/cloud_conversion.h"
+#include "ros_test_util.h"
+#include "test_clouds.h"
+
+namespace {
+
+using sensor_msgs::PointCloud2;
+using sensor_msgs::PointCloud2ConstPtr;
+
+nodelet::Loader* g_loader = nullptr;
+int g_clouds = 10000, g_cycles = 100, g_mt_clouds = 1000;
+
+/// Counts the messages of a topic and remembers the newest stamp and width; stores nothing.
+template <typename M>
+class Counter {
+ public:
+  explicit Counter(const std::string& topic) {
+    sub_ = ros::NodeHandle().subscribe<M>(topic, 10, [this](const boost::shared_ptr<const M>& m) {
+      {
+        std::lock_guard<std::mutex> l(mutex_);
+        ++count_;
+        last_ = m->header.stamp;
+        width_ = m->width;
+      }
+      cv_.notify_all();
+    });
+  }
+  /// Waits until the message stamped `stamp` came (wall seconds).
+  bool waitStamp(const ros::Time& stamp, double seconds) {
+    std::unique_lock<std::mutex> l(mutex_);
+    return cv_.wait_for(l, std::chrono::duration<double>(seconds), [&] { return last_ == stamp; });
+  }
+  std::size_t count() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return count_;
+  }
+  std::uint32_t width() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return width_;
+  }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::size_t count_ = 0;
+  ros::Time last_;
+  std::uint32_t width_ = 0;
+};
+
+ros::Time stampOf(std::uint32_t k) { return ros::Time(100000 + k / 1000, (k % 1000) * 1000000U); }
+
+/// Publishes `cloud` stamped k and waits for its ground output.
+bool roundTrip(ros::Publisher& pub, const PointCloud2& cloud, Counter<PointCloud2>& ground, std::uint32_t k,
+               double seconds = 10.0) {
+  auto m = boost::make_shared<PointCloud2>(cloud);
+  m->header.stamp = stampOf(k);
+  pub.publish(m);
+  return ground.waitStamp(m->header.stamp, seconds);
+}
+
+std::size_t coreGround(const PointCloud2& cloud, const Eigen::Isometry3d& t, float max_range = 300.0F) {
+  hfsd::Params p;
+  p.max_range = max_range;
+  hfsd::FreeSpaceDetector d(p);
+  return d.detect(hfsd::ros_conversion::viewOf(cloud), t.cast<float>()).n_ground;
+}
+
+Eigen::Isometry3d mount(double height) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(0.3, 0.0, height);
+  return t;
+}
+
+void expectNoDrops(hfsd_test::DiagnosticsCatcher& diag, const std::string& status, std::size_t processed) {
+  std::string v;
+  EXPECT_TRUE(diag.waitEquals(status, "clouds processed", std::to_string(processed), 5.0, &v)) << status << ": " << v;
+  for (const char* key : {"dropped: tf", "dropped: malformed", "dropped: exception"}) {
+    EXPECT_TRUE(diag.waitEquals(status, key, "0", 5.0, &v)) << status << " " << key << ": " << v;
+  }
+}
+
+TEST(Soak, TenThousandCloudsNoDropNoGrowth) {
+  hfsd_test::DiagnosticsCatcher diag;
+  hfsd_test::setParams("/soak/hfsd", {{"tf_timeout", "1.0"}});
+  ASSERT_TRUE(g_loader->load("/soak/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
+  Counter<PointCloud2> ground("/soak/ground"), obstacles("/soak/obstacles");
+  Counter<sensor_msgs::Image> labels("/soak/labels"), color("/soak/labels_color"), normals("/soak/normals");
+  ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>("/soak/points", 1);
+  ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0));
+  hfsd_test::ScanOptions o;
+  o.rows = 32;
+  o.cols = 512;
+  o.frame_id = "sensor_soak";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const std::size_t expected_ground = coreGround(cloud, mount(1.8));
+
+  const std::uint32_t warmup = 2000, n = static_cast<std::uint32_t>(g_clouds);
+  std::uint32_t k = 0;
+  for (; k < warmup; ++k) ASSERT_TRUE(roundTrip(pub, cloud, ground, k)) << "cloud " << k;
+  const long rss_warm = hfsd_test::residentKiB();
+  long rss_max = rss_warm;
+  const ros::WallTime t0 = ros::WallTime::now();
+  std::string trajectory;  // VmRSS every 2000 clouds
+  for (; k < warmup + n; ++k) {
+    ASSERT_TRUE(roundTrip(pub, cloud, ground, k)) << "cloud " << k << " did not come out";
+    if (k % 500 == 0) rss_max = std::max(rss_max, hfsd_test::residentKiB());
+    if ((k - warmup) % 2000 == 1999) trajectory += " " + std::to_string(hfsd_test::residentKiB());
+  }
+  const double seconds = (ros::WallTime::now() - t0).toSec();
+  const long rss_end = hfsd_test::residentKiB();
+  rss_max = std::max(rss_max, rss_end);
+  ASSERT_TRUE(hfsd_test::waitFor([&] { return normals.count() == warmup + n && color.count() == warmup + n; }, 5.0));
+  std::printf("soak: %u clouds (%u x %u) after %u warm-up in %.1f s (%.0f clouds/s); VmRSS %ld KiB after warm-up, "
+              "%ld KiB at the end (growth %ld KiB, peak %ld KiB)\n",
+              n, cloud.height, cloud.width, warmup, seconds, n / seconds, rss_warm, rss_end, rss_end - rss_warm,
+              rss_max);
+  std::printf("soak: VmRSS (KiB) every 2000 clouds:%s\n", trajectory.c_str());
+  EXPECT_LT(rss_end - rss_warm, 2048) << "resident memory grew by " << rss_end - rss_warm << " KiB";
+  EXPECT_EQ(ground.count(), warmup + n);
+  EXPECT_EQ(obstacles.count(), warmup + n);
+  EXPECT_EQ(labels.count(), warmup + n);
+  EXPECT_EQ(ground.width(), expected_ground);
+  expectNoDrops(diag, "soak/hfsd: clouds", warmup + n);
+  std::string v;
+  EXPECT_TRUE(diag.waitEquals("soak/hfsd: clouds", "clouds received", std::to_string(warmup + n), 5.0, &v)) << v;
+  EXPECT_TRUE(g_loader->unload("/soak/hfsd"));
+}
+
+TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
+  Counter<PointCloud2> ground("/cycle/ground");
+  ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>("/cycle/points", 1);
+  hfsd_test::ScanOptions o;
+  o.rows = 32;
+  o.cols = 512;
+  o.frame_id = "sensor_soak";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const std::size_t expected_ground = coreGround(cloud, mount(1.8));
+  long rss_10 = 0;
+  const int n = g_cycles;
+  for (int c = 0; c < n; ++c) {
+    SCOPED_TRACE("cycle " + std::to_string(c));
+    hfsd_test::setParams("/cycle/hfsd", {{"tf_timeout", "1.0"}, {"method", c % 2 ? "paper" : "local"}});
+    ASSERT_TRUE(g_loader->load("/cycle/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0)) << "not subscribed";
+    // Published until it comes out: the first may go out before the link is up.
+    const std::uint32_t k = static_cast<std::uint32_t>(c);
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return roundTrip(pub, cloud, ground, k, 0.5); }, 10.0));
+    if (c % 2 == 0) EXPECT_EQ(ground.width(), expected_ground);
+    ASSERT_TRUE(g_loader->unload("/cycle/hfsd"));
+    EXPECT_TRUE(g_loader->listLoadedNodelets().empty());
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() == 0; }, 5.0)) << "still subscribed";
+    if (c == 9) rss_10 = hfsd_test::residentKiB();
+  }
+  const long rss_end = hfsd_test::residentKiB();
+  std::printf("cycles: %d load/unload cycles, each processing a cloud; VmRSS %ld KiB after 10, %ld KiB after %d "
+              "(growth %ld KiB)\n",
+              n, rss_10, rss_end, n, rss_end - rss_10);
+  EXPECT_LT(rss_end - rss_10, 2048) << "resident memory grew by " << rss_end - rss_10 << " KiB";
+}
+
+void reconfigureMaxRange(const std::string& node, double max_range) {
+  dynamic_reconfigure::Reconfigure srv;
+  dynamic_reconfigure::DoubleParameter p;
+  p.name = "max_range";
+  p.value = max_range;
+  srv.request.config.doubles.push_back(p);
+  ros::service::call(node + "/set_parameters", srv);
+}
+
+TEST(Soak, FourThreadManagerTwoInstancesUnderReconfiguration) {
+  int threads = 0;
+  ros::param::param<int>("~num_worker_threads", threads, 0);
+  ASSERT_EQ(threads, 4) << "soak.test must set ~num_worker_threads 4";
+  hfsd_test::DiagnosticsCatcher diag;
+  for (const char* ns : {"/mt/a", "/mt/b"}) {
+    hfsd_test::setParams(std::string(ns) + "/hfsd", {{"tf_timeout", "1.0"}});
+    ASSERT_TRUE(g_loader->load(std::string(ns) + "/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
+  }
+  hfsd_test::ScanOptions o;
+  o.rows = 32;
+  o.cols = 512;
+  o.frame_id = "sensor_soak";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  // a is reconfigured between max_range 20 m and 10 m all along: its outputs must be one of the two.
+  const std::size_t a20 = coreGround(cloud, mount(1.8), 20.0F), a10 = coreGround(cloud, mount(1.8), 10.0F);
+  const std::size_t b_expected = coreGround(cloud, mount(1.8));
+  ASSERT_NE(a20, a10) << "the scene does not tell the two settings apart";
+  std::atomic<bool> done{false};
+  std::atomic<int> reconfigurations{0};
+  ASSERT_TRUE(ros::service::waitForService("/mt/a/hfsd/set_parameters", 3000));
+  std::thread reconf([&] {
+    for (int k = 0; !done; ++k) {
+      reconfigureMaxRange("/mt/a/hfsd", k % 2 ? 10.0 : 20.0);
+      ++reconfigurations;
+      ros::WallDuration(0.01).sleep();
+    }
+  });
+  std::atomic<int> wrong{0}, lost{0};
+  const auto feed = [&](const std::string& ns, bool is_a) {
+    Counter<PointCloud2> ground(ns + "/ground");
+    ros::Subscriber check = ros::NodeHandle().subscribe<PointCloud2>(ns + "/ground", 10, [&](const PointCloud2ConstPtr& g) {
+      const bool ok = is_a ? (g->width == a20 || g->width == a10) : g->width == b_expected;
+      if (!ok) ++wrong;
+    });
+    ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>(ns + "/points", 1);
+    if (!hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0)) {
+      ++lost;
+      return;
+    }
+    for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(g_mt_clouds); ++k) {
+      if (!roundTrip(pub, cloud, ground, k)) ++lost;
+    }
+  };
+  std::thread ta(feed, "/mt/a", true), tb(feed, "/mt/b", false);
+  ta.join();
+  tb.join();
+  done = true;
+  reconf.join();
+  std::printf("mt: %d clouds into each of 2 instances in a %d-thread manager, %d reconfigurations of one of "
+              "them meanwhile\n",
+              g_mt_clouds, threads, reconfigurations.load());
+  EXPECT_EQ(lost, 0) << "clouds without output";
+  EXPECT_EQ(wrong, 0) << "outputs that match neither setting";
+  EXPECT_GT(reconfigurations, 10);
+  expectNoDrops(diag, "mt/a/hfsd: clouds", static_cast<std::size_t>(g_mt_clouds));
+  expectNoDrops(diag, "mt/b/hfsd: clouds", static_cast<std::size_t>(g_mt_clouds));
+  EXPECT_TRUE(g_loader->unload("/mt/a/hfsd"));
+  EXPECT_TRUE(g_loader->unload("/mt/b/hfsd"));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_soak");
+  ros::NodeHandle nh, pnh("~");
+  pnh.param("clouds", g_clouds, g_clouds);
+  pnh.param("cycles", g_cycles, g_cycles);
+  pnh.param("mt_clouds", g_mt_clouds, g_mt_clouds);
+  ros::AsyncSpinner spinner(2);  // test subscribers
+  spinner.start();
+  int result = 1;
+  {
+    tf2_ros::StaticTransformBroadcaster tf;
+    geometry_msgs::TransformStamped ts = tf2::eigenToTransform(mount(1.8));
+    ts.header.stamp = ros::Time::now();
+    ts.header.frame_id = "base_link";
+    ts.child_frame_id = "sensor_soak";
+    tf.sendTransform(ts);
+    nodelet::Loader loader;  // reads ~num_worker_threads
+    g_loader = &loader;
+    result = RUN_ALL_TESTS();
+    loader.clear();
+    g_loader = nullptr;
+  }
+  spinner.stop();
+  ros::shutdown();
+  return result;
+}
