@@ -8,6 +8,7 @@ function(hfsd_core_test name)
 endfunction()
 
 hfsd_core_test(test_core)
+hfsd_core_test(test_robustness)  # bad input the core must survive (no valid return, huge clouds, ...)
 if(TARGET hfsd_sim)
   hfsd_core_test(test_scenes hfsd_sim)
   hfsd_core_test(test_local hfsd_sim)
