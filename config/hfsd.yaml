@@ -40,6 +40,8 @@ grid_resolution: 0.10       # m per cell
 grid_size: 40.0             # m, side of the square grid, centred on the vehicle (target_frame origin)
 grid_min_height: 0.05       # m above the local ground; lower obstacle points neither occupy, block nor cluster
 grid_max_height: 2.5        # m above the local ground; higher ones (a beam over the mast, a ceiling) neither
+grid_see_over_obstacles: false  # true: floor seen beyond an obstacle is free, only its shadow unknown
+                            #   (false: a column frees nothing beyond its first obstacle)
 grid_frame: ""              # grid frame, z up (e.g. odom; looked up in tf); empty = target_frame
 cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this + 2 beam spacings are one object
 cluster_min_points: 10      # range-image points; smaller groups are no cluster

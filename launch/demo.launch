@@ -19,6 +19,7 @@
   <arg name="prefix" default="$(eval 'data' if arg('data') else arg('scene'))" doc="PNG name"/>
   <arg name="numbered" default="$(eval arg('data') != '')" doc="one PNG per cloud (data) or one per run (scenes)"/>
   <arg name="log_clouds" default="true"/>
+  <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="detector parameter file"/>
   <arg name="rviz" default="false"/>
   <arg name="rviz_config" default="hfsd.rviz" doc="rviz/ file: hfsd.rviz (points, grid, boxes) or grid.rviz (the planner's view from above)"/>
 
@@ -36,6 +37,7 @@
   <include file="$(find hfsd)/launch/hfsd.launch">
     <arg name="sensor" value="$(arg sensor)"/>
     <arg name="log_clouds" value="$(arg log_clouds)"/>
+    <arg name="config" value="$(arg config)"/>
   </include>
 
   <node if="$(arg monitor)" pkg="hfsd" type="hfsd_demo_monitor" name="monitor" output="screen"

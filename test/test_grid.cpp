@@ -155,6 +155,27 @@ TEST(OccupancyGrid, FreeOccupiedUnknownAndTheHeightBand) {
   EXPECT_EQ(countCells(g3, 5.5F, 6.5F, -0.5F, 0.5F).occupied, 0U);
 }
 
+// A 0.3 m box 5-6 m ahead: its shadow on the floor ends 6 x 1.8 / 1.5 = 7.2 m ahead; beyond it
+// the sensor sees floor over the box.
+TEST(OccupancyGrid, FloorSeenOverALowObstacle) {
+  const SmallScene s({box(5.5F, 0.0F, 0.15F, 1.0F, 1.0F, 0.3F)});
+  hfsd::OccupancyGridBuilder strict;
+  const FreeSpaceGrid& a = strict.build(s.result(), s.cloud.sensor_to_base, Eigen::Vector2f::Zero());
+  EXPECT_GT(countCells(a, 5.0F, 5.2F, -0.3F, 0.3F).occupied, 0U);
+  const CellCount shadow_a = countCells(a, 6.1F, 7.0F, -0.2F, 0.2F), beyond_a = countCells(a, 8.0F, 12.0F, -0.2F, 0.2F);
+  EXPECT_EQ(shadow_a.unknown, shadow_a.all());
+  EXPECT_EQ(beyond_a.unknown, beyond_a.all()) << "the column walk freed floor beyond its first obstacle";
+
+  hfsd::GridParams p;
+  p.see_over_obstacles = true;
+  hfsd::OccupancyGridBuilder over(p);
+  const FreeSpaceGrid& b = over.build(s.result(), s.cloud.sensor_to_base, Eigen::Vector2f::Zero());
+  const CellCount shadow_b = countCells(b, 6.1F, 7.0F, -0.2F, 0.2F), beyond_b = countCells(b, 8.0F, 12.0F, -0.2F, 0.2F);
+  EXPECT_EQ(shadow_b.unknown, shadow_b.all()) << "the shadow is never seen";
+  EXPECT_EQ(beyond_b.free, beyond_b.all()) << "floor seen over the box is not free";
+  EXPECT_EQ(countCells(b, 5.0F, 5.2F, -0.3F, 0.3F).occupied, countCells(a, 5.0F, 5.2F, -0.3F, 0.3F).occupied);
+}
+
 // A grid in a world-fixed frame (odom): the vehicle at (100, 50) facing +y.
 TEST(OccupancyGrid, GridFrameOtherThanTheTarget) {
   const SmallScene s({box(6.0F, 0.0F, 0.5F, 1.0F, 1.0F, 1.0F)});
@@ -626,6 +647,53 @@ TEST(OccupancyGridHall, BehindObstaclesIsUnknown) {
     }
   }
   std::printf("[ INFO     ] %zu cells behind %zu objects judged\n", judged_cells, judged_objects);
+  EXPECT_GE(judged_objects, 40U);
+}
+
+// With see_over_obstacles the floor each visible object hides from the sensor (rays from the
+// sensor to all four corners of a floor cell hit the object first) still stays unknown, and
+// the aisle is free.
+TEST(OccupancyGridHall, SeeOverObstaclesKeepsTheirShadowsUnknown) {
+  std::size_t judged_objects = 0;
+  hfsd::GridParams p;
+  p.see_over_obstacles = true;
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (std::uint32_t seed : {1U, 2U, 3U}) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      HallRun run(seed, sensor);
+      run.grid.setParams(p);
+      const FreeSpaceGrid& g = run.grid.build(run.detector.result(), run.cloud.sensor_to_base, Eigen::Vector2f::Zero());
+      const CellCount aisle = countCells(g, -19.5F, 19.5F, -0.8F, 0.8F);
+      EXPECT_EQ(aisle.occupied, 0U);
+      EXPECT_GE(static_cast<double>(aisle.free), 0.99 * static_cast<double>(aisle.all()));
+      const Eigen::Vector3f sensor_at = run.cloud.sensor_to_base.translation();
+      for (std::size_t k = 0; k < run.objects.size(); ++k) {
+        if (run.seen[k].size() < kVisible) continue;
+        const Object& o = run.objects[k];
+        CellCount c;
+        for (int iy = 0; iy < g.height; ++iy) {
+          for (int ix = 0; ix < g.width; ++ix) {
+            const Eigen::Vector2f q0 = g.origin + Eigen::Vector2f(ix, iy) * g.resolution;
+            if ((q0 - o.centre).norm() > o.radius + 4.0F || (q0.norm() < o.centre.norm())) continue;
+            bool hidden = true;
+            for (int corner = 0; corner < 4 && hidden; ++corner) {
+              const Eigen::Vector2f q = q0 + g.resolution * Eigen::Vector2f(corner & 1, (corner >> 1) & 1);
+              const Eigen::Vector3f target(q.x(), q.y(), 0.0F);
+              const Eigen::Vector3f dir = (target - sensor_at).normalized();
+              sim::Hit hit;
+              hidden = run.scene.raycast(sensor_at, dir, (target - sensor_at).norm() - 0.02F, hit) &&
+                       objectOf(run.objects, hit.label, sensor_at + hit.t * dir) == static_cast<int>(k);
+            }
+            if (hidden) c.add(g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(ix)]);
+          }
+        }
+        if (c.all() == 0) continue;
+        ++judged_objects;
+        EXPECT_LE(static_cast<double>(c.free), 0.02 * static_cast<double>(c.all()))
+            << o.kind << " at " << o.centre.transpose() << ": " << c.free << " of " << c.all() << " hidden cells free";
+      }
+    }
+  }
   EXPECT_GE(judged_objects, 40U);
 }
 

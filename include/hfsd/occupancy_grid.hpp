@@ -24,6 +24,12 @@ struct GridParams {
   /// (a rack beam above the mast, debris flatter than min_height).
   float min_height = 0.05F;
   float max_height = 2.50F;
+  /// false (default): a column frees nothing beyond its first blocking obstacle, even floor
+  /// it sees over a low one (a bare pallet). true: floor seen beyond an obstacle is free again
+  /// from its own return on; only the shadow (the floor the obstacle hides, which returns
+  /// nothing) stays unknown. Use true when the sensor sees parts of its own vehicle, which
+  /// would otherwise block every column (or drop them with min_range).
+  bool see_over_obstacles = false;
 };
 
 /// Returns an empty string when the grid parameters are usable, else what is wrong.
@@ -53,7 +59,8 @@ struct FreeSpaceGrid {
 ///    the segment from the previous free point of the column (the sensor's cell for the first)
 ///    to its own cell: the beam swept that floor and hit nothing in between;
 ///  - ground pixels beyond a blocking obstacle free nothing: behind an obstacle stays unknown
-///    unless another column (or sensor) sees it.
+///    unless another column (or sensor) sees it (GridParams::see_over_obstacles: they free
+///    their own cell and start a new segment, so only the obstacle's shadow stays unknown).
 /// Occupied wins over free, free over unknown. Buffers are reused across calls.
 class OccupancyGridBuilder {
  public:

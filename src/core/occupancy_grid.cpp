@@ -145,6 +145,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
   const std::size_t w = static_cast<std::size_t>(grid_.width);
   const float lo = params_.min_height, hi = params_.max_height;
+  const bool see_over = params_.see_over_obstacles;
   const float inf = std::numeric_limits<float>::infinity();
   const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
 
@@ -171,17 +172,24 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
       const std::size_t k = static_cast<std::size_t>(c);
       if (l == kGround) {
         col_ground_z_[k] = zt[c];
-        if (d2 < col_block_[k]) {
+        const bool behind = !(d2 < col_block_[k]);
+        if (behind && !see_over) continue;  // the column frees nothing beyond its first obstacle
+        const float u = (gx - ox) * inv, v = (gy - oy) * inv;
+        const std::int32_t cell = u >= 0.0F && v >= 0.0F && u < W && v < H
+                                      ? static_cast<std::int32_t>(v) * grid_.width + static_cast<std::int32_t>(u)
+                                      : -1;
+        if (behind) {
+          // Floor seen over an obstacle: its own cell is free, the shadow before it is not;
+          // the column walks on from here.
+          if (cell >= 0) flags[static_cast<std::size_t>(cell)] |= kFreeFlag;
+          col_block_[k] = inf;
+        } else if (cell < 0 || cell != col_cell_[k]) {
           // Most steps near the vehicle stay in the cell already freed: nothing to walk.
-          const float u = (gx - ox) * inv, v = (gy - oy) * inv;
-          const std::int32_t cell = u >= 0.0F && v >= 0.0F && u < W && v < H
-                                        ? static_cast<std::int32_t>(v) * grid_.width + static_cast<std::int32_t>(u)
-                                        : -1;
-          if (cell < 0 || cell != col_cell_[k]) traceFree(col_px_[k], col_py_[k], gx, gy);
-          col_px_[k] = gx;
-          col_py_[k] = gy;
-          col_cell_[k] = cell;
+          traceFree(col_px_[k], col_py_[k], gx, gy);
         }
+        col_px_[k] = gx;
+        col_py_[k] = gy;
+        col_cell_[k] = cell;
         continue;
       }
       const float h = zt[c] - col_ground_z_[k];

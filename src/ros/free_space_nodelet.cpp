@@ -100,6 +100,7 @@ Settings settingsFrom(const HFSDConfig& c) {
   s.grid.size = static_cast<float>(c.grid_size);
   s.grid.min_height = static_cast<float>(c.grid_min_height);
   s.grid.max_height = static_cast<float>(c.grid_max_height);
+  s.grid.see_over_obstacles = c.grid_see_over_obstacles;
   const std::string grid_problem = checkGridParams(s.grid);
   if (!grid_problem.empty()) throw InvalidInput(grid_problem);
   s.grid_frame = stripSlash(c.grid_frame);
