@@ -90,6 +90,7 @@ class OccupancyGridBuilder {
   // nearest blocking obstacle, last free point (grid frame) and its cell
   std::vector<float> col_ground_z_, col_block_, col_px_, col_py_;
   std::vector<std::int32_t> col_cell_;
+  std::vector<float> row_gx_, row_gy_, row_d2_;  // one image row in the grid frame
 };
 
 /// The geometry (origin, size, resolution) of a grid of `params` centred on `centre`, cell

@@ -1,4 +1,5 @@
 #include "hfsd/occupancy_grid.hpp"
+#include "hfsd/simd.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +16,23 @@ constexpr int kMaxCellsPerSide = 20000;
 // probabilities: 50 and above count as occupied, 0-49 as free.
 inline int rank(std::int8_t v) { return v >= 50 ? 2 : v >= 0 ? 1 : 0; }
 constexpr std::int8_t kByRank[3] = {kCellUnknown, kCellFree, kCellOccupied};
+
+struct PlaneTransform {
+  float r00, r01, r02, r10, r11, r12, tx, ty, sx, sy;
+};
+
+// Grid-frame x/y and squared horizontal distance from the sensor of one image row.
+HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* __restrict X,
+                                const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
+                                float* __restrict gy, float* __restrict d2) {
+  for (int c = 0; c < cols; ++c) {
+    const float x = q.r00 * X[c] + q.r01 * Y[c] + q.r02 * Z[c] + q.tx;
+    const float y = q.r10 * X[c] + q.r11 * Y[c] + q.r12 * Z[c] + q.ty;
+    gx[c] = x;
+    gy[c] = y;
+    d2[c] = (x - q.sx) * (x - q.sx) + (y - q.sy) * (y - q.sy);
+  }
+}
 
 }  // namespace
 
@@ -94,8 +112,11 @@ void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1) {
     }
     return true;
   };
-  if (!clip(-du, u0) || !clip(du, W - eps - u0) || !clip(-dv, v0) || !clip(dv, H - eps - v0)) return;
-  if (t0 > t1) return;
+  const bool inside = u0 >= 0.0F && v0 >= 0.0F && u0 < W && v0 < H && u1 >= 0.0F && v1 >= 0.0F && u1 < W && v1 < H;
+  if (!inside) {
+    if (!clip(-du, u0) || !clip(du, W - eps - u0) || !clip(-dv, v0) || !clip(dv, H - eps - v0)) return;
+    if (t0 > t1) return;
+  }
   const float su = u0 + t0 * du, sv = v0 + t0 * dv, eu = u0 + t1 * du, ev = v0 + t1 * dv;
   int iu = std::clamp(static_cast<int>(su), 0, g.width - 1), iv = std::clamp(static_cast<int>(sv), 0, g.height - 1);
   const int ju = std::clamp(static_cast<int>(eu), 0, g.width - 1), jv = std::clamp(static_cast<int>(ev), 0, g.height - 1);
@@ -149,13 +170,27 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   const float inf = std::numeric_limits<float>::infinity();
   const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
 
-  // Per-column state of the walk outward (bottom row first).
+  // Per-column state of the walk outward (bottom row first). Raw pointers: the flags are bytes,
+  // which may alias anything, so members would be reloaded after every write.
   col_ground_z_.assign(static_cast<std::size_t>(cols), res.ground_height);
   col_block_.assign(static_cast<std::size_t>(cols), inf);
   col_px_.assign(static_cast<std::size_t>(cols), sx);
   col_py_.assign(static_cast<std::size_t>(cols), sy);
   col_cell_.assign(static_cast<std::size_t>(cols), -2);  // no cell freed yet (-1: outside)
-  std::uint8_t* flags = flags_.data();
+  row_gx_.resize(static_cast<std::size_t>(cols));
+  row_gy_.resize(static_cast<std::size_t>(cols));
+  row_d2_.resize(static_cast<std::size_t>(cols));
+  float* const ground_z = col_ground_z_.data();
+  float* const block = col_block_.data();
+  float* const px = col_px_.data();
+  float* const py = col_py_.data();
+  std::int32_t* const last_cell = col_cell_.data();
+  float* const GX = row_gx_.data();
+  float* const GY = row_gy_.data();
+  float* const D2 = row_d2_.data();
+  std::uint8_t* const flags = flags_.data();
+  const int gw = grid_.width;
+  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), t.x(), t.y(), sx, sy};
 
   for (int r = rows - 1; r >= 0; --r) {
     const float* X = img.x.ptr<float>(r);
@@ -163,45 +198,48 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     const float* Z = img.z.ptr<float>(r);
     const float* zt = res.z_target.ptr<float>(r);
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+    rowToGrid(q, cols, X, Y, Z, GX, GY, D2);  // the whole row at once (vectorises)
     for (int c = 0; c < cols; ++c) {
       const std::uint8_t l = lab[c];
       if (l != kGround && l != kObstacle) continue;
-      const float gx = R(0, 0) * X[c] + R(0, 1) * Y[c] + R(0, 2) * Z[c] + t.x();
-      const float gy = R(1, 0) * X[c] + R(1, 1) * Y[c] + R(1, 2) * Z[c] + t.y();
-      const float d2 = (gx - sx) * (gx - sx) + (gy - sy) * (gy - sy);  // squared horizontal distance
-      const std::size_t k = static_cast<std::size_t>(c);
+      const float gx = GX[c], gy = GY[c], d2 = D2[c];
       if (l == kGround) {
-        col_ground_z_[k] = zt[c];
-        const bool behind = !(d2 < col_block_[k]);
+        ground_z[c] = zt[c];
+        const bool behind = !(d2 < block[c]);
         if (behind && !see_over) continue;  // the column frees nothing beyond its first obstacle
         const float u = (gx - ox) * inv, v = (gy - oy) * inv;
-        const std::int32_t cell = u >= 0.0F && v >= 0.0F && u < W && v < H
-                                      ? static_cast<std::int32_t>(v) * grid_.width + static_cast<std::int32_t>(u)
-                                      : -1;
+        const std::int32_t cell =
+            u >= 0.0F && v >= 0.0F && u < W && v < H ? static_cast<std::int32_t>(v) * gw + static_cast<std::int32_t>(u) : -1;
+        const std::int32_t last = last_cell[c];
         if (behind) {
           // Floor seen over an obstacle: its own cell is free, the shadow before it is not;
           // the column walks on from here.
-          if (cell >= 0) flags[static_cast<std::size_t>(cell)] |= kFreeFlag;
-          col_block_[k] = inf;
-        } else if (cell < 0 || cell != col_cell_[k]) {
-          // Most steps near the vehicle stay in the cell already freed: nothing to walk.
-          traceFree(col_px_[k], col_py_[k], gx, gy);
+          if (cell >= 0) flags[cell] |= kFreeFlag;
+          block[c] = inf;
+        } else if (cell >= 0 && last >= 0 &&
+                   (cell == last || cell == last + gw || cell == last - gw ||
+                    ((cell == last + 1 || cell == last - 1) && cell / gw == last / gw))) {
+          // Most steps near the vehicle stay in the cell already freed or go on to a cell
+          // sharing a side with it: nothing to walk.
+          flags[cell] |= kFreeFlag;
+        } else {
+          traceFree(px[c], py[c], gx, gy);
         }
-        col_px_[k] = gx;
-        col_py_[k] = gy;
-        col_cell_[k] = cell;
+        px[c] = gx;
+        py[c] = gy;
+        last_cell[c] = cell;
         continue;
       }
-      const float h = zt[c] - col_ground_z_[k];
+      const float h = zt[c] - ground_z[c];
       if (!(h >= lo && h <= hi)) continue;  // outside the band: neither occupies nor blocks
       // The obstacle blocks its column and both neighbours (the seam wraps): a single column
       // the detector saw as ground through an object (a pixel of a pallet top) frees nothing
       // behind it.
-      const std::size_t left = c > 0 ? k - 1 : static_cast<std::size_t>(cols - 1);
-      const std::size_t right = c + 1 < cols ? k + 1 : 0;
-      col_block_[left] = std::min(col_block_[left], d2);
-      col_block_[k] = std::min(col_block_[k], d2);
-      col_block_[right] = std::min(col_block_[right], d2);
+      const int left = c > 0 ? c - 1 : cols - 1;
+      const int right = c + 1 < cols ? c + 1 : 0;
+      block[left] = std::min(block[left], d2);
+      block[c] = std::min(block[c], d2);
+      block[right] = std::min(block[right], d2);
       const float u = (gx - ox) * inv, v = (gy - oy) * inv;
       if (u >= 0.0F && v >= 0.0F && u < W && v < H) {
         flags[static_cast<std::size_t>(v) * w + static_cast<std::size_t>(u)] |= kOccupiedFlag;
@@ -209,7 +247,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     }
   }
 
-  std::int8_t* out = grid_.data.data();
+  std::int8_t* const out = grid_.data.data();
   for (std::size_t i = 0; i < flags_.size(); ++i) {
     out[i] = (flags[i] & kOccupiedFlag) ? kCellOccupied : (flags[i] & kFreeFlag) ? kCellFree : kCellUnknown;
   }
