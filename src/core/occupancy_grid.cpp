@@ -10,7 +10,7 @@ namespace hfsd {
 namespace {
 
 constexpr std::uint8_t kFreeFlag = 1, kOccupiedFlag = 2;
-constexpr int kMaxCellsPerSide = 20000;
+constexpr int kMaxCellsPerSide = 4000;  // 16 M cells: 400 m at 0.1 m
 
 // Rank of a cell value for fusion: unknown < free < occupied. Grids from elsewhere may hold
 // probabilities: 50 and above count as occupied, 0-49 as free.
