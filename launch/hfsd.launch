@@ -18,8 +18,11 @@
   <arg name="own_manager" value="$(eval arg('manager') == '')"/>
   <arg name="manager_name" value="$(eval arg('name') + '_manager' if arg('manager') == '' else arg('manager'))"/>
 
+  <!-- $HFSD_MANAGER_PREFIX runs the manager under a wrapper (gdb, valgrind, or
+       "env LD_PRELOAD=libasan.so.8" to load an ASan-built plugin, as the sanitize pass of
+       scripts/test.sh does). -->
   <node if="$(arg own_manager)" pkg="nodelet" type="nodelet" name="$(arg manager_name)" args="manager"
-        output="$(arg output)">
+        output="$(arg output)" launch-prefix="$(optenv HFSD_MANAGER_PREFIX)">
     <param name="num_worker_threads" value="$(arg num_worker_threads)"/>
   </node>
 

@@ -14,6 +14,14 @@ if [[ "${1:-}" == "--sanitize" ]]; then
   BUILD_ARGS=(--sanitize)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  # Debian's nodelet manager (/usr/lib/nodelet/nodelet) is not built with ASan and refuses to
+  # dlopen our ASan-built plugin ("ASan runtime does not come first"): manager.test and
+  # hfsd.launch start it with the runtime preloaded. In-process tests need nothing.
+  HFSD_MANAGER_PREFIX="env LD_PRELOAD=$(readlink -f "$(gcc -print-file-name=libasan.so)")"
+  export HFSD_MANAGER_PREFIX
+  # ASan runs the nodelet ~10x slower: a shorter soak (RSS growth is not checked under ASan).
+  export HFSD_SOAK_CLOUDS=${HFSD_SOAK_CLOUDS:-2000} HFSD_SOAK_MT_CLOUDS=${HFSD_SOAK_MT_CLOUDS:-300}
+  echo "test: sanitize pass: manager preloaded with ASan ($HFSD_MANAGER_PREFIX), soak of $HFSD_SOAK_CLOUDS clouds"
 fi
 
 ./scripts/build.sh "${BUILD_ARGS[@]}" || { echo "test: build failed"; echo "0 passed, 1 failed"; exit 1; }

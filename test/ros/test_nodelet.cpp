@@ -467,6 +467,15 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
       EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, b.cause), logged_before) << "a repeated cause was not throttled";
     }
   }
+  // More data than row_step * height is not an error: the extra bytes are ignored.
+  {
+    PointCloud2 longer = good;
+    longer.data.resize(longer.data.size() + 100, 0xCD);
+    EXPECT_EQ(hfsd::ros_conversion::checkCloudMsg(longer), "");
+    auto g = ground.waitFor(feed.publish(longer));
+    ASSERT_TRUE(g) << "a cloud with trailing bytes was not processed";
+    EXPECT_EQ(g->width, good_ground);
+  }
   // Zero stamp: the feeder stamps every cloud, so publish this one directly.
   {
     auto zero = boost::make_shared<PointCloud2>(good);

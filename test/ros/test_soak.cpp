@@ -6,7 +6,8 @@
 //  2. 100 load / unload cycles of the nodelet, each one processing a cloud: no crash, no leak.
 //  3. Two instances in the 4-thread manager, fed concurrently while a third thread keeps
 //     reconfiguring one of them: every cloud processed right, none dropped.
-// Counts are parameters (~clouds, ~cycles, ~mt_clouds) so a slow build can run fewer.
+// Counts are parameters (~clouds, ~cycles, ~mt_clouds; soak.test takes them from
+// $HFSD_SOAK_CLOUDS etc.) so a slow build (the sanitize pass) can run fewer.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -32,6 +33,23 @@ namespace {
 
 using sensor_msgs::PointCloud2;
 using sensor_msgs::PointCloud2ConstPtr;
+
+#if defined(__SANITIZE_ADDRESS__)
+// ASan keeps freed memory in quarantine (up to 256 MB) and maps shadow memory as it goes:
+// resident memory grows by design. LeakSanitizer checks for leaks at exit instead.
+constexpr bool kRssMeaningful = false;
+#else
+constexpr bool kRssMeaningful = true;
+#endif
+
+/// Resident memory must not grow by 2 MiB or more (not checked under ASan, see above).
+void expectBoundedGrowth(long kib, const char* what) {
+  if (kRssMeaningful) {
+    EXPECT_LT(kib, 2048) << what << ": resident memory grew by " << kib << " KiB";
+  } else {
+    std::printf("%s: RSS growth %ld KiB not checked under ASan (quarantine)\n", what, kib);
+  }
+}
 
 nodelet::Loader* g_loader = nullptr;
 int g_clouds = 10000, g_cycles = 100, g_mt_clouds = 1000;
@@ -106,7 +124,7 @@ void expectNoDrops(hfsd_test::DiagnosticsCatcher& diag, const std::string& statu
   }
 }
 
-TEST(Soak, TenThousandCloudsNoDropNoGrowth) {
+TEST(Soak, CloudsInLockstepNoDropNoGrowth) {
   hfsd_test::DiagnosticsCatcher diag;
   hfsd_test::setParams("/soak/hfsd", {{"tf_timeout", "1.0"}});
   ASSERT_TRUE(g_loader->load("/soak/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
@@ -121,7 +139,7 @@ TEST(Soak, TenThousandCloudsNoDropNoGrowth) {
   const PointCloud2 cloud = hfsd_test::makeScan(o);
   const std::size_t expected_ground = coreGround(cloud, mount(1.8));
 
-  const std::uint32_t warmup = 2000, n = static_cast<std::uint32_t>(g_clouds);
+  const std::uint32_t warmup = kRssMeaningful ? 2000 : 100, n = static_cast<std::uint32_t>(g_clouds);
   std::uint32_t k = 0;
   for (; k < warmup; ++k) ASSERT_TRUE(roundTrip(pub, cloud, ground, k)) << "cloud " << k;
   const long rss_warm = hfsd_test::residentKiB();
@@ -142,7 +160,7 @@ TEST(Soak, TenThousandCloudsNoDropNoGrowth) {
               n, cloud.height, cloud.width, warmup, seconds, n / seconds, rss_warm, rss_end, rss_end - rss_warm,
               rss_max);
   std::printf("soak: VmRSS (KiB) every 2000 clouds:%s\n", trajectory.c_str());
-  EXPECT_LT(rss_end - rss_warm, 2048) << "resident memory grew by " << rss_end - rss_warm << " KiB";
+  expectBoundedGrowth(rss_end - rss_warm, "soak");
   EXPECT_EQ(ground.count(), warmup + n);
   EXPECT_EQ(obstacles.count(), warmup + n);
   EXPECT_EQ(labels.count(), warmup + n);
@@ -172,7 +190,9 @@ TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
     // Published until it comes out: the first may go out before the link is up.
     const std::uint32_t k = static_cast<std::uint32_t>(c);
     ASSERT_TRUE(hfsd_test::waitFor([&] { return roundTrip(pub, cloud, ground, k, 0.5); }, 10.0));
-    if (c % 2 == 0) EXPECT_EQ(ground.width(), expected_ground);
+    if (c % 2 == 0) {
+      EXPECT_EQ(ground.width(), expected_ground);
+    }
     ASSERT_TRUE(g_loader->unload("/cycle/hfsd"));
     EXPECT_TRUE(g_loader->listLoadedNodelets().empty());
     ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() == 0; }, 5.0)) << "still subscribed";
@@ -182,7 +202,7 @@ TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
   std::printf("cycles: %d load/unload cycles, each processing a cloud; VmRSS %ld KiB after 10, %ld KiB after %d "
               "(growth %ld KiB)\n",
               n, rss_10, rss_end, n, rss_end - rss_10);
-  EXPECT_LT(rss_end - rss_10, 2048) << "resident memory grew by " << rss_end - rss_10 << " KiB";
+  expectBoundedGrowth(rss_end - rss_10, "cycles");
 }
 
 void reconfigureMaxRange(const std::string& node, double max_range) {
