@@ -6,16 +6,36 @@
 # (build_fuzz/artifacts/); replay one with `build_fuzz/fuzz_<name> FILE`.
 # Ends with one line per harness: execs, execs/s, coverage (cov: edges, ft: features).
 # Usage: scripts/fuzz.sh [SECONDS_PER_HARNESS]   (default 60)
+#        scripts/fuzz.sh --coverage   line coverage of src/core and the PointCloud2 conversion
+#                                     reached by the corpus (seeds + build_fuzz/corpus), with
+#                                     llvm-cov-14 (installs llvm-14)
 set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 cd "$(dirname "$0")/.."
 
+HARNESSES=(detector cloud_msg)
+./scripts/install_deps.sh "$([[ "${1:-}" == "--coverage" ]] && echo --fuzz-coverage || echo --fuzz)"
+CXX_BIN=$(command -v clang++-14 || command -v clang++)
+
+if [[ "${1:-}" == "--coverage" ]]; then
+  COV_DIR=build_fuzz_cov
+  cmake -S test/fuzz -B "$COV_DIR" -DCMAKE_CXX_COMPILER="$CXX_BIN" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DHFSD_FUZZ_COVERAGE=ON > "$COV_DIR.cmake.log" 2>&1 || { cat "$COV_DIR.cmake.log"; exit 1; }
+  cmake --build "$COV_DIR" -j2 --target "${HARNESSES[@]/#/fuzz_}"
+  for h in "${HARNESSES[@]}"; do
+    mkdir -p build_fuzz/corpus/$h
+    LLVM_PROFILE_FILE="$COV_DIR/$h.profraw" "$COV_DIR/fuzz_$h" -runs=0 build_fuzz/corpus/$h test/fuzz/corpus/$h \
+      > "$COV_DIR/$h.log" 2>&1
+    llvm-profdata-14 merge -sparse "$COV_DIR/$h.profraw" -o "$COV_DIR/$h.profdata"
+    echo "fuzz: line coverage of $h's corpus ($(ls build_fuzz/corpus/$h test/fuzz/corpus/$h | wc -l) inputs):"
+    llvm-cov-14 report "$COV_DIR/fuzz_$h" -instr-profile="$COV_DIR/$h.profdata" src/core src/ros/cloud_conversion.cpp |
+      sed 's/^/  /'
+  done
+  exit 0
+fi
+
 SECONDS_PER=${1:-60}
 BUILD_DIR=build_fuzz
-HARNESSES=(detector cloud_msg)
-
-./scripts/install_deps.sh --fuzz
-CXX_BIN=$(command -v clang++-14 || command -v clang++)
 cmake -S test/fuzz -B "$BUILD_DIR" -DCMAKE_CXX_COMPILER="$CXX_BIN" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   > "$BUILD_DIR.cmake.log" 2>&1 || { cat "$BUILD_DIR.cmake.log"; exit 1; }
 cmake --build "$BUILD_DIR" -j2 --target "${HARNESSES[@]/#/fuzz_}"

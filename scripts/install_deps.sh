@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Installs every Debian package hfsd needs. Idempotent: when everything is present it only
 # checks (about a second); `apt-get update` runs only when something is missing.
-# Usage: scripts/install_deps.sh [--rviz] [--fuzz]
+# Usage: scripts/install_deps.sh [--rviz] [--fuzz] [--fuzz-coverage]
 #   --rviz adds rviz, Xvfb and ImageMagick; --fuzz adds clang 14 and its libFuzzer/sanitizer
-#   runtimes (scripts/fuzz.sh)
+#   runtimes (scripts/fuzz.sh); --fuzz-coverage also llvm-14 (llvm-cov, fuzz.sh --coverage)
 set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 
@@ -22,6 +22,7 @@ for opt in "$@"; do
   case "$opt" in
     --rviz) PKGS+=(rviz xvfb xauth imagemagick) ;;
     --fuzz) PKGS+=(clang-14 libclang-rt-14-dev) ;;
+    --fuzz-coverage) PKGS+=(clang-14 libclang-rt-14-dev llvm-14) ;;
     *) echo "install_deps: unknown option '$opt'" >&2; exit 2 ;;
   esac
 done

@@ -36,7 +36,7 @@ set -u
 # rostest starts its own master; a private port keeps parallel runs apart.
 export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
 export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
-rm -rf "$BUILD_DIR/test_results"
+rm -rf "$BUILD_DIR/test_results" "$ROS_HOME/log"
 # -j1: tests measure nothing about time, but rostests start masters and must not overlap.
 # Show results, failures and every skip with its reason (the line after gtest's "Skipped").
 make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" |
@@ -67,6 +67,20 @@ for x in pathlib.Path(sys.argv[1]).rglob("*.xml"):
 print(p, f, s)
 PY
 )
+# A sanitizer report after a test's results were written (LeakSanitizer at exit) or in a
+# node that is not a test (the manager, hfsd_replay) fails no JUnit file: look for them.
+if [[ "$BUILD_DIR" == build_sanitize ]]; then
+  reports=$(grep -rlE "ERROR: (Address|Leak)Sanitizer|runtime error:" "$BUILD_DIR/run_tests.log" "$ROS_HOME/log" 2>/dev/null || true)
+  if [[ -n "$reports" ]]; then
+    echo "test: sanitizer reports in:"
+    sed 's/^/  /' <<< "$reports"
+    grep -rhE -A12 "ERROR: (Address|Leak)Sanitizer|runtime error:" $reports | head -60
+    failed=$((failed + 1))
+  else
+    echo "test: no sanitizer report in the test output and ROS logs"
+  fi
+fi
+
 rc=0
 if [[ "$results_rc" -ne 0 || "$failed" -ne 0 ]]; then
   echo "test: FAILED"

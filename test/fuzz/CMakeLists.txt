@@ -15,7 +15,15 @@ set(HFSD_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 file(GLOB HFSD_CORE_SOURCES ${HFSD_ROOT}/src/core/*.cpp)
 
 # Every UBSan finding aborts (libFuzzer then reports it with the input).
-set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+# HFSD_FUZZ_COVERAGE: source-based coverage instead of the sanitizers, to measure which lines
+# the corpus reaches (scripts/fuzz.sh --coverage).
+option(HFSD_FUZZ_COVERAGE "Build the harnesses with coverage mapping instead of sanitizers" OFF)
+if(HFSD_FUZZ_COVERAGE)
+  set(SANITIZE -fprofile-instr-generate -fcoverage-mapping)
+  add_link_options(-fprofile-instr-generate)
+else()
+  set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+endif()
 
 add_library(hfsd_core_fuzz STATIC ${HFSD_CORE_SOURCES} ${HFSD_ROOT}/src/ros/cloud_conversion.cpp)
 target_include_directories(hfsd_core_fuzz PUBLIC ${HFSD_ROOT}/include ${OpenCV_INCLUDE_DIRS})
@@ -24,7 +32,9 @@ target_include_directories(hfsd_core_fuzz SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_compile_options(hfsd_core_fuzz PRIVATE -fno-math-errno -fno-trapping-math)
 target_compile_options(hfsd_core_fuzz PUBLIC ${SANITIZE} -fsanitize=fuzzer-no-link)
 target_link_libraries(hfsd_core_fuzz PUBLIC ${OpenCV_LIBS} rostime)
-target_link_options(hfsd_core_fuzz PUBLIC -fsanitize=address,undefined)
+if(NOT HFSD_FUZZ_COVERAGE)
+  target_link_options(hfsd_core_fuzz PUBLIC -fsanitize=address,undefined)
+endif()
 
 foreach(harness detector cloud_msg)
   add_executable(fuzz_${harness} fuzz_${harness}.cpp)
