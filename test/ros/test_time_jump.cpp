@@ -5,6 +5,7 @@
 // once, keep its diagnostics going and process the clouds of the new loop.
 #include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <mutex>
 #include <thread>
 
@@ -123,6 +124,7 @@ TEST(TimeJump, LoopingBagWarnsOnceAndRecovers) {
   EXPECT_TRUE(diag.waitValue("t_time/hfsd: clouds", "dropped: tf", [](const std::string& v) { return std::stoi(v) <= 2; },
                              5.0, &value))
       << value << " clouds dropped for tf";
+  std::printf("time jump: %s clouds dropped for tf around the jump\n", value.c_str());
   EXPECT_TRUE(diag.waitEquals("t_time/hfsd: clouds", "dropped: malformed", "0", 5.0, &value)) << value;
   loader.unload("/t_time/hfsd");
 }
