@@ -14,6 +14,14 @@ if [[ "${1:-}" == "--sanitize" ]]; then
   BUILD_ARGS=(--sanitize)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  # Debian's nodelet manager (/usr/lib/nodelet/nodelet) is not built with ASan and refuses to
+  # dlopen our ASan-built plugin ("ASan runtime does not come first"): manager.test and
+  # hfsd.launch start it with the runtime preloaded. In-process tests need nothing.
+  HFSD_MANAGER_PREFIX="env LD_PRELOAD=$(readlink -f "$(gcc -print-file-name=libasan.so)")"
+  export HFSD_MANAGER_PREFIX
+  # ASan runs the nodelet ~10x slower: a shorter soak (RSS growth is not checked under ASan).
+  export HFSD_SOAK_CLOUDS=${HFSD_SOAK_CLOUDS:-2000} HFSD_SOAK_MT_CLOUDS=${HFSD_SOAK_MT_CLOUDS:-300}
+  echo "test: sanitize pass: manager preloaded with ASan ($HFSD_MANAGER_PREFIX), soak of $HFSD_SOAK_CLOUDS clouds"
 fi
 
 ./scripts/build.sh "${BUILD_ARGS[@]}" || { echo "test: build failed"; echo "0 passed, 1 failed"; exit 1; }
@@ -28,7 +36,7 @@ set -u
 # rostest starts its own master; a private port keeps parallel runs apart.
 export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
 export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
-rm -rf "$BUILD_DIR/test_results"
+rm -rf "$BUILD_DIR/test_results" "$ROS_HOME/log"
 # -j1: tests measure nothing about time, but rostests start masters and must not overlap.
 # Show results, failures and every skip with its reason (the line after gtest's "Skipped").
 make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" |
@@ -59,6 +67,20 @@ for x in pathlib.Path(sys.argv[1]).rglob("*.xml"):
 print(p, f, s)
 PY
 )
+# A sanitizer report after a test's results were written (LeakSanitizer at exit) or in a
+# node that is not a test (the manager, hfsd_replay) fails no JUnit file: look for them.
+if [[ "$BUILD_DIR" == build_sanitize ]]; then
+  reports=$(grep -rlE "ERROR: (Address|Leak)Sanitizer|runtime error:" "$BUILD_DIR/run_tests.log" "$ROS_HOME/log" 2>/dev/null || true)
+  if [[ -n "$reports" ]]; then
+    echo "test: sanitizer reports in:"
+    sed 's/^/  /' <<< "$reports"
+    grep -rhE -A12 "ERROR: (Address|Leak)Sanitizer|runtime error:" $reports | head -60
+    failed=$((failed + 1))
+  else
+    echo "test: no sanitizer report in the test output and ROS logs"
+  fi
+fi
+
 rc=0
 if [[ "$results_rc" -ne 0 || "$failed" -ne 0 ]]; then
   echo "test: FAILED"
