@@ -61,16 +61,7 @@ inline double readFieldDouble(const std::uint8_t* pt, const FieldLayout& f) {
 }
 
 /// Reads a coordinate field of one point (unaligned-safe).
-inline float readField(const std::uint8_t* pt, const FieldLayout& f) {
-  if (f.type == FieldType::Float32) {
-    float v;
-    std::memcpy(&v, pt + f.offset, sizeof v);
-    return v;
-  }
-  double v;
-  std::memcpy(&v, pt + f.offset, sizeof v);
-  return static_cast<float>(v);
-}
+inline float readField(const std::uint8_t* pt, const FieldLayout& f) { return static_cast<float>(readFieldDouble(pt, f)); }
 
 /// Checks a view. Returns an empty string when it is usable, otherwise a message
 /// naming the problem ("field 'z' missing", "point_step 8 < 12 bytes needed", ...).
