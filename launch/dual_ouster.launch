@@ -12,7 +12,9 @@
   <arg name="log_clouds" default="false"/>
   <arg name="grid_frame" default="base_link" doc="frame of the fused grid (e.g. odom, if tf has it)"/>
 
-  <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen">
+  <!-- HFSD_MANAGER_PREFIX: empty normally; the sanitize test pass preloads ASan through it -->
+  <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen"
+        launch-prefix="$(optenv HFSD_MANAGER_PREFIX)">
     <param name="num_worker_threads" value="4"/>
   </node>
 

@@ -119,13 +119,15 @@ TEST(TimeJump, LoopingBagWarnsOnceAndRecovers) {
   EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN, "jumped back"));
   EXPECT_EQ(log.count(rosgraph_msgs::Log::WARN, "ros::Time jumped back"), 1U) << "one jump, one warning";
   // Diagnostics go on after the jump (and count it); the loop cost at most a cloud or two.
+  // The waits are generous: under ASan on a busy machine a diagnostics period can take long.
+  constexpr double kDiagWait = 20.0;
   std::string value;
-  EXPECT_TRUE(diag.waitEquals("t_time/hfsd: clouds", "time jumps back", "1", 5.0, &value)) << value;
+  EXPECT_TRUE(diag.waitEquals("t_time/hfsd: clouds", "time jumps back", "1", kDiagWait, &value)) << value;
   EXPECT_TRUE(diag.waitValue("t_time/hfsd: clouds", "dropped: tf", [](const std::string& v) { return std::stoi(v) <= 2; },
-                             5.0, &value))
+                             kDiagWait, &value))
       << value << " clouds dropped for tf";
   std::printf("time jump: %s clouds dropped for tf around the jump\n", value.c_str());
-  EXPECT_TRUE(diag.waitEquals("t_time/hfsd: clouds", "dropped: malformed", "0", 5.0, &value)) << value;
+  EXPECT_TRUE(diag.waitEquals("t_time/hfsd: clouds", "dropped: malformed", "0", kDiagWait, &value)) << value;
   loader.unload("/t_time/hfsd");
 }
 
