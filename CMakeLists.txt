@@ -53,8 +53,10 @@ target_include_directories(hfsd_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(hfsd_core PUBLIC ${OpenCV_LIBS})
 set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # No errno from sqrt and no FP traps: lets the hot loops vectorise. Neither changes a
-# result (no reassociation, no contraction into FMA), so the paper mode stays bit-exact.
-target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math)
+# result (no reassociation). No contraction into FMA either (-ffp-contract=off): the
+# AVX-512F clones would otherwise fuse multiply-adds and round differently, so every clone
+# and the paper mode stay bit-exact.
+target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)
 
 # Each part of the package has its own fragment.
 include(cmake/sim.cmake OPTIONAL)

@@ -201,6 +201,7 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
   for (std::size_t first = 0; first < n_points; first += kBlock) {
     const int n = static_cast<int>(std::min<std::size_t>(kBlock, n_points - first));
     for (int k = 0; k < n; ++k) {  // gather the block (any layout, row_step honoured)
+      __builtin_prefetch(row_base + static_cast<std::size_t>(col_in_row + 16) * cloud.point_step);
       read(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, b.x[k], b.y[k], b.z[k]);
       if (++col_in_row == cloud.width) {
         col_in_row = 0;
@@ -291,7 +292,10 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
     for (std::uint32_t r = 0; r < cloud.height; ++r) {
       const std::size_t o = static_cast<std::size_t>(r) * cloud.width;
       const std::uint8_t* pt = cloud.point(r, 0);
-      for (std::uint32_t c = 0; c < cloud.width; ++c, pt += cloud.point_step) read(pt, X[o + c], Y[o + c], Z[o + c]);
+      for (std::uint32_t c = 0; c < cloud.width; ++c, pt += cloud.point_step) {
+        __builtin_prefetch(pt + 16 * cloud.point_step);
+        read(pt, X[o + c], Y[o + c], Z[o + c]);
+      }
       finishRow(X + o, Y + o, Z + o, range + o, pixel + o, static_cast<int>(cloud.width), static_cast<std::int32_t>(o),
                 min2, max2);
     }
