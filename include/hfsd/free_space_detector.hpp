@@ -33,8 +33,11 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 /// not null, the unit normals in the target frame (CV_32FC3). With `max_range_ratio` > 0, a
 /// stencil whose largest range exceeds that many times its smallest (a depth jump: the
 /// stencil mixes surfaces) gets normal_z = 0, "not up", although has_normal is set.
+/// `horizontal_distance`, when not null: CV_32F, sqrt(x^2 + y^2) of each valid pixel in the
+/// target frame, -1 where the pixel is invalid.
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio = 0.0F);
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio = 0.0F,
+                            cv::Mat* horizontal_distance = nullptr);
 
 /// Everything the detector made for one cloud. Buffers are reused across clouds.
 struct Result {
@@ -77,17 +80,16 @@ class FreeSpaceDetector {
 
  private:
   void classifyPaper();
-  void classifyLocal(const Eigen::Isometry3f& sensor_to_target);
+  void classifyLocal();
   void resolveStepRuns(float min_length);
-  float estimateGroundHeight(const Eigen::Isometry3f& sensor_to_target);
+  float estimateGroundHeight();
   void labelPoints();
 
   Params params_;
   Result result_;
   std::vector<float> col_z_, col_d_, col_run_, col_base_;  // per-column state of the local method
-  std::vector<std::int32_t> row_labels_;
   std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
-  cv::Mat dist_;  // horizontal distance of each pixel (local method)
+  cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram
 };
 

@@ -21,14 +21,15 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   // Eq. 2-6: normals and heights in the target frame, one fused sweep.
   computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
                          params_.keep_normals ? &res.normals : nullptr,
-                         params_.method == Method::Local ? params_.stencil_range_ratio : 0.0F);
+                         params_.method == Method::Local ? params_.stencil_range_ratio : 0.0F,
+                         params_.method == Method::Local ? &dist_ : nullptr);
   if (!params_.keep_normals) res.normals.release();
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);
   res.n_vertical = 0;
   res.mu_v = res.sigma_v = 0.0;
   switch (params_.method) {
     case Method::Paper: classifyPaper(); break;
-    case Method::Local: classifyLocal(sensor_to_target); break;
+    case Method::Local: classifyLocal(); break;
   }
   labelPoints();
   return res;
@@ -90,21 +91,19 @@ constexpr std::uint8_t kBackDown = 4;   // ground reached by a step back down to
 
 struct LocalRule {
   float tight, tol, slope, lnz, step, snz, refl, refl_on, noise, gradient;
-  float r00, r01, r02, r10, r11, r12, tx, ty;
 };
 
 // One row of the local method, all columns at once: each column reads and writes only its
-// own state, so the loop is branch-free and vectorises. Labels go out as int32 first.
-HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict X, const float* __restrict Y,
-              const float* __restrict Z, const float* __restrict rng, const float* __restrict zt,
-              const float* __restrict nz, float* __restrict cz, float* __restrict cd, float* __restrict crun,
-              float* __restrict cbase, float* __restrict dist, std::int32_t* __restrict lab) {
+// own state, so the loop is branch-free and vectorises. `dist`: horizontal distance in the
+// target frame, -1 where invalid. `has_run` collects the columns with a tentative run.
+HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist,
+                               const float* __restrict zt, const float* __restrict nz, float* __restrict cz,
+                               float* __restrict cd, float* __restrict crun, float* __restrict cbase,
+                               std::uint8_t* __restrict lab, std::uint8_t* __restrict has_run) {
   // Conditions are 0/1 floats combined with max (or) and * (and): selects, not branches.
   for (int c = 0; c < cols; ++c) {
-    const float valid = rng[c] > 0.0F ? 1.0F : 0.0F;
-    const float xt = q.r00 * X[c] + q.r01 * Y[c] + q.r02 * Z[c] + q.tx;
-    const float yt = q.r10 * X[c] + q.r11 * Y[c] + q.r12 * Z[c] + q.ty;
-    const float d = std::sqrt(xt * xt + yt * yt);
+    const float d = dist[c];
+    const float valid = d >= 0.0F ? 1.0F : 0.0F;
     const float z = zt[c], z_last = cz[c], d_last = cd[c];  // state in locals
     const float dd = std::max(d - d_last, 0.0F);
     const float dz = z - z_last;
@@ -140,11 +139,12 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     const float base = up * z_last + (1.0F - up) * cbase[c];
     cbase[c] = base;
     const float back = down * was_open * (std::abs(z - base) <= q.tol ? 1.0F : 0.0F);
-    dist[c] = d;
     const float obstacle = valid * (1.0F - ground) * (1.0F - below);
     // kInvalid = 0, kGround = 1, kObstacle = 2, tentative ground = 3, ground closing a run
     // as an object = 4
-    lab[c] = static_cast<std::int32_t>(ground * (1.0F + 2.0F * run + 3.0F * back) + obstacle * 2.0F);
+    const std::int32_t l = static_cast<std::int32_t>(ground * (1.0F + 2.0F * run + 3.0F * back) + obstacle * 2.0F);
+    lab[c] = static_cast<std::uint8_t>(l);
+    has_run[c] |= static_cast<std::uint8_t>((l + 1) >> 2);  // 1 for kTentative and kBackDown
   }
 }
 
@@ -155,34 +155,22 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
 // connected and continuous in the range image, so a pixel is ground when its height
 // continues that column's ground (rules in Params). Points far below it are reflections:
 // invalid, not ground.
-void FreeSpaceDetector::classifyLocal(const Eigen::Isometry3f& T) {
+void FreeSpaceDetector::classifyLocal() {
   Result& res = result_;
   const Params& p = params_;
   const int rows = res.image.rows(), cols = res.image.cols();
-  res.ground_height = p.ground_search > 0.0F ? estimateGroundHeight(T) : p.ground_height;
+  res.ground_height = p.ground_search > 0.0F ? estimateGroundHeight() : p.ground_height;
   col_z_.assign(cols, res.ground_height);
   col_d_.assign(cols, 0.0F);
-  row_labels_.resize(cols);
   col_run_.assign(cols, 0.0F);
   col_has_run_.assign(cols, 0);
   col_base_.assign(cols, res.ground_height);
-  dist_.create(rows, cols, CV_32F);
-  const Eigen::Matrix3f& R = T.linear();
   const LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
                     p.step_height,     p.step_normal_z_min, p.reflection_depth,
-                    p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient,
-                    R(0, 0),           R(0, 1),             R(0, 2),          R(1, 0),
-                    R(1, 1),           R(1, 2),             T.translation().x(), T.translation().y()};
+                    p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient};
   for (int r = rows - 1; r >= 0; --r) {
-    localRow(q, cols, res.image.x.ptr<float>(r), res.image.y.ptr<float>(r), res.image.z.ptr<float>(r),
-             res.image.range.ptr<float>(r), res.z_target.ptr<float>(r), res.normal_z.ptr<float>(r), col_z_.data(),
-             col_d_.data(), col_run_.data(), col_base_.data(), dist_.ptr<float>(r), row_labels_.data());
-    std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    std::uint8_t* runs = col_has_run_.data();
-    for (int c = 0; c < cols; ++c) {
-      lab[c] = static_cast<std::uint8_t>(row_labels_[c]);
-      runs[c] |= static_cast<std::uint8_t>((lab[c] + 1) >> 2);  // 1 for kTentative and kBackDown
-    }
+    localRow(q, cols, dist_.ptr<float>(r), res.z_target.ptr<float>(r), res.normal_z.ptr<float>(r), col_z_.data(),
+             col_d_.data(), col_run_.data(), col_base_.data(), res.labels.ptr<std::uint8_t>(r), col_has_run_.data());
   }
   if (p.min_step_surface > 0.0F) {
     resolveStepRuns(p.min_step_surface);
@@ -201,7 +189,7 @@ void FreeSpaceDetector::classifyLocal(const Eigen::Isometry3f& T) {
 // pixels within kNearField m, searched within ground_search of the configured ground_height.
 // A pallet or a ceiling covers fewer pixels than the floor around the vehicle; a wrong
 // mount height in tf no longer starts every column walk off the floor.
-float FreeSpaceDetector::estimateGroundHeight(const Eigen::Isometry3f& T) {
+float FreeSpaceDetector::estimateGroundHeight() {
   const Result& res = result_;
   const Params& p = params_;
   constexpr float kBin = 0.02F, kNearField = 15.0F;
@@ -209,20 +197,14 @@ float FreeSpaceDetector::estimateGroundHeight(const Eigen::Isometry3f& T) {
   const int bins = static_cast<int>(2.0F * p.ground_search / kBin) + 1;
   hist_.assign(static_cast<std::size_t>(bins), 0);
   const float lo = p.ground_height - p.ground_search;
-  const Eigen::Matrix3f& R = T.linear();
-  const Eigen::Vector3f& t = T.translation();
   std::size_t n = 0;
   for (int r = 0; r < res.image.rows(); ++r) {
-    const float* X = res.image.x.ptr<float>(r);
-    const float* Y = res.image.y.ptr<float>(r);
-    const float* Z = res.image.z.ptr<float>(r);
+    const float* D = dist_.ptr<float>(r);
     const float* nz = res.normal_z.ptr<float>(r);
     const float* zt = res.z_target.ptr<float>(r);
     for (int c = 0; c < res.image.cols(); c += kColumnStride) {
       if (!(std::abs(nz[c]) >= p.step_normal_z_min)) continue;  // NaN (no normal) fails too
-      const float xt = R(0, 0) * X[c] + R(0, 1) * Y[c] + R(0, 2) * Z[c] + t.x();
-      const float yt = R(1, 0) * X[c] + R(1, 1) * Y[c] + R(1, 2) * Z[c] + t.y();
-      if (xt * xt + yt * yt > kNearField * kNearField) continue;
+      if (D[c] > kNearField) continue;
       // Tested as a float first: a height far outside the window (an absurd transform) must
       // not be converted to int (undefined behaviour).
       const float fb = (zt[c] - lo) / kBin;

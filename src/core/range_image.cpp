@@ -72,7 +72,20 @@ inline float fastAtan2(float y, float x) {
 }
 constexpr float kFastAtanMaxErr = 4.0e-6F;  // twice the measured maximum
 
-// Reads x, y, z of one point: a fast path for the common float32 "x y z" run.
+// x, y, z of n consecutive points `kStep` bytes apart, float32 at byte offsets 0, 4, 8 of
+// `s`: a fixed stride lets the loads vectorise (memcpy: any alignment, no aliasing).
+template <std::uint32_t kStep>
+HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float* __restrict x,
+                                  float* __restrict y, float* __restrict z) {
+  for (int k = 0; k < n; ++k) {
+    std::memcpy(x + k, s + static_cast<std::size_t>(k) * kStep, 4);
+    std::memcpy(y + k, s + static_cast<std::size_t>(k) * kStep + 4, 4);
+    std::memcpy(z + k, s + static_cast<std::size_t>(k) * kStep + 8, 4);
+  }
+}
+
+// Reads x, y, z of one point, or of a run of points of one cloud row: fast paths for the
+// common float32 "x y z" run and the usual point sizes.
 struct Reader {
   const CloudView& c;
   bool packed_f32;
@@ -93,6 +106,20 @@ struct Reader {
       y = readField(pt, c.y);
       z = readField(pt, c.z);
     }
+  }
+  // n consecutive points of one cloud row, the first at `pt`.
+  void run(const std::uint8_t* pt, int n, float* x, float* y, float* z) const {
+    if (packed_f32) {
+      const std::uint8_t* s = pt + c.x.offset;
+      switch (c.point_step) {
+        case 12: gatherFixed<12>(s, n, x, y, z); return;
+        case 16: gatherFixed<16>(s, n, x, y, z); return;  // KITTI, PointXYZI-style
+        case 32: gatherFixed<32>(s, n, x, y, z); return;  // PCL's padded points
+        case 48: gatherFixed<48>(s, n, x, y, z); return;  // ouster-ros
+        default: break;
+      }
+    }
+    for (int k = 0; k < n; ++k, pt += c.point_step) (*this)(pt, x[k], y[k], z[k]);
   }
 };
 
@@ -139,12 +166,13 @@ void allocate(RangeImage& out, int rows, int cols, bool projecting) {
 constexpr int kBlock = 256;
 
 struct Block {
-  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], u[kBlock], v[kBlock];
-  std::int32_t ok[kBlock], exact_u[kBlock], exact_v[kBlock];
+  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], v[kBlock];
+  std::int32_t ok[kBlock], col[kBlock], exact_u[kBlock], exact_v[kBlock];
 };
 
 struct BlockParams {
   float min2, max2, inv_dphi, c_phi, guard_u, inv_dtheta, c_theta, guard_v;
+  std::int32_t cols;
 };
 
 template <bool kRowsFromInclination>
@@ -156,8 +184,9 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
     b.ok[i] = ok ? 1 : 0;
     const float x = ok ? b.x[i] : 1.0F, y = ok ? b.y[i] : 0.0F, z = ok ? b.z[i] : 0.0F;  // no NaN below
     const float u = fastAtan2(y, x) * q.inv_dphi + q.c_phi;
-    const float fu = u - static_cast<float>(static_cast<int>(u));
-    b.u[i] = u;
+    const int iu = static_cast<int>(u);  // u is within [0, cols] up to the atan2 error
+    const float fu = u - static_cast<float>(iu);
+    b.col[i] = iu >= q.cols ? iu - q.cols : iu;  // used only where exact_u is 0
     b.exact_u[i] = ((u < q.guard_u) | (fu < q.guard_u) | (fu > 1.0F - q.guard_u)) ? 1 : 0;
     if (kRowsFromInclination) {
       const float v = fastAtan2(z, std::sqrt(x * x + y * y)) * q.inv_dtheta + q.c_theta;
@@ -169,10 +198,11 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
   }
 }
 
-// Spherical projection of every point; rows from the firing order when `use_order`.
+// Spherical projection of every point; rows from the firing order when `kUseOrder`.
 // Returns false (image incomplete) when the firing order gives more rings than rows.
 // The range plane holds squared ranges (kEmpty where no point is) until finishProjection().
-bool project(const CloudView& cloud, const Params& params, bool use_order, int& rings, RangeImage& out) {
+template <bool kUseOrder>
+bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out) {
   const SphericalProjection proj(params.sensor);
   const FastProjector fast(proj);
   const Reader read(cloud);
@@ -189,30 +219,30 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
                       fast.guard_u,
                       fast.inv_dtheta,
                       proj.cTheta(),
-                      fast.guard_v};
+                      fast.guard_v,
+                      cols};
 
   Block b;
   int ring = 0;
   bool have_prev = false;
-  float prev_x = 0.0F, prev_y = 0.0F;
+  // The previous valid point; y = 1 makes the first point no ring start.
+  float prev_x = 0.0F, prev_y = 1.0F;
   const std::size_t n_points = cloud.size();
   const std::uint8_t* row_base = cloud.data;
   std::uint32_t col_in_row = 0;
   for (std::size_t first = 0; first < n_points; first += kBlock) {
     const int n = static_cast<int>(std::min<std::size_t>(kBlock, n_points - first));
-    for (int k = 0; k < n; ++k) {  // gather the block (any layout, row_step honoured)
-      __builtin_prefetch(row_base + static_cast<std::size_t>(col_in_row + 16) * cloud.point_step);
-      read(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, b.x[k], b.y[k], b.z[k]);
-      if (++col_in_row == cloud.width) {
+    for (int k = 0; k < n;) {  // gather the block, a cloud row at a time (row_step honoured)
+      const int m = static_cast<int>(std::min<std::uint32_t>(static_cast<std::uint32_t>(n - k), cloud.width - col_in_row));
+      read.run(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, b.x + k, b.y + k, b.z + k);
+      k += m;
+      col_in_row += static_cast<std::uint32_t>(m);
+      if (col_in_row == cloud.width) {
         col_in_row = 0;
         row_base += cloud.row_step;
       }
     }
-    if (use_order) {
-      blockMaths<false>(b, n, q);
-    } else {
-      blockMaths<true>(b, n, q);
-    }
+    blockMaths<!kUseOrder>(b, n, q);
     for (int k = 0; k < n; ++k) {
       const std::size_t i = first + static_cast<std::size_t>(k);
       if (!b.ok[k]) {
@@ -221,11 +251,10 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
       }
       const float x = b.x[k], y = b.y[k], z = b.z[k];
       int row;
-      if (use_order) {
+      if (kUseOrder) {
         // A new ring starts where the sweep crosses straight ahead (+x) from right to left.
-        if (have_prev && prev_y < 0.0F && y >= 0.0F && prev_x > 0.0F && x > 0.0F) {
-          if (++ring >= rows) return false;
-        }
+        ring += static_cast<int>((prev_y < 0.0F) & (y >= 0.0F) & (prev_x > 0.0F) & (x > 0.0F));
+        if (ring >= rows) return false;
         prev_x = x;
         prev_y = y;
         have_prev = true;
@@ -235,16 +264,17 @@ bool project(const CloudView& cloud, const Params& params, bool use_order, int& 
       } else {
         row = clampedRow(b.v[k], rows);
       }
-      int col = b.exact_u[k] ? fast.colExact(x, y) : static_cast<int>(b.u[k]);
-      if (col >= cols) col -= cols;
+      const int col = b.exact_u[k] ? fast.colExact(x, y) : b.col[k];
       const int pix = row * cols + col;
       pixel[i] = pix;
+      // Nearest range wins (Methods A); empty pixels hold kEmpty. Selects, not a branch:
+      // whether a pixel is taken already follows no pattern the CPU could predict.
       const float r2 = b.r2[k];
-      if (R2[pix] <= r2) continue;  // nearest range wins (Methods A); empty pixels hold kEmpty
-      X[pix] = x;
-      Y[pix] = y;
-      Z[pix] = z;
-      R2[pix] = r2;
+      const bool wins = r2 < R2[pix];
+      X[pix] = wins ? x : X[pix];
+      Y[pix] = wins ? y : Y[pix];
+      Z[pix] = wins ? z : Z[pix];
+      R2[pix] = wins ? r2 : R2[pix];
     }
   }
   rings = have_prev ? ring + 1 : 0;
@@ -291,11 +321,7 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
     const float min2 = params.min_range * params.min_range, max2 = params.max_range * params.max_range;
     for (std::uint32_t r = 0; r < cloud.height; ++r) {
       const std::size_t o = static_cast<std::size_t>(r) * cloud.width;
-      const std::uint8_t* pt = cloud.point(r, 0);
-      for (std::uint32_t c = 0; c < cloud.width; ++c, pt += cloud.point_step) {
-        __builtin_prefetch(pt + 16 * cloud.point_step);
-        read(pt, X[o + c], Y[o + c], Z[o + c]);
-      }
+      read.run(cloud.point(r, 0), static_cast<int>(cloud.width), X + o, Y + o, Z + o);
       finishRow(X + o, Y + o, Z + o, range + o, pixel + o, static_cast<int>(cloud.width), static_cast<std::int32_t>(o),
                 min2, max2);
     }
@@ -353,7 +379,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   allocate(out, params.sensor.rows, params.sensor.cols, true);
   if (params.row_source != RowSource::Inclination) {
     int rings = 0;
-    const bool fits = project(cloud, params, /*use_order=*/true, rings, out);
+    const bool fits = project</*kUseOrder=*/true>(cloud, params, rings, out);
     if (fits && rings == params.sensor.rows) {
       out.rows_from_order = true;
       finishProjection(out);
@@ -367,7 +393,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
     allocate(out, params.sensor.rows, params.sensor.cols, true);  // not in firing order: start again
   }
   int rings = 0;
-  project(cloud, params, /*use_order=*/false, rings, out);
+  project</*kUseOrder=*/false>(cloud, params, rings, out);
   finishProjection(out);
 }
 

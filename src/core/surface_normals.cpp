@@ -69,17 +69,18 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 namespace {
 
 struct Rot {
-  float r00, r01, r02, r10, r11, r12, r20, r21, r22, tz;
+  float r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz;
   float coherence;  // largest max/min range ratio in a stencil with a trusted normal
 };
 
 // Columns [c0, c1) of one row; column c's neighbours are c - 1 and c + 1 (the caller passes
 // shifted pointers for the wrapped seam columns). Validity is range > 0 (an invalid pixel
 // has range 0), so the loop is float-only.
-template <bool kKeepNormals>
-HFSD_SIMD_CLONES void kernelRow(const float* const* X, const float* const* Y, const float* const* Z, const float* const* Rg, int c0,
-               int c1, int left_off, int right_off, const Rot& R, float* __restrict nz_out,
-               float* __restrict zt_out, float* __restrict n3_out) {
+template <bool kKeepNormals, bool kDistance>
+HFSD_SIMD_CLONES void kernelRow(const float* const* X, const float* const* Y, const float* const* Z,
+                                const float* const* Rg, int c0, int c1, int left_off, int right_off, const Rot& R,
+                                float* __restrict nz_out, float* __restrict zt_out, float* __restrict n3_out,
+                                float* __restrict dist_out) {
   const float *__restrict x0 = X[0], *__restrict x1 = X[1], *__restrict x2 = X[2];
   const float *__restrict y0 = Y[0], *__restrict y1 = Y[1], *__restrict y2 = Y[2];
   const float *__restrict z0 = Z[0], *__restrict z1 = Z[1], *__restrict z2 = Z[2];
@@ -111,6 +112,11 @@ HFSD_SIMD_CLONES void kernelRow(const float* const* X, const float* const* Y, co
     const float trusted = gmax <= R.coherence * gmin ? nzt : 0.0F;
     nz_out[c] = ok > 0.5F ? trusted : std::numeric_limits<float>::quiet_NaN();  // NaN: no normal
     zt_out[c] = std::min(g1[c] * 1e30F, 1.0F) * (R.r20 * x1[c] + R.r21 * y1[c] + R.r22 * z1[c] + R.tz);
+    if (kDistance) {  // horizontal distance in the target frame, -1 where invalid
+      const float xt = R.r00 * x1[c] + R.r01 * y1[c] + R.r02 * z1[c] + R.tx;
+      const float yt = R.r10 * x1[c] + R.r11 * y1[c] + R.r12 * z1[c] + R.ty;
+      dist_out[c] = g1[c] > 0.0F ? std::sqrt(xt * xt + yt * yt) : -1.0F;
+    }
     if (kKeepNormals) {
       n3_out[3 * c + 0] = R.r00 * ux + R.r01 * uy + R.r02 * uz;
       n3_out[3 * c + 1] = R.r10 * ux + R.r11 * uy + R.r12 * uz;
@@ -132,7 +138,8 @@ void stencilValidRow(const std::uint8_t* const* V, int c0, int c1, int left_off,
 }  // namespace
 
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio) {
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
+                            cv::Mat* horizontal_distance) {
   const int rows = image.rows(), cols = image.cols();
   for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
     if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
@@ -143,9 +150,10 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   has_normal.create(rows, cols, CV_8U);
   z_target.create(rows, cols, CV_32F);
   if (normals) normals->create(rows, cols, CV_32FC3);
+  if (horizontal_distance) horizontal_distance->create(rows, cols, CV_32F);
   const Eigen::Matrix3f& M = sensor_to_target.linear();
-  const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2),
-              sensor_to_target.translation().z(),
+  const Eigen::Vector3f& t = sensor_to_target.translation();
+  const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2), t.x(), t.y(), t.z(),
               max_range_ratio > 0.0F ? max_range_ratio : std::numeric_limits<float>::infinity()};
   for (int r = 0; r < rows; ++r) {
     const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
@@ -162,16 +170,18 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
     std::uint8_t* has = has_normal.ptr<std::uint8_t>(r);
     float* zt = z_target.ptr<float>(r);
     float* n3 = normals ? normals->ptr<float>(r) : nullptr;
-    const auto run = n3 ? kernelRow<true> : kernelRow<false>;
+    float* dist = horizontal_distance ? horizontal_distance->ptr<float>(r) : nullptr;
+    const auto run = n3 ? (dist ? kernelRow<true, true> : kernelRow<true, false>)
+                        : (dist ? kernelRow<false, true> : kernelRow<false, false>);
     if (cols == 1) {
-      run(X, Y, Z, G, 0, 1, 0, 0, R, nz, zt, n3);
+      run(X, Y, Z, G, 0, 1, 0, 0, R, nz, zt, n3, dist);
       stencilValidRow(V, 0, 1, 0, 0, has);
       continue;
     }
     // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
-    run(X, Y, Z, G, 0, 1, cols - 1, 1, R, nz, zt, n3);
-    run(X, Y, Z, G, 1, cols - 1, -1, 1, R, nz, zt, n3);
-    run(X, Y, Z, G, cols - 1, cols, -1, 1 - cols, R, nz, zt, n3);
+    run(X, Y, Z, G, 0, 1, cols - 1, 1, R, nz, zt, n3, dist);
+    run(X, Y, Z, G, 1, cols - 1, -1, 1, R, nz, zt, n3, dist);
+    run(X, Y, Z, G, cols - 1, cols, -1, 1 - cols, R, nz, zt, n3, dist);
     stencilValidRow(V, 0, 1, cols - 1, 1, has);
     stencilValidRow(V, 1, cols - 1, -1, 1, has);
     stencilValidRow(V, cols - 1, cols, -1, 1 - cols, has);
