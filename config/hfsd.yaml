@@ -29,6 +29,7 @@ min_step_surface: 1.0       # m, smallest extent of a surface reached by a jump 
 max_gradient: 0.35          # rise over run allowed from the last ground pixel (stops wall climbing)
 height_noise: 0.02          # m, height noise allowed with no horizontal progress
 stencil_range_ratio: 1.5    # normals trusted when the stencil ranges stay within this ratio; 0 = off
+threads: 1                  # >1: split each stage into bands on OpenCV's thread pool (same labels)
 reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections); 0 = keep
 target_frame: base_link     # vehicle frame, z up; the height features are computed in it
 output_frame: target        # target: ground/obstacles x/y/z in target_frame | sensor: as received

@@ -13,6 +13,7 @@ if(TARGET hfsd_sim)
   hfsd_core_test(test_scenes hfsd_sim)
   hfsd_core_test(test_local hfsd_sim)
   hfsd_core_test(test_reference hfsd_sim)
+  hfsd_core_test(test_threads hfsd_sim)  # Params::threads: same results on any number of bands
   hfsd_core_test(test_alloc hfsd_sim)  # its own executable: it replaces the global operator new
 endif()
 

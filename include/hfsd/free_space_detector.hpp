@@ -34,10 +34,11 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 /// stencil whose largest range exceeds that many times its smallest (a depth jump: the
 /// stencil mixes surfaces) gets normal_z = 0, "not up", although has_normal is set.
 /// `horizontal_distance`, when not null: CV_32F, sqrt(x^2 + y^2) of each valid pixel in the
-/// target frame, -1 where the pixel is invalid.
+/// target frame, -1 where the pixel is invalid. `threads` > 1: bands of rows run on OpenCV's
+/// thread pool (same results).
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
                             cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio = 0.0F,
-                            cv::Mat* horizontal_distance = nullptr);
+                            cv::Mat* horizontal_distance = nullptr, int threads = 1);
 
 /// Everything the detector made for one cloud. Buffers are reused across clouds.
 struct Result {
@@ -81,7 +82,7 @@ class FreeSpaceDetector {
  private:
   void classifyPaper();
   void classifyLocal();
-  void resolveStepRuns(float min_length);
+  void resolveStepRuns(float min_length, int c_begin, int c_end);  // columns [c_begin, c_end)
   float estimateGroundHeight();
   void labelPoints();
 

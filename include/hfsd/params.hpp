@@ -93,7 +93,15 @@ struct Params {
   /// Keep the unit normals in the target frame as an image (Result::normals, for display;
   /// costs about a third of the normal stage).
   bool keep_normals = false;
+
+  /// Bands of rows (columns, points) each stage is split into and run on OpenCV's thread
+  /// pool (cv::parallel_for_, cv::getNumThreads() workers); 1: no threading. The labels do
+  /// not depend on it. The nearest-range scatter of a spherical projection stays on one thread.
+  int threads = 1;
 };
+
+/// Largest `threads` checkParams accepts.
+constexpr int kMaxThreads = 64;
 
 /// Largest spherical image (rows x cols) checkParams accepts: 16 times a 128 x 2048 sensor.
 /// Every pixel costs about 30 bytes of buffers; 4096 x 65536 would ask for 8 GB.

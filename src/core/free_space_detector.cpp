@@ -1,7 +1,9 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/simd.hpp"
+#include "bands.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 
@@ -22,7 +24,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
                          params_.keep_normals ? &res.normals : nullptr,
                          params_.method == Method::Local ? params_.stencil_range_ratio : 0.0F,
-                         params_.method == Method::Local ? &dist_ : nullptr);
+                         params_.method == Method::Local ? &dist_ : nullptr, params_.threads);
   if (!params_.keep_normals) res.normals.release();
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);
   res.n_vertical = 0;
@@ -168,20 +170,25 @@ void FreeSpaceDetector::classifyLocal() {
   const LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
                     p.step_height,     p.step_normal_z_min, p.reflection_depth,
                     p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient};
-  for (int r = rows - 1; r >= 0; --r) {
-    localRow(q, cols, dist_.ptr<float>(r), res.z_target.ptr<float>(r), res.normal_z.ptr<float>(r), col_z_.data(),
-             col_d_.data(), col_run_.data(), col_base_.data(), res.labels.ptr<std::uint8_t>(r), col_has_run_.data());
-  }
-  if (p.min_step_surface > 0.0F) {
-    resolveStepRuns(p.min_step_surface);
-  } else {
-    for (int r = 0; r < rows; ++r) {
-      std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-      for (int c = 0; c < cols; ++c) {
-        lab[c] = lab[c] == kTentative || lab[c] == kBackDown ? static_cast<std::uint8_t>(kGround) : lab[c];
+  // Every column walks on its own: bands of columns are independent.
+  forBands(cols, p.threads, [&](int c0, int c1) {
+    const int n = c1 - c0;
+    for (int r = rows - 1; r >= 0; --r) {
+      localRow(q, n, dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
+               col_z_.data() + c0, col_d_.data() + c0, col_run_.data() + c0, col_base_.data() + c0,
+               res.labels.ptr<std::uint8_t>(r) + c0, col_has_run_.data() + c0);
+    }
+    if (p.min_step_surface > 0.0F) {
+      resolveStepRuns(p.min_step_surface, c0, c1);
+    } else {
+      for (int r = 0; r < rows; ++r) {
+        std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+        for (int c = c0; c < c1; ++c) {
+          lab[c] = lab[c] == kTentative || lab[c] == kBackDown ? static_cast<std::uint8_t>(kGround) : lab[c];
+        }
       }
     }
-  }
+  });
   res.n_vertical = 0;
 }
 
@@ -222,14 +229,14 @@ float FreeSpaceDetector::estimateGroundHeight() {
 
 // Tentative runs (ground on a surface reached by a step up) become ground when they extend
 // at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).
-void FreeSpaceDetector::resolveStepRuns(float min_length) {
+void FreeSpaceDetector::resolveStepRuns(float min_length, int c_begin, int c_end) {
   Result& res = result_;
-  const int rows = res.labels.rows, cols = res.labels.cols;
+  const int rows = res.labels.rows;
   const std::size_t step = res.labels.step1();
   std::uint8_t* L = res.labels.ptr<std::uint8_t>();
   const float* D = dist_.ptr<float>();
   const std::size_t dstep = dist_.step1();
-  for (int c = 0; c < cols; ++c) {
+  for (int c = c_begin; c < c_end; ++c) {
     if (!col_has_run_[c]) continue;  // most columns never step up: skip their strided walk
     int first = -1;  // bottom-most row of the open run
     float lo = 0.0F, hi = 0.0F;
@@ -272,17 +279,25 @@ void FreeSpaceDetector::labelPoints() {
   const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
   std::uint8_t* out = res.point_labels.data();
   const bool identity = !res.image.projected && !params_.organized_transposed;
-  if (identity) {
-    // The cloud is the image and invalid pixels are labelled kInvalid: a plain copy.
-    std::memcpy(out, lab, pix.size());
-  } else {
-    for (std::size_t i = 0; i < pix.size(); ++i) out[i] = pix[i] < 0 ? static_cast<std::uint8_t>(kInvalid) : lab[pix[i]];
-  }
-  std::size_t n_ground = 0, n_obstacle = 0;
-  for (std::size_t i = 0; i < pix.size(); ++i) {
-    n_ground += out[i] == kGround;
-    n_obstacle += out[i] == kObstacle;
-  }
+  const std::int32_t* P = pix.data();
+  std::atomic<std::size_t> n_ground{0}, n_obstacle{0};
+  // Bands of points (at most 2^31 points: CloudView's width * height of a validated cloud).
+  forBands(static_cast<int>(pix.size()), params_.threads, [&](int i0, int i1) {
+    const std::size_t a = static_cast<std::size_t>(i0), b = static_cast<std::size_t>(i1);
+    if (identity) {
+      // The cloud is the image and invalid pixels are labelled kInvalid: a plain copy.
+      std::memcpy(out + a, lab + a, b - a);
+    } else {
+      for (std::size_t i = a; i < b; ++i) out[i] = P[i] < 0 ? static_cast<std::uint8_t>(kInvalid) : lab[P[i]];
+    }
+    std::size_t g = 0, o = 0;
+    for (std::size_t i = a; i < b; ++i) {
+      g += out[i] == kGround;
+      o += out[i] == kObstacle;
+    }
+    n_ground += g;
+    n_obstacle += o;
+  });
   res.n_ground = n_ground;
   res.n_obstacle = n_obstacle;
   res.n_invalid = res.n_points - n_ground - n_obstacle;

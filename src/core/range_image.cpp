@@ -1,5 +1,6 @@
 #include "hfsd/range_image.hpp"
 #include "hfsd/simd.hpp"
+#include "bands.hpp"
 
 #include <cmath>
 #include <algorithm>
@@ -281,14 +282,22 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   return true;
 }
 
+// valid = 255 where range > 0 (restrict: a byte store may alias anything, the loop would
+// not vectorise without it).
+void validFromRange(const float* __restrict range, std::uint8_t* __restrict valid, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) valid[i] = range[i] > 0.0F ? 255 : 0;
+}
+
 // After the projection: squared ranges to ranges, empty pixels (kEmpty) to 0, and the
 // validity mask. Vectorised.
-void finishProjection(RangeImage& out) {
-  float* p = out.range.ptr<float>();
-  std::uint8_t* v = out.valid.ptr<std::uint8_t>();
-  const std::size_t n = out.range.total();
-  for (std::size_t i = 0; i < n; ++i) p[i] = p[i] < kEmpty ? std::sqrt(p[i]) : 0.0F;
-  for (std::size_t i = 0; i < n; ++i) v[i] = p[i] > 0.0F ? 255 : 0;
+void finishProjection(RangeImage& out, int threads) {
+  forBands(out.rows(), threads, [&out](int r0, int r1) {
+    float* p = out.range.ptr<float>(r0);
+    std::uint8_t* v = out.valid.ptr<std::uint8_t>(r0);
+    const std::size_t n = static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(out.cols());
+    for (std::size_t i = 0; i < n; ++i) p[i] = p[i] < kEmpty ? std::sqrt(p[i]) : 0.0F;
+    validFromRange(p, v, n);
+  });
 }
 
 // Validity and range of one image row whose x, y, z are filled in: invalid pixels are
@@ -319,14 +328,16 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
   if (!params.organized_transposed) {
     // Every cloud row is an image row: gather it, then finish it in one vector pass.
     const float min2 = params.min_range * params.min_range, max2 = params.max_range * params.max_range;
-    for (std::uint32_t r = 0; r < cloud.height; ++r) {
-      const std::size_t o = static_cast<std::size_t>(r) * cloud.width;
-      read.run(cloud.point(r, 0), static_cast<int>(cloud.width), X + o, Y + o, Z + o);
-      finishRow(X + o, Y + o, Z + o, range + o, pixel + o, static_cast<int>(cloud.width), static_cast<std::int32_t>(o),
-                min2, max2);
-    }
-    const std::size_t n = cloud.size();
-    for (std::size_t i = 0; i < n; ++i) valid[i] = range[i] > 0.0F ? 255 : 0;
+    const int width = static_cast<int>(cloud.width);
+    forBands(static_cast<int>(cloud.height), params.threads, [&](int r0, int r1) {
+      for (int r = r0; r < r1; ++r) {
+        const std::size_t o = static_cast<std::size_t>(r) * static_cast<std::size_t>(width);
+        read.run(cloud.point(static_cast<std::uint32_t>(r), 0), width, X + o, Y + o, Z + o);
+        finishRow(X + o, Y + o, Z + o, range + o, pixel + o, width, static_cast<std::int32_t>(o), min2, max2);
+      }
+      const std::size_t a = static_cast<std::size_t>(r0) * static_cast<std::size_t>(width);
+      validFromRange(range + a, valid + a, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(width));
+    });
     return;
   }
   std::size_t i = 0;
@@ -382,7 +393,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
     const bool fits = project</*kUseOrder=*/true>(cloud, params, rings, out);
     if (fits && rings == params.sensor.rows) {
       out.rows_from_order = true;
-      finishProjection(out);
+      finishProjection(out, params.threads);
       return;
     }
     if (params.row_source == RowSource::FiringOrder) {
@@ -394,7 +405,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   }
   int rings = 0;
   project</*kUseOrder=*/false>(cloud, params, rings, out);
-  finishProjection(out);
+  finishProjection(out, params.threads);
 }
 
 }  // namespace hfsd

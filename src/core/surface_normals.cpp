@@ -6,6 +6,7 @@
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/simd.hpp"
+#include "bands.hpp"
 
 namespace hfsd {
 
@@ -139,7 +140,7 @@ void stencilValidRow(const std::uint8_t* const* V, int c0, int c1, int left_off,
 
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
                             cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance) {
+                            cv::Mat* horizontal_distance, int threads) {
   const int rows = image.rows(), cols = image.cols();
   for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
     if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
@@ -155,7 +156,8 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   const Eigen::Vector3f& t = sensor_to_target.translation();
   const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2), t.x(), t.y(), t.z(),
               max_range_ratio > 0.0F ? max_range_ratio : std::numeric_limits<float>::infinity()};
-  for (int r = 0; r < rows; ++r) {
+  forBands(rows, threads, [&](int r_begin, int r_end) {
+  for (int r = r_begin; r < r_end; ++r) {
     const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
     const float *X[3], *Y[3], *Z[3], *G[3];
     const std::uint8_t* V[3];
@@ -186,6 +188,7 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
     stencilValidRow(V, 1, cols - 1, -1, 1, has);
     stencilValidRow(V, cols - 1, cols, -1, 1 - cols, has);
   }
+  });
 }
 
 }  // namespace hfsd

@@ -112,8 +112,8 @@ Options:
                       unknown name: exit 2
   --sensor NAME       sensor preset (default kitti for KITTI input)
   --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
-  --threads N         OpenCV threads (default 1: cv::setNumThreads(0), i.e. no threading;
-                      N > 1: cv::setNumThreads(N))
+  --threads N         detector `threads` (bands per stage) and OpenCV threads (default 1:
+                      cv::setNumThreads(0), i.e. no threading; N > 1: cv::setNumThreads(N))
   --grid-size S       free-space grid side, m (default 40)
   --grid-resolution R free-space grid cell size, m (default 0.1)
   --no-ransac         skip the RANSAC row
@@ -286,6 +286,7 @@ int run(const Options& o) {
     params.detector.sensor = hfsd::sensorPreset("kitti");
   }
   if (!ransac_result) params.detector.method = hfsd::parseMethod(o.method);
+  params.detector.threads = o.threads;  // bands on the pool of cv::setNumThreads below
   for (const std::string& a : o.params) applyParamOverride(params, a);
   hfsd::validateParams(params.detector);
   params.syncRanges();
@@ -300,7 +301,7 @@ int run(const Options& o) {
   hfsd::ObstacleClusterer clusterer(cluster_params);
   RansacBaseline ransac(params.ransac);
   hfsd::RangeImage image;
-  cv::Mat normal_z, has_normal, z_target;
+  cv::Mat normal_z, has_normal, z_target, distance;
 
   StageTimes times;
   if (!ransac_result) {
@@ -327,11 +328,10 @@ int run(const Options& o) {
   std::printf("hfsd_bench: input %s, %zu clouds, repeat %d, warmup %d, OpenCV %s\n", input.c_str(), frames.size(),
               o.repeat, o.warmup, threading.c_str());
   std::printf("params     method=%s projection=%s row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g normal_z_min=%g "
-              "sigma_factor=%g; ransac_distance=%g ransac_iterations=%d\n\n",
+              "sigma_factor=%g threads=%d; ransac_distance=%g ransac_iterations=%d\n\n",
               ransac_result ? "ransac" : hfsd::toString(d.method), hfsd::toString(d.projection),
-              hfsd::toString(d.row_source), d.sensor.rows,
-              d.sensor.cols, d.sensor.fov_up_deg, d.sensor.fov_down_deg, d.normal_z_min, d.sigma_factor,
-              params.ransac.distance_threshold, params.ransac.max_iterations);
+              hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg, d.sensor.fov_down_deg,
+              d.normal_z_min, d.sigma_factor, d.threads, params.ransac.distance_threshold, params.ransac.max_iterations);
   std::printf("%-20s %9s %7s %9s %9s %12s %12s\n", "cloud", "points", "image", "valid_px", "ground",
               "detect_med", "ransac_med");
 
@@ -344,8 +344,9 @@ int run(const Options& o) {
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
           const double t_range = timeMs([&] { hfsd::buildRangeImage(f.view, d, image); });
           const double t_normals = timeMs([&] {
+            const bool local = d.method == hfsd::Method::Local;  // as detect(): local also wants distances
             hfsd::computeNormalsInTarget(image, f.sensor_to_target, normal_z, has_normal, z_target, nullptr,
-                                         d.method == hfsd::Method::Local ? d.stencil_range_ratio : 0.0F);
+                                         local ? d.stencil_range_ratio : 0.0F, local ? &distance : nullptr, d.threads);
           });
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
           const double t_grid =

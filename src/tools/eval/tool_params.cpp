@@ -68,7 +68,7 @@ const FloatField kFloatFields[] = {
 std::vector<std::string> paramOverrideNames() {
   std::vector<std::string> names;
   for (const FloatField& f : kFloatFields) names.emplace_back(f.name);
-  for (const char* n : {"rows", "cols", "fov_up", "fov_down", "projection", "row_source", "ransac_distance",
+  for (const char* n : {"rows", "cols", "fov_up", "fov_down", "projection", "row_source", "threads", "ransac_distance",
                         "ransac_iterations"}) {
     names.emplace_back(n);
   }
@@ -110,6 +110,8 @@ void applyParamOverride(ToolParams& p, const std::string& assignment) {
     } catch (const hfsd::InvalidInput& e) {
       throw UsageError(what + ": " + e.what());
     }
+  } else if (name == "threads") {
+    d.threads = parseInt(value, what);
   } else if (name == "ransac_distance") {
     const float v = parseFloat(value, what);
     if (!(v > 0.0F)) throw UsageError(what + ": must be > 0, got " + value);
