@@ -90,6 +90,8 @@ class FreeSpaceDetector {
   Result result_;
   std::vector<float> col_z_, col_d_, col_run_, col_base_;  // per-column state of the local method
   std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
+  std::vector<std::uint8_t> col_open_;     // resolveStepRuns: a run is open / its decision
+  std::vector<float> col_lo_, col_hi_;     // resolveStepRuns: extent of the open run
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram
 };

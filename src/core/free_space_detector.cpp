@@ -167,6 +167,9 @@ void FreeSpaceDetector::classifyLocal() {
   col_run_.assign(cols, 0.0F);
   col_has_run_.assign(cols, 0);
   col_base_.assign(cols, res.ground_height);
+  col_open_.resize(cols);
+  col_lo_.resize(cols);
+  col_hi_.resize(cols);
   const LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
                     p.step_height,     p.step_normal_z_min, p.reflection_depth,
                     p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient};
@@ -202,72 +205,99 @@ float FreeSpaceDetector::estimateGroundHeight() {
   constexpr float kBin = 0.02F, kNearField = 15.0F;
   constexpr int kColumnStride = 4;  // a quarter of the columns is plenty for a histogram
   const int bins = static_cast<int>(2.0F * p.ground_search / kBin) + 1;
-  hist_.assign(static_cast<std::size_t>(bins), 0);
-  const float lo = p.ground_height - p.ground_search;
+  hist_.assign(static_cast<std::size_t>(bins) + 1, 0);  // + 1: where the pixels that do not count go
+  std::uint32_t* hist = hist_.data();
+  const float lo = p.ground_height - p.ground_search, nz_min = p.step_normal_z_min;
+  const float fbins = static_cast<float>(bins);
+  const int cols = res.image.cols();
   std::size_t n = 0;
   for (int r = 0; r < res.image.rows(); ++r) {
     const float* D = dist_.ptr<float>(r);
     const float* nz = res.normal_z.ptr<float>(r);
     const float* zt = res.z_target.ptr<float>(r);
-    for (int c = 0; c < res.image.cols(); c += kColumnStride) {
-      if (!(std::abs(nz[c]) >= p.step_normal_z_min)) continue;  // NaN (no normal) fails too
-      if (D[c] > kNearField) continue;
-      // Tested as a float first: a height far outside the window (an absurd transform) must
-      // not be converted to int (undefined behaviour).
+    // Branch-free: whether a pixel counts follows no pattern a branch predictor could learn.
+    for (int c = 0; c < cols; c += kColumnStride) {
       const float fb = (zt[c] - lo) / kBin;
-      if (!(fb > -1.0F && fb < static_cast<float>(bins))) continue;
-      const int b = static_cast<int>(fb);
-      if (b < 0 || b >= bins) continue;
-      ++hist_[static_cast<std::size_t>(b)];
-      ++n;
+      const bool counts = (std::abs(nz[c]) >= nz_min)  // NaN (no normal) fails too
+                          & !(D[c] > kNearField)
+                          & (fb > -1.0F) & (fb < fbins);
+      // Only a height inside the window is converted to int (a height far outside, from an
+      // absurd transform, would be undefined behaviour); fb in (-1, 0) truncates to bin 0.
+      ++hist[static_cast<int>(counts ? fb : fbins)];
+      n += counts;
     }
   }
   if (n < 20) return p.ground_height;  // too little upward-facing surface near the vehicle
-  const auto best = std::max_element(hist_.begin(), hist_.end()) - hist_.begin();
+  const auto best = std::max_element(hist_.begin(), hist_.end() - 1) - hist_.begin();
   return lo + (static_cast<float>(best) + 0.5F) * kBin;
 }
 
 // Tentative runs (ground on a surface reached by a step up) become ground when they extend
 // at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).
+// Two row-major sweeps over all columns at once (branch-free, so they vectorise, and
+// contiguous, where a walk down each column would touch a new cache line per pixel):
+// upwards, each column's open run collects its extent and is decided where it ends, the
+// pixel ending it marked with the decision; downwards, every tentative pixel takes the
+// decision of the nearest mark above it (or of the run still open at the top).
+namespace {
+
+constexpr std::uint8_t kCloseToGround = 5;    // ground pixel ending a run that is ground
+constexpr std::uint8_t kCloseToObstacle = 6;  // ground pixel ending a run that is an obstacle
+
+HFSD_SIMD_CLONES void runsUpRow(int n, float min_length, const float* __restrict dist, std::uint8_t* __restrict lab,
+                                std::uint8_t* __restrict open, float* __restrict lo, float* __restrict hi) {
+  for (int c = 0; c < n; ++c) {
+    const std::uint8_t l = lab[c];
+    const bool tentative = l == kTentative, back = l == kBackDown;
+    const bool was_open = open[c] != 0;
+    // A run ends at ground; ended by a step back down to where it started, it is an object
+    // unless longer than any object on the floor (a sidewalk between two roads).
+    const bool closing = ((l == kGround) | back) & was_open;
+    const float extent = hi[c] - lo[c];
+    const bool to_ground = (extent >= min_length) & !(back & (extent < kObjectMaxLength));
+    const float d = dist[c];
+    lo[c] = tentative ? (was_open ? std::min(lo[c], d) : d) : lo[c];
+    hi[c] = tentative ? (was_open ? std::max(hi[c], d) : d) : hi[c];
+    open[c] = static_cast<std::uint8_t>(tentative | (was_open & !closing));
+    lab[c] = closing ? (to_ground ? kCloseToGround : kCloseToObstacle) : back ? static_cast<std::uint8_t>(kGround) : l;
+  }
+}
+
+HFSD_SIMD_CLONES void runsDownRow(int n, std::uint8_t* __restrict lab, std::uint8_t* __restrict to) {
+  for (int c = 0; c < n; ++c) {
+    const std::uint8_t l = lab[c];
+    const bool mark_ground = l == kCloseToGround, mark_obstacle = l == kCloseToObstacle;
+    const std::uint8_t t = mark_ground ? static_cast<std::uint8_t>(kGround)
+                           : mark_obstacle ? static_cast<std::uint8_t>(kObstacle)
+                                           : to[c];
+    to[c] = t;
+    lab[c] = (mark_ground | mark_obstacle) ? static_cast<std::uint8_t>(kGround) : l == kTentative ? t : l;
+  }
+}
+
+}  // namespace
+
 void FreeSpaceDetector::resolveStepRuns(float min_length, int c_begin, int c_end) {
   Result& res = result_;
-  const int rows = res.labels.rows;
-  const std::size_t step = res.labels.step1();
-  std::uint8_t* L = res.labels.ptr<std::uint8_t>();
-  const float* D = dist_.ptr<float>();
-  const std::size_t dstep = dist_.step1();
-  for (int c = c_begin; c < c_end; ++c) {
-    if (!col_has_run_[c]) continue;  // most columns never step up: skip their strided walk
-    int first = -1;  // bottom-most row of the open run
-    float lo = 0.0F, hi = 0.0F;
-    auto close = [&](int last, bool object) {  // rows first .. last (last < first: walking upwards)
-      // An object: short, or ended by a step back down to where it started (a pallet top);
-      // longer surfaces that end so are ground (a sidewalk between two roads).
-      const float extent = hi - lo;
-      const std::uint8_t to = extent >= min_length && !(object && extent < kObjectMaxLength) ? kGround : kObstacle;
-      for (int r = first; r >= last; --r) {
-        std::uint8_t& l = L[static_cast<std::size_t>(r) * step + c];
-        if (l == kTentative) l = to;
-      }
-      first = -1;
-    };
-    for (int r = rows - 1; r >= 0; --r) {
-      const std::uint8_t l = L[static_cast<std::size_t>(r) * step + c];
-      if (l == kTentative) {
-        const float d = D[static_cast<std::size_t>(r) * dstep + c];
-        if (first < 0) {
-          first = r;
-          lo = hi = d;
-        }
-        lo = std::min(lo, d);
-        hi = std::max(hi, d);
-      } else if ((l == kGround || l == kBackDown) && first >= 0) {
-        close(r + 1, l == kBackDown);
-      }
-      if (l == kBackDown) L[static_cast<std::size_t>(r) * step + c] = kGround;
-    }
-    if (first >= 0) close(0, false);
+  const int rows = res.labels.rows, n = c_end - c_begin;
+  if (std::none_of(col_has_run_.begin() + c_begin, col_has_run_.begin() + c_end, [](std::uint8_t h) { return h; })) {
+    return;  // no column of this band stepped up: nothing tentative, nothing closing a run
   }
+  std::uint8_t* open = col_open_.data() + c_begin;
+  float* lo = col_lo_.data() + c_begin;
+  float* hi = col_hi_.data() + c_begin;
+  std::fill(open, open + n, 0);
+  for (int r = rows - 1; r >= 0; --r) {
+    runsUpRow(n, min_length, dist_.ptr<float>(r) + c_begin, res.labels.ptr<std::uint8_t>(r) + c_begin, open, lo, hi);
+  }
+  // Runs still open at the top end there (no step back down: never an object by that rule).
+  std::uint8_t* to = open;  // reused: the decision each column starts the downward sweep with
+  for (int c = 0; c < n; ++c) {
+    const float extent = hi[c] - lo[c];
+    to[c] = open[c] ? (extent >= min_length ? static_cast<std::uint8_t>(kGround) : static_cast<std::uint8_t>(kObstacle))
+                    : static_cast<std::uint8_t>(kTentative);  // no open run: no tentative pixel is met
+  }
+  for (int r = 0; r < rows; ++r) runsDownRow(n, res.labels.ptr<std::uint8_t>(r) + c_begin, to);
 }
 
 void FreeSpaceDetector::labelPoints() {

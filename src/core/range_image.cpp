@@ -224,6 +224,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
                       cols};
 
   Block b;
+  float scratch[4];  // where a point that loses the nearest-range contest is written
   int ring = 0;
   bool have_prev = false;
   // The previous valid point; y = 1 makes the first point no ring start.
@@ -268,14 +269,16 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       const int col = b.exact_u[k] ? fast.colExact(x, y) : b.col[k];
       const int pix = row * cols + col;
       pixel[i] = pix;
-      // Nearest range wins (Methods A); empty pixels hold kEmpty. Selects, not a branch:
-      // whether a pixel is taken already follows no pattern the CPU could predict.
+      // Nearest range wins (Methods A); empty pixels hold kEmpty. No branch: whether a pixel
+      // is taken already follows no pattern the CPU could predict, so a losing point is
+      // written to a scratch slot instead (the compiler turns value selects into a branch).
       const float r2 = b.r2[k];
       const bool wins = r2 < R2[pix];
-      X[pix] = wins ? x : X[pix];
-      Y[pix] = wins ? y : Y[pix];
-      Z[pix] = wins ? z : Z[pix];
-      R2[pix] = wins ? r2 : R2[pix];
+      const std::ptrdiff_t to = wins ? static_cast<std::ptrdiff_t>(pix) : -1;
+      (to < 0 ? scratch : X + to)[0] = x;
+      (to < 0 ? scratch + 1 : Y + to)[0] = y;
+      (to < 0 ? scratch + 2 : Z + to)[0] = z;
+      (to < 0 ? scratch + 3 : R2 + to)[0] = r2;
     }
   }
   rings = have_prev ? ring + 1 : 0;
