@@ -60,6 +60,15 @@ struct Result {
   double mu_v = 0.0;            ///< mean target-frame z over V
   double sigma_v = 0.0;         ///< standard deviation of target-frame z over V
   float ground_height = 0.0F;   ///< local: ground height at the vehicle the column walks start from
+
+  /// Wall time of each stage of the last detect() (steady_clock, ms): for diagnostics and
+  /// hfsd_bench, never for decisions.
+  struct StageTimes {
+    double range_image = 0.0;   ///< buildRangeImage: projection or organized copy
+    double normals = 0.0;       ///< the fused normals kernel (heights, distances)
+    double classify = 0.0;      ///< method paper or local on the image (ground height included)
+    double point_labels = 0.0;  ///< pixel labels back to the input points, counts
+  } stage_ms;
 };
 
 class FreeSpaceDetector {

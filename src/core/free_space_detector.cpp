@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -19,13 +20,20 @@ void FreeSpaceDetector::setParams(const Params& params) {
 const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
   if (!sensor_to_target.matrix().allFinite()) throw InvalidInput("sensor-to-target transform is not finite");
   Result& res = result_;
+  using Clock = std::chrono::steady_clock;
+  const auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  const Clock::time_point t0 = Clock::now();
   buildRangeImage(cloud, params_, res.image);
+  const Clock::time_point t1 = Clock::now();
   // Eq. 2-6: normals and heights in the target frame, one fused sweep.
   computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
                          params_.keep_normals ? &res.normals : nullptr,
                          params_.method == Method::Local ? params_.stencil_range_ratio : 0.0F,
                          params_.method == Method::Local ? &dist_ : nullptr, params_.threads);
   if (!params_.keep_normals) res.normals.release();
+  const Clock::time_point t2 = Clock::now();
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);
   res.n_vertical = 0;
   res.mu_v = res.sigma_v = 0.0;
@@ -33,7 +41,10 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
     case Method::Paper: classifyPaper(); break;
     case Method::Local: classifyLocal(); break;
   }
+  const Clock::time_point t3 = Clock::now();
   labelPoints();
+  const Clock::time_point t4 = Clock::now();
+  res.stage_ms = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)};
   return res;
 }
 

@@ -37,7 +37,8 @@ using namespace hfsd::eval;
 // Stage names: one place, so a later stage (e.g. the nodelet's "output") is one more entry.
 const char* const kRangeImage = "range_image";
 const char* const kNormals = "normals";
-const char* const kClassify = "classify+labels";
+const char* const kClassify = "classify";
+const char* const kPointLabels = "point_labels";
 const char* const kDetect = "detect (total)";
 const char* const kGrid = "grid";
 const char* const kClusters = "clusters";
@@ -120,10 +121,11 @@ Options:
   --help              this text
 
 Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all clouds):
-  range_image      hfsd::buildRangeImage()
-  normals          hfsd::computeSurfaceNormals() on that image
-  classify+labels  detect() minus the two stages above in the same run (derived; the core
-                   has no public entry point for the classification alone)
+  range_image      inside detect() (Result::stage_ms): hfsd::buildRangeImage, the projection
+                   or the organized copy
+  normals          inside detect(): the fused normals kernel (computeNormalsInTarget)
+  classify         inside detect(): method paper / local on the image
+  point_labels     inside detect(): pixel labels back to the input points
   detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method
   grid             hfsd::OccupancyGridBuilder::build() on that result (in the target frame,
                    centred on the vehicle): the nodelet's free_space_grid before the copy
@@ -300,14 +302,13 @@ int run(const Options& o) {
   cluster_params.max_height = o.grid.max_height;
   hfsd::ObstacleClusterer clusterer(cluster_params);
   RansacBaseline ransac(params.ransac);
-  hfsd::RangeImage image;
-  cv::Mat normal_z, has_normal, z_target, distance;
 
   StageTimes times;
   if (!ransac_result) {
-    times.declare(kRangeImage, "hfsd::buildRangeImage");
-    times.declare(kNormals, "hfsd::computeNormalsInTarget (the detector's fused kernel)");
-    times.declare(kClassify, "derived: detect - range_image - normals (same run)");
+    times.declare(kRangeImage, "in detect: hfsd::buildRangeImage (projection / organized copy)");
+    times.declare(kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)");
+    times.declare(kClassify, "in detect: method paper / local on the image");
+    times.declare(kPointLabels, "in detect: labels back to the input points");
     times.declare(kDetect, "hfsd::FreeSpaceDetector::detect");
     char grid_note[96];
     std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m", o.grid.size,
@@ -342,12 +343,6 @@ int run(const Options& o) {
     try {
       if (!ransac_result) {
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
-          const double t_range = timeMs([&] { hfsd::buildRangeImage(f.view, d, image); });
-          const double t_normals = timeMs([&] {
-            const bool local = d.method == hfsd::Method::Local;  // as detect(): local also wants distances
-            hfsd::computeNormalsInTarget(image, f.sensor_to_target, normal_z, has_normal, z_target, nullptr,
-                                         local ? d.stencil_range_ratio : 0.0F, local ? &distance : nullptr, d.threads);
-          });
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
           const double t_grid =
               timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
@@ -355,9 +350,11 @@ int run(const Options& o) {
           if (i < o.warmup) continue;
           times.add(kGrid, t_grid);
           times.add(kClusters, t_clusters);
-          times.add(kRangeImage, t_range);
-          times.add(kNormals, t_normals);
-          times.add(kClassify, std::max(0.0, t_detect - t_range - t_normals));
+          const hfsd::Result::StageTimes& st = detector.result().stage_ms;  // the same call's stages
+          times.add(kRangeImage, st.range_image);
+          times.add(kNormals, st.normals);
+          times.add(kClassify, st.classify);
+          times.add(kPointLabels, st.point_labels);
           times.add(kDetect, t_detect);
           cloud_detect.push_back(t_detect);
         }
