@@ -74,37 +74,69 @@ struct Rot {
   float coherence;  // largest max/min range ratio in a stencil with a trusted normal
 };
 
-// Columns [c0, c1) of one row; column c's neighbours are c - 1 and c + 1 (the caller passes
-// shifted pointers for the wrapped seam columns). Validity is range > 0 (an invalid pixel
-// has range 0), so the loop is float-only.
+// The stencils are separable (as in OpenCV's Scharr): per image row, horizontal
+// differences D = p[c+1] - p[c-1] and smoothings S = 10 p[c] + 3 (p[c-1] + p[c+1]) of x, y,
+// z and the 3-pixel range minimum and maximum; per output row, d/du = 10 D1 + 3 (D0 + D2)
+// and d/dv = S2 - S0 over the three rows. The sums are the same as the direct 3x3 stencil's,
+// in the same order, so the results are bit-identical to it. The image is swept in chunks
+// of kChunk columns, so the three rows of horizontal sums stay in L1 and every array is a
+// fixed offset from one pointer.
+constexpr int kChunk = 256;
+enum HArray { kDx, kDy, kDz, kSx, kSy, kSz, kMin, kMax, kHArrays };
+using HRow = float[kHArrays][kChunk];
+
+// Horizontal sums of chunk columns [c0, c0 + m) of one image row into h.
+inline void hOne(const float* x, const float* y, const float* z, const float* g, int c, int l, int r, HRow& h,
+                 int j) {
+  h[kDx][j] = x[r] - x[l];
+  h[kDy][j] = y[r] - y[l];
+  h[kDz][j] = z[r] - z[l];
+  h[kSx][j] = x[c] * 10.0F + (x[l] + x[r]) * 3.0F;
+  h[kSy][j] = y[c] * 10.0F + (y[l] + y[r]) * 3.0F;
+  h[kSz][j] = z[c] * 10.0F + (z[l] + z[r]) * 3.0F;
+  h[kMin][j] = std::min(std::min(g[l], g[c]), g[r]);
+  h[kMax][j] = std::max(std::max(g[l], g[c]), g[r]);
+}
+
+HFSD_SIMD_CLONES void hInner(const float* __restrict x, const float* __restrict y, const float* __restrict z,
+                             const float* __restrict g, int c0, int j0, int j1, HRow& __restrict h) {
+  for (int j = j0; j < j1; ++j) {
+    const int c = c0 + j;
+    hOne(x, y, z, g, c, c - 1, c + 1, h, j);
+  }
+}
+
+void hChunk(const float* x, const float* y, const float* z, const float* g, int cols, int c0, int m, HRow& h) {
+  // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
+  const int j0 = c0 == 0 ? 1 : 0, j1 = c0 + m == cols ? m - 1 : m;
+  if (j1 > j0) hInner(x, y, z, g, c0, j0, j1, h);
+  if (c0 == 0) hOne(x, y, z, g, 0, cols - 1, cols > 1 ? 1 : 0, h, 0);
+  if (c0 + m == cols && cols > 1) hOne(x, y, z, g, cols - 1, cols - 2, 0, h, m - 1);
+}
+
+// One output row of a chunk from the horizontal sums of the rows above (h0), at (h1) and
+// below (h2); x1, y1, z1, g1 and the outputs point at the chunk's first column.
 template <bool kKeepNormals, bool kDistance>
-HFSD_SIMD_CLONES void kernelRow(const float* const* X, const float* const* Y, const float* const* Z,
-                                const float* const* Rg, int c0, int c1, int left_off, int right_off, const Rot& R,
-                                float* __restrict nz_out, float* __restrict zt_out, float* __restrict n3_out,
-                                float* __restrict dist_out) {
-  const float *__restrict x0 = X[0], *__restrict x1 = X[1], *__restrict x2 = X[2];
-  const float *__restrict y0 = Y[0], *__restrict y1 = Y[1], *__restrict y2 = Y[2];
-  const float *__restrict z0 = Z[0], *__restrict z1 = Z[1], *__restrict z2 = Z[2];
-  const float *__restrict g0 = Rg[0], *__restrict g1 = Rg[1], *__restrict g2 = Rg[2];
-  for (int c = c0; c < c1; ++c) {
-    const int l = c + left_off, r = c + right_off;
+HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h1, const HRow& __restrict h2,
+                             const float* __restrict x1, const float* __restrict y1, const float* __restrict z1,
+                             const float* __restrict g1, int m, const Rot& R, float* __restrict nz_out,
+                             float* __restrict zt_out, float* __restrict n3_out, float* __restrict dist_out) {
+  for (int c = 0; c < m; ++c) {
     // d/du (Scharr x): differences along the row, then [3 10 3] down the column.
-    const float ax = (x1[r] - x1[l]) * 10.0F + ((x0[r] - x0[l]) + (x2[r] - x2[l])) * 3.0F;
-    const float ay = (y1[r] - y1[l]) * 10.0F + ((y0[r] - y0[l]) + (y2[r] - y2[l])) * 3.0F;
-    const float az = (z1[r] - z1[l]) * 10.0F + ((z0[r] - z0[l]) + (z2[r] - z2[l])) * 3.0F;
+    const float ax = h1[kDx][c] * 10.0F + (h0[kDx][c] + h2[kDx][c]) * 3.0F;
+    const float ay = h1[kDy][c] * 10.0F + (h0[kDy][c] + h2[kDy][c]) * 3.0F;
+    const float az = h1[kDz][c] * 10.0F + (h0[kDz][c] + h2[kDz][c]) * 3.0F;
     // d/dv (Scharr y): [3 10 3] along the row, then the difference down the column.
-    const float bx = (x2[c] * 10.0F + (x2[l] + x2[r]) * 3.0F) - (x0[c] * 10.0F + (x0[l] + x0[r]) * 3.0F);
-    const float by = (y2[c] * 10.0F + (y2[l] + y2[r]) * 3.0F) - (y0[c] * 10.0F + (y0[l] + y0[r]) * 3.0F);
-    const float bz = (z2[c] * 10.0F + (z2[l] + z2[r]) * 3.0F) - (z0[c] * 10.0F + (z0[l] + z0[r]) * 3.0F);
+    const float bx = h2[kSx][c] - h0[kSx][c];
+    const float by = h2[kSy][c] - h0[kSy][c];
+    const float bz = h2[kSz][c] - h0[kSz][c];
     // Eq. 5: cross product, normalised.
     const float nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
     const float len2 = nx * nx + ny * ny + nz * nz;
-    const float gmin = std::min(std::min(std::min(g0[l], g0[c]), std::min(g0[r], g1[l])),
-                                std::min(std::min(g1[c], g1[r]), std::min(std::min(g2[l], g2[c]), g2[r])));
+    const float gmin = std::min(std::min(h0[kMin][c], h1[kMin][c]), h2[kMin][c]);
+    const float gmax = std::max(std::max(h0[kMax][c], h1[kMax][c]), h2[kMax][c]);
     // Masks by arithmetic, not branches, so the loop vectorises: a valid range is >= 1e-30,
     // so min(range * 1e30, 1) is 1 for a complete stencil and 0 otherwise.
-    const float gmax = std::max(std::max(std::max(g0[l], g0[c]), std::max(g0[r], g1[l])),
-                                std::max(std::max(g1[c], g1[r]), std::max(std::max(g2[l], g2[c]), g2[r])));
     const float ok = std::min(gmin * 1e30F, 1.0F);
     const float inv = ok / std::sqrt(std::max(len2, 1e-30F));
     const float ux = nx * inv, uy = ny * inv, uz = nz * inv;
@@ -156,38 +188,40 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   const Eigen::Vector3f& t = sensor_to_target.translation();
   const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2), t.x(), t.y(), t.z(),
               max_range_ratio > 0.0F ? max_range_ratio : std::numeric_limits<float>::infinity()};
+  const auto v_run = normals ? (horizontal_distance ? vChunk<true, true> : vChunk<true, false>)
+                             : (horizontal_distance ? vChunk<false, true> : vChunk<false, false>);
   forBands(rows, threads, [&](int r_begin, int r_end) {
-  for (int r = r_begin; r < r_end; ++r) {
-    const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
-    const float *X[3], *Y[3], *Z[3], *G[3];
-    const std::uint8_t* V[3];
-    for (int k = 0; k < 3; ++k) {
-      X[k] = image.x.ptr<float>(rr[k]);
-      Y[k] = image.y.ptr<float>(rr[k]);
-      Z[k] = image.z.ptr<float>(rr[k]);
-      G[k] = image.range.ptr<float>(rr[k]);
-      V[k] = image.valid.ptr<std::uint8_t>(rr[k]);
+    alignas(64) HRow h[3];  // horizontal sums of image rows k, in slot k % 3
+    for (int c0 = 0; c0 < cols; c0 += kChunk) {
+      const int m = std::min(kChunk, cols - c0);
+      const auto sums = [&](int k) {
+        hChunk(image.x.ptr<float>(k), image.y.ptr<float>(k), image.z.ptr<float>(k), image.range.ptr<float>(k), cols,
+               c0, m, h[k % 3]);
+      };
+      int next = std::max(r_begin - 1, 0);  // the next image row whose sums are still to do
+      for (int r = r_begin; r < r_end; ++r) {
+        const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
+        for (; next <= rr[2]; ++next) sums(next);
+        v_run(h[rr[0] % 3], h[rr[1] % 3], h[rr[2] % 3], image.x.ptr<float>(r) + c0, image.y.ptr<float>(r) + c0,
+              image.z.ptr<float>(r) + c0, image.range.ptr<float>(r) + c0, m, R, normal_z.ptr<float>(r) + c0,
+              z_target.ptr<float>(r) + c0, normals ? normals->ptr<float>(r) + 3 * c0 : nullptr,
+              horizontal_distance ? horizontal_distance->ptr<float>(r) + c0 : nullptr);
+      }
     }
-    float* nz = normal_z.ptr<float>(r);
-    std::uint8_t* has = has_normal.ptr<std::uint8_t>(r);
-    float* zt = z_target.ptr<float>(r);
-    float* n3 = normals ? normals->ptr<float>(r) : nullptr;
-    float* dist = horizontal_distance ? horizontal_distance->ptr<float>(r) : nullptr;
-    const auto run = n3 ? (dist ? kernelRow<true, true> : kernelRow<true, false>)
-                        : (dist ? kernelRow<false, true> : kernelRow<false, false>);
-    if (cols == 1) {
-      run(X, Y, Z, G, 0, 1, 0, 0, R, nz, zt, n3, dist);
-      stencilValidRow(V, 0, 1, 0, 0, has);
-      continue;
+    for (int r = r_begin; r < r_end; ++r) {
+      const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};
+      const std::uint8_t* V[3] = {image.valid.ptr<std::uint8_t>(rr[0]), image.valid.ptr<std::uint8_t>(rr[1]),
+                                  image.valid.ptr<std::uint8_t>(rr[2])};
+      std::uint8_t* has = has_normal.ptr<std::uint8_t>(r);
+      if (cols == 1) {
+        stencilValidRow(V, 0, 1, 0, 0, has);
+        continue;
+      }
+      // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
+      stencilValidRow(V, 0, 1, cols - 1, 1, has);
+      stencilValidRow(V, 1, cols - 1, -1, 1, has);
+      stencilValidRow(V, cols - 1, cols, -1, 1 - cols, has);
     }
-    // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
-    run(X, Y, Z, G, 0, 1, cols - 1, 1, R, nz, zt, n3, dist);
-    run(X, Y, Z, G, 1, cols - 1, -1, 1, R, nz, zt, n3, dist);
-    run(X, Y, Z, G, cols - 1, cols, -1, 1 - cols, R, nz, zt, n3, dist);
-    stencilValidRow(V, 0, 1, cols - 1, 1, has);
-    stencilValidRow(V, 1, cols - 1, -1, 1, has);
-    stencilValidRow(V, cols - 1, cols, -1, 1 - cols, has);
-  }
   });
 }
 
