@@ -311,6 +311,26 @@ void FreeSpaceDetector::resolveStepRuns(float min_length, int c_begin, int c_end
   for (int r = 0; r < rows; ++r) runsDownRow(n, res.labels.ptr<std::uint8_t>(r) + c_begin, to);
 }
 
+namespace {
+
+HFSD_SIMD_CLONES void pointLabels(const std::int32_t* __restrict pix, const std::uint8_t* __restrict lab,
+                                  std::uint8_t* __restrict out, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) out[i] = pix[i] < 0 ? static_cast<std::uint8_t>(kInvalid) : lab[pix[i]];
+}
+
+HFSD_SIMD_CLONES void countLabels(const std::uint8_t* __restrict labels, std::size_t n, std::size_t& ground,
+                                  std::size_t& obstacle) {
+  std::uint32_t g = 0, o = 0;  // 32-bit lanes: n < 2^31 (a validated cloud)
+  for (std::size_t i = 0; i < n; ++i) {
+    g += labels[i] == kGround;
+    o += labels[i] == kObstacle;
+  }
+  ground = g;
+  obstacle = o;
+}
+
+}  // namespace
+
 void FreeSpaceDetector::labelPoints() {
   Result& res = result_;
   const auto& pix = res.image.point_pixel;
@@ -329,13 +349,10 @@ void FreeSpaceDetector::labelPoints() {
       // The cloud is the image and invalid pixels are labelled kInvalid: a plain copy.
       std::memcpy(out + a, lab + a, b - a);
     } else {
-      for (std::size_t i = a; i < b; ++i) out[i] = P[i] < 0 ? static_cast<std::uint8_t>(kInvalid) : lab[P[i]];
+      pointLabels(P + a, lab, out + a, b - a);
     }
     std::size_t g = 0, o = 0;
-    for (std::size_t i = a; i < b; ++i) {
-      g += out[i] == kGround;
-      o += out[i] == kObstacle;
-    }
+    countLabels(out + a, b - a, g, o);
     n_ground += g;
     n_obstacle += o;
   });

@@ -168,12 +168,12 @@ constexpr int kBlock = 256;
 
 struct Block {
   float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], v[kBlock];
-  std::int32_t ok[kBlock], col[kBlock], exact_u[kBlock], exact_v[kBlock];
+  std::int32_t ok[kBlock], col[kBlock], row[kBlock], exact_u[kBlock], exact_v[kBlock];
 };
 
 struct BlockParams {
   float min2, max2, inv_dphi, c_phi, guard_u, inv_dtheta, c_theta, guard_v;
-  std::int32_t cols;
+  std::int32_t cols, rows;
 };
 
 template <bool kRowsFromInclination>
@@ -195,8 +195,15 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
       const float fv = vc - static_cast<float>(static_cast<int>(vc));
       b.v[i] = v;
       b.exact_v[i] = ((v >= 1.0F - q.guard_v) & ((fv < q.guard_v) | (fv > 1.0F - q.guard_v))) ? 1 : 0;
+      // clampedRow(v): NaN and v < 0 are row 0 (vc = 0), v >= rows the last row.
+      b.row[i] = std::min(static_cast<int>(std::min(vc, static_cast<float>(q.rows))), q.rows - 1);
     }
   }
+}
+
+// Pixel index of each point of a block, -1 for an invalid one.
+HFSD_SIMD_CLONES void blockPixels(const Block& b, int n, std::int32_t cols, std::int32_t* __restrict pixel) {
+  for (int i = 0; i < n; ++i) pixel[i] = b.ok[i] ? b.row[i] * cols + b.col[i] : -1;
 }
 
 // Spherical projection of every point; rows from the firing order when `kUseOrder`.
@@ -221,7 +228,8 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
                       fast.inv_dtheta,
                       proj.cTheta(),
                       fast.guard_v,
-                      cols};
+                      cols,
+                      rows};
 
   Block b;
   float scratch[4];  // where a point that loses the nearest-range contest is written
@@ -245,39 +253,39 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       }
     }
     blockMaths<!kUseOrder>(b, n, q);
+    if (kUseOrder) {
+      // A new ring starts where the sweep crosses straight ahead (+x) from right to left,
+      // between two valid points. Branch-free: invalid points keep the previous one.
+      for (int k = 0; k < n; ++k) {
+        const bool ok = b.ok[k] != 0;
+        const float x = b.x[k], y = b.y[k];
+        ring += static_cast<int>(ok & (prev_y < 0.0F) & (y >= 0.0F) & (prev_x > 0.0F) & (x > 0.0F));
+        b.row[k] = ring;
+        prev_x = ok ? x : prev_x;
+        prev_y = ok ? y : prev_y;
+        have_prev |= ok;
+      }
+      if (ring >= rows) return false;  // before any of these points is written
+    }
+    // The exact formulas where the fast ones are too close to a pixel border (rare).
     for (int k = 0; k < n; ++k) {
-      const std::size_t i = first + static_cast<std::size_t>(k);
-      if (!b.ok[k]) {
-        pixel[i] = -1;
-        continue;
-      }
-      const float x = b.x[k], y = b.y[k], z = b.z[k];
-      int row;
-      if (kUseOrder) {
-        // A new ring starts where the sweep crosses straight ahead (+x) from right to left.
-        ring += static_cast<int>((prev_y < 0.0F) & (y >= 0.0F) & (prev_x > 0.0F) & (x > 0.0F));
-        if (ring >= rows) return false;
-        prev_x = x;
-        prev_y = y;
-        have_prev = true;
-        row = ring;
-      } else if (b.exact_v[k]) {
-        row = fast.rowExact(z, std::sqrt(b.r2[k]));
-      } else {
-        row = clampedRow(b.v[k], rows);
-      }
-      const int col = b.exact_u[k] ? fast.colExact(x, y) : b.col[k];
-      const int pix = row * cols + col;
-      pixel[i] = pix;
+      if (!b.ok[k]) continue;
+      if (b.exact_u[k]) b.col[k] = fast.colExact(b.x[k], b.y[k]);
+      if (!kUseOrder && b.exact_v[k]) b.row[k] = fast.rowExact(b.z[k], std::sqrt(b.r2[k]));
+    }
+    std::int32_t* const pix = pixel + first;
+    blockPixels(b, n, cols, pix);
+    for (int k = 0; k < n; ++k) {
+      const std::int32_t p = pix[k];
+      if (p < 0) continue;
       // Nearest range wins (Methods A); empty pixels hold kEmpty. No branch: whether a pixel
       // is taken already follows no pattern the CPU could predict, so a losing point is
       // written to a scratch slot instead (the compiler turns value selects into a branch).
       const float r2 = b.r2[k];
-      const bool wins = r2 < R2[pix];
-      const std::ptrdiff_t to = wins ? static_cast<std::ptrdiff_t>(pix) : -1;
-      (to < 0 ? scratch : X + to)[0] = x;
-      (to < 0 ? scratch + 1 : Y + to)[0] = y;
-      (to < 0 ? scratch + 2 : Z + to)[0] = z;
+      const std::ptrdiff_t to = r2 < R2[p] ? static_cast<std::ptrdiff_t>(p) : -1;
+      (to < 0 ? scratch : X + to)[0] = b.x[k];
+      (to < 0 ? scratch + 1 : Y + to)[0] = b.y[k];
+      (to < 0 ? scratch + 2 : Z + to)[0] = b.z[k];
       (to < 0 ? scratch + 3 : R2 + to)[0] = r2;
     }
   }
