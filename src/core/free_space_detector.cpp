@@ -216,7 +216,12 @@ float FreeSpaceDetector::estimateGroundHeight() {
   constexpr float kBin = 0.02F, kNearField = 15.0F;
   constexpr int kColumnStride = 4;  // a quarter of the columns is plenty for a histogram
   const int bins = static_cast<int>(2.0F * p.ground_search / kBin) + 1;
-  hist_.assign(static_cast<std::size_t>(bins) + 1, 0);  // + 1: where the pixels that do not count go
+  // kCopies interleaved histograms of bins + 1 counters (the last: where the pixels that do
+  // not count go), summed at the end: neighbouring pixels mostly share a bin, and one
+  // counter incremented back to back waits for its own previous store every time.
+  constexpr int kCopies = 4;
+  const std::size_t stride = static_cast<std::size_t>(bins) + 1;
+  hist_.assign(stride * kCopies, 0);
   std::uint32_t* hist = hist_.data();
   const float lo = p.ground_height - p.ground_search, nz_min = p.step_normal_z_min;
   const float fbins = static_cast<float>(bins);
@@ -228,18 +233,22 @@ float FreeSpaceDetector::estimateGroundHeight() {
     const float* zt = res.z_target.ptr<float>(r);
     // Branch-free: whether a pixel counts follows no pattern a branch predictor could learn.
     for (int c = 0; c < cols; c += kColumnStride) {
+      std::uint32_t* h = hist + stride * static_cast<std::size_t>((c / kColumnStride) % kCopies);
       const float fb = (zt[c] - lo) / kBin;
       const bool counts = (std::abs(nz[c]) >= nz_min)  // NaN (no normal) fails too
                           & !(D[c] > kNearField)
                           & (fb > -1.0F) & (fb < fbins);
       // Only a height inside the window is converted to int (a height far outside, from an
       // absurd transform, would be undefined behaviour); fb in (-1, 0) truncates to bin 0.
-      ++hist[static_cast<int>(counts ? fb : fbins)];
+      ++h[static_cast<int>(counts ? fb : fbins)];
       n += counts;
     }
   }
   if (n < 20) return p.ground_height;  // too little upward-facing surface near the vehicle
-  const auto best = std::max_element(hist_.begin(), hist_.end() - 1) - hist_.begin();
+  for (int k = 1; k < kCopies; ++k) {
+    for (int b = 0; b < bins; ++b) hist[b] += hist[stride * static_cast<std::size_t>(k) + static_cast<std::size_t>(b)];
+  }
+  const auto best = std::max_element(hist, hist + bins) - hist;
   return lo + (static_cast<float>(best) + 0.5F) * kBin;
 }
 
