@@ -232,7 +232,6 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
                       rows};
 
   Block b;
-  float scratch[4];  // where a point that loses the nearest-range contest is written
   int ring = 0;
   bool have_prev = false;
   // The previous valid point; y = 1 makes the first point no ring start.
@@ -278,15 +277,16 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
     for (int k = 0; k < n; ++k) {
       const std::int32_t p = pix[k];
       if (p < 0) continue;
-      // Nearest range wins (Methods A); empty pixels hold kEmpty. No branch: whether a pixel
-      // is taken already follows no pattern the CPU could predict, so a losing point is
-      // written to a scratch slot instead (the compiler turns value selects into a branch).
+      // Nearest range wins (Methods A); empty pixels hold kEmpty. A branch, taken for most
+      // points: masked store addresses measured slower (every store then waits for the
+      // compare, and the next point's load for the stores).
       const float r2 = b.r2[k];
-      const std::ptrdiff_t to = r2 < R2[p] ? static_cast<std::ptrdiff_t>(p) : -1;
-      (to < 0 ? scratch : X + to)[0] = b.x[k];
-      (to < 0 ? scratch + 1 : Y + to)[0] = b.y[k];
-      (to < 0 ? scratch + 2 : Z + to)[0] = b.z[k];
-      (to < 0 ? scratch + 3 : R2 + to)[0] = r2;
+      if (r2 < R2[p]) {
+        X[p] = b.x[k];
+        Y[p] = b.y[k];
+        Z[p] = b.z[k];
+        R2[p] = r2;
+      }
     }
   }
   rings = have_prev ? ring + 1 : 0;
