@@ -201,6 +201,27 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
   }
 }
 
+// Whether every point of a block is valid.
+HFSD_SIMD_CLONES bool allValid(const Block& b, int n) {
+  std::int32_t all = 1;
+  for (int i = 0; i < n; ++i) all &= b.ok[i];
+  return all != 0;
+}
+
+// Ring starts of a block whose points are all valid (flags into `start`): the sweep crosses
+// straight ahead (+x) from right to left between the previous point and this one. Returns
+// whether the block has any.
+HFSD_SIMD_CLONES bool ringStarts(const Block& b, int n, float prev_x, float prev_y, std::int32_t* __restrict start) {
+  std::int32_t any = (prev_y < 0.0F) & (b.y[0] >= 0.0F) & (prev_x > 0.0F) & (b.x[0] > 0.0F);
+  start[0] = any;
+  for (int i = 1; i < n; ++i) {
+    const std::int32_t s = (b.y[i - 1] < 0.0F) & (b.y[i] >= 0.0F) & (b.x[i - 1] > 0.0F) & (b.x[i] > 0.0F);
+    start[i] = s;
+    any |= s;
+  }
+  return any != 0;
+}
+
 // Pixel index of each point of a block, -1 for an invalid one.
 HFSD_SIMD_CLONES void blockPixels(const Block& b, int n, std::int32_t cols, std::int32_t* __restrict pixel) {
   for (int i = 0; i < n; ++i) pixel[i] = b.ok[i] ? b.row[i] * cols + b.col[i] : -1;
@@ -252,9 +273,21 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       }
     }
     blockMaths<!kUseOrder>(b, n, q);
-    if (kUseOrder) {
+    if (kUseOrder && allValid(b, n)) {
       // A new ring starts where the sweep crosses straight ahead (+x) from right to left,
-      // between two valid points. Branch-free: invalid points keep the previous one.
+      // between two valid points: here every point's predecessor is valid, so the starts are
+      // one vector pass, and a block seldom holds one (64 rings in 500 blocks of a scan).
+      if (ringStarts(b, n, prev_x, prev_y, b.row)) {
+        for (int k = 0; k < n; ++k) b.row[k] = ring += b.row[k];
+      } else {
+        std::fill(b.row, b.row + n, ring);
+      }
+      prev_x = b.x[n - 1];
+      prev_y = b.y[n - 1];
+      have_prev = true;
+      if (ring >= rows) return false;  // before any of these points is written
+    } else if (kUseOrder) {
+      // The same with invalid points in the block: they keep the previous valid point.
       for (int k = 0; k < n; ++k) {
         const bool ok = b.ok[k] != 0;
         const float x = b.x[k], y = b.y[k];
