@@ -372,10 +372,12 @@ TEST(RangeImage, RowsFromFiringOrder) {
 }
 
 // The detector's fused kernel equals the OpenCV reference (six Scharr convolutions, cross
-// product, normalisation) followed by the rotation into the target frame.
-TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
+// product, normalisation) followed by the rotation into the target frame: one image, several
+// sizes (the kernel sweeps 256-column chunks; a single row or column replicates / wraps onto
+// itself), with and without the distance output.
+void expectFusedKernelMatchesReference(int rows, int cols) {
+  SCOPED_TRACE(std::to_string(rows) + " x " + std::to_string(cols));
   hfsd::RangeImage img;
-  const int rows = 24, cols = 96;
   for (cv::Mat* m : {&img.x, &img.y, &img.z, &img.range}) m->create(rows, cols, CV_32F);
   img.valid.create(rows, cols, CV_8U);
   img.valid.setTo(255);
@@ -387,7 +389,8 @@ TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
       img.z.at<float>(r, c) = -1.5F + 0.2F * std::sin(0.7F * d) + 0.05F * std::cos(3.0F * phi);
       img.range.at<float>(r, c) = std::hypot(d, img.z.at<float>(r, c));
     }
-  for (int k = 0; k < 40; ++k) {
+  const int holes = std::min(40, rows * cols / 8);
+  for (int k = 0; k < holes; ++k) {
     const int r = (k * 7) % rows, c = (k * 37) % cols;
     img.valid.at<std::uint8_t>(r, c) = 0;
     img.x.at<float>(r, c) = img.y.at<float>(r, c) = img.z.at<float>(r, c) = img.range.at<float>(r, c) = 0.0F;
@@ -400,15 +403,25 @@ TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
   hfsd::computeSurfaceNormals(img, ref_n, ref_has);
   cv::Mat nz, has, zt, n3;
   hfsd::computeNormalsInTarget(img, T, nz, has, zt, &n3);
+  cv::Mat nz2, has2, zt2, dist;  // the variant the local method runs: distances, no normals
+  hfsd::computeNormalsInTarget(img, T, nz2, has2, zt2, nullptr, 0.0F, &dist);
   int with_normal = 0;
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       ASSERT_EQ(has.at<std::uint8_t>(r, c), ref_has.at<std::uint8_t>(r, c)) << r << "," << c;
+      ASSERT_EQ(has2.at<std::uint8_t>(r, c), has.at<std::uint8_t>(r, c)) << r << "," << c;
       const Eigen::Vector3f p(img.x.at<float>(r, c), img.y.at<float>(r, c), img.z.at<float>(r, c));
       if (img.valid.at<std::uint8_t>(r, c)) {
         EXPECT_NEAR(zt.at<float>(r, c), (T * p).z(), 1e-5F);
+        EXPECT_NEAR(dist.at<float>(r, c), (T * p).head<2>().norm(), 1e-5F);
+      } else {
+        EXPECT_EQ(dist.at<float>(r, c), -1.0F);
       }
-      if (!has.at<std::uint8_t>(r, c)) continue;
+      EXPECT_EQ(zt2.at<float>(r, c), zt.at<float>(r, c));
+      if (!has.at<std::uint8_t>(r, c)) {
+        EXPECT_TRUE(std::isnan(nz.at<float>(r, c))) << r << "," << c;
+        continue;
+      }
       ++with_normal;
       const cv::Vec3f rn = ref_n.at<cv::Vec3f>(r, c);
       const Eigen::Vector3f expect = T.linear() * Eigen::Vector3f(rn[0], rn[1], rn[2]);
@@ -417,8 +430,20 @@ TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
       EXPECT_NEAR(got[1], expect.y(), 1e-5F);
       EXPECT_NEAR(got[2], expect.z(), 1e-5F);
       EXPECT_FLOAT_EQ(nz.at<float>(r, c), got[2]);
+      EXPECT_EQ(nz2.at<float>(r, c), nz.at<float>(r, c));  // bit-equal across the variants
     }
-  EXPECT_GT(with_normal, rows * cols / 2);
+  if (rows >= 8 && cols >= 8) {
+    EXPECT_GT(with_normal, rows * cols / 2);
+  }
+}
+
+TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
+  expectFusedKernelMatchesReference(24, 96);
+  expectFusedKernelMatchesReference(9, 600);   // three column chunks, the last partial
+  expectFusedKernelMatchesReference(5, 512);   // exactly two chunks
+  expectFusedKernelMatchesReference(2, 257);   // a chunk of one column at the seam
+  expectFusedKernelMatchesReference(1, 300);   // one row: replicated above and below
+  expectFusedKernelMatchesReference(6, 1);     // one column: its own neighbour
 }
 
 TEST(Params, LocalMethodParametersValidated) {
