@@ -222,9 +222,14 @@ HFSD_SIMD_CLONES bool ringStarts(const Block& b, int n, float prev_x, float prev
   return any != 0;
 }
 
-// Pixel index of each point of a block, -1 for an invalid one.
+// Pixel index of each point of a block: -1 for an invalid point, -2 where the exact
+// formulas must decide (near a pixel border).
+template <bool kExactRows>
 HFSD_SIMD_CLONES void blockPixels(const Block& b, int n, std::int32_t cols, std::int32_t* __restrict pixel) {
-  for (int i = 0; i < n; ++i) pixel[i] = b.ok[i] ? b.row[i] * cols + b.col[i] : -1;
+  for (int i = 0; i < n; ++i) {
+    const std::int32_t exact = kExactRows ? (b.exact_u[i] | b.exact_v[i]) : b.exact_u[i];
+    pixel[i] = !b.ok[i] ? -1 : exact ? -2 : b.row[i] * cols + b.col[i];
+  }
 }
 
 // Spherical projection of every point; rows from the firing order when `kUseOrder`.
@@ -299,17 +304,18 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       }
       if (ring >= rows) return false;  // before any of these points is written
     }
-    // The exact formulas where the fast ones are too close to a pixel border (rare).
-    for (int k = 0; k < n; ++k) {
-      if (!b.ok[k]) continue;
-      if (b.exact_u[k]) b.col[k] = fast.colExact(b.x[k], b.y[k]);
-      if (!kUseOrder && b.exact_v[k]) b.row[k] = fast.rowExact(b.z[k], std::sqrt(b.r2[k]));
-    }
     std::int32_t* const pix = pixel + first;
-    blockPixels(b, n, cols, pix);
+    blockPixels<!kUseOrder>(b, n, cols, pix);
     for (int k = 0; k < n; ++k) {
-      const std::int32_t p = pix[k];
-      if (p < 0) continue;
+      std::int32_t p = pix[k];
+      if (p < 0) {  // rare: invalid, or the exact formulas are needed
+        if (p == -1) continue;
+        // Too close to a pixel border for the fast formulas.
+        const int col = b.exact_u[k] ? fast.colExact(b.x[k], b.y[k]) : b.col[k];
+        const int row = !kUseOrder && b.exact_v[k] ? fast.rowExact(b.z[k], std::sqrt(b.r2[k])) : b.row[k];
+        p = row * cols + col;
+        pix[k] = p;
+      }
       // Nearest range wins (Methods A); empty pixels hold kEmpty. A branch, taken for most
       // points: masked store addresses measured slower (every store then waits for the
       // compare, and the next point's load for the stores).
