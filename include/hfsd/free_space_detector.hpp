@@ -103,6 +103,7 @@ class FreeSpaceDetector {
   std::vector<float> col_lo_, col_hi_;     // resolveStepRuns: extent of the open run
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram
+  std::vector<std::int32_t> bin_row_;  // histogram bin of each pixel of one row
 };
 
 }  // namespace hfsd

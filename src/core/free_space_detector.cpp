@@ -210,10 +210,30 @@ void FreeSpaceDetector::classifyLocal() {
 // pixels within kNearField m, searched within ground_search of the configured ground_height.
 // A pallet or a ceiling covers fewer pixels than the floor around the vehicle; a wrong
 // mount height in tf no longer starts every column walk off the floor.
+namespace {
+
+constexpr float kBin = 0.02F, kNearField = 15.0F;
+
+// The ground height histogram's bin of each pixel of a row, `fbins` (the bin of the pixels
+// that do not count) unless the normal points up, the pixel is near and its height inside
+// the window. Branch-free, so it vectorises.
+HFSD_SIMD_CLONES void histogramBins(const float* __restrict D, const float* __restrict nz, const float* __restrict zt,
+                                    int cols, float lo, float nz_min, float fbins, std::int32_t* __restrict bin) {
+  for (int c = 0; c < cols; ++c) {
+    const float fb = (zt[c] - lo) / kBin;
+    const bool counts = (std::abs(nz[c]) >= nz_min)  // NaN (no normal) fails too
+                        & !(D[c] > kNearField) & (fb > -1.0F) & (fb < fbins);
+    // Only a height inside the window is converted to int (a height far outside, from an
+    // absurd transform, would be undefined behaviour); fb in (-1, 0) truncates to bin 0.
+    bin[c] = static_cast<std::int32_t>(counts ? fb : fbins);
+  }
+}
+
+}  // namespace
+
 float FreeSpaceDetector::estimateGroundHeight() {
   const Result& res = result_;
   const Params& p = params_;
-  constexpr float kBin = 0.02F, kNearField = 15.0F;
   constexpr int kColumnStride = 4;  // a quarter of the columns is plenty for a histogram
   const int bins = static_cast<int>(2.0F * p.ground_search / kBin) + 1;
   // kCopies interleaved histograms of bins + 1 counters (the last: where the pixels that do
@@ -226,22 +246,18 @@ float FreeSpaceDetector::estimateGroundHeight() {
   const float lo = p.ground_height - p.ground_search, nz_min = p.step_normal_z_min;
   const float fbins = static_cast<float>(bins);
   const int cols = res.image.cols();
+  bin_row_.resize(static_cast<std::size_t>(cols));
+  std::int32_t* bin = bin_row_.data();
   std::size_t n = 0;
   for (int r = 0; r < res.image.rows(); ++r) {
-    const float* D = dist_.ptr<float>(r);
-    const float* nz = res.normal_z.ptr<float>(r);
-    const float* zt = res.z_target.ptr<float>(r);
-    // Branch-free: whether a pixel counts follows no pattern a branch predictor could learn.
+    // Every column's bin in one vector pass (cheaper than the strided scalar maths), then
+    // the counting for every kColumnStride-th.
+    histogramBins(dist_.ptr<float>(r), res.normal_z.ptr<float>(r), res.z_target.ptr<float>(r), cols, lo, nz_min,
+                  fbins, bin);
     for (int c = 0; c < cols; c += kColumnStride) {
       std::uint32_t* h = hist + stride * static_cast<std::size_t>((c / kColumnStride) % kCopies);
-      const float fb = (zt[c] - lo) / kBin;
-      const bool counts = (std::abs(nz[c]) >= nz_min)  // NaN (no normal) fails too
-                          & !(D[c] > kNearField)
-                          & (fb > -1.0F) & (fb < fbins);
-      // Only a height inside the window is converted to int (a height far outside, from an
-      // absurd transform, would be undefined behaviour); fb in (-1, 0) truncates to bin 0.
-      ++h[static_cast<int>(counts ? fb : fbins)];
-      n += counts;
+      ++h[bin[c]];
+      n += bin[c] < bins;
     }
   }
   if (n < 20) return p.ground_height;  // too little upward-facing surface near the vehicle
