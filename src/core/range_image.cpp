@@ -155,10 +155,10 @@ constexpr float kEmpty = 3.0e38F;
 // Sizes the planes. `projecting`: clear x, y, z and mark every pixel empty for the
 // nearest-range contest (memset, not Mat::setTo: setTo allocates a temporary every call).
 void allocate(RangeImage& out, int rows, int cols, bool projecting) {
-  for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid}) {
-    m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
-    if (projecting && m != &out.valid) std::memset(m->data, m == &out.range ? 0x7F : 0, m->total() * m->elemSize());
-  }
+  for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid}) m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
+  // Only the range plane: x, y, z of the pixels no point lands on are zeroed afterwards
+  // (finishProjection), while the lines are in cache from the scatter.
+  if (projecting) std::memset(out.range.data, 0x7F, out.range.total() * out.range.elemSize());
 }
 
 // The projection runs in blocks: the per-point maths (range, validity, fast atan2, pixel
@@ -338,15 +338,25 @@ void validFromRange(const float* __restrict range, std::uint8_t* __restrict vali
   for (std::size_t i = 0; i < n; ++i) valid[i] = range[i] > 0.0F ? 255 : 0;
 }
 
-// After the projection: squared ranges to ranges, empty pixels (kEmpty) to 0, and the
-// validity mask. Vectorised.
+// After the projection: squared ranges to ranges, empty pixels (kEmpty) to 0 (x, y, z as
+// well), and the validity mask. Vectorised.
+HFSD_SIMD_CLONES void finishPixels(float* __restrict X, float* __restrict Y, float* __restrict Z, float* __restrict R,
+                                   std::uint8_t* __restrict V, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool hit = R[i] < kEmpty;
+    R[i] = hit ? std::sqrt(R[i]) : 0.0F;
+    X[i] = hit ? X[i] : 0.0F;
+    Y[i] = hit ? Y[i] : 0.0F;
+    Z[i] = hit ? Z[i] : 0.0F;
+    V[i] = hit ? 255 : 0;  // a hit's range is > 0: it passed r2 > 0
+  }
+}
+
 void finishProjection(RangeImage& out, int threads) {
   forBands(out.rows(), threads, [&out](int r0, int r1) {
-    float* p = out.range.ptr<float>(r0);
-    std::uint8_t* v = out.valid.ptr<std::uint8_t>(r0);
     const std::size_t n = static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(out.cols());
-    for (std::size_t i = 0; i < n; ++i) p[i] = p[i] < kEmpty ? std::sqrt(p[i]) : 0.0F;
-    validFromRange(p, v, n);
+    finishPixels(out.x.ptr<float>(r0), out.y.ptr<float>(r0), out.z.ptr<float>(r0), out.range.ptr<float>(r0),
+                 out.valid.ptr<std::uint8_t>(r0), n);
   });
 }
 
