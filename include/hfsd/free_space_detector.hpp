@@ -29,7 +29,8 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 /// The fused kernel used by the detector: the same Scharr stencils, cross product and seam
 /// handling as computeSurfaceNormals, but in one sweep that also transforms into the target
 /// frame. Writes the normal's z in the target frame (`normal_z`, NaN where none), `has_normal`
-/// (255/0), the target-frame height of each valid pixel (`z_target`), and, when `normals` is
+/// (255/0; a pixel is valid where its range is > 0, as buildRangeImage keeps the planes), the
+/// target-frame height of each valid pixel (`z_target`), and, when `normals` is
 /// not null, the unit normals in the target frame (CV_32FC3). With `max_range_ratio` > 0, a
 /// stencil whose largest range exceeds that many times its smallest (a depth jump: the
 /// stencil mixes surfaces) gets normal_z = 0, "not up", although has_normal is set.

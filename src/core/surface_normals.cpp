@@ -120,7 +120,8 @@ template <bool kKeepNormals, bool kDistance>
 HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h1, const HRow& __restrict h2,
                              const float* __restrict x1, const float* __restrict y1, const float* __restrict z1,
                              const float* __restrict g1, int m, const Rot& R, float* __restrict nz_out,
-                             float* __restrict zt_out, float* __restrict n3_out, float* __restrict dist_out) {
+                             std::uint8_t* __restrict has_out, float* __restrict zt_out, float* __restrict n3_out,
+                             float* __restrict dist_out) {
   for (int c = 0; c < m; ++c) {
     // d/du (Scharr x): differences along the row, then [3 10 3] down the column.
     const float ax = h1[kDx][c] * 10.0F + (h0[kDx][c] + h2[kDx][c]) * 3.0F;
@@ -144,6 +145,7 @@ HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h
     // A stencil across a depth jump mixes surfaces: its normal means nothing (0, "not up").
     const float trusted = gmax <= R.coherence * gmin ? nzt : 0.0F;
     nz_out[c] = ok > 0.5F ? trusted : std::numeric_limits<float>::quiet_NaN();  // NaN: no normal
+    has_out[c] = gmin > 0.0F ? 255 : 0;  // the whole 3x3 stencil is valid
     zt_out[c] = std::min(g1[c] * 1e30F, 1.0F) * (R.r20 * x1[c] + R.r21 * y1[c] + R.r22 * z1[c] + R.tz);
     if (kDistance) {  // horizontal distance in the target frame, -1 where invalid
       const float xt = R.r00 * x1[c] + R.r01 * y1[c] + R.r02 * z1[c] + R.tx;
@@ -155,16 +157,6 @@ HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h
       n3_out[3 * c + 1] = R.r10 * ux + R.r11 * uy + R.r12 * uz;
       n3_out[3 * c + 2] = nzt;
     }
-  }
-}
-
-// has_normal of columns [c0, c1): the whole 3x3 stencil is valid (bytes are 255 or 0).
-void stencilValidRow(const std::uint8_t* const* V, int c0, int c1, int left_off, int right_off,
-                     std::uint8_t* __restrict has_out) {
-  const std::uint8_t *__restrict v0 = V[0], *__restrict v1 = V[1], *__restrict v2 = V[2];
-  for (int c = c0; c < c1; ++c) {
-    const int l = c + left_off, r = c + right_off;
-    has_out[c] = v0[l] & v0[c] & v0[r] & v1[l] & v1[c] & v1[r] & v2[l] & v2[c] & v2[r];
   }
 }
 
@@ -204,23 +196,9 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
         for (; next <= rr[2]; ++next) sums(next);
         v_run(h[rr[0] % 3], h[rr[1] % 3], h[rr[2] % 3], image.x.ptr<float>(r) + c0, image.y.ptr<float>(r) + c0,
               image.z.ptr<float>(r) + c0, image.range.ptr<float>(r) + c0, m, R, normal_z.ptr<float>(r) + c0,
-              z_target.ptr<float>(r) + c0, normals ? normals->ptr<float>(r) + 3 * c0 : nullptr,
+              has_normal.ptr<std::uint8_t>(r) + c0, z_target.ptr<float>(r) + c0, normals ? normals->ptr<float>(r) + 3 * c0 : nullptr,
               horizontal_distance ? horizontal_distance->ptr<float>(r) + c0 : nullptr);
       }
-    }
-    for (int r = r_begin; r < r_end; ++r) {
-      const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};
-      const std::uint8_t* V[3] = {image.valid.ptr<std::uint8_t>(rr[0]), image.valid.ptr<std::uint8_t>(rr[1]),
-                                  image.valid.ptr<std::uint8_t>(rr[2])};
-      std::uint8_t* has = has_normal.ptr<std::uint8_t>(r);
-      if (cols == 1) {
-        stencilValidRow(V, 0, 1, 0, 0, has);
-        continue;
-      }
-      // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
-      stencilValidRow(V, 0, 1, cols - 1, 1, has);
-      stencilValidRow(V, 1, cols - 1, -1, 1, has);
-      stencilValidRow(V, cols - 1, cols, -1, 1 - cols, has);
     }
   });
 }
