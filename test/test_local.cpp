@@ -6,13 +6,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/sim/simulator.hpp"
+#include "test_inputs.hpp"
 
 namespace {
 
@@ -207,31 +206,23 @@ TEST(LocalSim, WrongMountHeightInTfIsTolerated) {
 
 // ---------------------------------------------------------------- shared KITTI frames
 
-bool readFile(const std::string& path, std::vector<char>& out) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return false;
-  out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-  return true;
-}
+using hfsd_test::readFile;
 
 // Issue goal on frames 0-2, summed over points: benchmark ground IoU >= 98 %, hfsd protocol
 // >= 90 %, precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
 TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
-  const std::string dir = std::string(HFSD_SOURCE_DIR) + "/../shared/data/semantickitti/sequences/00";
+  const std::string dir = hfsd_test::kittiSequence00();
   FreeSpaceDetector det;  // the defaults: method local, KITTI preset, rows from the firing order
   std::size_t tp[2] = {0, 0}, fp[2] = {0, 0}, fn[2] = {0, 0};
   for (int frame = 0; frame < 3; ++frame) {
-    char name[16];
-    std::snprintf(name, sizeof name, "%06d", frame);
+    const std::string name = hfsd_test::kittiName(frame);
     std::vector<char> bin, lab;
     if (!readFile(dir + "/velodyne/" + name + ".bin", bin) || !readFile(dir + "/labels/" + name + ".label", lab)) {
       GTEST_SKIP() << "no KITTI data at " << dir << " (../shared/data is absent in this clone)";
     }
     const std::size_t n = bin.size() / 16;
     ASSERT_EQ(lab.size() / 4, n);
-    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.translation().z() = 1.73F;
-    const Result& res = det.detect(hfsd::packedFloatView(reinterpret_cast<const float*>(bin.data()), n, 4), T);
+    const Result& res = det.detect(hfsd_test::kittiView(bin), hfsd_test::kittiSensorToBase());
     EXPECT_TRUE(res.image.rows_from_order);
     for (std::size_t i = 0; i < n; ++i) {
       std::uint32_t l;

@@ -6,14 +6,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/sim/simulator.hpp"
+#include "test_inputs.hpp"
 
 namespace {
 
@@ -104,15 +102,11 @@ Params paperInclination() {
 TEST(ReferencePaper, IdenticalOnSimulatedScenes) {
   for (const char* scene_name : {"hall", "yard"}) {
     for (const char* sensor : {"os0-128", "hdl64"}) {
-      const hfsd::sim::Scene scene = hfsd::sim::makeScene(scene_name, 2);
-      const hfsd::sim::SensorSpec spec = hfsd::sim::sensorSpec(sensor);
-      hfsd::sim::SimOptions opt;
-      opt.range_noise_sigma = 0.01F;
-      opt.dropout_prob = 0.02F;
-      const hfsd::sim::SimCloud cloud = hfsd::sim::simulate(scene, spec, opt);
-      const hfsd::sim::PackedCloud packed = hfsd::sim::pack(cloud, hfsd::sim::PointLayout::OusterRos48);
+      const hfsd_test::SimScan scan = hfsd_test::noisyScan(scene_name, sensor, 2);
+      const hfsd::sim::SimCloud& cloud = scan.cloud;
+      const hfsd::sim::PackedCloud& packed = scan.packed;
       Params p = paperInclination();
-      p.sensor = spec.model;
+      p.sensor = hfsd::sim::sensorSpec(sensor).model;
       hfsd::FreeSpaceDetector det(p);
       const auto& fast = det.detect(packed.view(), cloud.sensor_to_base).point_labels;
       const auto ref = referencePaperLabels(packed.view(), p, cloud.sensor_to_base);
@@ -123,24 +117,21 @@ TEST(ReferencePaper, IdenticalOnSimulatedScenes) {
 }
 
 TEST(ReferencePaper, IdenticalOnSharedKittiFrames) {
-  const std::string dir = std::string(HFSD_SOURCE_DIR) + "/../shared/data/semantickitti/sequences/00/velodyne/";
   int frames = 0;
   for (int f = 0; f < 6; ++f) {
-    char name[32];
-    std::snprintf(name, sizeof name, "%06d.bin", f);
-    std::ifstream in(dir + name, std::ios::binary);
-    if (!in) continue;
-    const std::vector<char> bin((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const hfsd::CloudView view = hfsd::packedFloatView(reinterpret_cast<const float*>(bin.data()), bin.size() / 16, 4);
-    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.translation().z() = 1.73F;
+    std::vector<char> bin;
+    if (!hfsd_test::readKittiScan(f, bin)) continue;
+    const hfsd::CloudView view = hfsd_test::kittiView(bin);
+    const Eigen::Isometry3f T = hfsd_test::kittiSensorToBase();
     const Params p = paperInclination();
     hfsd::FreeSpaceDetector det(p);
     const auto& fast = det.detect(view, T).point_labels;
-    EXPECT_EQ(differences(fast, referencePaperLabels(view, p, T)), 0U) << name;
+    EXPECT_EQ(differences(fast, referencePaperLabels(view, p, T)), 0U) << hfsd_test::kittiName(f);
     ++frames;
   }
-  if (frames == 0) GTEST_SKIP() << "no KITTI data at " << dir << " (../shared/data is absent in this clone)";
+  if (frames == 0) {
+    GTEST_SKIP() << "no KITTI data at " << hfsd_test::kittiSequence00() << " (../shared/data is absent in this clone)";
+  }
   EXPECT_EQ(frames, 6);
 }
 

@@ -4,13 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/sim/simulator.hpp"
+#include "test_inputs.hpp"
 
 namespace {
 
@@ -310,28 +309,19 @@ TEST(PaperScenes, PointLayoutsGiveEqualLabels) {
 
 // ---------------------------------------------------------------- real KITTI frame
 
-std::string sharedData() { return std::string(HFSD_SOURCE_DIR) + "/../shared/data"; }
-
-bool readFile(const std::string& path, std::vector<char>& out) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return false;
-  out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-  return true;
-}
+using hfsd_test::readFile;
 
 TEST(PaperKitti, LabelsEveryPointOfFrame0) {
-  const std::string dir = sharedData() + "/semantickitti/sequences/00";
+  const std::string dir = hfsd_test::kittiSequence00();
   std::vector<char> bin, lab;
   if (!readFile(dir + "/velodyne/000000.bin", bin) || !readFile(dir + "/labels/000000.label", lab)) {
     GTEST_SKIP() << "no KITTI data at " << dir << " (../shared/data is absent in this clone)";
   }
   const std::size_t n = bin.size() / 16;
   ASSERT_EQ(lab.size() / 4, n);
-  const hfsd::CloudView view = hfsd::packedFloatView(reinterpret_cast<const float*>(bin.data()), n, 4);
+  const hfsd::CloudView view = hfsd_test::kittiView(bin);
   FreeSpaceDetector det(paper());  // KITTI preset
-  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.translation().z() = 1.73F;  // KITTI Velodyne ~1.73 m above the road
-  const Result& res = det.detect(view, T);
+  const Result& res = det.detect(view, hfsd_test::kittiSensorToBase());
   ASSERT_EQ(res.point_labels.size(), n);
   EXPECT_EQ(res.n_ground + res.n_obstacle + res.n_invalid, n);
   EXPECT_GT(res.n_ground, n / 10);

@@ -3,9 +3,6 @@
 // refused by name.
 #include <gtest/gtest.h>
 
-#include <cstdio>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
@@ -13,6 +10,7 @@
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/sim/simulator.hpp"
+#include "test_inputs.hpp"
 
 namespace {
 
@@ -56,19 +54,13 @@ class Threads : public ::testing::Test {
 TEST_F(Threads, SameResultsOnSimulatedScenes) {
   for (const char* scene_name : {"hall", "yard"}) {
     for (const char* sensor : {"os0-128", "hdl64"}) {
-      const hfsd::sim::Scene scene = hfsd::sim::makeScene(scene_name, 5);
-      const hfsd::sim::SensorSpec spec = hfsd::sim::sensorSpec(sensor);
-      hfsd::sim::SimOptions opt;
-      opt.range_noise_sigma = 0.01F;
-      opt.dropout_prob = 0.02F;
-      const hfsd::sim::SimCloud cloud = hfsd::sim::simulate(scene, spec, opt);
-      const hfsd::sim::PackedCloud packed = hfsd::sim::pack(cloud, hfsd::sim::PointLayout::OusterRos48);
+      const hfsd_test::SimScan scan = hfsd_test::noisyScan(scene_name, sensor, 5);
       for (const hfsd::Method m : {hfsd::Method::Local, hfsd::Method::Paper}) {
         Params p;
-        p.sensor = spec.model;
+        p.sensor = hfsd::sim::sensorSpec(sensor).model;
         p.method = m;
         for (const int threads : {2, 3, 7}) {  // even and uneven bands
-          expectSameWithThreads(packed.view(), p, cloud.sensor_to_base, threads,
+          expectSameWithThreads(scan.packed.view(), p, scan.cloud.sensor_to_base, threads,
                                 std::string(scene_name) + " " + sensor + " " + hfsd::toString(m) + " threads " +
                                     std::to_string(threads));
         }
@@ -78,25 +70,21 @@ TEST_F(Threads, SameResultsOnSimulatedScenes) {
 }
 
 TEST_F(Threads, SameResultsOnSharedKittiFrames) {
-  const std::string dir = std::string(HFSD_SOURCE_DIR) + "/../shared/data/semantickitti/sequences/00/velodyne/";
   int frames = 0;
   for (int f = 0; f < 3; ++f) {
-    char name[32];
-    std::snprintf(name, sizeof name, "%06d.bin", f);
-    std::ifstream in(dir + name, std::ios::binary);
-    if (!in) continue;
-    const std::vector<char> bin((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const hfsd::CloudView view = hfsd::packedFloatView(reinterpret_cast<const float*>(bin.data()), bin.size() / 16, 4);
-    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-    T.translation().z() = 1.73F;
+    std::vector<char> bin;
+    if (!hfsd_test::readKittiScan(f, bin)) continue;
     for (const hfsd::Method m : {hfsd::Method::Local, hfsd::Method::Paper}) {
       Params p;
       p.method = m;
-      expectSameWithThreads(view, p, T, 2, std::string(name) + " " + hfsd::toString(m));
+      expectSameWithThreads(hfsd_test::kittiView(bin), p, hfsd_test::kittiSensorToBase(), 2,
+                            hfsd_test::kittiName(f) + " " + hfsd::toString(m));
     }
     ++frames;
   }
-  if (frames == 0) GTEST_SKIP() << "no KITTI data at " << dir << " (../shared/data is absent in this clone)";
+  if (frames == 0) {
+    GTEST_SKIP() << "no KITTI data at " << hfsd_test::kittiSequence00() << " (../shared/data is absent in this clone)";
+  }
   EXPECT_EQ(frames, 3);
 }
 
