@@ -63,10 +63,10 @@ void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& h
 }
 
 // ------------------------------------------------------------------------------------------
-// The fused kernel: one sweep over the rows computes, per pixel, the Scharr stencils of
-// I_x, I_y, I_z (the same sums as the separable filters above), the cross product, the
-// normal's z in the target frame and the target-frame height. Planes are contiguous and
-// the inner loop has no branches, so it vectorises; the seam columns wrap.
+// The fused kernel: per pixel, the Scharr stencils of I_x, I_y, I_z (the same sums as the
+// filters above), the cross product, the normal's z in the target frame, has_normal, the
+// target-frame height and distance. Planes are contiguous and the loops have no branches,
+// so they vectorise; the seam columns wrap.
 namespace {
 
 struct Rot {
@@ -85,7 +85,7 @@ constexpr int kChunk = 256;
 enum HArray { kDx, kDy, kDz, kSx, kSy, kSz, kMin, kMax, kHArrays };
 using HRow = float[kHArrays][kChunk];
 
-// Horizontal sums of chunk columns [c0, c0 + m) of one image row into h.
+// Horizontal sums of image column c (neighbours l and r) into chunk slot j of h.
 inline void hOne(const float* x, const float* y, const float* z, const float* g, int c, int l, int r, HRow& h,
                  int j) {
   h[kDx][j] = x[r] - x[l];
@@ -106,6 +106,7 @@ HFSD_SIMD_CLONES void hInner(const float* __restrict x, const float* __restrict 
   }
 }
 
+// Horizontal sums of chunk columns [c0, c0 + m) of one image row into h.
 void hChunk(const float* x, const float* y, const float* z, const float* g, int cols, int c0, int m, HRow& h) {
   // The seam wraps: column 0's left neighbour is w - 1, column w - 1's right is 0.
   const int j0 = c0 == 0 ? 1 : 0, j1 = c0 + m == cols ? m - 1 : m;
