@@ -40,6 +40,7 @@ const char* const kNormals = "normals";
 const char* const kClassify = "classify";
 const char* const kPointLabels = "point_labels";
 const char* const kDetect = "detect (total)";
+const char* const kDetectBetween = "detect, interleaved";
 const char* const kGrid = "grid";
 const char* const kClusters = "clusters";
 const char* const kRansac = "ransac (PCL plane)";
@@ -126,7 +127,11 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
   normals          inside detect(): the fused normals kernel (computeNormalsInTarget)
   classify         inside detect(): method paper / local on the image
   point_labels     inside detect(): pixel labels back to the input points
-  detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method
+  detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method, run back to back (as
+                   the nodelet path and RANSAC rows run theirs)
+  detect, interleaved
+                   detect() again, with grid and clusters run between two calls, as the
+                   nodelet does with both subscribed (the cloud partly out of cache)
   grid             hfsd::OccupancyGridBuilder::build() on that result (in the target frame,
                    centred on the vehicle): the nodelet's free_space_grid before the copy
                    into the message
@@ -309,7 +314,8 @@ int run(const Options& o) {
     times.declare(kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)");
     times.declare(kClassify, "in detect: method paper / local on the image");
     times.declare(kPointLabels, "in detect: labels back to the input points");
-    times.declare(kDetect, "hfsd::FreeSpaceDetector::detect");
+    times.declare(kDetect, "hfsd::FreeSpaceDetector::detect, back to back");
+    times.declare(kDetectBetween, "detect with grid + clusters between (partly out of cache)");
     char grid_note[96];
     std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m", o.grid.size,
                   o.grid.resolution);
@@ -342,14 +348,10 @@ int run(const Options& o) {
     std::vector<double> cloud_detect, cloud_ransac;
     try {
       if (!ransac_result) {
+        // detect back to back, as the RANSAC and nodelet-path rows run theirs ...
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
-          const double t_grid =
-              timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
-          const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
           if (i < o.warmup) continue;
-          times.add(kGrid, t_grid);
-          times.add(kClusters, t_clusters);
           const hfsd::Result::StageTimes& st = detector.result().stage_ms;  // the same call's stages
           times.add(kRangeImage, st.range_image);
           times.add(kNormals, st.normals);
@@ -357,6 +359,18 @@ int run(const Options& o) {
           times.add(kPointLabels, st.point_labels);
           times.add(kDetect, t_detect);
           cloud_detect.push_back(t_detect);
+        }
+        // ... and as the nodelet does with grid and clusters subscribed: their work between
+        // two clouds pushes the cloud and the buffers partly out of cache.
+        for (int i = 0; i < o.warmup + o.repeat; ++i) {
+          const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
+          const double t_grid =
+              timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
+          const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
+          if (i < o.warmup) continue;
+          times.add(kDetectBetween, t_detect);
+          times.add(kGrid, t_grid);
+          times.add(kClusters, t_clusters);
         }
 #ifdef HFSD_HAVE_ROS_CONVERSION
         const sensor_msgs::PointCloud2 msg = toMessage(f.view);  // not timed: the driver's work
