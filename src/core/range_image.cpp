@@ -167,7 +167,7 @@ void allocate(RangeImage& out, int rows, int cols, bool projecting) {
 constexpr int kBlock = 256;
 
 struct Block {
-  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], v[kBlock];
+  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock];
   std::int32_t ok[kBlock], col[kBlock], row[kBlock], exact_u[kBlock], exact_v[kBlock];
 };
 
@@ -193,7 +193,6 @@ HFSD_SIMD_CLONES void blockMaths(Block& b, int n, const BlockParams& q) {
       const float v = fastAtan2(z, std::sqrt(x * x + y * y)) * q.inv_dtheta + q.c_theta;
       const float vc = std::min(1.0e9F, std::max(0.0F, v));  // int-convertible (NaN: 0)
       const float fv = vc - static_cast<float>(static_cast<int>(vc));
-      b.v[i] = v;
       b.exact_v[i] = ((v >= 1.0F - q.guard_v) & ((fv < q.guard_v) | (fv > 1.0F - q.guard_v))) ? 1 : 0;
       // clampedRow(v): NaN and v < 0 are row 0 (vc = 0), v >= rows the last row.
       b.row[i] = std::min(static_cast<int>(std::min(vc, static_cast<float>(q.rows))), q.rows - 1);
@@ -332,12 +331,6 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   return true;
 }
 
-// valid = 255 where range > 0 (restrict: a byte store may alias anything, the loop would
-// not vectorise without it).
-void validFromRange(const float* __restrict range, std::uint8_t* __restrict valid, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) valid[i] = range[i] > 0.0F ? 255 : 0;
-}
-
 // After the projection: squared ranges to ranges, empty pixels (kEmpty) to 0 (x, y, z as
 // well), and the validity mask. Vectorised.
 HFSD_SIMD_CLONES void finishPixels(float* __restrict X, float* __restrict Y, float* __restrict Z, float* __restrict R,
@@ -361,17 +354,18 @@ void finishProjection(RangeImage& out, int threads) {
 }
 
 // Validity and range of one image row whose x, y, z are filled in: invalid pixels are
-// zeroed, `pixel` gets the point's pixel index or -1. Branch-free, so it vectorises.
+// zeroed, `V` gets 255 / 0, `pixel` the point's pixel index or -1. Branch-free, so it vectorises.
 HFSD_SIMD_CLONES void finishRow(float* __restrict X, float* __restrict Y, float* __restrict Z, float* __restrict R,
-                                std::int32_t* __restrict pixel, int n, std::int32_t first_pixel, float min2,
-                                float max2) {
+                                std::uint8_t* __restrict V, std::int32_t* __restrict pixel, int n,
+                                std::int32_t first_pixel, float min2, float max2) {
   for (int c = 0; c < n; ++c) {
     const float r2 = X[c] * X[c] + Y[c] * Y[c] + Z[c] * Z[c];
     const bool ok = (r2 > 0.0F) & (r2 < 3.0e38F) & (r2 >= min2) & (r2 <= max2);
     X[c] = ok ? X[c] : 0.0F;
     Y[c] = ok ? Y[c] : 0.0F;
     Z[c] = ok ? Z[c] : 0.0F;
-    R[c] = ok ? std::sqrt(r2) : 0.0F;
+    R[c] = ok ? std::sqrt(r2) : 0.0F;  // > 0 where ok: r2 > 0
+    V[c] = ok ? 255 : 0;
     pixel[c] = ok ? first_pixel + c : -1;
   }
 }
@@ -393,10 +387,9 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
       for (int r = r0; r < r1; ++r) {
         const std::size_t o = static_cast<std::size_t>(r) * static_cast<std::size_t>(width);
         read.run(cloud.point(static_cast<std::uint32_t>(r), 0), width, X + o, Y + o, Z + o);
-        finishRow(X + o, Y + o, Z + o, range + o, pixel + o, width, static_cast<std::int32_t>(o), min2, max2);
+        finishRow(X + o, Y + o, Z + o, range + o, valid + o, pixel + o, width, static_cast<std::int32_t>(o), min2,
+                  max2);
       }
-      const std::size_t a = static_cast<std::size_t>(r0) * static_cast<std::size_t>(width);
-      validFromRange(range + a, valid + a, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(width));
     });
     return;
   }
