@@ -10,6 +10,7 @@
   <arg name="rate" default="5"/>
   <arg name="manager" default="lidar_manager"/>
   <arg name="log_clouds" default="false"/>
+  <arg name="max_age" default="0.5" doc="s: an input grid older than this, relative to the one just in, is left out of the fused grid"/>
   <arg name="grid_frame" default="base_link" doc="frame of the fused grid (e.g. odom, if tf has it)"/>
 
   <!-- HFSD_MANAGER_PREFIX: empty normally; the sanitize test pass preloads ASan through it -->
@@ -60,5 +61,6 @@
     <param name="centre_frame" value="base_link"/>
     <param name="grid_resolution" value="0.1"/>
     <param name="grid_size" value="40.0"/>
+    <param name="max_age" value="$(arg max_age)"/>
   </node>
 </launch>

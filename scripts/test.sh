@@ -58,8 +58,15 @@ for x in pathlib.Path(sys.argv[1]).rglob("*.xml"):
         f += 1
         continue
     for tc in root.iter("testcase"):
-        if tc.find("failure") is not None or tc.find("error") is not None:
+        bad = tc.findall("failure") + tc.findall("error")
+        if bad:
             f += 1
+            # The failures' own words (gtest's assertion messages), so a CI log says why.
+            print(f"test: {x.name}: {tc.get('classname')}.{tc.get('name')} failed:", file=sys.stderr)
+            for b in bad[:10]:
+                text = b.text or b.get("message") or ""
+                for line in text.strip().splitlines()[:12]:
+                    print("    " + line, file=sys.stderr)
         elif tc.find("skipped") is not None or tc.get("status") == "notrun" or tc.get("result") == "skipped":
             s += 1
         else:

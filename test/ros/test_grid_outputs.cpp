@@ -2,7 +2,7 @@
 // (~fused) against the inputs (~inputs) it was made of, and a marker topic (~markers).
 //
 // Private parameters: fused (topic), inputs (list of topics), markers (topic), grids (fused
-// grids to check, 4), timeout (s, 60).
+// grids to check, 4), timeout (s, 120: the sanitizer build on a loaded machine is slow).
 #include <cstdio>
 #include <map>
 #include <mutex>
@@ -35,7 +35,7 @@ TEST(LaunchGrid, FusedGridHoldsEveryInputAndMarkersArrive) {
   ASSERT_TRUE(pnh.getParam("inputs", inputs));
   pnh.param<std::string>("markers", markers_topic, "");
   const int grids = pnh.param("grids", 4);
-  const double timeout = pnh.param("timeout", 60.0);
+  const double timeout = pnh.param("timeout", 120.0);
 
   std::mutex mutex;
   std::map<ros::Time, OccupancyGridConstPtr> fused;
@@ -69,7 +69,11 @@ TEST(LaunchGrid, FusedGridHoldsEveryInputAndMarkersArrive) {
   std::size_t checked = 0, more_than_each = 0;
   std::map<ros::Time, bool> done;
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
-  while (ros::ok() && ros::WallTime::now() < end && checked < static_cast<std::size_t>(grids)) {
+  // Until enough fused grids were matched and one of them held more than either input alone
+  // (the first ones may hold one input only: the other detector's first cloud is still on its
+  // way on a slow machine).
+  while (ros::ok() && ros::WallTime::now() < end &&
+         (checked < static_cast<std::size_t>(grids) || more_than_each == 0)) {
     ros::WallDuration(0.05).sleep();
     std::lock_guard<std::mutex> l(mutex);
     for (const auto& [stamp, f] : fused) {
@@ -98,8 +102,17 @@ TEST(LaunchGrid, FusedGridHoldsEveryInputAndMarkersArrive) {
       }
     }
   }
-  EXPECT_GE(checked, static_cast<std::size_t>(grids)) << "too few fused grids matched to an input";
-  EXPECT_GE(more_than_each, 1U) << "the fused grid never knew more than each input alone";
+  std::string received;
+  {
+    std::lock_guard<std::mutex> l(mutex);
+    received = std::to_string(fused.size()) + " fused grids received";
+    for (std::size_t k = 0; k < inputs.size(); ++k) {
+      received += ", " + std::to_string(in[k].size()) + " (latest 20 at most) on " + inputs[k];
+    }
+  }
+  EXPECT_GE(checked, static_cast<std::size_t>(grids))
+      << "too few fused grids matched to an input in " << timeout << " s: " << received;
+  EXPECT_GE(more_than_each, 1U) << "the fused grid never knew more than each input alone: " << received;
   if (!markers_topic.empty()) {
     std::lock_guard<std::mutex> l(mutex);
     EXPECT_GE(marker_arrays, 1U) << "no " << markers_topic;
