@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "hfsd/eval/birds_eye.hpp"
+#include "hfsd/eval/cli.hpp"
 #include "hfsd/eval/errors.hpp"
 #include "hfsd/eval/frame.hpp"
 #include "hfsd/eval/kitti_io.hpp"
@@ -212,6 +213,77 @@ TEST(ToolParams, OverridesAndUnknownNames) {
   EXPECT_THROW(applyParamOverride(p, "rows=12x"), UsageError);         // trailing garbage
   EXPECT_THROW(applyParamOverride(p, "sigma_factor"), UsageError);     // no value
   EXPECT_THROW(applyParamOverride(p, "projection=cylindrical"), UsageError);
+}
+
+// Reads argv the way hfsd_eval and hfsd_bench do: input options, anything else is the tool's.
+InputOptions readInputs(std::vector<std::string> args, bool accept_kitti, std::vector<std::string>* other = nullptr) {
+  args.insert(args.begin(), "tool");
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  ArgReader a(static_cast<int>(argv.size()), argv.data());
+  InputOptions o;
+  while (!a.done()) {
+    const std::string f = a.next();
+    if (!readInputOption(f, a, accept_kitti, o) && other) other->push_back(f);
+  }
+  return o;
+}
+
+TEST(Cli, SharedInputOptions) {
+  std::vector<std::string> other;
+  const InputOptions o = readInputs({"--root", "/d", "--sequence", "00", "--first", "2", "--last", "5", "--repeat",
+                                     "--sensor-height", "1.5", "--param", "rows=64", "--param", "cols=512", "--method",
+                                     "paper", "--sensor", "hdl64", "--seed", "7", "--frames", "3"},
+                                    false, &other);
+  EXPECT_EQ(o.root, "/d");
+  EXPECT_EQ(o.sequence, "00");
+  EXPECT_EQ(o.first, 2);
+  EXPECT_EQ(o.last, 5);
+  EXPECT_TRUE(o.have_last);
+  EXPECT_FLOAT_EQ(o.sensor_height, 1.5F);
+  EXPECT_EQ(o.params, (std::vector<std::string>{"rows=64", "cols=512"}));
+  EXPECT_EQ(o.method, "paper");
+  EXPECT_EQ(o.sensor, "hdl64");
+  EXPECT_EQ(o.seed, 7U);
+  EXPECT_EQ(o.frames, 3);
+  EXPECT_EQ(other, std::vector<std::string>{"--repeat"}) << "a tool's own flag is left to the tool";
+  EXPECT_NO_THROW(checkInputOptions(o, "--root/--sequence"));
+
+  // --kitti only where the tool accepts it; its files run to the next flag.
+  other.clear();
+  EXPECT_TRUE(readInputs({"--kitti", "a.bin"}, false, &other).kitti.empty());
+  EXPECT_EQ(other, (std::vector<std::string>{"--kitti", "a.bin"})) << "--kitti read where not accepted";
+  const InputOptions k = readInputs({"--kitti", "a.bin", "b.bin", "--sensor-height", "2"}, true);
+  EXPECT_EQ(k.kitti, (std::vector<std::string>{"a.bin", "b.bin"}));
+  EXPECT_FLOAT_EQ(k.sensor_height, 2.0F);
+
+  // Bad values and combinations, each by name.
+  const auto usage = [](const auto& f) {
+    try {
+      f();
+    } catch (const UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(usage([] { readInputs({"--seed", "-1"}, true); }).find("--seed must be >= 0"), std::string::npos);
+  EXPECT_NE(usage([] { readInputs({"--frames", "0"}, true); }).find("--frames must be >= 1"), std::string::npos);
+  EXPECT_NE(usage([] { readInputs({"--first", "x"}, true); }).find("--first"), std::string::npos);
+  EXPECT_NE(usage([] { readInputs({"--pcd"}, true); }).find("--pcd needs at least one value"), std::string::npos);
+  EXPECT_NE(usage([] { readInputs({"--sim"}, true); }).find("--sim needs a value"), std::string::npos);
+  const auto check = [&](std::vector<std::string> args) {
+    return usage([&] { checkInputOptions(readInputs(std::move(args), true), "the inputs"); });
+  };
+  EXPECT_NE(check({}).find("give exactly one input: the inputs"), std::string::npos);
+  EXPECT_NE(check({"--sim", "hall", "--pcd", "a.pcd"}).find("exactly one input"), std::string::npos);
+  EXPECT_NE(check({"--root", "/d"}).find("--root needs --sequence"), std::string::npos);
+  EXPECT_NE(check({"--sequence", "00"}).find("--sequence needs --root"), std::string::npos);
+  EXPECT_NE(check({"--root", "/d", "--sequence", "00", "--first", "-1"}).find("--first must be >= 0"),
+            std::string::npos);
+  EXPECT_NE(check({"--root", "/d", "--sequence", "00", "--first", "4", "--last", "3"}).find("--last must be >= --first"),
+            std::string::npos);
+  EXPECT_EQ(check({"--root", "/d", "--sequence", "00", "--first", "3", "--last", "3"}), "no error");
+  EXPECT_EQ(check({"--sim", "yard"}), "no error");
 }
 
 TEST(StageTimes, MedianAndNearestRankP95) {

@@ -146,19 +146,9 @@ Exit status: 0 ok, 1 data error, 2 usage.
 )";
 }
 
-struct Options {
-  std::vector<std::string> kitti;
-  std::string root, sequence;
-  int first = 0, last = -1;
-  bool have_last = false;
-  std::vector<std::string> pcds;
-  std::string sim_scene, sensor;
-  std::uint32_t seed = 1;
-  int frames = 1;
+struct Options : InputOptions {
+  Options() { method = "paper"; }
   int repeat = 50, warmup = 5, threads = 1;
-  std::string method = "paper";
-  std::vector<std::string> params;
-  float sensor_height = 1.73F;
   bool ransac = true;
   hfsd::GridParams grid;
 };
@@ -172,30 +162,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
     if (f == "--help" || f == "-h") {
       help = true;
       return o;
-    } else if (f == "--kitti") {
-      for (auto& p : a.values(f)) o.kitti.push_back(p);
-    } else if (f == "--root") {
-      o.root = a.value(f);
-    } else if (f == "--sequence") {
-      o.sequence = a.value(f);
-    } else if (f == "--first") {
-      o.first = parseInt(a.value(f), f);
-    } else if (f == "--last") {
-      o.last = parseInt(a.value(f), f);
-      o.have_last = true;
-    } else if (f == "--pcd") {
-      for (auto& p : a.values(f)) o.pcds.push_back(p);
-    } else if (f == "--sim") {
-      o.sim_scene = a.value(f);
-    } else if (f == "--sensor") {
-      o.sensor = a.value(f);
-    } else if (f == "--seed") {
-      const int s = parseInt(a.value(f), f);
-      if (s < 0) throw UsageError("--seed must be >= 0");
-      o.seed = static_cast<std::uint32_t>(s);
-    } else if (f == "--frames") {
-      o.frames = parseInt(a.value(f), f);
-      if (o.frames < 1) throw UsageError("--frames must be >= 1");
+    } else if (readInputOption(f, a, /*accept_kitti=*/true, o)) {
+      // an input option, read
     } else if (f == "--repeat") {
       o.repeat = parseInt(a.value(f), f);
       if (o.repeat < 1) throw UsageError("--repeat must be >= 1");
@@ -205,12 +173,6 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--threads") {
       o.threads = parseInt(a.value(f), f);
       if (o.threads < 1) throw UsageError("--threads must be >= 1");
-    } else if (f == "--method") {
-      o.method = a.value(f);
-    } else if (f == "--param") {
-      o.params.push_back(a.value(f));
-    } else if (f == "--sensor-height") {
-      o.sensor_height = parseFloat(a.value(f), f);
     } else if (f == "--grid-size") {
       o.grid.size = parseFloat(a.value(f), f);
     } else if (f == "--grid-resolution") {
@@ -221,13 +183,7 @@ Options parseArgs(int argc, char** argv, bool& help) {
       throw UsageError("unknown argument '" + f + "' (see --help)");
     }
   }
-  const int inputs = !o.kitti.empty() + (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() +
-                     !o.sim_scene.empty();
-  if (inputs != 1) throw UsageError("give exactly one input: --kitti, --root/--sequence, --pcd or --sim");
-  if (!o.root.empty() && o.sequence.empty()) throw UsageError("--root needs --sequence");
-  if (o.root.empty() && !o.sequence.empty()) throw UsageError("--sequence needs --root");
-  if (o.first < 0) throw UsageError("--first must be >= 0");
-  if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
+  checkInputOptions(o, "--kitti, --root/--sequence, --pcd or --sim");
   if (o.method == "ransac" && !o.ransac) throw UsageError("--method ransac and --no-ransac exclude each other");
   const std::string grid_problem = hfsd::checkGridParams(o.grid);
   if (!grid_problem.empty()) throw UsageError(grid_problem);

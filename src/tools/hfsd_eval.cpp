@@ -93,21 +93,10 @@ Exit status: 0 ok, 1 data error (missing/unreadable file, label count mismatch),
 )";
 }
 
-struct Options {
-  std::string root, sequence;
-  int first = 0;
-  int last = -1;
-  bool have_last = false;
-  std::vector<std::string> pcds;
-  std::string sim_scene;
-  std::string sensor;
-  std::uint32_t seed = 1;
-  int frames = 1;
+struct Options : InputOptions {
+  Options() { method = "local"; }
   float step = 1.0F;
-  float sensor_height = 1.73F;
   Protocol protocol = Protocol::Benchmark;
-  std::string method = "local";
-  std::vector<std::string> params;
   std::string csv, png_dir;
 };
 
@@ -120,38 +109,12 @@ Options parseArgs(int argc, char** argv, bool& help) {
     if (f == "--help" || f == "-h") {
       help = true;
       return o;
-    } else if (f == "--root") {
-      o.root = a.value(f);
-    } else if (f == "--sequence") {
-      o.sequence = a.value(f);
-    } else if (f == "--first") {
-      o.first = parseInt(a.value(f), f);
-    } else if (f == "--last") {
-      o.last = parseInt(a.value(f), f);
-      o.have_last = true;
-    } else if (f == "--pcd") {
-      for (auto& p : a.values(f)) o.pcds.push_back(p);
-    } else if (f == "--sim") {
-      o.sim_scene = a.value(f);
-    } else if (f == "--sensor") {
-      o.sensor = a.value(f);
-    } else if (f == "--seed") {
-      const int s = parseInt(a.value(f), f);
-      if (s < 0) throw UsageError("--seed must be >= 0");
-      o.seed = static_cast<std::uint32_t>(s);
-    } else if (f == "--frames") {
-      o.frames = parseInt(a.value(f), f);
-      if (o.frames < 1) throw UsageError("--frames must be >= 1");
+    } else if (readInputOption(f, a, /*accept_kitti=*/false, o)) {
+      // an input option, read
     } else if (f == "--step") {
       o.step = parseFloat(a.value(f), f);
-    } else if (f == "--sensor-height") {
-      o.sensor_height = parseFloat(a.value(f), f);
     } else if (f == "--protocol") {
       o.protocol = parseProtocol(a.value(f));
-    } else if (f == "--method") {
-      o.method = a.value(f);
-    } else if (f == "--param") {
-      o.params.push_back(a.value(f));
     } else if (f == "--csv") {
       o.csv = a.value(f);
     } else if (f == "--png") {
@@ -160,12 +123,7 @@ Options parseArgs(int argc, char** argv, bool& help) {
       throw UsageError("unknown argument '" + f + "' (see --help)");
     }
   }
-  const int inputs = (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() + !o.sim_scene.empty();
-  if (inputs != 1) throw UsageError("give exactly one input: --root/--sequence, --pcd or --sim (see --help)");
-  if (!o.root.empty() && o.sequence.empty()) throw UsageError("--root needs --sequence");
-  if (o.root.empty() && !o.sequence.empty()) throw UsageError("--sequence needs --root");
-  if (o.first < 0) throw UsageError("--first must be >= 0");
-  if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
+  checkInputOptions(o, "--root/--sequence, --pcd or --sim");
   return o;
 }
 

@@ -1,6 +1,8 @@
-// Minimal command-line reading shared by hfsd_eval and hfsd_bench.
+// Command-line reading shared by hfsd_eval and hfsd_bench: the argument walker and the
+// input options both tools take.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -34,6 +36,29 @@ class ArgReader {
   std::vector<std::string> args_;
   std::size_t pos_ = 0;
 };
+
+/// The options hfsd_eval and hfsd_bench share: the input clouds, their mount and the method.
+struct InputOptions {
+  std::vector<std::string> kitti;  ///< --kitti FILE.bin... (only where accepted)
+  std::string root, sequence;      ///< --root DIR --sequence SS
+  int first = 0, last = -1;        ///< --first N --last M
+  bool have_last = false;
+  std::vector<std::string> pcds;   ///< --pcd FILE...
+  std::string sim_scene, sensor;   ///< --sim SCENE, --sensor NAME
+  std::uint32_t seed = 1;          ///< --seed N (>= 0)
+  int frames = 1;                  ///< --frames N (>= 1)
+  float sensor_height = 1.73F;     ///< --sensor-height H
+  std::string method;              ///< --method NAME (the tool's default until given)
+  std::vector<std::string> params; ///< --param name=value, repeatable
+};
+
+/// Reads `flag` and its values into `o` when it is one of InputOptions' flags (--kitti only
+/// with `accept_kitti`); false, reading nothing, for any other flag. UsageError for a bad value.
+bool readInputOption(const std::string& flag, ArgReader& a, bool accept_kitti, InputOptions& o);
+
+/// UsageError unless exactly one input is given (`inputs`: their names for the message, e.g.
+/// "--root/--sequence, --pcd or --sim"), --root comes with --sequence and first <= last.
+void checkInputOptions(const InputOptions& o, const std::string& inputs);
 
 }  // namespace eval
 }  // namespace hfsd
