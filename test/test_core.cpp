@@ -253,6 +253,38 @@ TEST(RangeImage, OrganizedUsedAsIsOrTransposed) {
   EXPECT_THROW(hfsd::buildRangeImage(viewOf(flat, 12, 1, 12), p, img), hfsd::InvalidInput);
 }
 
+TEST(RangeImage, EveryPointSizeAndOffsetReadExactly) {
+  // Organized rows of 29 points (three runs of eight and a rest) in every point size with a
+  // fast path, x at offsets 0 and 16 where it fits: each point's x, y, z in the image, bit for
+  // bit, whichever way the row was read. Sizes that leave no 16 bytes after x (12; 16 with x
+  // at 4) take the point-by-point path and must agree as well.
+  const int w = 29, h = 3;
+  std::vector<Xyz> pts;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-40.0F, 40.0F);
+  for (int i = 0; i < w * h; ++i) pts.push_back({u(rng), u(rng), u(rng) + 50.0F});  // z > 0: every point valid
+  struct Layout {
+    std::uint32_t step, ox;
+  };
+  for (const Layout l : {Layout{12, 0}, Layout{16, 0}, Layout{16, 4}, Layout{32, 0}, Layout{32, 16}, Layout{48, 0},
+                         Layout{48, 16}, Layout{48, 32}, Layout{20, 0}}) {
+    SCOPED_TRACE("point_step " + std::to_string(l.step) + ", x at " + std::to_string(l.ox));
+    const auto buf = packPoints(pts, l.step, l.ox, l.ox + 4, l.ox + 8);
+    hfsd::Params p;
+    hfsd::RangeImage img;
+    hfsd::buildRangeImage(viewOf(buf, w, h, l.step, l.ox, l.ox + 4, l.ox + 8), p, img);
+    ASSERT_EQ(img.rows(), h);
+    ASSERT_EQ(img.cols(), w);
+    std::size_t wrong = 0;
+    for (int i = 0; i < w * h; ++i) {
+      const int r = i / w, c = i % w;
+      wrong += std::memcmp(&img.x.at<float>(r, c), &pts[i].x, 4) != 0 || std::memcmp(&img.y.at<float>(r, c), &pts[i].y, 4) != 0 ||
+               std::memcmp(&img.z.at<float>(r, c), &pts[i].z, 4) != 0 || img.point_pixel[i] != i;
+    }
+    EXPECT_EQ(wrong, 0U);
+  }
+}
+
 TEST(RangeImage, Float64CoordinatesAccepted) {
   std::vector<std::uint8_t> buf(2 * 32, 0);
   const double a[3] = {5.0, 1.0, -1.0}, b[3] = {6.0, -1.0, -1.0};

@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 namespace hfsd {
 
@@ -85,6 +88,57 @@ HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float
   }
 }
 
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && !defined(HFSD_NO_CLONES)
+// x, y, z of the first n - n % 8 of n points `kStep` bytes apart, as gatherFixed, eight at a
+// time: each point's first 16 bytes (x, y, z and the next float, inside the point as
+// kStep >= 16) are one load, and two rounds of shuffles transpose them into x, y and z. A
+// compiler turns gatherFixed's strided loads into one scalar load and insert per value, so
+// this reads the cloud in a third of the instructions (the stage is bound by them, not by
+// memory). Returns how many points it did.
+template <std::uint32_t kStep>
+__attribute__((target("avx2"))) int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x,
+                                                     float* __restrict y, float* __restrict z) {
+  static_assert(kStep >= 16, "a point's first 16 bytes are read");
+  int k = 0;
+  for (; k + 8 <= n; k += 8) {
+    const std::uint8_t* p = s + static_cast<std::size_t>(k) * kStep;
+    const auto load = [p](int i) { return _mm_loadu_ps(reinterpret_cast<const float*>(p + i * kStep)); };
+    // Lane 0 holds points 0-3, lane 1 points 4-7: a = (x y z w) of points 0 and 4, and so on.
+    const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(load(0)), load(4), 1);
+    const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(load(1)), load(5), 1);
+    const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(load(2)), load(6), 1);
+    const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(load(3)), load(7), 1);
+    const __m256 ab_xy = _mm256_unpacklo_ps(a, b);  // x0 x1 y0 y1 | x4 x5 y4 y5
+    const __m256 ab_zw = _mm256_unpackhi_ps(a, b);  // z0 z1 w0 w1 | z4 z5 w4 w5
+    const __m256 cd_xy = _mm256_unpacklo_ps(c, d);  // x2 x3 y2 y3 | x6 x7 y6 y7
+    const __m256 cd_zw = _mm256_unpackhi_ps(c, d);
+    _mm256_storeu_ps(x + k, _mm256_shuffle_ps(ab_xy, cd_xy, 0x44));  // x0 x1 x2 x3 | x4 x5 x6 x7
+    _mm256_storeu_ps(y + k, _mm256_shuffle_ps(ab_xy, cd_xy, 0xEE));
+    _mm256_storeu_ps(z + k, _mm256_shuffle_ps(ab_zw, cd_zw, 0x44));
+  }
+  return k;
+}
+inline bool haveAvx2() {
+  static const bool have = __builtin_cpu_supports("avx2");
+  return have;
+}
+#define HFSD_TRANSPOSED_GATHER 1
+#endif
+
+// n points `kStep` bytes apart: transposed eight at a time where the CPU has AVX2 and a
+// point's 16 bytes from x on lie inside it, the rest one by one. The same values either way.
+template <std::uint32_t kStep>
+void gatherRun(const std::uint8_t* s, std::uint32_t x_offset, int n, float* x, float* y, float* z) {
+  int k = 0;
+#if defined(HFSD_TRANSPOSED_GATHER)
+  if constexpr (kStep >= 16) {
+    if (x_offset + 16 <= kStep && haveAvx2()) k = gatherTransposed<kStep>(s, n, x, y, z);
+  }
+#endif
+  (void)x_offset;
+  if (k < n) gatherFixed<kStep>(s + static_cast<std::size_t>(k) * kStep, n - k, x + k, y + k, z + k);
+}
+
 // Reads x, y, z of one point, or of a run of points of one cloud row: fast paths for the
 // common float32 "x y z" run and the usual point sizes.
 struct Reader {
@@ -112,11 +166,12 @@ struct Reader {
   void run(const std::uint8_t* pt, int n, float* x, float* y, float* z) const {
     if (packed_f32) {
       const std::uint8_t* s = pt + c.x.offset;
+      const std::uint32_t o = c.x.offset;
       switch (c.point_step) {
-        case 12: gatherFixed<12>(s, n, x, y, z); return;
-        case 16: gatherFixed<16>(s, n, x, y, z); return;  // KITTI, PointXYZI-style
-        case 32: gatherFixed<32>(s, n, x, y, z); return;  // PCL's padded points
-        case 48: gatherFixed<48>(s, n, x, y, z); return;  // ouster-ros
+        case 12: gatherRun<12>(s, o, n, x, y, z); return;
+        case 16: gatherRun<16>(s, o, n, x, y, z); return;  // KITTI, PointXYZI-style
+        case 32: gatherRun<32>(s, o, n, x, y, z); return;  // PCL's padded points
+        case 48: gatherRun<48>(s, o, n, x, y, z); return;  // ouster-ros
         default: break;
       }
     }
