@@ -408,22 +408,27 @@ void finishProjection(RangeImage& out, int threads) {
   });
 }
 
-// Validity and range of one image row whose x, y, z are filled in: invalid pixels are
-// zeroed, `V` gets 255 / 0, `pixel` the point's pixel index or -1. Branch-free, so it vectorises.
-HFSD_SIMD_CLONES void finishRow(float* __restrict X, float* __restrict Y, float* __restrict Z, float* __restrict R,
+// Validity and range of n pixels of one image row from the points' x, y, z (xi, yi, zi):
+// x, y, z (zeroed where invalid) into X, Y, Z, the range into R, 255 / 0 into V, the point's
+// pixel index or -1 into `pixel`. Branch-free, so it vectorises.
+HFSD_SIMD_CLONES void finishRow(const float* __restrict xi, const float* __restrict yi, const float* __restrict zi,
+                                float* __restrict X, float* __restrict Y, float* __restrict Z, float* __restrict R,
                                 std::uint8_t* __restrict V, std::int32_t* __restrict pixel, int n,
                                 std::int32_t first_pixel, float min2, float max2) {
   for (int c = 0; c < n; ++c) {
-    const float r2 = X[c] * X[c] + Y[c] * Y[c] + Z[c] * Z[c];
+    const float x = xi[c], y = yi[c], z = zi[c];
+    const float r2 = x * x + y * y + z * z;
     const bool ok = (r2 > 0.0F) & (r2 < 3.0e38F) & (r2 >= min2) & (r2 <= max2);
-    X[c] = ok ? X[c] : 0.0F;
-    Y[c] = ok ? Y[c] : 0.0F;
-    Z[c] = ok ? Z[c] : 0.0F;
+    X[c] = ok ? x : 0.0F;
+    Y[c] = ok ? y : 0.0F;
+    Z[c] = ok ? z : 0.0F;
     R[c] = ok ? std::sqrt(r2) : 0.0F;  // > 0 where ok: r2 > 0
     V[c] = ok ? 255 : 0;
     pixel[c] = ok ? first_pixel + c : -1;
   }
 }
+
+constexpr int kCopyChunk = 512;
 
 void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out) {
   const Reader read(cloud);
@@ -438,12 +443,19 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
     // Every cloud row is an image row: gather it, then finish it in one vector pass.
     const float min2 = params.min_range * params.min_range, max2 = params.max_range * params.max_range;
     const int width = static_cast<int>(cloud.width);
+    // Pieces of kCopyChunk points go through buffers that stay in L1, so every plane is
+    // written once.
     forBands(static_cast<int>(cloud.height), params.threads, [&](int r0, int r1) {
+      alignas(64) float tx[kCopyChunk], ty[kCopyChunk], tz[kCopyChunk];
       for (int r = r0; r < r1; ++r) {
-        const std::size_t o = static_cast<std::size_t>(r) * static_cast<std::size_t>(width);
-        read.run(cloud.point(static_cast<std::uint32_t>(r), 0), width, X + o, Y + o, Z + o);
-        finishRow(X + o, Y + o, Z + o, range + o, valid + o, pixel + o, width, static_cast<std::int32_t>(o), min2,
-                  max2);
+        const std::uint8_t* src = cloud.point(static_cast<std::uint32_t>(r), 0);
+        for (int c0 = 0; c0 < width; c0 += kCopyChunk) {
+          const int m = std::min(kCopyChunk, width - c0);
+          const std::size_t o = static_cast<std::size_t>(r) * static_cast<std::size_t>(width) + static_cast<std::size_t>(c0);
+          read.run(src + static_cast<std::size_t>(c0) * cloud.point_step, m, tx, ty, tz);
+          finishRow(tx, ty, tz, X + o, Y + o, Z + o, range + o, valid + o, pixel + o, m, static_cast<std::int32_t>(o),
+                    min2, max2);
+        }
       }
     });
     return;
