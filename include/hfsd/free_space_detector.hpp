@@ -92,7 +92,7 @@ class FreeSpaceDetector {
  private:
   void classifyPaper();
   void classifyLocal();
-  void resolveStepRuns(float min_length, int c_begin, int c_end);  // columns [c_begin, c_end)
+  void closeStepRuns(float min_length, int c_begin, int c_end);  // columns [c_begin, c_end)
   float estimateGroundHeight();
   void labelPoints();
 
@@ -100,8 +100,8 @@ class FreeSpaceDetector {
   Result result_;
   std::vector<float> col_z_, col_d_, col_run_, col_base_;  // per-column state of the local method
   std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
-  std::vector<std::uint8_t> col_open_;     // resolveStepRuns: a run is open / its decision
-  std::vector<float> col_lo_, col_hi_;     // resolveStepRuns: extent of the open run
+  std::vector<std::uint8_t> col_open_;     // step runs: a run is open / its decision
+  std::vector<float> col_lo_, col_hi_;     // step runs: extent of the open run
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram
   std::vector<std::int32_t> bin_row_;  // histogram bin of each pixel of one row

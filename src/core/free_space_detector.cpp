@@ -182,6 +182,52 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
 
 }  // namespace
 
+// Tentative runs (ground on a surface reached by a step up) become ground when they extend
+// at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).
+// Two row-major sweeps over all columns at once (branch-free, so they vectorise, and
+// contiguous, where a walk down each column would touch a new cache line per pixel):
+// upwards, with the column walk, each column's open run collects its extent and is decided
+// where it ends, the pixel ending it marked with the decision; downwards (closeStepRuns),
+// every tentative pixel takes the decision of the nearest mark above it (or of the run still
+// open at the top).
+namespace {
+
+constexpr std::uint8_t kCloseToGround = 5;    // ground pixel ending a run that is ground
+constexpr std::uint8_t kCloseToObstacle = 6;  // ground pixel ending a run that is an obstacle
+
+HFSD_SIMD_CLONES void runsUpRow(int n, float min_length, const float* __restrict dist, std::uint8_t* __restrict lab,
+                                std::uint8_t* __restrict open, float* __restrict lo, float* __restrict hi) {
+  for (int c = 0; c < n; ++c) {
+    const std::uint8_t l = lab[c];
+    const bool tentative = l == kTentative, back = l == kBackDown;
+    const bool was_open = open[c] != 0;
+    // A run ends at ground; ended by a step back down to where it started, it is an object
+    // unless longer than any object on the floor (a sidewalk between two roads).
+    const bool closing = ((l == kGround) | back) & was_open;
+    const float extent = hi[c] - lo[c];
+    const bool to_ground = (extent >= min_length) & !(back & (extent < kObjectMaxLength));
+    const float d = dist[c];
+    lo[c] = tentative ? (was_open ? std::min(lo[c], d) : d) : lo[c];
+    hi[c] = tentative ? (was_open ? std::max(hi[c], d) : d) : hi[c];
+    open[c] = static_cast<std::uint8_t>(tentative | (was_open & !closing));
+    lab[c] = closing ? (to_ground ? kCloseToGround : kCloseToObstacle) : back ? static_cast<std::uint8_t>(kGround) : l;
+  }
+}
+
+HFSD_SIMD_CLONES void runsDownRow(int n, std::uint8_t* __restrict lab, std::uint8_t* __restrict to) {
+  for (int c = 0; c < n; ++c) {
+    const std::uint8_t l = lab[c];
+    const bool mark_ground = l == kCloseToGround, mark_obstacle = l == kCloseToObstacle;
+    const std::uint8_t t = mark_ground ? static_cast<std::uint8_t>(kGround)
+                           : mark_obstacle ? static_cast<std::uint8_t>(kObstacle)
+                                           : to[c];
+    to[c] = t;
+    lab[c] = (mark_ground | mark_obstacle) ? static_cast<std::uint8_t>(kGround) : l == kTentative ? t : l;
+  }
+}
+
+}  // namespace
+
 // Local ground: sweep the rows from the bottom (nearest ground for a spinning LiDAR) to the
 // top, keeping per column the last ground pixel's height and horizontal distance. Ground is
 // connected and continuous in the range image, so a pixel is ground when its height
@@ -203,16 +249,23 @@ void FreeSpaceDetector::classifyLocal() {
   const LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
                     p.step_height,     p.step_normal_z_min, p.reflection_depth,
                     p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient};
+  const bool runs = p.min_step_surface > 0.0F;
   // Every column walks on its own: bands of columns are independent.
   forBands(cols, p.threads, [&](int c0, int c1) {
     const int n = c1 - c0;
+    std::uint8_t* open = col_open_.data() + c0;
+    if (runs) std::fill(open, open + n, 0);
     for (int r = rows - 1; r >= 0; --r) {
-      localRow(q, n, dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
-               col_z_.data() + c0, col_d_.data() + c0, col_run_.data() + c0, col_base_.data() + c0,
-               res.labels.ptr<std::uint8_t>(r) + c0, col_has_run_.data() + c0);
+      const float* dist = dist_.ptr<float>(r) + c0;
+      std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r) + c0;
+      localRow(q, n, dist, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0, col_z_.data() + c0,
+               col_d_.data() + c0, col_run_.data() + c0, col_base_.data() + c0, lab, col_has_run_.data() + c0);
+      // The upward sweep of the step runs, on the row just labelled (still in L1). Without a
+      // tentative pixel below, it changes nothing.
+      if (runs) runsUpRow(n, p.min_step_surface, dist, lab, open, col_lo_.data() + c0, col_hi_.data() + c0);
     }
-    if (p.min_step_surface > 0.0F) {
-      resolveStepRuns(p.min_step_surface, c0, c1);
+    if (runs) {
+      closeStepRuns(p.min_step_surface, c0, c1);
     } else {
       for (int r = 0; r < rows; ++r) {
         std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
@@ -287,64 +340,15 @@ float FreeSpaceDetector::estimateGroundHeight() {
   return lo + (static_cast<float>(best) + 0.5F) * kBin;
 }
 
-// Tentative runs (ground on a surface reached by a step up) become ground when they extend
-// at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).
-// Two row-major sweeps over all columns at once (branch-free, so they vectorise, and
-// contiguous, where a walk down each column would touch a new cache line per pixel):
-// upwards, each column's open run collects its extent and is decided where it ends, the
-// pixel ending it marked with the decision; downwards, every tentative pixel takes the
-// decision of the nearest mark above it (or of the run still open at the top).
-namespace {
-
-constexpr std::uint8_t kCloseToGround = 5;    // ground pixel ending a run that is ground
-constexpr std::uint8_t kCloseToObstacle = 6;  // ground pixel ending a run that is an obstacle
-
-HFSD_SIMD_CLONES void runsUpRow(int n, float min_length, const float* __restrict dist, std::uint8_t* __restrict lab,
-                                std::uint8_t* __restrict open, float* __restrict lo, float* __restrict hi) {
-  for (int c = 0; c < n; ++c) {
-    const std::uint8_t l = lab[c];
-    const bool tentative = l == kTentative, back = l == kBackDown;
-    const bool was_open = open[c] != 0;
-    // A run ends at ground; ended by a step back down to where it started, it is an object
-    // unless longer than any object on the floor (a sidewalk between two roads).
-    const bool closing = ((l == kGround) | back) & was_open;
-    const float extent = hi[c] - lo[c];
-    const bool to_ground = (extent >= min_length) & !(back & (extent < kObjectMaxLength));
-    const float d = dist[c];
-    lo[c] = tentative ? (was_open ? std::min(lo[c], d) : d) : lo[c];
-    hi[c] = tentative ? (was_open ? std::max(hi[c], d) : d) : hi[c];
-    open[c] = static_cast<std::uint8_t>(tentative | (was_open & !closing));
-    lab[c] = closing ? (to_ground ? kCloseToGround : kCloseToObstacle) : back ? static_cast<std::uint8_t>(kGround) : l;
-  }
-}
-
-HFSD_SIMD_CLONES void runsDownRow(int n, std::uint8_t* __restrict lab, std::uint8_t* __restrict to) {
-  for (int c = 0; c < n; ++c) {
-    const std::uint8_t l = lab[c];
-    const bool mark_ground = l == kCloseToGround, mark_obstacle = l == kCloseToObstacle;
-    const std::uint8_t t = mark_ground ? static_cast<std::uint8_t>(kGround)
-                           : mark_obstacle ? static_cast<std::uint8_t>(kObstacle)
-                                           : to[c];
-    to[c] = t;
-    lab[c] = (mark_ground | mark_obstacle) ? static_cast<std::uint8_t>(kGround) : l == kTentative ? t : l;
-  }
-}
-
-}  // namespace
-
-void FreeSpaceDetector::resolveStepRuns(float min_length, int c_begin, int c_end) {
+void FreeSpaceDetector::closeStepRuns(float min_length, int c_begin, int c_end) {
   Result& res = result_;
   const int rows = res.labels.rows, n = c_end - c_begin;
   if (std::none_of(col_has_run_.begin() + c_begin, col_has_run_.begin() + c_end, [](std::uint8_t h) { return h; })) {
     return;  // no column of this band stepped up: nothing tentative, nothing closing a run
   }
   std::uint8_t* open = col_open_.data() + c_begin;
-  float* lo = col_lo_.data() + c_begin;
-  float* hi = col_hi_.data() + c_begin;
-  std::fill(open, open + n, 0);
-  for (int r = rows - 1; r >= 0; --r) {
-    runsUpRow(n, min_length, dist_.ptr<float>(r) + c_begin, res.labels.ptr<std::uint8_t>(r) + c_begin, open, lo, hi);
-  }
+  const float* lo = col_lo_.data() + c_begin;
+  const float* hi = col_hi_.data() + c_begin;
   // Runs still open at the top end there (no step back down: never an object by that rule).
   std::uint8_t* to = open;  // reused: the decision each column starts the downward sweep with
   for (int c = 0; c < n; ++c) {
