@@ -10,21 +10,27 @@
 
 namespace hfsd {
 
+/// As forBands, with the band's index: f(b, begin, end), b in [0, min(bands, n)).
 template <class F>
-void forBands(int n, int bands, const F& f) {
+void forBandsIndexed(int n, int bands, const F& f) {
   bands = std::min(bands, n);
   if (bands <= 1) {
-    if (n > 0) f(0, n);
+    if (n > 0) f(0, 0, n);
     return;
   }
   cv::parallel_for_(
       cv::Range(0, bands),
       [&](const cv::Range& r) {
         for (int b = r.start; b < r.end; ++b) {
-          f(static_cast<int>(static_cast<long>(n) * b / bands), static_cast<int>(static_cast<long>(n) * (b + 1) / bands));
+          f(b, static_cast<int>(static_cast<long>(n) * b / bands), static_cast<int>(static_cast<long>(n) * (b + 1) / bands));
         }
       },
       bands);
+}
+
+template <class F>
+void forBands(int n, int bands, const F& f) {
+  forBandsIndexed(n, bands, [&f](int, int begin, int end) { f(begin, end); });
 }
 
 }  // namespace hfsd

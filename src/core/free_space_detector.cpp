@@ -1,12 +1,14 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/simd.hpp"
 #include "bands.hpp"
+#include "height_histogram.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <numeric>
 
 namespace hfsd {
 
@@ -27,11 +29,23 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   const Clock::time_point t0 = Clock::now();
   buildRangeImage(cloud, params_, res.image);
   const Clock::time_point t1 = Clock::now();
-  // Eq. 2-6: normals and heights in the target frame, one fused sweep.
-  computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
-                         params_.keep_normals ? &res.normals : nullptr,
-                         params_.method == Method::Local ? params_.stencil_range_ratio : 0.0F,
-                         params_.method == Method::Local ? &dist_ : nullptr, params_.threads);
+  // Eq. 2-6: normals and heights in the target frame, one fused sweep (for the local method
+  // with the distances and the ground height histogram too).
+  const bool local = params_.method == Method::Local;
+  const bool histogram = local && params_.ground_search > 0.0F;
+  detail::HeightHistogram hist;
+  if (histogram) {
+    hist.lo = hist_lo_ = params_.ground_height - params_.ground_search;
+    hist.nz_min = params_.step_normal_z_min;
+    hist.bins = hist_bins_ = static_cast<int>(2.0F * params_.ground_search / detail::kHistogramBin) + 1;
+    const std::size_t bands = static_cast<std::size_t>(params_.threads);
+    hist_.assign(bands * detail::kHistogramCopies * hist.stride(), 0);
+    hist.counts = hist_.data();
+  }
+  detail::computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
+                                 params_.keep_normals ? &res.normals : nullptr,
+                                 local ? params_.stencil_range_ratio : 0.0F, local ? &dist_ : nullptr,
+                                 params_.threads, histogram ? &hist : nullptr);
   if (!params_.keep_normals) res.normals.release();
   const Clock::time_point t2 = Clock::now();
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);
@@ -279,65 +293,23 @@ void FreeSpaceDetector::classifyLocal() {
 }
 
 // The ground height near the vehicle: the most common height (2 cm bins) of upward-facing
-// pixels within kNearField m, searched within ground_search of the configured ground_height.
+// pixels within 15 m, searched within ground_search of the configured ground_height.
 // A pallet or a ceiling covers fewer pixels than the floor around the vehicle; a wrong
-// mount height in tf no longer starts every column walk off the floor.
-namespace {
-
-constexpr float kBin = 0.02F, kNearField = 15.0F;
-
-// The ground height histogram's bin of each pixel of a row, `fbins` (the bin of the pixels
-// that do not count) unless the normal points up, the pixel is near and its height inside
-// the window. Branch-free, so it vectorises.
-HFSD_SIMD_CLONES void histogramBins(const float* __restrict D, const float* __restrict nz, const float* __restrict zt,
-                                    int cols, float lo, float nz_min, float fbins, std::int32_t* __restrict bin) {
-  for (int c = 0; c < cols; ++c) {
-    const float fb = (zt[c] - lo) / kBin;
-    const bool counts = (std::abs(nz[c]) >= nz_min)  // NaN (no normal) fails too
-                        & !(D[c] > kNearField) & (fb > -1.0F) & (fb < fbins);
-    // Only a height inside the window is converted to int (a height far outside, from an
-    // absurd transform, would be undefined behaviour); fb in (-1, 0) truncates to bin 0.
-    bin[c] = static_cast<std::int32_t>(counts ? fb : fbins);
-  }
-}
-
-}  // namespace
-
+// mount height in tf no longer starts every column walk off the floor. The normals kernel
+// counted the histogram (detail::HeightHistogram); here its bands and copies are summed.
 float FreeSpaceDetector::estimateGroundHeight() {
-  const Result& res = result_;
   const Params& p = params_;
-  constexpr int kColumnStride = 4;  // a quarter of the columns is plenty for a histogram
-  const int bins = static_cast<int>(2.0F * p.ground_search / kBin) + 1;
-  // kCopies interleaved histograms of bins + 1 counters (the last: where the pixels that do
-  // not count go), summed at the end: neighbouring pixels mostly share a bin, and one
-  // counter incremented back to back waits for its own previous store every time.
-  constexpr int kCopies = 4;
+  const int bins = hist_bins_;
   const std::size_t stride = static_cast<std::size_t>(bins) + 1;
-  hist_.assign(stride * kCopies, 0);
   std::uint32_t* hist = hist_.data();
-  const float lo = p.ground_height - p.ground_search, nz_min = p.step_normal_z_min;
-  const float fbins = static_cast<float>(bins);
-  const int cols = res.image.cols();
-  bin_row_.resize(static_cast<std::size_t>(cols));
-  std::int32_t* bin = bin_row_.data();
-  std::size_t n = 0;
-  for (int r = 0; r < res.image.rows(); ++r) {
-    // Every column's bin in one vector pass (cheaper than the strided scalar maths), then
-    // the counting for every kColumnStride-th.
-    histogramBins(dist_.ptr<float>(r), res.normal_z.ptr<float>(r), res.z_target.ptr<float>(r), cols, lo, nz_min,
-                  fbins, bin);
-    for (int c = 0; c < cols; c += kColumnStride) {
-      std::uint32_t* h = hist + stride * static_cast<std::size_t>((c / kColumnStride) % kCopies);
-      ++h[bin[c]];
-      n += bin[c] < bins;
-    }
+  const std::size_t copies = hist_.size() / stride;  // bands x kHistogramCopies
+  for (std::size_t k = 1; k < copies; ++k) {
+    for (int b = 0; b < bins; ++b) hist[b] += hist[stride * k + static_cast<std::size_t>(b)];
   }
+  const std::size_t n = std::accumulate(hist, hist + bins, std::size_t{0});  // pixels that counted
   if (n < 20) return p.ground_height;  // too little upward-facing surface near the vehicle
-  for (int k = 1; k < kCopies; ++k) {
-    for (int b = 0; b < bins; ++b) hist[b] += hist[stride * static_cast<std::size_t>(k) + static_cast<std::size_t>(b)];
-  }
   const auto best = std::max_element(hist, hist + bins) - hist;
-  return lo + (static_cast<float>(best) + 0.5F) * kBin;
+  return hist_lo_ + (static_cast<float>(best) + 0.5F) * detail::kHistogramBin;
 }
 
 void FreeSpaceDetector::closeStepRuns(float min_length, int c_begin, int c_end) {

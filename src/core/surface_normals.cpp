@@ -7,6 +7,7 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/simd.hpp"
 #include "bands.hpp"
+#include "height_histogram.hpp"
 
 namespace hfsd {
 
@@ -161,11 +162,20 @@ HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h
   }
 }
 
+// The ground height histogram's bin of each of n pixels (detail::histogramBin), from the
+// outputs vChunk has just written (still in L1). A loop of its own, so both vectorise.
+HFSD_SIMD_CLONES void histogramBins(const float* __restrict d, const float* __restrict nz, const float* __restrict zt,
+                                    int n, float lo, float nz_min, float fbins, std::int32_t* __restrict bin) {
+  for (int c = 0; c < n; ++c) bin[c] = detail::histogramBin(zt[c], nz[c], d[c], lo, nz_min, fbins);
+}
+
 }  // namespace
+
+namespace detail {
 
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
                             cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance, int threads) {
+                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram) {
   const int rows = image.rows(), cols = image.cols();
   for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
     if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
@@ -181,10 +191,17 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   const Eigen::Vector3f& t = sensor_to_target.translation();
   const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2), t.x(), t.y(), t.z(),
               max_range_ratio > 0.0F ? max_range_ratio : std::numeric_limits<float>::infinity()};
+  const bool bins = histogram && horizontal_distance;
   const auto v_run = normals ? (horizontal_distance ? vChunk<true, true> : vChunk<true, false>)
                              : (horizontal_distance ? vChunk<false, true> : vChunk<false, false>);
-  forBands(rows, threads, [&](int r_begin, int r_end) {
+  forBandsIndexed(rows, threads, [&](int band, int r_begin, int r_end) {
     alignas(64) HRow h[3];  // horizontal sums of image rows k, in slot k % 3
+    alignas(64) std::int32_t bin[kChunk];
+    static_assert(kHistogramCopies == 4, "the counting below is unrolled for four copies");
+    std::uint32_t* copy[kHistogramCopies] = {};
+    for (int k = 0; bins && k < kHistogramCopies; ++k) {
+      copy[k] = histogram->counts + histogram->stride() * static_cast<std::size_t>(kHistogramCopies * band + k);
+    }
     for (int c0 = 0; c0 < cols; c0 += kChunk) {
       const int m = std::min(kChunk, cols - c0);
       const auto sums = [&](int k) {
@@ -197,11 +214,36 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
         for (; next <= rr[2]; ++next) sums(next);
         v_run(h[rr[0] % 3], h[rr[1] % 3], h[rr[2] % 3], image.x.ptr<float>(r) + c0, image.y.ptr<float>(r) + c0,
               image.z.ptr<float>(r) + c0, image.range.ptr<float>(r) + c0, m, R, normal_z.ptr<float>(r) + c0,
-              has_normal.ptr<std::uint8_t>(r) + c0, z_target.ptr<float>(r) + c0, normals ? normals->ptr<float>(r) + 3 * c0 : nullptr,
+              has_normal.ptr<std::uint8_t>(r) + c0, z_target.ptr<float>(r) + c0,
+              normals ? normals->ptr<float>(r) + 3 * c0 : nullptr,
               horizontal_distance ? horizontal_distance->ptr<float>(r) + c0 : nullptr);
+        if (bins) {
+          histogramBins(horizontal_distance->ptr<float>(r) + c0, normal_z.ptr<float>(r) + c0,
+                        z_target.ptr<float>(r) + c0, m, histogram->lo, histogram->nz_min,
+                        static_cast<float>(histogram->bins), bin);
+          // Every kHistogramColumnStride-th image column counts (kChunk is a multiple of it),
+          // the next such column into the next copy.
+          int j = 0;
+          for (; j + 4 * kHistogramColumnStride <= m; j += 4 * kHistogramColumnStride) {
+            ++copy[0][bin[j]];
+            ++copy[1][bin[j + kHistogramColumnStride]];
+            ++copy[2][bin[j + 2 * kHistogramColumnStride]];
+            ++copy[3][bin[j + 3 * kHistogramColumnStride]];
+          }
+          for (; j < m; j += kHistogramColumnStride) ++copy[0][bin[j]];
+        }
       }
     }
   });
+}
+
+}  // namespace detail
+
+void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
+                            cv::Mat* horizontal_distance, int threads) {
+  detail::computeNormalsInTarget(image, sensor_to_target, normal_z, has_normal, z_target, normals, max_range_ratio,
+                                 horizontal_distance, threads, nullptr);
 }
 
 }  // namespace hfsd

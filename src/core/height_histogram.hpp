@@ -1,0 +1,48 @@
+// The ground height histogram of the local method (FreeSpaceDetector::estimateGroundHeight),
+// counted by the normals kernel while the heights, normals and distances it is made of are
+// still in registers: no second pass over those planes. Internal to hfsd_core.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "hfsd/free_space_detector.hpp"
+
+namespace hfsd {
+namespace detail {
+
+constexpr float kHistogramBin = 0.02F;    // m
+constexpr float kHistogramNear = 15.0F;   // m: only pixels this near the vehicle count
+constexpr int kHistogramColumnStride = 4;  // a quarter of the columns is plenty
+// Interleaved copies of the counters, summed at the end: neighbouring pixels mostly share a
+// bin, and one counter incremented back to back waits for its own previous store every time.
+constexpr int kHistogramCopies = 4;
+
+struct HeightHistogram {
+  float lo = 0.0F;      // height of bin 0's lower edge, m
+  float nz_min = 0.0F;  // |n_z| at least this (NaN, no normal, never counts)
+  int bins = 0;         // counters [0, bins); counter `bins` takes the pixels that do not count
+  std::uint32_t* counts = nullptr;  // bands x kHistogramCopies x (bins + 1), zeroed by the caller
+
+  std::size_t stride() const { return static_cast<std::size_t>(bins) + 1; }
+};
+
+// The bin of one pixel (height zt, normal z nz, horizontal distance d), `fbins` (= bins) when
+// it does not count. Branch-free, so a loop of it vectorises; a height outside the window is
+// never converted to int (an absurd transform's height would be undefined behaviour), and
+// fb in (-1, 0) truncates to bin 0.
+inline std::int32_t histogramBin(float zt, float nz, float d, float lo, float nz_min, float fbins) {
+  const float fb = (zt - lo) / kHistogramBin;
+  const bool counts = (std::abs(nz) >= nz_min) & !(d > kHistogramNear) & (fb > -1.0F) & (fb < fbins);
+  return static_cast<std::int32_t>(counts ? fb : fbins);
+}
+
+/// computeNormalsInTarget, counting `histogram` (when not null, with horizontal_distance) from
+/// the pixels it makes: band b of `threads` into counts + b * kHistogramCopies * stride().
+void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
+                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
+                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram);
+
+}  // namespace detail
+}  // namespace hfsd
