@@ -162,11 +162,13 @@ HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h
   }
 }
 
-// The ground height histogram's bin of each of n pixels (detail::histogramBin), from the
-// outputs vChunk has just written (still in L1). A loop of its own, so both vectorise.
+// The ground height histogram's bin (detail::histogramBin) of every kHistogramColumnStride-th
+// of n pixels, into bin[0, ceil(n / stride)), from the outputs vChunk has just written (still
+// in L1). A loop of its own, so both vectorise.
 HFSD_SIMD_CLONES void histogramBins(const float* __restrict d, const float* __restrict nz, const float* __restrict zt,
                                     int n, float lo, float nz_min, float fbins, std::int32_t* __restrict bin) {
-  for (int c = 0; c < n; ++c) bin[c] = detail::histogramBin(zt[c], nz[c], d[c], lo, nz_min, fbins);
+  constexpr int s = detail::kHistogramColumnStride;
+  for (int k = 0; k * s < n; ++k) bin[k] = detail::histogramBin(zt[s * k], nz[s * k], d[s * k], lo, nz_min, fbins);
 }
 
 }  // namespace
@@ -223,14 +225,15 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
                         static_cast<float>(histogram->bins), bin);
           // Every kHistogramColumnStride-th image column counts (kChunk is a multiple of it),
           // the next such column into the next copy.
-          int j = 0;
-          for (; j + 4 * kHistogramColumnStride <= m; j += 4 * kHistogramColumnStride) {
-            ++copy[0][bin[j]];
-            ++copy[1][bin[j + kHistogramColumnStride]];
-            ++copy[2][bin[j + 2 * kHistogramColumnStride]];
-            ++copy[3][bin[j + 3 * kHistogramColumnStride]];
+          const int counted = (m + kHistogramColumnStride - 1) / kHistogramColumnStride;
+          int k = 0;
+          for (; k + 4 <= counted; k += 4) {
+            ++copy[0][bin[k]];
+            ++copy[1][bin[k + 1]];
+            ++copy[2][bin[k + 2]];
+            ++copy[3][bin[k + 3]];
           }
-          for (; j < m; j += kHistogramColumnStride) ++copy[0][bin[j]];
+          for (; k < counted; ++k) ++copy[0][bin[k]];
         }
       }
     }
