@@ -27,6 +27,15 @@ std::string datatypeName(std::uint8_t datatype) {
   }
 }
 
+sensor_msgs::PointField pointField(const std::string& name, std::uint32_t offset, std::uint8_t datatype) {
+  sensor_msgs::PointField f;
+  f.name = name;
+  f.offset = offset;
+  f.datatype = datatype;
+  f.count = 1;
+  return f;
+}
+
 std::uint32_t datatypeSize(std::uint8_t datatype) {
   switch (datatype) {
     case PointField::INT8:

@@ -68,14 +68,7 @@ std::vector<std::string> collectFiles(const std::string& path) {
   return files;
 }
 
-sensor_msgs::PointField field(const std::string& name, std::uint32_t offset, std::uint8_t type) {
-  sensor_msgs::PointField f;
-  f.name = name;
-  f.offset = offset;
-  f.datatype = type;
-  f.count = 1;
-  return f;
-}
+using hfsd::ros_conversion::pointField;
 
 /// KITTI velodyne .bin: float32 x, y, z, remission per point, unorganized.
 bool loadKittiBin(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
@@ -96,8 +89,8 @@ bool loadKittiBin(const std::string& path, sensor_msgs::PointCloud2& msg, std::s
     return false;
   }
   using sensor_msgs::PointField;
-  msg.fields = {field("x", 0, PointField::FLOAT32), field("y", 4, PointField::FLOAT32),
-                field("z", 8, PointField::FLOAT32), field("intensity", 12, PointField::FLOAT32)};
+  msg.fields = {pointField("x", 0, PointField::FLOAT32), pointField("y", 4, PointField::FLOAT32),
+                pointField("z", 8, PointField::FLOAT32), pointField("intensity", 12, PointField::FLOAT32)};
   msg.height = 1;
   msg.width = static_cast<std::uint32_t>(bytes / 16);
   msg.point_step = 16;
@@ -170,7 +163,7 @@ class SimSource : public Source {
       const sim::PackedCloud packed = sim::pack(cloud, point_layout, /*with_label_field=*/true);
       sensor_msgs::PointCloud2 msg;
       for (const auto& f : packed.fields) {
-        sensor_msgs::PointField pf = field(f.name, f.offset, f.datatype);
+        sensor_msgs::PointField pf = pointField(f.name, f.offset, f.datatype);
         pf.count = f.count;
         msg.fields.push_back(pf);
       }

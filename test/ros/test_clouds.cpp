@@ -7,20 +7,14 @@
 
 #include <sensor_msgs/PointField.h>
 
+#include "hfsd/ros/cloud_conversion.h"
+
 namespace hfsd_test {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-sensor_msgs::PointField field(const std::string& name, std::uint32_t offset, std::uint8_t type) {
-  sensor_msgs::PointField f;
-  f.name = name;
-  f.offset = offset;
-  f.datatype = type;
-  f.count = 1;
-  return f;
-}
+using hfsd::ros_conversion::pointField;
 
 // Nearest hit of the ray o + t d with the floor z = -h, a box and a wall; false: no return.
 bool cast(const double d[3], double h, double p[3]) {
@@ -73,8 +67,8 @@ sensor_msgs::PointCloud2 makeScan(const ScanOptions& o) {
   // f32: x 0, y 4, z 8, pad, intensity 16, index 20, pad to 32.  f64: x 0, y 8, z 16, intensity 24, index 28.
   const std::uint32_t intensity_off = o.float64 ? 24 : 16;
   const std::uint32_t index_off = intensity_off + 4;
-  msg.fields = {field("x", 0, type), field("y", s, type), field("z", 2 * s, type),
-                field("intensity", intensity_off, PointField::FLOAT32), field("index", index_off, PointField::UINT32)};
+  msg.fields = {pointField("x", 0, type), pointField("y", s, type), pointField("z", 2 * s, type),
+                pointField("intensity", intensity_off, PointField::FLOAT32), pointField("index", index_off, PointField::UINT32)};
   msg.point_step = o.float64 ? 40 : 32;
   msg.is_bigendian = false;
 

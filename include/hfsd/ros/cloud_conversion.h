@@ -16,6 +16,7 @@
 #include <opencv2/core.hpp>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/PointField.h>
 
 #include "hfsd/cloud_view.hpp"
 
@@ -27,6 +28,9 @@ std::string datatypeName(std::uint8_t datatype);
 
 /// Size in bytes of a PointField datatype, 0 for an unknown code.
 std::uint32_t datatypeSize(std::uint8_t datatype);
+
+/// A PointField of one element (count 1): name, byte offset in the point, datatype code.
+sensor_msgs::PointField pointField(const std::string& name, std::uint32_t offset, std::uint8_t datatype);
 
 /// Checks the message's field list and layout; returns "" when viewOf() will succeed,
 /// otherwise a message naming the problem ("field 'z' missing", "field 'x' appears twice",
