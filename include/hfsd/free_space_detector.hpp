@@ -103,9 +103,7 @@ class FreeSpaceDetector {
   std::vector<std::uint8_t> col_open_;     // step runs: a run is open / its decision
   std::vector<float> col_lo_, col_hi_;     // step runs: extent of the open run
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
-  std::vector<std::uint32_t> hist_;          // ground height histogram: bands x copies x bins
-  float hist_lo_ = 0.0F;                     // height of bin 0's lower edge
-  int hist_bins_ = 0;
+  std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
 };
 
 }  // namespace hfsd

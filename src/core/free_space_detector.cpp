@@ -33,11 +33,8 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   // with the distances and the ground height histogram too).
   const bool local = params_.method == Method::Local;
   const bool histogram = local && params_.ground_search > 0.0F;
-  detail::HeightHistogram hist;
+  detail::HeightHistogram hist = detail::histogramFor(params_);
   if (histogram) {
-    hist.lo = hist_lo_ = params_.ground_height - params_.ground_search;
-    hist.nz_min = params_.step_normal_z_min;
-    hist.bins = hist_bins_ = static_cast<int>(2.0F * params_.ground_search / detail::kHistogramBin) + 1;
     const std::size_t bands = static_cast<std::size_t>(params_.threads);
     hist_.assign(bands * detail::kHistogramCopies * hist.stride(), 0);
     hist.counts = hist_.data();
@@ -299,8 +296,9 @@ void FreeSpaceDetector::classifyLocal() {
 // counted the histogram (detail::HeightHistogram); here its bands and copies are summed.
 float FreeSpaceDetector::estimateGroundHeight() {
   const Params& p = params_;
-  const int bins = hist_bins_;
-  const std::size_t stride = static_cast<std::size_t>(bins) + 1;
+  const detail::HeightHistogram shape = detail::histogramFor(p);  // as detect() counted it
+  const int bins = shape.bins;
+  const std::size_t stride = shape.stride();
   std::uint32_t* hist = hist_.data();
   const std::size_t copies = hist_.size() / stride;  // bands x kHistogramCopies
   for (std::size_t k = 1; k < copies; ++k) {
@@ -309,7 +307,7 @@ float FreeSpaceDetector::estimateGroundHeight() {
   const std::size_t n = std::accumulate(hist, hist + bins, std::size_t{0});  // pixels that counted
   if (n < 20) return p.ground_height;  // too little upward-facing surface near the vehicle
   const auto best = std::max_element(hist, hist + bins) - hist;
-  return hist_lo_ + (static_cast<float>(best) + 0.5F) * detail::kHistogramBin;
+  return shape.lo + (static_cast<float>(best) + 0.5F) * detail::kHistogramBin;
 }
 
 void FreeSpaceDetector::closeStepRuns(float min_length, int c_begin, int c_end) {

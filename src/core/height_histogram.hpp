@@ -28,6 +28,16 @@ struct HeightHistogram {
   std::size_t stride() const { return static_cast<std::size_t>(bins) + 1; }
 };
 
+// The histogram's window for these parameters: bins of kHistogramBin m over ground_height
+// +- ground_search, normals with |n_z| >= step_normal_z_min (counts left null).
+inline HeightHistogram histogramFor(const Params& p) {
+  HeightHistogram h;
+  h.lo = p.ground_height - p.ground_search;
+  h.nz_min = p.step_normal_z_min;
+  h.bins = static_cast<int>(2.0F * p.ground_search / kHistogramBin) + 1;
+  return h;
+}
+
 // The bin of one pixel (height zt, normal z nz, horizontal distance d), `fbins` (= bins) when
 // it does not count. Branch-free, so a loop of it vectorises; a height outside the window is
 // never converted to int (an absurd transform's height would be undefined behaviour), and

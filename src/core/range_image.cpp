@@ -440,11 +440,10 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
   std::uint8_t* valid = out.valid.ptr<std::uint8_t>();
   std::int32_t* pixel = out.point_pixel.data();
   if (!params.organized_transposed) {
-    // Every cloud row is an image row: gather it, then finish it in one vector pass.
+    // Every cloud row is an image row: gathered and finished (one vector pass) kCopyChunk
+    // points at a time through buffers that stay in L1, so every plane is written once.
     const float min2 = params.min_range * params.min_range, max2 = params.max_range * params.max_range;
     const int width = static_cast<int>(cloud.width);
-    // Pieces of kCopyChunk points go through buffers that stay in L1, so every plane is
-    // written once.
     forBands(static_cast<int>(cloud.height), params.threads, [&](int r0, int r1) {
       alignas(64) float tx[kCopyChunk], ty[kCopyChunk], tz[kCopyChunk];
       for (int r = r0; r < r1; ++r) {
