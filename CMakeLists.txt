@@ -44,6 +44,7 @@ add_library(hfsd_core
   src/core/range_image.cpp
   src/core/surface_normals.cpp
   src/core/free_space_detector.cpp
+  src/core/local_walk.cpp
   src/core/occupancy_grid.cpp
   src/core/obstacle_clusters.cpp
 )

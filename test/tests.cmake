@@ -9,6 +9,8 @@ endfunction()
 
 hfsd_core_test(test_core)
 hfsd_core_test(test_robustness)  # bad input the core must survive (no valid return, huge clouds, ...)
+hfsd_core_test(test_simd)  # hand-written AVX-512 paths against the portable loops
+target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # internal headers
 if(TARGET hfsd_sim)
   hfsd_core_test(test_scenes hfsd_sim)
   hfsd_core_test(test_local hfsd_sim)

@@ -2,6 +2,7 @@
 #include "hfsd/simd.hpp"
 #include "bands.hpp"
 #include "height_histogram.hpp"
+#include "local_walk.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -122,77 +123,6 @@ void FreeSpaceDetector::classifyPaper() {
   for (int r = 0; r < rows; ++r) paperGRow(res.z_target.ptr<float>(r), res.mu_v, band, cols, res.labels.ptr<std::uint8_t>(r));
 }
 
-namespace {
-
-constexpr float kTightSlope = 0.02F;  // growth of the tight tolerance, m per m of run
-constexpr float kTightCap = 0.10F;    // m; the tight rule never grows more than this (gaps)
-constexpr float kWallNormalZ = 0.5F;  // |n_z| below this is a wall-like (not up) normal
-constexpr std::uint8_t kTentative = 3;  // ground on a stepped-up surface, not yet confirmed
-constexpr float kObjectMaxLength = 1.6F;  // m; longest thing on the floor called an object (a
-                                          // EUR pallet's diagonal is 1.44 m)
-constexpr std::uint8_t kBackDown = 4;   // ground reached by a step back down to a run's base
-
-struct LocalRule {
-  float tight, tol, slope, lnz, step, snz, refl, refl_on, noise, gradient;
-};
-
-// One row of the local method, all columns at once: each column reads and writes only its
-// own state, so the loop is branch-free and vectorises. `dist`: horizontal distance in the
-// target frame, -1 where invalid. `has_run` collects the columns with a tentative run.
-HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist,
-                               const float* __restrict zt, const float* __restrict nz, float* __restrict cz,
-                               float* __restrict cd, float* __restrict crun, float* __restrict cbase,
-                               std::uint8_t* __restrict lab, std::uint8_t* __restrict has_run) {
-  // Conditions are 0/1 floats combined with max (or) and * (and): selects, not branches.
-  for (int c = 0; c < cols; ++c) {
-    const float d = dist[c];
-    const float valid = d >= 0.0F ? 1.0F : 0.0F;
-    const float z = zt[c], z_last = cz[c], d_last = cd[c];  // state in locals
-    const float dd = std::max(d - d_last, 0.0F);
-    const float dz = z - z_last;
-    const float adz = std::abs(dz);
-    const float n = std::abs(nz[c]);                      // NaN: no normal
-    const float normal_ok = std::max(n >= q.lnz ? 1.0F : 0.0F, n != n ? 1.0F : 0.0F);
-    const float grow = q.slope * dd;
-    // Continuity also needs a plausible gradient from the last ground pixel: a wall climbed
-    // ring by ring rises with no horizontal progress, however small each rise is.
-    const float wall_like = n < kWallNormalZ ? 1.0F : 0.0F;  // a normal clearly not up (NaN: no)
-    const float gradient_ok = std::max(adz <= q.noise + q.gradient * dd ? 1.0F : 0.0F, 1.0F - wall_like);
-    const float a = (adz <= q.tight + std::min(kTightSlope * dd, kTightCap) ? 1.0F : 0.0F) * gradient_ok;
-    const float b = (adz <= q.tol + grow ? 1.0F : 0.0F) * normal_ok * gradient_ok;
-    const float st = (adz <= q.step + grow ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
-    const float ground = valid * std::max(a, std::max(b, st));
-    const float below = dz < -(q.refl + grow) ? q.refl_on : 0.0F;
-    // Blends with 0/1 weights (exact: every value is finite): GCC if-converts only a few
-    // selects per loop, arithmetic keeps the loop vectorised.
-    cz[c] = ground * z + (1.0F - ground) * z_last;
-    cd[c] = ground * d + (1.0F - ground) * d_last;
-    // A jump up that only a loose rule accepted (the step rule, or a tolerance grown over a
-    // gap behind an occlusion) opens a tentative run of ground on the new surface; a jump
-    // back down closes it. classifyLocal keeps a run only when it extends far enough to be
-    // ground (a sidewalk, the floor behind a rack), not the top of a pallet or a wall foot.
-    const float loose = ground * (1.0F - a);
-    const float up = loose * (dz > q.tol ? 1.0F : 0.0F);
-    const float down = loose * (dz < -q.tol ? 1.0F : 0.0F);
-    const float was_open = crun[c];
-    const float run = up + (1.0F - up) * (1.0F - down) * was_open;
-    crun[c] = run;
-    // A step down back to the height the run started from closes it as an object on the
-    // floor (a pallet, a box), however long its top.
-    const float base = up * z_last + (1.0F - up) * cbase[c];
-    cbase[c] = base;
-    const float back = down * was_open * (std::abs(z - base) <= q.tol ? 1.0F : 0.0F);
-    const float obstacle = valid * (1.0F - ground) * (1.0F - below);
-    // kInvalid = 0, kGround = 1, kObstacle = 2, tentative ground = 3, ground closing a run
-    // as an object = 4
-    const std::int32_t l = static_cast<std::int32_t>(ground * (1.0F + 2.0F * run + 3.0F * back) + obstacle * 2.0F);
-    lab[c] = static_cast<std::uint8_t>(l);
-    has_run[c] |= static_cast<std::uint8_t>((l + 1) >> 2);  // 1 for kTentative and kBackDown
-  }
-}
-
-}  // namespace
-
 // Tentative runs (ground on a surface reached by a step up) become ground when they extend
 // at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).
 // Two row-major sweeps over all columns at once (branch-free, so they vectorise, and
@@ -203,37 +133,15 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
 // open at the top).
 namespace {
 
-constexpr std::uint8_t kCloseToGround = 5;    // ground pixel ending a run that is ground
-constexpr std::uint8_t kCloseToObstacle = 6;  // ground pixel ending a run that is an obstacle
-
-HFSD_SIMD_CLONES void runsUpRow(int n, float min_length, const float* __restrict dist, std::uint8_t* __restrict lab,
-                                std::uint8_t* __restrict open, float* __restrict lo, float* __restrict hi) {
-  for (int c = 0; c < n; ++c) {
-    const std::uint8_t l = lab[c];
-    const bool tentative = l == kTentative, back = l == kBackDown;
-    const bool was_open = open[c] != 0;
-    // A run ends at ground; ended by a step back down to where it started, it is an object
-    // unless longer than any object on the floor (a sidewalk between two roads).
-    const bool closing = ((l == kGround) | back) & was_open;
-    const float extent = hi[c] - lo[c];
-    const bool to_ground = (extent >= min_length) & !(back & (extent < kObjectMaxLength));
-    const float d = dist[c];
-    lo[c] = tentative ? (was_open ? std::min(lo[c], d) : d) : lo[c];
-    hi[c] = tentative ? (was_open ? std::max(hi[c], d) : d) : hi[c];
-    open[c] = static_cast<std::uint8_t>(tentative | (was_open & !closing));
-    lab[c] = closing ? (to_ground ? kCloseToGround : kCloseToObstacle) : back ? static_cast<std::uint8_t>(kGround) : l;
-  }
-}
-
 HFSD_SIMD_CLONES void runsDownRow(int n, std::uint8_t* __restrict lab, std::uint8_t* __restrict to) {
   for (int c = 0; c < n; ++c) {
     const std::uint8_t l = lab[c];
-    const bool mark_ground = l == kCloseToGround, mark_obstacle = l == kCloseToObstacle;
+    const bool mark_ground = l == detail::kCloseToGround, mark_obstacle = l == detail::kCloseToObstacle;
     const std::uint8_t t = mark_ground ? static_cast<std::uint8_t>(kGround)
                            : mark_obstacle ? static_cast<std::uint8_t>(kObstacle)
                                            : to[c];
     to[c] = t;
-    lab[c] = (mark_ground | mark_obstacle) ? static_cast<std::uint8_t>(kGround) : l == kTentative ? t : l;
+    lab[c] = (mark_ground | mark_obstacle) ? static_cast<std::uint8_t>(kGround) : l == detail::kTentative ? t : l;
   }
 }
 
@@ -257,34 +165,23 @@ void FreeSpaceDetector::classifyLocal() {
   col_open_.resize(cols);
   col_lo_.resize(cols);
   col_hi_.resize(cols);
-  const LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
-                    p.step_height,     p.step_normal_z_min, p.reflection_depth,
-                    p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient};
+  const detail::LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
+                            p.step_height,     p.step_normal_z_min, p.reflection_depth,
+                            p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient};
   const bool runs = p.min_step_surface > 0.0F;
   // Every column walks on its own: bands of columns are independent.
   forBands(cols, p.threads, [&](int c0, int c1) {
     const int n = c1 - c0;
-    std::uint8_t* open = col_open_.data() + c0;
-    if (runs) std::fill(open, open + n, 0);
+    if (runs) std::fill(col_open_.begin() + c0, col_open_.begin() + c1, 0);
+    const detail::ColumnState state{col_z_.data() + c0,       col_d_.data() + c0,    col_run_.data() + c0,
+                                    col_base_.data() + c0,    col_has_run_.data() + c0, col_open_.data() + c0,
+                                    col_lo_.data() + c0,      col_hi_.data() + c0};
     for (int r = rows - 1; r >= 0; --r) {
-      const float* dist = dist_.ptr<float>(r) + c0;
-      std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r) + c0;
-      localRow(q, n, dist, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0, col_z_.data() + c0,
-               col_d_.data() + c0, col_run_.data() + c0, col_base_.data() + c0, lab, col_has_run_.data() + c0);
-      // The upward sweep of the step runs, on the row just labelled (still in L1). Without a
-      // tentative pixel below, it changes nothing.
-      if (runs) runsUpRow(n, p.min_step_surface, dist, lab, open, col_lo_.data() + c0, col_hi_.data() + c0);
+      // The row's labels, and (with runs) the upward sweep of the step runs on them.
+      detail::walkRow(q, n, dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
+                      state, p.min_step_surface, res.labels.ptr<std::uint8_t>(r) + c0);
     }
-    if (runs) {
-      closeStepRuns(p.min_step_surface, c0, c1);
-    } else {
-      for (int r = 0; r < rows; ++r) {
-        std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-        for (int c = c0; c < c1; ++c) {
-          lab[c] = lab[c] == kTentative || lab[c] == kBackDown ? static_cast<std::uint8_t>(kGround) : lab[c];
-        }
-      }
-    }
+    if (runs) closeStepRuns(p.min_step_surface, c0, c1);
   });
   res.n_vertical = 0;
 }
@@ -324,7 +221,7 @@ void FreeSpaceDetector::closeStepRuns(float min_length, int c_begin, int c_end) 
   for (int c = 0; c < n; ++c) {
     const float extent = hi[c] - lo[c];
     to[c] = open[c] ? (extent >= min_length ? static_cast<std::uint8_t>(kGround) : static_cast<std::uint8_t>(kObstacle))
-                    : static_cast<std::uint8_t>(kTentative);  // no open run: no tentative pixel is met
+                    : static_cast<std::uint8_t>(detail::kTentative);  // no open run: no tentative pixel is met
   }
   for (int r = 0; r < rows; ++r) runsDownRow(n, res.labels.ptr<std::uint8_t>(r) + c_begin, to);
 }

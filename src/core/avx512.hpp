@@ -1,0 +1,36 @@
+// Hand-written AVX-512 paths of the hot loops, next to the portable (compiler-vectorised)
+// ones: HFSD_AVX512 is defined where they are compiled (x86-64 with GCC or Clang), and
+// haveAvx512() says at run time whether this CPU has the F, BW, VL and DQ subsets they use.
+// Each such path computes what the portable loop does, operation for operation, so results
+// are bit-identical (tests compare the two). Internal to hfsd_core.
+#pragma once
+
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && !defined(HFSD_NO_CLONES)
+#include <immintrin.h>
+#define HFSD_AVX512 1
+#define HFSD_AVX512_TARGET __attribute__((target("avx512f,avx512bw,avx512vl,avx512dq")))
+
+namespace hfsd {
+namespace detail {
+
+inline bool haveAvx512() {
+  static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
+  return have;
+}
+
+// max_ps / min_ps through their zero-masking forms with every lane set (the same
+// instruction): GCC 12's plain forms warn of an uninitialised operand of their own.
+// As x86's maxps/minps, they return b where either is NaN: std::max(a, b) is maxPs(b, a),
+// std::min(a, b) is minPs(b, a).
+HFSD_AVX512_TARGET inline __m512 maxPs(__m512 a, __m512 b) { return _mm512_maskz_max_ps(0xFFFF, a, b); }
+HFSD_AVX512_TARGET inline __m512 minPs(__m512 a, __m512 b) { return _mm512_maskz_min_ps(0xFFFF, a, b); }
+
+// Lanes [0, n) of 16 (n >= 16: all).
+inline __mmask16 firstLanes(int n) {
+  return n >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1U << n) - 1U);
+}
+
+}  // namespace detail
+}  // namespace hfsd
+#endif

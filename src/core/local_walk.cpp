@@ -1,0 +1,231 @@
+#include "local_walk.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/simd.hpp"
+
+#include "avx512.hpp"
+
+namespace hfsd {
+namespace detail {
+namespace {
+
+// The portable row: conditions are 0/1 floats combined with max (or) and * (and): selects,
+// not branches. `has_run` collects the columns with a tentative run.
+HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist,
+                               const float* __restrict zt, const float* __restrict nz, float* __restrict cz,
+                               float* __restrict cd, float* __restrict crun, float* __restrict cbase,
+                               std::uint8_t* __restrict lab, std::uint8_t* __restrict has_run) {
+  for (int c = 0; c < cols; ++c) {
+    const float d = dist[c];
+    const float valid = d >= 0.0F ? 1.0F : 0.0F;
+    const float z = zt[c], z_last = cz[c], d_last = cd[c];  // state in locals
+    const float dd = std::max(d - d_last, 0.0F);
+    const float dz = z - z_last;
+    const float adz = std::abs(dz);
+    const float n = std::abs(nz[c]);                      // NaN: no normal
+    const float normal_ok = std::max(n >= q.lnz ? 1.0F : 0.0F, n != n ? 1.0F : 0.0F);
+    const float grow = q.slope * dd;
+    // Continuity also needs a plausible gradient from the last ground pixel: a wall climbed
+    // ring by ring rises with no horizontal progress, however small each rise is.
+    const float wall_like = n < kWallNormalZ ? 1.0F : 0.0F;  // a normal clearly not up (NaN: no)
+    const float gradient_ok = std::max(adz <= q.noise + q.gradient * dd ? 1.0F : 0.0F, 1.0F - wall_like);
+    const float a = (adz <= q.tight + std::min(kTightSlope * dd, kTightCap) ? 1.0F : 0.0F) * gradient_ok;
+    const float b = (adz <= q.tol + grow ? 1.0F : 0.0F) * normal_ok * gradient_ok;
+    const float st = (adz <= q.step + grow ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
+    const float ground = valid * std::max(a, std::max(b, st));
+    const float below = dz < -(q.refl + grow) ? q.refl_on : 0.0F;
+    // Blends with 0/1 weights (exact: every value is finite): GCC if-converts only a few
+    // selects per loop, arithmetic keeps the loop vectorised.
+    cz[c] = ground * z + (1.0F - ground) * z_last;
+    cd[c] = ground * d + (1.0F - ground) * d_last;
+    // A jump up that only a loose rule accepted (the step rule, or a tolerance grown over a
+    // gap behind an occlusion) opens a tentative run of ground on the new surface; a jump
+    // back down closes it. classifyLocal keeps a run only when it extends far enough to be
+    // ground (a sidewalk, the floor behind a rack), not the top of a pallet or a wall foot.
+    const float loose = ground * (1.0F - a);
+    const float up = loose * (dz > q.tol ? 1.0F : 0.0F);
+    const float down = loose * (dz < -q.tol ? 1.0F : 0.0F);
+    const float was_open = crun[c];
+    const float run = up + (1.0F - up) * (1.0F - down) * was_open;
+    crun[c] = run;
+    // A step down back to the height the run started from closes it as an object on the
+    // floor (a pallet, a box), however long its top.
+    const float base = up * z_last + (1.0F - up) * cbase[c];
+    cbase[c] = base;
+    const float back = down * was_open * (std::abs(z - base) <= q.tol ? 1.0F : 0.0F);
+    const float obstacle = valid * (1.0F - ground) * (1.0F - below);
+    // kInvalid = 0, kGround = 1, kObstacle = 2, kTentative = 3, kBackDown = 4
+    const std::int32_t l = static_cast<std::int32_t>(ground * (1.0F + 2.0F * run + 3.0F * back) + obstacle * 2.0F);
+    lab[c] = static_cast<std::uint8_t>(l);
+    has_run[c] |= static_cast<std::uint8_t>((l + 1) >> 2);  // 1 for kTentative and kBackDown
+  }
+}
+
+// The upward sweep of the step runs on a labelled row: each column's open run collects its
+// extent and is decided where it ends, the pixel ending it marked with the decision.
+HFSD_SIMD_CLONES void runsUpRow(int n, float min_length, const float* __restrict dist, std::uint8_t* __restrict lab,
+                                std::uint8_t* __restrict open, float* __restrict lo, float* __restrict hi) {
+  for (int c = 0; c < n; ++c) {
+    const std::uint8_t l = lab[c];
+    const bool tentative = l == kTentative, back = l == kBackDown;
+    const bool was_open = open[c] != 0;
+    // A run ends at ground; ended by a step back down to where it started, it is an object
+    // unless longer than any object on the floor (a sidewalk between two roads).
+    const bool closing = ((l == kGround) | back) & was_open;
+    const float extent = hi[c] - lo[c];
+    const bool to_ground = (extent >= min_length) & !(back & (extent < kObjectMaxLength));
+    const float d = dist[c];
+    lo[c] = tentative ? (was_open ? std::min(lo[c], d) : d) : lo[c];
+    hi[c] = tentative ? (was_open ? std::max(hi[c], d) : d) : hi[c];
+    open[c] = static_cast<std::uint8_t>(tentative | (was_open & !closing));
+    lab[c] = closing ? (to_ground ? kCloseToGround : kCloseToObstacle) : back ? static_cast<std::uint8_t>(kGround) : l;
+  }
+}
+
+HFSD_SIMD_CLONES void tentativeToGround(int n, std::uint8_t* __restrict lab) {
+  for (int c = 0; c < n; ++c) {
+    lab[c] = lab[c] == kTentative || lab[c] == kBackDown ? static_cast<std::uint8_t>(kGround) : lab[c];
+  }
+}
+
+#if defined(HFSD_AVX512)
+// The same row on AVX-512 mask registers, 16 columns a step: each condition is one compare
+// into a mask, "and" is a masked compare, selects are blends. The portable loop spends most
+// of its instructions turning conditions into 0/1 floats and back; this one needs about a
+// third of them. Every float operation is the portable loop's, in its order (std::max(a, b)
+// is max_ps(b, a) and std::min(a, b) is min_ps(b, a), as they treat NaN alike), and blends
+// stand for its 0/1-weighted sums, which are exact for finite values.
+// One step of 16 columns at c, lanes m (all of them but in a row's last step).
+HFSD_AVX512_TARGET __attribute__((always_inline)) inline void walkStep(
+    const LocalRule& q, const float* __restrict dist, const float* __restrict zt, const float* __restrict nz,
+    const ColumnState& s, float min_length, std::uint8_t* __restrict lab, int c, __mmask16 m) {
+  // The state's arrays in locals: nothing they point at changes another.
+  float* __restrict s_z = s.z;
+  float* __restrict s_d = s.d;
+  float* __restrict s_run = s.run;
+  float* __restrict s_base = s.base;
+  float* __restrict s_lo = s.lo;
+  float* __restrict s_hi = s.hi;
+  std::uint8_t* __restrict s_has_run = s.has_run;
+  std::uint8_t* __restrict s_open = s.open;
+  const __m512 zero = _mm512_setzero_ps();
+  const __m512 one = _mm512_set1_ps(1.0F);
+  const __m512 abs_bits = _mm512_castsi512_ps(_mm512_set1_epi32(0x7fffffff));
+  const __m512 sign_bit = _mm512_castsi512_ps(_mm512_set1_epi32(static_cast<int>(0x80000000U)));
+  const __m512 lnz = _mm512_set1_ps(q.lnz), snz = _mm512_set1_ps(q.snz), wall = _mm512_set1_ps(kWallNormalZ);
+  const __m512 slope = _mm512_set1_ps(q.slope), noise = _mm512_set1_ps(q.noise), grad = _mm512_set1_ps(q.gradient);
+  const __m512 tight = _mm512_set1_ps(q.tight), tslope = _mm512_set1_ps(kTightSlope), tcap = _mm512_set1_ps(kTightCap);
+  const __m512 tol = _mm512_set1_ps(q.tol), neg_tol = _mm512_set1_ps(-q.tol), step = _mm512_set1_ps(q.step);
+  const __m512 refl = _mm512_set1_ps(q.refl);
+  const __mmask16 refl_on = q.refl_on != 0.0F ? 0xFFFF : 0;
+  const bool runs = min_length > 0.0F;
+  const __m512 min_len = _mm512_set1_ps(min_length), obj_len = _mm512_set1_ps(kObjectMaxLength);
+  const __m128i b1 = _mm_set1_epi8(1), b2 = _mm_set1_epi8(2), b3 = _mm_set1_epi8(3), b4 = _mm_set1_epi8(4);
+  const __m128i b5 = _mm_set1_epi8(static_cast<char>(kCloseToGround));
+  const __m128i b6 = _mm_set1_epi8(static_cast<char>(kCloseToObstacle));
+    const __m512 d = _mm512_maskz_loadu_ps(m, dist + c);
+    const __m512 z = _mm512_maskz_loadu_ps(m, zt + c);
+    const __m512 z_last = _mm512_maskz_loadu_ps(m, s_z + c);
+    const __m512 d_last = _mm512_maskz_loadu_ps(m, s_d + c);
+    const __mmask16 valid = _mm512_mask_cmp_ps_mask(m, d, zero, _CMP_GE_OQ);
+    const __m512 dd = maxPs(zero, _mm512_sub_ps(d, d_last));
+    const __m512 dz = _mm512_sub_ps(z, z_last);
+    const __m512 adz = _mm512_and_ps(dz, abs_bits);
+    const __m512 nabs = _mm512_and_ps(_mm512_maskz_loadu_ps(m, nz + c), abs_bits);
+    const __mmask16 normal_ok = _mm512_cmp_ps_mask(nabs, lnz, _CMP_NLT_UQ);  // n >= lnz, or NaN
+    const __m512 grow = _mm512_mul_ps(slope, dd);
+    const __mmask16 wall_like = _mm512_cmp_ps_mask(nabs, wall, _CMP_LT_OQ);
+    const __mmask16 gradient_ok = static_cast<__mmask16>(
+        _mm512_cmp_ps_mask(adz, _mm512_add_ps(noise, _mm512_mul_ps(grad, dd)), _CMP_LE_OQ) | ~wall_like);
+    const __m512 tight_tol = _mm512_add_ps(tight, minPs(tcap, _mm512_mul_ps(tslope, dd)));
+    const __mmask16 a = _mm512_mask_cmp_ps_mask(gradient_ok, adz, tight_tol, _CMP_LE_OQ);
+    const __mmask16 b = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(normal_ok & gradient_ok), adz,
+                                                _mm512_add_ps(tol, grow), _CMP_LE_OQ);
+    const __mmask16 st = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz,
+                                                 _mm512_add_ps(step, grow), _CMP_LE_OQ);
+    const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st));
+    const __m512 below_at = _mm512_xor_ps(_mm512_add_ps(refl, grow), sign_bit);  // -(refl + grow)
+    const __mmask16 below = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
+    _mm512_mask_storeu_ps(s_z + c, m, _mm512_mask_blend_ps(ground, z_last, z));
+    _mm512_mask_storeu_ps(s_d + c, m, _mm512_mask_blend_ps(ground, d_last, d));
+    const __mmask16 loose = static_cast<__mmask16>(ground & ~a);
+    const __mmask16 up = _mm512_mask_cmp_ps_mask(loose, dz, tol, _CMP_GT_OQ);
+    const __mmask16 down = _mm512_mask_cmp_ps_mask(loose, dz, neg_tol, _CMP_LT_OQ);
+    const __mmask16 was_open = _mm512_mask_cmp_ps_mask(m, _mm512_maskz_loadu_ps(m, s_run + c), zero, _CMP_NEQ_UQ);
+    const __mmask16 run = static_cast<__mmask16>(up | (~down & was_open));
+    _mm512_mask_storeu_ps(s_run + c, m, _mm512_maskz_mov_ps(run, one));
+    const __m512 base = _mm512_mask_blend_ps(up, _mm512_maskz_loadu_ps(m, s_base + c), z_last);
+    _mm512_mask_storeu_ps(s_base + c, m, base);
+    const __m512 from_base = _mm512_and_ps(_mm512_sub_ps(z, base), abs_bits);
+    const __mmask16 back = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(down & was_open), from_base, tol, _CMP_LE_OQ);
+    const __mmask16 obstacle = static_cast<__mmask16>(valid & ~ground & ~below);
+    // ground * (1 + 2 run + 3 back) + 2 obstacle, in bytes
+    __m128i l = _mm_maskz_mov_epi8(obstacle, b2);
+    l = _mm_mask_mov_epi8(l, ground, b1);
+    l = _mm_mask_add_epi8(l, static_cast<__mmask16>(ground & run), l, b2);
+    l = _mm_mask_add_epi8(l, static_cast<__mmask16>(ground & back), l, b3);
+    const __mmask16 tentative = _mm_cmpge_epu8_mask(l, b3);  // (l + 1) >> 2 is 1 for l in [3, 6]
+    const __m128i had = _mm_maskz_loadu_epi8(m, s_has_run + c);
+    _mm_mask_storeu_epi8(s_has_run + c, m, _mm_or_si128(had, _mm_maskz_mov_epi8(tentative, b1)));
+    const __mmask16 is_tentative = _mm_cmpeq_epi8_mask(l, b3), is_back = _mm_cmpeq_epi8_mask(l, b4);
+    const __mmask16 open = runs ? _mm_test_epi8_mask(_mm_maskz_loadu_epi8(m, s_open + c), _mm_set1_epi8(-1)) : 0;
+    if (runs && (open | is_tentative | is_back) != 0) {  // runsUpRow; without open runs or
+                                                          // tentative pixels it changes nothing
+      const __mmask16 closing = static_cast<__mmask16>((_mm_cmpeq_epi8_mask(l, b1) | is_back) & open);
+      const __m512 lo = _mm512_maskz_loadu_ps(m, s_lo + c), hi = _mm512_maskz_loadu_ps(m, s_hi + c);
+      const __m512 extent = _mm512_sub_ps(hi, lo);
+      const __mmask16 to_ground = static_cast<__mmask16>(
+          _mm512_cmp_ps_mask(extent, min_len, _CMP_GE_OQ) & ~(is_back & _mm512_cmp_ps_mask(extent, obj_len, _CMP_LT_OQ)));
+      const __mmask16 grows = static_cast<__mmask16>(is_tentative & open);
+      _mm512_mask_storeu_ps(s_lo + c, is_tentative, _mm512_mask_blend_ps(grows, d, minPs(d, lo)));
+      _mm512_mask_storeu_ps(s_hi + c, is_tentative, _mm512_mask_blend_ps(grows, d, maxPs(d, hi)));
+      _mm_mask_storeu_epi8(s_open + c, m, _mm_maskz_mov_epi8(static_cast<__mmask16>(is_tentative | (open & ~closing)), b1));
+      l = _mm_mask_mov_epi8(l, is_back, b1);
+      l = _mm_mask_mov_epi8(l, closing, _mm_mask_blend_epi8(to_ground, b6, b5));
+    } else if (!runs) {
+      l = _mm_mask_mov_epi8(l, static_cast<__mmask16>(is_tentative | is_back), b1);
+    }
+    _mm_mask_storeu_epi8(lab + c, m, l);
+}
+
+HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __restrict dist,
+                                      const float* __restrict zt, const float* __restrict nz, const ColumnState& s,
+                                      float min_length, std::uint8_t* __restrict lab) {
+  int c = 0;
+  for (; c + 16 <= n; c += 16) walkStep(q, dist, zt, nz, s, min_length, lab, c, 0xFFFF);
+  if (c < n) walkStep(q, dist, zt, nz, s, min_length, lab, c, firstLanes(n - c));
+}
+#endif
+
+}  // namespace
+
+void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
+             float min_step_surface, std::uint8_t* lab, WalkPath path) {
+#if defined(HFSD_AVX512)
+  if (path == WalkPath::Fastest && haveAvx512()) {
+    walkRowAvx512(q, n, dist, zt, nz, s, min_step_surface, lab);
+    return;
+  }
+#endif
+  (void)path;
+  localRow(q, n, dist, zt, nz, s.z, s.d, s.run, s.base, lab, s.has_run);
+  if (min_step_surface > 0.0F) {
+    runsUpRow(n, min_step_surface, dist, lab, s.open, s.lo, s.hi);
+  } else {
+    tentativeToGround(n, lab);
+  }
+}
+
+bool walkRowHasAvx512() {
+#if defined(HFSD_AVX512)
+  return haveAvx512();
+#else
+  return false;
+#endif
+}
+
+}  // namespace detail
+}  // namespace hfsd

@@ -1,0 +1,55 @@
+// One row of the local method's column walk (FreeSpaceDetector::classifyLocal): every column
+// reads and writes only its own state, so a row is one vector loop. Two implementations of
+// the same arithmetic: a portable loop (compiler-vectorised, SSE2/AVX2/AVX-512 clones) and
+// AVX-512 intrinsics on mask registers, used where the CPU has AVX-512 F/BW/VL. Both give
+// the same labels and state, bit for bit (test_local compares them). Internal to hfsd_core.
+#pragma once
+
+#include <cstdint>
+
+namespace hfsd {
+namespace detail {
+
+constexpr float kTightSlope = 0.02F;  // growth of the tight tolerance, m per m of run
+constexpr float kTightCap = 0.10F;    // m; the tight rule never grows more than this (gaps)
+constexpr float kWallNormalZ = 0.5F;  // |n_z| below this is a wall-like (not up) normal
+constexpr float kObjectMaxLength = 1.6F;  // m; longest thing on the floor called an object (a
+                                          // EUR pallet's diagonal is 1.44 m)
+// Labels of the walk besides kInvalid, kGround and kObstacle:
+constexpr std::uint8_t kTentative = 3;        // ground on a stepped-up surface, not yet confirmed
+constexpr std::uint8_t kBackDown = 4;         // ground reached by a step back down to a run's base
+constexpr std::uint8_t kCloseToGround = 5;    // ground pixel ending a run that is ground
+constexpr std::uint8_t kCloseToObstacle = 6;  // ground pixel ending a run that is an obstacle
+
+/// The walk's thresholds (from Params); refl_on is 1 when reflection_depth > 0, else 0.
+struct LocalRule {
+  float tight, tol, slope, lnz, step, snz, refl, refl_on, noise, gradient;
+};
+
+/// Per-column state of the walk, each pointer at the row's first column.
+struct ColumnState {
+  float* z;                // height of the column's last ground pixel
+  float* d;                // its horizontal distance
+  float* run;              // 1 while a tentative run is open (the walk's own rule), else 0
+  float* base;             // height the open run started from
+  std::uint8_t* has_run;   // set to 1 once the column had a tentative pixel
+  std::uint8_t* open;      // step runs: a run is open (0/1)
+  float* lo;               // step runs: extent of the open run
+  float* hi;
+};
+
+enum class WalkPath { Fastest, Portable };
+
+/// Labels n pixels of one row and advances the columns' state. `dist`: horizontal distance
+/// in the target frame (-1 where invalid), `zt` height, `nz` normal z (NaN: no normal).
+/// min_step_surface > 0: the upward sweep of the step runs too (labels kTentative and the
+/// run-closing marks kCloseToGround / kCloseToObstacle stay for FreeSpaceDetector's downward
+/// sweep); 0: tentative ground is plain ground.
+void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
+             float min_step_surface, std::uint8_t* lab, WalkPath path = WalkPath::Fastest);
+
+/// True when WalkPath::Fastest runs the AVX-512 implementation on this CPU.
+bool walkRowHasAvx512();
+
+}  // namespace detail
+}  // namespace hfsd

@@ -1,0 +1,106 @@
+// The hand-written AVX-512 paths of the core against the portable loops they stand for: the
+// same outputs, bit for bit, on inputs that hit every rule's boundary, NaN and invalid
+// pixels, and row lengths with partial vectors. Skipped (with the reason) on a CPU without
+// AVX-512, where only the portable loops run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "hfsd/params.hpp"
+#include "local_walk.hpp"
+
+namespace {
+
+using hfsd::detail::ColumnState;
+using hfsd::detail::LocalRule;
+using hfsd::detail::WalkPath;
+
+// Per-column state of the walk for n columns, as classifyLocal starts it.
+struct Walk {
+  std::vector<float> z, d, run, base, lo, hi;
+  std::vector<std::uint8_t> has_run, open;
+  explicit Walk(int n, float ground)
+      : z(n, ground), d(n, 0.0F), run(n, 0.0F), base(n, ground), lo(n, 0.0F), hi(n, 0.0F), has_run(n, 0), open(n, 0) {}
+  ColumnState state() {
+    return {z.data(), d.data(), run.data(), base.data(), has_run.data(), open.data(), lo.data(), hi.data()};
+  }
+  template <class T>
+  static bool same(const std::vector<T>& a, const std::vector<T>& b) {
+    return std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+  }
+  bool operator==(const Walk& o) const {
+    return same(z, o.z) && same(d, o.d) && same(run, o.run) && same(base, o.base) && same(lo, o.lo) &&
+           same(hi, o.hi) && same(has_run, o.has_run) && same(open, o.open);
+  }
+};
+
+LocalRule ruleOf(const hfsd::Params& p) {
+  return {p.tight_tolerance,   p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
+          p.step_height,       p.step_normal_z_min, p.reflection_depth, p.reflection_depth > 0.0F ? 1.0F : 0.0F,
+          p.height_noise,      p.max_gradient};
+}
+
+TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
+  if (!hfsd::detail::walkRowHasAvx512()) {
+    GTEST_SKIP() << "this CPU has no AVX-512 F/BW/VL/DQ: only the portable walk runs here";
+  }
+  const hfsd::Params defaults;
+  struct Case {
+    std::string name;
+    LocalRule q;
+    float min_step;
+  };
+  LocalRule no_reflections = ruleOf(defaults);
+  no_reflections.refl = 0.0F;
+  no_reflections.refl_on = 0.0F;
+  LocalRule zero_tolerances = ruleOf(defaults);
+  zero_tolerances.tight = zero_tolerances.tol = zero_tolerances.noise = 0.0F;
+  const std::vector<Case> cases = {{"defaults", ruleOf(defaults), defaults.min_step_surface},
+                                   {"no step runs", ruleOf(defaults), 0.0F},
+                                   {"no reflections", no_reflections, defaults.min_step_surface},
+                                   {"zero tolerances", zero_tolerances, 0.5F}};
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.0F, 1.0F);
+  std::size_t labels_seen[8] = {};
+  for (const Case& k : cases) {
+    // Heights on a 1 cm grid and normals at the thresholds themselves: comparisons that are
+    // equal, not just near.
+    const float normals[] = {nan, 0.0F, k.q.lnz, k.q.snz, hfsd::detail::kWallNormalZ, 1.0F, -k.q.lnz, -1.0F};
+    for (const int n : {1, 7, 16, 17, 40, 255}) {
+      SCOPED_TRACE(k.name + ", " + std::to_string(n) + " columns");
+      Walk fast(n, defaults.ground_height), portable(n, defaults.ground_height);
+      std::vector<float> dist(n), zt(n), nz(n);
+      std::vector<std::uint8_t> lab_fast(n), lab_portable(n);
+      std::size_t wrong_rows = 0;
+      for (int row = 0; row < 120; ++row) {
+        for (int c = 0; c < n; ++c) {
+          const float r = u(rng);
+          dist[c] = r < 0.1F ? -1.0F : 0.25F * static_cast<float>(row) + std::floor(u(rng) * 40.0F) * 0.01F;
+          // Mostly near the floor, sometimes a step up (a pallet top) or far below.
+          const float level = r < 0.6F ? 0.0F : r < 0.85F ? 0.15F : r < 0.95F ? 0.5F : -0.6F;
+          zt[c] = defaults.ground_height + level + std::floor(u(rng) * 8.0F - 4.0F) * 0.01F;
+          nz[c] = u(rng) < 0.5F ? normals[static_cast<int>(u(rng) * 8.0F) % 8] : u(rng) * 2.0F - 1.0F;
+        }
+        ColumnState sf = fast.state(), sp = portable.state();
+        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), sf, k.min_step, lab_fast.data(),
+                              WalkPath::Fastest);
+        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), sp, k.min_step, lab_portable.data(),
+                              WalkPath::Portable);
+        wrong_rows += lab_fast != lab_portable || !(fast == portable);
+        for (const std::uint8_t l : lab_portable) ++labels_seen[l & 7];
+      }
+      EXPECT_EQ(wrong_rows, 0U) << "rows whose labels or column state differ";
+    }
+  }
+  // The inputs reached every label the walk writes: invalid, ground, obstacle, tentative and
+  // both run-closing marks.
+  for (const std::uint8_t l : {0, 1, 2, 3, 5, 6}) EXPECT_GT(labels_seen[l], 0U) << "label " << int(l);
+}
+
+}  // namespace
