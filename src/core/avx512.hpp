@@ -5,6 +5,16 @@
 // are bit-identical (tests compare the two). Internal to hfsd_core.
 #pragma once
 
+namespace hfsd {
+namespace detail {
+
+/// Which implementation a kernel with a hand-written path runs: the fastest this CPU has, or
+/// the portable one (for tests that compare them).
+enum class SimdPath { Fastest, Portable };
+
+}  // namespace detail
+}  // namespace hfsd
+
 #if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && !defined(HFSD_NO_CLONES)
 #include <immintrin.h>
 #define HFSD_AVX512 1
@@ -20,7 +30,8 @@ inline bool haveAvx512() {
 }
 
 // max_ps / min_ps through their zero-masking forms with every lane set (the same
-// instruction): GCC 12's plain forms warn of an uninitialised operand of their own.
+// instruction): GCC 12's plain forms warn of an uninitialised operand of their own (so do
+// sqrt_ps and cvttps_epi32, used as maskz_...(0xFFFF, ...) for the same reason).
 // As x86's maxps/minps, they return b where either is NaN: std::max(a, b) is maxPs(b, a),
 // std::min(a, b) is minPs(b, a).
 HFSD_AVX512_TARGET inline __m512 maxPs(__m512 a, __m512 b) { return _mm512_maskz_max_ps(0xFFFF, a, b); }

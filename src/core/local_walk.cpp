@@ -203,9 +203,9 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
 }  // namespace
 
 void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
-             float min_step_surface, std::uint8_t* lab, WalkPath path) {
+             float min_step_surface, std::uint8_t* lab, SimdPath path) {
 #if defined(HFSD_AVX512)
-  if (path == WalkPath::Fastest && haveAvx512()) {
+  if (path == SimdPath::Fastest && haveAvx512()) {
     walkRowAvx512(q, n, dist, zt, nz, s, min_step_surface, lab);
     return;
   }

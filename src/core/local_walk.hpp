@@ -7,6 +7,8 @@
 
 #include <cstdint>
 
+#include "avx512.hpp"
+
 namespace hfsd {
 namespace detail {
 
@@ -38,15 +40,13 @@ struct ColumnState {
   float* hi;
 };
 
-enum class WalkPath { Fastest, Portable };
-
 /// Labels n pixels of one row and advances the columns' state. `dist`: horizontal distance
 /// in the target frame (-1 where invalid), `zt` height, `nz` normal z (NaN: no normal).
 /// min_step_surface > 0: the upward sweep of the step runs too (labels kTentative and the
 /// run-closing marks kCloseToGround / kCloseToObstacle stay for FreeSpaceDetector's downward
 /// sweep); 0: tentative ground is plain ground.
 void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
-             float min_step_surface, std::uint8_t* lab, WalkPath path = WalkPath::Fastest);
+             float min_step_surface, std::uint8_t* lab, SimdPath path = SimdPath::Fastest);
 
 /// True when WalkPath::Fastest runs the AVX-512 implementation on this CPU.
 bool walkRowHasAvx512();

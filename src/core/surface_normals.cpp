@@ -8,6 +8,7 @@
 #include "hfsd/simd.hpp"
 #include "bands.hpp"
 #include "height_histogram.hpp"
+#include "avx512.hpp"
 
 namespace hfsd {
 
@@ -171,13 +172,220 @@ HFSD_SIMD_CLONES void histogramBins(const float* __restrict d, const float* __re
   for (int k = 0; k * s < n; ++k) bin[k] = detail::histogramBin(zt[s * k], nz[s * k], d[s * k], lo, nz_min, fbins);
 }
 
+#if defined(HFSD_AVX512)
+using detail::firstLanes;
+using detail::HeightHistogram;
+using detail::kHistogramBin;
+using detail::kHistogramColumnStride;
+using detail::kHistogramCopies;
+using detail::kHistogramNear;
+using detail::maxPs;
+using detail::minPs;
+
+// The fused kernel on AVX-512, by vertical strips of 16 columns: the horizontal sums of the
+// three rows a stencil needs stay in registers and roll down the strip, where the portable
+// kernel writes each row's sums to memory and reads them back three times. Every operation
+// is the portable kernel's (hOne, vChunk, histogramBin), in its order, so the outputs are the
+// same bit for bit (test_simd).
+struct HSums {
+  __m512 dx, dy, dz, sx, sy, sz, mn, mx;
+};
+
+// Columns c0 - 1, c0 and c0 + 1 onwards of one plane row, 16 each; the seam wraps as in
+// hChunk, and lanes from m on (a strip's end) are zero.
+HFSD_AVX512_TARGET inline void neighbours(const float* row, int c0, int m, int cols, __m512& l, __m512& c,
+                                          __m512& r) {
+  if (c0 >= 1 && c0 + 17 <= cols) {
+    l = _mm512_loadu_ps(row + c0 - 1);
+    c = _mm512_loadu_ps(row + c0);
+    r = _mm512_loadu_ps(row + c0 + 1);
+    return;
+  }
+  alignas(64) float t[18 + 14] = {};
+  t[0] = row[(c0 + cols - 1) % cols];
+  for (int j = 0; j < m; ++j) t[1 + j] = row[c0 + j];
+  t[m + 1] = row[(c0 + m) % cols];
+  l = _mm512_loadu_ps(t);
+  c = _mm512_loadu_ps(t + 1);
+  r = _mm512_loadu_ps(t + 2);
+}
+
+// a1 * 10 + (a0 + a2) * 3: the [3 10 3] smoothing (hOne's S along a row, vChunk's down a column).
+HFSD_AVX512_TARGET inline __m512 smooth(__m512 a0, __m512 a1, __m512 a2) {
+  return _mm512_add_ps(_mm512_mul_ps(a1, _mm512_set1_ps(10.0F)),
+                       _mm512_mul_ps(_mm512_add_ps(a0, a2), _mm512_set1_ps(3.0F)));
+}
+
+// Lanes 0-3 (as castps512_ps128, which warns in GCC 12 as maxPs explains).
+HFSD_AVX512_TARGET inline __m128 low4(__m512 v) { return _mm512_maskz_extractf32x4_ps(0xF, v, 0); }
+
+// a x + b y + c z + t, summed left to right.
+HFSD_AVX512_TARGET inline __m512 affine(__m512 a, __m512 b, __m512 c, __m512 t, __m512 x, __m512 y, __m512 z) {
+  return _mm512_add_ps(_mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(a, x), _mm512_mul_ps(b, y)), _mm512_mul_ps(c, z)), t);
+}
+
+HFSD_AVX512_TARGET __attribute__((always_inline)) inline HSums hSums(const RangeImage& image, int row, int c0, int m,
+                                                                     int cols) {
+  HSums h;
+  __m512 l, c, r;
+  neighbours(image.x.ptr<float>(row), c0, m, cols, l, c, r);
+  h.dx = _mm512_sub_ps(r, l);
+  h.sx = smooth(l, c, r);  // x[c] * 10 + (x[l] + x[r]) * 3
+  neighbours(image.y.ptr<float>(row), c0, m, cols, l, c, r);
+  h.dy = _mm512_sub_ps(r, l);
+  h.sy = smooth(l, c, r);
+  neighbours(image.z.ptr<float>(row), c0, m, cols, l, c, r);
+  h.dz = _mm512_sub_ps(r, l);
+  h.sz = smooth(l, c, r);
+  neighbours(image.range.ptr<float>(row), c0, m, cols, l, c, r);
+  h.mn = minPs(r, minPs(c, l));  // std::min(std::min(l, c), r)
+  h.mx = maxPs(r, maxPs(c, l));
+  return h;
+}
+
+struct StripOut {
+  float* nz;
+  std::uint8_t* has;
+  float* zt;
+  float* dist;  // null: no distances
+};
+
+template <bool kDistance, bool kHistogram>
+HFSD_AVX512_TARGET void normalStrips(const RangeImage& image, const Rot& R, int r_begin, int r_end,
+                                     const StripOut& out, const HeightHistogram* hist,
+                                     std::uint32_t* const* copy) {
+  const int rows = image.rows(), cols = image.cols();
+  const __m512 one = _mm512_set1_ps(1.0F);
+  const __m512 big = _mm512_set1_ps(1e30F), tiny = _mm512_set1_ps(1e-30F), half = _mm512_set1_ps(0.5F);
+  const __m512 nan = _mm512_set1_ps(std::numeric_limits<float>::quiet_NaN()), zero = _mm512_setzero_ps();
+  const __m512 r00 = _mm512_set1_ps(R.r00), r01 = _mm512_set1_ps(R.r01), r02 = _mm512_set1_ps(R.r02);
+  const __m512 r10 = _mm512_set1_ps(R.r10), r11 = _mm512_set1_ps(R.r11), r12 = _mm512_set1_ps(R.r12);
+  const __m512 r20 = _mm512_set1_ps(R.r20), r21 = _mm512_set1_ps(R.r21), r22 = _mm512_set1_ps(R.r22);
+  const __m512 tx = _mm512_set1_ps(R.tx), ty = _mm512_set1_ps(R.ty), tz = _mm512_set1_ps(R.tz);
+  const __m512 coherence = _mm512_set1_ps(R.coherence), minus_one = _mm512_set1_ps(-1.0F);
+  const __m128 h_lo = _mm_set1_ps(kHistogram ? hist->lo : 0.0F);
+  const __m128 h_nz_min = _mm_set1_ps(kHistogram ? hist->nz_min : 0.0F);
+  const __m128 h_bins = _mm_set1_ps(kHistogram ? static_cast<float>(hist->bins) : 0.0F);
+  const __m128 h_bin = _mm_set1_ps(kHistogramBin), h_near = _mm_set1_ps(kHistogramNear);
+  const __m128 abs4 = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff)), minus_one4 = _mm_set1_ps(-1.0F);
+  static_assert(kHistogramColumnStride == 4 && kHistogramCopies == 4, "lanes 0, 4, 8, 12 count, one copy each");
+  constexpr int kQueue = 1024;
+  alignas(64) std::int32_t queue[kQueue];  // bins of counted pixels, not yet added
+  int n_queued = 0;
+  const auto flush = [&] {
+    int k = 0;
+    for (; k + 4 <= n_queued; k += 4) {
+      ++copy[0][queue[k]];
+      ++copy[1][queue[k + 1]];
+      ++copy[2][queue[k + 2]];
+      ++copy[3][queue[k + 3]];
+    }
+    for (; k < n_queued; ++k) ++copy[0][queue[k]];
+    n_queued = 0;
+  };
+  for (int c0 = 0; c0 < cols; c0 += 16) {
+    const int m = std::min(16, cols - c0);
+    const __mmask16 lanes = firstLanes(m);
+    // Rolling down the strip: the sums of the rows above (h0) and at (h1) the output row, and
+    // the inner min / max of the range over those two rows (vChunk's std::min(h0, h1)).
+    HSums h0 = hSums(image, std::max(r_begin - 1, 0), c0, m, cols);
+    HSums h1 = hSums(image, r_begin, c0, m, cols);
+    __m512 pmin = minPs(h1.mn, h0.mn), pmax = maxPs(h1.mx, h0.mx);
+    for (int r = r_begin; r < r_end; ++r) {
+      // The row below, plane by plane, each used at once (fewer values live at a time):
+      // d/du (Scharr x) = [3 10 3] down the column of the row differences, d/dv (Scharr y)
+      // = difference down the column of the row smoothings, as in vChunk.
+      const int below = std::min(r + 1, rows - 1);
+      HSums h2;
+      __m512 l, c, rt;
+      for (const cv::Mat* plane : {&image.x, &image.y, &image.z, &image.range}) {
+        _mm_prefetch(reinterpret_cast<const char*>(plane->ptr<float>(below) + c0 + 32), _MM_HINT_T0);
+      }
+      neighbours(image.x.ptr<float>(below), c0, m, cols, l, c, rt);
+      h2.dx = _mm512_sub_ps(rt, l);
+      h2.sx = smooth(l, c, rt);
+      const __m512 ax = smooth(h0.dx, h1.dx, h2.dx), bx = _mm512_sub_ps(h2.sx, h0.sx);
+      neighbours(image.y.ptr<float>(below), c0, m, cols, l, c, rt);
+      h2.dy = _mm512_sub_ps(rt, l);
+      h2.sy = smooth(l, c, rt);
+      const __m512 ay = smooth(h0.dy, h1.dy, h2.dy), by = _mm512_sub_ps(h2.sy, h0.sy);
+      neighbours(image.z.ptr<float>(below), c0, m, cols, l, c, rt);
+      h2.dz = _mm512_sub_ps(rt, l);
+      h2.sz = smooth(l, c, rt);
+      const __m512 az = smooth(h0.dz, h1.dz, h2.dz), bz = _mm512_sub_ps(h2.sz, h0.sz);
+      neighbours(image.range.ptr<float>(below), c0, m, cols, l, c, rt);
+      h2.mn = minPs(rt, minPs(c, l));  // std::min(std::min(l, c), r), as hOne
+      h2.mx = maxPs(rt, maxPs(c, l));
+      const __m512 gmin = minPs(h2.mn, pmin);
+      const __m512 gmax = maxPs(h2.mx, pmax);
+      pmin = minPs(h2.mn, h1.mn);  // for the next row
+      pmax = maxPs(h2.mx, h1.mx);
+      h0 = h1;
+      h1 = h2;
+      const __m512 nx = _mm512_sub_ps(_mm512_mul_ps(ay, bz), _mm512_mul_ps(az, by));
+      const __m512 ny = _mm512_sub_ps(_mm512_mul_ps(az, bx), _mm512_mul_ps(ax, bz));
+      const __m512 nz = _mm512_sub_ps(_mm512_mul_ps(ax, by), _mm512_mul_ps(ay, bx));
+      const __m512 len2 =
+          _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(nx, nx), _mm512_mul_ps(ny, ny)), _mm512_mul_ps(nz, nz));
+      const __m512 ok = minPs(one, _mm512_mul_ps(gmin, big));
+      const __m512 inv = _mm512_div_ps(ok, _mm512_maskz_sqrt_ps(0xFFFF, maxPs(tiny, len2)));
+      const __m512 ux = _mm512_mul_ps(nx, inv), uy = _mm512_mul_ps(ny, inv), uz = _mm512_mul_ps(nz, inv);
+      const __m512 nzt =
+          _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(r20, ux), _mm512_mul_ps(r21, uy)), _mm512_mul_ps(r22, uz));
+      const __m512 trusted =
+          _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(gmax, _mm512_mul_ps(coherence, gmin), _CMP_LE_OQ), nzt);
+      const __m512 nz_out = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(ok, half, _CMP_GT_OQ), nan, trusted);
+      const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c0);
+      _mm512_mask_storeu_ps(out.nz + at, lanes, nz_out);
+      _mm_mask_storeu_epi8(out.has + at, lanes,
+                           _mm_maskz_mov_epi8(_mm512_cmp_ps_mask(gmin, zero, _CMP_GT_OQ), _mm_set1_epi8(-1)));
+      // The pixel's own height and distance in the target frame.
+      const __m512 x1 = _mm512_maskz_loadu_ps(lanes, image.x.ptr<float>(r) + c0);
+      const __m512 y1 = _mm512_maskz_loadu_ps(lanes, image.y.ptr<float>(r) + c0);
+      const __m512 z1 = _mm512_maskz_loadu_ps(lanes, image.z.ptr<float>(r) + c0);
+      const __m512 g1 = _mm512_maskz_loadu_ps(lanes, image.range.ptr<float>(r) + c0);
+      const __m512 zt = _mm512_mul_ps(minPs(one, _mm512_mul_ps(g1, big)), affine(r20, r21, r22, tz, x1, y1, z1));
+      _mm512_mask_storeu_ps(out.zt + at, lanes, zt);
+      if (kDistance) {
+        const __m512 xt = affine(r00, r01, r02, tx, x1, y1, z1), yt = affine(r10, r11, r12, ty, x1, y1, z1);
+        const __m512 d = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(g1, zero, _CMP_GT_OQ), minus_one,
+                                              _mm512_maskz_sqrt_ps(0xFFFF, _mm512_add_ps(_mm512_mul_ps(xt, xt), _mm512_mul_ps(yt, yt))));
+        _mm512_mask_storeu_ps(out.dist + at, lanes, d);
+        if (kHistogram) {
+          // histogramBin of lanes 0, 4, 8 and 12 (the image columns = 0 mod 4), gathered
+          // into 4 lanes first: a 4-wide division, not a 16-wide one.
+          const __m512i every4th = _mm512_setr_epi32(0, 4, 8, 12, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0);
+          const __m128 zt4 = low4(_mm512_maskz_permutexvar_ps(0xFFFF, every4th, zt));
+          const __m128 nz4 = low4(_mm512_maskz_permutexvar_ps(0xFFFF, every4th, nz_out));
+          const __m128 d4 = low4(_mm512_maskz_permutexvar_ps(0xFFFF, every4th, d));
+          const __m128 fb = _mm_div_ps(_mm_sub_ps(zt4, h_lo), h_bin);
+          const __mmask8 counts = _mm_cmp_ps_mask(_mm_and_ps(nz4, abs4), h_nz_min, _CMP_GE_OQ) &
+                                  _mm_cmp_ps_mask(d4, h_near, _CMP_NGT_UQ) &
+                                  _mm_cmp_ps_mask(fb, minus_one4, _CMP_GT_OQ) & _mm_cmp_ps_mask(fb, h_bins, _CMP_LT_OQ);
+          // Only the pixels that count are queued (the last counter, of those that do not, is
+          // never read), and counted in a batch: increments one after another in this loop
+          // wait on each other's stores.
+          const __mmask8 queued = counts & static_cast<__mmask8>(firstLanes((m + 3) / 4));
+          const __m128i bin = _mm_cvttps_epi32(_mm_mask_blend_ps(counts, h_bins, fb));
+          _mm_storeu_si128(reinterpret_cast<__m128i*>(queue + n_queued), _mm_maskz_compress_epi32(queued, bin));
+          n_queued += __builtin_popcount(queued);
+          if (n_queued > kQueue - 4) flush();
+        }
+      }
+    }
+  }
+  if (kHistogram) flush();
+}
+#endif
+
 }  // namespace
 
 namespace detail {
 
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
                             cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram) {
+                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram,
+                            SimdPath path) {
   const int rows = image.rows(), cols = image.cols();
   for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
     if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
@@ -204,6 +412,18 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
     for (int k = 0; bins && k < kHistogramCopies; ++k) {
       copy[k] = histogram->counts + histogram->stride() * static_cast<std::size_t>(kHistogramCopies * band + k);
     }
+#if defined(HFSD_AVX512)
+    if (!normals && path == SimdPath::Fastest && haveAvx512()) {
+      const StripOut out{normal_z.ptr<float>(), has_normal.ptr<std::uint8_t>(), z_target.ptr<float>(),
+                         horizontal_distance ? horizontal_distance->ptr<float>() : nullptr};
+      const auto strips = !horizontal_distance ? normalStrips<false, false>
+                          : bins              ? normalStrips<true, true>
+                                              : normalStrips<true, false>;
+      strips(image, R, r_begin, r_end, out, histogram, copy);
+      return;
+    }
+#endif
+    (void)path;
     for (int c0 = 0; c0 < cols; c0 += kChunk) {
       const int m = std::min(kChunk, cols - c0);
       const auto sums = [&](int k) {
