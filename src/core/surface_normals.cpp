@@ -172,6 +172,19 @@ HFSD_SIMD_CLONES void histogramBins(const float* __restrict d, const float* __re
   for (int k = 0; k * s < n; ++k) bin[k] = detail::histogramBin(zt[s * k], nz[s * k], d[s * k], lo, nz_min, fbins);
 }
 
+// Adds n bins to the histogram, bin k into copy k % 4 (kHistogramCopies).
+void countBins(const std::int32_t* bin, int n, std::uint32_t* const* copy) {
+  static_assert(detail::kHistogramCopies == 4, "the counting is unrolled for four copies");
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    ++copy[0][bin[k]];
+    ++copy[1][bin[k + 1]];
+    ++copy[2][bin[k + 2]];
+    ++copy[3][bin[k + 3]];
+  }
+  for (; k < n; ++k) ++copy[0][bin[k]];
+}
+
 #if defined(HFSD_AVX512)
 using detail::firstLanes;
 using detail::HeightHistogram;
@@ -268,19 +281,12 @@ HFSD_AVX512_TARGET void normalStrips(const RangeImage& image, const Rot& R, int 
   const __m128 h_bins = _mm_set1_ps(kHistogram ? static_cast<float>(hist->bins) : 0.0F);
   const __m128 h_bin = _mm_set1_ps(kHistogramBin), h_near = _mm_set1_ps(kHistogramNear);
   const __m128 abs4 = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff)), minus_one4 = _mm_set1_ps(-1.0F);
-  static_assert(kHistogramColumnStride == 4 && kHistogramCopies == 4, "lanes 0, 4, 8, 12 count, one copy each");
+  static_assert(kHistogramColumnStride == 4, "lanes 0, 4, 8 and 12 of a strip count");
   constexpr int kQueue = 1024;
   alignas(64) std::int32_t queue[kQueue];  // bins of counted pixels, not yet added
   int n_queued = 0;
   const auto flush = [&] {
-    int k = 0;
-    for (; k + 4 <= n_queued; k += 4) {
-      ++copy[0][queue[k]];
-      ++copy[1][queue[k + 1]];
-      ++copy[2][queue[k + 2]];
-      ++copy[3][queue[k + 3]];
-    }
-    for (; k < n_queued; ++k) ++copy[0][queue[k]];
+    countBins(queue, n_queued, copy);
     n_queued = 0;
   };
   for (int c0 = 0; c0 < cols; c0 += 16) {
@@ -407,7 +413,6 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   forBandsIndexed(rows, threads, [&](int band, int r_begin, int r_end) {
     alignas(64) HRow h[3];  // horizontal sums of image rows k, in slot k % 3
     alignas(64) std::int32_t bin[kChunk];
-    static_assert(kHistogramCopies == 4, "the counting below is unrolled for four copies");
     std::uint32_t* copy[kHistogramCopies] = {};
     for (int k = 0; bins && k < kHistogramCopies; ++k) {
       copy[k] = histogram->counts + histogram->stride() * static_cast<std::size_t>(kHistogramCopies * band + k);
@@ -445,15 +450,7 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
                         static_cast<float>(histogram->bins), bin);
           // Every kHistogramColumnStride-th image column counts (kChunk is a multiple of it),
           // the next such column into the next copy.
-          const int counted = (m + kHistogramColumnStride - 1) / kHistogramColumnStride;
-          int k = 0;
-          for (; k + 4 <= counted; k += 4) {
-            ++copy[0][bin[k]];
-            ++copy[1][bin[k + 1]];
-            ++copy[2][bin[k + 2]];
-            ++copy[3][bin[k + 3]];
-          }
-          for (; k < counted; ++k) ++copy[0][bin[k]];
+          countBins(bin, (m + kHistogramColumnStride - 1) / kHistogramColumnStride, copy);
         }
       }
     }
