@@ -1,7 +1,7 @@
-// The hand-written AVX-512 paths of the core against the portable loops they stand for: the
-// same outputs, bit for bit, on inputs that hit every rule's boundary, NaN and invalid
-// pixels, and row lengths with partial vectors. Skipped (with the reason) on a CPU without
-// AVX-512, where only the portable loops run.
+// The hand-written AVX-512 path of the core (the local method's column walk) against the
+// portable loop it stands for: the same outputs, bit for bit, on inputs that hit every rule's
+// boundary, NaN and invalid pixels, and row lengths with partial vectors. Skipped (with the
+// reason) on a CPU without AVX-512, where only the portable loop runs.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,12 +11,7 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
-
 #include "hfsd/params.hpp"
-#include "hfsd/range_image.hpp"
-#include "height_histogram.hpp"
 #include "local_walk.hpp"
 
 namespace {
@@ -106,94 +101,6 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   // The inputs reached every label the walk writes: invalid, ground, obstacle, tentative and
   // both run-closing marks.
   for (const std::uint8_t l : {0, 1, 2, 3, 5, 6}) EXPECT_GT(labels_seen[l], 0U) << "label " << int(l);
-}
-
-// A spinning sensor 1 m above a floor at the configured ground height, a wall at 9-11 m
-// around it, and a tenth of the returns missing: real normals, depth jumps, incomplete
-// stencils and floor pixels for the ground height histogram.
-hfsd::RangeImage sceneImage(int rows, int cols, std::mt19937& rng) {
-  std::uniform_real_distribution<float> u(0.0F, 1.0F);
-  hfsd::RangeImage img;
-  for (cv::Mat* m : {&img.x, &img.y, &img.z, &img.range}) m->create(rows, cols, CV_32F);
-  img.valid.create(rows, cols, CV_8U);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) {
-      const float az = 6.2831853F * static_cast<float>(c) / static_cast<float>(cols);
-      const float el = 0.35F - 0.8F * static_cast<float>(r) / static_cast<float>(std::max(rows - 1, 1));
-      const float wall = 9.0F + 2.0F * u(rng);
-      const float floor = el < -0.01F ? 1.0F / std::sin(-el) : 1e9F;
-      float range = std::min(wall / std::cos(el), floor) * (1.0F + 0.002F * (u(rng) - 0.5F));
-      if (u(rng) < 0.1F) range = 0.0F;  // no return
-      img.range.at<float>(r, c) = range;
-      img.x.at<float>(r, c) = range * std::cos(el) * std::cos(az);
-      img.y.at<float>(r, c) = range * std::cos(el) * std::sin(az);
-      img.z.at<float>(r, c) = range * std::sin(el);
-      img.valid.at<std::uint8_t>(r, c) = range > 0.0F ? 255 : 0;
-    }
-  }
-  return img;
-}
-
-struct NormalsOut {
-  cv::Mat nz, has, zt, dist;
-  std::vector<std::uint32_t> counts;
-};
-
-bool sameBits(const cv::Mat& a, const cv::Mat& b) {
-  return a.size() == b.size() && a.type() == b.type() &&
-         std::memcmp(a.data, b.data, a.total() * a.elemSize()) == 0;
-}
-
-TEST(Avx512, NormalsKernelMatchesThePortableKernelBitForBit) {
-  if (!hfsd::detail::haveAvx512()) {
-    GTEST_SKIP() << "this CPU has no AVX-512 F/BW/VL/DQ: only the portable kernel runs here";
-  }
-  const hfsd::Params p;
-  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
-  T.linear() = (Eigen::AngleAxisf(0.02F, Eigen::Vector3f::UnitX()) * Eigen::AngleAxisf(-0.01F, Eigen::Vector3f::UnitY()))
-                   .toRotationMatrix();
-  T.translation() = Eigen::Vector3f(0.3F, -0.1F, p.ground_height + 1.0F);
-  std::mt19937 rng(3);
-  std::size_t counted = 0, with_normal = 0;
-  // Widths with no full strip, a partial last strip, exactly one; the seam wraps in each.
-  for (const cv::Size size : {cv::Size(1, 1), cv::Size(3, 2), cv::Size(16, 3), cv::Size(17, 5), cv::Size(40, 7),
-                              cv::Size(100, 16), cv::Size(1029, 64)}) {
-    const hfsd::RangeImage img = sceneImage(size.height, size.width, rng);
-    for (const bool local : {true, false}) {  // distances and histogram (local) or not (paper)
-      for (const int threads : {1, 3}) {
-        SCOPED_TRACE(std::to_string(size.width) + " x " + std::to_string(size.height) + (local ? ", local" : ", paper") +
-                     ", threads " + std::to_string(threads));
-        NormalsOut out[2];
-        for (int k = 0; k < 2; ++k) {
-          hfsd::detail::HeightHistogram hist = hfsd::detail::histogramFor(p);
-          out[k].counts.assign(static_cast<std::size_t>(threads) * hfsd::detail::kHistogramCopies * hist.stride(), 0);
-          hist.counts = out[k].counts.data();
-          hfsd::detail::computeNormalsInTarget(img, T, out[k].nz, out[k].has, out[k].zt, nullptr,
-                                               local ? p.stencil_range_ratio : 0.0F, local ? &out[k].dist : nullptr,
-                                               threads, local ? &hist : nullptr,
-                                               k == 0 ? SimdPath::Fastest : SimdPath::Portable);
-          // Counters [0, bins) summed over bands and copies (the last one is not kept by both).
-          std::vector<std::uint32_t> sum(static_cast<std::size_t>(hist.bins), 0);
-          for (std::size_t i = 0; i < out[k].counts.size(); ++i) {
-            const std::size_t b = i % hist.stride();
-            if (b < sum.size()) sum[b] += out[k].counts[i];
-          }
-          out[k].counts = sum;
-        }
-        EXPECT_TRUE(sameBits(out[0].nz, out[1].nz)) << "normal_z";
-        EXPECT_TRUE(sameBits(out[0].has, out[1].has)) << "has_normal";
-        EXPECT_TRUE(sameBits(out[0].zt, out[1].zt)) << "z_target";
-        if (local) {
-          EXPECT_TRUE(sameBits(out[0].dist, out[1].dist)) << "horizontal distance";
-        }
-        EXPECT_EQ(out[0].counts, out[1].counts) << "ground height histogram";
-        for (const std::uint32_t n : out[1].counts) counted += n;
-        with_normal += static_cast<std::size_t>(cv::countNonZero(out[1].has));
-      }
-    }
-  }
-  EXPECT_GT(with_normal, 10000U);  // the scenes had complete stencils
-  EXPECT_GT(counted, 1000U);       // and floor pixels the histogram counted
 }
 
 }  // namespace

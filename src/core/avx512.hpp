@@ -30,8 +30,7 @@ inline bool haveAvx512() {
 }
 
 // max_ps / min_ps through their zero-masking forms with every lane set (the same
-// instruction): GCC 12's plain forms warn of an uninitialised operand of their own (so do
-// sqrt_ps and cvttps_epi32, used as maskz_...(0xFFFF, ...) for the same reason).
+// instruction): GCC 12's plain forms warn of an uninitialised operand of their own.
 // As x86's maxps/minps, they return b where either is NaN: std::max(a, b) is maxPs(b, a),
 // std::min(a, b) is minPs(b, a).
 HFSD_AVX512_TARGET inline __m512 maxPs(__m512 a, __m512 b) { return _mm512_maskz_max_ps(0xFFFF, a, b); }

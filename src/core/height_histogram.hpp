@@ -8,7 +8,6 @@
 #include <cstdint>
 
 #include "hfsd/free_space_detector.hpp"
-#include "avx512.hpp"
 
 namespace hfsd {
 namespace detail {
@@ -51,13 +50,9 @@ inline std::int32_t histogramBin(float zt, float nz, float d, float lo, float nz
 
 /// computeNormalsInTarget, counting `histogram` (when not null, with horizontal_distance) from
 /// the pixels it makes: band b of `threads` into counts + b * kHistogramCopies * stride().
-/// Counters [0, bins) are exact; the last one (pixels that do not count) is not kept by the
-/// AVX-512 path. Without `normals`, SimdPath::Fastest runs the AVX-512 kernel where the CPU
-/// has it.
 void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
                             cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram,
-                            SimdPath path = SimdPath::Fastest);
+                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram);
 
 }  // namespace detail
 }  // namespace hfsd
