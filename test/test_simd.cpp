@@ -81,7 +81,10 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
       for (int row = 0; row < 120; ++row) {
         for (int c = 0; c < n; ++c) {
           const float r = u(rng);
-          dist[c] = r < 0.1F ? -1.0F : 0.25F * static_cast<float>(row) + std::floor(u(rng) * 40.0F) * 0.01F;
+          // Every 7th row has no return in its first 20 columns (whole vectors of invalid
+          // pixels), the others a tenth missing.
+          const bool gap = row % 7 == 3 && c < 20;
+          dist[c] = gap || r < 0.1F ? -1.0F : 0.25F * static_cast<float>(row) + std::floor(u(rng) * 40.0F) * 0.01F;
           // Mostly near the floor, sometimes a step up (a pallet top) or far below.
           const float level = r < 0.6F ? 0.0F : r < 0.85F ? 0.15F : r < 0.95F ? 0.5F : -0.6F;
           zt[c] = defaults.ground_height + level + std::floor(u(rng) * 8.0F - 4.0F) * 0.01F;

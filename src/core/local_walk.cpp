@@ -127,10 +127,14 @@ HFSD_AVX512_TARGET __attribute__((always_inline)) inline void walkStep(
   const __m128i b5 = _mm_set1_epi8(static_cast<char>(kCloseToGround));
   const __m128i b6 = _mm_set1_epi8(static_cast<char>(kCloseToObstacle));
     const __m512 d = _mm512_maskz_loadu_ps(m, dist + c);
+    const __mmask16 valid = _mm512_mask_cmp_ps_mask(m, d, zero, _CMP_GE_OQ);
+    if (valid == 0) {  // no return here (sky, a window): kInvalid, and no column's state changes
+      _mm_mask_storeu_epi8(lab + c, m, _mm_setzero_si128());
+      return;
+    }
     const __m512 z = _mm512_maskz_loadu_ps(m, zt + c);
     const __m512 z_last = _mm512_maskz_loadu_ps(m, s_z + c);
     const __m512 d_last = _mm512_maskz_loadu_ps(m, s_d + c);
-    const __mmask16 valid = _mm512_mask_cmp_ps_mask(m, d, zero, _CMP_GE_OQ);
     const __m512 dd = maxPs(zero, _mm512_sub_ps(d, d_last));
     const __m512 dz = _mm512_sub_ps(z, z_last);
     const __m512 adz = _mm512_and_ps(dz, abs_bits);
