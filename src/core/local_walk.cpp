@@ -98,11 +98,10 @@ HFSD_SIMD_CLONES void tentativeToGround(int n, std::uint8_t* __restrict lab) {
 // 140 per 16 columns; this one: about 100, and the walk takes 25 % less time). Every float
 // operation is the portable loop's, in its order (std::max(a, b) is max_ps(b, a) and
 // std::min(a, b) is min_ps(b, a), as they treat NaN alike), and blends stand for its
-// 0/1-weighted sums, which are exact for finite values. One step: 16 columns at c, lanes m
-// (all of them but in a row's last step).
-HFSD_AVX512_TARGET __attribute__((always_inline)) inline void walkStep(
-    const LocalRule& q, const float* __restrict dist, const float* __restrict zt, const float* __restrict nz,
-    const ColumnState& s, float min_length, std::uint8_t* __restrict lab, int c, __mmask16 m) {
+// 0/1-weighted sums, which are exact for finite values.
+HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __restrict dist,
+                                      const float* __restrict zt, const float* __restrict nz, const ColumnState& s,
+                                      float min_length, std::uint8_t* __restrict lab) {
   // The state's arrays in locals: nothing they point at changes another.
   float* __restrict s_z = s.z;
   float* __restrict s_d = s.d;
@@ -127,82 +126,78 @@ HFSD_AVX512_TARGET __attribute__((always_inline)) inline void walkStep(
   const __m128i b1 = _mm_set1_epi8(1), b2 = _mm_set1_epi8(2), b3 = _mm_set1_epi8(3), b4 = _mm_set1_epi8(4);
   const __m128i b5 = _mm_set1_epi8(static_cast<char>(kCloseToGround));
   const __m128i b6 = _mm_set1_epi8(static_cast<char>(kCloseToObstacle));
-  const __m512 d = _mm512_maskz_loadu_ps(m, dist + c);
-  const __mmask16 valid = _mm512_mask_cmp_ps_mask(m, d, zero, _CMP_GE_OQ);
-  if (valid == 0) {  // no return here (sky, a window): kInvalid, and no column's state changes
-    _mm_mask_storeu_epi8(lab + c, m, _mm_setzero_si128());
-    return;
+  for (int c = 0; c < n; c += 16) {
+    const __mmask16 m = firstLanes(n - c);
+    const __m512 d = _mm512_maskz_loadu_ps(m, dist + c);
+    const __mmask16 valid = _mm512_mask_cmp_ps_mask(m, d, zero, _CMP_GE_OQ);
+    if (valid == 0) {  // no return here (sky, a window): kInvalid, and no column's state changes
+      _mm_mask_storeu_epi8(lab + c, m, _mm_setzero_si128());
+      continue;
+    }
+    const __m512 z = _mm512_maskz_loadu_ps(m, zt + c);
+    const __m512 z_last = _mm512_maskz_loadu_ps(m, s_z + c);
+    const __m512 d_last = _mm512_maskz_loadu_ps(m, s_d + c);
+    const __m512 dd = maxPs(zero, _mm512_sub_ps(d, d_last));
+    const __m512 dz = _mm512_sub_ps(z, z_last);
+    const __m512 adz = _mm512_and_ps(dz, abs_bits);
+    const __m512 nabs = _mm512_and_ps(_mm512_maskz_loadu_ps(m, nz + c), abs_bits);
+    const __mmask16 normal_ok = _mm512_cmp_ps_mask(nabs, lnz, _CMP_NLT_UQ);  // n >= lnz, or NaN
+    const __m512 grow = _mm512_mul_ps(slope, dd);
+    const __mmask16 wall_like = _mm512_cmp_ps_mask(nabs, wall, _CMP_LT_OQ);
+    const __mmask16 gradient_ok = static_cast<__mmask16>(
+        _mm512_cmp_ps_mask(adz, _mm512_add_ps(noise, _mm512_mul_ps(grad, dd)), _CMP_LE_OQ) | ~wall_like);
+    const __m512 tight_tol = _mm512_add_ps(tight, minPs(tcap, _mm512_mul_ps(tslope, dd)));
+    const __mmask16 a = _mm512_mask_cmp_ps_mask(gradient_ok, adz, tight_tol, _CMP_LE_OQ);
+    const __mmask16 b = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(normal_ok & gradient_ok), adz,
+                                                _mm512_add_ps(tol, grow), _CMP_LE_OQ);
+    const __mmask16 st = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz,
+                                                 _mm512_add_ps(step, grow), _CMP_LE_OQ);
+    const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st));
+    const __m512 below_at = _mm512_xor_ps(_mm512_add_ps(refl, grow), sign_bit);  // -(refl + grow)
+    const __mmask16 below = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
+    _mm512_mask_storeu_ps(s_z + c, m, _mm512_mask_blend_ps(ground, z_last, z));
+    _mm512_mask_storeu_ps(s_d + c, m, _mm512_mask_blend_ps(ground, d_last, d));
+    const __mmask16 loose = static_cast<__mmask16>(ground & ~a);
+    const __mmask16 up = _mm512_mask_cmp_ps_mask(loose, dz, tol, _CMP_GT_OQ);
+    const __mmask16 down = _mm512_mask_cmp_ps_mask(loose, dz, neg_tol, _CMP_LT_OQ);
+    const __mmask16 was_open = _mm512_mask_cmp_ps_mask(m, _mm512_maskz_loadu_ps(m, s_run + c), zero, _CMP_NEQ_UQ);
+    const __mmask16 run = static_cast<__mmask16>(up | (~down & was_open));
+    _mm512_mask_storeu_ps(s_run + c, m, _mm512_maskz_mov_ps(run, one));
+    const __m512 base = _mm512_mask_blend_ps(up, _mm512_maskz_loadu_ps(m, s_base + c), z_last);
+    _mm512_mask_storeu_ps(s_base + c, m, base);
+    const __m512 from_base = _mm512_and_ps(_mm512_sub_ps(z, base), abs_bits);
+    const __mmask16 back = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(down & was_open), from_base, tol, _CMP_LE_OQ);
+    const __mmask16 obstacle = static_cast<__mmask16>(valid & ~ground & ~below);
+    // ground * (1 + 2 run + 3 back) + 2 obstacle, in bytes
+    __m128i l = _mm_maskz_mov_epi8(obstacle, b2);
+    l = _mm_mask_mov_epi8(l, ground, b1);
+    l = _mm_mask_add_epi8(l, static_cast<__mmask16>(ground & run), l, b2);
+    l = _mm_mask_add_epi8(l, static_cast<__mmask16>(ground & back), l, b3);
+    const __mmask16 tentative = _mm_cmpge_epu8_mask(l, b3);  // (l + 1) >> 2 is 1 for l in [3, 6]
+    const __m128i had = _mm_maskz_loadu_epi8(m, s_has_run + c);
+    _mm_mask_storeu_epi8(s_has_run + c, m, _mm_or_si128(had, _mm_maskz_mov_epi8(tentative, b1)));
+    const __mmask16 is_tentative = _mm_cmpeq_epi8_mask(l, b3), is_back = _mm_cmpeq_epi8_mask(l, b4);
+    const __mmask16 open = runs ? _mm_test_epi8_mask(_mm_maskz_loadu_epi8(m, s_open + c), _mm_set1_epi8(-1)) : 0;
+    if (runs && (open | is_tentative | is_back) != 0) {  // runsUpRow; without open runs or
+                                                          // tentative pixels it changes nothing
+      const __mmask16 closing = static_cast<__mmask16>((_mm_cmpeq_epi8_mask(l, b1) | is_back) & open);
+      const __m512 lo = _mm512_maskz_loadu_ps(m, s_lo + c), hi = _mm512_maskz_loadu_ps(m, s_hi + c);
+      const __m512 extent = _mm512_sub_ps(hi, lo);
+      const __mmask16 object_sized = static_cast<__mmask16>(is_back & _mm512_cmp_ps_mask(extent, obj_len, _CMP_LT_OQ));
+      const __mmask16 to_ground =
+          static_cast<__mmask16>(_mm512_cmp_ps_mask(extent, min_len, _CMP_GE_OQ) & ~object_sized);
+      const __mmask16 grows = static_cast<__mmask16>(is_tentative & open);
+      _mm512_mask_storeu_ps(s_lo + c, is_tentative, _mm512_mask_blend_ps(grows, d, minPs(d, lo)));
+      _mm512_mask_storeu_ps(s_hi + c, is_tentative, _mm512_mask_blend_ps(grows, d, maxPs(d, hi)));
+      const __mmask16 stays_open = static_cast<__mmask16>(is_tentative | (open & ~closing));
+      _mm_mask_storeu_epi8(s_open + c, m, _mm_maskz_mov_epi8(stays_open, b1));
+      l = _mm_mask_mov_epi8(l, is_back, b1);
+      l = _mm_mask_mov_epi8(l, closing, _mm_mask_blend_epi8(to_ground, b6, b5));
+    } else if (!runs) {
+      l = _mm_mask_mov_epi8(l, static_cast<__mmask16>(is_tentative | is_back), b1);
+    }
+    _mm_mask_storeu_epi8(lab + c, m, l);
   }
-  const __m512 z = _mm512_maskz_loadu_ps(m, zt + c);
-  const __m512 z_last = _mm512_maskz_loadu_ps(m, s_z + c);
-  const __m512 d_last = _mm512_maskz_loadu_ps(m, s_d + c);
-  const __m512 dd = maxPs(zero, _mm512_sub_ps(d, d_last));
-  const __m512 dz = _mm512_sub_ps(z, z_last);
-  const __m512 adz = _mm512_and_ps(dz, abs_bits);
-  const __m512 nabs = _mm512_and_ps(_mm512_maskz_loadu_ps(m, nz + c), abs_bits);
-  const __mmask16 normal_ok = _mm512_cmp_ps_mask(nabs, lnz, _CMP_NLT_UQ);  // n >= lnz, or NaN
-  const __m512 grow = _mm512_mul_ps(slope, dd);
-  const __mmask16 wall_like = _mm512_cmp_ps_mask(nabs, wall, _CMP_LT_OQ);
-  const __mmask16 gradient_ok = static_cast<__mmask16>(
-      _mm512_cmp_ps_mask(adz, _mm512_add_ps(noise, _mm512_mul_ps(grad, dd)), _CMP_LE_OQ) | ~wall_like);
-  const __m512 tight_tol = _mm512_add_ps(tight, minPs(tcap, _mm512_mul_ps(tslope, dd)));
-  const __mmask16 a = _mm512_mask_cmp_ps_mask(gradient_ok, adz, tight_tol, _CMP_LE_OQ);
-  const __mmask16 b = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(normal_ok & gradient_ok), adz,
-                                              _mm512_add_ps(tol, grow), _CMP_LE_OQ);
-  const __mmask16 st = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz,
-                                               _mm512_add_ps(step, grow), _CMP_LE_OQ);
-  const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st));
-  const __m512 below_at = _mm512_xor_ps(_mm512_add_ps(refl, grow), sign_bit);  // -(refl + grow)
-  const __mmask16 below = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
-  _mm512_mask_storeu_ps(s_z + c, m, _mm512_mask_blend_ps(ground, z_last, z));
-  _mm512_mask_storeu_ps(s_d + c, m, _mm512_mask_blend_ps(ground, d_last, d));
-  const __mmask16 loose = static_cast<__mmask16>(ground & ~a);
-  const __mmask16 up = _mm512_mask_cmp_ps_mask(loose, dz, tol, _CMP_GT_OQ);
-  const __mmask16 down = _mm512_mask_cmp_ps_mask(loose, dz, neg_tol, _CMP_LT_OQ);
-  const __mmask16 was_open = _mm512_mask_cmp_ps_mask(m, _mm512_maskz_loadu_ps(m, s_run + c), zero, _CMP_NEQ_UQ);
-  const __mmask16 run = static_cast<__mmask16>(up | (~down & was_open));
-  _mm512_mask_storeu_ps(s_run + c, m, _mm512_maskz_mov_ps(run, one));
-  const __m512 base = _mm512_mask_blend_ps(up, _mm512_maskz_loadu_ps(m, s_base + c), z_last);
-  _mm512_mask_storeu_ps(s_base + c, m, base);
-  const __m512 from_base = _mm512_and_ps(_mm512_sub_ps(z, base), abs_bits);
-  const __mmask16 back = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(down & was_open), from_base, tol, _CMP_LE_OQ);
-  const __mmask16 obstacle = static_cast<__mmask16>(valid & ~ground & ~below);
-  // ground * (1 + 2 run + 3 back) + 2 obstacle, in bytes
-  __m128i l = _mm_maskz_mov_epi8(obstacle, b2);
-  l = _mm_mask_mov_epi8(l, ground, b1);
-  l = _mm_mask_add_epi8(l, static_cast<__mmask16>(ground & run), l, b2);
-  l = _mm_mask_add_epi8(l, static_cast<__mmask16>(ground & back), l, b3);
-  const __mmask16 tentative = _mm_cmpge_epu8_mask(l, b3);  // (l + 1) >> 2 is 1 for l in [3, 6]
-  const __m128i had = _mm_maskz_loadu_epi8(m, s_has_run + c);
-  _mm_mask_storeu_epi8(s_has_run + c, m, _mm_or_si128(had, _mm_maskz_mov_epi8(tentative, b1)));
-  const __mmask16 is_tentative = _mm_cmpeq_epi8_mask(l, b3), is_back = _mm_cmpeq_epi8_mask(l, b4);
-  const __mmask16 open = runs ? _mm_test_epi8_mask(_mm_maskz_loadu_epi8(m, s_open + c), _mm_set1_epi8(-1)) : 0;
-  if (runs && (open | is_tentative | is_back) != 0) {  // runsUpRow; without open runs or
-                                                        // tentative pixels it changes nothing
-    const __mmask16 closing = static_cast<__mmask16>((_mm_cmpeq_epi8_mask(l, b1) | is_back) & open);
-    const __m512 lo = _mm512_maskz_loadu_ps(m, s_lo + c), hi = _mm512_maskz_loadu_ps(m, s_hi + c);
-    const __m512 extent = _mm512_sub_ps(hi, lo);
-    const __mmask16 to_ground = static_cast<__mmask16>(
-        _mm512_cmp_ps_mask(extent, min_len, _CMP_GE_OQ) & ~(is_back & _mm512_cmp_ps_mask(extent, obj_len, _CMP_LT_OQ)));
-    const __mmask16 grows = static_cast<__mmask16>(is_tentative & open);
-    _mm512_mask_storeu_ps(s_lo + c, is_tentative, _mm512_mask_blend_ps(grows, d, minPs(d, lo)));
-    _mm512_mask_storeu_ps(s_hi + c, is_tentative, _mm512_mask_blend_ps(grows, d, maxPs(d, hi)));
-    const __mmask16 stays_open = static_cast<__mmask16>(is_tentative | (open & ~closing));
-    _mm_mask_storeu_epi8(s_open + c, m, _mm_maskz_mov_epi8(stays_open, b1));
-    l = _mm_mask_mov_epi8(l, is_back, b1);
-    l = _mm_mask_mov_epi8(l, closing, _mm_mask_blend_epi8(to_ground, b6, b5));
-  } else if (!runs) {
-    l = _mm_mask_mov_epi8(l, static_cast<__mmask16>(is_tentative | is_back), b1);
-  }
-  _mm_mask_storeu_epi8(lab + c, m, l);
-}
-
-HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __restrict dist,
-                                      const float* __restrict zt, const float* __restrict nz, const ColumnState& s,
-                                      float min_length, std::uint8_t* __restrict lab) {
-  int c = 0;
-  for (; c + 16 <= n; c += 16) walkStep(q, dist, zt, nz, s, min_length, lab, c, 0xFFFF);
-  if (c < n) walkStep(q, dist, zt, nz, s, min_length, lab, c, firstLanes(n - c));
 }
 #endif
 
