@@ -93,8 +93,12 @@ HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float
 // time: each point's first 16 bytes (x, y, z and the next float, inside the point as
 // kStep >= 16) are one load, and two rounds of shuffles transpose them into x, y and z. A
 // compiler turns gatherFixed's strided loads into one scalar load and insert per value, so
-// this reads the cloud in a third of the instructions (the stage is bound by them, not by
-// memory). Returns how many points it did.
+// this reads the cloud in a third of the instructions. Each step also asks for the cache
+// lines kPrefetchAhead bytes on (a prefetch never faults, also past the cloud's end): with
+// the cloud out of cache, the hardware prefetcher alone leaves the loop waiting on memory.
+// Returns how many points it did.
+constexpr std::size_t kPrefetchAhead = 4096;
+
 template <std::uint32_t kStep>
 __attribute__((target("avx2"))) int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x,
                                                      float* __restrict y, float* __restrict z) {
@@ -102,6 +106,7 @@ __attribute__((target("avx2"))) int gatherTransposed(const std::uint8_t* __restr
   int k = 0;
   for (; k + 8 <= n; k += 8) {
     const std::uint8_t* p = s + static_cast<std::size_t>(k) * kStep;
+    for (std::uint32_t line = 0; line < 8 * kStep; line += 64) __builtin_prefetch(p + kPrefetchAhead + line, 0, 2);
     const auto load = [p](int i) { return _mm_loadu_ps(reinterpret_cast<const float*>(p + i * kStep)); };
     // Lane 0 holds points 0-3, lane 1 points 4-7: a = (x y z w) of points 0 and 4, and so on.
     const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(load(0)), load(4), 1);
