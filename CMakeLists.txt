@@ -41,6 +41,7 @@ catkin_package(
 add_library(hfsd_core
   src/core/cloud_view.cpp
   src/core/params.cpp
+  src/core/param_table.cpp
   src/core/range_image.cpp
   src/core/surface_normals.cpp
   src/core/free_space_detector.cpp

@@ -24,7 +24,7 @@ endif()
 
 # The nodelet plugins (hfsd/FreeSpaceNodelet, hfsd/GridFusionNodelet); nodelets.xml names the
 # library lib/libhfsd_nodelet.
-add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp src/ros/grid_fusion_nodelet.cpp)
+add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp src/ros/nodelet_settings.cpp src/ros/grid_fusion_nodelet.cpp)
 target_link_libraries(hfsd_nodelet PRIVATE hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
 add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 

@@ -8,6 +8,7 @@ function(hfsd_core_test name)
 endfunction()
 
 hfsd_core_test(test_core)
+hfsd_core_test(test_params)  # the parameter table against cfg, yaml, README and the core checks
 hfsd_core_test(test_robustness)  # bad input the core must survive (no valid return, huge clouds, ...)
 hfsd_core_test(test_simd)  # hand-written AVX-512 paths against the portable loops
 target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # internal headers

@@ -30,99 +30,11 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "hfsd/ros/cloud_conversion.h"
 #include "hfsd/ros/grid_conversion.h"
+#include "nodelet_settings.hpp"
 
 namespace hfsd {
 
 namespace {
-
-std::string stripSlash(const std::string& frame) {
-  return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
-}
-
-/// What one dynamic_reconfigure config means to the nodelet.
-struct Settings {
-  Params params;
-  std::string target_frame = "base_link";
-  bool output_in_sensor_frame = false;
-  bool organized_output = false;
-  double tf_timeout = 0.1;
-  bool log_clouds = false;
-  GridParams grid;
-  std::string grid_frame;  ///< "" = target_frame
-  ClusterParams clusters;
-};
-
-/// Throws InvalidInput naming the first value the detector cannot use.
-Settings settingsFrom(const HFSDConfig& c) {
-  Settings s;
-  s.params.method = parseMethod(c.method);
-  s.params.projection = parseProjection(c.projection);
-  s.params.sensor = sensorPreset(c.sensor);
-  if (c.rows > 0) s.params.sensor.rows = c.rows;
-  if (c.cols > 0) s.params.sensor.cols = c.cols;
-  if (c.fov_up != 0.0 || c.fov_down != 0.0) {
-    s.params.sensor.fov_up_deg = static_cast<float>(c.fov_up);
-    s.params.sensor.fov_down_deg = static_cast<float>(c.fov_down);
-  }
-  s.params.row_source = parseRowSource(c.row_source);
-  s.params.organized_transposed = c.organized_transposed;
-  s.params.normal_z_min = static_cast<float>(c.normal_z_min);
-  s.params.sigma_factor = static_cast<float>(c.sigma_factor);
-  s.params.min_range = static_cast<float>(c.min_range);
-  s.params.max_range = static_cast<float>(c.max_range);
-  s.params.ground_height = static_cast<float>(c.ground_height);
-  s.params.ground_search = static_cast<float>(c.ground_search);
-  s.params.tight_tolerance = static_cast<float>(c.tight_tolerance);
-  s.params.height_tolerance = static_cast<float>(c.height_tolerance);
-  s.params.tolerance_slope = static_cast<float>(c.tolerance_slope);
-  s.params.local_normal_z_min = static_cast<float>(c.local_normal_z_min);
-  s.params.step_height = static_cast<float>(c.step_height);
-  s.params.step_normal_z_min = static_cast<float>(c.step_normal_z_min);
-  s.params.min_step_surface = static_cast<float>(c.min_step_surface);
-  s.params.max_gradient = static_cast<float>(c.max_gradient);
-  s.params.height_noise = static_cast<float>(c.height_noise);
-  s.params.stencil_range_ratio = static_cast<float>(c.stencil_range_ratio);
-  s.params.reflection_depth = static_cast<float>(c.reflection_depth);
-  s.params.threads = c.threads;
-  s.params.keep_normals = false;  // switched on per cloud while someone subscribes to `normals`
-  validateParams(s.params);
-
-  s.target_frame = stripSlash(c.target_frame);
-  if (s.target_frame.empty()) throw InvalidInput("target_frame is empty");
-  if (c.output_frame != "target" && c.output_frame != "sensor") {
-    throw InvalidInput("output_frame '" + c.output_frame + "' is neither 'target' nor 'sensor'");
-  }
-  s.output_in_sensor_frame = c.output_frame == "sensor";
-  s.organized_output = c.organized_output;
-  if (!(c.tf_timeout >= 0.0)) throw InvalidInput("tf_timeout " + std::to_string(c.tf_timeout) + " must be >= 0");
-  s.tf_timeout = c.tf_timeout;
-  s.log_clouds = c.log_clouds;
-
-  s.grid.resolution = static_cast<float>(c.grid_resolution);
-  s.grid.size = static_cast<float>(c.grid_size);
-  s.grid.min_height = static_cast<float>(c.grid_min_height);
-  s.grid.max_height = static_cast<float>(c.grid_max_height);
-  s.grid.see_over_obstacles = c.grid_see_over_obstacles;
-  const std::string grid_problem = checkGridParams(s.grid);
-  if (!grid_problem.empty()) throw InvalidInput(grid_problem);
-  s.grid_frame = stripSlash(c.grid_frame);
-  s.clusters.tolerance = static_cast<float>(c.cluster_tolerance);
-  s.clusters.min_points = c.cluster_min_points;
-  s.clusters.max_points = c.cluster_max_points;
-  // What is in the way: the grid's height band (no ceiling or overhead beam is a cluster).
-  s.clusters.min_height = s.grid.min_height;
-  s.clusters.max_height = s.grid.max_height;
-  const std::string cluster_problem = checkClusterParams(s.clusters);
-  if (!cluster_problem.empty()) throw InvalidInput(cluster_problem);
-  return s;
-}
-
-/// What is wrong with a header the detector could otherwise use; "" when nothing.
-std::string checkHeader(const std_msgs::Header& h) {
-  if (stripSlash(h.frame_id).empty()) return "header.frame_id is empty: no sensor frame to transform from";
-  if (h.stamp.isZero()) return "header.stamp is zero: no acquisition time to look the transform up at";
-  return {};
-}
 
 /// The part of a problem's text before its first digit: "data holds 96 bytes < ..." and
 /// "data holds 120 bytes < ..." are one cause for throttling, "field 'z' missing" another.
@@ -158,8 +70,16 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
 
   void onInit() override {
     NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
-    pnh_->param("queue_size", queue_size_, 1);
-    if (queue_size_ < 1) queue_size_ = 1;
+    // Read once at load (not reconfigurable); a value the table refuses keeps the default.
+    int queue_size = queue_size_;
+    pnh_->param("queue_size", queue_size, queue_size_);
+    try {
+      ParamSet set;
+      setParam(set, "queue_size", std::to_string(queue_size));
+      queue_size_ = set.wrapper.queue_size;
+    } catch (const InvalidInput& e) {
+      NODELET_ERROR("refused parameter: %s; using queue_size %d", e.what(), queue_size_);
+    }
 
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
@@ -553,7 +473,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     st.window_start = now;
   }
 
-  int queue_size_ = 1;
+  int queue_size_ = ParamSet().wrapper.queue_size;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 

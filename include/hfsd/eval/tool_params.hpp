@@ -23,14 +23,10 @@ struct ToolParams {
 /// Names accepted by applyParamOverride.
 std::vector<std::string> paramOverrideNames();
 
-/// Applies "name=value": normal_z_min, sigma_factor, min_range, max_range, rows, cols,
-/// fov_up, fov_down (degrees), projection (auto|organized|spherical), row_source
-/// (inclination|firing_order|auto), the float fields of method local (ground_height,
-/// tight_tolerance, height_tolerance, tolerance_slope, local_normal_z_min, step_height,
-/// step_normal_z_min, min_step_surface, max_gradient, height_noise, stencil_range_ratio,
-/// reflection_depth), ransac_distance (m), ransac_iterations.
-/// Throws UsageError for an unknown name or a malformed value (the whole value must parse).
-/// Range checks are left to hfsd::validateParams.
+/// Applies "name=value": any detector parameter of hfsd::paramTable() (parsed and range
+/// checked there; rows, cols, fov_up, fov_down and sensor change the beam model the tool
+/// started from), ransac_distance (m), ransac_iterations. Throws UsageError for an unknown
+/// name or a value the table refuses; cross-parameter checks are hfsd::validateParams'.
 void applyParamOverride(ToolParams& params, const std::string& assignment);
 
 /// Strict number parsing; throw UsageError naming `what`.

@@ -7,6 +7,7 @@
 
 #include "hfsd/cloud_view.hpp"
 #include "hfsd/eval/errors.hpp"
+#include "hfsd/param_table.hpp"
 
 namespace hfsd {
 namespace eval {
@@ -35,43 +36,13 @@ int parseInt(const std::string& text, const std::string& what) {
   return static_cast<int>(v);
 }
 
-namespace {
-
-// Float fields of hfsd::Params that --param may set, by name (one line per field).
-struct FloatField {
-  const char* name;
-  float hfsd::Params::*member;
-};
-const FloatField kFloatFields[] = {
-    {"normal_z_min", &hfsd::Params::normal_z_min},
-    {"sigma_factor", &hfsd::Params::sigma_factor},
-    {"min_range", &hfsd::Params::min_range},
-    {"max_range", &hfsd::Params::max_range},
-    // method local
-    {"ground_height", &hfsd::Params::ground_height},
-    {"ground_search", &hfsd::Params::ground_search},
-    {"tight_tolerance", &hfsd::Params::tight_tolerance},
-    {"height_tolerance", &hfsd::Params::height_tolerance},
-    {"tolerance_slope", &hfsd::Params::tolerance_slope},
-    {"local_normal_z_min", &hfsd::Params::local_normal_z_min},
-    {"step_height", &hfsd::Params::step_height},
-    {"step_normal_z_min", &hfsd::Params::step_normal_z_min},
-    {"reflection_depth", &hfsd::Params::reflection_depth},
-    {"min_step_surface", &hfsd::Params::min_step_surface},
-    {"max_gradient", &hfsd::Params::max_gradient},
-    {"height_noise", &hfsd::Params::height_noise},
-    {"stencil_range_ratio", &hfsd::Params::stencil_range_ratio},
-};
-
-}  // namespace
-
 std::vector<std::string> paramOverrideNames() {
   std::vector<std::string> names;
-  for (const FloatField& f : kFloatFields) names.emplace_back(f.name);
-  for (const char* n : {"rows", "cols", "fov_up", "fov_down", "projection", "row_source", "threads", "ransac_distance",
-                        "ransac_iterations"}) {
-    names.emplace_back(n);
+  for (const hfsd::ParamSpec& s : hfsd::paramTable()) {
+    if (std::string(s.group) == "detector") names.emplace_back(s.name);
   }
+  names.emplace_back("ransac_distance");
+  names.emplace_back("ransac_iterations");
   return names;
 }
 
@@ -83,47 +54,46 @@ void applyParamOverride(ToolParams& p, const std::string& assignment) {
   const std::string name = assignment.substr(0, eq);
   const std::string value = assignment.substr(eq + 1);
   const std::string what = "--param " + name;
-  hfsd::Params& d = p.detector;
-  for (const FloatField& f : kFloatFields) {
-    if (name == f.name) {
-      d.*f.member = parseFloat(value, what);
-      return;
-    }
-  }
-  if (name == "rows") {
-    d.sensor.rows = parseInt(value, what);
-  } else if (name == "cols") {
-    d.sensor.cols = parseInt(value, what);
-  } else if (name == "fov_up") {
-    d.sensor.fov_up_deg = parseFloat(value, what);
-  } else if (name == "fov_down") {
-    d.sensor.fov_down_deg = parseFloat(value, what);
-  } else if (name == "projection") {
-    try {
-      d.projection = hfsd::parseProjection(value);
-    } catch (const hfsd::InvalidInput& e) {
-      throw UsageError(what + ": " + e.what());
-    }
-  } else if (name == "row_source") {
-    try {
-      d.row_source = hfsd::parseRowSource(value);
-    } catch (const hfsd::InvalidInput& e) {
-      throw UsageError(what + ": " + e.what());
-    }
-  } else if (name == "threads") {
-    d.threads = parseInt(value, what);
-  } else if (name == "ransac_distance") {
+  if (name == "ransac_distance") {
     const float v = parseFloat(value, what);
     if (!(v > 0.0F)) throw UsageError(what + ": must be > 0, got " + value);
     p.ransac.distance_threshold = v;
-  } else if (name == "ransac_iterations") {
+    return;
+  }
+  if (name == "ransac_iterations") {
     const int v = parseInt(value, what);
     if (v < 1) throw UsageError(what + ": must be >= 1, got " + value);
     p.ransac.max_iterations = v;
-  } else {
+    return;
+  }
+  const hfsd::ParamSpec* spec = hfsd::findParam(name);
+  if (!spec || std::string(spec->group) != "detector") {
     std::string known;
     for (const std::string& n : paramOverrideNames()) known += (known.empty() ? "" : ", ") + n;
     throw UsageError("unknown --param name '" + name + "' (known: " + known + ")");
+  }
+  // The table parses and range-checks; the tools apply the sensor geometry directly to the
+  // beam model they start from (a preset or the simulator's), in the order given.
+  hfsd::ParamSet s;
+  s.detector = p.detector;
+  try {
+    hfsd::setParam(s, name, value);
+  } catch (const hfsd::InvalidInput& e) {
+    throw UsageError("--param " + std::string(e.what()));
+  }
+  hfsd::SensorModel& m = p.detector.sensor;
+  if (name == "sensor") {
+    m = hfsd::sensorPreset(s.sensor);
+  } else if (name == "rows") {
+    m.rows = s.rows;
+  } else if (name == "cols") {
+    m.cols = s.cols;
+  } else if (name == "fov_up") {
+    m.fov_up_deg = s.fov_up;
+  } else if (name == "fov_down") {
+    m.fov_down_deg = s.fov_down;
+  } else {
+    p.detector = s.detector;
   }
 }
 
