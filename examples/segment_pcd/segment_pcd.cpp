@@ -26,14 +26,14 @@ struct Options {
   std::string input;
   float sensor_height = 1.73F;  // KITTI's HDL-64E
   std::string preset = "kitti";
-  std::string method = "paper";
+  std::string method = hfsd::toString(hfsd::Params().method);  // the nodelet's default
   std::string projection = "auto";
   std::string out_dir = ".";
 };
 
 void usage(std::ostream& os) {
   os << "usage: segment_pcd INPUT.pcd [--sensor-height M (1.73)] [--preset NAME (kitti)]\n"
-        "                   [--method paper|local (paper)] [--projection auto|organized|spherical (auto)]\n"
+        "                   [--method local|paper (local)] [--projection auto|organized|spherical (auto)]\n"
         "                   [--out-dir DIR (.)]\n"
         "presets:";
   for (const std::string& n : hfsd::sensorPresetNames()) os << ' ' << n;

@@ -106,12 +106,11 @@ INPUT (exactly one):
 Options:
   --repeat N          timed runs per cloud (default 50)
   --warmup N          untimed runs per cloud first (default 5)
-  --method NAME       detector method (default paper; any hfsd::parseMethod name, e.g.
-                      local), or "ransac" to make the RANSAC row the RESULT
-  --param name=value  repeatable, as in hfsd_eval (normal_z_min, sigma_factor, min_range,
-                      max_range, rows, cols, fov_up, fov_down, projection, row_source,
-                      method local's tolerances, ransac_distance, ransac_iterations);
-                      unknown name: exit 2
+  --method NAME       detector method: local (default, as the nodelet's), paper, or
+                      "ransac" to make the RANSAC row the RESULT
+  --param name=value  repeatable, as in hfsd_eval: any detector parameter of the
+                      nodelet (README's table), ransac_distance, ransac_iterations;
+                      unknown name or refused value: exit 2
   --sensor NAME       sensor preset (default kitti for KITTI input)
   --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
   --threads N         detector `threads` (bands per stage) and OpenCV threads (default 1:
@@ -147,7 +146,7 @@ Exit status: 0 ok, 1 data error, 2 usage.
 }
 
 struct Options : InputOptions {
-  Options() { method = "paper"; }
+  Options() { method = hfsd::toString(hfsd::Params().method); }  // the nodelet's default
   int repeat = 50, warmup = 5, threads = 1;
   bool ransac = true;
   hfsd::GridParams grid;

@@ -59,16 +59,11 @@ Options:
         ransac: PCL SACSegmentation<PointXYZ>, SACMODEL_PLANE + SAC_RANSAC, one plane for
                 the whole cloud, inliers = ground; distance 0.2 m, 100 iterations,
                 coefficient refinement on, PCL's fixed seed (12345) so runs repeat exactly
-  --param name=value          repeatable; normal_z_min, sigma_factor, min_range, max_range,
-                              rows, cols, fov_up, fov_down (deg), projection
-                              (auto|organized|spherical), row_source
-                              (inclination|firing_order|auto), method local's
-                              ground_height, tight_tolerance, height_tolerance,
-                              tolerance_slope, local_normal_z_min, step_height,
-                              step_normal_z_min, min_step_surface, max_gradient,
-                              height_noise, stencil_range_ratio, reflection_depth;
-                              ransac_distance (m), ransac_iterations.
-                              Unknown name or bad value: exit 2.
+  --param name=value          repeatable: any detector parameter of the nodelet (the
+                              README's table: method, rows, cols, fov_up, fov_down,
+                              projection, row_source, normal_z_min, ..., the local
+                              method's tolerances), ransac_distance (m), ransac_iterations.
+                              Unknown name, bad or out-of-range value: exit 2.
   --sensor NAME               sensor preset for the projection (kitti, hdl64, os0-128, ...)
   --sensor-height H           KITTI / PCD: sensor H m above the target frame's origin,
                               sensor_to_target = translation (0, 0, H); default 1.73
@@ -94,7 +89,7 @@ Exit status: 0 ok, 1 data error (missing/unreadable file, label count mismatch),
 }
 
 struct Options : InputOptions {
-  Options() { method = "local"; }
+  Options() { method = hfsd::toString(hfsd::Params().method); }  // the nodelet's default
   float step = 1.0F;
   Protocol protocol = Protocol::Benchmark;
   std::string csv, png_dir;
