@@ -18,8 +18,7 @@ add_library(hfsd_eval_lib STATIC
   src/tools/eval/tool_params.cpp
   src/tools/eval/cli.cpp
 )
-target_include_directories(hfsd_eval_lib PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+target_include_directories(hfsd_eval_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "tools/eval/..."
 target_include_directories(hfsd_eval_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(hfsd_eval_lib PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(hfsd_eval_lib PUBLIC hfsd_core ${OpenCV_LIBS} PRIVATE

@@ -8,7 +8,7 @@
 #include <new>
 
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 
 namespace {
 std::atomic<long> g_allocations{0};

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/surface_normals.hpp"
 
 namespace {
 

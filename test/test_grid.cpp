@@ -11,7 +11,7 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 
 namespace {
 

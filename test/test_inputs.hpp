@@ -12,7 +12,7 @@
 #include <Eigen/Geometry>
 
 #include "hfsd/cloud_view.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 
 namespace hfsd_test {
 

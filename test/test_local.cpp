@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 #include "test_inputs.hpp"
 
 namespace {

@@ -24,7 +24,7 @@
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/pcl/free_space_segmentation.h"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 // For the types libhfsd_pcl does not precompile (PointXYZINormal, PointXYZd below).
 #include "hfsd/pcl/impl/free_space_segmentation.hpp"
 

@@ -10,7 +10,8 @@
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "hfsd/surface_normals.hpp"
+#include "sim/simulator.hpp"
 #include "test_inputs.hpp"
 
 namespace {

@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "hfsd/range_image.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 
 namespace {
 

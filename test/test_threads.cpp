@@ -9,7 +9,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 #include "test_inputs.hpp"
 
 namespace {

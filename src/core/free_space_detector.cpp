@@ -1,7 +1,8 @@
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/simd.hpp"
+#include "simd.hpp"
 #include "bands.hpp"
 #include "height_histogram.hpp"
+#include "normals_in_target.hpp"
 #include "local_walk.hpp"
 
 #include <algorithm>

@@ -48,11 +48,5 @@ inline std::int32_t histogramBin(float zt, float nz, float d, float lo, float nz
   return static_cast<std::int32_t>(counts ? fb : fbins);
 }
 
-/// computeNormalsInTarget, counting `histogram` (when not null, with horizontal_distance) from
-/// the pixels it makes: band b of `threads` into counts + b * kHistogramCopies * stride().
-void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram);
-
 }  // namespace detail
 }  // namespace hfsd

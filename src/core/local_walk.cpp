@@ -4,9 +4,7 @@
 #include <cmath>
 
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/simd.hpp"
-
-#include "avx512.hpp"
+#include "simd.hpp"
 
 namespace hfsd {
 namespace detail {

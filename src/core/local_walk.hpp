@@ -7,7 +7,7 @@
 
 #include <cstdint>
 
-#include "avx512.hpp"
+#include "simd.hpp"
 
 namespace hfsd {
 namespace detail {
@@ -48,7 +48,7 @@ struct ColumnState {
 void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
              float min_step_surface, std::uint8_t* lab, SimdPath path = SimdPath::Fastest);
 
-/// True when WalkPath::Fastest runs the AVX-512 implementation on this CPU.
+/// True when SimdPath::Fastest runs the AVX-512 implementation on this CPU.
 bool walkRowHasAvx512();
 
 }  // namespace detail

@@ -1,5 +1,5 @@
 #include "hfsd/occupancy_grid.hpp"
-#include "hfsd/simd.hpp"
+#include "simd.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,5 +1,5 @@
 #include "hfsd/range_image.hpp"
-#include "hfsd/simd.hpp"
+#include "simd.hpp"
 #include "bands.hpp"
 
 #include <cmath>

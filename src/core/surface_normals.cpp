@@ -4,8 +4,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "hfsd/free_space_detector.hpp"
-#include "hfsd/simd.hpp"
+#include "hfsd/surface_normals.hpp"
+#include "normals_in_target.hpp"
+#include "simd.hpp"
 #include "bands.hpp"
 #include "height_histogram.hpp"
 

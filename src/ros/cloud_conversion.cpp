@@ -1,4 +1,4 @@
-#include "hfsd/ros/cloud_conversion.h"
+#include "ros/cloud_conversion.hpp"
 
 #include <cstring>
 #include <limits>

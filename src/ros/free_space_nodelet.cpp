@@ -28,9 +28,9 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
-#include "hfsd/ros/cloud_conversion.h"
-#include "hfsd/ros/grid_conversion.h"
-#include "nodelet_settings.hpp"
+#include "ros/cloud_conversion.hpp"
+#include "ros/grid_conversion.hpp"
+#include "ros/nodelet_settings.hpp"
 
 namespace hfsd {
 

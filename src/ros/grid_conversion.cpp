@@ -1,4 +1,4 @@
-#include "hfsd/ros/grid_conversion.h"
+#include "ros/grid_conversion.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -29,7 +29,7 @@
 #include <tf2_ros/transform_listener.h>
 
 #include "hfsd/occupancy_grid.hpp"
-#include "hfsd/ros/grid_conversion.h"
+#include "ros/grid_conversion.hpp"
 
 namespace hfsd {
 

@@ -1,4 +1,4 @@
-#include "nodelet_settings.hpp"
+#include "ros/nodelet_settings.hpp"
 
 #include <cstdio>
 

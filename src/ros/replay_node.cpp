@@ -37,9 +37,9 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 
-#include "hfsd/ros/cloud_conversion.h"
+#include "ros/cloud_conversion.hpp"
 #ifdef HFSD_HAVE_SIM
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 #endif
 
 namespace fs = std::filesystem;

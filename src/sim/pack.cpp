@@ -4,7 +4,7 @@
 #include <fstream>
 #include <stdexcept>
 
-#include "hfsd/sim/simulator.hpp"
+#include "sim/pack.hpp"
 
 namespace hfsd {
 namespace sim {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "hfsd/sim/simulator.hpp"
+#include "sim/scene.hpp"
 
 namespace hfsd {
 namespace sim {

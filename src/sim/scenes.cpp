@@ -3,7 +3,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "hfsd/sim/simulator.hpp"
+#include "sim/scenes.hpp"
 
 namespace hfsd {
 namespace sim {

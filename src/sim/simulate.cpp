@@ -5,7 +5,7 @@
 #include <stdexcept>
 
 #include "hfsd/range_image.hpp"
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulate.hpp"
 
 namespace hfsd {
 namespace sim {

@@ -11,13 +11,13 @@
 
 #include <opencv2/core/utility.hpp>
 
-#include "hfsd/eval/cli.hpp"
-#include "hfsd/eval/errors.hpp"
-#include "hfsd/eval/frame.hpp"
-#include "hfsd/eval/kitti_io.hpp"
-#include "hfsd/eval/ransac_baseline.hpp"
-#include "hfsd/eval/stage_timer.hpp"
-#include "hfsd/eval/tool_params.hpp"
+#include "tools/eval/cli.hpp"
+#include "tools/eval/errors.hpp"
+#include "tools/eval/frame.hpp"
+#include "tools/eval/kitti_io.hpp"
+#include "tools/eval/ransac_baseline.hpp"
+#include "tools/eval/stage_timer.hpp"
+#include "tools/eval/tool_params.hpp"
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
@@ -26,7 +26,7 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 
-#include "hfsd/ros/cloud_conversion.h"
+#include "ros/cloud_conversion.hpp"
 #endif
 
 namespace {

@@ -14,15 +14,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "hfsd/eval/birds_eye.hpp"
-#include "hfsd/eval/cli.hpp"
-#include "hfsd/eval/errors.hpp"
-#include "hfsd/eval/frame.hpp"
-#include "hfsd/eval/kitti_io.hpp"
-#include "hfsd/eval/metrics.hpp"
-#include "hfsd/eval/ransac_baseline.hpp"
-#include "hfsd/eval/stage_timer.hpp"
-#include "hfsd/eval/tool_params.hpp"
+#include "tools/eval/birds_eye.hpp"
+#include "tools/eval/cli.hpp"
+#include "tools/eval/errors.hpp"
+#include "tools/eval/frame.hpp"
+#include "tools/eval/kitti_io.hpp"
+#include "tools/eval/metrics.hpp"
+#include "tools/eval/ransac_baseline.hpp"
+#include "tools/eval/stage_timer.hpp"
+#include "tools/eval/tool_params.hpp"
 #include "hfsd/free_space_detector.hpp"
 
 namespace {

@@ -11,7 +11,7 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 
 namespace {
 

@@ -26,7 +26,7 @@ else()
 endif()
 
 add_library(hfsd_core_fuzz STATIC ${HFSD_CORE_SOURCES} ${HFSD_ROOT}/src/ros/cloud_conversion.cpp)
-target_include_directories(hfsd_core_fuzz PUBLIC ${HFSD_ROOT}/include ${OpenCV_INCLUDE_DIRS})
+target_include_directories(hfsd_core_fuzz PUBLIC ${HFSD_ROOT}/include ${HFSD_ROOT}/src ${OpenCV_INCLUDE_DIRS})
 target_include_directories(hfsd_core_fuzz SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 # The same math flags as the real build (CMakeLists.txt), so the fuzzed code is that code.
 target_compile_options(hfsd_core_fuzz PRIVATE -fno-math-errno -fno-trapping-math)

@@ -16,7 +16,7 @@
 
 #include "fuzz_input.hpp"
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/ros/cloud_conversion.h"
+#include "ros/cloud_conversion.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "test_clouds.h"
+#include "test_clouds.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -7,7 +7,7 @@
 
 #include <sensor_msgs/PointField.h>
 
-#include "hfsd/ros/cloud_conversion.h"
+#include "ros/cloud_conversion.hpp"
 
 namespace hfsd_test {
 

@@ -36,10 +36,10 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
-#include "hfsd/ros/cloud_conversion.h"
-#include "hfsd/ros/grid_conversion.h"
-#include "ros_test_util.h"
-#include "test_clouds.h"
+#include "ros/cloud_conversion.hpp"
+#include "ros/grid_conversion.hpp"
+#include "ros_test_util.hpp"
+#include "test_clouds.hpp"
 
 using sensor_msgs::PointCloud2;
 using sensor_msgs::PointCloud2ConstPtr;

@@ -23,7 +23,7 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include "hfsd/range_image.hpp"
-#include "hfsd/ros/cloud_conversion.h"
+#include "ros/cloud_conversion.hpp"
 
 using sensor_msgs::PointCloud2;
 using sensor_msgs::PointCloud2ConstPtr;

@@ -25,9 +25,9 @@
 #include <tf2_ros/static_transform_broadcaster.h>
 
 #include "hfsd/free_space_detector.hpp"
-#include "hfsd/ros/cloud_conversion.h"
-#include "ros_test_util.h"
-#include "test_clouds.h"
+#include "ros/cloud_conversion.hpp"
+#include "ros_test_util.hpp"
+#include "test_clouds.hpp"
 
 namespace {
 

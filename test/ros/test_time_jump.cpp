@@ -17,8 +17,8 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/transform_broadcaster.h>
 
-#include "ros_test_util.h"
-#include "test_clouds.h"
+#include "ros_test_util.hpp"
+#include "test_clouds.hpp"
 
 namespace {
 

@@ -1,11 +1,11 @@
-#include "hfsd/eval/birds_eye.hpp"
+#include "tools/eval/birds_eye.hpp"
 
 #include <cmath>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
 
-#include "hfsd/eval/errors.hpp"
+#include "tools/eval/errors.hpp"
 #include "hfsd/free_space_detector.hpp"
 
 namespace hfsd {

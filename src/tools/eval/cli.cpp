@@ -1,6 +1,6 @@
-#include "hfsd/eval/cli.hpp"
+#include "tools/eval/cli.hpp"
 
-#include "hfsd/eval/tool_params.hpp"
+#include "tools/eval/tool_params.hpp"
 
 namespace hfsd {
 namespace eval {

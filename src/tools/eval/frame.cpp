@@ -1,4 +1,4 @@
-#include "hfsd/eval/frame.hpp"
+#include "tools/eval/frame.hpp"
 
 #include <cstring>
 #include <filesystem>
@@ -7,8 +7,8 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/io/pcd_io.h>
 
-#include "hfsd/eval/errors.hpp"
-#include "hfsd/eval/kitti_io.hpp"
+#include "tools/eval/errors.hpp"
+#include "tools/eval/kitti_io.hpp"
 
 namespace hfsd {
 namespace eval {

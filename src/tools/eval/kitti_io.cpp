@@ -1,4 +1,4 @@
-#include "hfsd/eval/kitti_io.hpp"
+#include "tools/eval/kitti_io.hpp"
 
 #include <cerrno>
 #include <cstdio>
@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "hfsd/eval/errors.hpp"
+#include "tools/eval/errors.hpp"
 
 namespace hfsd {
 namespace eval {

@@ -1,10 +1,10 @@
-#include "hfsd/eval/metrics.hpp"
+#include "tools/eval/metrics.hpp"
 
 #include <limits>
 #include <sstream>
 
-#include "hfsd/eval/errors.hpp"
-#include "hfsd/eval/kitti_io.hpp"
+#include "tools/eval/errors.hpp"
+#include "tools/eval/kitti_io.hpp"
 #include "hfsd/free_space_detector.hpp"
 
 namespace hfsd {

@@ -1,4 +1,4 @@
-#include "hfsd/eval/ransac_baseline.hpp"
+#include "tools/eval/ransac_baseline.hpp"
 
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>

@@ -2,11 +2,11 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "hfsd/eval/errors.hpp"
-#include "hfsd/eval/frame.hpp"
+#include "tools/eval/errors.hpp"
+#include "tools/eval/frame.hpp"
 
 #ifdef HFSD_HAVE_SIM
-#include "hfsd/sim/simulator.hpp"
+#include "sim/simulator.hpp"
 #endif
 
 namespace hfsd {

@@ -1,4 +1,4 @@
-#include "hfsd/eval/stage_timer.hpp"
+#include "tools/eval/stage_timer.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "hfsd/eval/tool_params.hpp"
+#include "tools/eval/tool_params.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "hfsd/cloud_view.hpp"
-#include "hfsd/eval/errors.hpp"
+#include "tools/eval/errors.hpp"
 #include "hfsd/param_table.hpp"
 
 namespace hfsd {

@@ -8,7 +8,7 @@
 namespace hfsd {
 namespace eval {
 
-/// Which labels count as ground (see /work/shared/data/README.md).
+/// Which labels count as ground (the data set's README: ../shared/data/README.md beside the project).
 enum class Protocol {
   Hfsd,       ///< the paper's: ground = {40, 44, 48, 49, 60}; all else non-ground; 0, 1 unscored
   Benchmark,  ///< Patchwork++ convention: ground = {40, 44, 48, 49, 60, 72}; 70, 0, 1 unscored

@@ -1,9 +1,22 @@
-// Hand-written AVX-512 paths of the hot loops, next to the portable (compiler-vectorised)
-// ones: HFSD_AVX512 is defined where they are compiled (x86-64 with GCC or Clang), and
-// haveAvx512() says at run time whether this CPU has the F, BW, VL and DQ subsets they use.
-// Each such path computes what the portable loop does, operation for operation, so results
-// are bit-identical (tests compare the two). Internal to hfsd_core.
+// SIMD in the core, two ways to one end, both chosen at run time on x86-64:
+// 1. HFSD_SIMD_CLONES on a plain loop: GCC builds x86-64-v4 (AVX-512 F/BW/DQ/VL) and AVX2
+//    clones beside the baseline (SSE2) version and picks one at load time (ifunc), so builds
+//    stay portable while machines with AVX2 run 8-wide and with AVX-512 16-wide. hfsd_core is
+//    compiled with -ffp-contract=off (the x86-64-v4 clone has FMA), so every clone matches the
+//    baseline bit for bit.
+// 2. Hand-written AVX-512 intrinsics where the compiler's loop falls short: HFSD_AVX512 is
+//    defined where they are compiled (x86-64 with GCC or Clang), haveAvx512() says whether
+//    this CPU has the F, BW, VL and DQ subsets they use, and SimdPath lets a test pick the
+//    portable loop. Each such path computes what the portable loop does, operation for
+//    operation, so results are bit-identical (test_simd, test_local compare them).
+// Internal to hfsd_core.
 #pragma once
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(HFSD_NO_CLONES)
+#define HFSD_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#else
+#define HFSD_SIMD_CLONES
+#endif
 
 namespace hfsd {
 namespace detail {

@@ -5,7 +5,7 @@
 // row_step and the x/y/z field offsets and types (FLOAT32 or FLOAT64).
 // Out: splitByLabel() builds the ground / obstacles clouds in one pass, keeping every input
 // field byte-for-byte except x/y/z, which are written (in their input type) in the output
-// frame; labelsImage()/normalsImage() copy the detector's images into sensor_msgs/Image.
+// frame; toImageMsg() copies the detector's images (labels, normals) into sensor_msgs/Image.
 #pragma once
 
 #include <cstdint>

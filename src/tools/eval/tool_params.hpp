@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "hfsd/eval/ransac_baseline.hpp"
+#include "tools/eval/ransac_baseline.hpp"
 #include "hfsd/params.hpp"
 
 namespace hfsd {

@@ -8,7 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "hfsd/cloud_view.hpp"
-#include "hfsd/eval/metrics.hpp"
+#include "tools/eval/metrics.hpp"
 
 namespace hfsd {
 namespace eval {

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "hfsd/eval/errors.hpp"
+#include "tools/eval/errors.hpp"
 
 namespace hfsd {
 namespace eval {

@@ -1,0 +1,40 @@
+// The named scenes of the simulator (flat, hall, yard).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sim/scene.hpp"
+
+namespace hfsd {
+namespace sim {
+
+/// Names accepted by makeScene(): flat, hall, yard.
+std::vector<std::string> sceneNames();
+
+/// Builds a named scene; `seed` jitters object placement (same seed, same scene).
+/// Throws std::invalid_argument listing the names for an unknown one.
+///
+/// "flat": the infinite floor z = 0 (40) and nothing else.
+///
+/// "hall": a factory hall x in [-30, 30], y in [-20, 20] m. Floor 40; walls 8 m high
+///   around it and a ceiling (bounded plane) at z = 8 m, all 50. Six rack rows along x at
+///   |y| = 5.5, 10.5, 15.5 (1.1 m deep, x in [-24.3, 24.3]), each 2.5-6 m high (seeded), built
+///   from uprights every 2.7 m, shelf decks every 1.4 m and goods on some shelves, all 50.
+///   A central aisle |y| < 4.9 holds 8 pallets 1.2 x 0.8 x 0.15 m (99), 4 people (cylinders
+///   r 0.25, h 1.75; 30; one of them at x in [3.5, 8]) and a forklift (body 2.2 x 1.2 x 2.0 m,
+///   mast and forks; 10) at x in [-12, -8]. No footprint is closer than 3 m to the origin or
+///   1.2 m to the x axis, so the sensor can drive along x.
+///
+/// "yard": an outdoor asphalt area (floor 40). Ahead (y in [-6, 6]) the road is flat to
+///   x = 10, rises 6 % to x = 18, 12 % to x = 34 (2.4 m high) and stays level to x = 60; its
+///   side faces are retaining walls (52). Sidewalks 0.15 m high (tops 48, curb sides 52) at
+///   y in [-8, -6] and [6, 8] for x in [-20, 10). A 20 % loading ramp (49) y in [10, 14],
+///   x in [-15, -8) rising to 1.4 m, a dock platform (49) x in [-8, -3) behind it, and a
+///   building wall (50) beyond y = 14. Low walls 1 m high (50) along y = -12 and x = -30.
+///   A truck box 8 x 2.5 x 3.5 m (10) centred near (-10, -3.5) and a person (30) near (6, 2.5).
+Scene makeScene(const std::string& name, std::uint32_t seed = 1);
+
+}  // namespace sim
+}  // namespace hfsd
