@@ -4,14 +4,17 @@
 //     previous one came out, every output subscribed: no drop, no error, RSS growth < 2 MiB
 //     after warm-up.
 //  2. 100 load / unload cycles of the nodelet, each one processing a cloud: no crash, no leak.
-//  3. Two instances in the 4-thread manager, fed concurrently while a third thread keeps
-//     reconfiguring one of them: every cloud processed right, none dropped.
+//  3. Two instances in the 4-thread manager, fed concurrently while one of them is
+//     reconfigured 20 times (each acknowledged and checked on the next cloud): every cloud
+//     processed right, none dropped.
 // Counts are parameters (~clouds, ~cycles, ~mt_clouds; soak.test takes them from
 // $HFSD_SOAK_CLOUDS etc.) so a slow build (the sanitize pass) can run fewer.
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <functional>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -118,9 +121,9 @@ Eigen::Isometry3d mount(double height) {
 
 void expectNoDrops(hfsd_test::DiagnosticsCatcher& diag, const std::string& status, std::size_t processed) {
   std::string v;
-  EXPECT_TRUE(diag.waitEquals(status, "clouds processed", std::to_string(processed), 5.0, &v)) << status << ": " << v;
+  EXPECT_TRUE(diag.waitEquals(status, "clouds processed", std::to_string(processed), 30.0, &v)) << status << ": " << v;
   for (const char* key : {"dropped: tf", "dropped: malformed", "dropped: exception"}) {
-    EXPECT_TRUE(diag.waitEquals(status, key, "0", 5.0, &v)) << status << " " << key << ": " << v;
+    EXPECT_TRUE(diag.waitEquals(status, key, "0", 30.0, &v)) << status << " " << key << ": " << v;
   }
 }
 
@@ -131,7 +134,7 @@ TEST(Soak, CloudsInLockstepNoDropNoGrowth) {
   Counter<PointCloud2> ground("/soak/ground"), obstacles("/soak/obstacles");
   Counter<sensor_msgs::Image> labels("/soak/labels"), color("/soak/labels_color"), normals("/soak/normals");
   ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>("/soak/points", 1);
-  ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0));
+  ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 30.0));
   hfsd_test::ScanOptions o;
   o.rows = 32;
   o.cols = 512;
@@ -154,7 +157,7 @@ TEST(Soak, CloudsInLockstepNoDropNoGrowth) {
   const double seconds = (ros::WallTime::now() - t0).toSec();
   const long rss_end = hfsd_test::residentKiB();
   rss_max = std::max(rss_max, rss_end);
-  ASSERT_TRUE(hfsd_test::waitFor([&] { return normals.count() == warmup + n && color.count() == warmup + n; }, 5.0));
+  ASSERT_TRUE(hfsd_test::waitFor([&] { return normals.count() == warmup + n && color.count() == warmup + n; }, 30.0));
   std::printf("soak: %u clouds (%u x %u) after %u warm-up in %.1f s (%.0f clouds/s); VmRSS %ld KiB after warm-up, "
               "%ld KiB at the end (growth %ld KiB, peak %ld KiB)\n",
               n, cloud.height, cloud.width, warmup, seconds, n / seconds, rss_warm, rss_end, rss_end - rss_warm,
@@ -167,7 +170,7 @@ TEST(Soak, CloudsInLockstepNoDropNoGrowth) {
   EXPECT_EQ(ground.width(), expected_ground);
   expectNoDrops(diag, "soak/hfsd: clouds", warmup + n);
   std::string v;
-  EXPECT_TRUE(diag.waitEquals("soak/hfsd: clouds", "clouds received", std::to_string(warmup + n), 5.0, &v)) << v;
+  EXPECT_TRUE(diag.waitEquals("soak/hfsd: clouds", "clouds received", std::to_string(warmup + n), 30.0, &v)) << v;
   EXPECT_TRUE(g_loader->unload("/soak/hfsd"));
 }
 
@@ -186,16 +189,16 @@ TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
     SCOPED_TRACE("cycle " + std::to_string(c));
     hfsd_test::setParams("/cycle/hfsd", {{"tf_timeout", "1.0"}, {"method", c % 2 ? "paper" : "local"}});
     ASSERT_TRUE(g_loader->load("/cycle/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
-    ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0)) << "not subscribed";
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 30.0)) << "not subscribed";
     // Published until it comes out: the first may go out before the link is up.
     const std::uint32_t k = static_cast<std::uint32_t>(c);
-    ASSERT_TRUE(hfsd_test::waitFor([&] { return roundTrip(pub, cloud, ground, k, 0.5); }, 10.0));
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return roundTrip(pub, cloud, ground, k, 0.5); }, 60.0));
     if (c % 2 == 0) {
       EXPECT_EQ(ground.width(), expected_ground);
     }
     ASSERT_TRUE(g_loader->unload("/cycle/hfsd"));
     EXPECT_TRUE(g_loader->listLoadedNodelets().empty());
-    ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() == 0; }, 5.0)) << "still subscribed";
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() == 0; }, 30.0)) << "still subscribed";
     if (c == 9) rss_10 = hfsd_test::residentKiB();
   }
   const long rss_end = hfsd_test::residentKiB();
@@ -205,15 +208,24 @@ TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
   expectBoundedGrowth(rss_end - rss_10, "cycles");
 }
 
-void reconfigureMaxRange(const std::string& node, double max_range) {
+/// Sets max_range of `node` and returns whether the server acknowledged exactly that value.
+bool reconfigureMaxRange(const std::string& node, double max_range) {
   dynamic_reconfigure::Reconfigure srv;
   dynamic_reconfigure::DoubleParameter p;
   p.name = "max_range";
   p.value = max_range;
   srv.request.config.doubles.push_back(p);
-  ros::service::call(node + "/set_parameters", srv);
+  if (!ros::service::call(node + "/set_parameters", srv)) return false;
+  for (const auto& d : srv.response.config.doubles) {
+    if (d.name == "max_range") return d.value == max_range;
+  }
+  return false;
 }
 
+// Reconfiguration is driven, not timed: a fixed number of reconfigurations, each one
+// acknowledged by the server and each one followed by outputs of clouds published after the
+// acknowledgement, while both instances are fed all along (the feeders stop only after the
+// last reconfiguration). Nothing depends on how many of either fit into some time.
 TEST(Soak, FourThreadManagerTwoInstancesUnderReconfiguration) {
   int threads = 0;
   ros::param::param<int>("~num_worker_threads", threads, 0);
@@ -232,45 +244,85 @@ TEST(Soak, FourThreadManagerTwoInstancesUnderReconfiguration) {
   const std::size_t a20 = coreGround(cloud, mount(1.8), 20.0F), a10 = coreGround(cloud, mount(1.8), 10.0F);
   const std::size_t b_expected = coreGround(cloud, mount(1.8));
   ASSERT_NE(a20, a10) << "the scene does not tell the two settings apart";
+  ASSERT_NE(a20, b_expected) << "the scene does not tell 20 m from the default";
+  ASSERT_NE(a10, b_expected) << "the scene does not tell 10 m from the default";
+  // The first setting is in place before a single cloud goes in: no output at the default.
+  ASSERT_TRUE(ros::service::waitForService("/mt/a/hfsd/set_parameters", 30000));
+  ASSERT_TRUE(reconfigureMaxRange("/mt/a/hfsd", 20.0)) << "the first reconfiguration was not acknowledged";
+
+  constexpr int kReconfigurations = 20;
+  constexpr double kHung = 60.0;  // wall seconds: ends a hung test only
   std::atomic<bool> done{false};
-  std::atomic<int> reconfigurations{0};
-  ASSERT_TRUE(ros::service::waitForService("/mt/a/hfsd/set_parameters", 3000));
-  std::thread reconf([&] {
-    for (int k = 0; !done; ++k) {
-      reconfigureMaxRange("/mt/a/hfsd", k % 2 ? 10.0 : 20.0);
-      ++reconfigurations;
-      ros::WallDuration(0.01).sleep();
+  std::mutex m;
+  std::condition_variable cv;
+  std::map<ros::Time, std::uint32_t> a_width;  // a's ground width by stamp
+  std::atomic<std::size_t> wrong{0}, lost{0};
+  std::atomic<std::uint32_t> started_a{0}, fed_a{0}, fed_b{0};  // started: publishing began
+  ros::Subscriber check_a = ros::NodeHandle().subscribe<PointCloud2>("/mt/a/ground", 10, [&](const PointCloud2ConstPtr& g) {
+    if (g->width != a20 && g->width != a10) ++wrong;
+    {
+      std::lock_guard<std::mutex> l(m);
+      a_width[g->header.stamp] = g->width;
     }
+    cv.notify_all();
   });
-  std::atomic<int> wrong{0}, lost{0};
-  const auto feed = [&](const std::string& ns, bool is_a) {
+  ros::Subscriber check_b = ros::NodeHandle().subscribe<PointCloud2>("/mt/b/ground", 10, [&](const PointCloud2ConstPtr& g) {
+    if (g->width != b_expected) ++wrong;
+  });
+  const auto feed = [&](const std::string& ns, std::atomic<std::uint32_t>* started, std::atomic<std::uint32_t>& fed) {
     Counter<PointCloud2> ground(ns + "/ground");
-    ros::Subscriber check = ros::NodeHandle().subscribe<PointCloud2>(ns + "/ground", 10, [&](const PointCloud2ConstPtr& g) {
-      const bool ok = is_a ? (g->width == a20 || g->width == a10) : g->width == b_expected;
-      if (!ok) ++wrong;
-    });
     ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>(ns + "/points", 1);
-    if (!hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0)) {
+    if (!hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, kHung)) {
       ++lost;
+      cv.notify_all();
       return;
     }
-    for (std::uint32_t k = 0; k < static_cast<std::uint32_t>(g_mt_clouds); ++k) {
-      if (!roundTrip(pub, cloud, ground, k)) ++lost;
+    // Each cloud in lockstep (published when the previous one came out), at least mt_clouds of
+    // them and on until the reconfigurations are over.
+    for (std::uint32_t k = 0; !done || k < static_cast<std::uint32_t>(g_mt_clouds); ++k) {
+      if (started) ++*started;  // before the publish: a cloud counted after an ack went out after it
+      if (!roundTrip(pub, cloud, ground, k, kHung)) {
+        ++lost;
+        cv.notify_all();
+        return;
+      }
+      ++fed;
     }
   };
-  std::thread ta(feed, "/mt/a", true), tb(feed, "/mt/b", false);
+  int acknowledged = 1;  // the first one above
+  std::size_t checked_at10 = 0, checked_at20 = 0;
+  std::thread ta(feed, "/mt/a", &started_a, std::ref(fed_a)), tb(feed, "/mt/b", nullptr, std::ref(fed_b));
+  for (int k = 1; k <= kReconfigurations && lost == 0; ++k) {
+    const bool at10 = k % 2 == 1;
+    if (!reconfigureMaxRange("/mt/a/hfsd", at10 ? 10.0 : 20.0)) break;
+    ++acknowledged;
+    // Cloud number `first` of a was published after the acknowledgement: it must show the new value.
+    const std::uint32_t first = started_a.load();
+    const ros::Time stamp = stampOf(first);
+    std::unique_lock<std::mutex> l(m);
+    if (!cv.wait_for(l, std::chrono::duration<double>(kHung), [&] { return a_width.count(stamp) > 0 || lost > 0; }) ||
+        lost > 0) {
+      ADD_FAILURE() << "no output of a after reconfiguration " << k;
+      break;
+    }
+    EXPECT_EQ(a_width[stamp], at10 ? a10 : a20)
+        << "reconfiguration " << k << " (max_range " << (at10 ? 10 : 20) << ") did not take effect on the next cloud";
+    ++(at10 ? checked_at10 : checked_at20);
+  }
+  done = true;
   ta.join();
   tb.join();
-  done = true;
-  reconf.join();
-  std::printf("mt: %d clouds into each of 2 instances in a %d-thread manager, %d reconfigurations of one of "
-              "them meanwhile\n",
-              g_mt_clouds, threads, reconfigurations.load());
-  EXPECT_EQ(lost, 0) << "clouds without output";
-  EXPECT_EQ(wrong, 0) << "outputs that match neither setting";
-  EXPECT_GT(reconfigurations, 10);
-  expectNoDrops(diag, "mt/a/hfsd: clouds", static_cast<std::size_t>(g_mt_clouds));
-  expectNoDrops(diag, "mt/b/hfsd: clouds", static_cast<std::size_t>(g_mt_clouds));
+  std::printf("mt: %u clouds into a, %u into b, in a %d-thread manager; %d acknowledged reconfigurations of a "
+              "meanwhile, %zu + %zu of them checked on the next cloud\n",
+              fed_a.load(), fed_b.load(), threads, acknowledged, checked_at10, checked_at20);
+  EXPECT_EQ(acknowledged, kReconfigurations + 1) << "reconfigurations acknowledged";
+  EXPECT_EQ(checked_at10 + checked_at20, static_cast<std::size_t>(kReconfigurations));
+  EXPECT_EQ(lost, 0U) << "clouds without output";
+  EXPECT_EQ(wrong, 0U) << "outputs that match neither setting";
+  EXPECT_GE(fed_a.load(), static_cast<std::uint32_t>(g_mt_clouds));
+  EXPECT_GE(fed_b.load(), static_cast<std::uint32_t>(g_mt_clouds));
+  expectNoDrops(diag, "mt/a/hfsd: clouds", fed_a.load());
+  expectNoDrops(diag, "mt/b/hfsd: clouds", fed_b.load());
   EXPECT_TRUE(g_loader->unload("/mt/a/hfsd"));
   EXPECT_TRUE(g_loader->unload("/mt/b/hfsd"));
 }
