@@ -30,6 +30,7 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "hfsd/ros/cloud_conversion.h"
 #include "hfsd/ros/grid_conversion.h"
+#include "hfsd/ros/published_messages.h"
 
 namespace hfsd {
 
@@ -144,7 +145,7 @@ struct Stats {
 
 }  // namespace
 
-class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
+class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public PublishedMessages {
  public:
   ~FreeSpaceNodelet() override {
     // Stop the callers first: reconfigure server, timer, subscriber all reference us.
@@ -160,6 +161,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
     pnh_->param("queue_size", queue_size_, 1);
     if (queue_size_ < 1) queue_size_ = 1;
+    pnh_->param("error_log_period", error_log_period_, 5.0);
+    if (!(error_log_period_ >= 0.0)) error_log_period_ = 5.0;
 
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
@@ -276,11 +279,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
     }
   }
 
-  /// Per-instance, per-cause throttling: each cause (causeOf) is logged at most every 5 s, a
-  /// new cause at once. (The *_THROTTLE macros keep one timer per call site, shared by every
-  /// instance in the manager, so one sensor's errors would hide another's, and one cause
-  /// would hide the next.)
-  bool throttle(const std::string& problem, double period = 5.0) {
+  /// Per-instance, per-cause throttling: each cause (causeOf) is logged at most every
+  /// ~error_log_period (5 s), a new cause at once. (The *_THROTTLE macros keep one timer per
+  /// call site, shared by every instance in the manager, so one sensor's errors would hide
+  /// another's, and one cause would hide the next.)
+  bool throttle(const std::string& problem) {
+    const double period = error_log_period_;
     std::lock_guard<std::mutex> lock(stats_mutex_);
     const ros::WallTime now = ros::WallTime::now();
     if (last_logged_.size() > 64) last_logged_.clear();  // bounded, whatever the input
@@ -365,6 +369,20 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
 
   /// Publishes the messages; they are never touched again.
   void send(const Outputs& o) {
+    if (keep_published_) {
+      std::lock_guard<std::mutex> lock(published_mutex_);
+      const auto keep = [this](const char* topic, const boost::shared_ptr<const void>& m) {
+        if (m) last_published_[topic] = m;
+      };
+      keep("ground", o.ground);
+      keep("obstacles", o.obstacles);
+      keep("labels", o.labels);
+      keep("labels_color", o.labels_color);
+      keep("normals", o.normals);
+      keep("free_space_grid", o.grid);
+      keep("obstacle_clusters", o.markers);
+      keep("obstacle_clusters_cloud", o.clusters_cloud);
+    }
     if (o.ground) ground_pub_.publish(o.ground);
     if (o.obstacles) obstacles_pub_.publish(o.obstacles);
     if (o.labels) labels_pub_.publish(o.labels);
@@ -580,6 +598,22 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy {
   ros::Timer diag_timer_;
 
   std::unique_ptr<dynamic_reconfigure::Server<HFSDConfig>> server_;
+
+  double error_log_period_ = 5.0;  // ~error_log_period: the same cause is logged again after this, s
+  std::atomic<bool> keep_published_{false};
+  mutable std::mutex published_mutex_;
+  std::map<std::string, boost::shared_ptr<const void>> last_published_;  // see PublishedMessages
+
+ public:
+  void keepPublished(bool keep) override {
+    std::lock_guard<std::mutex> lock(published_mutex_);
+    keep_published_ = keep;
+    if (!keep) last_published_.clear();
+  }
+  std::map<std::string, boost::shared_ptr<const void>> lastPublished() const override {
+    std::lock_guard<std::mutex> lock(published_mutex_);
+    return last_published_;
+  }
 };
 
 }  // namespace hfsd

@@ -101,7 +101,7 @@ class LogCatcher {
     for (const auto& m : log_) n += m.level == level && m.msg.find(text) != std::string::npos;
     return n;
   }
-  bool waitFor(std::uint8_t level, const std::string& text, double seconds = 3.0) {
+  bool waitFor(std::uint8_t level, const std::string& text, double seconds = 60.0) {
     return hfsd_test::waitFor([&] { return count(level, text) > 0; }, seconds);
   }
 

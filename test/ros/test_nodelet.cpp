@@ -24,6 +24,7 @@
 #include <nodelet/loader.h>
 #include <nodelet/nodelet.h>
 #include <pluginlib/class_loader.hpp>
+#include <ros/master.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -38,6 +39,7 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "hfsd/ros/cloud_conversion.h"
 #include "hfsd/ros/grid_conversion.h"
+#include "hfsd/ros/published_messages.h"
 #include "ros_test_util.h"
 #include "test_clouds.h"
 
@@ -72,6 +74,7 @@ struct Process {
   pluginlib::ClassLoader<nodelet::Nodelet> plugins{"nodelet", "nodelet::Nodelet"};
   // by type name; weak: the loader owns nodelets (and their callback queues) alone
   std::map<std::string, boost::weak_ptr<RecorderNodelet>> recorders;
+  boost::weak_ptr<nodelet::Nodelet> last_detector;  // the hfsd/FreeSpaceNodelet created last
   std::unique_ptr<nodelet::Loader> loader;
   std::unique_ptr<tf2_ros::StaticTransformBroadcaster> tf;
   std::vector<geometry_msgs::TransformStamped> transforms;  // the static broadcaster keeps all
@@ -84,7 +87,9 @@ boost::shared_ptr<nodelet::Nodelet> createInstance(const std::string& type) {
     g_process->recorders[type] = r;
     return r;
   }
-  return g_process->plugins.createInstance(type);
+  boost::shared_ptr<nodelet::Nodelet> n = g_process->plugins.createInstance(type);
+  if (type == "hfsd/FreeSpaceNodelet") g_process->last_detector = n;
+  return n;
 }
 
 /// Loads hfsd/FreeSpaceNodelet as `name` (e.g. /t_known/hfsd) after setting its parameters.
@@ -151,7 +156,7 @@ class Catcher {
     auto it = by_stamp_.find(stamp);
     return it == by_stamp_.end() ? nullptr : it->second;
   }
-  boost::shared_ptr<const M> waitFor(const ros::Time& stamp, double seconds = 5.0) {
+  boost::shared_ptr<const M> waitFor(const ros::Time& stamp, double seconds = 60.0) {
     boost::shared_ptr<const M> m;
     ::waitFor([&] { return (m = get(stamp)) != nullptr; }, seconds);
     return m;
@@ -174,7 +179,7 @@ class Feeder {
  public:
   explicit Feeder(const std::string& topic) : pub_(ros::NodeHandle().advertise<PointCloud2>(topic, 10)) {}
   /// Waits until the (lazy) nodelet subscribed.
-  bool waitSubscribed(double seconds = 5.0) {
+  bool waitSubscribed(double seconds = 60.0) {
     return ::waitFor([&] { return pub_.getNumSubscribers() > 0; }, seconds);
   }
   ros::Time publish(const PointCloud2& cloud) {
@@ -192,6 +197,35 @@ class Feeder {
 
 using hfsd_test::DiagnosticsCatcher;
 using hfsd_test::LogCatcher;
+
+/// Generous waits: they only end a hung test, nothing is measured by them.
+constexpr double kHung = 60.0;
+
+/// Nodes the master lists as subscribers of `topic`. Registration is synchronous (subscribe()
+/// returns after the master has it), so right after a nodelet was loaded this shows whether
+/// it subscribed in onInit, with nothing to wait for.
+std::size_t masterSubscribers(const std::string& topic) {
+  XmlRpc::XmlRpcValue request, response, payload;
+  request[0] = ros::this_node::getName();
+  if (!ros::master::execute("getSystemState", request, response, payload, true)) {
+    ADD_FAILURE() << "getSystemState failed";
+    return 0;
+  }
+  XmlRpc::XmlRpcValue& subscribers = payload[1];  // [[topic, [node, ...]], ...]
+  for (int i = 0; i < subscribers.size(); ++i) {
+    if (static_cast<std::string>(subscribers[i][0]) == topic) return static_cast<std::size_t>(subscribers[i][1].size());
+  }
+  return 0;
+}
+
+/// Everything logged in this process before the call has reached `log` when it returns: rosout
+/// delivers in order, so a marker logged now comes after it.
+void flushLog(LogCatcher& log) {
+  static std::atomic<int> n{0};
+  const std::string marker = "test log marker " + std::to_string(++n);
+  ROS_INFO("%s", marker.c_str());
+  ASSERT_TRUE(log.waitFor(rosgraph_msgs::Log::INFO, marker, kHung)) << "rosout did not deliver " << marker;
+}
 
 /// Runs the core on `cloud` the way the nodelet must have done.
 hfsd::Result coreResult(const PointCloud2& cloud, const Eigen::Isometry3d& sensor_to_target,
@@ -325,52 +359,69 @@ TEST(FreeSpaceNodelet, KnownSceneCountsFramesFieldsStamps) {
   EXPECT_EQ(lab->width, 2048U);
 }
 
+// The nodelet keeps (test hook) the messages it handed to publish(); an in-process
+// subscriber and an in-process nodelet must have received those very objects. Publishing by
+// value (or a copy) hands them other objects: serialised and deserialised, or copied.
 TEST(FreeSpaceNodelet, ZeroCopyToSubscribersAndNodeletsInTheSameProcess) {
   sendStaticTf("sensor_zc", 1.8);
   loadDetector("/t_zc/hfsd");
+  const boost::shared_ptr<nodelet::Nodelet> detector = g_process->last_detector.lock();
+  ASSERT_TRUE(detector);
+  auto* published = dynamic_cast<hfsd::PublishedMessages*>(detector.get());
+  ASSERT_TRUE(published) << "hfsd/FreeSpaceNodelet does not implement hfsd::PublishedMessages";
+  published->keepPublished(true);
   ASSERT_TRUE(g_process->loader->load("/t_zc/recorder", "hfsd_test/Recorder", {}, {}));
-  std::mutex m;
-  std::vector<const void*> a, b;
-  ros::NodeHandle nh;
-  ros::Subscriber sa = nh.subscribe<PointCloud2>("/t_zc/ground", 5, [&](const PointCloud2ConstPtr& msg) {
-    std::lock_guard<std::mutex> l(m);
-    a.push_back(msg.get());
-  });
-  ros::Subscriber sb = nh.subscribe<PointCloud2>("/t_zc/ground", 5, [&](const PointCloud2ConstPtr& msg) {
-    std::lock_guard<std::mutex> l(m);
-    b.push_back(msg.get());
-  });
+  Catcher<PointCloud2> ground("/t_zc/ground"), obstacles("/t_zc/obstacles");
+  Catcher<sensor_msgs::Image> labels("/t_zc/labels");
   Feeder feed("/t_zc/points");
   ASSERT_TRUE(feed.waitSubscribed());
   hfsd_test::ScanOptions o;
   o.frame_id = "sensor_zc";
-  feed.publish(hfsd_test::makeScan(o));
+  const ros::Time stamp = feed.publish(hfsd_test::makeScan(o));
+  auto g = ground.waitFor(stamp, 60.0), ob = obstacles.waitFor(stamp, 60.0);
+  auto lab = labels.waitFor(stamp, 60.0);
+  ASSERT_TRUE(g && ob && lab) << "no output for the cloud";
   auto rec = g_process->recorders["hfsd_test/Recorder"].lock();
   ASSERT_TRUE(rec);
-  ASSERT_TRUE(waitFor(
-      [&] {
-        std::lock_guard<std::mutex> l(m);
-        return !a.empty() && !b.empty() && !rec->addresses().empty();
-      },
-      5.0));
-  std::lock_guard<std::mutex> l(m);
-  EXPECT_EQ(a[0], b[0]) << "two subscribers got different objects: the message was copied";
-  EXPECT_EQ(a[0], rec->addresses()[0]) << "the nodelet got a different object: the message was copied";
+  ASSERT_TRUE(waitFor([&] { return !rec->addresses().empty(); }, 60.0)) << "the recorder nodelet got nothing";
+  // One cloud went in: what the nodelet kept is what it published for it (and stays alive, so
+  // no other object can have taken its address).
+  const auto sent = published->lastPublished();
+  ASSERT_EQ(sent.count("ground"), 1U);
+  ASSERT_EQ(sent.count("obstacles"), 1U);
+  ASSERT_EQ(sent.count("labels"), 1U);
+  EXPECT_EQ(sent.at("ground").get(), static_cast<const void*>(g.get()))
+      << "the subscriber got another object than the nodelet published: the ground cloud was copied";
+  EXPECT_EQ(sent.at("obstacles").get(), static_cast<const void*>(ob.get())) << "the obstacles cloud was copied";
+  EXPECT_EQ(sent.at("labels").get(), static_cast<const void*>(lab.get())) << "the labels image was copied";
+  EXPECT_EQ(sent.at("ground").get(), rec->addresses()[0]) << "the recorder nodelet got a copy of the ground cloud";
+  published->keepPublished(false);
 }
 
 TEST(FreeSpaceNodelet, LazySubscription) {
+  sendStaticTf("sensor_lazy", 1.8);
   loadDetector("/t_lazy/hfsd");
   Feeder feed("/t_lazy/points");
-  ros::WallDuration(0.3).sleep();
-  EXPECT_EQ(feed.subscribers(), 0U) << "subscribed to points with nobody listening";
+  EXPECT_EQ(masterSubscribers("/t_lazy/points"), 0U) << "subscribed to points with nobody listening";
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_lazy";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
   {
     Catcher<sensor_msgs::Image> labels("/t_lazy/labels");
-    EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 1; }, 3.0)) << "did not subscribe for a listener";
-    Catcher<PointCloud2> ground("/t_lazy/ground");  // a second listener: still one subscription
-    ros::WallDuration(0.2).sleep();
-    EXPECT_EQ(feed.subscribers(), 1U);
+    ASSERT_TRUE(waitFor([&] { return feed.subscribers() == 1; }, kHung)) << "did not subscribe for a listener";
+    EXPECT_EQ(masterSubscribers("/t_lazy/points"), 1U);
+    ASSERT_TRUE(labels.waitFor(feed.publish(cloud), kHung)) << "subscribed but processed nothing";
+    {
+      Catcher<PointCloud2> ground("/t_lazy/ground");  // a second listener
+      // Its connection reached the nodelet before this cloud did (one queue, in order).
+      const ros::Time stamp = feed.publish(cloud);
+      ASSERT_TRUE(ground.waitFor(stamp, kHung) && labels.waitFor(stamp, kHung));
+      labels.shutdown();  // the first listener leaves, the second one stays: still processed
+      ASSERT_TRUE(ground.waitFor(feed.publish(cloud), kHung)) << "unsubscribed while a listener was left";
+    }
   }
-  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, 3.0)) << "kept the subscription after all left";
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, kHung)) << "kept the subscription after all left";
+  EXPECT_EQ(masterSubscribers("/t_lazy/points"), 0U);
 }
 
 TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
@@ -382,14 +433,15 @@ TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
   hfsd_test::ScanOptions o;
   o.frame_id = "sensor_tf";  // nobody publishes base_link -> sensor_tf yet
   const PointCloud2 cloud = hfsd_test::makeScan(o);
+  // Each cloud is waited for until diagnostics count it dropped: all five were dealt with.
+  std::string counted;
   for (int k = 0; k < 5; ++k) {
     feed.publish(cloud);
-    ros::WallDuration(0.1).sleep();
+    ASSERT_TRUE(diag.waitEquals("t_tf/hfsd: clouds", "dropped: tf", std::to_string(k + 1), kHung, &counted))
+        << "cloud " << k << " without its transform not counted as a tf drop (count " << counted << ")";
   }
   EXPECT_EQ(ground.count(), 0U) << "published a cloud without its transform";
-  EXPECT_TRUE(diag.waitValue("t_tf/hfsd: clouds", "dropped: tf", [](const std::string& v) { return std::stoi(v) > 0; },
-                             3.0))
-      << "tf drops not in diagnostics";
+  EXPECT_TRUE(diag.waitEquals("t_tf/hfsd: clouds", "clouds processed", "0", kHung, &counted)) << counted;
 
   sendStaticTf("sensor_tf", 2.0, 0.3);
   ros::Time stamp;
@@ -398,7 +450,7 @@ TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
         stamp = feed.publish(cloud);
         return ground.waitFor(stamp, 0.3) != nullptr;
       },
-      5.0))
+      kHung))
       << "no output after the transform appeared";
   auto g = ground.get(stamp);
   EXPECT_EQ(g->header.frame_id, "base_link");
@@ -411,7 +463,8 @@ std::string causeOf(const std::string& problem) { return problem.substr(0, probl
 TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
   DiagnosticsCatcher diag;
   LogCatcher log;
-  loadDetector("/t_bad/hfsd", {{"queue_size", "50"}});  // count every bad cloud, drop none
+  // Count every bad cloud, drop none; a cause logged once is not logged again within the test.
+  loadDetector("/t_bad/hfsd", {{"queue_size", "50"}, {"error_log_period", "3600.0"}});
   Catcher<PointCloud2> ground("/t_bad/ground");
   Feeder feed("/t_bad/points");
   ASSERT_TRUE(feed.waitSubscribed());
@@ -427,50 +480,74 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
     }
   };
 
-  // Refused clouds: the error must contain what checkCloudMsg says (or the header problem).
+  // Refused clouds: the error must contain the text the README promises for it (this cloud is
+  // 16 x 360 points of 32 bytes, fields x y z intensity index), written out here.
   struct Bad {
     std::string what;
     PointCloud2 cloud;
     std::string cause;
   };
   std::vector<Bad> bad;
+  ASSERT_EQ(good.width, 360U);
+  ASSERT_EQ(good.height, 16U);
+  ASSERT_EQ(good.point_step, 32U);
+  ASSERT_EQ(good.fields.size(), 5U);
   const auto variant = [&](const std::string& what, const std::function<void(PointCloud2&)>& f,
-                           const std::string& header_cause = "") {
+                           const std::string& cause) {
     PointCloud2 c = good;
     f(c);
-    const std::string cause = header_cause.empty() ? hfsd::ros_conversion::checkCloudMsg(c) : header_cause;
-    ASSERT_FALSE(cause.empty()) << what << " is not refused";
+    if (cause.rfind("header.", 0) != 0) EXPECT_EQ(hfsd::ros_conversion::checkCloudMsg(c), cause) << what;
     bad.push_back({what, c, cause});
   };
-  variant("missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); });
-  variant("no fields", [](PointCloud2& c) { c.fields.clear(); });
-  variant("duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); });
-  variant("duplicate z at another offset", [](PointCloud2& c) {
-    c.fields.push_back(c.fields[2]);
-    c.fields.back().offset = 16;
-  });
-  variant("x count 3", [](PointCloud2& c) { c.fields[0].count = 3; });
-  variant("x INT16", [](PointCloud2& c) { c.fields[0].datatype = sensor_msgs::PointField::INT16; });
-  variant("y UINT32", [](PointCloud2& c) { c.fields[1].datatype = sensor_msgs::PointField::UINT32; });
-  variant("z unknown datatype 9", [](PointCloud2& c) { c.fields[2].datatype = 9; });
-  variant("point_step 8", [](PointCloud2& c) { c.point_step = 8; });
-  variant("field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; });
-  variant("row_step < width * point_step", [](PointCloud2& c) { c.row_step = c.point_step; });
-  variant("short buffer", [](PointCloud2& c) { c.data.resize(c.data.size() / 2); });
-  variant("height 1, width 10 million, small buffer", [](PointCloud2& c) {
-    c.height = 1;
-    c.width = 10000000;
-    c.row_step = c.width * c.point_step;
-  });
-  variant("big-endian", [](PointCloud2& c) { c.is_bigendian = true; });
-  variant("width * height == 0", [](PointCloud2& c) {
-    c.width = c.height = 0;
-    c.row_step = 0;
-    c.data.clear();
-  });
-  variant("height 0 with data", [](PointCloud2& c) { c.height = 0; });
-  variant("empty frame_id", [](PointCloud2& c) { c.header.frame_id.clear(); }, "header.frame_id is empty");
-  variant("frame_id '/'", [](PointCloud2& c) { c.header.frame_id = "/"; }, "header.frame_id is empty");
+  variant("missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); },
+          "field 'z' missing (fields: x y intensity index)");
+  variant("no fields", [](PointCloud2& c) { c.fields.clear(); }, "field 'x' missing (fields: none)");
+  variant("duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); },
+          "field 'x' appears twice (offsets 0 and 0)");
+  variant(
+      "duplicate z at another offset",
+      [](PointCloud2& c) {
+        c.fields.push_back(c.fields[2]);
+        c.fields.back().offset = 16;
+      },
+      "field 'z' appears twice (offsets 8 and 16)");
+  variant("x count 3", [](PointCloud2& c) { c.fields[0].count = 3; }, "field 'x' has count 3, 1 needed");
+  variant("x INT16", [](PointCloud2& c) { c.fields[0].datatype = sensor_msgs::PointField::INT16; },
+          "field 'x' has datatype INT16, FLOAT32 or FLOAT64 needed");
+  variant("y UINT32", [](PointCloud2& c) { c.fields[1].datatype = sensor_msgs::PointField::UINT32; },
+          "field 'y' has datatype UINT32, FLOAT32 or FLOAT64 needed");
+  variant("z unknown datatype 9", [](PointCloud2& c) { c.fields[2].datatype = 9; },
+          "field 'z' has unknown (9) datatype");
+  variant("point_step 8", [](PointCloud2& c) { c.point_step = 8; },
+          "field 'z' at offset 8 (1 x 4 bytes) does not fit in point_step 8");
+  variant("field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; },
+          "field 'index' at offset 32 (1 x 4 bytes) does not fit in point_step 32");
+  variant("row_step < width * point_step", [](PointCloud2& c) { c.row_step = c.point_step; },
+          "row_step 32 < width 360 * point_step 32");
+  variant("short buffer", [](PointCloud2& c) { c.data.resize(c.data.size() / 2); },
+          "data holds 92160 bytes < row_step 11520 * height 16 = 184320");
+  variant(
+      "height 1, width 10 million, small buffer",
+      [](PointCloud2& c) {
+        c.height = 1;
+        c.width = 10000000;
+        c.row_step = c.width * c.point_step;
+      },
+      "data holds 184320 bytes < row_step 320000000 * height 1 = 320000000");
+  variant("big-endian", [](PointCloud2& c) { c.is_bigendian = true; }, "big-endian point data is not supported");
+  variant(
+      "width * height == 0",
+      [](PointCloud2& c) {
+        c.width = c.height = 0;
+        c.row_step = 0;
+        c.data.clear();
+      },
+      "empty cloud (width 0, height 0)");
+  variant("height 0 with data", [](PointCloud2& c) { c.height = 0; }, "empty cloud (width 360, height 0)");
+  variant("empty frame_id", [](PointCloud2& c) { c.header.frame_id.clear(); },
+          "header.frame_id is empty: no sensor frame to transform from");
+  variant("frame_id '/'", [](PointCloud2& c) { c.header.frame_id = "/"; },
+          "header.frame_id is empty: no sensor frame to transform from");
 
   std::set<std::string> logged_causes;
   for (const auto& b : bad) {
@@ -478,18 +555,17 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
     const std::size_t logged_before = log.count(rosgraph_msgs::Log::ERROR, b.cause);
     const ros::Time bad_stamp = feed.publish(b.cloud);
     const ros::Time good_stamp = feed.publish(good);
-    auto g = ground.waitFor(good_stamp);
+    auto g = ground.waitFor(good_stamp, kHung);
     ASSERT_TRUE(g) << "the good cloud after the bad one was not processed";
     EXPECT_EQ(g->width, good_ground);
+    // Outputs of one topic come in order: had the bad cloud produced one, it would be here.
     EXPECT_FALSE(ground.get(bad_stamp)) << "the bad cloud produced output";
-    // A new cause is logged at once; one logged less than 5 s ago is throttled.
+    // The bad cloud's error (if any) was logged before the good cloud was processed.
+    flushLog(log);
+    // A new cause is logged at once; a repeated one is throttled (error_log_period 1 h).
     const bool first = logged_causes.insert(causeOf(b.cause)).second;
-    if (first) {
-      EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, b.cause)) << "no error naming the cause";
-    } else {
-      ros::WallDuration(0.1).sleep();
-      EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, b.cause), logged_before) << "a repeated cause was not throttled";
-    }
+    EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, b.cause), logged_before + (first ? 1 : 0))
+        << (first ? "no error with the README's text" : "a repeated cause was not throttled");
   }
   // More data than row_step * height is not an error: the extra bytes are ignored.
   {
@@ -505,14 +581,15 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
     auto zero = boost::make_shared<PointCloud2>(good);
     zero->header.stamp = ros::Time(0);
     ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>("/t_bad/points", 10);
-    ASSERT_TRUE(waitFor([&] { return pub.getNumSubscribers() > 0; }, 5.0));
+    ASSERT_TRUE(waitFor([&] { return pub.getNumSubscribers() > 0; }, kHung));
     pub.publish(zero);
-    EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, "header.stamp is zero"));
+    EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR,
+                            "header.stamp is zero: no acquisition time to look the transform up at", kHung));
     EXPECT_FALSE(ground.get(ros::Time(0)));
   }
   const std::size_t n_malformed = bad.size() + 1;
   std::string counted;
-  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "dropped: malformed", std::to_string(n_malformed), 3.0, &counted))
+  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "dropped: malformed", std::to_string(n_malformed), kHung, &counted))
       << "diagnostics count " << counted << " malformed clouds, not " << n_malformed;
 
   // Well-formed clouds without a valid return are processed: empty outputs, one warning.
@@ -529,9 +606,9 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
     ASSERT_TRUE(g) << what << " was not processed";
     EXPECT_EQ(g->width, 0U) << what;
   }
-  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN, "has no valid return"));
+  flushLog(log);  // the four warnings (if four) were logged before the last output came
   EXPECT_EQ(log.count(rosgraph_msgs::Log::WARN, "has no valid return"), 1U) << "not throttled";
-  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "clouds with no valid return", std::to_string(empty.size()), 3.0,
+  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "clouds with no valid return", std::to_string(empty.size()), kHung,
                               &counted))
       << counted;
 
@@ -553,31 +630,40 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
                               hfsd_test::readAs(*g, 0, c, "z")))
         << "a non-finite point in the ground output";
   }
-  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "dropped: exception", "0", 3.0, &counted)) << counted;
+  EXPECT_TRUE(diag.waitEquals("t_bad/hfsd: clouds", "dropped: exception", "0", kHung, &counted)) << counted;
 }
 
+// Twenty identical bad clouds: counted 20 times, logged once within error_log_period, and
+// every time with error_log_period 0. No time window: the period is 1 h or 0.
 TEST(FreeSpaceNodelet, RepeatedBadCloudsAreCountedAndTheErrorThrottled) {
-  DiagnosticsCatcher diag;
-  LogCatcher log;
-  loadDetector("/t_thr/hfsd", {{"queue_size", "50"}});
-  Catcher<PointCloud2> ground("/t_thr/ground");
-  Feeder feed("/t_thr/points");
-  ASSERT_TRUE(feed.waitSubscribed());
-  hfsd_test::ScanOptions o;
-  o.frame_id = "base_link";
-  const PointCloud2 good = hfsd_test::makeScan(o);
-  PointCloud2 bad = good;
-  bad.data.resize(bad.data.size() - 7);  // "data holds N bytes < ..."
-  for (int k = 0; k < 20; ++k) feed.publish(bad);
-  ASSERT_TRUE(ground.waitFor(feed.publish(good)));
-  std::string counted;
-  EXPECT_TRUE(diag.waitEquals("t_thr/hfsd: clouds", "dropped: malformed", "20", 3.0, &counted)) << counted;
-  EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, "data holds"), 1U) << "20 identical errors within 5 s";
+  for (const bool throttled : {true, false}) {
+    SCOPED_TRACE(throttled ? "error_log_period 3600" : "error_log_period 0");
+    const std::string ns = throttled ? "/t_thr" : "/t_thr0";
+    DiagnosticsCatcher diag;
+    LogCatcher log;
+    loadDetector(ns + "/hfsd", {{"queue_size", "50"}, {"error_log_period", throttled ? "3600.0" : "0.0"}});
+    Catcher<PointCloud2> ground(ns + "/ground");
+    Feeder feed(ns + "/points");
+    ASSERT_TRUE(feed.waitSubscribed(kHung));
+    hfsd_test::ScanOptions o;
+    o.frame_id = "base_link";
+    const PointCloud2 good = hfsd_test::makeScan(o);
+    PointCloud2 bad = good;
+    bad.data.resize(bad.data.size() - 7);
+    const std::string text = "data holds 184313 bytes < row_step 11520 * height 16 = 184320";
+    for (int k = 0; k < 20; ++k) feed.publish(bad);
+    ASSERT_TRUE(ground.waitFor(feed.publish(good), kHung));
+    std::string counted;
+    EXPECT_TRUE(diag.waitEquals(ns.substr(1) + "/hfsd: clouds", "dropped: malformed", "20", kHung, &counted))
+        << counted;
+    flushLog(log);  // all twenty were dealt with before the good cloud came out
+    EXPECT_EQ(log.count(rosgraph_msgs::Log::ERROR, text), throttled ? 1U : 20U);
+  }
 }
 
 TEST(FreeSpaceNodelet, TfArrivingLateIsWaitedForWithinTheTimeout) {
   DiagnosticsCatcher diag;
-  loadDetector("/t_late/hfsd", {{"tf_timeout", "3.0"}});
+  loadDetector("/t_late/hfsd", {{"tf_timeout", "60.0"}});  // only ends a hung test
   Catcher<PointCloud2> ground("/t_late/ground");
   Feeder feed("/t_late/points");
   ASSERT_TRUE(feed.waitSubscribed());
@@ -585,7 +671,10 @@ TEST(FreeSpaceNodelet, TfArrivingLateIsWaitedForWithinTheTimeout) {
   o.frame_id = "sensor_late";  // no transform yet
   const PointCloud2 cloud = hfsd_test::makeScan(o);
   const ros::Time stamp = feed.publish(cloud);
-  ros::WallDuration(0.3).sleep();  // the nodelet is waiting in the lookup now
+  // Received, and neither processed nor dropped: the nodelet is waiting in the lookup now.
+  std::string counted;
+  ASSERT_TRUE(diag.waitEquals("t_late/hfsd: clouds", "clouds received", "1", kHung, &counted)) << counted;
+  EXPECT_TRUE(diag.waitEquals("t_late/hfsd: clouds", "dropped: tf", "0", kHung, &counted)) << counted;
   EXPECT_FALSE(ground.get(stamp));
   // A dynamic transform around the cloud's stamp, as a tf publisher that started late sends it.
   tf2_ros::TransformBroadcaster tf;
@@ -596,11 +685,10 @@ TEST(FreeSpaceNodelet, TfArrivingLateIsWaitedForWithinTheTimeout) {
     ts.child_frame_id = "sensor_late";
     tf.sendTransform(ts);
   }
-  auto g = ground.waitFor(stamp, 5.0);
+  auto g = ground.waitFor(stamp, kHung);
   ASSERT_TRUE(g) << "the cloud was dropped although its transform arrived within tf_timeout";
   EXPECT_EQ(g->width, coreResult(cloud, sensorToBase(1.5)).n_ground);
-  std::string counted;
-  EXPECT_TRUE(diag.waitEquals("t_late/hfsd: clouds", "dropped: tf", "0", 3.0, &counted)) << counted;
+  EXPECT_TRUE(diag.waitEquals("t_late/hfsd: clouds", "dropped: tf", "0", kHung, &counted)) << counted;
 
   // Later than the timeout: dropped (counted), and the next cloud with its tf is processed.
   loadDetector("/t_late2/hfsd", {{"tf_timeout", "0.05"}});
@@ -610,65 +698,64 @@ TEST(FreeSpaceNodelet, TfArrivingLateIsWaitedForWithinTheTimeout) {
   o.frame_id = "sensor_late2";
   const PointCloud2 cloud2 = hfsd_test::makeScan(o);
   const ros::Time s1 = feed2.publish(cloud2);
-  EXPECT_TRUE(diag.waitEquals("t_late2/hfsd: clouds", "dropped: tf", "1", 3.0, &counted)) << counted;
+  EXPECT_TRUE(diag.waitEquals("t_late2/hfsd: clouds", "dropped: tf", "1", kHung, &counted)) << counted;
   sendStaticTf("sensor_late2", 1.5);
   ros::Time s2;
-  ASSERT_TRUE(waitFor([&] { return ground2.waitFor(s2 = feed2.publish(cloud2), 0.3) != nullptr; }, 5.0));
+  ASSERT_TRUE(waitFor([&] { return ground2.waitFor(s2 = feed2.publish(cloud2), 0.3) != nullptr; }, kHung));
   EXPECT_FALSE(ground2.get(s1));
 }
 
-TEST(FreeSpaceNodelet, BurstAt100HzWithQueue1NewestWins) {
+// queue_size 1 while the nodelet is busy: the nodelet is held in the callback of a cloud
+// waiting for its transform, a burst of clouds goes in meanwhile, then the transform comes.
+// Exactly the held cloud and the newest of the burst come out, in that order: no backlog,
+// newest wins, with nothing depending on how fast anything runs.
+TEST(FreeSpaceNodelet, BurstWhileBusyWithQueue1NewestWins) {
   sendStaticTf("sensor_burst", 1.8);
-  loadDetector("/t_burst/hfsd");  // queue_size 1 (the default)
-  // The costliest outputs too, so the detector is slower than the burst and the queue must drop.
-  Catcher<sensor_msgs::Image> normals("/t_burst/normals", 1000), color("/t_burst/labels_color", 1000);
+  DiagnosticsCatcher diag;
+  loadDetector("/t_burst/hfsd", {{"tf_timeout", "60.0"}});  // queue_size 1 (the default)
   Catcher<PointCloud2> ground("/t_burst/ground", 1000);
-  std::atomic<std::uint32_t> published{0};
   std::mutex m;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> out;  // (input index, clouds published by then)
+  std::vector<std::uint32_t> out;  // input index of each obstacles output, in order
   ros::Subscriber sub = ros::NodeHandle().subscribe<PointCloud2>(
       "/t_burst/obstacles", 1000, [&](const PointCloud2ConstPtr& msg) {
         std::lock_guard<std::mutex> l(m);
-        out.emplace_back(msg->header.stamp.sec - 1000, published.load());
+        out.push_back(msg->header.stamp.sec - 1000);
       });
   Feeder feed("/t_burst/points");
-  ASSERT_TRUE(feed.waitSubscribed());
+  ASSERT_TRUE(feed.waitSubscribed(kHung));
   hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_burst_held";  // no transform yet
+  const PointCloud2 held = hfsd_test::makeScan(o);
   o.frame_id = "sensor_burst";
-  o.rows = 128;
-  o.cols = 2048;
   const PointCloud2 cloud = hfsd_test::makeScan(o);
-  published = 1;
-  ASSERT_TRUE(ground.waitFor(feed.publish(cloud), 10.0));  // warm-up, index 0
+  const ros::Time held_stamp = feed.publish(held);  // index 0
+  std::string counted;
+  ASSERT_TRUE(diag.waitEquals("t_burst/hfsd: clouds", "clouds received", "1", kHung, &counted))
+      << "the held cloud did not reach the callback: " << counted;
+  // In-process delivery puts each cloud into the nodelet's queue inside publish(): when the loop
+  // ends, the queue has seen all 200 and keeps one.
   const std::uint32_t n = 200;
   ros::Time last;
-  for (std::uint32_t k = 0; k < n; ++k) {
-    ++published;  // counted first: a cloud is never seen as published later than it was
-    last = feed.publish(cloud);
-    ros::WallDuration(0.01).sleep();  // 100 Hz
-  }
-  std::size_t at_end = 0;
-  {
-    std::lock_guard<std::mutex> l(m);
-    at_end = out.size();
-  }
-  ASSERT_TRUE(ground.waitFor(last, 10.0)) << "the newest cloud of the burst was not processed";
-  ros::WallDuration(0.3).sleep();
+  for (std::uint32_t k = 0; k < n; ++k) last = feed.publish(cloud);
+  sendStaticTf("sensor_burst_held", 1.8);
+  ASSERT_TRUE(ground.waitFor(held_stamp, kHung)) << "the held cloud was not processed once its transform came";
+  ASSERT_TRUE(ground.waitFor(last, kHung)) << "the newest cloud of the burst was not processed";
+  // One more cloud, processed after anything still queued: nothing else comes out in between.
+  const ros::Time after = feed.publish(cloud);
+  ASSERT_TRUE(ground.waitFor(after, kHung));
+  ASSERT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(m);
+        return !out.empty() && out.back() == after.sec - 1000U;
+      },
+      kHung));
   std::lock_guard<std::mutex> l(m);
-  const std::size_t processed = out.size() - 1;
-  std::printf("burst: %u clouds at 100 Hz, %zu processed, %zu dropped by the queue, %zu came out after the burst\n",
-              n, processed, n - processed, out.size() - at_end);
-  EXPECT_EQ(out.back().first, last.sec - 1000U) << "newest wins";
-  for (std::size_t k = 1; k < out.size(); ++k) {
-    EXPECT_GT(out[k].first, out[k - 1].first) << "out of order at " << k;
-    // No backlog: the cloud processed next is the one queued when the previous one came out, or
-    // a newer one (one more of margin for the delivery to this subscriber). A queue of old
-    // clouds fails this as soon as the detector is slower than the burst.
-    EXPECT_GE(out[k].first + 3, out[k - 1].second) << "output " << k << " is a stale cloud";
-  }
-  // Once the burst ends at most the cloud in work and the one queued come out.
-  EXPECT_LE(out.size() - at_end, 3U);
+  std::string seen;
+  for (const std::uint32_t i : out) seen += " " + std::to_string(i);
+  EXPECT_EQ(out, (std::vector<std::uint32_t>{0, last.sec - 1000U, after.sec - 1000U}))
+      << "outputs of inputs" << seen << ": 0 is the held cloud, 1.." << n << " the burst";
   EXPECT_EQ(ground.count(), out.size());
+  EXPECT_TRUE(diag.waitEquals("t_burst/hfsd: clouds", "clouds processed", "3", kHung, &counted)) << counted;
 }
 
 dynamic_reconfigure::Config reconfigure(const std::string& node, const std::vector<std::pair<std::string, double>>& d,
@@ -693,7 +780,7 @@ dynamic_reconfigure::Config reconfigure(const std::string& node, const std::vect
     p.value = v;
     srv.request.config.bools.push_back(p);
   }
-  EXPECT_TRUE(ros::service::waitForService(node + "/set_parameters", 3000));
+  EXPECT_TRUE(ros::service::waitForService(node + "/set_parameters", 60000));
   EXPECT_TRUE(ros::service::call(node + "/set_parameters", srv));
   return srv.response.config;
 }
@@ -789,23 +876,24 @@ TEST(FreeSpaceNodelet, TwoInstancesInOneManager) {
         const ros::Time t = feed.publish(cloud);
         return ga.waitFor(t, 0.2) && gb.waitFor(t, 0.2);
       },
-      5.0));
-  std::vector<ros::Time> stamps;
+      kHung));
+  // Ten clouds, each one waited for: both instances process every one, each with its own target.
+  const std::size_t a_ground = coreResult(cloud, sensorToBase(1.8)).n_ground;
+  const std::size_t b_ground = coreResult(cloud, Eigen::Isometry3d::Identity()).n_ground;
+  ASSERT_NE(a_ground, b_ground) << "the two targets give the same ground count: the test could not tell them apart";
   for (int k = 0; k < 10; ++k) {
-    stamps.push_back(feed.publish(cloud));
-    ros::WallDuration(0.03).sleep();
+    SCOPED_TRACE("cloud " + std::to_string(k));
+    const ros::Time stamp = feed.publish(cloud);
+    auto a = ga.waitFor(stamp, kHung), b = gb.waitFor(stamp, kHung);
+    ASSERT_TRUE(a && b) << (a ? "" : "a ") << (b ? "" : "b ") << "did not process it";
+    EXPECT_EQ(a->header.frame_id, "base_link");
+    EXPECT_EQ(b->header.frame_id, "sensor_two");
+    EXPECT_EQ(a->width, a_ground);
+    EXPECT_EQ(b->width, b_ground);
   }
-  auto a = ga.waitFor(stamps.back()), b = gb.waitFor(stamps.back());
-  ASSERT_TRUE(a && b);
-  EXPECT_EQ(a->header.frame_id, "base_link");
-  EXPECT_EQ(b->header.frame_id, "sensor_two");
-  EXPECT_EQ(a->width, coreResult(cloud, sensorToBase(1.8)).n_ground);
-  EXPECT_EQ(b->width, coreResult(cloud, Eigen::Isometry3d::Identity()).n_ground);
-  EXPECT_GE(ga.count(), 6U);
-  EXPECT_GE(gb.count(), 6U);
   EXPECT_TRUE(g_process->loader->unload("/t_two/b/hfsd"));
   // a keeps working after b is gone.
-  EXPECT_TRUE(ga.waitFor(feed.publish(cloud)));
+  EXPECT_TRUE(ga.waitFor(feed.publish(cloud), kHung));
 }
 
 // ------------------------------------------------------------------------ grid and clusters
@@ -830,8 +918,7 @@ TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
   sendStaticTf("sensor_grid", 1.8);
   loadDetector("/t_grid/hfsd", {{"tf_timeout", "0.5"}});
   Feeder feed("/t_grid/points");
-  ros::WallDuration(0.3).sleep();
-  EXPECT_EQ(feed.subscribers(), 0U) << "subscribed to points with nobody listening";
+  EXPECT_EQ(masterSubscribers("/t_grid/points"), 0U) << "subscribed to points with nobody listening";
   hfsd_test::ScanOptions o;
   o.frame_id = "sensor_grid";
   const PointCloud2 cloud = hfsd_test::makeScan(o);
@@ -861,7 +948,7 @@ TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
     EXPECT_GT(n[2], 10U);
     std::printf("free_space_grid: %zu unknown, %zu free, %zu occupied cells\n", n[0], n[1], n[2]);
   }
-  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, 3.0)) << "kept the subscription after all left";
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, kHung)) << "kept the subscription after all left";
 
   {  // obstacle_clusters: DELETEALL first, then a box and a label per cluster
     Catcher<visualization_msgs::MarkerArray> markers("/t_grid/obstacle_clusters");
@@ -886,7 +973,7 @@ TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
       EXPECT_EQ(m->markers[2 + 2 * k].type, visualization_msgs::Marker::TEXT_VIEW_FACING);
     }
   }
-  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, 3.0));
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, kHung));
   {  // obstacle_clusters_cloud: the clustered points with their ids
     Catcher<PointCloud2> clusters("/t_grid/obstacle_clusters_cloud");
     ASSERT_TRUE(feed.waitSubscribed());
@@ -950,8 +1037,12 @@ TEST(FreeSpaceNodelet, GridFrameFromTfAndGridParameters) {
   // Without the transform to grid_frame only the grid is missing.
   reconfigure("/t_gf/hfsd", {}, {{"grid_frame", "nowhere_gf"}});
   stamp = feed.publish(cloud);
-  EXPECT_TRUE(ground.waitFor(stamp)) << "a missing grid_frame transform cost the ground cloud";
-  ros::WallDuration(0.6).sleep();
+  EXPECT_TRUE(ground.waitFor(stamp, kHung)) << "a missing grid_frame transform cost the ground cloud";
+  // Back to odom_gf: the next cloud's grid comes, and grids of one topic come in order, so a
+  // grid of the cloud before would be here by then.
+  reconfigure("/t_gf/hfsd", {}, {{"grid_frame", "odom_gf"}});
+  const ros::Time next = feed.publish(cloud);
+  EXPECT_TRUE(grid.waitFor(next, kHung)) << "no grid after grid_frame was set back";
   EXPECT_FALSE(grid.get(stamp)) << "published a grid without its transform";
 }
 
@@ -979,11 +1070,11 @@ TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
   ros::NodeHandle nh;
   ros::Publisher front = nh.advertise<nav_msgs::OccupancyGrid>("/t_fuse/front/free_space_grid", 1);
   ros::Publisher rear = nh.advertise<nav_msgs::OccupancyGrid>("/t_fuse/rear/free_space_grid", 1);
-  ros::WallDuration(0.3).sleep();
-  EXPECT_EQ(front.getNumSubscribers(), 0U) << "subscribed to the inputs with nobody listening";
+  EXPECT_EQ(masterSubscribers("/t_fuse/front/free_space_grid"), 0U) << "subscribed to the inputs with nobody listening";
+  EXPECT_EQ(masterSubscribers("/t_fuse/rear/free_space_grid"), 0U) << "subscribed to the inputs with nobody listening";
 
   Catcher<nav_msgs::OccupancyGrid> fused("/t_fuse/free_space_grid");
-  ASSERT_TRUE(waitFor([&] { return front.getNumSubscribers() > 0 && rear.getNumSubscribers() > 0; }, 5.0));
+  ASSERT_TRUE(waitFor([&] { return front.getNumSubscribers() > 0 && rear.getNumSubscribers() > 0; }, kHung));
 
   const auto index = [](const nav_msgs::OccupancyGrid& g, double x, double y) {
     const auto ix = static_cast<std::size_t>((x - g.info.origin.position.x) / g.info.resolution);
@@ -1022,7 +1113,7 @@ TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
   EXPECT_EQ(known, 3U);
 
   fused.shutdown();
-  EXPECT_TRUE(waitFor([&] { return front.getNumSubscribers() == 0; }, 3.0)) << "kept the inputs after all left";
+  EXPECT_TRUE(waitFor([&] { return front.getNumSubscribers() == 0; }, kHung)) << "kept the inputs after all left";
 }
 
 }  // namespace
