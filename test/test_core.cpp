@@ -357,14 +357,13 @@ TEST(SphericalProjection, FastPathGivesTheExactPixels) {
   hfsd::RangeImage img;
   hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
   ASSERT_FALSE(img.rows_from_order);
-  std::size_t checked = 0;
+  ASSERT_GT(pts.size(), 25000U);
+  ASSERT_EQ(img.point_pixel.size(), pts.size());
   for (std::size_t i = 0; i < pts.size(); ++i) {
     int r, c;
     ASSERT_TRUE(proj.project(pts[i].x, pts[i].y, pts[i].z, r, c));
     ASSERT_EQ(img.point_pixel[i], r * p.sensor.cols + c) << "point " << i;
-    ++checked;
   }
-  EXPECT_GT(checked, 25000U);
 }
 
 // Rows from the firing order: a ring starts where the sweep crosses +x from right to left.

@@ -583,6 +583,7 @@ TEST(OccupancyGridHall, RacksAreOccupied) {
         std::printf("[ INFO     ] %s seed %u rack row y = %.1f: %zu of %zu front uprights occupied, %zu of %zu "
                     "0.1 m slices within |x| < 12 m\n",
                     sensor, seed, yc, posts_occupied, posts, slices_occupied, slices);
+        EXPECT_GE(posts, 5U) << "hardly a front upright in view: the check below would pass on (almost) nothing";
         EXPECT_EQ(posts_occupied, posts);
         EXPECT_GE(static_cast<double>(slices_occupied), 0.75 * static_cast<double>(slices));
       }

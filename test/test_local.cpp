@@ -11,6 +11,7 @@
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/sim/simulator.hpp"
+#include "label_counts.hpp"
 #include "test_inputs.hpp"
 
 namespace {
@@ -182,7 +183,7 @@ TEST(LocalSim, ReflectionsBelowTheFloorAreInvalid) {
   ASSERT_GT(reflections, 100U);
   EXPECT_EQ(ground, 0U);
   EXPECT_GE(invalid, reflections * 95 / 100) << invalid << " of " << reflections;
-  EXPECT_EQ(res.n_ground + res.n_obstacle + res.n_invalid, cloud.points.size());
+  EXPECT_TRUE(hfsd_test::countsMatchLabels(res, cloud.points.size()));
 }
 
 // tf says the sensor is 0.5 m lower or higher than it is: the ground height is estimated

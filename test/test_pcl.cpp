@@ -308,7 +308,21 @@ TEST(PclInvalidPoints, InNeitherOutput) {
       }
       EXPECT_EQ(n_bad, 0U) << method;
       EXPECT_GT(ground.indices.size(), cloud->size() / 10) << method;
-      EXPECT_EQ(ground.indices.size() + obstacles.indices.size() + seg.getResult().n_invalid, cloud->size());
+      // A partition checked point by point: each point is in ground, in obstacles, or labelled
+      // invalid, exactly one of the three (n_invalid alone is the remainder and proves nothing).
+      const hfsd::Result& res = seg.getResult();
+      ASSERT_EQ(res.point_labels.size(), cloud->size()) << method;
+      std::vector<int> in(cloud->size(), 0);
+      for (const pcl::index_t i : ground.indices) in[static_cast<std::size_t>(i)] += 1;
+      for (const pcl::index_t i : obstacles.indices) in[static_cast<std::size_t>(i)] += 2;
+      std::size_t invalid = 0;
+      for (std::size_t i = 0; i < cloud->size(); ++i) {
+        const int expected = res.point_labels[i] == hfsd::kGround ? 1 : res.point_labels[i] == hfsd::kObstacle ? 2 : 0;
+        ASSERT_EQ(in[i], expected) << method << ": point " << i << " label " << int(res.point_labels[i]);
+        invalid += res.point_labels[i] == hfsd::kInvalid;
+      }
+      EXPECT_EQ(invalid, res.n_invalid) << method;
+      EXPECT_GE(invalid, static_cast<std::size_t>(std::count(bad.begin(), bad.end(), true))) << method;
     }
   }
 }
@@ -427,8 +441,10 @@ TEST(PclExample, BuiltWithThePackage) {
 // examples/segment_pcd as a project outside catkin: find_package(hfsd CONFIG) against this
 // build tree (hfsdConfig.cmake, hfsdTargets.cmake), configured and built from scratch.
 TEST(PclExample, StandaloneProjectAgainstTheBuildTree) {
-  if (!fileExists(HFSD_CMAKE_COMMAND)) GTEST_SKIP() << "cmake not found at " HFSD_CMAKE_COMMAND;
-  if (!fileExists(HFSD_CONFIG_DIR "/hfsdConfig.cmake")) GTEST_SKIP() << "no hfsdConfig.cmake in " HFSD_CONFIG_DIR;
+  // The cmake that configured this build; the package config it exists to check, so its absence
+  // is the failure, not a reason to skip.
+  ASSERT_TRUE(fileExists(HFSD_CMAKE_COMMAND)) << "cmake not found at " HFSD_CMAKE_COMMAND;
+  ASSERT_TRUE(fileExists(HFSD_CONFIG_DIR "/hfsdConfig.cmake")) << "no hfsdConfig.cmake in " HFSD_CONFIG_DIR;
   const std::string build = HFSD_EXAMPLE_BINARY_DIR;
   const std::string flags = HFSD_EXAMPLE_FLAGS;
   ASSERT_EQ(run("rm -rf '" + build + "'"), 0);  // from scratch, as a user would

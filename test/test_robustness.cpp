@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
+#include "label_counts.hpp"
 
 namespace {
 
@@ -52,6 +53,7 @@ TEST(Robustness, TinyPointStraightDownLandsInTheLastRow) {
   }
   hfsd::RangeImage img;
   hfsd::buildRangeImage(packed(xyz), p, img);
+  ASSERT_EQ(img.point_pixel.size(), 200U);
   for (std::size_t i = 0; i < img.point_pixel.size(); ++i) {
     ASSERT_GE(img.point_pixel[i], 0) << i;
     EXPECT_EQ(img.point_pixel[i] / p.sensor.cols, p.sensor.rows - 1) << "point " << i << " z " << xyz[3 * i + 2];
@@ -103,7 +105,8 @@ TEST(Robustness, AbsurdTransformIsHandled) {
   EXPECT_GT(ground_on_floor, 500U);
   t.translation().z() = 1e30F;
   const hfsd::Result& r = d.detect(packed(xyz, 16), t);
-  EXPECT_EQ(r.n_ground + r.n_obstacle + r.n_invalid, r.n_points);
+  EXPECT_EQ(r.n_points, xyz.size() / 3);
+  EXPECT_TRUE(hfsd_test::countsMatchLabels(r, xyz.size() / 3));
   t.translation().z() = std::numeric_limits<float>::infinity();
   EXPECT_THROW(d.detect(packed(xyz, 16), t), hfsd::InvalidInput);
 }
@@ -150,7 +153,7 @@ TEST(Robustness, TenMillionPoints) {
   const hfsd::Result& r = d.detect(packed(xyz));
   EXPECT_EQ(r.n_points, n);
   EXPECT_EQ(r.point_labels.size(), n);
-  EXPECT_EQ(r.n_ground + r.n_obstacle + r.n_invalid, n);
+  EXPECT_TRUE(hfsd_test::countsMatchLabels(r, n));
   EXPECT_GT(r.n_ground, 0U);
 }
 

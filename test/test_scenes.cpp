@@ -9,6 +9,7 @@
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/sim/simulator.hpp"
+#include "label_counts.hpp"
 #include "test_inputs.hpp"
 
 namespace {
@@ -226,34 +227,64 @@ TEST(PaperScenes, NanInfAndZeroPointsAreInvalidNeverGround) {
     EXPECT_EQ(res.point_labels[i], hfsd::kInvalid) << i;
     EXPECT_EQ(res.image.point_pixel[i], -1) << i;
   }
-  EXPECT_EQ(res.n_ground + res.n_obstacle + res.n_invalid, cloud.points.size());
+  EXPECT_TRUE(hfsd_test::countsMatchLabels(res, cloud.points.size()));
+  EXPECT_GE(res.n_invalid, bad.size());
   EXPECT_GT(res.n_ground, 0U);
 }
 
-// The floor behind the sensor crosses azimuth 180 degrees, i.e. columns 0 and w-1.
+// The floor behind the sensor crosses azimuth 180 degrees, i.e. columns 0 and w-1. The same
+// cloud with its columns rolled by w/2 has those pixels in the middle of the image: with the
+// seam wrapped, their normals (detector and computeSurfaceNormals) are the same either way.
+// Without wrapping (a one-sided stencil at the border) they differ: range noise makes the
+// stencil matter, which the control below checks, so this test fails without the wrap.
 TEST(PaperScenes, SeamHasNoHoleInNormals) {
   const sim::Scene scene = sim::makeScene("flat");
-  const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), sim::SimOptions());
-  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
-  FreeSpaceDetector det(paper());
-  const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
-  const int w = res.has_normal.cols;
-  int checked = 0;
-  for (int r = 1; r + 1 < res.has_normal.rows; ++r) {
-    const bool rows_valid = res.image.valid.at<std::uint8_t>(r - 1, 0) && res.image.valid.at<std::uint8_t>(r, 0) &&
-                            res.image.valid.at<std::uint8_t>(r + 1, 0);
-    if (!rows_valid) continue;
-    ++checked;
-    EXPECT_TRUE(res.has_normal.at<std::uint8_t>(r, 0)) << "row " << r;
-    EXPECT_TRUE(res.has_normal.at<std::uint8_t>(r, w - 1)) << "row " << r;
-    EXPECT_GT(std::abs(res.normals.at<cv::Vec3f>(r, 0)[2]), 0.999F);
-    EXPECT_GT(std::abs(res.normals.at<cv::Vec3f>(r, w - 1)[2]), 0.999F);
+  sim::SimOptions opt;
+  opt.range_noise_sigma = 0.02F;
+  const sim::SimCloud cloud = sim::simulate(scene, kittiLikeOrganized(), opt);
+  const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height), half = w / 2;
+  sim::SimCloud rolled = cloud;
+  for (int r = 0; r < h; ++r) {
+    for (int c = 0; c < w; ++c) {
+      rolled.points[static_cast<std::size_t>(r * w + (c + half) % w)] = cloud.points[static_cast<std::size_t>(r * w + c)];
+    }
   }
-  EXPECT_GT(checked, 30);
-  // Without wrapping, the seam columns would have no normal.
-  cv::Mat n, has;
-  hfsd::computeSurfaceNormals(res.image, n, has, /*wrap_columns=*/false);
-  EXPECT_TRUE(has.at<std::uint8_t>(50, 0));  // replicate border keeps a (one-sided) stencil
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
+  const sim::PackedCloud packed_rolled = sim::pack(rolled, sim::PointLayout::Kitti16);
+  FreeSpaceDetector det(paper()), det_rolled(paper());
+  const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+  const Result& rr = det_rolled.detect(packed_rolled.view(), cloud.sensor_to_base);
+  ASSERT_EQ(res.has_normal.cols, w);
+  ASSERT_EQ(rr.has_normal.cols, w);
+  cv::Mat n_wrap, has_wrap, n_roll, has_roll, n_open, has_open;
+  hfsd::computeSurfaceNormals(res.image, n_wrap, has_wrap, /*wrap_columns=*/true);
+  hfsd::computeSurfaceNormals(rr.image, n_roll, has_roll, /*wrap_columns=*/true);
+  hfsd::computeSurfaceNormals(res.image, n_open, has_open, /*wrap_columns=*/false);
+  const auto differ = [](const cv::Vec3f& a, const cv::Vec3f& b, float tol) { return cv::norm(a - b) > tol; };
+  int checked = 0, open_differs = 0, up = 0;
+  for (int r = 1; r + 1 < h; ++r) {
+    for (const int c : {0, w - 1}) {
+      const int rc = (c + half) % w;  // the same pixel in the rolled image, away from any border
+      if (!has_roll.at<std::uint8_t>(r, rc)) continue;
+      ++checked;
+      // The detector's fused kernel: a normal at the seam, the one of the interior pixel.
+      ASSERT_TRUE(res.has_normal.at<std::uint8_t>(r, c)) << "row " << r << " col " << c;
+      ASSERT_TRUE(rr.has_normal.at<std::uint8_t>(r, rc)) << "row " << r << " col " << rc;
+      EXPECT_FALSE(differ(res.normals.at<cv::Vec3f>(r, c), rr.normals.at<cv::Vec3f>(r, rc), 1e-5F))
+          << "row " << r << " col " << c << ": " << res.normals.at<cv::Vec3f>(r, c) << " vs "
+          << rr.normals.at<cv::Vec3f>(r, rc);
+      EXPECT_EQ(res.labels.at<std::uint8_t>(r, c), rr.labels.at<std::uint8_t>(r, rc)) << "row " << r;
+      // computeSurfaceNormals: the same with the wrap, another normal without it.
+      ASSERT_TRUE(has_wrap.at<std::uint8_t>(r, c)) << "row " << r << " col " << c;
+      EXPECT_FALSE(differ(n_wrap.at<cv::Vec3f>(r, c), n_roll.at<cv::Vec3f>(r, rc), 1e-5F)) << "row " << r;
+      open_differs += !has_open.at<std::uint8_t>(r, c) ||
+                      differ(n_open.at<cv::Vec3f>(r, c), n_roll.at<cv::Vec3f>(r, rc), 1e-3F);
+      up += std::abs(res.normals.at<cv::Vec3f>(r, c)[2]) > 0.9F;
+    }
+  }
+  EXPECT_GT(checked, 60);
+  EXPECT_GT(up, checked * 3 / 4) << "the floor's normals at the seam are not up (noise tilts a few)";
+  EXPECT_GT(open_differs, checked / 2) << "the seam's normals without wrapping are those with it: the test cannot see the wrap";
 }
 
 // The same scene organized and flattened into an unorganized cloud (KITTI order) projects
@@ -323,7 +354,7 @@ TEST(PaperKitti, LabelsEveryPointOfFrame0) {
   FreeSpaceDetector det(paper());  // KITTI preset
   const Result& res = det.detect(view, hfsd_test::kittiSensorToBase());
   ASSERT_EQ(res.point_labels.size(), n);
-  EXPECT_EQ(res.n_ground + res.n_obstacle + res.n_invalid, n);
+  EXPECT_TRUE(hfsd_test::countsMatchLabels(res, n));
   EXPECT_GT(res.n_ground, n / 10);
   EXPECT_GT(res.n_obstacle, n / 10);
 

@@ -8,6 +8,7 @@
 // when the parameters, the layout and the transform are usable, labels are 0/1/2 and add up,
 // and a second run on the same detector (reused buffers) gives the same labels.
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -91,7 +92,15 @@ hfsd::CloudView viewOf(const hfsd_fuzz::DetectorHeader& h, const std::uint8_t* d
 void checkResult(const hfsd::Result& r, const hfsd::CloudView& view, const hfsd::Params& p) {
   HFSD_FUZZ_REQUIRE(r.point_labels.size() == view.size());
   HFSD_FUZZ_REQUIRE(r.n_points == view.size());
-  HFSD_FUZZ_REQUIRE(r.n_ground + r.n_obstacle + r.n_invalid == r.n_points);
+  // The counts are the labels' counts (n_invalid is the remainder: summing them proves nothing).
+  std::size_t counted[3] = {0, 0, 0};
+  for (const std::uint8_t l : r.point_labels) {
+    HFSD_FUZZ_REQUIRE(l <= hfsd::kObstacle);
+    ++counted[l];
+  }
+  HFSD_FUZZ_REQUIRE(counted[hfsd::kGround] == r.n_ground);
+  HFSD_FUZZ_REQUIRE(counted[hfsd::kObstacle] == r.n_obstacle);
+  HFSD_FUZZ_REQUIRE(counted[hfsd::kInvalid] == r.n_invalid);
   const int rows = r.image.rows(), cols = r.image.cols();
   if (r.image.projected) {
     HFSD_FUZZ_REQUIRE(rows == p.sensor.rows && cols == p.sensor.cols);
