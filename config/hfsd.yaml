@@ -48,4 +48,5 @@ cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this +
 cluster_min_points: 10      # range-image points; smaller groups are no cluster
 cluster_max_points: 100000  # larger groups are no cluster (walls, racks)
 queue_size: 1               # input queue (1: the newest cloud wins)
+error_log_period: 5.0       # s; the same cause of a dropped cloud is logged again after this at the earliest (0: every time)
 lazy: true                  # subscribe to points only while someone subscribes to an output

@@ -23,6 +23,7 @@ struct WrapperParams {
   bool log_clouds = false;                 ///< one info line per processed cloud
   std::string grid_frame;                  ///< frame of free_space_grid; "" = target_frame
   int queue_size = 1;                      ///< input queue (read once at load)
+  double error_log_period = 5.0;           ///< s; a cause of a dropped cloud is logged again after this (read once)
   bool lazy = true;                        ///< subscribe only while someone listens (read once at load)
 };
 

@@ -168,6 +168,9 @@ const std::vector<Row>& rows() {
        i32([](ParamSet& s) -> int& { return s.clusters.max_points; })},
       {{"queue_size", I, "1", "", 1, 1000, "", "wrapper", "input queue (1: the newest cloud wins)", false},
        i32([](ParamSet& s) -> int& { return s.wrapper.queue_size; })},
+      {{"error_log_period", D, "5.0", "s", 0, 1e9, "", "wrapper",
+        "the same cause of a dropped cloud is logged again after this at the earliest (0: every time)", false},
+       f64([](ParamSet& s) -> double& { return s.wrapper.error_log_period; })},
       {{"lazy", B, "true", "", 0, 0, "", "wrapper", "subscribe to `points` only while an output has a subscriber", false},
        boolean([](ParamSet& s) -> bool& { return s.wrapper.lazy; })},
   };

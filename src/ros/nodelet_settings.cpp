@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include <boost/any.hpp>
+#include <xmlrpcpp/XmlRpcValue.h>
 
 namespace hfsd {
 namespace {
@@ -60,6 +61,29 @@ Settings settingsFrom(const ParamSet& set) {
 }
 
 Settings settingsFrom(const HFSDConfig& config) { return settingsFrom(paramSetFrom(config)); }
+
+ParamSet readAtLoad(const ros::NodeHandle& nh, const std::vector<std::string>& names,
+                    const std::function<void(const std::string&)>& error) {
+  ParamSet set;
+  for (const std::string& name : names) {
+    XmlRpc::XmlRpcValue v;
+    if (!nh.getParam(name, v)) continue;
+    std::string text;
+    switch (v.getType()) {
+      case XmlRpc::XmlRpcValue::TypeInt: text = std::to_string(static_cast<int>(v)); break;
+      case XmlRpc::XmlRpcValue::TypeDouble: text = textOf(static_cast<double>(v)); break;
+      case XmlRpc::XmlRpcValue::TypeBoolean: text = static_cast<bool>(v) ? "true" : "false"; break;
+      case XmlRpc::XmlRpcValue::TypeString: text = static_cast<std::string>(v); break;
+      default: text = "(" + v.toXml() + ")"; break;
+    }
+    try {
+      setParam(set, name, text);
+    } catch (const InvalidInput& e) {
+      error(std::string("refused parameter ") + e.what() + "; using the default " + getParam(set, name));
+    }
+  }
+  return set;
+}
 
 std::string checkHeader(const std_msgs::Header& h) {
   if (stripSlash(h.frame_id).empty()) return "header.frame_id is empty: no sensor frame to transform from";

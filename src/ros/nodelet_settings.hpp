@@ -2,7 +2,11 @@
 // through the core's parameter table (hfsd/param_table.hpp), which parses and range-checks it.
 #pragma once
 
+#include <functional>
 #include <string>
+#include <vector>
+
+#include <ros/node_handle.h>
 
 #include <std_msgs/Header.h>
 
@@ -36,6 +40,12 @@ Settings settingsFrom(const ParamSet& set);
 
 /// Both of the above.
 Settings settingsFrom(const HFSDConfig& config);
+
+/// The table's defaults with the named parameters read from `nh` where set (the ones read
+/// once at load: queue_size, error_log_period). A value the table refuses keeps its default
+/// and is reported through `error` ("refused parameter ...: ...; using the default ...").
+ParamSet readAtLoad(const ros::NodeHandle& nh, const std::vector<std::string>& names,
+                    const std::function<void(const std::string&)>& error);
 
 /// What is wrong with a header the detector could otherwise use; "" when nothing.
 std::string checkHeader(const std_msgs::Header& h);
