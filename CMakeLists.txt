@@ -1,4 +1,5 @@
 cmake_minimum_required(VERSION 3.16)
+# C as well as C++: Debian's PCL config finds VTK, whose VTK::mpi target needs MPI::MPI_C.
 project(hfsd VERSION 0.1.0 LANGUAGES C CXX)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -18,24 +19,48 @@ if(HFSD_SANITIZE)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
-find_package(catkin REQUIRED COMPONENTS
-  roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs nav_msgs visualization_msgs tf2 tf2_ros tf2_eigen
-  pcl_conversions dynamic_reconfigure diagnostic_updater)
+# ROS is optional: without it the core, the PCL class, the simulator and the tools build
+# with their tests (cmake -S . -B b -DHFSD_WITH_ROS=OFF; ctest --test-dir b).
+find_package(catkin QUIET)
+option(HFSD_WITH_ROS "Build the ROS nodelets, hfsd_replay and the rostests (needs catkin)" ${catkin_FOUND})
+set(HFSD_ROS_COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs nav_msgs visualization_msgs
+                        tf2 tf2_ros tf2_eigen pcl_conversions dynamic_reconfigure diagnostic_updater)
+
+# Every dependency found once, here.
+if(HFSD_WITH_ROS)
+  find_package(catkin REQUIRED COMPONENTS ${HFSD_ROS_COMPONENTS})
+endif()
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Eigen3 REQUIRED)
+find_package(PCL REQUIRED COMPONENTS common io sample_consensus segmentation)
 
-# dynamic_reconfigure must generate before catkin_package() (cfg/HFSD.cfg -> hfsd/HFSDConfig.h).
-if(EXISTS ${PROJECT_SOURCE_DIR}/cfg/HFSD.cfg)
+if(HFSD_WITH_ROS)
+  # dynamic_reconfigure must generate before catkin_package() (cfg/HFSD.cfg -> hfsd/HFSDConfig.h).
   generate_dynamic_reconfigure_options(cfg/HFSD.cfg)
+  catkin_package(
+    INCLUDE_DIRS include
+    LIBRARIES hfsd_core hfsd_pcl
+    CATKIN_DEPENDS ${HFSD_ROS_COMPONENTS}
+    DEPENDS OpenCV)
+  set(HFSD_ENABLE_TESTING ${CATKIN_ENABLE_TESTING})
+  set(HFSD_BIN_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})  # where rosrun finds them
+  set(HFSD_INSTALL_BIN ${CATKIN_PACKAGE_BIN_DESTINATION})
+  set(HFSD_INSTALL_LIB ${CATKIN_PACKAGE_LIB_DESTINATION})
+  set(HFSD_INSTALL_INCLUDE ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+  set(HFSD_INSTALL_SHARE ${CATKIN_PACKAGE_SHARE_DESTINATION})
+  set(HFSD_INSTALL_CMAKE ${CATKIN_GLOBAL_LIB_DESTINATION}/cmake/hfsd)
+else()
+  include(GNUInstallDirs)
+  option(HFSD_BUILD_TESTS "Build the unit tests (ctest)" ON)
+  set(HFSD_ENABLE_TESTING ${HFSD_BUILD_TESTS})
+  set(HFSD_BIN_DIR ${PROJECT_BINARY_DIR}/bin)
+  set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
+  set(HFSD_INSTALL_BIN ${CMAKE_INSTALL_BINDIR})
+  set(HFSD_INSTALL_LIB ${CMAKE_INSTALL_LIBDIR})
+  set(HFSD_INSTALL_INCLUDE ${CMAKE_INSTALL_INCLUDEDIR})
+  set(HFSD_INSTALL_SHARE ${CMAKE_INSTALL_DATADIR}/hfsd)
+  set(HFSD_INSTALL_CMAKE ${CMAKE_INSTALL_LIBDIR}/cmake/hfsd)
 endif()
-
-catkin_package(
-  INCLUDE_DIRS include
-  LIBRARIES hfsd_core hfsd_sim hfsd_pcl
-  CATKIN_DEPENDS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs nav_msgs visualization_msgs tf2 tf2_ros
-                 tf2_eigen pcl_conversions dynamic_reconfigure diagnostic_updater
-  DEPENDS OpenCV
-)
 
 # ---------------------------------------------------------------- core (no ROS)
 add_library(hfsd_core
@@ -60,20 +85,25 @@ set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # and the paper mode stay bit-exact.
 target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)
 
-# Each part of the package has its own fragment.
-include(cmake/sim.cmake OPTIONAL)
-include(cmake/tools.cmake OPTIONAL)
-include(cmake/pcl.cmake OPTIONAL)
-include(cmake/ros.cmake OPTIONAL)
-
-# ---------------------------------------------------------------- tests
-if(CATKIN_ENABLE_TESTING)
-  include(test/tests.cmake OPTIONAL)
+# Each part of the package has its own fragment (paths relative to this directory).
+include(cmake/sim.cmake)
+include(cmake/tools.cmake)
+include(cmake/pcl.cmake)
+if(HFSD_WITH_ROS)
+  include(cmake/ros.cmake)
 endif()
 
-install(DIRECTORY include/hfsd/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(TARGETS hfsd_core
-  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
-  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
-install(FILES nodelets.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-install(DIRECTORY launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# ---------------------------------------------------------------- install
+install(DIRECTORY include/hfsd DESTINATION ${HFSD_INSTALL_INCLUDE})
+if(HFSD_WITH_ROS)
+  install(FILES nodelets.xml DESTINATION ${HFSD_INSTALL_SHARE})
+  install(DIRECTORY launch config rviz cfg DESTINATION ${HFSD_INSTALL_SHARE})
+endif()
+
+# ---------------------------------------------------------------- tests
+if(HFSD_ENABLE_TESTING)
+  if(NOT HFSD_WITH_ROS)
+    enable_testing()
+  endif()
+  add_subdirectory(test)
+endif()

@@ -345,7 +345,6 @@ TEST(BirdsEye, ColoursAndPlacement) {
 }
 
 TEST(SimFrame, LabelsMatchPointsWhenSimulatorBuilt) {
-  if (!simAvailable()) GTEST_SKIP() << "built without hfsd_sim";
   SimRequest r;
   r.scene = "flat";
   r.sensor = "os0-128";

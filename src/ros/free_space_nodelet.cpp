@@ -1,7 +1,8 @@
-// hfsd/FreeSpaceNodelet: subscribe a cloud, look up sensor -> target_frame, run the core,
-// publish ground / obstacles / labels / normals, and the free-space grid and obstacle
-// clusters built from the same result. Everything else (conversion, output building) lives in
-// cloud_conversion.cpp and grid_conversion.cpp; the algorithm lives in the core.
+// hfsd/FreeSpaceNodelet, the pipeline: receive a cloud -> view it (zero-copy) -> look up
+// sensor -> target_frame -> detect -> build the outputs somebody listens to -> publish.
+// Settings (the parameter table behind dynamic_reconfigure) live in nodelet_settings.*, the
+// diagnostics and log throttling in nodelet_diagnostics.*, the output messages in
+// nodelet_outputs.*; the algorithm lives in the core.
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -30,32 +31,12 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "ros/grid_conversion.hpp"
+#include "ros/nodelet_diagnostics.hpp"
+#include "ros/nodelet_outputs.hpp"
 #include "ros/nodelet_settings.hpp"
 #include "ros/published_messages.hpp"
 
 namespace hfsd {
-
-namespace {
-
-/// The part of a problem's text before its first digit: "data holds 96 bytes < ..." and
-/// "data holds 120 bytes < ..." are one cause for throttling, "field 'z' missing" another.
-std::string causeOf(const std::string& problem) { return problem.substr(0, problem.find_first_of("0123456789")); }
-
-/// Counters for diagnostics; guarded by FreeSpaceNodelet::stats_mutex_.
-struct Stats {
-  std::size_t received = 0, processed = 0;
-  std::size_t dropped_tf = 0, dropped_malformed = 0, dropped_exception = 0;
-  std::size_t repeated = 0;  // the same in-process message delivered again (skipped)
-  std::size_t grid_skipped_tf = 0;  // clouds without free_space_grid: no target -> grid_frame
-  std::size_t no_valid_return = 0;  // processed clouds without a single valid point
-  std::size_t time_jumps = 0;       // ros::Time went backwards (a looping rosbag)
-  std::size_t window_received = 0, window_dropped = 0, window_processed = 0;
-  double window_ms_sum = 0.0, window_ms_max = 0.0, last_ms = 0.0;
-  std::string last_problem;
-  ros::WallTime window_start = ros::WallTime::now();
-};
-
-}  // namespace
 
 class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public PublishedMessages {
  public:
@@ -67,15 +48,13 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   }
 
  private:
-  enum class Drop { Tf, Malformed, Exception };
-
   void onInit() override {
     NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
     // Read once at load (not reconfigurable), through the table: a refused value keeps the default.
     const ParamSet once = readAtLoad(*pnh_, {"queue_size", "error_log_period"},
                                      [this](const std::string& e) { NODELET_ERROR("%s", e.c_str()); });
     queue_size_ = once.wrapper.queue_size;
-    error_log_period_ = once.wrapper.error_log_period;
+    diagnostics_.setLogPeriod(once.wrapper.error_log_period);
 
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
@@ -96,7 +75,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
 
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
     updater_->setHardwareID(nh_->resolveName("points"));
-    updater_->add("clouds", this, &FreeSpaceNodelet::diagnose);
+    updater_->add("clouds", [this](diagnostic_updater::DiagnosticStatusWrapper& stat) { diagnostics_.report(stat, subscribed_); });
     diag_timer_ = nh_->createTimer(ros::Duration(0.5), [this](const ros::TimerEvent&) {
       try {
         // Updater::update() waits until ros::Time reaches its next due time: after a jump
@@ -143,8 +122,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   // ----------------------------------------------------------------------- the story
   void cloudCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
     try {
-      if (isRepeatedDelivery(msg)) return;
-      countReceived();
+      if (diagnostics_.isRepeatedDelivery(msg)) return;  // the same object again: skipped
+      diagnostics_.received();
       noticeTimeJump();
       const CloudView view = ros_conversion::viewOf(*msg);  // zero-copy, throws on a bad layout
       const std::string header_problem = checkHeader(msg->header);
@@ -161,13 +140,13 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       keepNormals(normals_pub_.getNumSubscribers() > 0);
       const auto t0 = std::chrono::steady_clock::now();
       const Result& result = detector_.detect(view, sensor_to_target.cast<float>());
-      Outputs out = build(*msg, view, result, s, sensor_to_target, target_to_grid);
+      Outputs out = buildOutputs(*msg, view, result, s, sensor_to_target, target_to_grid, wanted(), builders_);
       // Processing time: detection and building the messages. Publishing is not in it: to an
       // out-of-process subscriber roscpp serializes the message inside publish().
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       send(out);
 
-      countProcessed(ms, result.n_ground + result.n_obstacle == 0);
+      diagnostics_.processed(ms, result.n_ground + result.n_obstacle == 0);
       if (result.n_ground + result.n_obstacle == 0 && throttle("no valid return")) {
         // Published anyway (empty outputs): "no free space seen" is the truth for this cloud.
         NODELET_WARN("cloud from '%s' (%u x %u) has no valid return: every point is NaN, Inf, (0, 0, 0) or "
@@ -176,36 +155,23 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       }
       if (s.log_clouds) logCloud(*msg, result, ms);
     } catch (const InvalidInput& e) {
-      countDropped(Drop::Malformed, e.what());
+      diagnostics_.dropped(Drop::Malformed, e.what());
       if (throttle(e.what())) {
         NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", msg->header.frame_id.c_str(), msg->width,
                       msg->height, e.what());
       }
     } catch (const std::exception& e) {
-      countDropped(Drop::Exception, e.what());
+      diagnostics_.dropped(Drop::Exception, e.what());
       if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
     } catch (...) {
-      countDropped(Drop::Exception, "unknown exception");
+      diagnostics_.dropped(Drop::Exception, "unknown exception");
       if (throttle("unknown exception")) {
         NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
       }
     }
   }
 
-  /// Per-instance, per-cause throttling: each cause (causeOf) is logged at most every
-  /// ~error_log_period (5 s), a new cause at once. (The *_THROTTLE macros keep one timer per
-  /// call site, shared by every instance in the manager, so one sensor's errors would hide
-  /// another's, and one cause would hide the next.)
-  bool throttle(const std::string& problem) {
-    const double period = error_log_period_;
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    const ros::WallTime now = ros::WallTime::now();
-    if (last_logged_.size() > 64) last_logged_.clear();  // bounded, whatever the input
-    ros::WallTime& last = last_logged_[causeOf(problem)];
-    if (!last.isZero() && (now - last).toSec() < period) return false;
-    last = now;
-    return true;
-  }
+  bool throttle(const std::string& problem) { return diagnostics_.shouldLog(problem); }
 
   /// ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per
   /// jump. tf2_ros's TransformListener clears the tf buffer itself when the first tf message
@@ -213,34 +179,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   /// lookup waiting meanwhile sees the fresh transforms; clearing here as well could drop
   /// those again. The detector keeps no state across clouds; diagnostics: see diag_timer_.
   void noticeTimeJump() {
-    const ros::Time now = ros::Time::now();
-    double back = 0.0;
-    {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      if (now < last_cloud_time_) {
-        back = (last_cloud_time_ - now).toSec();
-        ++stats_.time_jumps;
-      }
-      last_cloud_time_ = now;
-    }
+    const double back = diagnostics_.timeJumpBack(ros::Time::now());
     if (back > 0.0) {
       NODELET_WARN("ros::Time jumped back by %.3f s (a looping rosbag?): transforms from before the jump are "
                    "discarded, clouds are processed again once tf arrives for the new time",
                    back);
     }
-  }
-
-  /// roscpp can link an in-process publisher to a subscription twice when the nodelet
-  /// subscribes while the publisher advertises (both sides add an intra-process link), and
-  /// then hands over every message twice: the same object again is skipped, not reprocessed.
-  bool isRepeatedDelivery(const sensor_msgs::PointCloud2ConstPtr& msg) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (last_msg_.lock() == msg) {
-      ++stats_.repeated;
-      return true;
-    }
-    last_msg_ = msg;
-    return false;
   }
 
   /// sensor -> target_frame at the cloud's stamp; identity when the frames are equal.
@@ -255,7 +199,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
           tf_buffer_->lookupTransform(s.target_frame, source, header.stamp, ros::Duration(s.tf_timeout)));
       return true;
     } catch (const tf2::TransformException& e) {
-      countDropped(Drop::Tf, e.what());
+      diagnostics_.dropped(Drop::Tf, e.what());
       if (throttle("tf " + source + " -> " + s.target_frame + ": " + e.what())) {
         NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(),
                      s.target_frame.c_str(), header.stamp.toSec(), e.what());
@@ -271,14 +215,6 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     p.keep_normals = keep;
     detector_.setParams(p);
   }
-
-  /// The messages of one cloud; null where nobody listens.
-  struct Outputs {
-    boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud;
-    boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
-    boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
-    boost::shared_ptr<visualization_msgs::MarkerArray> markers;
-  };
 
   /// Publishes the messages; they are never touched again.
   void send(const Outputs& o) {
@@ -306,67 +242,18 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     if (o.clusters_cloud) clusters_cloud_pub_.publish(o.clusters_cloud);
   }
 
-  /// Builds only what someone listens to.
-  Outputs build(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
-                const Settings& s, const Eigen::Isometry3d& sensor_to_target,
-                const std::optional<Eigen::Isometry3d>& target_to_grid) {
-    Outputs out;
-    ros_conversion::OutputOptions o;
-    o.organized = s.organized_output;
-    if (s.output_in_sensor_frame) {
-      o.frame_id = stripSlash(in.header.frame_id);
-    } else {
-      o.sensor_to_output = sensor_to_target;
-      o.frame_id = s.target_frame;
-    }
-    if (ground_pub_.getNumSubscribers() > 0) out.ground = boost::make_shared<sensor_msgs::PointCloud2>();
-    if (obstacles_pub_.getNumSubscribers() > 0) out.obstacles = boost::make_shared<sensor_msgs::PointCloud2>();
-    ros_conversion::splitByLabel(in, view, result.point_labels, o, out.ground.get(), out.obstacles.get());
-
-    // The images have the range image's layout; labels are per pixel of the sensor's image,
-    // normals are unit vectors in target_frame (zero where none).
-    if (labels_pub_.getNumSubscribers() > 0) {
-      out.labels = boost::make_shared<sensor_msgs::Image>();
-      ros_conversion::toImageMsg(result.labels, in.header, *out.labels);
-    }
-    if (labels_color_pub_.getNumSubscribers() > 0) {
-      ros_conversion::labelsToColor(result.labels, color_);
-      out.labels_color = boost::make_shared<sensor_msgs::Image>();
-      ros_conversion::toImageMsg(color_, in.header, *out.labels_color);
-    }
-    if (normals_pub_.getNumSubscribers() > 0 && !result.normals.empty()) {
-      std_msgs::Header h = in.header;
-      h.frame_id = s.target_frame;
-      out.normals = boost::make_shared<sensor_msgs::Image>();
-      ros_conversion::toImageMsg(result.normals, h, *out.normals);
-    }
-
-    if (target_to_grid && grid_pub_.getNumSubscribers() > 0) {
-      const std::string& frame = s.grid_frame.empty() ? s.target_frame : s.grid_frame;
-      const FreeSpaceGrid& grid = grid_builder_.build(result, (*target_to_grid * sensor_to_target).cast<float>(),
-                                                      target_to_grid->translation().head<2>().cast<float>());
-      std_msgs::Header h = in.header;
-      h.frame_id = frame;
-      out.grid = boost::make_shared<nav_msgs::OccupancyGrid>();
-      ros_conversion::toGridMsg(grid, h, *out.grid);
-    }
-
-    const bool markers = markers_pub_.getNumSubscribers() > 0;
-    const bool clusters_cloud = clusters_cloud_pub_.getNumSubscribers() > 0;
-    if (markers || clusters_cloud) {
-      const ClusterResult& clusters = clusterer_.cluster(result, sensor_to_target.cast<float>());
-      if (markers) {
-        std_msgs::Header h = in.header;
-        h.frame_id = s.target_frame;  // the boxes are in the detector's frame
-        out.markers = boost::make_shared<visualization_msgs::MarkerArray>();
-        ros_conversion::clusterMarkers(clusters, h, *out.markers);
-      }
-      if (clusters_cloud) {
-        out.clusters_cloud = boost::make_shared<sensor_msgs::PointCloud2>();
-        ros_conversion::clusterCloud(in, view, clusters.point_cluster, o, *out.clusters_cloud);
-      }
-    }
-    return out;
+  /// Which outputs have a subscriber now.
+  WantedOutputs wanted() const {
+    WantedOutputs w;
+    w.ground = ground_pub_.getNumSubscribers() > 0;
+    w.obstacles = obstacles_pub_.getNumSubscribers() > 0;
+    w.labels = labels_pub_.getNumSubscribers() > 0;
+    w.labels_color = labels_color_pub_.getNumSubscribers() > 0;
+    w.normals = normals_pub_.getNumSubscribers() > 0;
+    w.grid = grid_pub_.getNumSubscribers() > 0;
+    w.markers = markers_pub_.getNumSubscribers() > 0;
+    w.clusters_cloud = clusters_cloud_pub_.getNumSubscribers() > 0;
+    return w;
   }
 
   /// target_frame -> grid_frame at the cloud's stamp (identity without grid_frame): the grid is
@@ -378,10 +265,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       return tf2::transformToEigen(
           tf_buffer_->lookupTransform(s.grid_frame, s.target_frame, header.stamp, ros::Duration(s.tf_timeout)));
     } catch (const tf2::TransformException& e) {
-      {
-        std::lock_guard<std::mutex> lock(stats_mutex_);
-        ++stats_.grid_skipped_tf;
-      }
+      diagnostics_.gridSkippedTf();
       if (throttle("grid tf " + s.target_frame + " -> " + s.grid_frame + ": " + e.what())) {
         NODELET_WARN("no free_space_grid: no transform from '%s' to grid_frame '%s' at t = %.3f: %s",
                      s.target_frame.c_str(), s.grid_frame.c_str(), header.stamp.toSec(), e.what());
@@ -406,8 +290,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       Params p = s.params;
       p.keep_normals = detector_.params().keep_normals;
       detector_.setParams(p);
-      grid_builder_.setParams(s.grid);
-      clusterer_.setParams(s.clusters);
+      builders_.grid.setParams(s.grid);
+      builders_.clusters.setParams(s.clusters);
       settings_ = s;
       config_ = config;
     } catch (const std::exception& e) {
@@ -422,97 +306,28 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     return settings_;
   }
 
-  // ----------------------------------------------------------------------- diagnostics
-  void countReceived() {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.received;
-    ++stats_.window_received;
-  }
-  void countProcessed(double ms, bool no_valid_return) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.processed;
-    stats_.no_valid_return += no_valid_return;
-    ++stats_.window_processed;
-    stats_.last_ms = ms;
-    stats_.window_ms_sum += ms;
-    stats_.window_ms_max = std::max(stats_.window_ms_max, ms);
-  }
-  void countDropped(Drop why, const std::string& problem) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.window_dropped;
-    stats_.last_problem = problem;
-    switch (why) {
-      case Drop::Tf: ++stats_.dropped_tf; break;
-      case Drop::Malformed: ++stats_.dropped_malformed; break;
-      case Drop::Exception: ++stats_.dropped_exception; break;
-    }
-  }
-
-  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    Stats& st = stats_;
-    const ros::WallTime now = ros::WallTime::now();
-    const double dt = (now - st.window_start).toSec();
-    const double rate = dt > 0.0 ? static_cast<double>(st.window_received) / dt : 0.0;
-    const bool subscribed = subscribed_;
-    if (st.window_dropped > 0) {
-      stat.summaryf(diagnostic_msgs::DiagnosticStatus::WARN, "dropped %zu of %zu clouds: %s", st.window_dropped,
-                    st.window_received, st.last_problem.c_str());
-    } else if (!subscribed) {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "idle: nobody subscribes to the outputs");
-    } else {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
-    }
-    stat.add("subscribed to input", subscribed);
-    stat.addf("input rate (Hz)", "%.2f", rate);
-    stat.addf("processing time last (ms)", "%.2f", st.last_ms);
-    stat.addf("processing time mean (ms)", "%.2f",
-              st.window_processed ? st.window_ms_sum / static_cast<double>(st.window_processed) : 0.0);
-    stat.addf("processing time max (ms)", "%.2f", st.window_ms_max);
-    stat.add("clouds received", st.received);
-    stat.add("clouds processed", st.processed);
-    stat.add("dropped: tf", st.dropped_tf);
-    stat.add("dropped: malformed", st.dropped_malformed);
-    stat.add("dropped: exception", st.dropped_exception);
-    stat.add("repeated deliveries skipped", st.repeated);
-    stat.add("free_space_grid skipped: tf", st.grid_skipped_tf);
-    stat.add("clouds with no valid return", st.no_valid_return);
-    stat.add("time jumps back", st.time_jumps);
-    stat.add("last problem", st.last_problem);
-    st.window_received = st.window_dropped = st.window_processed = 0;
-    st.window_ms_sum = st.window_ms_max = 0.0;
-    st.window_start = now;
-  }
-
   int queue_size_ = ParamSet().wrapper.queue_size;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 
-  std::mutex state_mutex_;  // detector_, grid_builder_, clusterer_, settings_, config_, color_,
+  std::mutex state_mutex_;  // detector_, builders_, settings_, config_,
                             // publishers during onInit
   FreeSpaceDetector detector_;
-  OccupancyGridBuilder grid_builder_;
-  ObstacleClusterer clusterer_;
+  OutputBuilders builders_;
   Settings settings_;
   HFSDConfig config_;
-  cv::Mat color_;
   ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
   ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_;
   ros::Subscriber sub_;           // touched only by NodeletLazy's connection callbacks
   std::atomic<bool> subscribed_{false};
 
-  std::mutex stats_mutex_;  // stats_, last_msg_, last_logged_, last_cloud_time_
-  Stats stats_;
-  std::map<std::string, ros::WallTime> last_logged_;  // by causeOf(problem)
-  ros::Time last_cloud_time_;
+  NodeletDiagnostics diagnostics_;  // thread-safe on its own
   ros::Time last_diag_time_;  // only the diagnostics timer touches it
-  boost::weak_ptr<const sensor_msgs::PointCloud2> last_msg_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   ros::Timer diag_timer_;
 
   std::unique_ptr<dynamic_reconfigure::Server<HFSDConfig>> server_;
 
-  double error_log_period_ = 5.0;  // ~error_log_period: the same cause is logged again after this, s
   std::atomic<bool> keep_published_{false};
   mutable std::mutex published_mutex_;
   std::map<std::string, boost::shared_ptr<const void>> last_published_;  // see PublishedMessages

@@ -38,9 +38,7 @@
 #include <tf2_ros/static_transform_broadcaster.h>
 
 #include "ros/cloud_conversion.hpp"
-#ifdef HFSD_HAVE_SIM
 #include "sim/simulator.hpp"
-#endif
 
 namespace fs = std::filesystem;
 
@@ -134,7 +132,6 @@ class FileSource : public Source {
   std::vector<std::string> files_;
 };
 
-#ifdef HFSD_HAVE_SIM
 class SimSource : public Source {
  public:
   SimSource(const std::string& scene_name, std::uint32_t seed, const std::string& sensor, const std::string& layout,
@@ -190,7 +187,6 @@ class SimSource : public Source {
   std::vector<sensor_msgs::PointCloud2> clouds_;
   Eigen::Isometry3f sensor_to_base_ = Eigen::Isometry3f::Identity();
 };
-#endif
 
 geometry_msgs::TransformStamped staticTransform(const std::string& parent, const std::string& child,
                                                 const Eigen::Isometry3d& child_to_parent) {
@@ -236,7 +232,6 @@ int run() {
     what = std::to_string(files.size()) + " file(s) from " + path;
     source = std::make_unique<FileSource>(std::move(files));
   } else {
-#ifdef HFSD_HAVE_SIM
     const std::string scene = pnh.param<std::string>("scene", "hall");
     const std::string sensor = pnh.param<std::string>("sim_sensor", "os0-128");
     constexpr double kRadToDeg = 57.29577951308232;
@@ -257,10 +252,6 @@ int run() {
            " cloud(s), made in " + std::to_string(static_cast<int>((ros::WallTime::now() - t0).toSec() * 1000)) +
            " ms)";
     source = std::move(sim);
-#else
-    ROS_FATAL("hfsd_replay: built without hfsd_sim; set ~path to a .bin/.pcd file or directory");
-    return 2;
-#endif
   }
 
   ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>("points", 2);

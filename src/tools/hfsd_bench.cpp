@@ -27,6 +27,7 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include "ros/cloud_conversion.hpp"
+#include "ros/nodelet_outputs.hpp"
 #endif
 
 namespace {
@@ -73,18 +74,17 @@ sensor_msgs::PointCloud2 toMessage(const hfsd::CloudView& v) {
   return m;
 }
 
-// What FreeSpaceNodelet does per cloud with ground, obstacles and labels subscribed.
-void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det) {
+// What FreeSpaceNodelet does per cloud with ground, obstacles and labels subscribed, through
+// the nodelet's own functions (viewOf, detect, buildOutputs) with its default settings.
+void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det,
+                 hfsd::OutputBuilders& builders) {
+  static const hfsd::Settings settings = hfsd::settingsFrom(hfsd::ParamSet());
+  hfsd::WantedOutputs want;
+  want.ground = want.obstacles = want.labels = true;
   const hfsd::CloudView view = hfsd::ros_conversion::viewOf(msg);
   const hfsd::Result& res = det.detect(view, tf);
-  hfsd::ros_conversion::OutputOptions o;
-  o.sensor_to_output = tf.cast<double>();
-  o.frame_id = "base_link";
-  auto ground = boost::make_shared<sensor_msgs::PointCloud2>();
-  auto obstacles = boost::make_shared<sensor_msgs::PointCloud2>();
-  auto labels = boost::make_shared<sensor_msgs::Image>();
-  hfsd::ros_conversion::splitByLabel(msg, view, res.point_labels, o, ground.get(), obstacles.get());
-  hfsd::ros_conversion::toImageMsg(res.labels, msg.header, *labels);
+  const hfsd::Outputs out = hfsd::buildOutputs(msg, view, res, settings, tf.cast<double>(), std::nullopt, want, builders);
+  if (!out.ground || !out.obstacles || !out.labels) throw std::logic_error("nodelet path: an output was not built");
 }
 #endif
 
@@ -330,8 +330,9 @@ int run(const Options& o) {
 #ifdef HFSD_HAVE_ROS_CONVERSION
         const sensor_msgs::PointCloud2 msg = toMessage(f.view);  // not timed: the driver's work
         hfsd::FreeSpaceDetector path_detector(d);
+        hfsd::OutputBuilders path_builders;
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
-          const double t = timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector); });
+          const double t = timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders); });
           if (i >= o.warmup) times.add(kNodeletPath, t);
         }
 #endif

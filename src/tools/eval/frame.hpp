@@ -48,8 +48,6 @@ struct SimRequest {
   int index = 0;
   float step_m = 1.0F;
 };
-/// True when the library was built with the simulator.
-bool simAvailable();
 /// Throws EvalError when built without hfsd_sim, UsageError for an unknown scene/sensor.
 Frame simulateFrame(const SimRequest& request);
 

@@ -1,20 +1,14 @@
-// Simulated frames: compiled with HFSD_HAVE_SIM when the hfsd_sim target exists.
+// Simulated frames for the tools (--sim).
 #include <cstdio>
 #include <stdexcept>
 
 #include "tools/eval/errors.hpp"
 #include "tools/eval/frame.hpp"
 
-#ifdef HFSD_HAVE_SIM
 #include "sim/simulator.hpp"
-#endif
 
 namespace hfsd {
 namespace eval {
-
-#ifdef HFSD_HAVE_SIM
-
-bool simAvailable() { return true; }
 
 Frame simulateFrame(const SimRequest& req) {
   sim::Scene scene;
@@ -54,15 +48,6 @@ Frame simulateFrame(const SimRequest& req) {
   return f;
 }
 
-#else
-
-bool simAvailable() { return false; }
-
-Frame simulateFrame(const SimRequest&) {
-  throw EvalError("--sim: this build has no simulator (target hfsd_sim was not built)");
-}
-
-#endif
 
 }  // namespace eval
 }  // namespace hfsd

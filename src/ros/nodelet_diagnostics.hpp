@@ -1,0 +1,70 @@
+// The detector nodelet's bookkeeping: counters for /diagnostics, per-cause log throttling,
+// time jumps and repeated in-process deliveries. Thread-safe (one mutex); no logging itself.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include <boost/shared_ptr.hpp>
+#include <boost/weak_ptr.hpp>
+#include <diagnostic_updater/DiagnosticStatusWrapper.h>
+#include <ros/time.h>
+#include <sensor_msgs/PointCloud2.h>
+
+namespace hfsd {
+
+/// Why a cloud was not processed.
+enum class Drop { Tf, Malformed, Exception };
+
+/// The part of a problem's text before its first digit: "data holds 96 bytes < ..." and
+/// "data holds 120 bytes < ..." are one cause for throttling, "field 'z' missing" another.
+std::string causeOf(const std::string& problem);
+
+class NodeletDiagnostics {
+ public:
+  /// The same cause is logged again after this many seconds at the earliest (0: every time).
+  void setLogPeriod(double seconds);
+
+  void received();
+  void processed(double ms, bool no_valid_return);
+  void dropped(Drop why, const std::string& problem);
+  void gridSkippedTf();
+
+  /// Per-instance, per-cause throttling: true when `problem` should be logged now (a new
+  /// cause at once, the same cause after the log period). The *_THROTTLE macros keep one timer
+  /// per call site, shared by every instance in the manager, so one sensor's errors would
+  /// hide another's, and one cause would hide the next.
+  bool shouldLog(const std::string& problem);
+
+  /// Seconds ros::Time went back since the last cloud (a looping rosbag), 0 when it did not.
+  double timeJumpBack(const ros::Time& now);
+
+  /// roscpp can link an in-process publisher to a subscription twice when the nodelet
+  /// subscribes while the publisher advertises, and then hands over every message twice:
+  /// true for the same object again (it is counted and skipped).
+  bool isRepeatedDelivery(const sensor_msgs::PointCloud2ConstPtr& msg);
+
+  /// Fills the status and starts a new window (rate, processing time, drops).
+  void report(diagnostic_updater::DiagnosticStatusWrapper& stat, bool subscribed);
+
+ private:
+  std::mutex mutex_;
+  double log_period_ = 5.0;
+  std::size_t received_ = 0, processed_ = 0;
+  std::size_t dropped_tf_ = 0, dropped_malformed_ = 0, dropped_exception_ = 0;
+  std::size_t repeated_ = 0;         // the same in-process message delivered again (skipped)
+  std::size_t grid_skipped_tf_ = 0;  // clouds without free_space_grid: no target -> grid_frame
+  std::size_t no_valid_return_ = 0;  // processed clouds without a single valid point
+  std::size_t time_jumps_ = 0;       // ros::Time went backwards
+  std::size_t window_received_ = 0, window_dropped_ = 0, window_processed_ = 0;
+  double window_ms_sum_ = 0.0, window_ms_max_ = 0.0, last_ms_ = 0.0;
+  std::string last_problem_;
+  ros::WallTime window_start_ = ros::WallTime::now();
+  std::map<std::string, ros::WallTime> last_logged_;  // by causeOf(problem)
+  ros::Time last_cloud_time_;
+  boost::weak_ptr<const sensor_msgs::PointCloud2> last_msg_;
+};
+
+}  // namespace hfsd

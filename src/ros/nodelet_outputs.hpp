@@ -1,0 +1,52 @@
+// The messages the detector nodelet publishes for one cloud, built from the detector's
+// result: only those somebody listens to. hfsd_bench times the nodelet path through these
+// very functions.
+#pragma once
+
+#include <optional>
+
+#include <Eigen/Geometry>
+#include <boost/shared_ptr.hpp>
+#include <nav_msgs/OccupancyGrid.h>
+#include <opencv2/core.hpp>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/occupancy_grid.hpp"
+#include "ros/nodelet_settings.hpp"
+
+namespace hfsd {
+
+/// Which outputs have a subscriber.
+struct WantedOutputs {
+  bool ground = false, obstacles = false, labels = false, labels_color = false, normals = false;
+  bool grid = false, markers = false, clusters_cloud = false;
+};
+
+/// The messages of one cloud; null where nobody listens.
+struct Outputs {
+  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud;
+  boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
+  boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
+  boost::shared_ptr<visualization_msgs::MarkerArray> markers;
+};
+
+/// Reused state of the output building (the grid and cluster builders, a colour image).
+struct OutputBuilders {
+  OccupancyGridBuilder grid;
+  ObstacleClusterer clusters;
+  cv::Mat color;
+};
+
+/// Builds the wanted outputs of `in` (viewed as `view`) from `result`. The grid needs
+/// `target_to_grid` (no grid without it); ground/obstacles are in target_frame unless the
+/// settings say sensor. Throws hfsd::InvalidInput when the result does not match the cloud.
+Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
+                     const Settings& s, const Eigen::Isometry3d& sensor_to_target,
+                     const std::optional<Eigen::Isometry3d>& target_to_grid, const WantedOutputs& want,
+                     OutputBuilders& builders);
+
+}  // namespace hfsd

@@ -1,0 +1,88 @@
+# Every test of the package, registered here. With ROS: catkin's gtest and rostest macros
+# (scripts/test.sh runs them through `make run_tests`); without: plain gtest executables
+# registered with ctest. Tests that use ../shared/data find it through HFSD_SOURCE_DIR and
+# skip with a printed reason when it is absent.
+
+if(HFSD_WITH_ROS)
+  set(HFSD_GTEST_MAIN ${GTEST_MAIN_LIBRARIES})
+else()
+  find_package(GTest REQUIRED)
+  set(HFSD_GTEST_MAIN GTest::gtest_main)
+endif()
+
+# hfsd_gtest(name libraries...): test_<unit>.cpp here, linked with the libraries.
+function(hfsd_gtest name)
+  if(HFSD_WITH_ROS)
+    catkin_add_gtest(${name} ${name}.cpp)
+  else()
+    add_executable(${name} ${name}.cpp)
+    add_test(NAME ${name} COMMAND ${name})
+  endif()
+  target_link_libraries(${name} ${ARGN} ${HFSD_GTEST_MAIN})
+  target_compile_definitions(${name} PRIVATE HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endfunction()
+
+# ---------------------------------------------------------------- core, simulator, tools
+hfsd_gtest(test_core hfsd_core)
+hfsd_gtest(test_params hfsd_core)        # the parameter table against cfg, yaml, README, core checks
+hfsd_gtest(test_robustness hfsd_core)    # bad input the core must survive (no valid return, huge clouds)
+hfsd_gtest(test_simd hfsd_core)          # hand-written AVX-512 paths against the portable loops
+target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # internal headers
+hfsd_gtest(test_scenes hfsd_core hfsd_sim)
+hfsd_gtest(test_local hfsd_core hfsd_sim)
+hfsd_gtest(test_reference hfsd_core hfsd_sim)  # method paper against the paper's equations written out
+hfsd_gtest(test_threads hfsd_core hfsd_sim)    # Params::threads: same results on any number of bands
+hfsd_gtest(test_alloc hfsd_core hfsd_sim)      # its own executable: it replaces the global operator new
+hfsd_gtest(test_grid hfsd_core hfsd_sim)
+hfsd_gtest(test_sim hfsd_sim)
+hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
+
+# ---------------------------------------------------------------- PCL class and its example
+# test_pcl also configures and builds examples/segment_pcd as a separate CMake project against
+# this build tree (find_package(hfsd CONFIG) with -Dhfsd_DIR), as a user outside catkin would.
+hfsd_gtest(test_pcl hfsd_pcl hfsd_sim ${PCL_IO_LIBRARIES})
+add_dependencies(test_pcl hfsd_segment_pcd)
+set(_hfsd_example_flags "")
+if(HFSD_SANITIZE)
+  set(_hfsd_example_flags "-fsanitize=address,undefined -fno-omit-frame-pointer")
+endif()
+target_compile_definitions(test_pcl PRIVATE
+  HFSD_CMAKE_COMMAND="${CMAKE_COMMAND}"
+  HFSD_C_COMPILER="${CMAKE_C_COMPILER}"
+  HFSD_CXX_COMPILER="${CMAKE_CXX_COMPILER}"
+  HFSD_EXAMPLE_FLAGS="${_hfsd_example_flags}"
+  HFSD_EXAMPLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}/examples/segment_pcd"
+  HFSD_EXAMPLE_BINARY_DIR="${PROJECT_BINARY_DIR}/example_segment_pcd"
+  HFSD_CONFIG_DIR="${PROJECT_BINARY_DIR}"
+  HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
+
+if(NOT HFSD_WITH_ROS)
+  return()
+endif()
+
+# ---------------------------------------------------------------- rostest integration tests
+find_package(rostest REQUIRED)
+
+# hfsd_rostest(name launch sources... [NEEDS targets...]): a gtest run by rostest from ros/<launch>.
+function(hfsd_rostest name launch)
+  cmake_parse_arguments(R "" "" "SOURCES;NEEDS" ${ARGN})
+  add_rostest_gtest(${name} ros/${launch} ${R_SOURCES})
+  target_link_libraries(${name} hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
+  add_dependencies(${name} ${R_NEEDS})
+endfunction()
+
+# In one process: nodelet::Loader in the test executable (zero-copy, lazy, tf, bad clouds,
+# dynamic_reconfigure, two instances).
+hfsd_rostest(test_ros_nodelet nodelet.test SOURCES ros/test_nodelet.cpp ros/test_clouds.cpp
+             NEEDS hfsd_nodelet ${PROJECT_NAME}_gencfg)
+# use_sim_time and a clock jumping back (a looping rosbag), in-process.
+hfsd_rostest(test_ros_time_jump time_jump.test SOURCES ros/test_time_jump.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
+# Soak: 10,000 clouds, 100 load/unload cycles, a 4-thread manager with two instances, in-process.
+hfsd_rostest(test_ros_soak soak.test SOURCES ros/test_soak.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
+# Through launch files: a manager process with two instances fed by hfsd_replay.
+hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
+# launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
+# sensors' grids; obstacle_clusters arrive.
+hfsd_rostest(test_ros_grid dual_grid.test SOURCES ros/test_grid_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
+# A replay of a real Ouster PCD ($(find hfsd)/../shared/data; skipped with a message without it).
+add_rostest(ros/ouster_replay.test DEPENDENCIES test_ros_outputs hfsd_nodelet hfsd_replay)
