@@ -213,6 +213,14 @@ TEST(ToolParams, OverridesAndUnknownNames) {
   EXPECT_THROW(applyParamOverride(p, "rows=12x"), UsageError);         // trailing garbage
   EXPECT_THROW(applyParamOverride(p, "sigma_factor"), UsageError);     // no value
   EXPECT_THROW(applyParamOverride(p, "projection=cylindrical"), UsageError);
+  // Out of range: refused with the table's message, the value not clamped.
+  try {
+    applyParamOverride(p, "normal_z_min=1.5");
+    ADD_FAILURE() << "normal_z_min=1.5 accepted";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("normal_z_min: 1.5 is outside [0, 1]"), std::string::npos) << e.what();
+  }
+  EXPECT_FLOAT_EQ(p.detector.normal_z_min, 0.8F);
 }
 
 // Reads argv the way hfsd_eval and hfsd_bench do: input options, anything else is the tool's.

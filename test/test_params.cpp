@@ -217,6 +217,11 @@ TEST(ParamTable, DynamicReconfigureMatches) {
     EXPECT_TRUE(p->live) << name << " is in HFSD.cfg but marked read-once";
   }
   EXPECT_GT(in_cfg.size(), 30U) << "the pattern no longer reads HFSD.cfg";
+  // No min/max on numbers: dynamic_reconfigure would clamp silently where the table refuses.
+  const std::regex clamped(R"re(gen\.add\("(\w+)",\s*(int_t|double_t),\s*\d+,\s*"[^"]*",\s*[-\w.]+\s*,)re");
+  for (auto it = std::sregex_iterator(cfg.begin(), cfg.end(), clamped); it != std::sregex_iterator(); ++it) {
+    ADD_FAILURE() << "HFSD.cfg gives '" << (*it)[1] << "' a min/max: out-of-range values would be clamped, not refused";
+  }
   for (const hfsd::ParamSpec& p : hfsd::paramTable()) {
     if (p.live) {
       EXPECT_EQ(in_cfg.count(p.name), 1U) << p.name << " is missing from HFSD.cfg";

@@ -1118,6 +1118,36 @@ TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
 
 }  // namespace
 
+// Out-of-range values are refused, not clamped, at start-up and live: the error names the
+// parameter, the value and the valid range, and the previous (here: default) values stay.
+TEST(FreeSpaceNodelet, OutOfRangeValuesAreRefusedNotClamped) {
+  LogCatcher log;
+  sendStaticTf("sensor_refuse", 1.8);
+  loadDetector("/t_refuse/hfsd", {{"normal_z_min", "1.5"}});
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, "normal_z_min: 1.5 is outside [0, 1]"));
+  Catcher<PointCloud2> ground("/t_refuse/ground");
+  Feeder feed("/t_refuse/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_refuse";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  const Eigen::Isometry3d T = sensorToBase(1.8);
+  const std::size_t expected = coreResult(cloud, T).n_ground;  // the defaults
+  ASSERT_GT(expected, 0U);
+  auto g0 = ground.waitFor(feed.publish(cloud));
+  ASSERT_TRUE(g0);
+  EXPECT_EQ(g0->width, expected) << "a refused start-up value (clamped to 1.0: no ground) was used";
+
+  auto cfg = reconfigure("/t_refuse/hfsd", {{"normal_z_min", 1.5}});
+  EXPECT_DOUBLE_EQ(doubleOf(cfg, "normal_z_min"), 0.9) << "clamped instead of refused";
+  cfg = reconfigure("/t_refuse/hfsd", {{"grid_size", -3.0}});
+  EXPECT_DOUBLE_EQ(doubleOf(cfg, "grid_size"), 40.0) << "clamped instead of refused";
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, "grid_size: -3 is outside [1e-06, 100000]"));
+  auto g1 = ground.waitFor(feed.publish(cloud));
+  ASSERT_TRUE(g1);
+  EXPECT_EQ(g1->width, expected) << "a refused live change altered the detector";
+}
+
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   ros::init(argc, argv, "test_ros_nodelet");
