@@ -16,6 +16,7 @@ normal_z_min: 0.90          # cos(gamma) lower bound of the vertical set V (pape
 sigma_factor: 1.0           # k of |z - mu_V| < k sigma_V (paper eq. 8)
 min_range: 0.0              # m, closer returns are invalid
 max_range: 300.0            # m, farther returns are invalid
+max_points: 4194304         # larger clouds (width x height points) are refused before anything is allocated
 # method local only (rules in include/hfsd/params.hpp)
 ground_height: 0.0          # m, ground height at the vehicle in target_frame
 ground_search: 1.0          # m, estimate the ground height per cloud within +- this (0 = trust ground_height)

@@ -129,7 +129,8 @@ TEST(Robustness, HugeImageIsRefused) {
 }
 
 // Height 1 and width 10 million: with a buffer that small it is refused by the size check
-// before anything is allocated; one that really holds 10 million points is processed.
+// before anything is allocated; one that really holds 10 million points is refused by
+// max_points (default 2^22) and processed with max_points raised.
 TEST(Robustness, TenMillionPoints) {
   std::vector<float> small(30, 1.0F);
   hfsd::CloudView v = packed(small);
@@ -150,6 +151,10 @@ TEST(Robustness, TenMillionPoints) {
     xyz[3 * i + 1] = dist * std::sin(a);
     xyz[3 * i + 2] = i % 4 == 0 ? static_cast<float>(i % 13) * 0.2F - 1.8F : -1.8F;
   }
+  EXPECT_THROW(d.detect(packed(xyz)), hfsd::InvalidInput) << "10 million points > max_points 2^22";
+  hfsd::Params big;
+  big.max_points = static_cast<int>(n);
+  d.setParams(big);
   const hfsd::Result& r = d.detect(packed(xyz));
   EXPECT_EQ(r.n_points, n);
   EXPECT_EQ(r.point_labels.size(), n);

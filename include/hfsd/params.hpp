@@ -56,6 +56,9 @@ struct Params {
   RowSource row_source = RowSource::Auto;  ///< rows of projected points
   float min_range = 0.0F;    ///< m; returns closer than this are invalid (no return)
   float max_range = 300.0F;  ///< m; returns farther than this are invalid
+  /// Largest cloud (width x height points) detect() accepts; a larger one is refused with its
+  /// claimed size before anything is allocated (the buffers take about 30 bytes per point).
+  int max_points = 1 << 22;
 
   // --- height change features (paper eq. 7, 8) ---
   float normal_z_min = 0.90F;  ///< lower bound of cos(gamma) for the set V

@@ -74,6 +74,8 @@ std::string checkParams(const Params& p) {
     s << "local_normal_z_min " << p.local_normal_z_min << " must be in [0, 1]";
   } else if (!finite(p.step_normal_z_min) || p.step_normal_z_min < 0.0F || p.step_normal_z_min > 1.0F) {
     s << "step_normal_z_min " << p.step_normal_z_min << " must be in [0, 1]";
+  } else if (p.max_points < 1) {
+    s << "max_points " << p.max_points << " must be >= 1";
   } else if (p.threads < 1 || p.threads > kMaxThreads) {
     s << "threads " << p.threads << " must be in [1, " << kMaxThreads << "]";
   } else {

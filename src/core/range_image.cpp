@@ -486,6 +486,11 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
 
 void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out) {
   validateCloud(cloud);
+  if (cloud.size() > static_cast<std::size_t>(params.max_points)) {
+    throw InvalidInput("cloud of " + std::to_string(cloud.width) + " x " + std::to_string(cloud.height) + " = " +
+                       std::to_string(cloud.size()) + " points exceeds max_points " +
+                       std::to_string(params.max_points));
+  }
   const bool organized_input = cloud.height > 1;
   bool spherical = false;
   switch (params.projection) {
