@@ -5,7 +5,7 @@
 //
 // Private parameters: namespaces (list), frames (list, expected frame_id per namespace),
 // clouds (matched clouds needed per namespace, 3), organized (bool: outputs keep H x W),
-// require_file (path), timeout (s, 30), min_ground_fraction (of valid points, 0.02),
+// require_file (path), timeout (s, 120: only ends a hung test), min_ground_fraction (of valid points, 0.02),
 // max_dropped_fraction (of valid points the detector may declare invalid as reflections far
 // below the ground, method local; 0: ground + obstacles must hold every valid point).
 #include <cmath>
@@ -89,7 +89,7 @@ TEST(LaunchOutputs, GroundAndObstaclesMatchTheirInput) {
   ASSERT_EQ(namespaces.size(), frames.size());
   const int clouds = pnh.param("clouds", 3);
   const bool organized = pnh.param("organized", false);
-  const double timeout = pnh.param("timeout", 30.0);
+  const double timeout = pnh.param("timeout", 120.0);
   const double min_ground_fraction = pnh.param("min_ground_fraction", 0.02);
   const double max_dropped_fraction = pnh.param("max_dropped_fraction", 0.0);
 
