@@ -13,7 +13,7 @@ add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid
 add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_settings: hfsd/HFSDConfig.h
 target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_include_directories(hfsd_ros_conversion PUBLIC ${PROJECT_SOURCE_DIR}/src)  # "ros/..." (private headers)
-target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core ${catkin_LIBRARIES})
+target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(TARGET hfsd_bench)
   # hfsd_bench times the nodelet's per-cloud path through the same functions.
@@ -29,10 +29,7 @@ add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 
 # hfsd_replay: .bin / .pcd / simulated scenes -> PointCloud2 + static tf.
 add_executable(hfsd_replay src/ros/replay_node.cpp)
-target_include_directories(hfsd_replay SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(hfsd_replay PRIVATE ${PCL_DEFINITIONS})
-target_link_libraries(hfsd_replay PRIVATE hfsd_ros_conversion ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES}
-                      ${catkin_LIBRARIES})
+target_link_libraries(hfsd_replay PRIVATE hfsd_ros_conversion hfsd_io ${catkin_LIBRARIES})
 target_link_libraries(hfsd_replay PRIVATE hfsd_sim)
 
 # hfsd_demo_monitor: one line per cloud and a bird's-eye PNG (scripts/demo.sh).

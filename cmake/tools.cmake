@@ -1,7 +1,6 @@
 # Tools on top of the core: hfsd_eval (accuracy on labelled scans), hfsd_bench (stage timing)
 # and their small library hfsd_eval_lib. PCL is used here only (never in hfsd_core).
 add_library(hfsd_eval_lib STATIC
-  src/tools/eval/kitti_io.cpp
   src/tools/eval/metrics.cpp
   src/tools/eval/frame.cpp
   src/tools/eval/sim_frame.cpp
@@ -14,7 +13,7 @@ add_library(hfsd_eval_lib STATIC
 target_include_directories(hfsd_eval_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "tools/eval/..."
 target_include_directories(hfsd_eval_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(hfsd_eval_lib PRIVATE ${PCL_DEFINITIONS})
-target_link_libraries(hfsd_eval_lib PUBLIC hfsd_core ${OpenCV_LIBS} PRIVATE
+target_link_libraries(hfsd_eval_lib PUBLIC hfsd_core hfsd_io ${OpenCV_LIBS} PRIVATE
   ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} ${PCL_SAMPLE_CONSENSUS_LIBRARIES} ${PCL_SEGMENTATION_LIBRARIES})
 set_target_properties(hfsd_eval_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Simulated inputs (--sim) for both tools.

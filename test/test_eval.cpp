@@ -15,7 +15,7 @@
 #include "tools/eval/cli.hpp"
 #include "tools/eval/errors.hpp"
 #include "tools/eval/frame.hpp"
-#include "tools/eval/kitti_io.hpp"
+#include "io/kitti.hpp"
 #include "tools/eval/metrics.hpp"
 #include "tools/eval/ransac_baseline.hpp"
 #include "tools/eval/stage_timer.hpp"
@@ -26,6 +26,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace hfsd::eval;
+namespace io = hfsd::io;
 
 // A fresh temporary directory per test, removed afterwards.
 class TempDir {
@@ -126,9 +127,9 @@ TEST(KittiIo, BinRoundTripAndFrame) {
   TempDir dir;
   const std::vector<float> xyzi = {1.0F, 2.0F, -1.5F, 0.25F, -3.0F, 0.5F, 0.0F, 1.0F, 10.0F, -20.0F, 0.125F, 0.0F};
   const std::string bin = dir.file("000000.bin");
-  writeKittiBin(bin, xyzi);
+  io::writeKittiBin(bin, xyzi);
   EXPECT_EQ(fs::file_size(bin), xyzi.size() * 4);
-  EXPECT_EQ(readKittiBin(bin), xyzi);
+  EXPECT_EQ(io::readKittiBin(bin), xyzi);
 
   writeLabels(dir.file("000000.label"), {40, 72 | (1U << 16), 10});
   const Frame f = loadKittiFrame(bin, dir.file("000000.label"), 1.73F);
@@ -142,10 +143,10 @@ TEST(KittiIo, BinRoundTripAndFrame) {
 
   // A size that is not a multiple of 16 bytes is an error naming the file.
   std::ofstream(dir.file("bad.bin"), std::ios::binary).write("0123456789", 10);
-  const std::string e = evalErrorOf([&] { readKittiBin(dir.file("bad.bin")); });
+  const std::string e = evalErrorOf([&] { io::readKittiBin(dir.file("bad.bin")); });
   EXPECT_NE(e.find("bad.bin"), std::string::npos) << e;
   EXPECT_NE(e.find("multiple of 16"), std::string::npos) << e;
-  const std::string missing = evalErrorOf([&] { readKittiBin(dir.file("nope.bin")); });
+  const std::string missing = evalErrorOf([&] { io::readKittiBin(dir.file("nope.bin")); });
   EXPECT_NE(missing.find("nope.bin"), std::string::npos) << missing;
   EXPECT_NE(missing.find("no such file"), std::string::npos) << missing;
 }
@@ -153,16 +154,16 @@ TEST(KittiIo, BinRoundTripAndFrame) {
 TEST(KittiIo, LabelLengthMismatchIsAnError) {
   TempDir dir;
   writeLabels(dir.file("a.label"), {40, 40, 50});
-  EXPECT_EQ(readKittiLabels(dir.file("a.label"), 3).size(), 3U);
-  const std::string e = evalErrorOf([&] { readKittiLabels(dir.file("a.label"), 4); });
+  EXPECT_EQ(io::readKittiLabels(dir.file("a.label"), 3).size(), 3U);
+  const std::string e = evalErrorOf([&] { io::readKittiLabels(dir.file("a.label"), 4); });
   EXPECT_NE(e.find("a.label"), std::string::npos) << e;
   EXPECT_NE(e.find("3 labels"), std::string::npos) << e;
   EXPECT_NE(e.find("4 points"), std::string::npos) << e;
   // A truncated file (not whole uint32s) as well.
   std::ofstream(dir.file("b.label"), std::ios::binary).write("abcdef", 6);
-  EXPECT_NE(evalErrorOf([&] { readKittiLabels(dir.file("b.label"), 1); }).find("multiple of 4"), std::string::npos);
+  EXPECT_NE(evalErrorOf([&] { io::readKittiLabels(dir.file("b.label"), 1); }).find("multiple of 4"), std::string::npos);
   // And through the frame loader.
-  writeKittiBin(dir.file("s.bin"), std::vector<float>(4 * 4, 1.0F));
+  io::writeKittiBin(dir.file("s.bin"), std::vector<float>(4 * 4, 1.0F));
   EXPECT_THROW(loadKittiFrame(dir.file("s.bin"), dir.file("a.label"), 1.73F), EvalError);
 }
 
@@ -384,7 +385,7 @@ TEST(RealData, PaperOnKittiFrame0) {
   const std::string data = dataDir();
   if (data.empty()) GTEST_SKIP() << "no ../shared/data next to the source tree (" << HFSD_SOURCE_DIR << ")";
   const std::string root = data + "/semantickitti";
-  const Frame f = loadKittiFrame(kittiScanPath(root, "00", 0), kittiLabelPath(root, "00", 0), 1.73F);
+  const Frame f = loadKittiFrame(io::kittiScanPath(root, "00", 0), io::kittiLabelPath(root, "00", 0), 1.73F);
   hfsd::Params p;
   p.method = hfsd::Method::Paper;
   p.sensor = hfsd::sensorPreset("kitti");

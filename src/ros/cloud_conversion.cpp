@@ -207,6 +207,35 @@ std::string checkCloudMsg(const sensor_msgs::PointCloud2& msg) {
   return check(msg, view);
 }
 
+namespace {
+
+void describe(const io::PackedPoints& points, sensor_msgs::PointCloud2& out) {
+  out.fields.clear();
+  for (const io::PackedPoints::Field& f : points.fields) {
+    sensor_msgs::PointField pf = pointField(f.name, f.offset, f.datatype);
+    pf.count = f.count;
+    out.fields.push_back(pf);
+  }
+  out.width = points.width;
+  out.height = points.height;
+  out.point_step = points.point_step;
+  out.row_step = points.row_step;
+  out.is_bigendian = points.is_bigendian;
+  out.is_dense = false;  // no-returns may be in it
+}
+
+}  // namespace
+
+void toCloudMsg(const io::PackedPoints& points, sensor_msgs::PointCloud2& out) {
+  describe(points, out);
+  out.data = points.bytes;
+}
+
+void toCloudMsg(io::PackedPoints&& points, sensor_msgs::PointCloud2& out) {
+  describe(points, out);
+  out.data = std::move(points.bytes);
+}
+
 CloudView viewOf(const sensor_msgs::PointCloud2& msg) {
   CloudView view;
   const std::string e = check(msg, view);

@@ -19,6 +19,7 @@
 #include <sensor_msgs/PointField.h>
 
 #include "hfsd/cloud_view.hpp"
+#include "io/points.hpp"
 
 namespace hfsd {
 namespace ros_conversion {
@@ -37,6 +38,11 @@ sensor_msgs::PointField pointField(const std::string& name, std::uint32_t offset
 /// "field 'y' has count 3, 1 needed", "field 'x' has datatype INT16, FLOAT32 or FLOAT64
 /// needed", "data holds 96 bytes < row_step 120 * height 1 = 120", "big-endian ...").
 std::string checkCloudMsg(const sensor_msgs::PointCloud2& msg);
+
+/// A PointCloud2 holding `points` (fields, layout and bytes as they are), header left to the caller.
+void toCloudMsg(const io::PackedPoints& points, sensor_msgs::PointCloud2& out);
+/// The same, moving the bytes.
+void toCloudMsg(io::PackedPoints&& points, sensor_msgs::PointCloud2& out);
 
 /// Zero-copy view of msg.data (valid while `msg` lives and is not modified).
 /// Throws hfsd::InvalidInput with checkCloudMsg()'s message on a bad cloud.

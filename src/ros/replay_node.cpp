@@ -27,9 +27,6 @@
 #include <vector>
 
 #include <geometry_msgs/TransformStamped.h>
-#include <pcl/PCLPointCloud2.h>
-#include <pcl/io/pcd_io.h>
-#include <pcl_conversions/pcl_conversions.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/PointField.h>
@@ -37,6 +34,8 @@
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 
+#include "io/kitti.hpp"
+#include "io/pcd.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "sim/simulator.hpp"
 
@@ -66,46 +65,17 @@ std::vector<std::string> collectFiles(const std::string& path) {
   return files;
 }
 
-using hfsd::ros_conversion::pointField;
 
-/// KITTI velodyne .bin: float32 x, y, z, remission per point, unorganized.
-bool loadKittiBin(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) {
-    error = "cannot open";
+/// A KITTI velodyne .bin (float32 x, y, z, remission per point, unorganized) or a PCD file.
+bool loadFile(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
+  try {
+    hfsd::ros_conversion::toCloudMsg(
+        hasExtension(path, ".pcd") ? hfsd::io::readPcd(path) : hfsd::io::kittiPoints(hfsd::io::readKittiBin(path)), msg);
+    return true;
+  } catch (const hfsd::io::DataError& e) {
+    error = e.what();
     return false;
   }
-  const std::streamsize bytes = in.tellg();
-  if (bytes <= 0 || bytes % 16 != 0) {
-    error = "size " + std::to_string(bytes) + " is not a positive multiple of 16 bytes (x y z intensity float32)";
-    return false;
-  }
-  in.seekg(0);
-  msg.data.resize(static_cast<std::size_t>(bytes));
-  if (!in.read(reinterpret_cast<char*>(msg.data.data()), bytes)) {
-    error = "read failed";
-    return false;
-  }
-  using sensor_msgs::PointField;
-  msg.fields = {pointField("x", 0, PointField::FLOAT32), pointField("y", 4, PointField::FLOAT32),
-                pointField("z", 8, PointField::FLOAT32), pointField("intensity", 12, PointField::FLOAT32)};
-  msg.height = 1;
-  msg.width = static_cast<std::uint32_t>(bytes / 16);
-  msg.point_step = 16;
-  msg.row_step = msg.width * 16;
-  msg.is_bigendian = false;
-  msg.is_dense = false;
-  return true;
-}
-
-bool loadPcd(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
-  pcl::PCLPointCloud2 cloud;
-  if (pcl::io::loadPCDFile(path, cloud) < 0) {
-    error = "pcl::io::loadPCDFile failed";
-    return false;
-  }
-  pcl_conversions::moveFromPCL(cloud, msg);
-  return true;
 }
 
 /// The clouds to publish: files (loaded when published) or simulated ones (made once).
@@ -124,7 +94,7 @@ class FileSource : public Source {
   std::size_t size() const override { return files_.size(); }
   bool get(std::size_t i, sensor_msgs::PointCloud2& msg, std::string& error) override {
     const std::string& f = files_[i];
-    return hasExtension(f, ".pcd") ? loadPcd(f, msg, error) : loadKittiBin(f, msg, error);
+    return loadFile(f, msg, error);
   }
   std::string name(std::size_t i) const override { return files_[i]; }
 
@@ -159,18 +129,7 @@ class SimSource : public Source {
       sensor_to_base_ = cloud.sensor_to_base;
       const sim::PackedCloud packed = sim::pack(cloud, point_layout, /*with_label_field=*/true);
       sensor_msgs::PointCloud2 msg;
-      for (const auto& f : packed.fields) {
-        sensor_msgs::PointField pf = pointField(f.name, f.offset, f.datatype);
-        pf.count = f.count;
-        msg.fields.push_back(pf);
-      }
-      msg.width = packed.width;
-      msg.height = packed.height;
-      msg.point_step = packed.point_step;
-      msg.row_step = packed.row_step;
-      msg.is_bigendian = false;
-      msg.is_dense = false;
-      msg.data = packed.bytes;
+      hfsd::ros_conversion::toCloudMsg(packed, msg);
       clouds_.push_back(std::move(msg));
     }
   }

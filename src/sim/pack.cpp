@@ -6,6 +6,8 @@
 
 #include "sim/pack.hpp"
 
+#include "io/kitti.hpp"
+
 namespace hfsd {
 namespace sim {
 
@@ -50,27 +52,6 @@ LayoutSpec layoutSpec(PointLayout layout) {
   throw std::invalid_argument("pack: unknown PointLayout");
 }
 
-hfsd::FieldLayout coordinate(const PackedCloud& cloud, const char* name) {
-  hfsd::FieldLayout f;
-  const Field* field = cloud.field(name);
-  if (field == nullptr) return f;  // present = false
-  f.offset = field->offset;
-  f.type = field->datatype == PackedCloud::FLOAT64 ? hfsd::FieldType::Float64 : hfsd::FieldType::Float32;
-  f.present = true;
-  return f;
-}
-
-std::ofstream openOut(const std::string& path) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot open '" + path + "' for writing");
-  return out;
-}
-
-void finish(std::ofstream& out, const std::string& path) {
-  out.flush();
-  if (!out) throw std::runtime_error("write to '" + path + "' failed");
-}
-
 }  // namespace
 
 const char* toString(PointLayout layout) {
@@ -87,27 +68,6 @@ const char* toString(PointLayout layout) {
 std::vector<PointLayout> allPointLayouts() {
   return {PointLayout::Xyz12, PointLayout::Kitti16, PointLayout::OusterPcd22, PointLayout::OusterRos48,
           PointLayout::Float64Xyz};
-}
-
-const PackedCloud::Field* PackedCloud::field(const std::string& name) const {
-  for (const auto& f : fields)
-    if (f.name == name) return &f;
-  return nullptr;
-}
-
-hfsd::CloudView PackedCloud::view() const {
-  hfsd::CloudView v;
-  v.data = bytes.data();
-  v.data_size = bytes.size();
-  v.width = width;
-  v.height = height;
-  v.point_step = point_step;
-  v.row_step = row_step;
-  v.x = coordinate(*this, "x");
-  v.y = coordinate(*this, "y");
-  v.z = coordinate(*this, "z");
-  v.is_bigendian = false;  // written in host order; all supported targets are little-endian
-  return v;
 }
 
 PackedCloud pack(const SimCloud& cloud, PointLayout layout, bool with_label_field) {
@@ -165,20 +125,17 @@ PackedCloud pack(const SimCloud& cloud, PointLayout layout, bool with_label_fiel
 }
 
 void writeKittiBin(const std::string& path, const SimCloud& cloud) {
-  std::ofstream out = openOut(path);
   const PackedCloud packed = pack(cloud, PointLayout::Kitti16);
-  out.write(reinterpret_cast<const char*>(packed.bytes.data()), static_cast<std::streamsize>(packed.bytes.size()));
-  finish(out, path);
+  std::vector<float> xyzi(packed.bytes.size() / sizeof(float));
+  std::memcpy(xyzi.data(), packed.bytes.data(), xyzi.size() * sizeof(float));
+  io::writeKittiBin(path, xyzi);
 }
 
 void writeLabels(const std::string& path, const SimCloud& cloud) {
-  std::ofstream out = openOut(path);
   std::vector<std::uint32_t> labels;
   labels.reserve(cloud.points.size());
   for (const auto& p : cloud.points) labels.push_back(p.label);
-  out.write(reinterpret_cast<const char*>(labels.data()),
-            static_cast<std::streamsize>(labels.size() * sizeof(std::uint32_t)));
-  finish(out, path);
+  io::writeKittiLabels(path, labels);
 }
 
 }  // namespace sim

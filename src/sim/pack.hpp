@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "hfsd/cloud_view.hpp"
+#include "io/points.hpp"
 #include "sim/simulate.hpp"
 
 namespace hfsd {
@@ -28,26 +29,8 @@ const char* toString(PointLayout layout);
 /// All layouts, for tests that loop over them.
 std::vector<PointLayout> allPointLayouts();
 
-/// A point buffer with the description a sensor_msgs/PointCloud2 would carry.
-struct PackedCloud {
-  /// sensor_msgs/PointField datatype codes.
-  enum : std::uint8_t { INT8 = 1, UINT8 = 2, INT16 = 3, UINT16 = 4, INT32 = 5, UINT32 = 6, FLOAT32 = 7, FLOAT64 = 8 };
-  struct Field {
-    std::string name;
-    std::uint32_t offset;
-    std::uint8_t datatype;
-    std::uint32_t count;
-  };
-
-  std::vector<std::uint8_t> bytes;
-  std::vector<Field> fields;
-  std::uint32_t width = 0, height = 0, point_step = 0, row_step = 0;
-
-  /// The field with this name, nullptr when absent.
-  const Field* field(const std::string& name) const;
-  /// A view of `bytes` (valid while this object lives and is not modified).
-  hfsd::CloudView view() const;
-};
+/// A packed cloud is the I/O unit's packed points (fields, bytes, view()).
+using PackedCloud = hfsd::io::PackedPoints;
 
 /// Packs a cloud. with_label_field appends a uint32 "label" at the end of each point
 /// (point_step + 4). No-return points have x y z intensity range = 0 (ring and t kept).
@@ -56,7 +39,7 @@ PackedCloud pack(const SimCloud& cloud, PointLayout layout, bool with_label_fiel
 // ------------------------------------------------------------------------------ writers
 
 /// float32 x y z intensity per point, in cloud order (organized no-returns included as
-/// zeros, so the file stays aligned with writeLabels). Throws std::runtime_error on I/O.
+/// zeros, so the file stays aligned with writeLabels). Throws io::DataError on I/O.
 void writeKittiBin(const std::string& path, const SimCloud& cloud);
 /// uint32 label per point, in cloud order (SemanticKITTI .label, instance 0).
 void writeLabels(const std::string& path, const SimCloud& cloud);

@@ -14,7 +14,7 @@
 #include "tools/eval/cli.hpp"
 #include "tools/eval/errors.hpp"
 #include "tools/eval/frame.hpp"
-#include "tools/eval/kitti_io.hpp"
+#include "io/kitti.hpp"
 #include "tools/eval/ransac_baseline.hpp"
 #include "tools/eval/stage_timer.hpp"
 #include "tools/eval/tool_params.hpp"
@@ -34,6 +34,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace hfsd::eval;
+namespace io = hfsd::io;
 
 // Stage names: one place, so a later stage (e.g. the nodelet's "output") is one more entry.
 const char* const kRangeImage = "range_image";
@@ -48,32 +49,6 @@ const char* const kRansac = "ransac (PCL plane)";
 const char* const kNodeletPath = "nodelet path";
 
 #ifdef HFSD_HAVE_ROS_CONVERSION
-// The frame as the PointCloud2 the nodelet would receive: the same bytes, x/y/z described
-// at the view's offsets (other bytes travel as unnamed padding, copied all the same).
-sensor_msgs::PointCloud2 toMessage(const hfsd::CloudView& v) {
-  sensor_msgs::PointCloud2 m;
-  m.header.frame_id = "sensor";
-  m.height = v.height;
-  m.width = v.width;
-  m.point_step = v.point_step;
-  m.row_step = v.row_step;
-  m.is_bigendian = false;
-  m.is_dense = false;
-  const char* names[3] = {"x", "y", "z"};
-  const hfsd::FieldLayout* f[3] = {&v.x, &v.y, &v.z};
-  for (int k = 0; k < 3; ++k) {
-    sensor_msgs::PointField pf;
-    pf.name = names[k];
-    pf.offset = f[k]->offset;
-    pf.datatype = f[k]->type == hfsd::FieldType::Float64 ? sensor_msgs::PointField::FLOAT64
-                                                          : sensor_msgs::PointField::FLOAT32;
-    pf.count = 1;
-    m.fields.push_back(pf);
-  }
-  m.data.assign(v.data, v.data + static_cast<std::size_t>(v.row_step) * v.height);
-  return m;
-}
-
 // What FreeSpaceNodelet does per cloud with ground, obstacles and labels subscribed, through
 // the nodelet's own functions (viewOf, detect, buildOutputs) with its default settings.
 void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det,
@@ -197,15 +172,15 @@ std::vector<Frame> loadFrames(const Options& o, std::string& input) {
     for (const std::string& p : o.kitti) frames.push_back(loadKittiFrame(p, "", h));
   } else if (!o.root.empty()) {
     input = "kitti";
-    checkKittiSequence(o.root, o.sequence);
+    io::checkKittiSequence(o.root, o.sequence);
     std::error_code ec;
     int last = o.last;
     if (!o.have_last) {
       last = o.first - 1;
-      while (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec)) ++last;
-      if (last < o.first) throw EvalError("no scan at " + kittiScanPath(o.root, o.sequence, o.first));
+      while (fs::exists(io::kittiScanPath(o.root, o.sequence, last + 1), ec)) ++last;
+      if (last < o.first) throw EvalError("no scan at " + io::kittiScanPath(o.root, o.sequence, o.first));
     }
-    for (int i = o.first; i <= last; ++i) frames.push_back(loadKittiFrame(kittiScanPath(o.root, o.sequence, i), "", h));
+    for (int i = o.first; i <= last; ++i) frames.push_back(loadKittiFrame(io::kittiScanPath(o.root, o.sequence, i), "", h));
   } else if (!o.pcds.empty()) {
     input = "pcd";
     for (const std::string& p : o.pcds) frames.push_back(loadPcdFrame(p, false, h));
@@ -328,7 +303,9 @@ int run(const Options& o) {
           times.add(kClusters, t_clusters);
         }
 #ifdef HFSD_HAVE_ROS_CONVERSION
-        const sensor_msgs::PointCloud2 msg = toMessage(f.view);  // not timed: the driver's work
+        sensor_msgs::PointCloud2 msg;  // as the driver would send it: not timed
+        hfsd::ros_conversion::toCloudMsg(*f.points, msg);
+        msg.header.frame_id = "sensor";
         hfsd::FreeSpaceDetector path_detector(d);
         hfsd::OutputBuilders path_builders;
         for (int i = 0; i < o.warmup + o.repeat; ++i) {

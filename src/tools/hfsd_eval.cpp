@@ -18,7 +18,7 @@
 #include "tools/eval/cli.hpp"
 #include "tools/eval/errors.hpp"
 #include "tools/eval/frame.hpp"
-#include "tools/eval/kitti_io.hpp"
+#include "io/kitti.hpp"
 #include "tools/eval/metrics.hpp"
 #include "tools/eval/ransac_baseline.hpp"
 #include "tools/eval/stage_timer.hpp"
@@ -29,6 +29,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace hfsd::eval;
+namespace io = hfsd::io;
 
 void printUsage(std::ostream& out) {
   out << R"(usage: hfsd_eval INPUT [options]
@@ -137,27 +138,27 @@ struct Loader {
 std::vector<Loader> makeLoaders(const Options& o) {
   std::vector<Loader> out;
   if (!o.root.empty()) {
-    checkKittiSequence(o.root, o.sequence);
+    io::checkKittiSequence(o.root, o.sequence);
     std::error_code ec;
     int last = o.last;
     if (!o.have_last) {
       last = o.first - 1;
-      while (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec) &&
-             fs::exists(kittiLabelPath(o.root, o.sequence, last + 1), ec)) {
+      while (fs::exists(io::kittiScanPath(o.root, o.sequence, last + 1), ec) &&
+             fs::exists(io::kittiLabelPath(o.root, o.sequence, last + 1), ec)) {
         ++last;
       }
       if (last < o.first) {
-        throw EvalError("no labelled frame at " + kittiScanPath(o.root, o.sequence, o.first) + " / " +
-                        kittiLabelPath(o.root, o.sequence, o.first));
+        throw EvalError("no labelled frame at " + io::kittiScanPath(o.root, o.sequence, o.first) + " / " +
+                        io::kittiLabelPath(o.root, o.sequence, o.first));
       }
-      if (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec)) {
+      if (fs::exists(io::kittiScanPath(o.root, o.sequence, last + 1), ec)) {
         std::cerr << "note: frame " << last + 1 << " has no label file; evaluating frames " << o.first << ".."
                   << last << " (use --last to choose)\n";
       }
     }
     for (int i = o.first; i <= last; ++i) {
-      const std::string bin = kittiScanPath(o.root, o.sequence, i);
-      const std::string label = kittiLabelPath(o.root, o.sequence, i);
+      const std::string bin = io::kittiScanPath(o.root, o.sequence, i);
+      const std::string label = io::kittiLabelPath(o.root, o.sequence, i);
       const float h = o.sensor_height;
       out.push_back({fs::path(bin).stem().string(), [bin, label, h] { return loadKittiFrame(bin, label, h); }});
     }

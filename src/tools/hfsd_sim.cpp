@@ -8,9 +8,8 @@
 #include <stdexcept>
 #include <string>
 
-#include <pcl/PCLPointCloud2.h>
-#include <pcl/io/pcd_io.h>
 
+#include "io/pcd.hpp"
 #include "sim/simulator.hpp"
 
 namespace {
@@ -121,25 +120,7 @@ std::string frameName(int frame, const char* ext) {
 }
 
 void writePcd(const std::string& path, const SimCloud& cloud) {
-  const PackedCloud packed = pack(cloud, PointLayout::OusterPcd22, true);
-  pcl::PCLPointCloud2 pc;
-  pc.width = packed.width;
-  pc.height = packed.height;
-  pc.point_step = packed.point_step;
-  pc.row_step = packed.row_step;
-  pc.is_bigendian = false;
-  pc.is_dense = false;  // organized clouds hold no-returns
-  for (const auto& f : packed.fields) {
-    pcl::PCLPointField pf;
-    pf.name = f.name;
-    pf.offset = f.offset;
-    pf.datatype = f.datatype;  // PCL uses the sensor_msgs/PointField codes
-    pf.count = f.count;
-    pc.fields.push_back(pf);
-  }
-  pc.data = packed.bytes;
-  if (pcl::io::savePCDFile(path, pc, Eigen::Vector4f::Zero(), Eigen::Quaternionf::Identity(), true) != 0)
-    throw std::runtime_error("cannot write '" + path + "'");
+  hfsd::io::writePcd(path, pack(cloud, PointLayout::OusterPcd22, true));
 }
 
 void writeMatrixLine(std::ostream& os, const Eigen::Isometry3f& t) {

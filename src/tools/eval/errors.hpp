@@ -3,15 +3,14 @@
 
 #include <stdexcept>
 
+#include "io/points.hpp"
+
 namespace hfsd {
 namespace eval {
 
-/// A data problem (missing or unreadable file, wrong label count, bad PCD fields).
-/// The message names the file and the problem. Tools exit with status 1.
-class EvalError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+/// A data problem (missing or unreadable file, wrong label count, bad PCD fields): the I/O
+/// unit's error. The message names the file and the problem. Tools exit with status 1.
+using EvalError = io::DataError;
 
 /// A bad command line (unknown flag or parameter, malformed value). Tools exit with status 2.
 class UsageError : public std::invalid_argument {

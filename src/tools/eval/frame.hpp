@@ -10,6 +10,7 @@
 
 #include "hfsd/cloud_view.hpp"
 #include "hfsd/params.hpp"
+#include "io/points.hpp"
 
 namespace hfsd {
 namespace eval {
@@ -21,7 +22,7 @@ struct Frame {
   Eigen::Isometry3f sensor_to_target = Eigen::Isometry3f::Identity();
   bool has_sensor_model = false;       ///< true when `sensor_model` describes the beams (simulator)
   hfsd::SensorModel sensor_model;
-  std::shared_ptr<const void> storage;  ///< owns the bytes `view` points to
+  std::shared_ptr<const io::PackedPoints> points;  ///< owns the bytes `view` points to, with their fields
 
   bool hasLabels() const { return !labels.empty(); }
 };
@@ -31,7 +32,7 @@ struct Frame {
 /// Throws EvalError naming the file.
 Frame loadKittiFrame(const std::string& bin_path, const std::string& label_path, float sensor_height);
 
-/// A PCD file loaded with pcl::io::loadPCDFile into a PCLPointCloud2; the view honours the
+/// A PCD file (io::readPcd); the view honours the
 /// file's field offsets and point_step (x, y, z float32 or float64). The labels come from a
 /// field named "label" of any integer type. `require_labels`: a missing field is an error.
 /// sensor_to_target = translation (0, 0, sensor_height). Throws EvalError naming the file.

@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "tools/eval/errors.hpp"
-#include "tools/eval/kitti_io.hpp"
+#include "io/kitti.hpp"
 #include "hfsd/free_space_detector.hpp"
 
 namespace hfsd {
@@ -45,7 +45,7 @@ const char* describe(Protocol p) {
 }
 
 Truth groundTruth(Protocol protocol, std::uint32_t raw_label) {
-  const std::uint32_t c = semanticClass(raw_label);
+  const std::uint32_t c = io::semanticClass(raw_label);
   if (c == 0 || c == 1) return Truth::Unscored;
   switch (c) {
     case 40: case 44: case 48: case 49: case 60: return Truth::Ground;

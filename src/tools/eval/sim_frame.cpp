@@ -40,7 +40,7 @@ Frame simulateFrame(const SimRequest& req) {
   f.sensor_to_target = cloud.sensor_to_base;
   f.has_sensor_model = true;
   f.sensor_model = cloud.model;
-  f.storage = packed;
+  f.points = packed;
   if (f.labels.size() != f.view.size()) {
     throw EvalError("simulator returned " + std::to_string(f.labels.size()) + " labels for " +
                     std::to_string(f.view.size()) + " points");

@@ -1,0 +1,42 @@
+#include "io/points.hpp"
+
+namespace hfsd {
+namespace io {
+namespace {
+
+hfsd::FieldLayout coordinate(const PackedPoints& cloud, const char* name) {
+  hfsd::FieldLayout f;
+  const PackedPoints::Field* field = cloud.field(name);
+  if (field == nullptr) return f;  // present = false
+  f.offset = field->offset;
+  f.type = field->datatype == PackedPoints::FLOAT64 ? hfsd::FieldType::Float64 : hfsd::FieldType::Float32;
+  f.present = true;
+  return f;
+}
+
+}  // namespace
+
+const PackedPoints::Field* PackedPoints::field(const std::string& name) const {
+  for (const auto& f : fields) {
+    if (f.name == name) return &f;
+  }
+  return nullptr;
+}
+
+hfsd::CloudView PackedPoints::view() const {
+  hfsd::CloudView v;
+  v.data = bytes.data();
+  v.data_size = bytes.size();
+  v.width = width;
+  v.height = height;
+  v.point_step = point_step;
+  v.row_step = row_step;
+  v.x = coordinate(*this, "x");
+  v.y = coordinate(*this, "y");
+  v.z = coordinate(*this, "z");
+  v.is_bigendian = is_bigendian;
+  return v;
+}
+
+}  // namespace io
+}  // namespace hfsd
