@@ -17,6 +17,7 @@ add_library(hfsd_eval_lib STATIC
   src/tools/eval/stage_timer.cpp
   src/tools/eval/tool_params.cpp
   src/tools/eval/cli.cpp
+  src/tools/eval/breakdown.cpp
 )
 target_include_directories(hfsd_eval_lib PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "hfsd/eval/birds_eye.hpp"
+#include "hfsd/eval/breakdown.hpp"
 #include "hfsd/eval/cli.hpp"
 #include "hfsd/eval/errors.hpp"
 #include "hfsd/eval/frame.hpp"
@@ -284,6 +285,120 @@ TEST(Cli, SharedInputOptions) {
             std::string::npos);
   EXPECT_EQ(check({"--root", "/d", "--sequence", "00", "--first", "3", "--last", "3"}), "no error");
   EXPECT_EQ(check({"--sim", "yard"}), "no error");
+}
+
+TEST(Cli, SeveralSequences) {
+  EXPECT_EQ(splitSequences("00"), std::vector<std::string>{"00"});
+  EXPECT_EQ(splitSequences("00,02,03,04,06"), (std::vector<std::string>{"00", "02", "03", "04", "06"}));
+  const auto usage = [](const std::string& list) {
+    try {
+      splitSequences(list);
+    } catch (const UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(usage("00,,02").find("empty sequence name"), std::string::npos);
+  EXPECT_NE(usage("00,").find("empty sequence name"), std::string::npos);
+  EXPECT_NE(usage("").find("empty sequence name"), std::string::npos);
+  EXPECT_NE(usage("00,02,00").find("sequence 00 given twice"), std::string::npos);
+}
+
+TEST(Breakdown, Bands) {
+  EXPECT_EQ(rangeBand(0.0F), 0);
+  EXPECT_EQ(rangeBand(9.99F), 0);
+  EXPECT_EQ(rangeBand(10.0F), 1);
+  EXPECT_EQ(rangeBand(39.9F), 3);
+  EXPECT_EQ(rangeBand(59.9F), 4);
+  EXPECT_EQ(rangeBand(500.0F), 5);
+  EXPECT_EQ(rangeBandName(0), "0-10");
+  EXPECT_EQ(rangeBandName(4), "40-60");
+  EXPECT_EQ(rangeBandName(5), "60-inf");
+  EXPECT_EQ(heightBand(-0.5F), 0);
+  EXPECT_EQ(heightBand(0.0F), 1);
+  EXPECT_EQ(heightBand(0.2F), 2);
+  EXPECT_EQ(heightBand(0.4F), 3);
+  EXPECT_EQ(heightBand(0.7F), 4);
+  EXPECT_EQ(heightBand(1.5F), 5);
+  EXPECT_EQ(heightBand(7.0F), 6);
+  EXPECT_EQ(heightBand(std::nanf("")), 7);
+  EXPECT_EQ(heightBandName(7), "no-ground");
+  EXPECT_EQ(className(72), "terrain");
+  EXPECT_EQ(className(51), "fence");
+  EXPECT_EQ(className(1234), "class-1234");
+}
+
+// Hand-placed points: road around (5, 0) at z = 0 (one point at 0.04, so the median is
+// the middle one), a car side above it, a pole at 25 m with no ground near it, a missed
+// sidewalk point at 15 m, a missed terrain point at 45 m.
+TEST(Breakdown, CountsPerClassRangeAndHeight) {
+  const std::uint32_t road = 40 | (9U << 16), car = 10, pole = 80, sidewalk = 48, terrain = 72, veg = 70;
+  struct P {
+    float x, y, z;
+    std::uint32_t label;
+    std::uint8_t pred;
+  };
+  const std::vector<P> pts = {
+      {5.0F, 0.0F, 0.00F, road, hfsd::kGround},     {5.5F, 0.5F, 0.04F, road, hfsd::kGround},
+      {4.6F, -0.4F, -0.02F, road, hfsd::kGround},   {5.2F, 0.2F, 0.40F, car, hfsd::kGround},   // FP 0.4 m up
+      {5.1F, -0.3F, 0.05F, car, hfsd::kGround},     // FP at the ground (~0.05 above the median 0)
+      {5.3F, 0.1F, 1.20F, car, hfsd::kObstacle},    // TN
+      {25.0F, 3.0F, 1.00F, pole, hfsd::kGround},    // FP, no labelled ground within 1.5 m
+      {15.0F, 0.0F, 0.10F, sidewalk, hfsd::kObstacle},  // FN at 15 m
+      {45.0F, 0.0F, 0.30F, terrain, hfsd::kInvalid},    // FN at 45 m (invalid counts as non-ground)
+      {6.0F, 0.0F, 0.50F, veg, hfsd::kGround},          // vegetation: not scored (benchmark)
+  };
+  std::vector<float> xyz;
+  std::vector<std::uint32_t> labels;
+  std::vector<std::uint8_t> pred;
+  for (const P& p : pts) {
+    // Sensor frame: 1.73 m above the target frame.
+    xyz.insert(xyz.end(), {p.x, p.y, p.z - 1.73F});
+    labels.push_back(p.label);
+    pred.push_back(p.pred);
+  }
+  const hfsd::CloudView view = hfsd::packedFloatView(xyz.data(), pts.size(), 3);
+  Eigen::Isometry3f t = Eigen::Isometry3f::Identity();
+  t.translation() = Eigen::Vector3f(0.0F, 0.0F, 1.73F);
+
+  const std::vector<float> g = localGroundHeight(view, t, labels, Protocol::Benchmark);
+  ASSERT_EQ(g.size(), pts.size());
+  EXPECT_NEAR(g[3], 0.0F, 1e-5F) << "median of 0, 0.04, -0.02";
+  EXPECT_TRUE(std::isnan(g[6])) << "the pole has no labelled ground nearby";
+  EXPECT_NEAR(g[8], 0.30F, 1e-5F) << "a ground point alone in its block is its own ground";
+
+  const Breakdown b = breakdown(view, t, pred, labels, Protocol::Benchmark);
+  EXPECT_EQ(b.per_class.at(10).fp, 2U);
+  EXPECT_EQ(b.per_class.at(10).truth, 3U);
+  EXPECT_EQ(b.per_class.at(80).fp, 1U);
+  EXPECT_EQ(b.per_class.at(48).fn, 1U);
+  EXPECT_EQ(b.per_class.at(72).fn, 1U);
+  EXPECT_EQ(b.per_class.at(40).fn, 0U);
+  EXPECT_EQ(b.per_class.count(70), 0U) << "vegetation is not scored under the benchmark protocol";
+  EXPECT_EQ(b.per_range[0].fp, 2U);  // the car points at 5 m
+  EXPECT_EQ(b.per_range[0].truth, 6U);
+  EXPECT_EQ(b.per_range[1].fn, 1U);  // sidewalk at 15 m
+  EXPECT_EQ(b.per_range[2].fp, 1U);  // pole at 25 m
+  EXPECT_EQ(b.per_range[4].fn, 1U);  // terrain at 45 m
+  EXPECT_EQ(b.fp_per_height[heightBand(0.05F)], 1U);
+  EXPECT_EQ(b.fp_per_height[heightBand(0.40F)], 1U);
+  EXPECT_EQ(b.fp_per_height[kHeightBands - 1], 1U);  // the pole: no ground
+  EXPECT_EQ(b.fn_per_height[heightBand(0.0F)], 2U);  // a miss is labelled ground: its own cell holds it
+
+  // Under the hfsd protocol terrain is non-ground: the terrain point is not a miss there,
+  // and vegetation predicted ground is a false positive.
+  const Breakdown h = breakdown(view, t, pred, labels, Protocol::Hfsd);
+  EXPECT_EQ(h.per_class.at(72).fn, 0U);
+  EXPECT_EQ(h.per_class.at(70).fp, 1U);
+
+  Breakdown sum = b;
+  sum += b;
+  EXPECT_EQ(sum.per_class.at(10).fp, 4U);
+  EXPECT_EQ(sum.per_range[4].fn, 2U);
+  EXPECT_EQ(sum.fp_per_height[kHeightBands - 1], 2U);
+
+  // Sizes must match.
+  EXPECT_THROW(breakdown(view, t, std::vector<std::uint8_t>(3, 0), labels, Protocol::Benchmark), EvalError);
 }
 
 TEST(StageTimes, MedianAndNearestRankP95) {

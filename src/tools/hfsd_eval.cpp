@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "hfsd/eval/birds_eye.hpp"
+#include "hfsd/eval/breakdown.hpp"
 #include "hfsd/eval/cli.hpp"
 #include "hfsd/eval/errors.hpp"
 #include "hfsd/eval/frame.hpp"
@@ -36,11 +37,14 @@ void printUsage(std::ostream& out) {
 Scores per-point ground predictions against SemanticKITTI labels.
 
 INPUT (exactly one):
-  --root DIR --sequence SS [--first N] [--last M]
+  --root DIR --sequence SS[,SS...] [--first N] [--last M]
         SemanticKITTI layout: DIR/sequences/SS/velodyne/NNNNNN.bin (float32 x,y,z,remission)
         and DIR/sequences/SS/labels/NNNNNN.label (uint32, lower 16 bits = class).
         --first defaults to 0; without --last the frames run up to the last one that has
         both files. Every frame in an explicit range must have both files.
+        Several sequences (comma-separated, e.g. 00,02,03,04,06): the same frame range in
+        each, scan rows named SS/NNNNNN, then one row per sequence (SEQ SS, summed over its
+        scans) before the TOTAL row (summed over all scans of all sequences).
         Sensor preset "kitti" (64 x 2048, +2 .. -24.9 deg) unless --sensor is given.
   --pcd FILE...
         PCD files with x, y, z (float32/float64) and an integer "label" field; any field
@@ -73,6 +77,16 @@ Options:
   --sensor-height H           KITTI / PCD: sensor H m above the target frame's origin,
                               sensor_to_target = translation (0, 0, H); default 1.73
   --csv FILE                  per-scan rows (counts and percentages)
+  --breakdown                 after the table, where the errors are (summed over all scans):
+                              FP and FN per SemanticKITTI class; FP and FN per range band
+                              (horizontal distance from the sensor in the target frame:
+                              0-10-20-30-40-60-inf m); FP per height above the labelled
+                              ground: the point's target-frame z minus the median z of the
+                              points labelled ground (by --protocol) in the 3 x 3 block of
+                              1 m x 1 m cells (x, y in the target frame) around the point's
+                              cell; bands <-0.1, -0.1..0.1, 0.1..0.3, 0.3..0.5, 0.5..1, 1..2,
+                              >=2 m, and no-ground where that block holds no ground point.
+                              With several sequences also one breakdown per sequence.
   --png DIR                   bird's-eye PNG per scan (DIR/<scan>.png): 800 x 800 px,
                               0.1 m/px, sensor in the centre, x forward = up, y left = left.
                               Colours: green = ground predicted ground (TP), magenta =
@@ -98,6 +112,7 @@ struct Options : InputOptions {
   float step = 1.0F;
   Protocol protocol = Protocol::Benchmark;
   std::string csv, png_dir;
+  bool breakdown = false;
 };
 
 Options parseArgs(int argc, char** argv, bool& help) {
@@ -119,6 +134,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
       o.csv = a.value(f);
     } else if (f == "--png") {
       o.png_dir = a.value(f);
+    } else if (f == "--breakdown") {
+      o.breakdown = true;
     } else {
       throw UsageError("unknown argument '" + f + "' (see --help)");
     }
@@ -137,39 +154,46 @@ std::string pct(double v) {
 struct Loader {
   std::string name;
   std::function<Frame()> load;
+  std::string group;  // the sequence (several sequences), else empty
 };
 
 std::vector<Loader> makeLoaders(const Options& o) {
   std::vector<Loader> out;
   if (!o.root.empty()) {
-    checkKittiSequence(o.root, o.sequence);
-    std::error_code ec;
-    int last = o.last;
-    if (!o.have_last) {
-      last = o.first - 1;
-      while (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec) &&
-             fs::exists(kittiLabelPath(o.root, o.sequence, last + 1), ec)) {
-        ++last;
+    const std::vector<std::string> sequences = splitSequences(o.sequence);
+    const bool several = sequences.size() > 1;
+    for (const std::string& seq : sequences) checkKittiSequence(o.root, seq);
+    for (const std::string& seq : sequences) {
+      std::error_code ec;
+      int last = o.last;
+      if (!o.have_last) {
+        last = o.first - 1;
+        while (fs::exists(kittiScanPath(o.root, seq, last + 1), ec) &&
+               fs::exists(kittiLabelPath(o.root, seq, last + 1), ec)) {
+          ++last;
+        }
+        if (last < o.first) {
+          throw EvalError("no labelled frame at " + kittiScanPath(o.root, seq, o.first) + " / " +
+                          kittiLabelPath(o.root, seq, o.first));
+        }
+        if (fs::exists(kittiScanPath(o.root, seq, last + 1), ec)) {
+          std::cerr << "note: sequence " << seq << " frame " << last + 1 << " has no label file; evaluating frames "
+                    << o.first << ".." << last << " (use --last to choose)\n";
+        }
       }
-      if (last < o.first) {
-        throw EvalError("no labelled frame at " + kittiScanPath(o.root, o.sequence, o.first) + " / " +
-                        kittiLabelPath(o.root, o.sequence, o.first));
+      for (int i = o.first; i <= last; ++i) {
+        const std::string bin = kittiScanPath(o.root, seq, i);
+        const std::string label = kittiLabelPath(o.root, seq, i);
+        const float h = o.sensor_height;
+        const std::string stem = fs::path(bin).stem().string();
+        out.push_back({several ? seq + "/" + stem : stem, [bin, label, h] { return loadKittiFrame(bin, label, h); },
+                       several ? seq : std::string()});
       }
-      if (fs::exists(kittiScanPath(o.root, o.sequence, last + 1), ec)) {
-        std::cerr << "note: frame " << last + 1 << " has no label file; evaluating frames " << o.first << ".."
-                  << last << " (use --last to choose)\n";
-      }
-    }
-    for (int i = o.first; i <= last; ++i) {
-      const std::string bin = kittiScanPath(o.root, o.sequence, i);
-      const std::string label = kittiLabelPath(o.root, o.sequence, i);
-      const float h = o.sensor_height;
-      out.push_back({fs::path(bin).stem().string(), [bin, label, h] { return loadKittiFrame(bin, label, h); }});
     }
   } else if (!o.pcds.empty()) {
     for (const std::string& p : o.pcds) {
       const float h = o.sensor_height;
-      out.push_back({fs::path(p).stem().string(), [p, h] { return loadPcdFrame(p, true, h); }});
+      out.push_back({fs::path(p).stem().string(), [p, h] { return loadPcdFrame(p, true, h); }, std::string()});
     }
   } else {
     for (int i = 0; i < o.frames; ++i) {
@@ -179,7 +203,7 @@ std::vector<Loader> makeLoaders(const Options& o) {
       r.seed = o.seed;
       r.index = i;
       r.step_m = o.step;
-      out.push_back({o.sim_scene + "#" + std::to_string(i), [r] { return simulateFrame(r); }});
+      out.push_back({o.sim_scene + "#" + std::to_string(i), [r] { return simulateFrame(r); }, std::string()});
     }
   }
   return out;
@@ -252,6 +276,16 @@ int run(const Options& o) {
   std::unique_ptr<RansacBaseline> ransac;
   ToolParams params;
   Confusion total;
+  Breakdown total_breakdown;
+  // Per sequence (several sequences): sums in the order the sequences were given.
+  struct Group {
+    std::string name;
+    Confusion c;
+    Breakdown b;
+    std::uint64_t points = 0, invalid = 0;
+    double ms = 0.0;
+  };
+  std::vector<Group> groups;
   std::uint64_t total_points = 0, total_invalid = 0;
   double total_ms = 0.0;
   std::size_t scans = 0;
@@ -316,8 +350,22 @@ int run(const Options& o) {
       n_obstacle += p == hfsd::kObstacle;
       n_invalid += p != hfsd::kGround && p != hfsd::kObstacle;
     }
-    printRow(f.name, f.view.size(), n_invalid, c, ms);
+    printRow(l.name, f.view.size(), n_invalid, c, ms);
     std::fflush(stdout);
+    Breakdown b;
+    if (o.breakdown) {
+      b = breakdown(f.view, f.sensor_to_target, *predicted, f.labels, o.protocol);
+      total_breakdown += b;
+    }
+    if (!l.group.empty()) {
+      if (groups.empty() || groups.back().name != l.group) groups.push_back({l.group, {}, {}, 0, 0, 0.0});
+      Group& g = groups.back();
+      g.c += c;
+      g.b += b;
+      g.points += f.view.size();
+      g.invalid += n_invalid;
+      g.ms += ms;
+    }
     total += c;
     total_points += f.view.size();
     total_invalid += n_invalid;
@@ -326,14 +374,14 @@ int run(const Options& o) {
 
     if (csv.is_open()) {
       const Metrics m = computeMetrics(c);
-      csv << f.name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ','
+      csv << l.name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ','
           << n_obstacle << ',' << n_invalid << ',' << c.tp << ',' << c.fp << ',' << c.fn << ',' << c.tn << ','
           << pct(m.iou) << ',' << pct(m.precision) << ',' << pct(m.recall) << ',' << pct(m.f1) << ','
           << pct(m.iou_nonground) << ',' << pct(m.miou) << ',' << ms << '\n';
       if (!csv) throw EvalError("--csv '" + o.csv + "': write failed");
     }
     if (!o.png_dir.empty()) {
-      std::string file = f.name;
+      std::string file = l.name;
       for (char& ch : file) {
         if (ch == '/' || ch == '#' || ch == ' ') ch = '_';
       }
@@ -349,7 +397,12 @@ int run(const Options& o) {
     }
   }
 
+  for (const Group& g : groups) printRow("SEQ " + g.name, g.points, g.invalid, g.c, g.ms);
   printRow("TOTAL", total_points, total_invalid, total, total_ms);
+  if (o.breakdown) {
+    for (const Group& g : groups) printBreakdown(g.b, "sequence " + g.name);
+    printBreakdown(total_breakdown, "TOTAL");
+  }
   const Metrics m = computeMetrics(total);
   const double hz = total_ms > 0.0 ? 1000.0 * static_cast<double>(scans) / total_ms : 0.0;
   std::printf("\nRESULT protocol=%s method=%s scans=%zu points=%llu iou=%s precision=%s recall=%s f1=%s miou=%s "

@@ -56,6 +56,10 @@ struct InputOptions {
 /// with `accept_kitti`); false, reading nothing, for any other flag. UsageError for a bad value.
 bool readInputOption(const std::string& flag, ArgReader& a, bool accept_kitti, InputOptions& o);
 
+/// The sequences of --sequence: comma-separated names ("00,02" -> {"00", "02"}); UsageError
+/// for an empty name or a repeated one.
+std::vector<std::string> splitSequences(const std::string& list);
+
 /// UsageError unless exactly one input is given (`inputs`: their names for the message, e.g.
 /// "--root/--sequence, --pcd or --sim"), --root comes with --sequence and first <= last.
 void checkInputOptions(const InputOptions& o, const std::string& inputs);

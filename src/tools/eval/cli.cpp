@@ -42,6 +42,23 @@ bool readInputOption(const std::string& f, ArgReader& a, bool accept_kitti, Inpu
   return true;
 }
 
+std::vector<std::string> splitSequences(const std::string& list) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = list.find(',', start);
+    const std::string name = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (name.empty()) throw UsageError("--sequence '" + list + "': empty sequence name");
+    for (const std::string& o : out) {
+      if (o == name) throw UsageError("--sequence '" + list + "': sequence " + name + " given twice");
+    }
+    out.push_back(name);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
 void checkInputOptions(const InputOptions& o, const std::string& inputs) {
   const int given = !o.kitti.empty() + (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() +
                     !o.sim_scene.empty();
