@@ -204,6 +204,141 @@ TEST(LocalSim, WrongMountHeightInTfIsTolerated) {
   EXPECT_LT(scoreSim(scene, cloud, det.detect(packed.view(), tf)).iou(), 0.5);
 }
 
+// ---------------------------------------------------------------- ground that bends, neighbours that agree
+
+// Share of the ground points of `cloud` inside patch `patch` (-1: all ground points) that
+// `res` labels ground.
+double groundKept(const sim::Scene& scene, const sim::SimCloud& cloud, const Result& res, int patch) {
+  std::size_t n = 0, kept = 0;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const sim::SimPoint& p = cloud.points[i];
+    if (p.range_mm == 0 || !sim::isGroundLabel(p.label)) continue;
+    const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+    if (patch >= 0 && scene.patchAt(w.x(), w.y()) != patch) continue;
+    ++n;
+    kept += res.point_labels[i] == hfsd::kGround;
+  }
+  return n ? static_cast<double>(kept) / static_cast<double>(n) : -1.0;
+}
+
+// The road falls away downhill (10 %, 3.2 m over 32 m) beyond 8 m: the far rings of the
+// HDL-64 step more than the symmetric tolerance (height_tolerance + tolerance_slope dd)
+// down, and rule (b)'s lower bound, growing with down_slope, keeps them.
+TEST(LocalSim, DownhillRoadIsGround) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::GroundPatch hill;
+  hill.x0 = 8.0F;
+  hill.x1 = 40.0F;
+  hill.y0 = -8.0F;
+  hill.y1 = 8.0F;
+  hill.slope = -0.10F;
+  scene.add(hill);
+  const sim::SensorSpec spec = sim::sensorSpec("hdl64");
+  const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  Params p = paramsFor(spec, hfsd::Method::Local);
+  FreeSpaceDetector det(p);
+  const double kept = groundKept(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base), 0);
+  p.down_slope = p.tolerance_slope;  // the symmetric rule
+  p.neighbour_band = 0.0F;
+  det.setParams(p);
+  const double kept_symmetric = groundKept(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base), 0);
+  std::printf("[ INFO     ] downhill road points labelled ground: %.1f %% (symmetric rule (b): %.1f %%)\n",
+              100 * kept, 100 * kept_symmetric);
+  EXPECT_GE(kept, 0.97);
+  EXPECT_GT(kept, kept_symmetric + 0.03);  // measured: 98.1 % vs 92.9 %
+}
+
+// The ground falls away 0.5 m within 8 m to one side of the vehicle (a road banking sideways):
+// its low side stays ground (the rest: the floor beyond the patch's far end, 1.9 m higher,
+// is partly hidden behind its step face).
+TEST(LocalSim, GroundFallingAwayToOneSideIsGround) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::GroundPatch bank;
+  bank.x0 = 2.0F;
+  bank.x1 = 30.0F;
+  bank.y0 = -30.0F;
+  bank.y1 = 30.0F;
+  bank.slope = -0.0625F;  // 0.5 m lower 8 m out
+  scene.add(bank);
+  for (const char* sensor : {"hdl64", "os0-128"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+    const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+    const double low = groundKept(scene, cloud, res, 0), all = groundKept(scene, cloud, res, -1);
+    std::printf("[ INFO     ] %s banked ground labelled ground: low side %.1f %%, all %.1f %%\n", sensor, 100 * low,
+                100 * all);
+    EXPECT_GE(low, 0.97) << sensor;
+    EXPECT_GE(all, 0.95) << sensor;
+  }
+}
+
+// A pole and a car beside the road: no point of either higher than 0.25 m above the road
+// is labelled ground (no climbing), while the road around them stays ground.
+TEST(LocalSim, PoleAndCarBesideTheRoadAreNotClimbed) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::Cylinder pole;
+  pole.base = Eigen::Vector3f(7.0F, 3.0F, 0.0F);
+  pole.radius = 0.08F;
+  pole.height = 3.0F;
+  pole.label = sim::kBuilding;
+  scene.add(pole);
+  sim::Box car;
+  car.centre = Eigen::Vector3f(9.0F, -3.5F, 0.75F);
+  car.size = Eigen::Vector3f(4.2F, 1.8F, 1.5F);
+  car.label = sim::kCar;
+  scene.add(car);
+  for (const char* sensor : {"hdl64", "os0-128"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+    const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+    std::size_t object_pts = 0, climbed = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& p = cloud.points[i];
+      if (p.range_mm == 0 || sim::isGroundLabel(p.label)) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+      if (w.z() <= 0.25F) continue;
+      ++object_pts;
+      climbed += res.point_labels[i] == hfsd::kGround;
+    }
+    const SimScore s = scoreSim(scene, cloud, res);
+    std::printf("[ INFO     ] %s pole + car: %zu of %zu object points above 0.25 m labelled ground; ground IoU %.2f %%\n",
+                sensor, climbed, object_pts, 100.0 * s.iou());
+    ASSERT_GT(object_pts, 200U) << sensor;
+    EXPECT_EQ(climbed, 0U) << sensor;
+    EXPECT_LE(s.max_ground_height, 0.25F) << sensor;
+    EXPECT_GE(s.iou(), 0.97) << sensor;
+  }
+}
+
+// Range noise (3 cm along the ray) makes the floor rough: single pixels leave the walk's
+// tolerance, and the neighbourhood (neighbour_band) gives them back.
+TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {
+  const sim::Scene scene = sim::makeScene("hall", 1);
+  const sim::SensorSpec spec = sim::sensorSpec("os0-128");
+  sim::SimOptions opt;
+  opt.range_noise_sigma = 0.03F;
+  opt.seed = 5;
+  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  Params p = paramsFor(spec, hfsd::Method::Local);
+  FreeSpaceDetector det(p);
+  const SimScore with = scoreSim(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base));
+  p.neighbour_band = 0.0F;
+  det.setParams(p);
+  const SimScore without = scoreSim(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base));
+  std::printf("[ INFO     ] hall, 3 cm range noise: ground IoU %.2f %% (without the neighbourhood %.2f %%), FN %zu vs %zu,"
+              " highest ground point %.3f m\n",
+              100 * with.iou(), 100 * without.iou(), with.fn, without.fn, with.max_ground_height);
+  EXPECT_LT(with.fn, without.fn * 8 / 10);
+  EXPECT_GT(with.iou(), without.iou());
+  EXPECT_LE(with.max_ground_height, 0.25F);
+}
+
 // ---------------------------------------------------------------- shared KITTI frames
 
 using hfsd_test::readFile;

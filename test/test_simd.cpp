@@ -42,7 +42,7 @@ struct Walk {
 LocalRule ruleOf(const hfsd::Params& p) {
   return {p.tight_tolerance,   p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
           p.step_height,       p.step_normal_z_min, p.reflection_depth, p.reflection_depth > 0.0F ? 1.0F : 0.0F,
-          p.height_noise,      p.max_gradient};
+          p.height_noise,      p.max_gradient,      p.down_slope};
 }
 
 TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
@@ -60,10 +60,16 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   no_reflections.refl_on = 0.0F;
   LocalRule zero_tolerances = ruleOf(defaults);
   zero_tolerances.tight = zero_tolerances.tol = zero_tolerances.noise = 0.0F;
+  LocalRule symmetric = ruleOf(defaults);  // down_slope = tolerance_slope: the rule before down_slope
+  symmetric.down = symmetric.slope;
+  LocalRule steep_down = ruleOf(defaults);  // the lower bound of rule (b) past the reflection depth
+  steep_down.down = 2.0F;
   const std::vector<Case> cases = {{"defaults", ruleOf(defaults), defaults.min_step_surface},
                                    {"no step runs", ruleOf(defaults), 0.0F},
                                    {"no reflections", no_reflections, defaults.min_step_surface},
-                                   {"zero tolerances", zero_tolerances, 0.5F}};
+                                   {"zero tolerances", zero_tolerances, 0.5F},
+                                   {"symmetric rule (b)", symmetric, defaults.min_step_surface},
+                                   {"steep down_slope", steep_down, defaults.min_step_surface}};
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(0.0F, 1.0F);

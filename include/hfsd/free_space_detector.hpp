@@ -92,8 +92,10 @@ class FreeSpaceDetector {
  private:
   void classifyPaper();
   void classifyLocal();
-  void closeStepRuns(float min_length, int c_begin, int c_end);  // columns [c_begin, c_end)
+  // columns [c_begin, c_end); `obstacle`: the label of pixels on a run decided an obstacle
+  void closeStepRuns(float min_length, int c_begin, int c_end, std::uint8_t obstacle);
   float estimateGroundHeight();
+  void neighbourhoodGround();  // local, after the walk: Params::neighbour_band
   void labelPoints();
 
   Params params_;
@@ -102,6 +104,13 @@ class FreeSpaceDetector {
   std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
   std::vector<std::uint8_t> col_open_;     // step runs: a run is open / its decision
   std::vector<float> col_lo_, col_hi_;     // step runs: extent of the open run
+  std::vector<std::int32_t> blk_sum_, blk_cnt_, blk_hsum_, blk_hcnt_, blk_zero_;  // neighbourhood: ground height sums (mm) per row and block
+  std::vector<float> blk_ref_;             // neighbourhood: 3 x 3 mean ground height per row and block
+  std::vector<std::int32_t> blk_mm_, blk_flag_;  // neighbourhood: a row's ground heights (mm), flags, per band
+  std::vector<float> ref_c_;
+  std::vector<int> row_has_ref_;           // neighbourhood: blocks of the row with a mean               // neighbourhood: the row's block heights per column
+  std::vector<float> edge_d_;              // neighbourhood: a row of -1 (no return) beyond the image's edge
+  std::vector<std::uint8_t> edge_lab_;     // and its labels (kInvalid)
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
 };

@@ -65,7 +65,8 @@ struct Params {
   // A pixel is ground when its height continues the last ground pixel of its column, with
   // dz the height difference to that pixel and dd the horizontal distance beyond it:
   //   (a) |dz| <= tight_tolerance + min(0.02 dd, 0.1)            whatever the normal, or
-  //   (b) |dz| <= height_tolerance + tolerance_slope dd, normal missing or |n_z| >= local_normal_z_min, or
+  //   (b) -(height_tolerance + down_slope dd) <= dz <= height_tolerance + tolerance_slope dd,
+  //       normal missing or |n_z| >= local_normal_z_min, or
   //   (c) |dz| <= step_height + tolerance_slope dd and |n_z| >= step_normal_z_min   (curbs)
   // (a) and (b) also need a plausible gradient, |dz| <= height_noise + max_gradient dd, unless
   // the normal points up: a wall climbed ring by ring rises with no horizontal progress.
@@ -73,12 +74,26 @@ struct Params {
   // when it extends min_step_surface m (a sidewalk, the floor behind a rack), and, when it
   // ends in a step back down to where it started, 1.6 m (longer than a pallet's diagonal);
   // else it is an obstacle (a pallet top, a wall foot seen across a gap).
+  // After the walk, the neighbourhood agrees (neighbour_band > 0): per row, blocks of 16
+  // columns average the heights of the walk's ground pixels; an obstacle pixel from
+  // neighbour_band below to half of it above the mean over the 3 x 3 blocks around its own
+  // (at least 8 ground pixels), whose column neighbour above or below continues it at a
+  // plausible gradient (height_noise + max_gradient per m), becomes ground: a column that
+  // lost its ground (an outlier taken as ground, rough terrain) is corrected by its
+  // neighbours. Obstacles decided by a step run (a pallet top) stay obstacles. Then a ground
+  // pixel under a vertical face (the pixel above it an obstacle within 0.1 m of its
+  // horizontal distance and at least 0.05 m higher, the pixel itself not below that mean)
+  // becomes an obstacle: the foot of a wall, a fence or a car side.
   float ground_height = 0.0F;        ///< m; ground height at the vehicle in the target frame
   float ground_search = 1.0F;        ///< m; estimate the ground height within +- this of
                                      ///< ground_height per cloud (0 = trust ground_height)
   float tight_tolerance = 0.05F;     ///< m
   float height_tolerance = 0.10F;    ///< m
   float tolerance_slope = 0.05F;     ///< m of tolerance per m of horizontal distance (slopes, far rings)
+  float down_slope = 0.12F;          ///< m of rule (b)'s tolerance below the last ground pixel per m
+                                     ///< of horizontal distance (downhill, a lower road behind an
+                                     ///< occlusion); also grows reflection_depth. = tolerance_slope:
+                                     ///< the symmetric rule
   float local_normal_z_min = 0.80F;  ///< relaxed cos(gamma) bound of rule (b)
   float step_height = 0.20F;         ///< m; largest step onto a flat surface (curb)
   float step_normal_z_min = 0.95F;   ///< cos(gamma) bound for a flat surface behind a step
@@ -87,8 +102,12 @@ struct Params {
   float height_noise = 0.02F;        ///< m; height noise allowed with no horizontal progress
   float stencil_range_ratio = 1.5F;  ///< a normal is trusted only when the ranges in its 3x3
                                      ///< stencil stay within this ratio (no depth jump); 0 = off
-  float reflection_depth = 0.50F;    ///< m; points this far below the last ground are invalid
-                                     ///< (wet-floor reflections); 0 = keep them as obstacles
+  float reflection_depth = 0.50F;    ///< m; points this far (+ down_slope per m of horizontal
+                                     ///< distance) below the last ground are invalid (wet-floor
+                                     ///< reflections); 0 = keep them as obstacles
+  float neighbour_band = 0.10F;      ///< m; an obstacle pixel this close to the mean height of
+                                     ///< the walk's ground around it becomes ground (see above);
+                                     ///< 0 = off (and no wall-foot check either)
 
   /// Keep the unit normals in the target frame as an image (Result::normals, for display;
   /// costs about a third of the normal stage).

@@ -33,7 +33,10 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     const float wall_like = n < kWallNormalZ ? 1.0F : 0.0F;  // a normal clearly not up (NaN: no)
     const float gradient_ok = std::max(adz <= q.noise + q.gradient * dd ? 1.0F : 0.0F, 1.0F - wall_like);
     const float a = (adz <= q.tight + std::min(kTightSlope * dd, kTightCap) ? 1.0F : 0.0F) * gradient_ok;
-    const float b = (adz <= q.tol + grow ? 1.0F : 0.0F) * normal_ok * gradient_ok;
+    // Rule (b) is asymmetric: ground falls away (downhill, a lower road beyond an occlusion)
+    // more often than it rises, and what rises is what obstacles do.
+    const float sink = q.down * dd;
+    const float b = (dz <= q.tol + grow ? 1.0F : 0.0F) * (dz >= -(q.tol + sink) ? 1.0F : 0.0F) * normal_ok * gradient_ok;
     const float st = (adz <= q.step + grow ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
     const float ground = valid * std::max(a, std::max(b, st));
     const float below = dz < -(q.refl + grow) ? q.refl_on : 0.0F;
@@ -117,6 +120,7 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
   const __m512 sign_bit = _mm512_castsi512_ps(_mm512_set1_epi32(static_cast<int>(0x80000000U)));
   const __m512 lnz = _mm512_set1_ps(q.lnz), snz = _mm512_set1_ps(q.snz), wall = _mm512_set1_ps(kWallNormalZ);
   const __m512 slope = _mm512_set1_ps(q.slope), noise = _mm512_set1_ps(q.noise), grad = _mm512_set1_ps(q.gradient);
+  const __m512 down = _mm512_set1_ps(q.down);
   const __m512 tight = _mm512_set1_ps(q.tight), tslope = _mm512_set1_ps(kTightSlope), tcap = _mm512_set1_ps(kTightCap);
   const __m512 tol = _mm512_set1_ps(q.tol), neg_tol = _mm512_set1_ps(-q.tol), step = _mm512_set1_ps(q.step);
   const __m512 refl = _mm512_set1_ps(q.refl);
@@ -148,8 +152,11 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
         _mm512_cmp_ps_mask(adz, _mm512_add_ps(noise, _mm512_mul_ps(grad, dd)), _CMP_LE_OQ) | ~wall_like);
     const __m512 tight_tol = _mm512_add_ps(tight, minPs(tcap, _mm512_mul_ps(tslope, dd)));
     const __mmask16 a = _mm512_mask_cmp_ps_mask(gradient_ok, adz, tight_tol, _CMP_LE_OQ);
-    const __mmask16 b = _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(normal_ok & gradient_ok), adz,
-                                                _mm512_add_ps(tol, grow), _CMP_LE_OQ);
+    const __m512 sink = _mm512_mul_ps(down, dd);
+    const __m512 b_low = _mm512_xor_ps(_mm512_add_ps(tol, sink), sign_bit);  // -(tol + sink)
+    const __mmask16 b_in = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(dz, _mm512_add_ps(tol, grow), _CMP_LE_OQ), dz,
+                                                   b_low, _CMP_GE_OQ);
+    const __mmask16 b = static_cast<__mmask16>(normal_ok & gradient_ok & b_in);
     const __mmask16 st = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz,
                                                  _mm512_add_ps(step, grow), _CMP_LE_OQ);
     const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st));

@@ -22,10 +22,13 @@ constexpr std::uint8_t kTentative = 3;        // ground on a stepped-up surface,
 constexpr std::uint8_t kBackDown = 4;         // ground reached by a step back down to a run's base
 constexpr std::uint8_t kCloseToGround = 5;    // ground pixel ending a run that is ground
 constexpr std::uint8_t kCloseToObstacle = 6;  // ground pixel ending a run that is an obstacle
+constexpr std::uint8_t kRunObstacle = 7;      // obstacle decided by a step run, until the neighbourhood ran
 
 /// The walk's thresholds (from Params); refl_on is 1 when reflection_depth > 0, else 0.
+/// down: down_slope, the growth of rule (b)'s tolerance below the last ground pixel (and of
+/// the reflection depth) per m of horizontal distance.
 struct LocalRule {
-  float tight, tol, slope, lnz, step, snz, refl, refl_on, noise, gradient;
+  float tight, tol, slope, lnz, step, snz, refl, refl_on, noise, gradient, down;
 };
 
 /// Per-column state of the walk, each pointer at the row's first column.

@@ -82,7 +82,8 @@ std::string checkParams(const Params& p) {
         {"tolerance_slope", p.tolerance_slope}, {"step_height", p.step_height},
         {"reflection_depth", p.reflection_depth}, {"ground_search", p.ground_search},
         {"min_step_surface", p.min_step_surface}, {"max_gradient", p.max_gradient},
-        {"height_noise", p.height_noise}, {"stencil_range_ratio", p.stencil_range_ratio}};
+        {"height_noise", p.height_noise}, {"stencil_range_ratio", p.stencil_range_ratio},
+        {"down_slope", p.down_slope}, {"neighbour_band", p.neighbour_band}};
     for (const auto& [name, v] : non_negative) {
       if (!finite(v) || v < 0.0F || v > 100.0F) {
         s << name << " " << v << " must be in [0, 100]";

@@ -83,6 +83,8 @@ Settings settingsFrom(const HFSDConfig& c) {
   s.params.height_noise = static_cast<float>(c.height_noise);
   s.params.stencil_range_ratio = static_cast<float>(c.stencil_range_ratio);
   s.params.reflection_depth = static_cast<float>(c.reflection_depth);
+  s.params.down_slope = static_cast<float>(c.down_slope);
+  s.params.neighbour_band = static_cast<float>(c.neighbour_band);
   s.params.threads = c.threads;
   s.params.keep_normals = false;  // switched on per cloud while someone subscribes to `normals`
   validateParams(s.params);

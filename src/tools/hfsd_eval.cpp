@@ -70,7 +70,8 @@ Options:
                               ground_height, tight_tolerance, height_tolerance,
                               tolerance_slope, local_normal_z_min, step_height,
                               step_normal_z_min, min_step_surface, max_gradient,
-                              height_noise, stencil_range_ratio, reflection_depth;
+                              height_noise, stencil_range_ratio, reflection_depth,
+                              down_slope, neighbour_band;
                               ransac_distance (m), ransac_iterations.
                               Unknown name or bad value: exit 2.
   --sensor NAME               sensor preset for the projection (kitti, hdl64, os0-128, ...)

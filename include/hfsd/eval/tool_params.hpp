@@ -28,7 +28,7 @@ std::vector<std::string> paramOverrideNames();
 /// (inclination|firing_order|auto), the float fields of method local (ground_height,
 /// tight_tolerance, height_tolerance, tolerance_slope, local_normal_z_min, step_height,
 /// step_normal_z_min, min_step_surface, max_gradient, height_noise, stencil_range_ratio,
-/// reflection_depth), ransac_distance (m), ransac_iterations.
+/// reflection_depth, down_slope, neighbour_band), ransac_distance (m), ransac_iterations.
 /// Throws UsageError for an unknown name or a malformed value (the whole value must parse).
 /// Range checks are left to hfsd::validateParams.
 void applyParamOverride(ToolParams& params, const std::string& assignment);

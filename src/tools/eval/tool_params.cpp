@@ -61,6 +61,8 @@ const FloatField kFloatFields[] = {
     {"max_gradient", &hfsd::Params::max_gradient},
     {"height_noise", &hfsd::Params::height_noise},
     {"stencil_range_ratio", &hfsd::Params::stencil_range_ratio},
+    {"down_slope", &hfsd::Params::down_slope},
+    {"neighbour_band", &hfsd::Params::neighbour_band},
 };
 
 }  // namespace
