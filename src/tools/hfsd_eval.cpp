@@ -87,7 +87,10 @@ Options:
                               1 m x 1 m cells (x, y in the target frame) around the point's
                               cell; bands <-0.1, -0.1..0.1, 0.1..0.3, 0.3..0.5, 0.5..1, 1..2,
                               >=2 m, and no-ground where that block holds no ground point.
-                              With several sequences also one breakdown per sequence.
+                              FN get the same height column (a miss is itself labelled
+                              ground, so its block always has ground: how far it sits
+                              from the ground around it). With several sequences also one
+                              breakdown per sequence.
   --png DIR                   bird's-eye PNG per scan (DIR/<scan>.png): 800 x 800 px,
                               0.1 m/px, sensor in the centre, x forward = up, y left = left.
                               Colours: green = ground predicted ground (TP), magenta =
