@@ -156,6 +156,8 @@ TEST(ParamTable, RangesAgreeWithCoreChecks) {
       {"height_noise", &hfsd::Params::height_noise},
       {"stencil_range_ratio", &hfsd::Params::stencil_range_ratio},
       {"reflection_depth", &hfsd::Params::reflection_depth},
+      {"down_slope", &hfsd::Params::down_slope},
+      {"neighbour_band", &hfsd::Params::neighbour_band},
   };
   const std::set<std::string> aside = {"fov_up", "fov_down", "min_range", "max_range", "sigma_factor"};
   for (const hfsd::ParamSpec& p : hfsd::paramTable()) {
