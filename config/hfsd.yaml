@@ -1,6 +1,7 @@
 # Parameters of hfsd/FreeSpaceNodelet (private namespace). Loaded by launch/hfsd.launch;
 # every tunable below can also be changed live with dynamic_reconfigure (cfg/HFSD.cfg),
-# except queue_size and lazy, which are read once when the nodelet loads.
+# except queue_size, tf_queue_size, error_log_period and lazy, which are read once when the
+# nodelet loads.
 
 method: local               # detector: local (column-wise height continuity, default) | paper (H-FSD as published)
 sensor: kitti               # preset for spherical projection: kitti hdl64 vlp16 os0-32 os0-64 os0-128
@@ -35,7 +36,7 @@ reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor 
 target_frame: base_link     # vehicle frame, z up; the height features are computed in it
 output_frame: target        # target: ground/obstacles x/y/z in target_frame | sensor: as received
 organized_output: false     # true: ground/obstacles keep H x W with NaN x/y/z for non-members
-tf_timeout: 0.1             # s, longest wait for the sensor -> target_frame transform
+tf_timeout: 0.1             # s, longest a cloud waits in the tf queue for the sensor -> target_frame transform
 log_clouds: false           # one info line per processed cloud
 # free_space_grid (nav_msgs/OccupancyGrid: 0 free, 100 occupied, -1 unknown) and obstacle_clusters
 grid_resolution: 0.10       # m per cell
@@ -49,5 +50,6 @@ cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this +
 cluster_min_points: 10      # range-image points; smaller groups are no cluster
 cluster_max_points: 100000  # larger groups are no cluster (walls, racks)
 queue_size: 1               # input queue (1: the newest cloud wins)
+tf_queue_size: 10           # clouds waiting for their transforms at most; one more drops the oldest
 error_log_period: 5.0       # s; the same cause of a dropped cloud is logged again after this at the earliest (0: every time)
 lazy: true                  # subscribe to points only while someone subscribes to an output

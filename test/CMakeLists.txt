@@ -80,6 +80,9 @@ hfsd_rostest(test_ros_nodelet nodelet.test SOURCES ros/test_nodelet.cpp ros/test
 hfsd_rostest(test_ros_time_jump time_jump.test SOURCES ros/test_time_jump.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
 # Soak: 10,000 clouds, 100 load/unload cycles, a 4-thread manager with two instances, in-process.
 hfsd_rostest(test_ros_soak soak.test SOURCES ros/test_soak.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
+# The tf queue: tf 0.3 s late blocks no thread of a 2-thread manager (another nodelet keeps
+# its 50 Hz); a full queue drops the oldest cloud, counted. In-process.
+hfsd_rostest(test_ros_tf_filter tf_filter.test SOURCES ros/test_tf_filter.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
 # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both

@@ -19,10 +19,11 @@ struct WrapperParams {
   std::string target_frame = "base_link";  ///< vehicle frame, z up
   std::string output_frame = "target";     ///< "target" or "sensor": frame of the output clouds' x/y/z
   bool organized_output = false;           ///< keep H x W in ground/obstacles (NaN for non-members)
-  double tf_timeout = 0.1;                 ///< s, longest wait for the sensor -> target transform
+  double tf_timeout = 0.1;                 ///< s, longest a cloud waits in the tf queue for its transform
   bool log_clouds = false;                 ///< one info line per processed cloud
   std::string grid_frame;                  ///< frame of free_space_grid; "" = target_frame
   int queue_size = 1;                      ///< input queue (read once at load)
+  int tf_queue_size = 10;                  ///< clouds waiting for their transforms at most (read once)
   double error_log_period = 5.0;           ///< s; a cause of a dropped cloud is logged again after this (read once)
   bool lazy = true;                        ///< subscribe only while someone listens (read once at load)
 };

@@ -1,11 +1,14 @@
-// hfsd/FreeSpaceNodelet, the pipeline: receive a cloud -> view it (zero-copy) -> look up
-// sensor -> target_frame -> detect -> build the outputs somebody listens to -> publish.
+// hfsd/FreeSpaceNodelet, the pipeline: receive a cloud -> check it (zero-copy view, header)
+// -> wait for sensor -> target_frame in a bounded tf queue (tf2_ros::MessageFilter, no thread
+// held while waiting) -> detect -> build the outputs somebody listens to -> publish.
 // Settings (the parameter table behind dynamic_reconfigure) live in nodelet_settings.*, the
 // diagnostics and log throttling in nodelet_diagnostics.*, the output messages in
 // nodelet_outputs.*; the algorithm lives in the core.
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <list>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -14,14 +17,17 @@
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
+#include <message_filters/subscriber.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
 #include <pluginlib/class_list_macros.hpp>
+#include <ros/callback_queue_interface.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_ros/message_filter.h>
 #include <tf2_ros/transform_listener.h>
 #include <visualization_msgs/MarkerArray.h>
 
@@ -41,23 +47,46 @@ namespace hfsd {
 class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public PublishedMessages {
  public:
   ~FreeSpaceNodelet() override {
-    // Stop the callers first: reconfigure server, timer, subscriber all reference us.
+    // Stop the callers first: reconfigure server, timers, subscriber, the tf listener's thread
+    // (it releases waiting clouds), then the tf queue and the released clouds not yet processed.
     server_.reset();
     diag_timer_.stop();
-    sub_.shutdown();
+    expiry_timer_.stop();
+    sub_.reset();
+    tf_listener_.reset();
+    tf_filter_.reset();
+    if (nh_) nh_->getCallbackQueue()->removeByID(ownerId());  // waits for one being processed
   }
 
  private:
   void onInit() override {
     NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
     // Read once at load (not reconfigurable), through the table: a refused value keeps the default.
-    const ParamSet once = readAtLoad(*pnh_, {"queue_size", "error_log_period"},
+    const ParamSet once = readAtLoad(*pnh_, {"queue_size", "tf_queue_size", "error_log_period"},
                                      [this](const std::string& e) { NODELET_ERROR("%s", e.c_str()); });
     queue_size_ = once.wrapper.queue_size;
+    tf_queue_size_ = once.wrapper.tf_queue_size;
     diagnostics_.setLogPeriod(once.wrapper.error_log_period);
 
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
+    // No callback queue: the filter calls onReleased / onDropped in the thread that adds a
+    // cloud or in the tf listener's; a released cloud is then handed to our callback queue.
+    tf_filter_ = std::make_unique<TfFilter>(*tf_buffer_, settings().target_frame,
+                                            static_cast<std::uint32_t>(tf_queue_size_),
+                                            static_cast<ros::CallbackQueueInterface*>(nullptr));
+    tf_filter_->registerCallback(&FreeSpaceNodelet::onReleased, this);
+    tf_filter_->registerFailureCallback(
+        [this](const sensor_msgs::PointCloud2ConstPtr& m, tf2_ros::FilterFailureReason r) { onDropped(m, r); });
+    // Clouds that waited longer than tf_timeout leave the queue. The wait is measured in
+    // ros::Time, as tf stamps are: under use_sim_time a paused clock expires nothing.
+    expiry_timer_ = nh_->createTimer(ros::Duration(0.01), [this](const ros::TimerEvent&) {
+      try {
+        expireWaiting();
+      } catch (const std::exception& e) {
+        NODELET_ERROR_THROTTLE(10.0, "tf queue expiry failed: %s", e.what());
+      }
+    });
 
     {
       // Held until every publisher is assigned: a subscriber that connects meanwhile makes
@@ -74,6 +103,9 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     }
 
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
+    // A jump back before the timer's first tick must be seen as one too (the updater's due
+    // time is from now).
+    last_diag_time_ = ros::Time::now();
     updater_->setHardwareID(nh_->resolveName("points"));
     updater_->add("clouds", [this](diagnostic_updater::DiagnosticStatusWrapper& stat) { diagnostics_.report(stat, subscribed_); });
     diag_timer_ = nh_->createTimer(ros::Duration(0.5), [this](const ros::TimerEvent&) {
@@ -107,32 +139,198 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   // NodeletLazy calls these with its connection mutex held.
   void subscribe() override {
     try {
-      sub_ = nh_->subscribe("points", static_cast<std::uint32_t>(queue_size_), &FreeSpaceNodelet::cloudCallback,
-                            this, ros::TransportHints().tcpNoDelay());
+      // `points` -> cloudCallback (checks) -> tf_filter_ (waits for the transform) -> process.
+      auto sub = std::make_unique<message_filters::Subscriber<sensor_msgs::PointCloud2>>(
+          *nh_, "points", static_cast<std::uint32_t>(queue_size_), ros::TransportHints().tcpNoDelay());
+      sub->registerCallback(&FreeSpaceNodelet::cloudCallback, this);
+      sub_ = std::move(sub);
       subscribed_ = true;
     } catch (const std::exception& e) {  // e.g. an invalid remapped name: report, never throw into roscpp
       NODELET_ERROR("cannot subscribe to '%s': %s", nh_->resolveName("points").c_str(), e.what());
     }
   }
   void unsubscribe() override {
-    sub_.shutdown();
+    sub_.reset();
     subscribed_ = false;
+    // Nobody listens: the clouds waiting for their transforms are let go (not counted as drops).
+    std::lock_guard<std::mutex> f(filter_mutex_);
+    tf_filter_->clear();
+    std::lock_guard<std::mutex> w(waiting_mutex_);
+    waiting_.clear();
   }
 
   // ----------------------------------------------------------------------- the story
+  /// In front of the tf queue: a cloud that could never be processed is refused here, with
+  /// its reason, before it waits for anything.
   void cloudCallback(const sensor_msgs::PointCloud2ConstPtr& msg) {
-    try {
+    guarded(msg, [&] {
       if (diagnostics_.isRepeatedDelivery(msg)) return;  // the same object again: skipped
       diagnostics_.received();
       noticeTimeJump();
-      const CloudView view = ros_conversion::viewOf(*msg);  // zero-copy, throws on a bad layout
+      ros_conversion::viewOf(*msg);  // zero-copy, throws on a bad layout
       const std::string header_problem = checkHeader(msg->header);
       if (!header_problem.empty()) throw InvalidInput(header_problem);
+      if (stripSlash(msg->header.frame_id) == settings().target_frame) {
+        process(msg);  // identity: nothing to wait for
+        return;
+      }
+      bool ready = false;
+      {
+        std::lock_guard<std::mutex> f(filter_mutex_);
+        {
+          std::lock_guard<std::mutex> w(waiting_mutex_);
+          waiting_.push_back({msg, ros::Time::now()});
+        }
+        t_adding_ = {this, msg.get(), false};
+        tf_filter_->add(msg);  // may call onReleased / onDropped right here
+        ready = t_adding_.ready;
+        t_adding_ = {};
+      }
+      if (ready) process(msg);  // its transform is there: in this thread, as before
+    });
+  }
+
+  /// A cloud the filter lets through: processed here when the filter calls us from inside
+  /// add() (cloudCallback goes on), else (the tf listener's thread) on our callback queue.
+  void onReleased(const sensor_msgs::PointCloud2ConstPtr& msg) {
+    if (!takeWaiting(msg.get())) return;  // expired meanwhile: already counted
+    if (t_adding_.nodelet == this && t_adding_.msg == msg.get()) {
+      t_adding_.ready = true;
+      return;
+    }
+    nh_->getCallbackQueue()->addCallback(boost::make_shared<Released>(this, msg), ownerId());
+  }
+
+  /// A cloud the filter drops. Inside add() of another cloud: it was the oldest in a full
+  /// queue. Otherwise its stamp is older than the tf cache (tf2's 10 s) can ever answer.
+  void onDropped(const sensor_msgs::PointCloud2ConstPtr& msg, tf2_ros::FilterFailureReason reason) {
+    try {
+      if (!takeWaiting(msg.get())) return;  // expired meanwhile: already counted
+      const std::string source = stripSlash(msg->header.frame_id);
+      const std::string target = settings().target_frame;
+      if (reason == tf2_ros::filter_failure_reasons::Unknown && t_adding_.nodelet == this &&
+          t_adding_.msg != msg.get()) {
+        const std::string why = "the tf queue is full (tf_queue_size " + std::to_string(tf_queue_size_) +
+                                " clouds wait for their transforms): the oldest one is dropped";
+        diagnostics_.dropped(Drop::TfQueueFull, why);
+        if (throttle("tf queue " + source + ": " + why)) {
+          NODELET_WARN("dropped cloud from '%s' at t = %.3f: %s", source.c_str(), msg->header.stamp.toSec(),
+                       why.c_str());
+        }
+        return;
+      }
+      const std::string why = "its stamp is older than the transforms tf keeps";
+      diagnostics_.dropped(Drop::Tf, why);
+      if (throttle("tf " + source + " -> " + target + ": " + why)) {
+        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(), target.c_str(),
+                     msg->header.stamp.toSec(), why.c_str());
+      }
+    } catch (const std::exception& e) {  // called by tf2 or the filter: never throw into them
+      NODELET_ERROR_THROTTLE(10.0, "tf queue drop: %s", e.what());
+    }
+  }
+
+  /// Clouds that waited longer than tf_timeout leave the tf queue, counted and warned: the
+  /// filter is cleared and given back the clouds that may wait on (it cannot remove one).
+  void expireWaiting() {
+    std::vector<Waiting> expired;
+    const ros::Time now = ros::Time::now();
+    const double timeout = settings().tf_timeout;
+    {
+      std::lock_guard<std::mutex> w(waiting_mutex_);
+      for (auto it = waiting_.begin(); it != waiting_.end();) {
+        if (now < it->since || (now - it->since).toSec() > timeout) {
+          expired.push_back(*it);
+          it = waiting_.erase(it);
+        } else {
+          ++it;
+        }
+      }
+    }
+    if (expired.empty()) return;
+    {
+      std::lock_guard<std::mutex> f(filter_mutex_);
+      tf_filter_->clear();
+      std::vector<sensor_msgs::PointCloud2ConstPtr> again;
+      {
+        std::lock_guard<std::mutex> w(waiting_mutex_);
+        for (const Waiting& k : waiting_) again.push_back(k.msg);
+      }
+      for (const auto& m : again) tf_filter_->add(m);  // released ones go to our callback queue
+    }
+    const std::string target = settings().target_frame;
+    for (const Waiting& e : expired) {
+      const std::string source = stripSlash(e.msg->header.frame_id);
+      std::string tf_error;
+      tf_buffer_->canTransform(target, source, e.msg->header.stamp, &tf_error);
+      char waited[64];
+      std::snprintf(waited, sizeof waited, "not there within tf_timeout %g s", timeout);
+      const std::string why =
+          now < e.since ? std::string("ros::Time jumped back while the cloud waited for it")
+                        : std::string(waited) + (tf_error.empty() ? "" : " (" + tf_error + ")");
+      diagnostics_.dropped(Drop::Tf, why);
+      if (throttle("tf " + source + " -> " + target + ": " + why)) {
+        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(), target.c_str(),
+                     e.msg->header.stamp.toSec(), why.c_str());
+      }
+    }
+  }
+
+  /// Removes `msg` from the waiting clouds; false when it was not there.
+  bool takeWaiting(const sensor_msgs::PointCloud2* msg) {
+    std::lock_guard<std::mutex> w(waiting_mutex_);
+    for (auto it = waiting_.begin(); it != waiting_.end(); ++it) {
+      if (it->msg.get() == msg) {
+        waiting_.erase(it);
+        return true;
+      }
+    }
+    return false;
+  }
+
+  /// A released cloud on the nodelet's callback queue.
+  struct Released : ros::CallbackInterface {
+    Released(FreeSpaceNodelet* n, sensor_msgs::PointCloud2ConstPtr m) : nodelet(n), msg(std::move(m)) {}
+    CallResult call() override {
+      nodelet->process(msg);
+      return Success;
+    }
+    FreeSpaceNodelet* nodelet;
+    sensor_msgs::PointCloud2ConstPtr msg;
+  };
+  std::uint64_t ownerId() const { return reinterpret_cast<std::uint64_t>(this); }
+
+  /// Runs `f`; a problem drops the cloud with a counted, throttled reason, never throws.
+  template <typename F>
+  void guarded(const sensor_msgs::PointCloud2ConstPtr& msg, F&& f) {
+    try {
+      f();
+    } catch (const InvalidInput& e) {
+      diagnostics_.dropped(Drop::Malformed, e.what());
+      if (throttle(e.what())) {
+        NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", msg->header.frame_id.c_str(), msg->width,
+                      msg->height, e.what());
+      }
+    } catch (const std::exception& e) {
+      diagnostics_.dropped(Drop::Exception, e.what());
+      if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
+    } catch (...) {
+      diagnostics_.dropped(Drop::Exception, "unknown exception");
+      if (throttle("unknown exception")) {
+        NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
+      }
+    }
+  }
+
+  /// A checked cloud whose transform is there (or not needed): detect, build, publish.
+  void process(const sensor_msgs::PointCloud2ConstPtr& msg) {
+    guarded(msg, [&] {
+      const CloudView view = ros_conversion::viewOf(*msg);
       const Settings s = settings();
 
       Eigen::Isometry3d sensor_to_target;
       if (!lookupSensorToTarget(msg->header, s, sensor_to_target)) return;
-      // Looked up before the detector is locked (it may wait tf_timeout); a miss costs the grid only.
+      // Looked up before the detector is locked; a miss costs the grid only.
       const std::optional<Eigen::Isometry3d> target_to_grid =
           grid_pub_.getNumSubscribers() > 0 ? lookupTargetToGrid(msg->header, s) : std::nullopt;
 
@@ -154,21 +352,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
                      msg->header.frame_id.c_str(), msg->width, msg->height);
       }
       if (s.log_clouds) logCloud(*msg, result, ms);
-    } catch (const InvalidInput& e) {
-      diagnostics_.dropped(Drop::Malformed, e.what());
-      if (throttle(e.what())) {
-        NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", msg->header.frame_id.c_str(), msg->width,
-                      msg->height, e.what());
-      }
-    } catch (const std::exception& e) {
-      diagnostics_.dropped(Drop::Exception, e.what());
-      if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
-    } catch (...) {
-      diagnostics_.dropped(Drop::Exception, "unknown exception");
-      if (throttle("unknown exception")) {
-        NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
-      }
-    }
+    });
   }
 
   bool throttle(const std::string& problem) { return diagnostics_.shouldLog(problem); }
@@ -176,8 +360,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   /// ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per
   /// jump. tf2_ros's TransformListener clears the tf buffer itself when the first tf message
   /// after the jump arrives ("Detected jump back in time ... Clearing TF buffer"), and a
-  /// lookup waiting meanwhile sees the fresh transforms; clearing here as well could drop
-  /// those again. The detector keeps no state across clouds; diagnostics: see diag_timer_.
+  /// cloud waiting in the tf queue meanwhile sees the fresh transforms; clearing here as well
+  /// could drop those again. A cloud that waited across the jump is dropped (expireWaiting). The detector keeps no state across clouds; diagnostics: see diag_timer_.
   void noticeTimeJump() {
     const double back = diagnostics_.timeJumpBack(ros::Time::now());
     if (back > 0.0) {
@@ -187,7 +371,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     }
   }
 
-  /// sensor -> target_frame at the cloud's stamp; identity when the frames are equal.
+  /// sensor -> target_frame at the cloud's stamp, without waiting (the tf queue waited);
+  /// identity when the frames are equal.
   bool lookupSensorToTarget(const std_msgs::Header& header, const Settings& s, Eigen::Isometry3d& out) {
     const std::string source = stripSlash(header.frame_id);
     if (source == s.target_frame) {
@@ -195,8 +380,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       return true;
     }
     try {
-      out = tf2::transformToEigen(
-          tf_buffer_->lookupTransform(s.target_frame, source, header.stamp, ros::Duration(s.tf_timeout)));
+      out = tf2::transformToEigen(tf_buffer_->lookupTransform(s.target_frame, source, header.stamp));
       return true;
     } catch (const tf2::TransformException& e) {
       diagnostics_.dropped(Drop::Tf, e.what());
@@ -257,13 +441,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   }
 
   /// target_frame -> grid_frame at the cloud's stamp (identity without grid_frame): the grid is
-  /// centred on the vehicle, the target_frame origin. Without the transform only the grid is
-  /// skipped (counted, warned).
+  /// centred on the vehicle, the target_frame origin. Not waited for: without the transform
+  /// only the grid is skipped (counted, warned).
   std::optional<Eigen::Isometry3d> lookupTargetToGrid(const std_msgs::Header& header, const Settings& s) {
     if (s.grid_frame.empty() || s.grid_frame == s.target_frame) return Eigen::Isometry3d::Identity();
     try {
-      return tf2::transformToEigen(
-          tf_buffer_->lookupTransform(s.grid_frame, s.target_frame, header.stamp, ros::Duration(s.tf_timeout)));
+      return tf2::transformToEigen(tf_buffer_->lookupTransform(s.grid_frame, s.target_frame, header.stamp));
     } catch (const tf2::TransformException& e) {
       diagnostics_.gridSkippedTf();
       if (throttle("grid tf " + s.target_frame + " -> " + s.grid_frame + ": " + e.what())) {
@@ -294,6 +477,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       builders_.clusters.setParams(s.clusters);
       settings_ = s;
       config_ = config;
+      if (tf_filter_) tf_filter_->setTargetFrame(s.target_frame);  // for the clouds from now on
     } catch (const std::exception& e) {
       NODELET_ERROR("refused parameter change: %s; keeping the previous values", e.what());
       std::lock_guard<std::mutex> lock(state_mutex_);
@@ -306,9 +490,29 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     return settings_;
   }
 
+  using TfFilter = tf2_ros::MessageFilter<sensor_msgs::PointCloud2>;
+  /// A cloud in tf_filter_, waiting for its transform since `since` (ros::Time).
+  struct Waiting {
+    sensor_msgs::PointCloud2ConstPtr msg;
+    ros::Time since;
+  };
+  /// The cloud this thread is adding to a filter right now (see onReleased, onDropped).
+  struct Adding {
+    const FreeSpaceNodelet* nodelet = nullptr;
+    const sensor_msgs::PointCloud2* msg = nullptr;
+    bool ready = false;  ///< released inside add(): process it after add() returns
+  };
+  static thread_local Adding t_adding_;
+
   int queue_size_ = ParamSet().wrapper.queue_size;
+  int tf_queue_size_ = ParamSet().wrapper.tf_queue_size;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::unique_ptr<TfFilter> tf_filter_;
+  std::mutex filter_mutex_;         // tf_filter_->add / clear; taken before waiting_mutex_
+  std::mutex waiting_mutex_;        // waiting_
+  std::list<Waiting> waiting_;      // the clouds in tf_filter_, oldest first
+  ros::Timer expiry_timer_;
 
   std::mutex state_mutex_;  // detector_, builders_, settings_, config_,
                             // publishers during onInit
@@ -318,7 +522,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   HFSDConfig config_;
   ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
   ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_;
-  ros::Subscriber sub_;           // touched only by NodeletLazy's connection callbacks
+  // touched only by NodeletLazy's connection callbacks
+  std::unique_ptr<message_filters::Subscriber<sensor_msgs::PointCloud2>> sub_;
   std::atomic<bool> subscribed_{false};
 
   NodeletDiagnostics diagnostics_;  // thread-safe on its own
@@ -343,6 +548,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     return last_published_;
   }
 };
+
+thread_local FreeSpaceNodelet::Adding FreeSpaceNodelet::t_adding_;
 
 }  // namespace hfsd
 

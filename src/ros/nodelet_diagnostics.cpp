@@ -33,6 +33,7 @@ void NodeletDiagnostics::dropped(Drop why, const std::string& problem) {
   last_problem_ = problem;
   switch (why) {
     case Drop::Tf: ++dropped_tf_; break;
+    case Drop::TfQueueFull: ++dropped_tf_queue_full_; break;
     case Drop::Malformed: ++dropped_malformed_; break;
     case Drop::Exception: ++dropped_exception_; break;
   }
@@ -96,6 +97,7 @@ void NodeletDiagnostics::report(diagnostic_updater::DiagnosticStatusWrapper& sta
   stat.add("clouds received", received_);
   stat.add("clouds processed", processed_);
   stat.add("dropped: tf", dropped_tf_);
+  stat.add("dropped: tf queue full", dropped_tf_queue_full_);
   stat.add("dropped: malformed", dropped_malformed_);
   stat.add("dropped: exception", dropped_exception_);
   stat.add("repeated deliveries skipped", repeated_);

@@ -15,8 +15,9 @@
 
 namespace hfsd {
 
-/// Why a cloud was not processed.
-enum class Drop { Tf, Malformed, Exception };
+/// Why a cloud was not processed: no transform (within tf_timeout, or older than tf keeps),
+/// pushed out of the full tf queue, refused as malformed, an exception.
+enum class Drop { Tf, TfQueueFull, Malformed, Exception };
 
 /// The part of a problem's text before its first digit: "data holds 96 bytes < ..." and
 /// "data holds 120 bytes < ..." are one cause for throttling, "field 'z' missing" another.
@@ -53,7 +54,7 @@ class NodeletDiagnostics {
   std::mutex mutex_;
   double log_period_ = 5.0;
   std::size_t received_ = 0, processed_ = 0;
-  std::size_t dropped_tf_ = 0, dropped_malformed_ = 0, dropped_exception_ = 0;
+  std::size_t dropped_tf_ = 0, dropped_tf_queue_full_ = 0, dropped_malformed_ = 0, dropped_exception_ = 0;
   std::size_t repeated_ = 0;         // the same in-process message delivered again (skipped)
   std::size_t grid_skipped_tf_ = 0;  // clouds without free_space_grid: no target -> grid_frame
   std::size_t no_valid_return_ = 0;  // processed clouds without a single valid point

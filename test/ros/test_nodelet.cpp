@@ -705,22 +705,15 @@ TEST(FreeSpaceNodelet, TfArrivingLateIsWaitedForWithinTheTimeout) {
   EXPECT_FALSE(ground2.get(s1));
 }
 
-// queue_size 1 while the nodelet is busy: the nodelet is held in the callback of a cloud
-// waiting for its transform, a burst of clouds goes in meanwhile, then the transform comes.
-// Exactly the held cloud and the newest of the burst come out, in that order: no backlog,
-// newest wins, with nothing depending on how fast anything runs.
-TEST(FreeSpaceNodelet, BurstWhileBusyWithQueue1NewestWins) {
+// A cloud waiting for its transform holds nothing up (it waits in the tf queue, not in a
+// callback): with queue_size 1, a burst of 200 clouds whose transform is there goes in
+// meanwhile, and the newest of it comes out while the held cloud still waits; the held one
+// comes out once its transform does. Nothing depends on how fast anything runs.
+TEST(FreeSpaceNodelet, CloudWaitingForTfHoldsNothingUpQueue1NewestWins) {
   sendStaticTf("sensor_burst", 1.8);
   DiagnosticsCatcher diag;
   loadDetector("/t_burst/hfsd", {{"tf_timeout", "60.0"}});  // queue_size 1 (the default)
   Catcher<PointCloud2> ground("/t_burst/ground", 1000);
-  std::mutex m;
-  std::vector<std::uint32_t> out;  // input index of each obstacles output, in order
-  ros::Subscriber sub = ros::NodeHandle().subscribe<PointCloud2>(
-      "/t_burst/obstacles", 1000, [&](const PointCloud2ConstPtr& msg) {
-        std::lock_guard<std::mutex> l(m);
-        out.push_back(msg->header.stamp.sec - 1000);
-      });
   Feeder feed("/t_burst/points");
   ASSERT_TRUE(feed.waitSubscribed(kHung));
   hfsd_test::ScanOptions o;
@@ -732,30 +725,16 @@ TEST(FreeSpaceNodelet, BurstWhileBusyWithQueue1NewestWins) {
   std::string counted;
   ASSERT_TRUE(diag.waitEquals("t_burst/hfsd: clouds", "clouds received", "1", kHung, &counted))
       << "the held cloud did not reach the callback: " << counted;
-  // In-process delivery puts each cloud into the nodelet's queue inside publish(): when the loop
-  // ends, the queue has seen all 200 and keeps one.
   const std::uint32_t n = 200;
   ros::Time last;
   for (std::uint32_t k = 0; k < n; ++k) last = feed.publish(cloud);
+  ASSERT_TRUE(ground.waitFor(last, kHung)) << "the newest cloud of the burst waited behind the held one";
+  EXPECT_FALSE(ground.get(held_stamp)) << "the held cloud came out without its transform";
+  EXPECT_TRUE(diag.waitEquals("t_burst/hfsd: clouds", "dropped: tf", "0", kHung, &counted)) << counted;
   sendStaticTf("sensor_burst_held", 1.8);
   ASSERT_TRUE(ground.waitFor(held_stamp, kHung)) << "the held cloud was not processed once its transform came";
-  ASSERT_TRUE(ground.waitFor(last, kHung)) << "the newest cloud of the burst was not processed";
-  // One more cloud, processed after anything still queued: nothing else comes out in between.
-  const ros::Time after = feed.publish(cloud);
-  ASSERT_TRUE(ground.waitFor(after, kHung));
-  ASSERT_TRUE(waitFor(
-      [&] {
-        std::lock_guard<std::mutex> l(m);
-        return !out.empty() && out.back() == after.sec - 1000U;
-      },
-      kHung));
-  std::lock_guard<std::mutex> l(m);
-  std::string seen;
-  for (const std::uint32_t i : out) seen += " " + std::to_string(i);
-  EXPECT_EQ(out, (std::vector<std::uint32_t>{0, last.sec - 1000U, after.sec - 1000U}))
-      << "outputs of inputs" << seen << ": 0 is the held cloud, 1.." << n << " the burst";
-  EXPECT_EQ(ground.count(), out.size());
-  EXPECT_TRUE(diag.waitEquals("t_burst/hfsd: clouds", "clouds processed", "3", kHung, &counted)) << counted;
+  EXPECT_EQ(ground.get(held_stamp)->width, coreResult(held, sensorToBase(1.8)).n_ground);
+  EXPECT_TRUE(diag.waitEquals("t_burst/hfsd: clouds", "dropped: tf", "0", kHung, &counted)) << counted;
 }
 
 dynamic_reconfigure::Config reconfigure(const std::string& node, const std::vector<std::pair<std::string, double>>& d,
