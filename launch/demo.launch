@@ -24,7 +24,9 @@
   <arg name="method" default="local" doc="detector method: local | paper"/>
   <arg name="rviz_config" default="hfsd.rviz" doc="rviz/ file: hfsd.rviz (points, grid, boxes) or grid.rviz (the planner's view from above)"/>
 
-  <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
+  <!-- required: a replay that fails (e.g. scene:=mall) ends the launch with its message
+       instead of leaving the monitor waiting for clouds. -->
+  <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen" required="true">
     <param name="path" value="$(arg data)"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="sim_sensor" value="$(arg sim_sensor)"/>

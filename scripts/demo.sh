@@ -110,10 +110,19 @@ run() {
   PIDS+=($pid)
   tail -n +1 -f --pid="$pid" "$OUT/$name.log" |
     sed -u -n -e 's/\x1b\[[0-9;]*m//g' -e "s/^\[ *INFO\] cloud [0-9.]* /  $name cloud /p" \
-      -e '/^\[ *\(ERROR\|FATAL\)\]/p'
+      -e '/^\[ *\(ERROR\|FATAL\)\]/p' -e '/^hfsd_[a-z_]*: /p'
   local rc=0
   wait "$pid" || rc=$?
-  if [[ $rc != 0 ]]; then echo "demo: $name failed (exit $rc), log: $OUT/$name.log"; exit 1; fi
+  # roslaunch ends with 0 when a required node (replay, monitor) dies: look for the death.
+  local died
+  died=$(sed 's/\x1b\[[0-9;]*m//g' "$OUT/$name.log" | grep -o 'process has died \[pid [0-9]*, exit code [1-9-][0-9]*' |
+    head -1 || true)
+  if [[ $rc != 0 || -n $died ]]; then
+    local why
+    why=$(sed 's/\x1b\[[0-9;]*m//g' "$OUT/$name.log" | grep -m1 '^hfsd_[a-z_]*: ' || true)
+    echo "demo: $name failed (${died:-exit $rc})${why:+: $why}; log: $OUT/$name.log" >&2
+    exit 1
+  fi
 }
 
 if [[ -n "$DATA" ]]; then

@@ -83,6 +83,12 @@ hfsd_rostest(test_ros_soak soak.test SOURCES ros/test_soak.cpp ros/test_clouds.c
 # The tf queue: tf 0.3 s late blocks no thread of a 2-thread manager (another nodelet keeps
 # its 50 Hz); a full queue drops the oldest cloud, counted. In-process.
 hfsd_rostest(test_ros_tf_filter tf_filter.test SOURCES ros/test_tf_filter.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
+# hfsd_replay and hfsd_demo_monitor as child processes: --help, unknown arguments, a failure
+# named on stderr with exit 1, demo.launch ending when the replay dies.
+hfsd_rostest(test_ros_executables executables.test SOURCES ros/test_executables.cpp
+             NEEDS hfsd_nodelet hfsd_replay hfsd_demo_monitor)
+target_compile_definitions(test_ros_executables PRIVATE HFSD_REPLAY="$<TARGET_FILE:hfsd_replay>"
+                           HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>")
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
 # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both

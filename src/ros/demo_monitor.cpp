@@ -9,6 +9,9 @@
 // resolution (m per pixel, 0.05), timeout (s, 60), max_z (m; higher points are not drawn, 3),
 // numbered (false: one <prefix>.png overwritten; true: <prefix>_01.png, _02.png, ...),
 // grid (true).
+//
+// Exit: 0 the clouds were seen, 1 a failure (one line on stderr naming it: e.g. no cloud
+// within the timeout), 2 an unknown argument (usage).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -50,12 +53,23 @@ class Monitor {
     last_ = ros::WallTime::now();
   }
 
-  /// -1 while running, else the exit code: 0 done, 1 timed out before the first cloud.
+  /// -1 while running, else the exit code: 0 done, 1 a failure (failure() names it).
   int status() {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!failure_.empty()) return 1;
     if (clouds_ > 0 && seen_ >= clouds_) return 0;
-    if ((ros::WallTime::now() - last_).toSec() > timeout_) return seen_ > 0 ? 0 : 1;
+    if ((ros::WallTime::now() - last_).toSec() > timeout_) {
+      if (seen_ > 0) return 0;
+      char text[96];
+      std::snprintf(text, sizeof text, "no ground/obstacles cloud within the timeout (%g s)", timeout_);
+      failure_ = text;
+      return 1;
+    }
     return -1;
+  }
+  std::string failure() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return failure_;
   }
 
  private:
@@ -80,7 +94,7 @@ class Monitor {
       try {
         renderGrid(*g->second, *m->second);
       } catch (const std::exception& e) {
-        ROS_ERROR("hfsd_demo_monitor: %s", e.what());
+        failure_ = e.what();  // e.g. cannot write the PNG: the run fails, naming it
       }
       const ros::Time stamp = g->first;
       grids_.erase(grids_.begin(), grids_.upper_bound(stamp));
@@ -147,7 +161,7 @@ class Monitor {
     try {
       render(*pair.first, *pair.second);
     } catch (const std::exception& e) {
-      ROS_ERROR("hfsd_demo_monitor: %s", e.what());
+      failure_ = e.what();  // e.g. cannot write the PNG: the run fails, naming it
     }
     // Drop this pair and anything older (a partner that never came).
     pending_.erase(pending_.begin(), std::next(pending_.find(m->header.stamp)));
@@ -216,23 +230,57 @@ class Monitor {
   bool numbered_ = false;
   int seen_ = 0;
   ros::WallTime last_;
+  std::string failure_;  // guarded by mutex_
 };
+
+
+const char* const kUsage =
+    "usage: hfsd_demo_monitor [_name:=value ...]   (rosrun hfsd hfsd_demo_monitor, or a launch file node)\n"
+    "Subscribes ground and obstacles (and free_space_grid, obstacle_clusters with _grid:=true), prints\n"
+    "one line per cloud and writes bird's-eye PNGs.\n"
+    "Private parameters:\n"
+    "  _clouds:=5        exit 0 after this many clouds (0 = never)\n"
+    "  _timeout:=60      s without a cloud: exit 1\n"
+    "  _out_dir:=demo_out _prefix:=cloud _numbered:=false _grid:=true\n"
+    "  _half_size:=30 (m) _resolution:=0.05 (m per pixel) _max_z:=3 (m)\n"
+    "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown argument.\n";
+
+/// A failure: one line on stderr (ROS may be shut down already, its log would not show).
+int fail(const std::string& what) {
+  std::fprintf(stderr, "hfsd_demo_monitor: %s\n", what.c_str());
+  std::fflush(stderr);
+  return 1;
+}
+
+int run() {
+  ros::NodeHandle nh, pnh("~");
+  Monitor monitor(nh, pnh);
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  int code = -1;
+  while (ros::ok() && (code = monitor.status()) < 0) ros::WallDuration(0.05).sleep();
+  if (code == 1) return fail(monitor.failure());
+  return code < 0 ? 0 : code;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "hfsd_demo_monitor");
-  ros::NodeHandle nh, pnh("~");
   try {
-    Monitor monitor(nh, pnh);
-    ros::AsyncSpinner spinner(1);
-    spinner.start();
-    int code = -1;
-    while (ros::ok() && (code = monitor.status()) < 0) ros::WallDuration(0.05).sleep();
-    if (code == 1) ROS_ERROR("hfsd_demo_monitor: no ground/obstacles cloud within the timeout");
-    return code < 0 ? 0 : code;
+    ros::init(argc, argv, "hfsd_demo_monitor");  // takes the name:=value arguments out of argv
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--help" || a == "-h") {
+        std::fputs(kUsage, stdout);
+        return 0;
+      }
+      std::fprintf(stderr, "hfsd_demo_monitor: unknown argument '%s'\n%s", a.c_str(), kUsage);
+      return 2;
+    }
+    return run();
   } catch (const std::exception& e) {
-    ROS_FATAL("hfsd_demo_monitor: %s", e.what());
-    return 1;
+    return fail(e.what());
+  } catch (...) {
+    return fail("unknown exception");
   }
 }

@@ -18,6 +18,8 @@
 //   x y z roll pitch yaw   sensor pose in base_frame, m and rad (simulation: also the mount it
 //                          simulates; default z = 1.8 there, 0 for files)
 //   publish_tf  publish the static base_frame -> frame_id transform (default true)
+//
+// Exit: 0 done, 1 a failure (one line on stderr naming it), 2 an unknown argument (usage).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -188,6 +190,27 @@ class SimSource : public Source {
   Eigen::Isometry3f sensor_to_base_ = Eigen::Isometry3f::Identity();
 };
 
+const char* const kUsage =
+    "usage: hfsd_replay [_name:=value ...]   (rosrun hfsd hfsd_replay, or a node in a launch file)\n"
+    "Publishes clouds on `points` at a fixed rate plus the static base_frame -> frame_id transform.\n"
+    "Private parameters:\n"
+    "  _path:=''        a .bin / .pcd file or a directory of them; empty: simulate a scene\n"
+    "  _scene:=hall     hall | yard | flat (simulation)\n"
+    "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16\n"
+    "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
+    "  _sim_frames:=1 _sim_step:=2.0 _sim_noise:=0.01 _seed:=1\n"
+    "  _rate:=10 _loop:=true _max_clouds:=0 _wait_for_subscriber:=true\n"
+    "  _frame_id:=lidar _base_frame:=base_link _publish_tf:=true\n"
+    "  _x _y _z _roll _pitch _yaw   sensor pose in base_frame (m, rad)\n"
+    "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown argument.\n";
+
+/// A failure: one line on stderr (ROS may be shut down already, its log would not show).
+int fail(const std::string& what) {
+  std::fprintf(stderr, "hfsd_replay: %s\n", what.c_str());
+  std::fflush(stderr);
+  return 1;
+}
+
 geometry_msgs::TransformStamped staticTransform(const std::string& parent, const std::string& child,
                                                 const Eigen::Isometry3d& child_to_parent) {
   geometry_msgs::TransformStamped t = tf2::eigenToTransform(child_to_parent);
@@ -211,8 +234,7 @@ int run() {
   const double x = pnh.param("x", 0.0), y = pnh.param("y", 0.0), z = pnh.param("z", default_z);
   const double roll = pnh.param("roll", 0.0), pitch = pnh.param("pitch", 0.0), yaw = pnh.param("yaw", 0.0);
   if (!(rate > 0.0)) {
-    ROS_FATAL("hfsd_replay: rate %.3f must be > 0", rate);
-    return 2;
+    return fail("rate " + std::to_string(rate) + " must be > 0");
   }
 
   Eigen::Isometry3d sensor_to_base = Eigen::Isometry3d::Identity();
@@ -226,8 +248,7 @@ int run() {
   if (!path.empty()) {
     std::vector<std::string> files = collectFiles(path);
     if (files.empty()) {
-      ROS_FATAL("hfsd_replay: no .bin or .pcd file at '%s'", path.c_str());
-      return 2;
+      return fail("no .bin or .pcd file at '" + path + "'");
     }
     what = std::to_string(files.size()) + " file(s) from " + path;
     source = std::make_unique<FileSource>(std::move(files));
@@ -279,8 +300,7 @@ int run() {
     if (!source->get(i, *msg, error)) {
       ROS_ERROR("hfsd_replay: skipping '%s': %s", source->name(i).c_str(), error.c_str());
       if (++failures >= source->size() * 2) {
-        ROS_FATAL("hfsd_replay: no cloud could be loaded");
-        return 1;
+        return fail("no cloud could be loaded (" + source->name(i) + ": " + error + ")");
       }
       continue;
     }
@@ -299,11 +319,21 @@ int run() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "hfsd_replay");
   try {
+    ros::init(argc, argv, "hfsd_replay");  // takes the name:=value arguments out of argv
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--help" || a == "-h") {
+        std::fputs(kUsage, stdout);
+        return 0;
+      }
+      std::fprintf(stderr, "hfsd_replay: unknown argument '%s'\n%s", a.c_str(), kUsage);
+      return 2;
+    }
     return run();
   } catch (const std::exception& e) {
-    ROS_FATAL("hfsd_replay: %s", e.what());
-    return 1;
+    return fail(e.what());
+  } catch (...) {
+    return fail("unknown exception");
   }
 }

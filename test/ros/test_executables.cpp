@@ -1,0 +1,117 @@
+// hfsd_replay and hfsd_demo_monitor say why they stopped: --help prints the usage and exits 0,
+// an unknown argument prints the usage and exits 2, a failure prints one line on stderr naming
+// it and exits 1; demo.launch ends with that line when the replay dies. The executables run as
+// child processes against the master rostest started (executables.test).
+#include <sys/wait.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+struct Outcome {
+  int code = -1;  // exit code; 124: ended by `timeout` (hung)
+  std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// Runs `command` through the shell under `timeout` (only ends a hung process).
+Outcome run(const std::string& command, int timeout_s = 120) {
+  static int n = 0;
+  const std::string base = ::testing::TempDir() + "hfsd_exe_" + std::to_string(::getpid()) + "_" + std::to_string(++n);
+  const std::string full = "timeout " + std::to_string(timeout_s) + " " + command + " >" + base + ".out 2>" + base + ".err";
+  const int status = std::system(full.c_str());
+  Outcome r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(base + ".out");
+  r.err = slurp(base + ".err");
+  std::remove((base + ".out").c_str());
+  std::remove((base + ".err").c_str());
+  return r;
+}
+
+const std::string kReplay = HFSD_REPLAY;
+const std::string kMonitor = HFSD_DEMO_MONITOR;
+
+TEST(Executables, HelpPrintsTheUsageAndExits0) {
+  for (const std::string& exe : {kReplay, kMonitor}) {
+    const std::string name = exe.substr(exe.rfind('/') + 1);
+    for (const char* flag : {"--help", "-h"}) {
+      SCOPED_TRACE(name + " " + flag);
+      const Outcome r = run(exe + " " + flag);
+      EXPECT_EQ(r.code, 0);
+      EXPECT_EQ(r.out.rfind("usage: " + name, 0), 0U) << r.out;
+      EXPECT_NE(r.out.find("Exit: 0 done, 1 a failure"), std::string::npos) << r.out;
+      EXPECT_EQ(r.err, "");
+    }
+  }
+}
+
+TEST(Executables, UnknownArgumentPrintsTheUsageAndExits2) {
+  for (const std::string& exe : {kReplay, kMonitor}) {
+    const std::string name = exe.substr(exe.rfind('/') + 1);
+    for (const char* arg : {"--bogus", "mall"}) {
+      SCOPED_TRACE(name + " " + arg);
+      const Outcome r = run(exe + " " + arg);
+      EXPECT_EQ(r.code, 2);
+      EXPECT_EQ(r.err.rfind(name + ": unknown argument '" + arg + "'\nusage: " + name, 0), 0U) << r.err;
+      EXPECT_EQ(r.out, "");
+    }
+  }
+}
+
+// Each run has its own node name: private parameters stay on the master.
+TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
+  const struct {
+    std::string args, line;
+  } cases[] = {
+      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)\n"},
+      {"_sim_sensor:=os9 __name:=replay_os9",
+       "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, kitti)\n"},
+      {"_path:=/nonexistent/hfsd_clouds __name:=replay_missing",
+       "hfsd_replay: no .bin or .pcd file at '/nonexistent/hfsd_clouds'\n"},
+      {"_sim_layout:=xyz99 __name:=replay_layout", "hfsd_replay: unknown sim_layout 'xyz99'\n"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.args);
+    const Outcome r = run(kReplay + " " + c.args);
+    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.err, c.line);
+  }
+}
+
+TEST(Executables, MonitorWithoutCloudsNamesTheTimeoutExit1) {
+  const Outcome r = run(kMonitor + " _timeout:=0.5 _out_dir:=" + ::testing::TempDir() + " __name:=monitor_timeout");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "hfsd_demo_monitor: no ground/obstacles cloud within the timeout (0.5 s)\n");
+}
+
+// demo.launch with a scene that does not exist: the replay (required) dies and the launch ends
+// with its line, instead of the monitor waiting for clouds that never come.
+TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
+  const Outcome r = run("roslaunch hfsd demo.launch scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
+  const std::string all = r.out + r.err;
+  ASSERT_NE(r.code, 124) << "demo.launch did not stop after the replay died:\n" << all;
+  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)"), std::string::npos) << all;
+  EXPECT_NE(all.find("REQUIRED process [replay"), std::string::npos) << all;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
