@@ -152,9 +152,9 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   void unsubscribe() override {
     sub_.reset();
     subscribed_ = false;
-    // Nobody listens: the clouds waiting for their transforms are let go (not counted as drops).
-    std::lock_guard<std::mutex> f(filter_mutex_);
-    tf_filter_->clear();
+    // Nobody listens: the clouds waiting for their transforms are let go (not counted as
+    // drops; when the filter releases or pushes them out, that is ignored). The filter is not
+    // cleared: clearing races with tf2 calling it from the listener's thread.
     std::lock_guard<std::mutex> w(waiting_mutex_);
     waiting_.clear();
   }
@@ -230,8 +230,9 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     }
   }
 
-  /// Clouds that waited longer than tf_timeout leave the tf queue, counted and warned: the
-  /// filter is cleared and given back the clouds that may wait on (it cannot remove one).
+  /// Clouds that waited longer than tf_timeout are dropped, counted and warned. They stay in
+  /// the filter (it cannot remove one, and clearing it races with tf2 calling it) until newer
+  /// clouds push them out (they are the oldest) or their transform comes: either is ignored.
   void expireWaiting() {
     std::vector<Waiting> expired;
     const ros::Time now = ros::Time::now();
@@ -248,16 +249,6 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       }
     }
     if (expired.empty()) return;
-    {
-      std::lock_guard<std::mutex> f(filter_mutex_);
-      tf_filter_->clear();
-      std::vector<sensor_msgs::PointCloud2ConstPtr> again;
-      {
-        std::lock_guard<std::mutex> w(waiting_mutex_);
-        for (const Waiting& k : waiting_) again.push_back(k.msg);
-      }
-      for (const auto& m : again) tf_filter_->add(m);  // released ones go to our callback queue
-    }
     const std::string target = settings().target_frame;
     for (const Waiting& e : expired) {
       const std::string source = stripSlash(e.msg->header.frame_id);
@@ -509,7 +500,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   std::unique_ptr<TfFilter> tf_filter_;
-  std::mutex filter_mutex_;         // tf_filter_->add / clear; taken before waiting_mutex_
+  std::mutex filter_mutex_;         // around tf_filter_->add; taken before waiting_mutex_
   std::mutex waiting_mutex_;        // waiting_
   std::list<Waiting> waiting_;      // the clouds in tf_filter_, oldest first
   ros::Timer expiry_timer_;
