@@ -230,15 +230,17 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     }
   }
 
-  /// Clouds that waited longer than tf_timeout are dropped, counted and warned. They stay in
+  /// Clouds that waited longer than tf_timeout are dropped, counted and warned (unless their
+  /// transform is there after all: then they are processed). They stay in
   /// the filter (it cannot remove one, and clearing it races with tf2 calling it) until newer
   /// clouds push them out (they are the oldest) or their transform comes: either is ignored.
   void expireWaiting() {
     std::vector<Waiting> expired;
-    const ros::Time now = ros::Time::now();
     const double timeout = settings().tf_timeout;
+    ros::Time now;
     {
       std::lock_guard<std::mutex> w(waiting_mutex_);
+      now = ros::Time::now();  // read under the lock: no cloud can have come in after it
       for (auto it = waiting_.begin(); it != waiting_.end();) {
         if (now < it->since || (now - it->since).toSec() > timeout) {
           expired.push_back(*it);
@@ -253,7 +255,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     for (const Waiting& e : expired) {
       const std::string source = stripSlash(e.msg->header.frame_id);
       std::string tf_error;
-      tf_buffer_->canTransform(target, source, e.msg->header.stamp, &tf_error);
+      if (!(now < e.since) && tf_buffer_->canTransform(target, source, e.msg->header.stamp, &tf_error)) {
+        // Its transform is there, yet the filter did not release it: tf2_ros's filter misses
+        // a transform that arrives between its request and queueing the cloud. Processed.
+        nh_->getCallbackQueue()->addCallback(boost::make_shared<Released>(this, e.msg), ownerId());
+        continue;
+      }
       char waited[64];
       std::snprintf(waited, sizeof waited, "not there within tf_timeout %g s", timeout);
       const std::string why =
