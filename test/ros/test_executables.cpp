@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -41,6 +42,17 @@ Outcome run(const std::string& command, int timeout_s = 120) {
   std::remove((base + ".out").c_str());
   std::remove((base + ".err").c_str());
   return r;
+}
+
+/// The stderr lines of `err` that start with `prefix` (what the executable wrote itself; a
+/// sanitizer build may add its own report after them).
+std::vector<std::string> linesOf(const std::string& err, const std::string& prefix) {
+  std::vector<std::string> lines;
+  std::stringstream in(err);
+  for (std::string l; std::getline(in, l);) {
+    if (l.rfind(prefix, 0) == 0) lines.push_back(l);
+  }
+  return lines;
 }
 
 const std::string kReplay = HFSD_REPLAY;
@@ -78,25 +90,28 @@ TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
   const struct {
     std::string args, line;
   } cases[] = {
-      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)\n"},
+      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)"},
       {"_sim_sensor:=os9 __name:=replay_os9",
-       "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, kitti)\n"},
+       "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, kitti)"},
       {"_path:=/nonexistent/hfsd_clouds __name:=replay_missing",
-       "hfsd_replay: no .bin or .pcd file at '/nonexistent/hfsd_clouds'\n"},
-      {"_sim_layout:=xyz99 __name:=replay_layout", "hfsd_replay: unknown sim_layout 'xyz99'\n"},
+       "hfsd_replay: no .bin or .pcd file at '/nonexistent/hfsd_clouds'"},
+      {"_sim_layout:=xyz99 __name:=replay_layout", "hfsd_replay: unknown sim_layout 'xyz99'"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.args);
     const Outcome r = run(kReplay + " " + c.args);
     EXPECT_EQ(r.code, 1);
-    EXPECT_EQ(r.err, c.line);
+    EXPECT_EQ(r.err.rfind(c.line + "\n", 0), 0U) << r.err;
+    EXPECT_EQ(linesOf(r.err, "hfsd_replay:"), std::vector<std::string>{c.line}) << r.err;
   }
 }
 
 TEST(Executables, MonitorWithoutCloudsNamesTheTimeoutExit1) {
   const Outcome r = run(kMonitor + " _timeout:=0.5 _out_dir:=" + ::testing::TempDir() + " __name:=monitor_timeout");
   EXPECT_EQ(r.code, 1);
-  EXPECT_EQ(r.err, "hfsd_demo_monitor: no ground/obstacles cloud within the timeout (0.5 s)\n");
+  const std::string line = "hfsd_demo_monitor: no ground/obstacles cloud within the timeout (0.5 s)";
+  EXPECT_EQ(r.err.rfind(line + "\n", 0), 0U) << r.err;
+  EXPECT_EQ(linesOf(r.err, "hfsd_demo_monitor:"), std::vector<std::string>{line}) << r.err;
 }
 
 // demo.launch with a scene that does not exist: the replay (required) dies and the launch ends
