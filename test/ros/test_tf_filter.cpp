@@ -1,10 +1,11 @@
 // The tf queue of hfsd/FreeSpaceNodelet (tf2_ros::MessageFilter): a cloud waiting for its
 // transform holds no thread. This test executable is the manager (nodelet::Loader in-process,
-// tf_filter.test sets ~num_worker_threads 2) holding the detector and a ticker nodelet that
-// publishes at 50 Hz from a wall timer. tf comes 0.3 s late: every cloud waits 0.3 s for it.
-// A detector that waits inside its callback (as a blocking lookupTransform does) takes a
-// worker thread for that long and the ticker loses ticks; with the tf queue the ticker keeps
-// its rate and every cloud is processed once its transform is there.
+// tf_filter.test sets ~num_worker_threads 1) holding the detector and a ticker nodelet that
+// publishes from a wall timer. Clouds wait for a transform that does not exist yet: a detector
+// that waited inside its callback (as a blocking lookupTransform does) would hold the worker
+// thread and the ticker would stop (with more threads roscpp still runs one callback of a
+// subscription at a time, so one free thread would hide the block); with the tf queue it goes on ticking (an
+// event counted, not a rate), and every cloud is processed once its transform arrives.
 #include <atomic>
 #include <functional>
 #include <map>
@@ -91,104 +92,71 @@ class GroundCatcher {
 
 nodelet::Loader* g_loader = nullptr;
 
-TEST(TfFilter, LateTfBlocksNoThreadOtherNodeletKeepsItsRate) {
+TEST(TfFilter, CloudsWaitingForTfHoldNoThread) {
   int threads = 0;
   ros::param::param<int>("~num_worker_threads", threads, 0);
-  ASSERT_EQ(threads, 2) << "tf_filter.test must set ~num_worker_threads 2";
+  ASSERT_EQ(threads, 1) << "tf_filter.test must set ~num_worker_threads 1";
   hfsd_test::DiagnosticsCatcher diag;
-  // Generous: a cloud may wait 5 s; its transform comes after 0.3 s.
-  hfsd_test::setParams("/t_rate/hfsd", {{"tf_timeout", "5.0"}});
+  // A cloud may wait 120 s for its transform: a nodelet that waited for it on the worker
+  // thread would hold it for longer than any wait below.
+  hfsd_test::setParams("/t_rate/hfsd", {{"tf_timeout", "120.0"}});
   ASSERT_TRUE(g_loader->load("/t_rate/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
   ASSERT_TRUE(g_loader->load("/t_rate/ticker", "hfsd_test/Ticker", {}, {}));
   boost::shared_ptr<TickerNodelet> ticker = g_ticker.lock();
   ASSERT_TRUE(ticker);
+  struct Guard {
+    std::function<void()> f;
+    ~Guard() { f(); }
+  } guard{[&] { ticker.reset(); }};  // the loader must destroy the ticker
   GroundCatcher ground("/t_rate/ground");
   ros::Publisher points = ros::NodeHandle().advertise<PointCloud2>("/t_rate/points", 10);
   ASSERT_TRUE(hfsd_test::waitFor([&] { return points.getNumSubscribers() > 0; }, kHung));
 
-  // tf, 0.3 s late: at 50 Hz, base_link -> sensor_rate stamped 0.3 s ago.
-  std::atomic<bool> stop{false};
-  std::thread tf_thread([&] {
-    tf2_ros::TransformBroadcaster tf;
-    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.translation() = Eigen::Vector3d(0.5, 0.0, 1.8);
-    while (!stop && ros::ok()) {
-      geometry_msgs::TransformStamped ts = tf2::eigenToTransform(t);
-      ts.header.stamp = ros::Time::now() - ros::Duration(0.3);
-      ts.header.frame_id = "base_link";
-      ts.child_frame_id = "sensor_rate";
-      tf.sendTransform(ts);
-      ros::WallDuration(0.02).sleep();
-    }
-  });
-  // Clouds at 10 Hz stamped now: each waits 0.3 s for its transform.
+  // Four clouds whose transform does not exist yet.
   hfsd_test::ScanOptions o;
   o.frame_id = "sensor_rate";
   const PointCloud2 cloud = hfsd_test::makeScan(o);
-  std::mutex m;
   std::vector<ros::Time> fed;
-  std::atomic<bool> feeding{true};
-  std::thread feeder([&] {
-    while (feeding && ros::ok()) {
-      auto msg = boost::make_shared<PointCloud2>(cloud);
-      msg->header.stamp = ros::Time::now();
-      {
-        std::lock_guard<std::mutex> l(m);
-        fed.push_back(msg->header.stamp);
-      }
-      points.publish(msg);
-      ros::WallDuration(0.1).sleep();
-    }
-  });
-  // Threads end (and the ticker is let go) however the test leaves.
-  struct Guard {
-    std::function<void()> f;
-    ~Guard() { f(); }
-  } guard{[&] {
-    feeding = false;
-    stop = true;
-    if (feeder.joinable()) feeder.join();
-    if (tf_thread.joinable()) tf_thread.join();
-    ticker.reset();
-  }};
-  // Steady state first: the first cloud came out (after its transform).
-  ASSERT_TRUE(hfsd_test::waitFor([&] { return ground.count() > 0; }, kHung)) << "no cloud was processed";
-  const std::size_t c0 = ticker->published;
-  const ros::WallTime t0 = ros::WallTime::now();
-  ros::WallDuration(4.0).sleep();
-  const std::size_t c1 = ticker->published;
-  const double dt = (ros::WallTime::now() - t0).toSec();
-  feeding = false;
-  if (feeder.joinable()) feeder.join();
-  ros::WallDuration(0.5).sleep();  // the last cloud's transform comes 0.3 s after it
-  const double rate = static_cast<double>(c1 - c0) / dt;
-  std::printf("ticker: %zu ticks in %.2f s = %.1f Hz while clouds waited 0.3 s for tf\n", c1 - c0, dt, rate);
-  EXPECT_GE(rate, 45.0) << "the other nodelet lost its rate: a waiting cloud held a worker thread";
-
-  // Every cloud fed comes out once its transform is there (tf goes on), none is dropped.
-  std::vector<ros::Time> all;
-  {
-    std::lock_guard<std::mutex> l(m);
-    all = fed;
+  for (int k = 0; k < 4; ++k) {
+    auto msg = boost::make_shared<PointCloud2>(cloud);
+    msg->header.stamp = ros::Time::now();
+    fed.push_back(msg->header.stamp);
+    points.publish(msg);
+    ASSERT_TRUE(diag.waitEquals("t_rate/hfsd: clouds", "clouds received", std::to_string(k + 1), kHung))
+        << "cloud " << k << " was not received";
   }
-  ASSERT_GE(all.size(), 30U) << "the feeder did not run";
+  // While all four wait, the other nodelet's callbacks keep running on the one worker thread.
+  const std::size_t c0 = ticker->published;
+  EXPECT_TRUE(hfsd_test::waitFor([&] { return ticker->published >= c0 + 25; }, kHung))
+      << "the other nodelet stalled while clouds waited for tf: a waiting cloud held a worker thread";
+  EXPECT_EQ(ground.count(), 0U) << "a cloud came out before its transform existed";
+
+  // The transform arrives: every cloud comes out, none is dropped.
+  tf2_ros::StaticTransformBroadcaster tf;
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(0.5, 0.0, 1.8);
+  geometry_msgs::TransformStamped ts = tf2::eigenToTransform(t);
+  ts.header.stamp = ros::Time::now();
+  ts.header.frame_id = "base_link";
+  ts.child_frame_id = "sensor_rate";
+  tf.sendTransform(ts);
   EXPECT_TRUE(hfsd_test::waitFor(
       [&] {
-        for (const ros::Time& t : all) {
-          if (!ground.has(t)) return false;
+        for (const ros::Time& f : fed) {
+          if (!ground.has(f)) return false;
         }
         return true;
       },
       kHung));
   std::size_t missing = 0;
-  for (const ros::Time& t : all) missing += !ground.has(t);
-  EXPECT_EQ(missing, 0U) << "of " << all.size() << " clouds, " << missing << " never came out";
+  for (const ros::Time& f : fed) missing += !ground.has(f);
+  EXPECT_EQ(missing, 0U) << "of " << fed.size() << " clouds, " << missing << " never came out";
   std::string value;
-  EXPECT_TRUE(diag.waitEquals("t_rate/hfsd: clouds", "clouds processed", std::to_string(all.size()), kHung, &value))
+  EXPECT_TRUE(diag.waitEquals("t_rate/hfsd: clouds", "clouds processed", std::to_string(fed.size()), kHung, &value))
       << value;
   EXPECT_TRUE(diag.waitEquals("t_rate/hfsd: clouds", "dropped: tf", "0", kHung, &value)) << value;
   EXPECT_TRUE(diag.waitEquals("t_rate/hfsd: clouds", "dropped: tf queue full", "0", kHung, &value)) << value;
-  guard.f();  // the loader must destroy the ticker (its timer lives on the loader's queues)
+  guard.f();
   EXPECT_TRUE(g_loader->unload("/t_rate/ticker"));
   EXPECT_TRUE(g_loader->unload("/t_rate/hfsd"));
 }
