@@ -3,6 +3,7 @@
 // reflections, a mount height that tf gets wrong).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -338,6 +339,68 @@ TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {
   EXPECT_LT(with.fn, without.fn * 8 / 10);
   EXPECT_GT(with.iou(), without.iou());
   EXPECT_LE(with.max_ground_height, 0.25F);
+}
+
+// A projected cloud can put several points on one pixel; the pixel keeps the nearest. Ground
+// seen past the edge of a nearer obstacle on the same pixel (beam divergence, rings falling on
+// one pixel row) is ground: here every ray that meets a thin post (0.1 m wide, 0.5 degrees at
+// 12 m) also returns the ground behind it. A point on the same ray 0.3 m above the ground stays
+// an obstacle, and the pixels' labels do not change.
+TEST(LocalSim, GroundSharingAPixelWithANearerObstacleIsGround) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::Cylinder post;
+  post.base = Eigen::Vector3f(12.0F, 2.0F, 0.0F);
+  post.radius = 0.05F;
+  post.height = 2.0F;
+  post.label = sim::kOtherObject;
+  scene.add(post);
+  const sim::SensorSpec spec = sim::sensorSpec("hdl64");
+  const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+  const float h = cloud.sensor_to_base.translation().z();  // the sensor above flat ground at z = 0
+  std::vector<float> xyz;
+  for (const sim::SimPoint& p : cloud.points) {
+    if (p.range_mm == 0) continue;
+    xyz.insert(xyz.end(), {p.x, p.y, p.z});
+  }
+  const std::size_t n_scene = xyz.size() / 3;
+  // Behind every car point whose ray goes down: where the ray meets the ground, and where it
+  // is 0.3 m above it.
+  std::size_t n_hidden = 0;
+  for (const sim::SimPoint& p : cloud.points) {
+    if (p.range_mm == 0 || p.label != sim::kOtherObject || !(p.z < -0.05F)) continue;
+    for (const float above : {0.0F, 0.3F}) {
+      const float t = (above - h) / p.z;  // scale of the ray (p.x, p.y, p.z) reaching z = above - h
+      if (t > 1.05F) xyz.insert(xyz.end(), {t * p.x, t * p.y, t * p.z});
+      n_hidden += above == 0.0F && t > 1.05F;
+    }
+  }
+  Params params = paramsFor(spec, hfsd::Method::Local);
+  params.projection = hfsd::ProjectionMode::Spherical;
+  params.row_source = hfsd::RowSource::Inclination;
+  FreeSpaceDetector alone(params), shared(params);
+  const Result& a = alone.detect(hfsd::packedFloatView(xyz.data(), n_scene), cloud.sensor_to_base);
+  const Result& b = shared.detect(hfsd::packedFloatView(xyz.data(), xyz.size() / 3), cloud.sensor_to_base);
+  std::size_t ground_hidden = 0, raised = 0, raised_ground = 0;
+  for (std::size_t i = n_scene; i < xyz.size() / 3; ++i) {
+    const float z_base = xyz[3 * i + 2] + h;
+    const bool ground = b.point_labels[i] == hfsd::kGround;
+    if (z_base < 0.15F) {
+      ground_hidden += ground;
+    } else {
+      ++raised;
+      raised_ground += ground;
+    }
+  }
+  std::printf("[ INFO     ] hdl64, post at 12 m: %zu of %zu ground points behind it on its pixels labelled ground, %zu of %zu"
+              " points 0.3 m up\n",
+              ground_hidden, n_hidden, raised_ground, raised);
+  ASSERT_GT(n_hidden, 20U);
+  ASSERT_GT(raised, 20U);
+  EXPECT_GE(ground_hidden, n_hidden * 95 / 100);
+  EXPECT_EQ(raised_ground, 0U);
+  // The extra points are farther than the car's on their pixels: the image is the same.
+  EXPECT_EQ(cv::countNonZero(a.labels != b.labels), 0);
+  EXPECT_TRUE(std::equal(a.point_labels.begin(), a.point_labels.end(), b.point_labels.begin()));
 }
 
 // ---------------------------------------------------------------- shared KITTI frames

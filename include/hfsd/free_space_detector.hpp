@@ -72,7 +72,10 @@ class FreeSpaceDetector {
   void closeStepRuns(float min_length, int c_begin, int c_end, std::uint8_t obstacle);
   float estimateGroundHeight();
   void neighbourhoodGround();  // local, after the walk: Params::neighbour_band
-  void labelPoints();
+  void labelPoints(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target);
+  // local, projected clouds: points that share a pixel with a nearer obstacle point
+  void promoteSharedPoints(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target, std::size_t begin,
+                           std::size_t end);
 
   Params params_;
   Result result_;

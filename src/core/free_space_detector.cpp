@@ -56,7 +56,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
     case Method::Local: classifyLocal(); break;
   }
   const Clock::time_point t3 = Clock::now();
-  labelPoints();
+  labelPoints(cloud, sensor_to_target);
   const Clock::time_point t4 = Clock::now();
   res.stage_ms = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)};
   return res;
@@ -482,9 +482,53 @@ HFSD_SIMD_CLONES void countLabels(const std::uint8_t* __restrict labels, std::si
   obstacle = o;
 }
 
+constexpr int kSharedRows = 1;  // pixel rows either side searched for a shared pixel's ground
+constexpr int kSharedCols = 4;  // and columns (the 360-degree seam wraps)
+
 }  // namespace
 
-void FreeSpaceDetector::labelPoints() {
+// Spherical projection puts several points on some pixels, and the pixel keeps its nearest
+// (Methods A): the others take its label. Where that label is obstacle, a point behind the
+// nearest one is often ground the image does not hold (about one KITTI point in ten shares a
+// pixel, and these are 45 % of the ground the walk misses: road and terrain seen past a grass
+// blade, a kerb edge, a car's lower edge, rings that fall on the same pixel row). Such a point
+// becomes ground when its own height is within tight_tolerance of a ground pixel at most
+// kSharedRows rows and kSharedCols columns away. The labels image is unchanged.
+void FreeSpaceDetector::promoteSharedPoints(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target,
+                                            std::size_t begin, std::size_t end) {
+  Result& res = result_;
+  const int rows = res.image.rows(), cols = res.image.cols();
+  const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
+  const float* zt = res.z_target.ptr<float>();
+  const float* range = res.image.range.ptr<float>();
+  const std::int32_t* P = res.image.point_pixel.data();
+  std::uint8_t* out = res.point_labels.data();
+  const Eigen::Matrix<float, 1, 4> zrow = sensor_to_target.matrix().row(2);
+  const float tol = params_.tight_tolerance;
+  for (std::size_t i = begin; i < end; ++i) {
+    if (out[i] != kObstacle) continue;
+    const std::int32_t p = P[i];
+    const std::uint8_t* pt = cloud.point(static_cast<std::uint32_t>(i / cloud.width), static_cast<std::uint32_t>(i % cloud.width));
+    const float x = readField(pt, cloud.x), y = readField(pt, cloud.y), z = readField(pt, cloud.z);
+    if (!(std::sqrt(x * x + y * y + z * z) > range[p])) continue;  // the pixel's own point
+    const float h = zrow(0) * x + zrow(1) * y + zrow(2) * z + zrow(3);
+    const int r = p / cols, c = p % cols;
+    bool ground = false;
+    for (int rr = std::max(r - kSharedRows, 0); rr <= std::min(r + kSharedRows, rows - 1) && !ground; ++rr) {
+      const std::size_t row = static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
+      for (int dc = -kSharedCols; dc <= kSharedCols; ++dc) {
+        const int cc = (c + dc + cols) % cols;
+        if (lab[row + cc] == kGround && std::abs(h - zt[row + cc]) <= tol) {
+          ground = true;
+          break;
+        }
+      }
+    }
+    if (ground) out[i] = kGround;
+  }
+}
+
+void FreeSpaceDetector::labelPoints(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
   Result& res = result_;
   const auto& pix = res.image.point_pixel;
   res.point_labels.resize(pix.size());
@@ -493,6 +537,7 @@ void FreeSpaceDetector::labelPoints() {
   const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
   std::uint8_t* out = res.point_labels.data();
   const bool identity = !res.image.projected && !params_.organized_transposed;
+  const bool shared = res.image.projected && params_.method == Method::Local;
   const std::int32_t* P = pix.data();
   std::atomic<std::size_t> n_ground{0}, n_obstacle{0};
   // Bands of points (at most 2^31 points: CloudView's width * height of a validated cloud).
@@ -503,6 +548,7 @@ void FreeSpaceDetector::labelPoints() {
       std::memcpy(out + a, lab + a, b - a);
     } else {
       pointLabels(P + a, lab, out + a, b - a);
+      if (shared) promoteSharedPoints(cloud, sensor_to_target, a, b);
     }
     std::size_t g = 0, o = 0;
     countLabels(out + a, b - a, g, o);
