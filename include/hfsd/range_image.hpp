@@ -49,6 +49,12 @@ class SphericalProjection {
   float delta_phi_, delta_theta_, c_phi_, c_theta_;
 };
 
+/// A point of a projected cloud that is not the one its pixel holds.
+struct SharedPoint {
+  std::int32_t index;  ///< in cloud order
+  float x, y, z;       ///< sensor frame
+};
+
 /// I_xyz of one cloud: the sensor-frame points as an image plus bookkeeping. The three
 /// channels are kept as planes I_x, I_y, I_z (contiguous, so the stencils vectorise).
 struct RangeImage {
@@ -59,6 +65,15 @@ struct RangeImage {
   /// landed on, or -1 when the point itself is invalid (NaN, Inf, 0,0,0, out of range).
   /// A valid point that lost the "nearest range wins" contest still maps to its pixel.
   std::vector<std::int32_t> point_pixel;
+  /// Projected images only (CV_32S): the index of the point stored at each pixel, the
+  /// nearest of those that landed there; defined where some point's point_pixel names the
+  /// pixel. Not used for organized images (one point per pixel).
+  cv::Mat pixel_point;
+  /// Projected images only: the first n_shared entries are the valid points that share a
+  /// pixel with a nearer one (they take its label unless the detector decides otherwise),
+  /// each once, with its sensor-frame coordinates. The vector only grows.
+  std::vector<SharedPoint> shared;
+  std::size_t n_shared = 0;
   bool projected = false;        ///< true when built by spherical projection
   bool rows_from_order = false;  ///< true when the rows came from the firing order
 

@@ -56,7 +56,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
     case Method::Local: classifyLocal(); break;
   }
   const Clock::time_point t3 = Clock::now();
-  labelPoints(cloud, sensor_to_target);
+  labelPoints(sensor_to_target);
   const Clock::time_point t4 = Clock::now();
   res.stage_ms = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)};
   return res;
@@ -494,41 +494,58 @@ constexpr int kSharedCols = 4;  // and columns (the 360-degree seam wraps)
 // blade, a kerb edge, a car's lower edge, rings that fall on the same pixel row). Such a point
 // becomes ground when its own height is within tight_tolerance of a ground pixel at most
 // kSharedRows rows and kSharedCols columns away. The labels image is unchanged.
-void FreeSpaceDetector::promoteSharedPoints(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target,
-                                            std::size_t begin, std::size_t end) {
+std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin,
+                                                   std::size_t end) {
   Result& res = result_;
   const int rows = res.image.rows(), cols = res.image.cols();
-  const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
-  const float* zt = res.z_target.ptr<float>();
-  const float* range = res.image.range.ptr<float>();
+  const float* gz = ground_z_.ptr<float>();
   const std::int32_t* P = res.image.point_pixel.data();
+  const SharedPoint* S = res.image.shared.data();
   std::uint8_t* out = res.point_labels.data();
   const Eigen::Matrix<float, 1, 4> zrow = sensor_to_target.matrix().row(2);
   const float tol = params_.tight_tolerance;
-  for (std::size_t i = begin; i < end; ++i) {
-    if (out[i] != kObstacle) continue;
-    const std::int32_t p = P[i];
-    const std::uint8_t* pt = cloud.point(static_cast<std::uint32_t>(i / cloud.width), static_cast<std::uint32_t>(i % cloud.width));
-    const float x = readField(pt, cloud.x), y = readField(pt, cloud.y), z = readField(pt, cloud.z);
-    if (!(std::sqrt(x * x + y * y + z * z) > range[p])) continue;  // the pixel's own point
-    const float h = zrow(0) * x + zrow(1) * y + zrow(2) * z + zrow(3);
+  std::size_t promoted = 0;
+  for (std::size_t k = begin; k < end; ++k) {
+    const SharedPoint& sp = S[k];
+    if (out[sp.index] != kObstacle) continue;
+    const float h = zrow(0) * sp.x + zrow(1) * sp.y + zrow(2) * sp.z + zrow(3);
+    const std::int32_t p = P[sp.index];
     const int r = p / cols, c = p % cols;
-    bool ground = false;
-    for (int rr = std::max(r - kSharedRows, 0); rr <= std::min(r + kSharedRows, rows - 1) && !ground; ++rr) {
-      const std::size_t row = static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
-      for (int dc = -kSharedCols; dc <= kSharedCols; ++dc) {
-        const int cc = (c + dc + cols) % cols;
-        if (lab[row + cc] == kGround && std::abs(h - zt[row + cc]) <= tol) {
-          ground = true;
-          break;
-        }
+    const int r0 = std::max(r - kSharedRows, 0), r1 = std::min(r + kSharedRows, rows - 1);
+    bool near = false;
+    if (c >= kSharedCols && c + kSharedCols < cols) {
+      // Branch-free over the window: ground_z_ is NaN off the ground, and NaN compares false.
+      for (int rr = r0; rr <= r1; ++rr) {
+        const float* g = gz + static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols) + c - kSharedCols;
+        for (int j = 0; j <= 2 * kSharedCols; ++j) near |= std::abs(h - g[j]) <= tol;
+      }
+    } else {  // by the seam: the columns wrap
+      const int hc = std::min(kSharedCols, (cols - 1) / 2);  // no column twice in a narrow image
+      for (int rr = r0; rr <= r1; ++rr) {
+        const float* g = gz + static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
+        for (int dc = -hc; dc <= hc; ++dc) near |= std::abs(h - g[(c + dc + cols) % cols]) <= tol;
       }
     }
-    if (ground) out[i] = kGround;
+    if (near) {
+      out[sp.index] = kGround;
+      ++promoted;
+    }
   }
+  return promoted;
 }
 
-void FreeSpaceDetector::labelPoints(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
+namespace {
+
+// Height of each ground pixel, NaN elsewhere (promoteSharedPoints' window reads).
+HFSD_SIMD_CLONES void groundHeights(const std::uint8_t* __restrict lab, const float* __restrict z, float* __restrict gz,
+                                    std::size_t n) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < n; ++i) gz[i] = lab[i] == kGround ? z[i] : nan;
+}
+
+}  // namespace
+
+void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
   Result& res = result_;
   const auto& pix = res.image.point_pixel;
   res.point_labels.resize(pix.size());
@@ -538,6 +555,10 @@ void FreeSpaceDetector::labelPoints(const CloudView& cloud, const Eigen::Isometr
   std::uint8_t* out = res.point_labels.data();
   const bool identity = !res.image.projected && !params_.organized_transposed;
   const bool shared = res.image.projected && params_.method == Method::Local;
+  if (shared) {
+    ground_z_.create(res.labels.size(), CV_32F);
+    groundHeights(lab, res.z_target.ptr<float>(), ground_z_.ptr<float>(), res.labels.total());
+  }
   const std::int32_t* P = pix.data();
   std::atomic<std::size_t> n_ground{0}, n_obstacle{0};
   // Bands of points (at most 2^31 points: CloudView's width * height of a validated cloud).
@@ -548,13 +569,19 @@ void FreeSpaceDetector::labelPoints(const CloudView& cloud, const Eigen::Isometr
       std::memcpy(out + a, lab + a, b - a);
     } else {
       pointLabels(P + a, lab, out + a, b - a);
-      if (shared) promoteSharedPoints(cloud, sensor_to_target, a, b);
     }
     std::size_t g = 0, o = 0;
     countLabels(out + a, b - a, g, o);
     n_ground += g;
     n_obstacle += o;
   });
+  if (shared) {
+    std::atomic<std::size_t> promoted{0};
+    forBands(static_cast<int>(res.image.n_shared), params_.threads,
+             [&](int k0, int k1) { promoted += promoteSharedPoints(sensor_to_target, k0, k1); });
+    n_ground += promoted;
+    n_obstacle -= promoted;
+  }
   res.n_ground = n_ground;
   res.n_obstacle = n_obstacle;
   res.n_invalid = res.n_points - n_ground - n_obstacle;

@@ -216,6 +216,8 @@ constexpr float kEmpty = 3.0e38F;
 // nearest-range contest (memset, not Mat::setTo: setTo allocates a temporary every call).
 void allocate(RangeImage& out, int rows, int cols, bool projecting) {
   for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid}) m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
+  // The winner of a pixel is written with its point (every pixel a point maps to has one).
+  if (projecting) out.pixel_point.create(rows, cols, CV_32S);
   // Only the range plane: x, y, z of the pixels no point lands on are zeroed afterwards
   // (finishProjection), while the lines are in cache from the scatter.
   if (projecting) std::memset(out.range.data, 0x7F, out.range.total() * out.range.elemSize());
@@ -304,6 +306,17 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   float* Y = out.y.ptr<float>();
   float* Z = out.z.ptr<float>();
   float* R2 = out.range.ptr<float>();
+  std::int32_t* W = out.pixel_point.ptr<std::int32_t>();
+  // The shared points' list grows as needed (about a tenth of a KITTI scan) and never shrinks.
+  SharedPoint* S = out.shared.data();
+  std::size_t n_shared = 0;
+  const auto share = [&](std::int32_t index, float x, float y, float z) {
+    if (n_shared == out.shared.size()) {
+      out.shared.resize(std::max<std::size_t>(4096, 2 * out.shared.size()));
+      S = out.shared.data();
+    }
+    S[n_shared++] = {index, x, y, z};
+  };
   std::int32_t* pixel = out.point_pixel.data();
   const BlockParams q{params.min_range * params.min_range,
                       params.max_range * params.max_range,
@@ -378,16 +391,24 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       // Nearest range wins (Methods A); empty pixels hold kEmpty. A branch, taken for most
       // points: masked store addresses measured slower (every store then waits for the
       // compare, and the next point's load for the stores).
+      // A point that does not keep the pixel (it arrived farther, or a nearer one displaced it)
+      // goes on the list of shared points, with its coordinates.
       const float r2 = b.r2[k];
+      const std::int32_t index = static_cast<std::int32_t>(first) + k;  // a validated cloud has < 2^31 points
       if (r2 < R2[p]) {
+        if (R2[p] < kEmpty) share(W[p], X[p], Y[p], Z[p]);
         X[p] = b.x[k];
         Y[p] = b.y[k];
         Z[p] = b.z[k];
         R2[p] = r2;
+        W[p] = index;
+      } else {
+        share(index, b.x[k], b.y[k], b.z[k]);
       }
     }
   }
   rings = have_prev ? ring + 1 : 0;
+  out.n_shared = n_shared;
   return true;
 }
 
@@ -504,6 +525,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
       break;
   }
   out.point_pixel.resize(cloud.size());
+  out.n_shared = 0;
   out.projected = spherical;
   out.rows_from_order = false;
 
