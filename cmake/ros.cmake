@@ -6,11 +6,12 @@
 
 # The ROS side as plain functions and small classes (no node handle of its own): PointCloud2
 # <-> hfsd::CloudView, OccupancyGrid / MarkerArray from the grid and clusters, the detector
-# nodelet's settings, output building and diagnostics. hfsd_bench links it to time the
+# nodelet's settings, per-cloud checks, output building and diagnostics. hfsd_bench links it to time the
 # nodelet path through the nodelet's own functions.
 add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid_conversion.cpp
-            src/ros/nodelet_settings.cpp src/ros/nodelet_outputs.cpp src/ros/nodelet_diagnostics.cpp)
-add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_settings: hfsd/HFSDConfig.h
+            src/ros/nodelet_settings.cpp src/ros/nodelet_config.cpp src/ros/nodelet_outputs.cpp
+            src/ros/nodelet_cloud.cpp src/ros/nodelet_diagnostics.cpp)
+add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_config: hfsd/HFSDConfig.h
 target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_include_directories(hfsd_ros_conversion PUBLIC ${PROJECT_SOURCE_DIR}/src)  # "ros/..." (private headers)
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES})

@@ -1,9 +1,10 @@
 // hfsd/FreeSpaceNodelet, the pipeline: receive a cloud -> check it (zero-copy view, header)
 // -> wait for sensor -> target_frame in a bounded tf queue (tf2_ros::MessageFilter, no thread
 // held while waiting) -> detect -> build the outputs somebody listens to -> publish.
-// Settings (the parameter table behind dynamic_reconfigure) live in nodelet_settings.*, the
-// diagnostics and log throttling in nodelet_diagnostics.*, the output messages in
-// nodelet_outputs.*; the algorithm lives in the core.
+// Settings (the parameter table behind dynamic_reconfigure) live in nodelet_settings.* and
+// nodelet_config.*, the per-cloud checks and detection in nodelet_cloud.* (fuzzed on
+// deserialized messages), the output messages in nodelet_outputs.*, the diagnostics and log
+// throttling in nodelet_diagnostics.*; the algorithm lives in the core.
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -37,6 +38,8 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "ros/grid_conversion.hpp"
+#include "ros/nodelet_cloud.hpp"
+#include "ros/nodelet_config.hpp"
 #include "ros/nodelet_diagnostics.hpp"
 #include "ros/nodelet_outputs.hpp"
 #include "ros/nodelet_settings.hpp"
@@ -167,9 +170,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       if (diagnostics_.isRepeatedDelivery(msg)) return;  // the same object again: skipped
       diagnostics_.received();
       noticeTimeJump();
-      ros_conversion::viewOf(*msg);  // zero-copy, throws on a bad layout
-      const std::string header_problem = checkHeader(msg->header);
-      if (!header_problem.empty()) throw InvalidInput(header_problem);
+      checkArriving(*msg);  // layout (zero-copy view) and header; throws with the reason
       if (stripSlash(msg->header.frame_id) == settings().target_frame) {
         process(msg);  // identity: nothing to wait for
         return;
@@ -332,11 +333,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       const std::optional<Eigen::Isometry3d> target_to_grid =
           grid_pub_.getNumSubscribers() > 0 ? lookupTargetToGrid(msg->header, s) : std::nullopt;
 
+      const WantedOutputs want = wanted();
       std::lock_guard<std::mutex> lock(state_mutex_);  // the detector's buffers are shared state
-      keepNormals(normals_pub_.getNumSubscribers() > 0);
       const auto t0 = std::chrono::steady_clock::now();
-      const Result& result = detector_.detect(view, sensor_to_target.cast<float>());
-      Outputs out = buildOutputs(*msg, view, result, s, sensor_to_target, target_to_grid, wanted(), builders_);
+      Outputs out;
+      const Result& result =
+          detectAndBuild(detector_, *msg, view, s, sensor_to_target, target_to_grid, want, builders_, out);
       // Processing time: detection and building the messages. Publishing is not in it: to an
       // out-of-process subscriber roscpp serializes the message inside publish().
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -388,14 +390,6 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       }
       return false;
     }
-  }
-
-  /// The normals image costs time; the detector makes it only while it is wanted.
-  void keepNormals(bool keep) {
-    if (detector_.params().keep_normals == keep) return;
-    Params p = detector_.params();
-    p.keep_normals = keep;
-    detector_.setParams(p);
   }
 
   /// Publishes the messages; they are never touched again.
