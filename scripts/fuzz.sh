@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses of test/fuzz with clang (ASan + UBSan) into build_fuzz/ and
-# runs each for a bounded time, starting from the committed seeds (test/fuzz/corpus/<name>)
-# plus what earlier runs found (build_fuzz/corpus/<name>). Fails on any finding (crash,
-# sanitizer report, broken invariant, timeout, out-of-memory) and names the input it wrote
+# runs each for a bounded time (as many at once as there are cores), starting from the
+# committed seeds (test/fuzz/corpus/<name>) plus what earlier runs found
+# (build_fuzz/corpus/<name>). Fails on any finding (crash, sanitizer report, broken
+# invariant, timeout, out-of-memory) and names the input it wrote
 # (build_fuzz/artifacts/); replay one with `build_fuzz/fuzz_<name> FILE`.
 # Ends with one line per harness: execs, execs/s, coverage (cov: edges, ft: features).
 # Usage: scripts/fuzz.sh [SECONDS_PER_HARNESS]   (default 60)
-#        scripts/fuzz.sh --coverage   line coverage of src/core and the PointCloud2 conversion
+#        scripts/fuzz.sh --coverage   line coverage of src/core and the nodelet's per-cloud code
 #                                     reached by the corpus (seeds + build_fuzz/corpus), with
 #                                     llvm-cov-14 (installs llvm-14)
 set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 cd "$(dirname "$0")/.."
 
-HARNESSES=(detector cloud_msg)
+HARNESSES=(detector cloud_msg wire)
 ./scripts/install_deps.sh "$([[ "${1:-}" == "--coverage" ]] && echo --fuzz-coverage || echo --fuzz)"
 CXX_BIN=$(command -v clang++-14 || command -v clang++)
 
@@ -28,7 +29,8 @@ if [[ "${1:-}" == "--coverage" ]]; then
       > "$COV_DIR/$h.log" 2>&1
     llvm-profdata-14 merge -sparse "$COV_DIR/$h.profraw" -o "$COV_DIR/$h.profdata"
     echo "fuzz: line coverage of $h's corpus ($(ls build_fuzz/corpus/$h test/fuzz/corpus/$h | wc -l) inputs):"
-    llvm-cov-14 report "$COV_DIR/fuzz_$h" -instr-profile="$COV_DIR/$h.profdata" src/core src/ros/cloud_conversion.cpp |
+    llvm-cov-14 report "$COV_DIR/fuzz_$h" -instr-profile="$COV_DIR/$h.profdata" src/core src/ros/cloud_conversion.cpp \
+      src/ros/nodelet_cloud.cpp src/ros/nodelet_outputs.cpp src/ros/grid_conversion.cpp |
       sed 's/^/  /'
   done
   exit 0
@@ -40,26 +42,39 @@ cmake -S test/fuzz -B "$BUILD_DIR" -DCMAKE_CXX_COMPILER="$CXX_BIN" -DCMAKE_BUILD
   > "$BUILD_DIR.cmake.log" 2>&1 || { cat "$BUILD_DIR.cmake.log"; exit 1; }
 cmake --build "$BUILD_DIR" -j2 --target "${HARNESSES[@]/#/fuzz_}"
 
-rc=0
-summary=()
+# One harness: its exit status goes to $BUILD_DIR/fuzz_<name>.status.
+run_harness() {
+  local h=$1 status=0
+  # -max_len 64 KiB: a few thousand points, enough for every layout; -rss_limit_mb: a bigger
+  # footprint is reported as a finding (the harnesses cap the image at 2^18 pixels).
+  "$BUILD_DIR/fuzz_$h" -max_total_time="$SECONDS_PER" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+    -print_final_stats=1 -artifact_prefix="$BUILD_DIR/artifacts/$h-" \
+    "$BUILD_DIR/corpus/$h" "test/fuzz/corpus/$h" > "$BUILD_DIR/fuzz_$h.log" 2>&1 || status=$?
+  echo "$status" > "$BUILD_DIR/fuzz_$h.status"
+}
+
+# As many harnesses at a time as there are cores (each is single-threaded).
+JOBS=$(nproc 2>/dev/null || echo 1)
 mkdir -p "$BUILD_DIR/artifacts"
 for h in "${HARNESSES[@]}"; do
   mkdir -p "$BUILD_DIR/corpus/$h"
+  rm -f "$BUILD_DIR/fuzz_$h.status"
+  while (( $(jobs -rp | wc -l) >= JOBS )); do wait -n || true; done
+  echo "fuzz: $h for ${SECONDS_PER} s (log: $BUILD_DIR/fuzz_$h.log)"
+  run_harness "$h" &
+done
+wait
+
+rc=0
+summary=()
+for h in "${HARNESSES[@]}"; do
   log="$BUILD_DIR/fuzz_$h.log"
-  echo "fuzz: $h for ${SECONDS_PER} s (log: $log)"
-  # -max_len 64 KiB: a few thousand points, enough for every layout; -rss_limit_mb: a bigger
-  # footprint is reported as a finding (the harness caps the image at 2^18 pixels).
-  set +e
-  "$BUILD_DIR/fuzz_$h" -max_total_time="$SECONDS_PER" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
-    -print_final_stats=1 -artifact_prefix="$BUILD_DIR/artifacts/$h-" \
-    "$BUILD_DIR/corpus/$h" "test/fuzz/corpus/$h" > "$log" 2>&1
-  status=$?
-  set -e
+  status=$(cat "$BUILD_DIR/fuzz_$h.status" 2>/dev/null || echo "?")
   last=$(grep -E '^#[0-9]+' "$log" | tail -1 || true)
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log")
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log")
   cov=$(sed -n 's/.* cov: \([0-9]*\) ft: \([0-9]*\).*/cov \1 ft \2/p' <<< "$last")
-  if [[ $status -ne 0 ]]; then
+  if [[ "$status" != 0 ]]; then
     rc=1
     grep -E 'ERROR|SUMMARY|runtime error|invariant failed|Test unit written|deadly signal' "$log" | head -20 || true
     summary+=("fuzz: $h FAILED (exit $status) after ${execs:-?} execs; see $log")

@@ -1,6 +1,7 @@
 # libFuzzer harnesses (scripts/fuzz.sh builds this with clang; not part of the catkin build).
-# The core and the PointCloud2 conversion are compiled here again with coverage
-# instrumentation and ASan + UBSan; OpenCV and the ROS libraries are used as installed.
+# The core, the PointCloud2 conversion and the detector nodelet's per-cloud functions are
+# compiled here again with coverage instrumentation and ASan + UBSan; OpenCV and the ROS
+# libraries (gcc-built, libstdc++ like clang's default) are used as installed.
 cmake_minimum_required(VERSION 3.16)
 project(hfsd_fuzz CXX)
 set(CMAKE_CXX_STANDARD 17)
@@ -25,18 +26,22 @@ else()
   set(SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
 endif()
 
-add_library(hfsd_core_fuzz STATIC ${HFSD_CORE_SOURCES} ${HFSD_ROOT}/src/ros/cloud_conversion.cpp)
+# The nodelet's functions without a node (no dynamic_reconfigure, no catkin build needed).
+set(HFSD_ROS_SOURCES cloud_conversion.cpp grid_conversion.cpp nodelet_settings.cpp nodelet_outputs.cpp
+                     nodelet_cloud.cpp)
+list(TRANSFORM HFSD_ROS_SOURCES PREPEND ${HFSD_ROOT}/src/ros/)
+add_library(hfsd_core_fuzz STATIC ${HFSD_CORE_SOURCES} ${HFSD_ROS_SOURCES})
 target_include_directories(hfsd_core_fuzz PUBLIC ${HFSD_ROOT}/include ${HFSD_ROOT}/src ${OpenCV_INCLUDE_DIRS})
 target_include_directories(hfsd_core_fuzz SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 # The same math flags as the real build (CMakeLists.txt), so the fuzzed code is that code.
 target_compile_options(hfsd_core_fuzz PRIVATE -fno-math-errno -fno-trapping-math)
 target_compile_options(hfsd_core_fuzz PUBLIC ${SANITIZE} -fsanitize=fuzzer-no-link)
-target_link_libraries(hfsd_core_fuzz PUBLIC ${OpenCV_LIBS} rostime)
+target_link_libraries(hfsd_core_fuzz PUBLIC ${OpenCV_LIBS} roscpp_serialization rostime)
 if(NOT HFSD_FUZZ_COVERAGE)
   target_link_options(hfsd_core_fuzz PUBLIC -fsanitize=address,undefined)
 endif()
 
-foreach(harness detector cloud_msg)
+foreach(harness detector cloud_msg wire)
   add_executable(fuzz_${harness} fuzz_${harness}.cpp)
   target_link_libraries(fuzz_${harness} PRIVATE hfsd_core_fuzz)
   target_link_options(fuzz_${harness} PRIVATE -fsanitize=fuzzer)
@@ -44,3 +49,4 @@ endforeach()
 
 # Plain program that writes the seed corpus (corpus/ is committed; this documents it).
 add_executable(make_seeds make_seeds.cpp)
+target_link_libraries(make_seeds PRIVATE roscpp_serialization rostime)

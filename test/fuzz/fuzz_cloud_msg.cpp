@@ -14,6 +14,7 @@
 
 #include <sensor_msgs/PointCloud2.h>
 
+#include "fuzz_checks.hpp"
 #include "fuzz_input.hpp"
 #include "hfsd/free_space_detector.hpp"
 #include "ros/cloud_conversion.hpp"
@@ -24,26 +25,7 @@ using sensor_msgs::PointCloud2;
 
 void checkOutput(const PointCloud2& in, const hfsd::CloudView& view, const std::vector<std::uint8_t>& labels,
                  std::uint8_t cls, const hfsd::ros_conversion::OutputOptions& o, const PointCloud2& out) {
-  std::size_t members = 0;
-  for (const std::uint8_t l : labels) members += l == cls;
-  HFSD_FUZZ_REQUIRE(out.point_step == in.point_step && out.fields.size() == in.fields.size());
-  HFSD_FUZZ_REQUIRE(out.row_step == out.width * out.point_step);
-  HFSD_FUZZ_REQUIRE(out.data.size() == static_cast<std::size_t>(out.row_step) * out.height);
-  if (o.organized) {
-    HFSD_FUZZ_REQUIRE(out.width == in.width && out.height == in.height && !out.is_dense);
-    return;
-  }
-  HFSD_FUZZ_REQUIRE(out.height == 1 && out.width == members && out.is_dense);
-  if (!o.sensor_to_output.matrix().isIdentity(0.0)) return;
-  // Identity: every member is a byte copy of its input point, in input order.
-  std::size_t k = 0, i = 0;
-  for (std::uint32_t r = 0; r < view.height; ++r) {
-    for (std::uint32_t c = 0; c < view.width; ++c, ++i) {
-      if (labels[i] != cls) continue;
-      HFSD_FUZZ_REQUIRE(std::memcmp(out.data.data() + k * out.point_step, view.point(r, c), view.point_step) == 0);
-      ++k;
-    }
-  }
+  hfsd_fuzz::checkLabelCloud(in, view, labels, cls, o.organized, o.sensor_to_output.matrix().isIdentity(0.0), out);
 }
 
 }  // namespace

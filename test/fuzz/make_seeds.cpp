@@ -1,7 +1,9 @@
-// Writes the seed corpus of the fuzz harnesses (test/fuzz/corpus/<harness>/), in the layout of
-// fuzz_input.hpp: small synthetic scans (a sensor 1.8 m above a floor with a box) in the
-// layouts drivers use, for both methods and every projection, plus degenerate clouds.
-// Usage: make_seeds OUT_DIR   (writes OUT_DIR/detector/* and OUT_DIR/cloud_msg/*)
+// Writes the seed corpus of the fuzz harnesses (test/fuzz/corpus/<harness>/): small synthetic
+// scans (a sensor 1.8 m above a floor with a box) in the layouts drivers use, for both methods
+// and every projection, plus degenerate clouds. detector and cloud_msg seeds are in the layout
+// of fuzz_input.hpp; wire seeds are sensor_msgs/PointCloud2 serialized by ros::serialization,
+// as a publisher sends them, plus malformed ones.
+// Usage: make_seeds OUT_DIR   (writes OUT_DIR/detector/*, OUT_DIR/cloud_msg/*, OUT_DIR/wire/*)
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -11,6 +13,9 @@
 #include <limits>
 #include <string>
 #include <vector>
+
+#include <ros/serialization.h>
+#include <sensor_msgs/PointCloud2.h>
 
 #include "fuzz_input.hpp"
 
@@ -73,6 +78,24 @@ struct DetectorSeed {
   int kind;
   hfsd_fuzz::DetectorHeader h;
 };
+
+sensor_msgs::PointField field(const std::string& name, std::uint32_t offset, std::uint8_t datatype) {
+  sensor_msgs::PointField f;
+  f.name = name;
+  f.offset = offset;
+  f.datatype = datatype;
+  f.count = 1;
+  return f;
+}
+
+std::vector<std::uint8_t> serialized(const sensor_msgs::PointCloud2& msg) {
+  std::vector<std::uint8_t> bytes(ros::serialization::serializationLength(msg));
+  ros::serialization::OStream stream(bytes.data(), static_cast<std::uint32_t>(bytes.size()));
+  ros::serialization::serialize(stream, msg);
+  return bytes;
+}
+
+void putU32(std::vector<std::uint8_t>& bytes, std::size_t at, std::uint32_t v) { std::memcpy(&bytes[at], &v, 4); }
 
 }  // namespace
 
@@ -162,6 +185,85 @@ int main(int argc, char** argv) {
     w.bytes.insert(w.bytes.end(), pts.begin(), pts.end());
     write(out + "/cloud_msg/" + m.name, w.bytes);
   }
-  std::printf("make_seeds: %zu detector and %zu cloud_msg seeds in %s\n", seeds.size(), msgs.size(), out.c_str());
+
+  // wire: serialized clouds. header.seq picks the wanted outputs (bits 0-7) and settings
+  // (fuzz_wire.cpp: 8 paper, 9 organized output, 10 sensor frame, 11 grid_frame, 12 no grid
+  // transform, 13 spherical); frame "base_link" is the target frame (identity).
+  using sensor_msgs::PointField;
+  const auto cloud = [&](const std::string& frame, std::uint32_t seq, int rows, int cols, const Layout& l,
+                         const std::vector<PointField>& fields) {
+    sensor_msgs::PointCloud2 m;
+    m.header.seq = seq;
+    m.header.stamp = ros::Time(1000, 250000000);
+    m.header.frame_id = frame;
+    m.height = static_cast<std::uint32_t>(rows);
+    m.width = static_cast<std::uint32_t>(cols);
+    m.fields = fields;
+    m.point_step = l.point_step;
+    m.data = scan(rows, cols, l, 0, m.row_step);
+    m.is_dense = false;
+    return m;
+  };
+  const PointField fx = field("x", 0, PointField::FLOAT32), fy = field("y", 4, PointField::FLOAT32),
+                   fz = field("z", 8, PointField::FLOAT32);
+  const std::vector<PointField> xyzi = {fx, fy, fz, field("intensity", 12, PointField::FLOAT32)};
+  const std::vector<PointField> os = {fx, fy, fz, field("intensity", 16, PointField::FLOAT32),
+                                      field("t", 20, PointField::UINT32), field("reflectivity", 24, PointField::UINT16),
+                                      field("ring", 26, PointField::UINT16), field("ambient", 28, PointField::UINT16),
+                                      field("range", 32, PointField::UINT32)};
+  const std::vector<PointField> f64_fields = {field("x", 0, PointField::FLOAT64), field("y", 8, PointField::FLOAT64),
+                                              field("z", 16, PointField::FLOAT64),
+                                              field("intensity", 24, PointField::FLOAT32)};
+  const std::uint32_t all = 0xFF;
+  std::vector<std::pair<std::string, std::vector<std::uint8_t>>> wire;
+  // A KITTI-like unorganized scan (1 x 600, x y z intensity), local method, in target_frame.
+  const sensor_msgs::PointCloud2 kitti_msg = cloud("velodyne", all, 1, 600, kitti, xyzi);
+  wire.push_back({"kitti_unorganized", serialized(kitti_msg)});
+  // An Ouster-layout organized scan (16 x 64, the 48-byte ouster-ros point), organized output,
+  // grid in its own frame.
+  wire.push_back({"ouster_organized", serialized(cloud("os_sensor", all | (1U << 9) | (1U << 11), 16, 64, ouster, os))});
+  wire.push_back({"xyz_identity_paper_sensor_frame",
+                  serialized(cloud("/base_link", all | (1U << 8) | (1U << 10), 8, 32, packed, {fx, fy, fz}))});
+  wire.push_back({"f64_padded_spherical_no_grid_tf",
+                  serialized(cloud("velodyne", all | (1U << 12) | (1U << 13), 8, 32, f64, f64_fields))});
+  // Refused by the nodelet's checks.
+  sensor_msgs::PointCloud2 bad = kitti_msg;
+  bad.header.frame_id = "";
+  wire.push_back({"empty_frame_id", serialized(bad)});
+  bad = kitti_msg;
+  bad.header.stamp = ros::Time();
+  wire.push_back({"zero_stamp", serialized(bad)});
+  bad = kitti_msg;
+  bad.data.resize(bad.data.size() - 16);
+  wire.push_back({"short_data", serialized(bad)});
+  bad = kitti_msg;
+  bad.fields.erase(bad.fields.begin() + 2);
+  wire.push_back({"z_missing", serialized(bad)});
+  bad = kitti_msg;
+  bad.is_bigendian = 1;
+  wire.push_back({"big_endian", serialized(bad)});
+  // Refused by roscpp (StreamOverrunException): cut inside the field list; a frame_id longer
+  // than the message.
+  std::vector<std::uint8_t> b = serialized(kitti_msg);
+  b.resize(40);
+  wire.push_back({"truncated", b});
+  b = serialized(kitti_msg);
+  putU32(b, 12, 0xFFFFFF00U);  // frame_id length (after seq, stamp)
+  wire.push_back({"frame_id_overclaim", b});
+  // Refused by the harness before roscpp (roscpp would allocate the claimed length first):
+  // data claiming 4 GB.
+  b = serialized(kitti_msg);
+  putU32(b, b.size() - 1 - 4 - kitti_msg.data.size(), 0xFFFFFFF0U);
+  wire.push_back({"data_overclaim", b});
+  for (const auto& [name, bytes] : wire) {
+    if (bytes.size() > 65536) {
+      std::fprintf(stderr, "make_seeds: wire seed %s has %zu bytes > 65536 (fuzz.sh's -max_len)\n", name.c_str(),
+                   bytes.size());
+      return 1;
+    }
+    write(out + "/wire/" + name, bytes);
+  }
+  std::printf("make_seeds: %zu detector, %zu cloud_msg and %zu wire seeds in %s\n", seeds.size(), msgs.size(),
+              wire.size(), out.c_str());
   return 0;
 }
