@@ -24,6 +24,7 @@
 // frame and a non-zero stamp, and must not throw in detection or output building; outputs
 // exist exactly when wanted, with the input's stamp, the right frames and consistent sizes.
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <optional>
@@ -161,7 +162,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string why = e.what();
     HFSD_FUZZ_REQUIRE(!why.empty());
     const std::string layout = hfsd::ros_conversion::checkCloudMsg(msg);
-    HFSD_FUZZ_REQUIRE(why == (layout.empty() ? hfsd::checkHeader(msg.header) : layout));
+    // what() ends at a NUL byte, which a field name from the wire may hold.
+    const std::string expected = (layout.empty() ? hfsd::checkHeader(msg.header) : layout).c_str();
+    if (why != expected) std::fprintf(stderr, "refused with '%s', the checks say '%s'\n", why.c_str(), expected.c_str());
+    HFSD_FUZZ_REQUIRE(why == expected);
     return 0;
   }
   HFSD_FUZZ_REQUIRE(hfsd::ros_conversion::checkCloudMsg(msg).empty() && hfsd::checkHeader(msg.header).empty());
