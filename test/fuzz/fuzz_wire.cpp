@@ -11,7 +11,8 @@
 // returns 0: clang 14's libFuzzer ignores the return value, the -1 "reject" of later LLVM
 // versions is not there yet, so such inputs may enter the corpus). A string claiming too much, or
 // bytes ending inside a fixed-size value, is left to roscpp, which must throw
-// StreamOverrunException (a refusal, nothing allocated); any other input must deserialize.
+// StreamOverrunException (a refusal; what it allocated before is bounded by the input); any
+// other input must deserialize.
 //
 // The header's seq (which the nodelet never reads) picks the outputs wanted and the settings;
 // a frame_id equal to target_frame ("base_link") means identity, any other the transform tf
