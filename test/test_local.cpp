@@ -317,6 +317,47 @@ TEST(LocalSim, PoleAndCarBesideTheRoadAreNotClimbed) {
   }
 }
 
+// Where returns are missing (here 30 % of the pixels, as in a projected KITTI scan) most
+// stencils are incomplete and a thin pole has no normal; each ring climbs it by a few
+// centimetres with no horizontal progress: a missing normal must not excuse the gradient test.
+TEST(LocalSim, ThinPoleWithoutNormalsIsNotClimbed) {
+  for (const char* sensor : {"hdl64", "os0-128"}) {
+    sim::Scene scene = sim::makeScene("flat");
+    for (int k = 0; k < 8; ++k) {  // poles around the vehicle, 4-11 m away
+      sim::Cylinder pole;
+      const float a = 0.785F * static_cast<float>(k), d = 4.0F + static_cast<float>(k);
+      pole.base = Eigen::Vector3f(d * std::cos(a), d * std::sin(a), 0.0F);
+      pole.radius = 0.025F;
+      pole.height = 2.0F;
+      pole.label = sim::kOtherObject;
+      scene.add(pole);
+    }
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    sim::SimOptions opt;
+    opt.dropout_prob = 0.3F;
+    const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+    const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+    std::size_t pole_pts = 0, without_normal = 0, climbed = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& p = cloud.points[i];
+      if (p.range_mm == 0 || p.label != sim::kOtherObject) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+      if (w.z() <= 0.25F) continue;
+      ++pole_pts;
+      const std::int32_t px = res.image.point_pixel[i];
+      without_normal += px >= 0 && std::isnan(res.normal_z.ptr<float>()[px]);
+      climbed += res.point_labels[i] == hfsd::kGround;
+    }
+    std::printf("[ INFO     ] %s thin poles: %zu of %zu points above 0.25 m labelled ground, %zu without a normal\n", sensor,
+                climbed, pole_pts, without_normal);
+    ASSERT_GT(pole_pts, 100U) << sensor;
+    EXPECT_GT(without_normal, pole_pts / 2) << sensor << ": the poles are meant to have no trusted normal";
+    EXPECT_EQ(climbed, 0U) << sensor;
+  }
+}
+
 // Range noise (3 cm along the ray) makes the floor rough: single pixels leave the walk's
 // tolerance, and the neighbourhood (neighbour_band) gives them back.
 TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {

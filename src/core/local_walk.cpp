@@ -28,8 +28,10 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     const float grow = q.slope * dd;
     // Continuity also needs a plausible gradient from the last ground pixel: a wall climbed
     // ring by ring rises with no horizontal progress, however small each rise is.
-    const float wall_like = n < kWallNormalZ ? 1.0F : 0.0F;  // a normal clearly not up (NaN: no)
-    const float gradient_ok = std::max(adz <= q.noise + q.gradient * dd ? 1.0F : 0.0F, 1.0F - wall_like);
+    // Only a normal that points up excuses the gradient: a missing one (a thin pole, a fence,
+    // foliage, a depth jump in the stencil) does not.
+    const float up_normal = n >= kWallNormalZ ? 1.0F : 0.0F;  // NaN: no
+    const float gradient_ok = std::max(adz <= q.noise + q.gradient * dd ? 1.0F : 0.0F, up_normal);
     const float a = (adz <= q.tight + std::min(kTightSlope * dd, kTightCap) ? 1.0F : 0.0F) * gradient_ok;
     // Rule (b) is asymmetric: ground falls away (downhill, a lower road beyond an occlusion)
     // more often than it rises, and what rises is what obstacles do.
@@ -145,9 +147,9 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
     const __m512 nabs = _mm512_and_ps(_mm512_maskz_loadu_ps(m, nz + c), abs_bits);
     const __mmask16 normal_ok = _mm512_cmp_ps_mask(nabs, lnz, _CMP_NLT_UQ);  // n >= lnz, or NaN
     const __m512 grow = _mm512_mul_ps(slope, dd);
-    const __mmask16 wall_like = _mm512_cmp_ps_mask(nabs, wall, _CMP_LT_OQ);
+    const __mmask16 up_normal = _mm512_cmp_ps_mask(nabs, wall, _CMP_GE_OQ);  // NaN: no
     const __mmask16 gradient_ok = static_cast<__mmask16>(
-        _mm512_cmp_ps_mask(adz, _mm512_add_ps(noise, _mm512_mul_ps(grad, dd)), _CMP_LE_OQ) | ~wall_like);
+        _mm512_cmp_ps_mask(adz, _mm512_add_ps(noise, _mm512_mul_ps(grad, dd)), _CMP_LE_OQ) | up_normal);
     const __m512 tight_tol = _mm512_add_ps(tight, minPs(tcap, _mm512_mul_ps(tslope, dd)));
     const __mmask16 a = _mm512_mask_cmp_ps_mask(gradient_ok, adz, tight_tol, _CMP_LE_OQ);
     const __m512 sink = _mm512_mul_ps(down, dd);
