@@ -29,12 +29,12 @@ step_height: 0.20           # m, largest step onto a flat surface (curb)
 step_normal_z_min: 0.95     # cos(gamma) bound behind a step
 min_step_surface: 1.0       # m, smallest extent of a surface reached by a jump up (else: obstacle, e.g. a pallet)
 max_gradient: 0.35          # rise over run allowed from the last ground pixel (stops wall climbing)
-height_noise: 0.02          # m, height noise allowed with no horizontal progress
+height_noise: 0.03          # m, height noise allowed with no horizontal progress
 stencil_range_ratio: 1.5    # normals trusted when the stencil ranges stay within this ratio; 0 = off
 threads: 1                  # >1: split each stage into bands on OpenCV's thread pool (same labels)
 reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections); 0 = keep
-down_slope: 0.12            # m of tolerance below the last ground per m of horizontal distance (downhill)
-neighbour_band: 0.10        # m; obstacle pixels this close to the neighbourhood's ground become ground; 0 = off
+down_slope: 0.15            # m of tolerance below the last ground per m of horizontal distance (downhill)
+neighbour_band: 0.12        # m; obstacle pixels this close to the neighbourhood's ground become ground; 0 = off
 target_frame: base_link     # vehicle frame, z up; the height features are computed in it
 output_frame: target        # target: ground/obstacles x/y/z in target_frame | sensor: as received
 organized_output: false     # true: ground/obstacles keep H x W with NaN x/y/z for non-members

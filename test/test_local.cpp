@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
@@ -448,22 +449,28 @@ TEST(LocalSim, GroundSharingAPixelWithANearerObstacleIsGround) {
 
 using hfsd_test::readFile;
 
-// Issue goal on frames 0-2, summed over points: benchmark ground IoU >= 98 %, hfsd protocol
-// >= 90 %, precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
-TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
-  const std::string dir = hfsd_test::kittiSequence00();
-  FreeSpaceDetector det;  // the defaults: method local, KITTI preset, rows from the firing order
-  std::size_t tp[2] = {0, 0}, fp[2] = {0, 0}, fn[2] = {0, 0};
-  for (int frame = 0; frame < 3; ++frame) {
+// Ground IoU etc. of the default detector over KITTI scans, summed over points, under both
+// protocols (0: benchmark, 1: hfsd; see ../shared/data/README.md).
+struct KittiScore {
+  std::size_t tp[2] = {0, 0}, fp[2] = {0, 0}, fn[2] = {0, 0}, scans = 0;
+  double iou(int k) const { return static_cast<double>(tp[k]) / static_cast<double>(tp[k] + fp[k] + fn[k]); }
+  double precision() const { return static_cast<double>(tp[0]) / static_cast<double>(tp[0] + fp[0]); }
+  double recall() const { return static_cast<double>(tp[0]) / static_cast<double>(tp[0] + fn[0]); }
+};
+
+// Scores frames [0, frames) of a sequence (those present); false when none is.
+bool scoreKitti(FreeSpaceDetector& det, const std::string& sequence, int frames, KittiScore& s) {
+  const std::string dir = hfsd_test::sharedData() + "/semantickitti/sequences/" + sequence;
+  for (int frame = 0; frame < frames; ++frame) {
     const std::string name = hfsd_test::kittiName(frame);
     std::vector<char> bin, lab;
-    if (!readFile(dir + "/velodyne/" + name + ".bin", bin) || !readFile(dir + "/labels/" + name + ".label", lab)) {
-      GTEST_SKIP() << "no KITTI data at " << dir << " (../shared/data is absent in this clone)";
-    }
+    if (!readFile(dir + "/velodyne/" + name + ".bin", bin) || !readFile(dir + "/labels/" + name + ".label", lab)) continue;
     const std::size_t n = bin.size() / 16;
-    ASSERT_EQ(lab.size() / 4, n);
+    EXPECT_EQ(lab.size() / 4, n);
+    if (lab.size() / 4 != n) continue;
     const Result& res = det.detect(hfsd_test::kittiView(bin), hfsd_test::kittiSensorToBase());
-    EXPECT_TRUE(res.image.rows_from_order);
+    EXPECT_TRUE(res.image.rows_from_order) << sequence << "/" << name;
+    ++s.scans;
     for (std::size_t i = 0; i < n; ++i) {
       std::uint32_t l;
       std::memcpy(&l, &lab[i * 4], 4);
@@ -471,24 +478,70 @@ TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
       if (l <= 1) continue;
       const bool pred = res.point_labels[i] == hfsd::kGround;
       const bool road = l == 40 || l == 44 || l == 48 || l == 49 || l == 60;
-      for (int proto = 0; proto < 2; ++proto) {  // 0: benchmark, 1: hfsd
+      for (int proto = 0; proto < 2; ++proto) {
         if (proto == 0 && l == 70) continue;
         const bool truth = proto == 0 ? (road || l == 72) : road;
-        tp[proto] += truth && pred;
-        fp[proto] += !truth && pred;
-        fn[proto] += truth && !pred;
+        s.tp[proto] += truth && pred;
+        s.fp[proto] += !truth && pred;
+        s.fn[proto] += truth && !pred;
       }
     }
   }
-  const auto iou = [&](int k) { return static_cast<double>(tp[k]) / static_cast<double>(tp[k] + fp[k] + fn[k]); };
-  const double precision = static_cast<double>(tp[0]) / static_cast<double>(tp[0] + fp[0]);
-  const double recall = static_cast<double>(tp[0]) / static_cast<double>(tp[0] + fn[0]);
+  return s.scans > 0;
+}
+
+// Frames 0-2 of sequence 00, summed over points: benchmark ground IoU >= 98 %, hfsd protocol
+// >= 90 %, precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
+TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
+  FreeSpaceDetector det;  // the defaults: method local, KITTI preset, rows from the firing order
+  KittiScore s;
+  if (!scoreKitti(det, "00", 3, s)) {
+    GTEST_SKIP() << "no KITTI data at " << hfsd_test::kittiSequence00() << " (../shared/data is absent in this clone)";
+  }
   std::printf("[ INFO     ] local, KITTI 00/000000-000002: benchmark IoU %.2f %% (P %.2f, R %.2f), hfsd IoU %.2f %%\n",
-              100 * iou(0), 100 * precision, 100 * recall, 100 * iou(1));
-  EXPECT_GE(iou(0), 0.98);
-  EXPECT_GE(iou(1), 0.90);
-  EXPECT_GE(precision, 0.97);
-  EXPECT_GE(recall, 0.99);
+              100 * s.iou(0), 100 * s.precision(), 100 * s.recall(), 100 * s.iou(1));
+  EXPECT_EQ(s.scans, 3U);
+  EXPECT_GE(s.iou(0), 0.98);
+  EXPECT_GE(s.iou(1), 0.90);
+  EXPECT_GE(s.precision(), 0.97);
+  EXPECT_GE(s.recall(), 0.99);
+}
+
+// The whole dev set (26 scans of sequences 00, 02, 03, 04, 06), summed over points: ahead of
+// Patchwork++ on the same scans (../shared/data/README.md: benchmark IoU 96.91 %, precision
+// 98.32 %, hfsd protocol 77.53 %) with benchmark IoU >= 97.5 %, precision >= 98.8 %, hfsd
+// >= 79.0 %, no sequence more than 0.3 points below Patchwork++'s IoU, and recall not below
+// 98.3 % (Patchwork++ 98.54 %). Measured 2026-12-18: IoU 97.61, P 99.21, R 98.37, hfsd 79.13.
+// docs/accuracy.md has the table.
+TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
+  const std::vector<std::pair<std::string, double>> sequences = {
+      {"00", 97.96}, {"02", 98.86}, {"03", 91.90}, {"04", 97.08}, {"06", 97.11}};
+  FreeSpaceDetector det;
+  KittiScore total;
+  std::size_t present = 0;
+  for (const auto& [sequence, patchwork] : sequences) {
+    KittiScore s;
+    if (!scoreKitti(det, sequence, 6, s)) continue;
+    ++present;
+    std::printf("[ INFO     ] dev set %s: benchmark IoU %.2f %% (Patchwork++ %.2f %%), hfsd IoU %.2f %%\n", sequence.c_str(),
+                100 * s.iou(0), patchwork, 100 * s.iou(1));
+    EXPECT_GE(100 * s.iou(0), patchwork - 0.3) << "sequence " << sequence;
+    for (int k = 0; k < 2; ++k) {
+      total.tp[k] += s.tp[k];
+      total.fp[k] += s.fp[k];
+      total.fn[k] += s.fn[k];
+    }
+    total.scans += s.scans;
+  }
+  if (present == 0) GTEST_SKIP() << "no KITTI dev set under " << hfsd_test::sharedData() << "/semantickitti (absent in this clone)";
+  std::printf("[ INFO     ] dev set, %zu scans: benchmark IoU %.2f %% (P %.2f, R %.2f), hfsd IoU %.2f %%\n", total.scans,
+              100 * total.iou(0), 100 * total.precision(), 100 * total.recall(), 100 * total.iou(1));
+  ASSERT_EQ(present, sequences.size()) << "part of the dev set is missing";
+  EXPECT_EQ(total.scans, 26U);
+  EXPECT_GE(total.iou(0), 0.975);
+  EXPECT_GE(total.recall(), 0.983);
+  EXPECT_GE(total.precision(), 0.988);
+  EXPECT_GE(total.iou(1), 0.790);
 }
 
 }  // namespace

@@ -72,6 +72,8 @@ class FreeSpaceDetector {
   void closeStepRuns(float min_length, int c_begin, int c_end, std::uint8_t obstacle);
   float estimateGroundHeight();
   void neighbourhoodGround();  // local, after the walk: Params::neighbour_band
+  void consensusGround();      // local, after the neighbourhood
+  void groundHeightsPadded();  // ground_z_ from the labels
   void labelPoints(const Eigen::Isometry3f& sensor_to_target);
   // local, projected clouds: shared points [begin, end) of the image's list; returns how many
   // became ground
@@ -90,7 +92,8 @@ class FreeSpaceDetector {
   std::vector<int> row_has_ref_;           // neighbourhood: blocks of the row with a mean               // neighbourhood: the row's block heights per column
   std::vector<float> edge_d_;              // neighbourhood: a row of -1 (no return) beyond the image's edge
   std::vector<std::uint8_t> edge_lab_;     // and its labels (kInvalid)
-  cv::Mat ground_z_;  // local, projected: height of each ground pixel, NaN elsewhere
+  cv::Mat ground_z_;  // local: height of each ground pixel, NaN elsewhere, with margins across the seam
+  std::vector<float> nan_row_;  // local: a row of ground_z_ beyond the image's edge
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
 };

@@ -93,7 +93,7 @@ struct Params {
   float tight_tolerance = 0.05F;     ///< m
   float height_tolerance = 0.10F;    ///< m
   float tolerance_slope = 0.05F;     ///< m of tolerance per m of horizontal distance (slopes, far rings)
-  float down_slope = 0.12F;          ///< m of rule (b)'s tolerance below the last ground pixel per m
+  float down_slope = 0.15F;          ///< m of rule (b)'s tolerance below the last ground pixel per m
                                      ///< of horizontal distance (downhill, a lower road behind an
                                      ///< occlusion); also grows reflection_depth. = tolerance_slope:
                                      ///< the symmetric rule
@@ -102,13 +102,13 @@ struct Params {
   float step_normal_z_min = 0.95F;   ///< cos(gamma) bound for a flat surface behind a step
   float min_step_surface = 1.0F;     ///< m; smallest extent of a surface reached by a jump up
   float max_gradient = 0.35F;        ///< rise over run allowed from the last ground pixel
-  float height_noise = 0.02F;        ///< m; height noise allowed with no horizontal progress
+  float height_noise = 0.03F;        ///< m; height noise allowed with no horizontal progress
   float stencil_range_ratio = 1.5F;  ///< a normal is trusted only when the ranges in its 3x3
                                      ///< stencil stay within this ratio (no depth jump); 0 = off
   float reflection_depth = 0.50F;    ///< m; points this far (+ down_slope per m of horizontal
                                      ///< distance) below the last ground are invalid (wet-floor
                                      ///< reflections); 0 = keep them as obstacles
-  float neighbour_band = 0.10F;      ///< m; an obstacle pixel this close to the mean height of
+  float neighbour_band = 0.12F;      ///< m; an obstacle pixel this close to the mean height of
                                      ///< the walk's ground around it becomes ground (see above);
                                      ///< 0 = off (and no wall-foot check either)
 

@@ -154,6 +154,12 @@ namespace {
 
 constexpr int kBlockShift = 4;             // blocks of 16 columns
 constexpr int kBlockCols = 1 << kBlockShift;
+constexpr int kWindowRows = 1;  // the consensus' and the shared points' window: rows either side
+constexpr int kWindowCols = 4;  // and columns (the 360-degree seam wraps)
+constexpr int kConsensus = 3;   // ground pixels at its height that make an obstacle pixel ground
+constexpr float kConsensusAbove = 0.10F;  // m above the neighbourhood's mean ground: higher is an object's
+                                          // deck (a EUR pallet's is 0.144 m), never made ground by consensus
+constexpr float kWallNormal = 0.5F;  // |n_z| below: a face (a curb's side), never made ground by the consensus
 constexpr std::int32_t kBlockMinGround = 8;  // ground pixels the 3 x 3 blocks need for a mean
 constexpr float kHeightScale = 1000.0F;    // block sums in integer mm: exact, in any order
 constexpr float kHeightClamp = 1000.0F;    // m; |z| beyond (an absurd transform) is clamped first, so
@@ -356,7 +362,10 @@ void FreeSpaceDetector::classifyLocal() {
       }
     }
   });
-  if (p.neighbour_band > 0.0F) neighbourhoodGround();
+  if (p.neighbour_band > 0.0F) {
+    neighbourhoodGround();
+    consensusGround();
+  }
   res.n_vertical = 0;
 }
 
@@ -424,6 +433,96 @@ void FreeSpaceDetector::neighbourhoodGround() {
   });
 }
 
+namespace {
+
+// Height of each ground pixel, NaN elsewhere.
+HFSD_SIMD_CLONES void groundHeightsRow(int cols, const std::uint8_t* __restrict lab, const float* __restrict z,
+                                       float* __restrict out) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int c = 0; c < cols; ++c) out[c] = lab[c] == kGround ? z[c] : nan;
+}
+
+// One row of the consensus: an obstacle pixel with at least kConsensus ground pixels within
+// `tol` of its height in the window around it becomes ground, unless it lies under a vertical
+// face (the pixel above it in its column an obstacle within kFootRun of its horizontal
+// distance and kFootRise higher: a wall's or a fence's foot), faces itself (|n_z| below
+// kWallNormal: a curb's side) or lies more than `up_to` (kConsensusAbove) above the neighbourhood's mean ground
+// `ref`. g0..g2: the ground heights of rows r-1..r+1 from column -kWindowCols (NaN rows beyond
+// the image).
+HFSD_SIMD_CLONES void consensusRow(int n, float tol, float up_to, const float* __restrict ref,
+                                   const float* __restrict z, const float* __restrict d, const float* __restrict nz,
+                                   const float* __restrict z_up, const float* __restrict d_up,
+                                   const std::uint8_t* __restrict lab_up, const float* __restrict g0,
+                                   const float* __restrict g1, const float* __restrict g2, std::uint8_t* __restrict lab) {
+  for (int c = 0; c < n; ++c) {
+    const float h = z[c];
+    std::int32_t k = 0;
+    for (int j = 0; j <= 2 * kWindowCols; ++j) {
+      k += std::abs(h - g0[c + j]) <= tol;
+      k += std::abs(h - g1[c + j]) <= tol;
+      k += std::abs(h - g2[c + j]) <= tol;
+    }
+    const bool face = ((lab_up[c] == kObstacle) & (std::abs(d_up[c] - d[c]) <= kFootRun) & (z_up[c] - h >= kFootRise)) |
+                      (std::abs(nz[c]) < kWallNormal);  // NaN: no
+    // At most kConsensusAbove over the neighbourhood's mean ground (no mean: no limit): ground
+    // on top of an object (a pallet's deck) makes no consensus.
+    const bool promote = (lab[c] == kObstacle) & (k >= kConsensus) & !face & !(h - ref[c] > up_to);
+    lab[c] = promote ? static_cast<std::uint8_t>(kGround) : lab[c];
+  }
+}
+
+}  // namespace
+
+// ground_z_ from the current labels: rows x (cols + 2 kWindowCols), the margins holding the
+// columns across the 360-degree seam (NaN when the image is too narrow to wrap once).
+void FreeSpaceDetector::groundHeightsPadded() {
+  Result& res = result_;
+  const int rows = res.image.rows(), cols = res.image.cols(), m = kWindowCols;
+  ground_z_.create(rows, cols + 2 * m, CV_32F);
+  const bool wraps = cols >= 2 * m + 1;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  forBands(rows, params_.threads, [&](int r0, int r1) {
+    for (int r = r0; r < r1; ++r) {
+      float* g = ground_z_.ptr<float>(r) + m;
+      groundHeightsRow(cols, res.labels.ptr<std::uint8_t>(r), res.z_target.ptr<float>(r), g);
+      for (int j = 1; j <= m; ++j) {
+        g[-j] = wraps ? g[cols - j] : nan;
+        g[cols - 1 + j] = wraps ? g[j - 1] : nan;
+      }
+    }
+  });
+}
+
+// After the neighbourhood: obstacle pixels at the height of the ground pixels around them
+// (at least kConsensus of the 3 x 9 window within tight_tolerance) become ground, except at
+// the foot of a vertical face. Decided on the labels before the stage (rows bottom up, each
+// reading the unchanged row above it), so neither the order nor `threads` matters.
+void FreeSpaceDetector::consensusGround() {
+  Result& res = result_;
+  const int rows = res.image.rows(), cols = res.image.cols();
+  groundHeightsPadded();
+  if (nan_row_.size() != static_cast<std::size_t>(cols + 2 * kWindowCols)) {
+    nan_row_.assign(static_cast<std::size_t>(cols + 2 * kWindowCols), std::numeric_limits<float>::quiet_NaN());
+  }
+  const float tol = params_.tight_tolerance, up_to = kConsensusAbove;
+  const int nb = (cols + kBlockCols - 1) / kBlockCols;
+  forBands(nb, params_.threads, [&](int b0, int b1) {  // whole blocks: ref_c_ holds a band's columns
+    const int c0 = b0 * kBlockCols, c1 = std::min(b1 * kBlockCols, cols), n = c1 - c0;
+    float* ref_c = ref_c_.data() + c0;
+    for (int r = rows - 1; r >= 0; --r) {
+      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
+                   ref_c);
+      const bool up = r > 0, down = r + 1 < rows;
+      consensusRow(n, tol, up_to, ref_c, res.z_target.ptr<float>(r) + c0, dist_.ptr<float>(r) + c0,
+                   res.normal_z.ptr<float>(r) + c0, up ? res.z_target.ptr<float>(r - 1) + c0 : edge_d_.data() + c0,
+                   up ? dist_.ptr<float>(r - 1) + c0 : edge_d_.data() + c0,
+                   up ? res.labels.ptr<std::uint8_t>(r - 1) + c0 : edge_lab_.data() + c0,
+                   (up ? ground_z_.ptr<float>(r - 1) : nan_row_.data()) + c0, ground_z_.ptr<float>(r) + c0,
+                   (down ? ground_z_.ptr<float>(r + 1) : nan_row_.data()) + c0, res.labels.ptr<std::uint8_t>(r) + c0);
+    }
+  });
+}
+
 // The ground height near the vehicle: the most common height (2 cm bins) of upward-facing
 // pixels within 15 m, searched within ground_search of the configured ground_height.
 // A pallet or a ceiling covers fewer pixels than the floor around the vehicle; a wrong
@@ -482,9 +581,6 @@ HFSD_SIMD_CLONES void countLabels(const std::uint8_t* __restrict labels, std::si
   obstacle = o;
 }
 
-constexpr int kSharedRows = 1;  // pixel rows either side searched for a shared pixel's ground
-constexpr int kSharedCols = 4;  // and columns (the 360-degree seam wraps)
-
 }  // namespace
 
 // Spherical projection puts several points on some pixels, and the pixel keeps its nearest
@@ -498,7 +594,6 @@ std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sens
                                                    std::size_t end) {
   Result& res = result_;
   const int rows = res.image.rows(), cols = res.image.cols();
-  const float* gz = ground_z_.ptr<float>();
   const std::int32_t* P = res.image.point_pixel.data();
   const SharedPoint* S = res.image.shared.data();
   std::uint8_t* out = res.point_labels.data();
@@ -511,20 +606,12 @@ std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sens
     const float h = zrow(0) * sp.x + zrow(1) * sp.y + zrow(2) * sp.z + zrow(3);
     const std::int32_t p = P[sp.index];
     const int r = p / cols, c = p % cols;
-    const int r0 = std::max(r - kSharedRows, 0), r1 = std::min(r + kSharedRows, rows - 1);
     bool near = false;
-    if (c >= kSharedCols && c + kSharedCols < cols) {
-      // Branch-free over the window: ground_z_ is NaN off the ground, and NaN compares false.
-      for (int rr = r0; rr <= r1; ++rr) {
-        const float* g = gz + static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols) + c - kSharedCols;
-        for (int j = 0; j <= 2 * kSharedCols; ++j) near |= std::abs(h - g[j]) <= tol;
-      }
-    } else {  // by the seam: the columns wrap
-      const int hc = std::min(kSharedCols, (cols - 1) / 2);  // no column twice in a narrow image
-      for (int rr = r0; rr <= r1; ++rr) {
-        const float* g = gz + static_cast<std::size_t>(rr) * static_cast<std::size_t>(cols);
-        for (int dc = -hc; dc <= hc; ++dc) near |= std::abs(h - g[(c + dc + cols) % cols]) <= tol;
-      }
+    // Branch-free over the window: ground_z_ is NaN off the ground (and in its margins where
+    // nothing wraps), and NaN compares false.
+    for (int rr = std::max(r - kWindowRows, 0); rr <= std::min(r + kWindowRows, rows - 1); ++rr) {
+      const float* g = ground_z_.ptr<float>(rr) + c;  // columns c - kWindowCols .. c + kWindowCols
+      for (int j = 0; j <= 2 * kWindowCols; ++j) near |= std::abs(h - g[j]) <= tol;
     }
     if (near) {
       out[sp.index] = kGround;
@@ -533,17 +620,6 @@ std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sens
   }
   return promoted;
 }
-
-namespace {
-
-// Height of each ground pixel, NaN elsewhere (promoteSharedPoints' window reads).
-HFSD_SIMD_CLONES void groundHeights(const std::uint8_t* __restrict lab, const float* __restrict z, float* __restrict gz,
-                                    std::size_t n) {
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (std::size_t i = 0; i < n; ++i) gz[i] = lab[i] == kGround ? z[i] : nan;
-}
-
-}  // namespace
 
 void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
   Result& res = result_;
@@ -555,10 +631,7 @@ void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
   std::uint8_t* out = res.point_labels.data();
   const bool identity = !res.image.projected && !params_.organized_transposed;
   const bool shared = res.image.projected && params_.method == Method::Local;
-  if (shared) {
-    ground_z_.create(res.labels.size(), CV_32F);
-    groundHeights(lab, res.z_target.ptr<float>(), ground_z_.ptr<float>(), res.labels.total());
-  }
+  if (shared) groundHeightsPadded();  // of the final labels
   const std::int32_t* P = pix.data();
   std::atomic<std::size_t> n_ground{0}, n_obstacle{0};
   // Bands of points (at most 2^31 points: CloudView's width * height of a validated cloud).
