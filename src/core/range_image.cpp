@@ -307,16 +307,10 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   float* Z = out.z.ptr<float>();
   float* R2 = out.range.ptr<float>();
   std::int32_t* W = out.pixel_point.ptr<std::int32_t>();
-  // The shared points' list grows as needed (about a tenth of a KITTI scan) and never shrinks.
+  // The shared points' list grows as needed (about a tenth of a KITTI scan; a point adds at
+  // most one entry) and never shrinks.
   SharedPoint* S = out.shared.data();
   std::size_t n_shared = 0;
-  const auto share = [&](std::int32_t index, float x, float y, float z) {
-    if (n_shared == out.shared.size()) {
-      out.shared.resize(std::max<std::size_t>(4096, 2 * out.shared.size()));
-      S = out.shared.data();
-    }
-    S[n_shared++] = {index, x, y, z};
-  };
   std::int32_t* pixel = out.point_pixel.data();
   const BlockParams q{params.min_range * params.min_range,
                       params.max_range * params.max_range,
@@ -339,6 +333,10 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   std::uint32_t col_in_row = 0;
   for (std::size_t first = 0; first < n_points; first += kBlock) {
     const int n = static_cast<int>(std::min<std::size_t>(kBlock, n_points - first));
+    if (out.shared.size() < n_shared + static_cast<std::size_t>(n)) {  // room for the whole block
+      out.shared.resize(std::max<std::size_t>(2 * out.shared.size(), n_shared + 4096));
+      S = out.shared.data();
+    }
     for (int k = 0; k < n;) {  // gather the block, a cloud row at a time (row_step honoured)
       const int m = static_cast<int>(std::min<std::uint32_t>(static_cast<std::uint32_t>(n - k), cloud.width - col_in_row));
       read.run(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, b.x + k, b.y + k, b.z + k);
@@ -396,14 +394,14 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       const float r2 = b.r2[k];
       const std::int32_t index = static_cast<std::int32_t>(first) + k;  // a validated cloud has < 2^31 points
       if (r2 < R2[p]) {
-        if (R2[p] < kEmpty) share(W[p], X[p], Y[p], Z[p]);
+        if (R2[p] < kEmpty) S[n_shared++] = {W[p], X[p], Y[p], Z[p]};
         X[p] = b.x[k];
         Y[p] = b.y[k];
         Z[p] = b.z[k];
         R2[p] = r2;
         W[p] = index;
       } else {
-        share(index, b.x[k], b.y[k], b.z[k]);
+        S[n_shared++] = {index, b.x[k], b.y[k], b.z[k]};
       }
     }
   }
