@@ -1,5 +1,11 @@
 cmake_minimum_required(VERSION 3.16)
 # C as well as C++: Debian's PCL config finds VTK, whose VTK::mpi target needs MPI::MPI_C.
+# catkin_lint -W2 (checked by test/test_package.cpp) reports nothing with these left out:
+#  uninstalled_script: scripts/ holds the build, test and demo scripts, run from the source tree;
+#  literal_project_name: target names stay literal (hfsd_core is also hfsd::hfsd_core outside catkin);
+#  unsorted_list: sources and dependencies are listed in build order, not alphabetically;
+#  global_var_collision: the HFSD_* options and the default CMAKE_BUILD_TYPE are meant to be global;
+#catkin_lint: ignore uninstalled_script literal_project_name unsorted_list global_var_collision
 project(hfsd VERSION 0.1.0 LANGUAGES C CXX)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -21,10 +27,11 @@ endif()
 
 # ROS is optional: without it the core, the PCL class, the simulator and the tools build
 # with their tests (cmake -S . -B b -DHFSD_WITH_ROS=OFF; ctest --test-dir b).
+#catkin_lint: ignore_once missing_required
 find_package(catkin QUIET)
 option(HFSD_WITH_ROS "Build the ROS nodelets, hfsd_replay and the rostests (needs catkin)" ${catkin_FOUND})
-set(HFSD_ROS_COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib sensor_msgs nav_msgs visualization_msgs
-                        tf2 tf2_ros tf2_eigen message_filters pcl_conversions dynamic_reconfigure diagnostic_updater)
+set(HFSD_ROS_COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib std_msgs geometry_msgs sensor_msgs nav_msgs
+                        visualization_msgs tf2 tf2_ros tf2_eigen message_filters pcl_conversions dynamic_reconfigure diagnostic_updater)
 
 # Every dependency found once, here.
 if(HFSD_WITH_ROS)
@@ -42,7 +49,6 @@ if(HFSD_WITH_ROS)
     LIBRARIES hfsd_core hfsd_pcl
     CATKIN_DEPENDS ${HFSD_ROS_COMPONENTS}
     DEPENDS OpenCV)
-  set(HFSD_ENABLE_TESTING ${CATKIN_ENABLE_TESTING})
   set(HFSD_BIN_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})  # where rosrun finds them
   set(HFSD_INSTALL_BIN ${CATKIN_PACKAGE_BIN_DESTINATION})
   set(HFSD_INSTALL_LIB ${CATKIN_PACKAGE_LIB_DESTINATION})
@@ -50,9 +56,10 @@ if(HFSD_WITH_ROS)
   set(HFSD_INSTALL_SHARE ${CATKIN_PACKAGE_SHARE_DESTINATION})
   set(HFSD_INSTALL_CMAKE ${CATKIN_GLOBAL_LIB_DESTINATION}/cmake/hfsd)
 else()
+  #catkin_lint: skip
+  # (the plain CMake build below is not catkin's: catkin_lint reads both branches in turn)
   include(GNUInstallDirs)
   option(HFSD_BUILD_TESTS "Build the unit tests (ctest)" ON)
-  set(HFSD_ENABLE_TESTING ${HFSD_BUILD_TESTS})
   set(HFSD_BIN_DIR ${PROJECT_BINARY_DIR}/bin)
   set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
   set(HFSD_INSTALL_BIN ${CMAKE_INSTALL_BINDIR})
@@ -74,8 +81,8 @@ add_library(hfsd_core
   src/core/occupancy_grid.cpp
   src/core/obstacle_clusters.cpp
 )
-target_include_directories(hfsd_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> ${OpenCV_INCLUDE_DIRS})
+# OpenCV's include directories come with its imported targets (${OpenCV_LIBS}).
+target_include_directories(hfsd_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(hfsd_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(hfsd_core PUBLIC ${OpenCV_LIBS})
 set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -109,9 +116,15 @@ if(HFSD_WITH_ROS)
 endif()
 
 # ---------------------------------------------------------------- tests
-if(HFSD_ENABLE_TESTING)
+# CATKIN_ENABLE_TESTING spelt out: catkin_lint checks that tests sit inside such a condition.
+if((HFSD_WITH_ROS AND CATKIN_ENABLE_TESTING) OR (NOT HFSD_WITH_ROS AND HFSD_BUILD_TESTS))
   if(NOT HFSD_WITH_ROS)
     enable_testing()
   endif()
   add_subdirectory(test)
+  if(HFSD_WITH_ROS)
+    # roslaunch-check on every launch file: XML, packages and node types found, declared deps.
+    find_package(roslaunch REQUIRED)
+    roslaunch_add_file_check(launch)
+  endif()
 endif()

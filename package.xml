@@ -16,6 +16,8 @@
   <depend>nodelet</depend>
   <depend>nodelet_topic_tools</depend>
   <depend>pluginlib</depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>visualization_msgs</depend>
@@ -24,7 +26,6 @@
   <depend>tf2_eigen</depend>
   <depend>message_filters</depend>
   <depend>pcl_conversions</depend>
-  <depend>pcl_ros</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>diagnostic_updater</depend>
   <depend>libpcl-all-dev</depend>
@@ -33,6 +34,11 @@
 
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>roslaunch</test_depend>
+
+  <!-- launch/demo.launch starts rviz -->
+  <exec_depend>rviz</exec_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelets.xml"/>

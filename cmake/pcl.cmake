@@ -34,6 +34,7 @@ configure_file(cmake/hfsdConfig.cmake.in ${PROJECT_BINARY_DIR}/hfsdConfig.cmake 
 include(CMakePackageConfigHelpers)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/hfsdConfigVersion.cmake
   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+#catkin_lint: ignore_once missing_file (write_basic_package_version_file writes it; catkin_lint does not know that command)
 install(FILES ${PROJECT_BINARY_DIR}/hfsdConfig.cmake ${PROJECT_BINARY_DIR}/hfsdConfigVersion.cmake
   DESTINATION ${HFSD_INSTALL_CMAKE})
 

@@ -8,16 +8,19 @@
 # <-> hfsd::CloudView, OccupancyGrid / MarkerArray from the grid and clusters, the detector
 # nodelet's settings, output building and diagnostics. hfsd_bench links it to time the
 # nodelet path through the nodelet's own functions.
+# catkin's include directories for every ROS target below and in test/ (a directory property:
+# a target's PUBLIC include directories must not name paths outside the package).
+include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
 add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid_conversion.cpp
             src/ros/nodelet_settings.cpp src/ros/nodelet_outputs.cpp src/ros/nodelet_diagnostics.cpp)
 add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_settings: hfsd/HFSDConfig.h
-target_include_directories(hfsd_ros_conversion SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_include_directories(hfsd_ros_conversion PUBLIC ${PROJECT_SOURCE_DIR}/src)  # "ros/..." (private headers)
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(TARGET hfsd_bench)
   # hfsd_bench times the nodelet's per-cloud path through the same functions.
   target_link_libraries(hfsd_bench PRIVATE hfsd_ros_conversion)
+  target_include_directories(hfsd_bench SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})  # made before include_directories()
   target_compile_definitions(hfsd_bench PRIVATE HFSD_HAVE_ROS_CONVERSION=1)
 endif()
 

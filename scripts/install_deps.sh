@@ -17,6 +17,7 @@ PKGS=(
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
   libdiagnostic-updater-dev python3-sensor-msgs libnav-msgs-dev libvisualization-msgs-dev
   libgtest-dev libgmock-dev python3-nose libbenchmark-dev
+  catkin-lint
 )
 for opt in "$@"; do
   case "$opt" in

@@ -28,7 +28,7 @@ hfsd_gtest(test_params hfsd_core)        # the parameter table against cfg, yaml
 hfsd_gtest(test_robustness hfsd_core)    # bad input the core must survive (no valid return, huge clouds)
 hfsd_gtest(test_memory hfsd_core)        # its own executable: peak RSS while a hostile cloud is refused
 hfsd_gtest(test_simd hfsd_core)          # hand-written AVX-512 paths against the portable loops
-target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # internal headers
+target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal headers ("core/...")
 hfsd_gtest(test_scenes hfsd_core hfsd_sim)
 hfsd_gtest(test_local hfsd_core hfsd_sim)
 hfsd_gtest(test_reference hfsd_core hfsd_sim)  # method paper against the paper's equations written out
@@ -61,14 +61,20 @@ if(NOT HFSD_WITH_ROS)
   return()
 endif()
 
+# ---------------------------------------------------------------- the package itself
+# catkin_lint -W2 finds nothing; roslaunch --ros-args: every launch arg has a default and a doc.
+hfsd_gtest(test_package)
+
 # ---------------------------------------------------------------- rostest integration tests
 find_package(rostest REQUIRED)
+find_package(rosgraph_msgs REQUIRED)  # /rosout records (ros/ros_test_util.hpp)
 
 # hfsd_rostest(name launch sources... [NEEDS targets...]): a gtest run by rostest from ros/<launch>.
 function(hfsd_rostest name launch)
   cmake_parse_arguments(R "" "" "SOURCES;NEEDS" ${ARGN})
   add_rostest_gtest(${name} ros/${launch} ${R_SOURCES})
   target_link_libraries(${name} hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
+  target_include_directories(${name} SYSTEM PRIVATE ${rosgraph_msgs_INCLUDE_DIRS})
   add_dependencies(${name} ${R_NEEDS})
 endfunction()
 

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "hfsd/params.hpp"
-#include "local_walk.hpp"
+#include "core/local_walk.hpp"
 
 namespace {
 

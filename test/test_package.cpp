@@ -1,0 +1,56 @@
+// The package as a ROS user meets it before running anything: catkin_lint finds nothing at -W2.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+const std::string kSource = HFSD_SOURCE_DIR;
+
+struct CommandResult {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+CommandResult run(const std::string& command) {
+  CommandResult r;
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::vector<std::string> linesWith(const std::string& text, const std::string& what) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);)
+    if (line.find(what) != std::string::npos) out.push_back(line);
+  return out;
+}
+
+std::string joined(const std::vector<std::string>& lines) {
+  std::string s;
+  for (const auto& l : lines) s += "\n  " + l;
+  return s;
+}
+
+}  // namespace
+
+TEST(Package, CatkinLintFindsNothingAtW2) {
+  // scripts/install_deps.sh installs catkin-lint: a missing tool is a failure, not a skip.
+  ASSERT_EQ(run("command -v catkin_lint").status, 0) << "catkin_lint not found: apt-get install catkin-lint";
+  // package_path_name compares the name of the directory the source was cloned into.
+  const CommandResult r = run("catkin_lint -W2 --ignore package_path_name '" + kSource + "'");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("checked 1 packages and found 0 problems"), std::string::npos) << r.output;
+  for (const char* kind : {": error:", ": warning:", ": notice:"})
+    EXPECT_TRUE(linesWith(r.output, kind).empty()) << joined(linesWith(r.output, kind));
+}
