@@ -5,29 +5,32 @@
   <arg name="scene" default="hall" doc="simulated scene: hall | yard | flat"/>
   <arg name="sim_sensor" default="os0-128" doc="simulated sensor: os0-128 | os1-128 | os0-64 | hdl64 | vlp16"/>
   <arg name="sim_frames" default="3" doc="distinct simulated clouds, 2 m apart along x"/>
-  <arg name="data" default="" doc="file or directory of .bin / .pcd clouds; empty: simulate"/>
-  <arg name="sensor" default="$(eval 'kitti' if arg('data') else arg('sim_sensor'))"
+  <arg name="data" default="sim" doc="file or directory of .bin / .pcd clouds; sim: the simulated scene"/>
+  <!-- data:="" simulates too -->
+  <arg name="sensor" default="$(eval 'kitti' if arg('data') not in ('', 'sim') else arg('sim_sensor'))"
        doc="detector sensor preset (used for unorganized clouds)"/>
-  <arg name="frame_id" default="$(eval 'velodyne' if arg('data') else 'os_sensor')"/>
-  <arg name="x" default="0.0"/> <arg name="y" default="0.0"/>
-  <arg name="z" default="$(eval 1.73 if arg('data') else 1.8)" doc="sensor height above base_link, m"/>
-  <arg name="roll" default="0.0"/> <arg name="pitch" default="0.0"/> <arg name="yaw" default="0.0"/>
+  <arg name="frame_id" default="$(eval 'velodyne' if arg('data') not in ('', 'sim') else 'os_sensor')" doc="frame of the replayed clouds"/>
+  <arg name="x" default="0.0" doc="sensor x in base_link, m"/> <arg name="y" default="0.0" doc="sensor y in base_link, m"/>
+  <arg name="z" default="$(eval 1.73 if arg('data') not in ('', 'sim') else 1.8)" doc="sensor height above base_link, m"/>
+  <arg name="roll" default="0.0" doc="sensor roll in base_link, rad"/>
+  <arg name="pitch" default="0.0" doc="sensor pitch in base_link, rad"/>
+  <arg name="yaw" default="0.0" doc="sensor yaw in base_link, rad"/>
   <arg name="rate" default="5" doc="clouds per second"/>
   <arg name="monitor" default="true" doc="run hfsd_demo_monitor"/>
   <arg name="clouds" default="5" doc="monitor exits (ending the launch) after this many clouds; 0 = never"/>
   <arg name="out_dir" default="$(env PWD)/demo_out" doc="where the monitor writes PNGs"/>
-  <arg name="prefix" default="$(eval 'data' if arg('data') else arg('scene'))" doc="PNG name"/>
-  <arg name="numbered" default="$(eval arg('data') != '')" doc="one PNG per cloud (data) or one per run (scenes)"/>
-  <arg name="log_clouds" default="true"/>
+  <arg name="prefix" default="$(eval 'data' if arg('data') not in ('', 'sim') else arg('scene'))" doc="PNG name"/>
+  <arg name="numbered" default="$(eval arg('data') not in ('', 'sim'))" doc="one PNG per cloud (data) or one per run (scenes)"/>
+  <arg name="log_clouds" default="true" doc="the detector logs one line per cloud"/>
   <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="detector parameter file"/>
-  <arg name="rviz" default="false"/>
+  <arg name="rviz" default="false" doc="start rviz with rviz_config"/>
   <arg name="method" default="local" doc="detector method: local | paper"/>
   <arg name="rviz_config" default="hfsd.rviz" doc="rviz/ file: hfsd.rviz (points, grid, boxes) or grid.rviz (the planner's view from above)"/>
 
   <!-- required: a replay that fails (e.g. scene:=mall) ends the launch with its message
        instead of leaving the monitor waiting for clouds. -->
   <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen" required="true">
-    <param name="path" value="$(arg data)"/>
+    <param name="path" value="$(eval '' if arg('data') in ('', 'sim') else arg('data'))"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="sim_sensor" value="$(arg sim_sensor)"/>
     <param name="sim_frames" value="$(arg sim_frames)"/>

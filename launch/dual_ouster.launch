@@ -4,12 +4,12 @@
        base_link, and one hfsd/GridFusionNodelet fusing their free_space_grid into
        /free_space_grid (occupied over free over unknown). Without front_data/rear_data each
        sensor replays the simulated scene. -->
-  <arg name="scene" default="yard"/>
-  <arg name="front_data" default="" doc="PCD/.bin file or directory for the front sensor; empty: simulate"/>
-  <arg name="rear_data" default="" doc="same for the rear sensor"/>
-  <arg name="rate" default="5"/>
-  <arg name="manager" default="lidar_manager"/>
-  <arg name="log_clouds" default="false"/>
+  <arg name="scene" default="yard" doc="simulated scene: hall | yard | flat"/>
+  <arg name="front_data" default="sim" doc="PCD/.bin file or directory for the front sensor; sim: the simulated scene"/>
+  <arg name="rear_data" default="sim" doc="same for the rear sensor"/>
+  <arg name="rate" default="5" doc="clouds per second per sensor"/>
+  <arg name="manager" default="lidar_manager" doc="name of the nodelet manager started for both sensors"/>
+  <arg name="log_clouds" default="false" doc="the detectors log one line per cloud"/>
   <arg name="max_age" default="0.5" doc="s: an input grid older than this, relative to the one just in, is left out of the fused grid"/>
   <arg name="grid_frame" default="base_link" doc="frame of the fused grid (e.g. odom, if tf has it)"/>
 
@@ -21,7 +21,8 @@
 
   <group ns="front">
     <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
-      <param name="path" value="$(arg front_data)"/>
+      <!-- "" also simulates -->
+      <param name="path" value="$(eval '' if arg('front_data') in ('', 'sim') else arg('front_data'))"/>
       <param name="scene" value="$(arg scene)"/>
       <param name="sim_sensor" value="os0-128"/>
       <param name="frame_id" value="front_os_sensor"/>
@@ -37,7 +38,7 @@
 
   <group ns="rear">
     <node pkg="hfsd" type="hfsd_replay" name="replay" output="screen">
-      <param name="path" value="$(arg rear_data)"/>
+      <param name="path" value="$(eval '' if arg('rear_data') in ('', 'sim') else arg('rear_data'))"/>
       <param name="scene" value="$(arg scene)"/>
       <param name="sim_sensor" value="os0-128"/>
       <param name="frame_id" value="rear_os_sensor"/>

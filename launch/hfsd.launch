@@ -4,7 +4,7 @@
        free_space_grid (nav_msgs/OccupancyGrid), obstacle_clusters (MarkerArray) and
        obstacle_clusters_cloud (PointCloud2 with a `cluster` field) in the namespace this file
        is included in (one namespace per sensor); each only while someone subscribes. -->
-  <arg name="manager" default="" doc="nodelet manager to load into; empty: start our own, named after the nodelet + _manager"/>
+  <arg name="manager" default="own" doc="nodelet manager to load into (e.g. /lidar_manager); own: start one, named after the nodelet + _manager"/>
   <arg name="name" default="hfsd" doc="nodelet name (its private parameters live under it)"/>
   <arg name="points" default="points" doc="input PointCloud2 topic"/>
   <arg name="target_frame" default="base_link" doc="vehicle frame, z up"/>
@@ -13,13 +13,14 @@
   <arg name="output_frame" default="target" doc="target | sensor: frame of ground/obstacles x/y/z"/>
   <arg name="organized_output" default="false" doc="keep H x W in ground/obstacles (NaN for non-members)"/>
   <arg name="log_clouds" default="false" doc="one info line per processed cloud"/>
-  <arg name="grid_frame" default="" doc="frame of free_space_grid (z up, e.g. odom); empty: target_frame"/>
+  <arg name="grid_frame" default="$(arg target_frame)" doc="frame of free_space_grid (z up, e.g. odom)"/>
   <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="parameter file loaded first"/>
   <arg name="num_worker_threads" default="4" doc="threads of the manager we start"/>
-  <arg name="output" default="screen"/>
+  <arg name="output" default="screen" doc="where the manager and nodelet print: screen | log"/>
 
-  <arg name="own_manager" value="$(eval arg('manager') == '')"/>
-  <arg name="manager_name" value="$(eval arg('name') + '_manager' if arg('manager') == '' else arg('manager'))"/>
+  <!-- manager:="" also means own (as before the default was named) -->
+  <arg name="own_manager" value="$(eval arg('manager') in ('', 'own'))"/>
+  <arg name="manager_name" value="$(eval arg('name') + '_manager' if arg('manager') in ('', 'own') else arg('manager'))"/>
 
   <!-- $HFSD_MANAGER_PREFIX runs the manager under a wrapper (gdb, valgrind, or
        "env LD_PRELOAD=libasan.so.8" to load an ASan-built plugin, as the sanitize pass of

@@ -1,8 +1,11 @@
-// The package as a ROS user meets it before running anything: catkin_lint finds nothing at -W2.
+// The package as a ROS user meets it before running anything: catkin_lint finds nothing at
+// -W2, and `roslaunch --ros-args` lists every argument of every launch file with a default
+// (none "Required") and a doc string (none "undocumented").
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -53,4 +56,20 @@ TEST(Package, CatkinLintFindsNothingAtW2) {
   EXPECT_NE(r.output.find("checked 1 packages and found 0 problems"), std::string::npos) << r.output;
   for (const char* kind : {": error:", ": warning:", ": notice:"})
     EXPECT_TRUE(linesWith(r.output, kind).empty()) << joined(linesWith(r.output, kind));
+}
+
+TEST(Package, EveryLaunchArgHasADefaultAndADoc) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(kSource + "/launch"))
+    if (e.path().extension() == ".launch") files.push_back(e.path());
+  ASSERT_GE(files.size(), 3u) << "launch files not found in " << kSource << "/launch";
+  for (const auto& f : files) {
+    SCOPED_TRACE(f.filename().string());
+    const CommandResult r = run("roslaunch --ros-args '" + f.string() + "'");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_EQ(r.output.find("Required Arguments"), std::string::npos) << r.output;
+    EXPECT_TRUE(linesWith(r.output, "undocumented").empty()) << joined(linesWith(r.output, "undocumented"));
+    // Each argument is listed as `  name (default "value"): doc`.
+    EXPECT_GE(linesWith(r.output, "(default \"").size(), 3u) << r.output;
+  }
 }
