@@ -1,5 +1,5 @@
 # ROS wrapper: hfsd/FreeSpaceNodelet and hfsd/GridFusionNodelet (lib/libhfsd_nodelet, see nodelets.xml), the conversion
-# library the tools share, hfsd_replay, hfsd_demo_monitor and the rostest integration tests.
+# library the tools share, hfsd_node, hfsd_replay, hfsd_demo_monitor and the rostest integration tests.
 #
 # Included by CMakeLists.txt when HFSD_WITH_ROS (catkin, its components and the generated
 # dynamic_reconfigure header are set up there).
@@ -30,6 +30,12 @@ add_library(hfsd_nodelet SHARED src/ros/free_space_nodelet.cpp src/ros/grid_fusi
 target_link_libraries(hfsd_nodelet PRIVATE hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
 add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 
+# hfsd_node: the detector nodelet loaded in-process by nodelet::Loader, for users without a
+# manager (found through pluginlib like any nodelet, so it needs hfsd_nodelet built).
+add_executable(hfsd_node src/ros/hfsd_node.cpp)
+target_link_libraries(hfsd_node PRIVATE ${catkin_LIBRARIES})
+add_dependencies(hfsd_node hfsd_nodelet)
+
 # hfsd_replay: .bin / .pcd / simulated scenes -> PointCloud2 + static tf.
 add_executable(hfsd_replay src/ros/replay_node.cpp)
 target_link_libraries(hfsd_replay PRIVATE hfsd_ros_conversion hfsd_io ${catkin_LIBRARIES})
@@ -39,9 +45,9 @@ target_link_libraries(hfsd_replay PRIVATE hfsd_sim)
 add_executable(hfsd_demo_monitor src/ros/demo_monitor.cpp)
 target_link_libraries(hfsd_demo_monitor PRIVATE hfsd_ros_conversion ${OpenCV_LIBS} ${catkin_LIBRARIES})
 
-set_target_properties(hfsd_replay hfsd_demo_monitor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
+set_target_properties(hfsd_node hfsd_replay hfsd_demo_monitor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
 
 install(TARGETS hfsd_nodelet
   ARCHIVE DESTINATION ${HFSD_INSTALL_LIB}
   LIBRARY DESTINATION ${HFSD_INSTALL_LIB})
-install(TARGETS hfsd_replay hfsd_demo_monitor RUNTIME DESTINATION ${HFSD_INSTALL_BIN})
+install(TARGETS hfsd_node hfsd_replay hfsd_demo_monitor RUNTIME DESTINATION ${HFSD_INSTALL_BIN})

@@ -97,6 +97,9 @@ target_compile_definitions(test_ros_executables PRIVATE HFSD_REPLAY="$<TARGET_FI
                            HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>")
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
+# hfsd_node (the nodelet in its own process, no manager): private parameters and remappings
+# reach the nodelet; ground/obstacles arrive for the replayed clouds.
+add_rostest(ros/node.test DEPENDENCIES test_ros_outputs hfsd_node hfsd_nodelet hfsd_replay)
 # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
 # sensors' grids; obstacle_clusters arrive.
 hfsd_rostest(test_ros_grid dual_grid.test SOURCES ros/test_grid_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
