@@ -47,9 +47,11 @@
     <arg name="config" value="$(arg config)"/>
   </include>
 
-  <node if="$(arg monitor)" pkg="hfsd" type="hfsd_demo_monitor" name="monitor" output="screen"
-        required="$(eval arg('clouds') != 0)">
+  <!-- Not required: after its summary (or a failure) the monitor ends the launch itself, as
+       Ctrl-C would (end_launch), so a normal end prints no "REQUIRED process has died". -->
+  <node if="$(arg monitor)" pkg="hfsd" type="hfsd_demo_monitor" name="monitor" output="screen">
     <param name="clouds" value="$(arg clouds)"/>
+    <param name="end_launch" value="$(eval arg('clouds') != 0)"/>
     <param name="out_dir" value="$(arg out_dir)"/>
     <param name="prefix" value="$(arg prefix)"/>
     <param name="numbered" value="$(arg numbered)"/>

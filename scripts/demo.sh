@@ -110,10 +110,11 @@ run() {
   PIDS+=($pid)
   tail -n +1 -f --pid="$pid" "$OUT/$name.log" |
     sed -u -n -e 's/\x1b\[[0-9;]*m//g' -e "s/^\[ *INFO\] cloud [0-9.]* /  $name cloud /p" \
-      -e '/^\[ *\(ERROR\|FATAL\)\]/p' -e '/^hfsd_[a-z_]*: /p'
+      -e '/^\[ *\(ERROR\|FATAL\)\]/p' -e '/^hfsd_[a-z_]*: /p' -e '/^monitor [^ ]*: done, /p'
   local rc=0
   wait "$pid" || rc=$?
-  # roslaunch ends with 0 when a required node (replay, monitor) dies: look for the death.
+  # roslaunch ends with 0 when the required replay dies or the monitor ends it after a
+  # failure: look for the death.
   local died
   died=$(sed 's/\x1b\[[0-9;]*m//g' "$OUT/$name.log" | grep -o 'process has died \[pid [0-9]*, exit code [1-9-][0-9]*' |
     head -1 || true)

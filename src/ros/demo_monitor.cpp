@@ -8,12 +8,21 @@
 // Private parameters: clouds (5), out_dir (demo_out), prefix (cloud), half_size (m, 30),
 // resolution (m per pixel, 0.05), timeout (s, 60), max_z (m; higher points are not drawn, 3),
 // numbered (false: one <prefix>.png overwritten; true: <prefix>_01.png, _02.png, ...),
-// grid (true).
+// grid (true), end_launch (false).
+//
+// When done it prints a summary line ("monitor <prefix>: done, ..."). With ~end_launch, run by
+// roslaunch, it then ends the whole launch as Ctrl-C would (SIGINT to the roslaunch that
+// started it), done or failed: demo.launch ends by itself, without a "REQUIRED process has
+// died" banner after a normal end.
 //
 // Exit: 0 the clouds were seen, 1 a failure (one line on stderr naming it: e.g. no cloud
 // within the timeout), 2 an unknown argument (usage).
+#include <signal.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -41,6 +50,7 @@ class Monitor {
     pnh.param("timeout", timeout_, 60.0);
     pnh.param("max_z", max_z_, 3.0);
     pnh.param("numbered", numbered_, false);
+    pnh.param("end_launch", end_launch_, false);
     bool grid = true;
     pnh.param("grid", grid, true);
     std::filesystem::create_directories(out_dir_);
@@ -70,6 +80,15 @@ class Monitor {
   std::string failure() {
     std::lock_guard<std::mutex> lock(mutex_);
     return failure_;
+  }
+  bool endLaunch() const { return end_launch_; }
+
+  /// The closing line: clouds seen, their mean ground share, where the images are.
+  void printSummary() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::printf("monitor %s: done, %d clouds, ground %.1f %% of their points on average, images in %s\n",
+                prefix_.c_str(), seen_, seen_ ? ground_share_sum_ / seen_ : 0.0, out_dir_.c_str());
+    std::fflush(stdout);
   }
 
  private:
@@ -212,8 +231,10 @@ class Monitor {
     if (!cv::imwrite(file, img)) throw std::runtime_error("cannot write " + file);
     ++seen_;
     const std::size_t total = n_ground + n_obstacles;
+    const double share = total ? 100.0 * static_cast<double>(n_ground) / static_cast<double>(total) : 0.0;
+    ground_share_sum_ += share;
     std::printf("monitor %s #%d: ground %zu (%.1f %%), obstacles %zu, frame %s -> %s\n", prefix_.c_str(), seen_,
-                n_ground, total ? 100.0 * static_cast<double>(n_ground) / static_cast<double>(total) : 0.0,
+                n_ground, share,
                 n_obstacles, ground.header.frame_id.c_str(), file.c_str());
     std::fflush(stdout);
   }
@@ -229,6 +250,8 @@ class Monitor {
   std::map<ros::Time, std::pair<sensor_msgs::PointCloud2ConstPtr, sensor_msgs::PointCloud2ConstPtr>> pending_;
   bool numbered_ = false;
   int seen_ = 0;
+  double ground_share_sum_ = 0.0;  // % per cloud, summed
+  bool end_launch_ = false;
   ros::WallTime last_;
   std::string failure_;  // guarded by mutex_
 };
@@ -242,6 +265,7 @@ const char* const kUsage =
     "  _clouds:=5        exit 0 after this many clouds (0 = never)\n"
     "  _timeout:=60      s without a cloud: exit 1\n"
     "  _out_dir:=demo_out _prefix:=cloud _numbered:=false _grid:=true\n"
+    "  _end_launch:=false  when done (or failed), end the roslaunch that started it (SIGINT)\n"
     "  _half_size:=30 (m) _resolution:=0.05 (m per pixel) _max_z:=3 (m)\n"
     "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown argument.\n";
 
@@ -252,6 +276,20 @@ int fail(const std::string& what) {
   return 1;
 }
 
+/// Ends the launch this monitor runs in, as Ctrl-C in its terminal would: SIGINT to the
+/// parent process when that is roslaunch (a launch-prefix or a shell in between: a warning).
+void endLaunch() {
+  const pid_t parent = ::getppid();
+  std::ifstream in("/proc/" + std::to_string(parent) + "/cmdline");
+  std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (cmdline.find("roslaunch") == std::string::npos) {
+    std::fprintf(stderr, "hfsd_demo_monitor: warning: end_launch: the parent process (%d) is not roslaunch; "
+                         "the launch goes on\n", static_cast<int>(parent));
+    return;
+  }
+  ::kill(parent, SIGINT);
+}
+
 int run() {
   ros::NodeHandle nh, pnh("~");
   Monitor monitor(nh, pnh);
@@ -259,8 +297,14 @@ int run() {
   spinner.start();
   int code = -1;
   while (ros::ok() && (code = monitor.status()) < 0) ros::WallDuration(0.05).sleep();
-  if (code == 1) return fail(monitor.failure());
-  return code < 0 ? 0 : code;
+  if (code < 0) return 0;  // shut down from outside (Ctrl-C, rosnode kill)
+  if (code == 1) {
+    fail(monitor.failure());
+  } else {
+    monitor.printSummary();
+  }
+  if (monitor.endLaunch()) endLaunch();
+  return code;
 }
 
 }  // namespace

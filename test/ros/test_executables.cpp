@@ -1,6 +1,7 @@
 // hfsd_replay and hfsd_demo_monitor say why they stopped: --help prints the usage and exits 0,
 // an unknown argument prints the usage and exits 2, a failure prints one line on stderr naming
-// it and exits 1; demo.launch ends with that line when the replay dies. The executables run as
+// it and exits 1; demo.launch ends with that line when the replay dies, and by itself, without
+// a died-process banner, after a normal run. The executables run as
 // child processes against the master rostest started (executables.test).
 #include <sys/wait.h>
 
@@ -122,6 +123,25 @@ TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
   ASSERT_NE(r.code, 124) << "demo.launch did not stop after the replay died:\n" << all;
   EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)"), std::string::npos) << all;
   EXPECT_NE(all.find("REQUIRED process [replay"), std::string::npos) << all;
+}
+
+// demo.launch's normal end: the monitor prints its summary after its clouds and ends the
+// launch itself (end_launch), so no process "has died" and no REQUIRED banner follows; the
+// launch exits 0 by itself.
+TEST(Executables, DemoLaunchEndsCleanlyAfterItsClouds) {
+  const Outcome r = run("env ROSCONSOLE_STDOUT_LINE_BUFFERED=1 roslaunch hfsd demo.launch clouds:=2 log_clouds:=false out_dir:=" +
+                            ::testing::TempDir(),
+                        300);
+  const std::string all = r.out + r.err;
+  ASSERT_NE(r.code, 124) << "demo.launch did not end after the monitor's clouds:\n" << all;
+  EXPECT_EQ(r.code, 0) << all;
+  const std::size_t summary = r.out.find("monitor hall: done, 2 clouds, ground ");
+  ASSERT_NE(summary, std::string::npos) << all;
+  EXPECT_NE(r.out.find("monitor hall #2: "), std::string::npos) << all;
+  EXPECT_LT(r.out.find("monitor hall #2: "), summary) << all;
+  EXPECT_EQ(all.find("REQUIRED process"), std::string::npos) << all;
+  EXPECT_EQ(all.find("has died"), std::string::npos) << all;
+  EXPECT_EQ(all.find("hfsd_demo_monitor:"), std::string::npos) << all;  // no failure, no end_launch warning
 }
 
 }  // namespace
