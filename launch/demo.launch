@@ -4,7 +4,7 @@
        KITTI .bin / PCD file or a directory of them. -->
   <arg name="scene" default="hall" doc="simulated scene: hall | yard | flat"/>
   <arg name="sim_sensor" default="os0-128" doc="simulated sensor: os0-128 | os1-128 | os0-64 | hdl64 | vlp16"/>
-  <arg name="sim_frames" default="3" doc="distinct simulated clouds, 2 m apart along x"/>
+  <arg name="sim_frames" default="3" doc="distinct simulated clouds, 1 m apart along x (hfsd_replay sim_step)"/>
   <arg name="data" default="sim" doc="file or directory of .bin / .pcd clouds; sim: the simulated scene"/>
   <!-- data:="" simulates too -->
   <arg name="sensor" default="$(eval 'kitti' if arg('data') not in ('', 'sim') else arg('sim_sensor'))"

@@ -38,6 +38,13 @@ hfsd_gtest(test_grid hfsd_core hfsd_sim)
 hfsd_gtest(test_sim hfsd_sim)
 hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
 
+# The tools' flags agree (frame spacing default, --sensor, hfsd_eval's --method error), run as
+# child processes.
+hfsd_gtest(test_tool_flags hfsd_sim)
+add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_segment_pcd)
+target_compile_definitions(test_tool_flags PRIVATE HFSD_SIM_TOOL="$<TARGET_FILE:hfsd_sim_tool>"
+                           HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
+
 # ---------------------------------------------------------------- PCL class and its example
 # test_pcl also configures and builds examples/segment_pcd as a separate CMake project against
 # this build tree (find_package(hfsd CONFIG) with -Dhfsd_DIR), as a user outside catkin would.

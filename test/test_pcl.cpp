@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -416,7 +417,7 @@ int run(const std::string& cmd) {
 void expectExampleWorks(const std::string& binary, const std::string& dir) {
   const std::string pcd = dir + "/scan.pcd";
   const std::size_t expected = writeScanPcd(pcd);
-  ASSERT_EQ(run("'" + binary + "' '" + pcd + "' --sensor-height 1.8 --preset hdl64 --method paper --out-dir '" + dir +
+  ASSERT_EQ(run("'" + binary + "' '" + pcd + "' --sensor-height 1.8 --sensor hdl64 --method paper --out-dir '" + dir +
                 "' > '" + dir + "/out.txt'"),
             0);
   pcl::PointCloud<pcl::PointXYZI> ground, obstacles;
@@ -428,6 +429,17 @@ void expectExampleWorks(const std::string& binary, const std::string& dir) {
   std::string line, last;
   while (std::getline(out, line)) last = line;
   EXPECT_NE(last.find("ground=" + std::to_string(expected) + " "), std::string::npos) << last;
+  // --preset, the old name of --sensor: the same result, and a warning naming the new one.
+  std::remove((dir + "/ground.pcd").c_str());
+  ASSERT_EQ(run("'" + binary + "' '" + pcd + "' --sensor-height 1.8 --preset hdl64 --method paper --out-dir '" + dir +
+                "' > /dev/null 2> '" + dir + "/err.txt'"),
+            0);
+  pcl::PointCloud<pcl::PointXYZI> ground_preset;
+  ASSERT_EQ(pcl::io::loadPCDFile(dir + "/ground.pcd", ground_preset), 0);
+  EXPECT_EQ(ground_preset.size(), expected);
+  std::ifstream err(dir + "/err.txt");
+  const std::string err_text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(err_text.find("segment_pcd: warning: --preset is deprecated, use --sensor"), std::string::npos) << err_text;
   ASSERT_EQ(run("'" + binary + "' '" + pcd + "' --method nonsense > /dev/null 2>&1") >> 8, 2);
   run("rm -rf '" + dir + "'");
 }

@@ -1,6 +1,6 @@
 // segment_pcd: free space of one LiDAR scan stored as PCD, with hfsd::FreeSpaceSegmentation.
 //
-//   segment_pcd scan.pcd [--sensor-height M] [--preset NAME] [--method paper|local]
+//   segment_pcd scan.pcd [--sensor-height M] [--sensor NAME] [--method paper|local]
 //               [--projection auto|organized|spherical] [--out-dir DIR]
 //
 // Reads any PCD with x, y, z (as pcl::PointXYZI when it has an intensity field, else
@@ -32,10 +32,11 @@ struct Options {
 };
 
 void usage(std::ostream& os) {
-  os << "usage: segment_pcd INPUT.pcd [--sensor-height M (1.73)] [--preset NAME (kitti)]\n"
+  os << "usage: segment_pcd INPUT.pcd [--sensor-height M (1.73)] [--sensor NAME (kitti)]\n"
         "                   [--method local|paper (local)] [--projection auto|organized|spherical (auto)]\n"
         "                   [--out-dir DIR (.)]\n"
-        "presets:";
+        "(--preset NAME: the old name of --sensor, deprecated)\n"
+        "sensors:";
   for (const std::string& n : hfsd::sensorPresetNames()) os << ' ' << n;
   os << '\n';
 }
@@ -53,7 +54,10 @@ int parse(int argc, char** argv, Options& o) {
       return -1;
     } else if (a == "--sensor-height") {
       o.sensor_height = std::stof(value("--sensor-height"));
-    } else if (a == "--preset") {
+    } else if (a == "--sensor") {
+      o.preset = value("--sensor");
+    } else if (a == "--preset") {  // the old name, as hfsd_eval, hfsd_bench and hfsd_sim take --sensor
+      std::cerr << "segment_pcd: warning: --preset is deprecated, use --sensor\n";
       o.preset = value("--preset");
     } else if (a == "--method") {
       o.method = value("--method");
@@ -102,7 +106,7 @@ int run(const Options& o, const hfsd::Params& params, const char* type_name) {
   const std::size_t n = cloud->size();
   const std::size_t invalid = n - ground.indices.size() - obstacles.indices.size();
   std::cout << o.input << ": " << n << " points (" << cloud->width << " x " << cloud->height << ", " << type_name
-            << "), method " << o.method << ", preset " << o.preset << ", sensor height " << o.sensor_height << " m\n"
+            << "), method " << o.method << ", sensor " << o.preset << ", sensor height " << o.sensor_height << " m\n"
             << "ground     " << ground.indices.size() << " -> " << ground_path << '\n'
             << "obstacles  " << obstacles.indices.size() << " -> " << obstacles_path << '\n'
             << "invalid    " << invalid << '\n'

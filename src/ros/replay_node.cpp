@@ -10,7 +10,7 @@
 //   sim_sensor  hdl64 | os0-128 | os1-128 | os0-64 | vlp16   (default os0-128)
 //   sim_layout  xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz (default ouster_ros48)
 //   sim_frames  distinct simulated clouds, the vehicle moving sim_step m along x between them (1)
-//   sim_step    m (default 2.0); sim_noise: range noise sigma, m (default 0.01)
+//   sim_step    m (default 1, as hfsd_sim --step); sim_noise: range noise sigma, m (default 0.01)
 //   rate        Hz (default 10); loop: start over after the last cloud (default true)
 //   max_clouds  exit after publishing this many (0 = never; default 0)
 //   wait_for_subscriber  do not publish before someone subscribes to `points` (default true)
@@ -149,7 +149,10 @@ class SimSource : public Source {
   Eigen::Isometry3f sensor_to_base_ = Eigen::Isometry3f::Identity();
 };
 
-const char* const kUsage =
+std::string usage() {
+  char step[32];
+  std::snprintf(step, sizeof step, "%g", static_cast<double>(hfsd::sim::kDefaultFrameStep));
+  return std::string(
     "usage: hfsd_replay [_name:=value ...]   (rosrun hfsd hfsd_replay, or a node in a launch file)\n"
     "Publishes clouds on `points` at a fixed rate plus the static base_frame -> frame_id transform.\n"
     "Private parameters:\n"
@@ -157,11 +160,12 @@ const char* const kUsage =
     "  _scene:=hall     hall | yard | flat (simulation)\n"
     "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16\n"
     "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
-    "  _sim_frames:=1 _sim_step:=2.0 _sim_noise:=0.01 _seed:=1\n"
+    "  _sim_frames:=1 _sim_step:=") + step + " _sim_noise:=0.01 _seed:=1\n"
     "  _rate:=10 _loop:=true _max_clouds:=0 _wait_for_subscriber:=true\n"
     "  _frame_id:=lidar _base_frame:=base_link _publish_tf:=true\n"
     "  _x _y _z _roll _pitch _yaw   sensor pose in base_frame (m, rad)\n"
     "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown argument.\n";
+}
 
 /// A failure: one line on stderr (ROS may be shut down already, its log would not show).
 int fail(const std::string& what) {
@@ -226,7 +230,7 @@ int run() {
     const ros::WallTime t0 = ros::WallTime::now();
     auto sim = std::make_unique<SimSource>(scene, static_cast<std::uint32_t>(pnh.param("seed", 1)), sensor,
                                            pnh.param<std::string>("sim_layout", "ouster_ros48"), frames,
-                                           pnh.param("sim_step", 2.0), pnh.param("sim_noise", 0.01), mount);
+                                           pnh.param("sim_step", static_cast<double>(hfsd::sim::kDefaultFrameStep)), pnh.param("sim_noise", 0.01), mount);
     sensor_to_base = sim->sensorToBase().cast<double>();  // exactly the mount it simulated
     what = "simulated scene '" + scene + "' seen by " + sensor + " (" + std::to_string(sim->size()) +
            " cloud(s), made in " + std::to_string(static_cast<int>((ros::WallTime::now() - t0).toSec() * 1000)) +
@@ -283,10 +287,10 @@ int main(int argc, char** argv) {
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       if (a == "--help" || a == "-h") {
-        std::fputs(kUsage, stdout);
+        std::fputs(usage().c_str(), stdout);
         return 0;
       }
-      std::fprintf(stderr, "hfsd_replay: unknown argument '%s'\n%s", a.c_str(), kUsage);
+      std::fprintf(stderr, "hfsd_replay: unknown argument '%s'\n%s", a.c_str(), usage().c_str());
       return 2;
     }
     return run();

@@ -2,6 +2,7 @@
 // tests that use every part; a source that needs one part includes that part's header).
 #pragma once
 
+#include "sim/defaults.hpp"
 #include "sim/pack.hpp"
 #include "sim/scene.hpp"
 #include "sim/scenes.hpp"

@@ -52,7 +52,7 @@ INPUT (exactly one):
         offsets and point_step. Organized files are used as the range image.
   --sim hall|yard|flat [--sensor os0-128|hdl64] [--seed N] [--frames N] [--step M]
         Labelled scenes simulated in memory (frame i moves the vehicle i*M m along +x,
-        M = 1 by default); sensor_to_target = the simulated sensor_to_base.
+        M = )" << hfsd::sim::kDefaultFrameStep << R"( by default); sensor_to_target = the simulated sensor_to_base.
 
 Options:
   --protocol hfsd|benchmark   default benchmark
@@ -108,7 +108,7 @@ Exit status: 0 ok, 1 data error (missing/unreadable file, label count mismatch),
 
 struct Options : InputOptions {
   Options() { method = hfsd::toString(hfsd::Params().method); }  // the nodelet's default
-  float step = 1.0F;
+  float step = hfsd::sim::kDefaultFrameStep;
   Protocol protocol = Protocol::Benchmark;
   std::string csv, png_dir;
   bool breakdown = false;
@@ -208,6 +208,16 @@ std::vector<Loader> makeLoaders(const Options& o) {
   return out;
 }
 
+/// --method: the detector's methods (hfsd::parseMethod) or ransac; UsageError naming all of them.
+void checkMethod(const std::string& method) {
+  if (method == "ransac") return;
+  try {
+    hfsd::parseMethod(method);
+  } catch (const hfsd::InvalidInput&) {
+    throw UsageError("unknown --method '" + method + "' (known: local, paper, ransac)");
+  }
+}
+
 // Detector parameters for this input: sensor preset (or the simulator's beam model), then
 // the --param overrides, then validation.
 ToolParams finalParams(const Options& o, const Frame& first) {
@@ -248,7 +258,7 @@ int run(const Options& o) {
   {
     ToolParams dry;
     for (const std::string& a : o.params) applyParamOverride(dry, a);
-    if (o.method != "ransac") hfsd::parseMethod(o.method);
+    checkMethod(o.method);
     if (!o.sensor.empty() && o.sim_scene.empty()) hfsd::sensorPreset(o.sensor);
   }
   const std::vector<Loader> loaders = makeLoaders(o);

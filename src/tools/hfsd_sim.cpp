@@ -1,5 +1,6 @@
 // hfsd_sim: writes labelled synthetic LiDAR scans (SemanticKITTI layout or organized PCD).
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +11,7 @@
 
 
 #include "io/pcd.hpp"
+#include "sim/defaults.hpp"
 #include "sim/simulator.hpp"
 
 namespace {
@@ -17,7 +19,6 @@ namespace {
 namespace fs = std::filesystem;
 using namespace hfsd::sim;
 
-constexpr float kFrameStep = 0.5F;  // m the vehicle drives forward per frame
 
 struct Args {
   std::string scene = "hall";
@@ -27,6 +28,7 @@ struct Args {
   std::string out;
   std::string format = "kitti";
   int frames = 1;
+  float step = kDefaultFrameStep;  // m the vehicle drives forward per frame
 };
 
 void usage(std::ostream& os) {
@@ -41,7 +43,9 @@ void usage(std::ostream& os) {
         "  --mount-height H    sensor height above the floor, m          (default 1.8)\n"
         "  --roll DEG, --pitch DEG, --yaw DEG   sensor mount angles      (default 0)\n"
         "  --max-range M       farthest return, m                        (default 120)\n"
-        "  --frames N          scans; the vehicle moves 0.5 m along x per scan (default 1)\n"
+        "  --frames N          scans (default 1)\n"
+        "  --step M            m the vehicle moves along x from one scan to the next (default "
+     << kDefaultFrameStep << ")\n"
         "  --out DIR           output folder; without it nothing is written\n"
         "  --format F          kitti: DIR/sequences/00/{velodyne/NNNNNN.bin, labels/NNNNNN.label}\n"
         "                      pcd:   DIR/NNNNNN.pcd, binary, fields x y z intensity ring range label\n"
@@ -100,6 +104,7 @@ Args parse(int argc, char** argv) {
     else if (flag == "--yaw") a.sim.yaw_deg = static_cast<float>(number(flag, v));
     else if (flag == "--max-range") a.sim.max_range = static_cast<float>(number(flag, v));
     else if (flag == "--frames") a.frames = static_cast<int>(integer(flag, v, 1, 100000));
+    else if (flag == "--step") a.step = static_cast<float>(number(flag, v));
     else if (flag == "--out") a.out = v;
     else if (flag == "--format") a.format = v;
     else fail("unknown option '" + flag + "'");
@@ -109,6 +114,7 @@ Args parse(int argc, char** argv) {
   if (!(a.sim.range_noise_sigma >= 0.0F)) fail("--noise must be >= 0");
   if (!(a.sim.max_range > 0.0F)) fail("--max-range must be > 0");
   if (!(a.sim.mount_height > 0.0F)) fail("--mount-height must be > 0");
+  if (!std::isfinite(a.step)) fail("--step must be a finite number");
   a.sim.seed = a.seed;
   return a;
 }
@@ -168,7 +174,7 @@ int main(int argc, char** argv) {
   std::size_t total_points = 0, total_ground = 0;
   for (int f = 0; f < args.frames; ++f) {
     SimOptions opt = args.sim;
-    const float x = kFrameStep * static_cast<float>(f);
+    const float x = args.step * static_cast<float>(f);
     opt.base_to_world = Eigen::Translation3f(x, 0.0F, scene.groundHeight(x, 0.0F)) * Eigen::Isometry3f::Identity();
 
     SimCloud cloud;

@@ -71,6 +71,8 @@ TEST(Executables, HelpPrintsTheUsageAndExits0) {
       EXPECT_EQ(r.err, "");
     }
   }
+  // The simulated frames' spacing is the one hfsd_sim and hfsd_eval --sim use (1 m).
+  EXPECT_NE(run(kReplay + " --help").out.find(" _sim_step:=1 "), std::string::npos);
 }
 
 TEST(Executables, UnknownArgumentPrintsTheUsageAndExits2) {

@@ -11,6 +11,7 @@
 #include "hfsd/cloud_view.hpp"
 #include "hfsd/params.hpp"
 #include "io/points.hpp"
+#include "sim/defaults.hpp"
 
 namespace hfsd {
 namespace eval {
@@ -47,7 +48,7 @@ struct SimRequest {
   std::string sensor = "os0-128";
   std::uint32_t seed = 1;
   int index = 0;
-  float step_m = 1.0F;
+  float step_m = hfsd::sim::kDefaultFrameStep;
 };
 /// Throws EvalError when built without hfsd_sim, UsageError for an unknown scene/sensor.
 Frame simulateFrame(const SimRequest& request);

@@ -1,0 +1,105 @@
+// The command-line tools agree: the simulated frames' spacing has one default everywhere
+// (hfsd::sim::kDefaultFrameStep: hfsd_sim --step, hfsd_eval --sim --step; hfsd_replay's
+// ~sim_step is checked in test_executables), they name the sensor --sensor, and hfsd_eval's
+// error for a bad --method lists every method it takes. The tools run as child processes.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <sstream>
+#include <string>
+
+#include "sim/defaults.hpp"
+
+namespace {
+
+struct Outcome {
+  int code = -1;
+  std::string out;  // stdout and stderr
+};
+
+Outcome run(const std::string& command) {
+  Outcome r;
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string formatted(float v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+/// hfsd_sim's per-frame table rows without the timing column, and its RESULT line.
+std::string simRows(const std::string& output) {
+  std::istringstream in(output);
+  std::string rows;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("RESULT", 0) == 0) {
+      rows += line + "\n";
+    } else if (!line.empty() && line[0] >= '0' && line[0] <= '9') {
+      rows += line.substr(0, line.find_last_of(' ')) + "\n";
+    }
+  }
+  return rows;
+}
+
+const std::string kSim = HFSD_SIM_TOOL;
+const std::string kEval = HFSD_EVAL;
+const std::string kSegmentPcd = HFSD_SEGMENT_PCD;
+
+TEST(ToolFlags, OneDefaultFrameSpacing) {
+  EXPECT_EQ(hfsd::sim::kDefaultFrameStep, 1.0F);
+  const std::string step = formatted(hfsd::sim::kDefaultFrameStep);
+  const Outcome sim_help = run(kSim + " --help");
+  EXPECT_EQ(sim_help.code, 0);
+  EXPECT_NE(sim_help.out.find("--step M            m the vehicle moves along x from one scan to the next (default " +
+                              step + ")"),
+            std::string::npos)
+      << sim_help.out;
+  const Outcome eval_help = run(kEval + " --help");
+  EXPECT_EQ(eval_help.code, 0);
+  EXPECT_NE(eval_help.out.find("M = " + step + " by default"), std::string::npos) << eval_help.out;
+}
+
+TEST(ToolFlags, SimFramesMoveByTheDefaultStep) {
+  // Without --step the frames are those of --step <default>, and not those of another step.
+  const std::string base = kSim + " --scene hall --sensor vlp16 --frames 3";
+  const Outcome by_default = run(base);
+  const Outcome explicit_default = run(base + " --step " + formatted(hfsd::sim::kDefaultFrameStep));
+  const Outcome half = run(base + " --step 0.5");
+  ASSERT_EQ(by_default.code, 0) << by_default.out;
+  ASSERT_EQ(explicit_default.code, 0) << explicit_default.out;
+  ASSERT_EQ(half.code, 0) << half.out;
+  const std::string rows = simRows(by_default.out);
+  ASSERT_NE(rows.find("RESULT"), std::string::npos) << by_default.out;
+  EXPECT_EQ(rows, simRows(explicit_default.out));
+  EXPECT_NE(rows, simRows(half.out));
+  const Outcome bad = run(kSim + " --step nowhere");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("hfsd_sim: error: --step needs a number, got 'nowhere'"), std::string::npos) << bad.out;
+}
+
+TEST(ToolFlags, EvalMethodErrorListsEveryMethod) {
+  const Outcome r = run(kEval + " --sim flat --method nonsense");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("unknown --method 'nonsense' (known: local, paper, ransac)"), std::string::npos) << r.out;
+}
+
+TEST(ToolFlags, SegmentPcdTakesSensor) {
+  const Outcome r = run(kSegmentPcd + " --help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("[--sensor NAME (kitti)]"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--preset NAME: the old name of --sensor, deprecated"), std::string::npos) << r.out;
+  // The value is checked like any sensor name (test_pcl runs both names on a scan).
+  const Outcome bad = run(kSegmentPcd + " /nonexistent.pcd --sensor os9");
+  EXPECT_NE(bad.code, 0) << bad.out;
+}
+
+}  // namespace
