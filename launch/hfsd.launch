@@ -1,8 +1,9 @@
 <launch>
   <!-- hfsd/FreeSpaceNodelet: subscribes `points` (remap with points:=), publishes ground,
        obstacles (PointCloud2), labels (mono8 0/1/2), labels_color (rgb8), normals (32FC3),
-       free_space_grid (nav_msgs/OccupancyGrid), obstacle_clusters (MarkerArray) and
-       obstacle_clusters_cloud (PointCloud2 with a `cluster` field) in the namespace this file
+       free_space_grid (nav_msgs/OccupancyGrid), obstacle_clusters (MarkerArray),
+       obstacle_clusters_cloud (PointCloud2 with a `cluster` field) and labelled (the input
+       with `label` and `height` fields) in the namespace this file
        is included in (one namespace per sensor); each only while someone subscribes. -->
   <arg name="manager" default="own" doc="nodelet manager to load into (e.g. /lidar_manager); own: start one, named after the nodelet + _manager"/>
   <arg name="name" default="hfsd" doc="nodelet name (its private parameters live under it)"/>

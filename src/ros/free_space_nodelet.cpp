@@ -100,6 +100,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       grid_pub_ = advertise<nav_msgs::OccupancyGrid>(*nh_, "free_space_grid", 1);
       markers_pub_ = advertise<visualization_msgs::MarkerArray>(*nh_, "obstacle_clusters", 1);
       clusters_cloud_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "obstacle_clusters_cloud", 1);
+      labelled_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "labelled", 1);
     }
 
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
@@ -413,6 +414,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       keep("free_space_grid", o.grid);
       keep("obstacle_clusters", o.markers);
       keep("obstacle_clusters_cloud", o.clusters_cloud);
+      keep("labelled", o.labelled);
     }
     if (o.ground) ground_pub_.publish(o.ground);
     if (o.obstacles) obstacles_pub_.publish(o.obstacles);
@@ -422,6 +424,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     if (o.grid) grid_pub_.publish(o.grid);
     if (o.markers) markers_pub_.publish(o.markers);
     if (o.clusters_cloud) clusters_cloud_pub_.publish(o.clusters_cloud);
+    if (o.labelled) labelled_pub_.publish(o.labelled);
   }
 
   /// Which outputs have a subscriber now.
@@ -435,6 +438,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     w.grid = grid_pub_.getNumSubscribers() > 0;
     w.markers = markers_pub_.getNumSubscribers() > 0;
     w.clusters_cloud = clusters_cloud_pub_.getNumSubscribers() > 0;
+    w.labelled = labelled_pub_.getNumSubscribers() > 0;
     return w;
   }
 
@@ -519,7 +523,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   Settings settings_;
   HFSDConfig config_;
   ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
-  ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_;
+  ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_, labelled_pub_;
   // touched only by NodeletLazy's connection callbacks
   std::unique_ptr<message_filters::Subscriber<sensor_msgs::PointCloud2>> sub_;
   std::atomic<bool> subscribed_{false};

@@ -23,12 +23,12 @@ namespace hfsd {
 /// Which outputs have a subscriber.
 struct WantedOutputs {
   bool ground = false, obstacles = false, labels = false, labels_color = false, normals = false;
-  bool grid = false, markers = false, clusters_cloud = false;
+  bool grid = false, markers = false, clusters_cloud = false, labelled = false;
 };
 
 /// The messages of one cloud; null where nobody listens.
 struct Outputs {
-  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud;
+  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud, labelled;
   boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
   boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
   boost::shared_ptr<visualization_msgs::MarkerArray> markers;
@@ -40,6 +40,16 @@ struct OutputBuilders {
   ObstacleClusterer clusters;
   cv::Mat color;
 };
+
+/// `labelled`: `in` (header, layout, every byte) with two fields appended, `label` (uint8: 0
+/// invalid, 1 ground, 2 obstacle, Result::point_labels) and `height` (float32, m: the point's
+/// target-frame z above the local ground, i.e. above the last ground pixel at or below its
+/// pixel in its image column, walking up from the vehicle, or above Result::ground_height
+/// where the column has none yet, as the grid and the clusters measure obstacles; NaN for
+/// invalid points). An input field already named label or height is left out of the field
+/// list (its bytes stay, as padding) so that the names mean these values.
+void buildLabelled(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
+                   const Eigen::Isometry3d& sensor_to_target, sensor_msgs::PointCloud2& out);
 
 /// Builds the wanted outputs of `in` (viewed as `view`) from `result`. The grid needs
 /// `target_to_grid` (no grid without it); ground/obstacles are in target_frame unless the

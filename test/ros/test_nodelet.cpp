@@ -29,6 +29,7 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/PointField.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 #include <tf2_ros/transform_broadcaster.h>
@@ -41,6 +42,7 @@
 #include "ros/grid_conversion.hpp"
 #include "ros/published_messages.hpp"
 #include "ros_test_util.hpp"
+#include "sim/simulator.hpp"
 #include "test_clouds.hpp"
 
 using sensor_msgs::PointCloud2;
@@ -1099,6 +1101,152 @@ TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
 
 // Out-of-range values are refused, not clamped, at start-up and live: the error names the
 // parameter, the value and the valid range, and the previous (here: default) values stay.
+/// The fields of `cloud` named `name`.
+std::vector<sensor_msgs::PointField> fieldsNamed(const PointCloud2& cloud, const std::string& name) {
+  std::vector<sensor_msgs::PointField> out;
+  for (const auto& f : cloud.fields) {
+    if (f.name == name) out.push_back(f);
+  }
+  return out;
+}
+
+/// `labelled` against its input: same header and size, every input byte kept, one uint8
+/// `label` and one float32 `height` appended.
+void expectLabelledLayout(const PointCloud2& in, const PointCloud2& l) {
+  EXPECT_EQ(l.header.frame_id, in.header.frame_id);
+  EXPECT_EQ(l.header.stamp, in.header.stamp);
+  EXPECT_EQ(l.width, in.width);
+  EXPECT_EQ(l.height, in.height);
+  const auto label = fieldsNamed(l, "label"), height = fieldsNamed(l, "height");
+  ASSERT_EQ(label.size(), 1U);
+  ASSERT_EQ(height.size(), 1U);
+  EXPECT_EQ(label[0].datatype, sensor_msgs::PointField::UINT8);
+  EXPECT_EQ(height[0].datatype, sensor_msgs::PointField::FLOAT32);
+  EXPECT_GE(label[0].offset, in.point_step);
+  EXPECT_EQ(height[0].offset % 4, 0U);
+  ASSERT_GE(l.point_step, height[0].offset + 4);
+  for (const auto& f : in.fields) {
+    if (f.name == "label" || f.name == "height") continue;
+    const auto same = fieldsNamed(l, f.name);
+    ASSERT_EQ(same.size(), 1U) << f.name;
+    EXPECT_EQ(same[0].offset, f.offset) << f.name;
+    EXPECT_EQ(same[0].datatype, f.datatype) << f.name;
+  }
+  const std::size_t n = static_cast<std::size_t>(in.width) * in.height;
+  ASSERT_EQ(l.data.size(), n * l.point_step);
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t* src = in.data.data() + (i / in.width) * in.row_step + (i % in.width) * in.point_step;
+    differing += std::memcmp(src, l.data.data() + i * l.point_step, in.point_step) != 0;
+  }
+  EXPECT_EQ(differing, 0U) << "input bytes changed in labelled";
+}
+
+// `labelled`: lazy; the input with label and height appended; every label is the point's
+// membership in ground/obstacles of the same cloud; on a simulated hall, ground points sit
+// at height 0 and obstacles above the ground.
+TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) {
+  sendStaticTf("sensor_lab", 1.8);
+  loadDetector("/t_lab/hfsd", {{"tf_timeout", "0.5"}});
+  Feeder feed("/t_lab/points");
+  EXPECT_EQ(masterSubscribers("/t_lab/points"), 0U) << "subscribed to points with nobody listening";
+  {  // a scan with an `index` field: membership point by point
+    hfsd_test::ScanOptions o;
+    o.frame_id = "sensor_lab";
+    const PointCloud2 cloud = hfsd_test::makeScan(o);
+    Catcher<PointCloud2> labelled("/t_lab/labelled"), ground("/t_lab/ground"), obstacles("/t_lab/obstacles");
+    ASSERT_TRUE(feed.waitSubscribed()) << "labelled does not count as an output";
+    const ros::Time stamp = feed.publish(cloud);
+    auto l = labelled.waitFor(stamp, kHung);
+    auto g = ground.waitFor(stamp, kHung);
+    auto ob = obstacles.waitFor(stamp, kHung);
+    ASSERT_TRUE(l && g && ob) << "labelled " << bool(l) << " ground " << bool(g) << " obstacles " << bool(ob);
+    PointCloud2 in = cloud;
+    in.header.stamp = stamp;
+    expectLabelledLayout(in, *l);
+    std::set<std::uint32_t> in_ground, in_obstacles;
+    for (const auto& [i, c] : indexOf(*g)) in_ground.insert(i);
+    for (const auto& [i, c] : indexOf(*ob)) in_obstacles.insert(i);
+    ASSERT_GT(in_ground.size(), 100U);
+    ASSERT_GT(in_obstacles.size(), 10U);
+    sensor_msgs::PointCloud2ConstIterator<std::uint8_t> label(*l, "label");
+    sensor_msgs::PointCloud2ConstIterator<float> height(*l, "height");
+    std::size_t n[3] = {0, 0, 0}, wrong = 0, bad_height = 0;
+    for (std::uint32_t k = 0; k < l->width * l->height; ++k, ++label, ++height) {
+      const auto i = static_cast<std::uint32_t>(hfsd_test::readAs(*l, k / l->width, k % l->width, "index"));
+      const std::uint8_t expected = in_ground.count(i) ? 1 : in_obstacles.count(i) ? 2 : 0;
+      wrong += *label != expected;
+      if (*label < 3) ++n[*label];
+      bad_height += (*label == 0) != std::isnan(*height);  // NaN exactly for invalid points
+    }
+    EXPECT_EQ(wrong, 0U) << "labels that are not the point's ground/obstacles membership";
+    EXPECT_EQ(bad_height, 0U) << "a valid point without a height, or an invalid one with one";
+    EXPECT_EQ(n[1], in_ground.size());
+    EXPECT_EQ(n[2], in_obstacles.size());
+  }
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, kHung)) << "kept the subscription after all left";
+
+  {  // the simulated hall (organized OS0-64, ouster-ros layout with a SemanticKITTI uint32 label)
+    namespace sim = hfsd::sim;
+    sim::SimOptions so;
+    so.seed = 3;
+    const sim::SimCloud simulated = sim::simulate(sim::makeScene("hall", 3), sim::sensorSpec("os0-64"), so);
+    PointCloud2 cloud;
+    hfsd::ros_conversion::toCloudMsg(sim::pack(simulated, sim::PointLayout::OusterRos48, true), cloud);
+    cloud.header.frame_id = "sensor_lab_sim";
+    ASSERT_EQ(fieldsNamed(cloud, "label").size(), 1U);
+    ASSERT_EQ(fieldsNamed(cloud, "label")[0].datatype, sensor_msgs::PointField::UINT32);
+    geometry_msgs::TransformStamped ts = tf2::eigenToTransform(Eigen::Isometry3d(simulated.sensor_to_base.cast<double>()));
+    ts.header.stamp = ros::Time::now();
+    ts.header.frame_id = "base_link";
+    ts.child_frame_id = "sensor_lab_sim";
+    g_process->transforms.push_back(ts);
+    g_process->tf->sendTransform(g_process->transforms);
+
+    Catcher<PointCloud2> labelled("/t_lab/labelled"), ground("/t_lab/ground"), obstacles("/t_lab/obstacles");
+    ASSERT_TRUE(feed.waitSubscribed());
+    const ros::Time stamp = feed.publish(cloud);
+    auto l = labelled.waitFor(stamp, kHung);
+    auto g = ground.waitFor(stamp, kHung);
+    auto ob = obstacles.waitFor(stamp, kHung);
+    ASSERT_TRUE(l && g && ob) << "labelled " << bool(l) << " ground " << bool(g) << " obstacles " << bool(ob);
+    cloud.header.stamp = stamp;
+    // The input's own `label` is hidden (its bytes stay): `label` means the detector's.
+    expectLabelledLayout(cloud, *l);
+    sensor_msgs::PointCloud2ConstIterator<std::uint8_t> label(*l, "label");
+    sensor_msgs::PointCloud2ConstIterator<float> height(*l, "height");
+    std::size_t n[3] = {0, 0, 0}, ground_off = 0, obstacle_above = 0, obstacle_far_below = 0, bad_nan = 0;
+    std::vector<float> obstacle_heights;
+    for (std::uint32_t k = 0; k < l->width * l->height; ++k, ++label, ++height) {
+      const std::uint8_t c = *label;
+      ASSERT_LT(c, 3);
+      ++n[c];
+      bad_nan += (c == 0) != std::isnan(*height);
+      if (c == 1) ground_off += !(std::abs(*height) < 0.01F);  // one point per pixel: its own ground
+      if (c == 2) {
+        obstacle_heights.push_back(*height);
+        obstacle_above += *height > 0.05F;
+        obstacle_far_below += *height < -0.5F;
+      }
+    }
+    EXPECT_EQ(bad_nan, 0U);
+    EXPECT_EQ(n[1], static_cast<std::size_t>(g->width) * g->height);
+    EXPECT_EQ(n[2], static_cast<std::size_t>(ob->width) * ob->height);
+    ASSERT_GT(n[1], 1000U);
+    ASSERT_GT(n[2], 1000U);
+    EXPECT_EQ(ground_off, 0U) << "ground points more than 1 cm off their own local ground";
+    std::sort(obstacle_heights.begin(), obstacle_heights.end());
+    const float median = obstacle_heights[obstacle_heights.size() / 2];
+    std::printf("labelled (hall): %zu invalid, %zu ground, %zu obstacle; obstacles above 5 cm %.1f %%, below -0.5 m "
+                "%.2f %%, median height %.2f m\n",
+                n[0], n[1], n[2], 100.0 * obstacle_above / n[2], 100.0 * obstacle_far_below / n[2], median);
+    // Walls, racks and pallets stand on the floor: nearly all of their points are above it.
+    EXPECT_GT(obstacle_above, n[2] * 9 / 10);
+    EXPECT_LT(obstacle_far_below, n[2] / 100);
+    EXPECT_GT(median, 0.3F);
+  }
+}
+
 TEST(FreeSpaceNodelet, OutOfRangeValuesAreRefusedNotClamped) {
   LogCatcher log;
   sendStaticTf("sensor_refuse", 1.8);
