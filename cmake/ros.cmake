@@ -36,6 +36,10 @@ add_executable(hfsd_node src/ros/hfsd_node.cpp)
 target_link_libraries(hfsd_node PRIVATE ${catkin_LIBRARIES})
 add_dependencies(hfsd_node hfsd_nodelet)
 
+# hfsd_label_view: a taller copy of the label image for rviz (the demo and dual_ouster configs).
+add_executable(hfsd_label_view src/ros/label_view_node.cpp)
+target_link_libraries(hfsd_label_view PRIVATE ${catkin_LIBRARIES})
+
 # hfsd_replay: .bin / .pcd / simulated scenes -> PointCloud2 + static tf.
 add_executable(hfsd_replay src/ros/replay_node.cpp)
 target_link_libraries(hfsd_replay PRIVATE hfsd_ros_conversion hfsd_io ${catkin_LIBRARIES})
@@ -45,9 +49,9 @@ target_link_libraries(hfsd_replay PRIVATE hfsd_sim)
 add_executable(hfsd_demo_monitor src/ros/demo_monitor.cpp)
 target_link_libraries(hfsd_demo_monitor PRIVATE hfsd_ros_conversion ${OpenCV_LIBS} ${catkin_LIBRARIES})
 
-set_target_properties(hfsd_node hfsd_replay hfsd_demo_monitor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
+set_target_properties(hfsd_node hfsd_label_view hfsd_replay hfsd_demo_monitor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
 
 install(TARGETS hfsd_nodelet
   ARCHIVE DESTINATION ${HFSD_INSTALL_LIB}
   LIBRARY DESTINATION ${HFSD_INSTALL_LIB})
-install(TARGETS hfsd_node hfsd_replay hfsd_demo_monitor RUNTIME DESTINATION ${HFSD_INSTALL_BIN})
+install(TARGETS hfsd_node hfsd_label_view hfsd_replay hfsd_demo_monitor RUNTIME DESTINATION ${HFSD_INSTALL_BIN})

@@ -17,13 +17,14 @@
   <arg name="yaw" default="0.0" doc="sensor yaw in base_link, rad"/>
   <arg name="rate" default="5" doc="clouds per second"/>
   <arg name="monitor" default="true" doc="run hfsd_demo_monitor"/>
-  <arg name="clouds" default="5" doc="monitor exits (ending the launch) after this many clouds; 0 = never"/>
+
   <arg name="out_dir" default="$(env PWD)/demo_out" doc="where the monitor writes PNGs"/>
   <arg name="prefix" default="$(eval 'data' if arg('data') not in ('', 'sim') else arg('scene'))" doc="PNG name"/>
   <arg name="numbered" default="$(eval arg('data') not in ('', 'sim'))" doc="one PNG per cloud (data) or one per run (scenes)"/>
   <arg name="log_clouds" default="true" doc="the detector logs one line per cloud"/>
   <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="detector parameter file"/>
   <arg name="rviz" default="false" doc="start rviz with rviz_config"/>
+  <arg name="clouds" default="$(eval 0 if arg('rviz') else 5)" doc="the monitor ends the launch after this many clouds; 0 = never (the default with rviz)"/>
   <arg name="method" default="local" doc="detector method: local | paper"/>
   <arg name="rviz_config" default="hfsd.rviz" doc="rviz/ file: hfsd.rviz (points, grid, boxes) or grid.rviz (the planner's view from above)"/>
 
@@ -57,5 +58,10 @@
     <param name="numbered" value="$(arg numbered)"/>
   </node>
 
+  <!-- rviz: relative topics (this namespace); the label image shown as a taller copy -->
+  <node if="$(arg rviz)" pkg="hfsd" type="hfsd_label_view" name="label_view">
+    <remap from="image" to="labels_color"/>
+    <remap from="image_tall" to="labels_color_tall"/>
+  </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hfsd)/rviz/$(arg rviz_config)"/>
 </launch>

@@ -12,6 +12,7 @@
   <arg name="log_clouds" default="false" doc="the detectors log one line per cloud"/>
   <arg name="max_age" default="0.5" doc="s: an input grid older than this, relative to the one just in, is left out of the fused grid"/>
   <arg name="grid_frame" default="base_link" doc="frame of the fused grid (e.g. odom, if tf has it)"/>
+  <arg name="rviz" default="false" doc="start rviz with rviz/dual.rviz (both sensors' clouds, the fused grid)"/>
 
   <!-- HFSD_MANAGER_PREFIX: empty normally; the sanitize test pass preloads ASan through it -->
   <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen"
@@ -64,4 +65,16 @@
     <param name="grid_size" value="40.0"/>
     <param name="max_age" value="$(arg max_age)"/>
   </node>
+
+  <group if="$(arg rviz)">
+    <node ns="front" pkg="hfsd" type="hfsd_label_view" name="label_view">
+      <remap from="image" to="labels_color"/>
+      <remap from="image_tall" to="labels_color_tall"/>
+    </node>
+    <node ns="rear" pkg="hfsd" type="hfsd_label_view" name="label_view">
+      <remap from="image" to="labels_color"/>
+      <remap from="image_tall" to="labels_color_tall"/>
+    </node>
+    <node pkg="rviz" type="rviz" name="rviz" args="-d $(find hfsd)/rviz/dual.rviz"/>
+  </group>
 </launch>

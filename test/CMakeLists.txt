@@ -108,6 +108,8 @@ hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hf
 # hfsd_node (the nodelet in its own process, no manager): private parameters and remappings
 # reach the nodelet; ground/obstacles arrive for the replayed clouds.
 add_rostest(ros/node.test DEPENDENCIES test_ros_outputs hfsd_node hfsd_nodelet hfsd_replay)
+# hfsd_label_view (the taller label image the rviz configs show): rows repeated, lazy, bad input.
+hfsd_rostest(test_ros_label_view label_view.test SOURCES ros/test_label_view.cpp NEEDS hfsd_label_view)
 # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
 # sensors' grids; obstacle_clusters arrive.
 hfsd_rostest(test_ros_grid dual_grid.test SOURCES ros/test_grid_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)

@@ -1,11 +1,12 @@
 // The package as a ROS user meets it before running anything: catkin_lint finds nothing at
-// -W2, and `roslaunch --ros-args` lists every argument of every launch file with a default
-// (none "Required") and a doc string (none "undocumented").
+// -W2, `roslaunch --ros-args` lists every argument of every launch file with a default
+// (none "Required") and a doc string (none "undocumented"), rviz configs use relative topics.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -46,6 +47,26 @@ std::string joined(const std::vector<std::string>& lines) {
 }
 
 }  // namespace
+
+// rviz configs name topics relative to rviz's namespace, so an rviz started in a sensor's
+// namespace (or in dual_ouster's root, with front/ and rear/ prefixes) shows that sensor.
+TEST(Package, RvizConfigsUseRelativeTopics) {
+  std::size_t configs = 0, topics = 0;
+  for (const auto& e : std::filesystem::directory_iterator(kSource + "/rviz")) {
+    if (e.path().extension() != ".rviz") continue;
+    ++configs;
+    std::ifstream in(e.path());
+    for (std::string line; std::getline(in, line);) {
+      const std::size_t k = line.find("Topic: ");
+      if (k == std::string::npos) continue;
+      ++topics;
+      const std::string topic = line.substr(k + 7);
+      EXPECT_NE(topic.rfind('/', 0), 0U) << e.path().filename() << ": absolute topic " << topic;
+    }
+  }
+  EXPECT_GE(configs, 3U);
+  EXPECT_GE(topics, 10U);
+}
 
 TEST(Package, CatkinLintFindsNothingAtW2) {
   // scripts/install_deps.sh installs catkin-lint: a missing tool is a failure, not a skip.
