@@ -37,8 +37,10 @@
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>roslaunch</test_depend>
 
-  <!-- launch/demo.launch starts rviz -->
+  <!-- launch/demo.launch starts rviz; launch/pcl_chain.launch loads pcl/VoxelGrid -->
   <exec_depend>rviz</exec_depend>
+  <exec_depend>pcl_ros</exec_depend>
+  <test_depend>pcl_ros</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelets.xml"/>

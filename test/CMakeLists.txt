@@ -113,5 +113,25 @@ hfsd_rostest(test_ros_label_view label_view.test SOURCES ros/test_label_view.cpp
 # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
 # sensors' grids; obstacle_clusters arrive.
 hfsd_rostest(test_ros_grid dual_grid.test SOURCES ros/test_grid_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
+# launch/pcl_chain.launch: pcl/VoxelGrid in the detector's manager, on obstacles. Debian's
+# pcl_ros plugin file names lib/libpcl_ros_*, its libraries are in the multiarch folder, so
+# pluginlib (which looks in <each CMAKE_PREFIX_PATH>/lib) cannot load them as shipped: links
+# in the devel space's lib/ (on CMAKE_PREFIX_PATH after sourcing devel/setup.bash) fix that
+# inside the build tree.
+find_library(HFSD_PCL_ROS_FILTERS_LIB pcl_ros_filters)
+if(HFSD_PCL_ROS_FILTERS_LIB)
+  get_filename_component(_pcl_ros_lib_dir ${HFSD_PCL_ROS_FILTERS_LIB} DIRECTORY)
+  file(GLOB _pcl_ros_libs ${_pcl_ros_lib_dir}/libpcl_ros_*.so)
+  file(MAKE_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)
+  foreach(_lib ${_pcl_ros_libs})
+    get_filename_component(_name ${_lib} NAME)
+    if(NOT EXISTS ${CATKIN_DEVEL_PREFIX}/lib/${_name})
+      file(CREATE_LINK ${_lib} ${CATKIN_DEVEL_PREFIX}/lib/${_name} SYMBOLIC)
+    endif()
+  endforeach()
+  hfsd_rostest(test_ros_pcl_chain pcl_chain.test SOURCES ros/test_pcl_chain.cpp NEEDS hfsd_nodelet hfsd_replay)
+else()
+  message(WARNING "libpcl_ros_filters not found (Debian: libpcl-ros-dev): the pcl_chain rostest is not built")
+endif()
 # A replay of a real Ouster PCD ($(find hfsd)/../shared/data; skipped with a message without it).
 add_rostest(ros/ouster_replay.test DEPENDENCIES test_ros_outputs hfsd_nodelet hfsd_replay)
