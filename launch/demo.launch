@@ -17,7 +17,6 @@
   <arg name="yaw" default="0.0" doc="sensor yaw in base_link, rad"/>
   <arg name="rate" default="5" doc="clouds per second"/>
   <arg name="monitor" default="true" doc="run hfsd_demo_monitor"/>
-
   <arg name="out_dir" default="$(env PWD)/demo_out" doc="where the monitor writes PNGs"/>
   <arg name="prefix" default="$(eval 'data' if arg('data') not in ('', 'sim') else arg('scene'))" doc="PNG name"/>
   <arg name="numbered" default="$(eval arg('data') not in ('', 'sim'))" doc="one PNG per cloud (data) or one per run (scenes)"/>
