@@ -28,7 +28,7 @@ hfsd_gtest(test_params hfsd_core)        # the parameter table against cfg, yaml
 hfsd_gtest(test_robustness hfsd_core)    # bad input the core must survive (no valid return, huge clouds)
 hfsd_gtest(test_memory hfsd_core)        # its own executable: peak RSS while a hostile cloud is refused
 hfsd_gtest(test_simd hfsd_core)          # hand-written AVX-512 paths against the portable loops
-target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # internal headers
+target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal headers ("core/...")
 hfsd_gtest(test_scenes hfsd_core hfsd_sim)
 hfsd_gtest(test_local hfsd_core hfsd_sim)
 hfsd_gtest(test_reference hfsd_core hfsd_sim)  # method paper against the paper's equations written out
@@ -37,6 +37,13 @@ hfsd_gtest(test_alloc hfsd_core hfsd_sim)      # its own executable: it replaces
 hfsd_gtest(test_grid hfsd_core hfsd_sim)
 hfsd_gtest(test_sim hfsd_sim)
 hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
+
+# The tools' flags agree (frame spacing default, --sensor, hfsd_eval's --method error), run as
+# child processes.
+hfsd_gtest(test_tool_flags hfsd_sim)
+add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_segment_pcd)
+target_compile_definitions(test_tool_flags PRIVATE HFSD_SIM_TOOL="$<TARGET_FILE:hfsd_sim_tool>"
+                           HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
 
 # ---------------------------------------------------------------- PCL class and its example
 # test_pcl also configures and builds examples/segment_pcd as a separate CMake project against
@@ -61,14 +68,20 @@ if(NOT HFSD_WITH_ROS)
   return()
 endif()
 
+# ---------------------------------------------------------------- the package itself
+# catkin_lint -W2 finds nothing; roslaunch --ros-args: every launch arg has a default and a doc.
+hfsd_gtest(test_package)
+
 # ---------------------------------------------------------------- rostest integration tests
 find_package(rostest REQUIRED)
+find_package(rosgraph_msgs REQUIRED)  # /rosout records (ros/ros_test_util.hpp)
 
 # hfsd_rostest(name launch sources... [NEEDS targets...]): a gtest run by rostest from ros/<launch>.
 function(hfsd_rostest name launch)
   cmake_parse_arguments(R "" "" "SOURCES;NEEDS" ${ARGN})
   add_rostest_gtest(${name} ros/${launch} ${R_SOURCES})
   target_link_libraries(${name} hfsd_ros_conversion hfsd_core ${catkin_LIBRARIES})
+  target_include_directories(${name} SYSTEM PRIVATE ${rosgraph_msgs_INCLUDE_DIRS})
   add_dependencies(${name} ${R_NEEDS})
 endfunction()
 
@@ -76,6 +89,7 @@ endfunction()
 # dynamic_reconfigure, two instances).
 hfsd_rostest(test_ros_nodelet nodelet.test SOURCES ros/test_nodelet.cpp ros/test_clouds.cpp
              NEEDS hfsd_nodelet ${PROJECT_NAME}_gencfg)
+target_link_libraries(test_ros_nodelet hfsd_sim)  # a simulated hall for `labelled`
 # use_sim_time and a clock jumping back (a looping rosbag), in-process.
 hfsd_rostest(test_ros_time_jump time_jump.test SOURCES ros/test_time_jump.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
 # Soak: 10,000 clouds, 100 load/unload cycles, a 4-thread manager with two instances, in-process.
@@ -91,8 +105,33 @@ target_compile_definitions(test_ros_executables PRIVATE HFSD_REPLAY="$<TARGET_FI
                            HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>")
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
+# hfsd_node (the nodelet in its own process, no manager): private parameters and remappings
+# reach the nodelet; ground/obstacles arrive for the replayed clouds.
+add_rostest(ros/node.test DEPENDENCIES test_ros_outputs hfsd_node hfsd_nodelet hfsd_replay)
+# hfsd_label_view (the taller label image the rviz configs show): rows repeated, lazy, bad input.
+hfsd_rostest(test_ros_label_view label_view.test SOURCES ros/test_label_view.cpp NEEDS hfsd_label_view)
 # launch/dual_ouster.launch on the simulated hall: the fused free_space_grid holds both
 # sensors' grids; obstacle_clusters arrive.
 hfsd_rostest(test_ros_grid dual_grid.test SOURCES ros/test_grid_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
+# launch/pcl_chain.launch: pcl/VoxelGrid in the detector's manager, on obstacles. Debian's
+# pcl_ros plugin file names lib/libpcl_ros_*, its libraries are in the multiarch folder, so
+# pluginlib (which looks in <each CMAKE_PREFIX_PATH>/lib) cannot load them as shipped: links
+# in the devel space's lib/ (on CMAKE_PREFIX_PATH after sourcing devel/setup.bash) fix that
+# inside the build tree.
+find_library(HFSD_PCL_ROS_FILTERS_LIB pcl_ros_filters)
+if(HFSD_PCL_ROS_FILTERS_LIB)
+  get_filename_component(_pcl_ros_lib_dir ${HFSD_PCL_ROS_FILTERS_LIB} DIRECTORY)
+  file(GLOB _pcl_ros_libs ${_pcl_ros_lib_dir}/libpcl_ros_*.so)
+  file(MAKE_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)
+  foreach(_lib ${_pcl_ros_libs})
+    get_filename_component(_name ${_lib} NAME)
+    if(NOT EXISTS ${CATKIN_DEVEL_PREFIX}/lib/${_name})
+      file(CREATE_LINK ${_lib} ${CATKIN_DEVEL_PREFIX}/lib/${_name} SYMBOLIC)
+    endif()
+  endforeach()
+  hfsd_rostest(test_ros_pcl_chain pcl_chain.test SOURCES ros/test_pcl_chain.cpp NEEDS hfsd_nodelet hfsd_replay)
+else()
+  message(WARNING "libpcl_ros_filters not found (Debian: libpcl-ros-dev): the pcl_chain rostest is not built")
+endif()
 # A replay of a real Ouster PCD ($(find hfsd)/../shared/data; skipped with a message without it).
 add_rostest(ros/ouster_replay.test DEPENDENCIES test_ros_outputs hfsd_nodelet hfsd_replay)
