@@ -116,6 +116,33 @@ float Scene::groundHeight(float x, float y) const {
   return i < 0 ? floor_z_ : patches_[static_cast<std::size_t>(i)].heightAt(x);
 }
 
+std::vector<Scene::DropPoint> Scene::dropEdges(float min_depth, float spacing) const {
+  std::vector<DropPoint> out;
+  if (!(spacing > 0.0F)) return out;
+  for (const GroundPatch& g : patches_) {
+    for (int side = 0; side < 4; ++side) {
+      const bool along_y = side < 2;  // border x = const, running along y
+      const float fixed = side == 0 ? g.x0 : side == 1 ? g.x1 : side == 2 ? g.y0 : g.y1;
+      const float outward = (side == 0 || side == 2) ? -1.0F : 1.0F;
+      const float a0 = along_y ? g.y0 : g.x0, a1 = along_y ? g.y1 : g.x1;
+      for (float a = a0 + 0.5F * spacing; a < a1; a += spacing) {
+        Eigen::Vector2f on = along_y ? Eigen::Vector2f(fixed, a) : Eigen::Vector2f(a, fixed);
+        Eigen::Vector2f n = along_y ? Eigen::Vector2f(outward, 0.0F) : Eigen::Vector2f(0.0F, outward);
+        const Eigen::Vector2f in = on - kStepEps * n, out_p = on + kStepEps * n;
+        const float h_in = groundHeight(in.x(), in.y()), h_out = groundHeight(out_p.x(), out_p.y());
+        // Each border is seen from both of its patches (or from one and the floor): report it
+        // from the upper side only, so a border between two patches is listed once.
+        if (h_in - h_out > min_depth) {
+          out.push_back(DropPoint{Eigen::Vector3f(on.x(), on.y(), h_in), h_in - h_out, n});
+        } else if (h_out - h_in > min_depth && patchAt(out_p.x(), out_p.y()) < 0) {
+          out.push_back(DropPoint{Eigen::Vector3f(on.x(), on.y(), h_out), h_out - h_in, -n});
+        }
+      }
+    }
+  }
+  return out;
+}
+
 std::vector<std::uint32_t> Scene::labels() const {
   std::vector<std::uint32_t> out;
   if (floor_enabled_) out.push_back(floor_label_);

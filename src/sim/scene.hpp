@@ -110,6 +110,17 @@ class Scene {
   /// Index of the patch that owns (x, y), -1 for the flat floor.
   int patchAt(float x, float y) const;
 
+  /// The true drop edges: points every `spacing` m along the patch borders where the ground
+  /// height falls by more than `min_depth` across the border, each on the border at the
+  /// upper side's height (x, y, z), with the depth of the fall (the lower side's height is
+  /// z - depth). A dock edge, a pit's rim, the top edge of each step of a stair going down.
+  struct DropPoint {
+    Eigen::Vector3f point;
+    float depth;
+    Eigen::Vector2f down;  ///< unit, horizontal, from the upper side to the lower
+  };
+  std::vector<DropPoint> dropEdges(float min_depth, float spacing = 0.05F) const;
+
   /// Nearest hit along origin + t * dir (dir unit) with t in (1e-4, max_t]. False: none.
   bool raycast(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float max_t, Hit& hit) const;
 

@@ -200,14 +200,63 @@ Scene makeYard(std::uint32_t seed) {
   return s;
 }
 
+// The hall with a pit and a stairwell going down in the aisle.
+Scene makeHallPit(std::uint32_t seed) {
+  Scene s = makeHall(seed);
+  Rng rng(seed * 7919U + 17U);
+  // Pit 2 m along x, 1 m across, 0.5 m deep, ahead on the sensor's path (the aisle's
+  // footprints keep 1.2 m off the x axis).
+  const float pit_x = rng.uniform(5.0F, 8.0F);
+  s.add(patch(pit_x, pit_x + 2.0F, -0.5F, 0.5F, -0.5F, 0.0F, kRoad, kOtherStructure));
+  // Stairwell behind: 1.2 m wide, its top edge 4.5-6 m behind the origin (beyond the blind
+  // circle of an HDL-64 1.8 m up, 3.9 m), 10 steps of 0.18 m
+  // rise and 0.28 m tread going down away from the origin, a landing 1.8 m down at the foot.
+  const float top = -rng.uniform(4.5F, 6.0F);
+  constexpr float kRise = 0.18F, kTread = 0.28F;
+  constexpr int kSteps = 10;
+  for (int k = 0; k < kSteps; ++k) {
+    const float x1 = top - kTread * static_cast<float>(k);
+    s.add(patch(x1 - kTread, x1, -0.6F, 0.6F, -kRise * static_cast<float>(k + 1), 0.0F, kOtherGround, kOtherStructure));
+  }
+  const float foot = top - kTread * static_cast<float>(kSteps);
+  s.add(patch(foot - 1.5F, foot, -0.6F, 0.6F, -kRise * static_cast<float>(kSteps), 0.0F, kOtherGround, kOtherStructure));
+  return s;
+}
+
+// A loading dock 1.2 m above a yard, the vehicle on it.
+Scene makeDock(std::uint32_t seed) {
+  Rng rng(seed);
+  Scene s;
+  constexpr float kDrop = 1.2F;
+  s.setFloor(true, -kDrop, kRoad);  // the yard
+  const float edge_x = rng.uniform(4.0F, 8.0F);
+  const float side_y = rng.uniform(3.0F, 5.0F);
+  // The dock: level with base_link's floor, its front edge ahead, one side edge to the right.
+  s.add(patch(-30.0F, edge_x, -side_y, 30.0F, 0.0F, 0.0F, kOtherGround, kOtherStructure));
+  // A dock leveller ramp from the front edge down to the yard at 10 %, between side walls
+  // (0.2 m thick, reaching 0.5 m above the dock).
+  constexpr float kRampY0 = 2.0F, kRampY1 = 5.5F, kSlope = 0.10F;
+  const float ramp_len = kDrop / kSlope;
+  s.add(patch(edge_x, edge_x + ramp_len, kRampY0, kRampY1, 0.0F, -kSlope, kOtherGround, kOtherStructure));
+  for (float y : {kRampY0 - 0.1F, kRampY1 + 0.1F})
+    s.add(box(Vector3f(edge_x + 0.5F * ramp_len, y, 0.5F * (0.5F - kDrop)), Vector3f(ramp_len, 0.2F, 0.5F + kDrop),
+              kBuilding));
+  // The building behind the dock, a person in the yard.
+  s.add(standing(-12.0F, 0.0F, 0.0F, Vector3f(0.3F, 40.0F, 6.0F), kBuilding));
+  s.add(person(edge_x + rng.uniform(6.0F, 10.0F), -side_y - rng.uniform(1.0F, 4.0F), -kDrop));
+  return s;
+}
+
 }  // namespace
 
-std::vector<std::string> sceneNames() { return {"flat", "hall", "yard"}; }
+std::vector<std::string> sceneNames() { return {"flat", "hall", "yard", "dock", "hall_pit"}; }
 
 Scene makeScene(const std::string& name, std::uint32_t seed) {
   if (name == "flat") return makeFlat();
   if (name == "hall") return makeHall(seed);
   if (name == "yard") return makeYard(seed);
+  if (name == "dock") return makeDock(seed);
+  if (name == "hall_pit") return makeHallPit(seed);
   std::string known;
   for (const auto& n : sceneNames()) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown scene '" + name + "' (known: " + known + ")");

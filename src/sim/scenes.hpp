@@ -10,7 +10,7 @@
 namespace hfsd {
 namespace sim {
 
-/// Names accepted by makeScene(): flat, hall, yard.
+/// Names accepted by makeScene(): flat, hall, yard, dock, hall_pit.
 std::vector<std::string> sceneNames();
 
 /// Builds a named scene; `seed` jitters object placement (same seed, same scene).
@@ -34,6 +34,20 @@ std::vector<std::string> sceneNames();
 ///   x in [-15, -8) rising to 1.4 m, a dock platform (49) x in [-8, -3) behind it, and a
 ///   building wall (50) beyond y = 14. Low walls 1 m high (50) along y = -12 and x = -30.
 ///   A truck box 8 x 2.5 x 3.5 m (10) centred near (-10, -3.5) and a person (30) near (6, 2.5).
+///
+/// "dock": a loading dock (49, sides 52) level with base_link's floor (z = 0) over a yard
+///   1.2 m below (floor z = -1.2, 40). The dock's front edge runs across x = 4-8 m (seeded),
+///   its side edge along y = -3 to -5 m (seeded), for x < the front edge; it reaches back to
+///   x = -30 and y = 30. A dock leveller ramp (49) goes down from the front edge at 10 % to
+///   the yard (12 m long) for y in [2, 5.5], between side walls (50) 0.2 m thick reaching
+///   0.5 m above the dock. A building wall (50) at x = -12, a person (30) in the yard beyond
+///   the side edge. Scene::dropEdges(0.15) lists the true edges.
+///
+/// "hall_pit": the hall of the same seed with a pit (40, walls 52) 2 m along x, 1 m across
+///   (|y| < 0.5) and 0.5 m deep starting 5-8 m ahead, and a stairwell going down (49, risers
+///   52), |y| < 0.6: its top edge 4.5-6 m behind the origin, 10 steps of 0.18 m rise and
+///   0.28 m tread going away from the origin, then a landing 1.8 m down. Separate from
+///   "hall" so the hall's figures stay as they are.
 Scene makeScene(const std::string& name, std::uint32_t seed = 1);
 
 }  // namespace sim
