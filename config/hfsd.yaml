@@ -47,6 +47,8 @@ grid_min_height: 0.05       # m above the local ground; lower obstacle points ne
 grid_max_height: 2.5        # m above the local ground; higher ones (a beam over the mast, a ceiling) neither
 grid_see_over_obstacles: false  # true: floor seen beyond an obstacle is free, only its shadow unknown
                             #   (false: a column frees nothing beyond its first obstacle)
+grid_drop_height: 0.15      # m; a drop deeper than this where the ground ends (dock edge, pit, stairs
+                            #   down) occupies the edge cells and is published on drop_edges; 0 = off
 grid_frame: ""              # grid frame, z up (e.g. odom; looked up in tf); empty = target_frame
 cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this + 2 beam spacings are one object
 cluster_min_points: 10      # range-image points; smaller groups are no cluster

@@ -35,6 +35,7 @@ hfsd_gtest(test_reference hfsd_core hfsd_sim)  # method paper against the paper'
 hfsd_gtest(test_threads hfsd_core hfsd_sim)    # Params::threads: same results on any number of bands
 hfsd_gtest(test_alloc hfsd_core hfsd_sim)      # its own executable: it replaces the global operator new
 hfsd_gtest(test_grid hfsd_core hfsd_sim)
+hfsd_gtest(test_drops hfsd_core hfsd_sim hfsd_io)   # drop edges in the grid: dock, pit, stairs, ramp; road cells of real scans
 hfsd_gtest(test_sim hfsd_sim)
 hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
 

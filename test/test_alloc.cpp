@@ -8,6 +8,7 @@
 #include <new>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/occupancy_grid.hpp"
 #include "sim/simulator.hpp"
 
 namespace {
@@ -60,6 +61,39 @@ TEST(Allocations, NoneOncePerCloudBuffersAreSized) {
                                                                                      << hfsd::toString(method);
       }
       EXPECT_GT(det.result().n_ground, 1000U);
+    }
+  }
+}
+
+// The grid too, with its drop edges: a dock over a yard, two different clouds of one sensor.
+TEST(Allocations, GridNoneOnceSized) {
+  namespace sim = hfsd::sim;
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    const sim::Scene scene = sim::makeScene("dock", 1);
+    sim::SimOptions a, b;
+    b.seed = 2;
+    b.range_noise_sigma = 0.01F;
+    b.mount_x = 0.5F;
+    const sim::PackedCloud first = sim::pack(sim::simulate(scene, spec, a), sim::PointLayout::OusterRos48);
+    const sim::SimCloud second_cloud = sim::simulate(scene, spec, b);
+    const sim::PackedCloud second = sim::pack(second_cloud, sim::PointLayout::OusterRos48);
+    hfsd::Params p;
+    p.sensor = spec.model;
+    hfsd::FreeSpaceDetector d1(p), d2(p);
+    const hfsd::Result& r1 = d1.detect(first.view(), second_cloud.sensor_to_base);
+    const hfsd::Result& r2 = d2.detect(second.view(), second_cloud.sensor_to_base);
+    hfsd::OccupancyGridBuilder grid;
+    const Eigen::Vector2f centre(0.3F, -0.2F);
+    grid.build(r1, second_cloud.sensor_to_base, centre);
+    grid.build(r2, second_cloud.sensor_to_base, centre);
+    EXPECT_GT(grid.dropEdges().size(), 100U) << "the dock's edges are found";
+    for (const hfsd::Result* r : {&r1, &r2, &r1}) {
+      g_allocations = 0;
+      g_counting = true;
+      grid.build(*r, second_cloud.sensor_to_base, centre);
+      g_counting = false;
+      EXPECT_EQ(g_allocations.load(), 0) << sensor;
     }
   }
 }

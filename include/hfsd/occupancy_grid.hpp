@@ -30,6 +30,18 @@ struct GridParams {
   /// nothing) stays unknown. Use true when the sensor sees parts of its own vehicle, which
   /// would otherwise block every column (or drop them with min_range).
   bool see_over_obstacles = false;
+  /// A drop deeper than this (m) where a column's ground ends (a loading dock edge, a pit,
+  /// stairs down) occupies the edge cells; 0 = off: every gap between two ground returns of a
+  /// column is freed and no edge is found (the grid of earlier releases).
+  float drop_height = 0.15F;
+};
+
+/// A drop edge found by the grid: the last ground return of a column before a drop (the edge
+/// lies at most one beam spacing beyond it).
+struct DropEdge {
+  int row = 0, col = 0;                            ///< its pixel in Result::image
+  Eigen::Vector3f point = Eigen::Vector3f::Zero();  ///< grid frame, m
+  float depth = 0.0F;                              ///< m, how far the ground seen beyond lies below it
 };
 
 /// Returns an empty string when the grid parameters are usable, else what is wrong.
@@ -58,6 +70,16 @@ struct FreeSpaceGrid {
 ///  - a ground pixel nearer than the column's first blocking obstacle frees the cells along
 ///    the segment from the previous free point of the column (the sensor's cell for the first)
 ///    to its own cell: the beam swept that floor and hit nothing in between;
+///  - with GridParams::drop_height > 0, the segment between two consecutive ground returns of
+///    a column is freed only when it fits continuous ground: the height change within
+///    0.05 m + 0.12 m per m down and drop_height + 0.35 m per m up (the local walk's
+///    tight_tolerance, down_slope and max_gradient defaults), and the gap no longer than 3 times the spacing the next beam would leave on level
+///    ground at the previous return's height (the nearest point where a beam of the column
+///    after it, whatever it returned, passed that height), + 0.3 m. Otherwise only the return's own
+///    cell is freed and the gap stays unknown (nothing saw floor there). When the return (or an
+///    obstacle pixel) beyond the gap lies more than drop_height below the previous one, the
+///    ground ended in a drop: the cells from the previous return to where the beam passed its
+///    height (the edge lies in between) are occupied and the return is listed in dropEdges();
 ///  - ground pixels beyond a blocking obstacle free nothing: behind an obstacle stays unknown
 ///    unless another column (or sensor) sees it (GridParams::see_over_obstacles: they free
 ///    their own cell and start a new segment, so only the obstacle's shadow stays unknown).
@@ -79,18 +101,25 @@ class OccupancyGridBuilder {
                              const Eigen::Vector2f& centre);
 
   const FreeSpaceGrid& grid() const { return grid_; }
+  /// The drop edges of the last build() (empty with drop_height 0).
+  const std::vector<DropEdge>& dropEdges() const { return edges_; }
 
  private:
-  void traceFree(float x0, float y0, float x1, float y1);
+  void traceFree(float x0, float y0, float x1, float y1, std::uint8_t flag = 1);
 
   GridParams params_;
   FreeSpaceGrid grid_;
   std::vector<std::uint8_t> flags_;  // per cell: 1 free, 2 occupied
   // per image column: last ground height (target frame), squared horizontal distance of the
-  // nearest blocking obstacle, last free point (grid frame) and its cell
-  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_;
-  std::vector<std::int32_t> col_cell_;
-  std::vector<float> row_gx_, row_gy_, row_d2_;  // one image row in the grid frame
+  // nearest blocking obstacle, last free point (grid frame) and its cell; the last ground
+  // return's grid-frame z (NaN: none yet), its row and whether its drop edge is marked
+  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_, col_pz_;
+  std::vector<std::int32_t> col_cell_, col_row_;
+  std::vector<std::uint8_t> col_edge_;
+  std::vector<float> col_cross_;  // nearest distance a beam after the last ground return passed its height
+  std::vector<float> col_first_x_, col_first_y_, col_first_z_;  // the first return after it (z NaN: none)
+  std::vector<float> row_gx_, row_gy_, row_gz_, row_d2_;  // one image row in the grid frame
+  std::vector<DropEdge> edges_;
 };
 
 /// The geometry (origin, size, resolution) of a grid of `params` centred on `centre`, cell

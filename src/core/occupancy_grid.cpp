@@ -12,26 +12,62 @@ namespace {
 constexpr std::uint8_t kFreeFlag = 1, kOccupiedFlag = 2;
 constexpr int kMaxCellsPerSide = 4000;  // 16 M cells: 400 m at 0.1 m
 
+// Continuous ground between two consecutive ground returns of a column (drop_height > 0): the
+// height change within kDownNoise + kDownSlope per m of the gap down (the local walk's
+// tight_tolerance and default down_slope), within drop_height + kUpSlope per m up (its
+// max_gradient: a curb up is no drop), and the gap at most kGapFactor times the gap the next
+// beam would leave on level ground at the first return's height, + kGapMargin. The factor
+// leaves room for a ramp down (a 10 % ramp doubles the level gap where the beam falls at 20 %).
+constexpr float kDownNoise = 0.05F, kDownSlope = 0.12F, kUpSlope = 0.35F;
+constexpr float kGapFactor = 3.0F, kGapMargin = 0.30F;
+
 // Rank of a cell value for fusion: unknown < free < occupied. Grids from elsewhere may hold
 // probabilities: 50 and above count as occupied, 0-49 as free.
 inline int rank(std::int8_t v) { return v >= 50 ? 2 : v >= 0 ? 1 : 0; }
 constexpr std::int8_t kByRank[3] = {kCellUnknown, kCellFree, kCellOccupied};
 
 struct PlaneTransform {
-  float r00, r01, r02, r10, r11, r12, tx, ty, sx, sy;
+  float r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, sx, sy;
 };
 
-// Grid-frame x/y and squared horizontal distance from the sensor of one image row.
+// Grid-frame x/y/z and squared horizontal distance from the sensor of one image row.
 HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* __restrict X,
                                 const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
-                                float* __restrict gy, float* __restrict d2) {
+                                float* __restrict gy, float* __restrict gz, float* __restrict d2) {
   for (int c = 0; c < cols; ++c) {
     const float x = q.r00 * X[c] + q.r01 * Y[c] + q.r02 * Z[c] + q.tx;
     const float y = q.r10 * X[c] + q.r11 * Y[c] + q.r12 * Z[c] + q.ty;
     gx[c] = x;
     gy[c] = y;
+    gz[c] = q.r20 * X[c] + q.r21 * Y[c] + q.r22 * Z[c] + q.tz;
     d2[c] = (x - q.sx) * (x - q.sx) + (y - q.sy) * (y - q.sy);
   }
+}
+
+// The step from ground return P to the point C of the same column, both grid frame, the
+// sensor over (sx, sy). `cross`: the nearest horizontal distance from the sensor at which a
+// beam of the column after P (any valid return, C's included) passed P's height, infinite
+// when none went down. `gap`: the horizontal length |PC|; `band`: how far beyond P (along PC)
+// that beam passed P's height, at most `gap` (the ground of P ended before it when C lies
+// below it).
+struct Step {
+  bool continuous = true;
+  float gap = 0.0F, band = 0.0F;
+};
+inline Step judgeStep(float px, float py, float pz, float cx, float cy, float cz, float cross, float sx, float sy,
+                      float drop_height) {
+  Step st;
+  const float dx = cx - px, dy = cy - py;
+  st.gap = std::sqrt(dx * dx + dy * dy);
+  if (!(st.gap > kGapMargin)) return st;  // short steps are continuous (and NaN-safe)
+  const float dz = cz - pz;
+  const bool slope_ok = dz <= drop_height + kUpSlope * st.gap && dz >= -(kDownNoise + kDownSlope * st.gap);
+  const float pd = std::sqrt((px - sx) * (px - sx) + (py - sy) * (py - sy));
+  const float level = std::max(cross - pd, 0.0F);  // the level-ground gap of the next beam
+  const bool gap_ok = !(st.gap > kGapFactor * level + kGapMargin);  // infinite level: no bound
+  st.band = std::min(level, st.gap);
+  st.continuous = slope_ok && gap_ok;
+  return st;
 }
 
 }  // namespace
@@ -48,6 +84,9 @@ std::string checkGridParams(const GridParams& p) {
   if (!std::isfinite(p.min_height) || !std::isfinite(p.max_height) || !(p.min_height < p.max_height)) {
     return "grid_min_height " + std::to_string(p.min_height) + " must be < grid_max_height " +
            std::to_string(p.max_height);
+  }
+  if (!(p.drop_height >= 0.0F) || !std::isfinite(p.drop_height)) {
+    return "grid_drop_height " + std::to_string(p.drop_height) + " must be >= 0 (0 = off)";
   }
   return "";
 }
@@ -88,9 +127,10 @@ void OccupancyGridBuilder::setParams(const GridParams& params) {
   params_ = params;
 }
 
-// Marks the cells a segment crosses (grid-frame metres) free: clipped to the grid, then a
-// cell-by-cell walk (each crossed cell once, in the order the ray meets them).
-void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1) {
+// Marks the cells a segment crosses (grid-frame metres) with `flag` (free by default): clipped
+// to the grid, then a cell-by-cell walk (each crossed cell once, in the order the ray meets them).
+void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1, std::uint8_t flag) {
+  if (!(std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1))) return;
   const FreeSpaceGrid& g = grid_;
   const float inv = 1.0F / g.resolution;
   float u0 = (x0 - g.origin.x()) * inv, v0 = (y0 - g.origin.y()) * inv;
@@ -124,7 +164,7 @@ void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1) {
   // step never goes past the end cell's column or row, so the walk stays inside the grid.
   const std::ptrdiff_t w = g.width;
   std::uint8_t* p = flags_.data() + static_cast<std::ptrdiff_t>(iv) * w + iu;
-  *p |= kFreeFlag;
+  *p |= flag;
   const int step_u = ju > iu ? 1 : -1, step_v = jv > iv ? 1 : -1;
   const float inf = std::numeric_limits<float>::infinity();
   const float adu = std::abs(du), adv = std::abs(dv);
@@ -142,7 +182,7 @@ void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1) {
       next_v += delta_v;
       --left_v;
     }
-    *p |= kFreeFlag;
+    *p |= flag;
   }
 }
 
@@ -162,12 +202,15 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
 
   const Eigen::Matrix3f& R = sensor_to_grid.linear();
   const Eigen::Vector3f& t = sensor_to_grid.translation();
-  const float sx = t.x(), sy = t.y();  // the sensor's cell: where every column's beams start
+  const float sx = t.x(), sy = t.y(), sz = t.z();  // the sensor's cell: where every column's beams start
   const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
   const std::size_t w = static_cast<std::size_t>(grid_.width);
   const float lo = params_.min_height, hi = params_.max_height;
   const bool see_over = params_.see_over_obstacles;
+  const float drop = params_.drop_height;
+  const bool drops = drop > 0.0F;
   const float inf = std::numeric_limits<float>::infinity();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
   const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
 
   // Per-column state of the walk outward (bottom row first). Raw pointers: the flags are bytes,
@@ -176,21 +219,54 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   col_block_.assign(static_cast<std::size_t>(cols), inf);
   col_px_.assign(static_cast<std::size_t>(cols), sx);
   col_py_.assign(static_cast<std::size_t>(cols), sy);
+  col_pz_.assign(static_cast<std::size_t>(cols), nan);  // no ground return yet
   col_cell_.assign(static_cast<std::size_t>(cols), -2);  // no cell freed yet (-1: outside)
+  col_row_.assign(static_cast<std::size_t>(cols), -1);
+  col_edge_.assign(static_cast<std::size_t>(cols), 0);
+  col_cross_.assign(static_cast<std::size_t>(cols), inf);
+  col_first_x_.resize(static_cast<std::size_t>(cols));
+  col_first_y_.resize(static_cast<std::size_t>(cols));
+  col_first_z_.assign(static_cast<std::size_t>(cols), nan);
   row_gx_.resize(static_cast<std::size_t>(cols));
   row_gy_.resize(static_cast<std::size_t>(cols));
+  row_gz_.resize(static_cast<std::size_t>(cols));
   row_d2_.resize(static_cast<std::size_t>(cols));
+  edges_.clear();
+  if (drops && edges_.capacity() < 2 * static_cast<std::size_t>(cols)) edges_.reserve(2 * static_cast<std::size_t>(cols));
   float* const ground_z = col_ground_z_.data();
   float* const block = col_block_.data();
   float* const px = col_px_.data();
   float* const py = col_py_.data();
+  float* const pz = col_pz_.data();
   std::int32_t* const last_cell = col_cell_.data();
+  std::int32_t* const last_row = col_row_.data();
+  std::uint8_t* const edge_done = col_edge_.data();
+  float* const cross = col_cross_.data();
+  float* const first_x = col_first_x_.data();
+  float* const first_y = col_first_y_.data();
+  float* const first_z = col_first_z_.data();
   float* const GX = row_gx_.data();
   float* const GY = row_gy_.data();
+  float* const GZ = row_gz_.data();
   float* const D2 = row_d2_.data();
   std::uint8_t* const flags = flags_.data();
   const int gw = grid_.width;
-  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), t.x(), t.y(), sx, sy};
+  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
+                         R(2, 1), R(2, 2), t.x(), t.y(), t.z(), sx, sy};
+
+  // The ground of column c ended in a drop before the point (x, y, z) of row r: the cells from
+  // the column's last ground return to where the point's beam passed its height are occupied.
+  const auto markDrop = [&](int c, const Step& st, float x, float y, float z) {
+    edge_done[c] = 1;
+    const float f = st.gap > 0.0F ? st.band / st.gap : 0.0F;
+    traceFree(px[c], py[c], px[c] + f * (x - px[c]), py[c] + f * (y - py[c]), kOccupiedFlag);
+    DropEdge e;
+    e.row = last_row[c];
+    e.col = c;
+    e.point = Eigen::Vector3f(px[c], py[c], pz[c]);
+    e.depth = pz[c] - z;
+    edges_.push_back(e);
+  };
 
   for (int r = rows - 1; r >= 0; --r) {
     const float* X = img.x.ptr<float>(r);
@@ -198,9 +274,24 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     const float* Z = img.z.ptr<float>(r);
     const float* zt = res.z_target.ptr<float>(r);
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    rowToGrid(q, cols, X, Y, Z, GX, GY, D2);  // the whole row at once (vectorises)
+    const std::uint8_t* valid = img.valid.ptr<std::uint8_t>(r);
+    rowToGrid(q, cols, X, Y, Z, GX, GY, GZ, D2);  // the whole row at once (vectorises)
     for (int c = 0; c < cols; ++c) {
       const std::uint8_t l = lab[c];
+      if (drops && valid[c]) {
+        // Before the column's first ground return, its last ground is the vehicle's (the
+        // detector's ground height, in the grid frame by this pixel's two heights).
+        if (!(pz[c] == pz[c])) pz[c] = res.ground_height + (GZ[c] - zt[c]);
+        // Every return after the column's last ground return (a point the detector took for a
+        // reflection too) tells how far the next beam went before it passed that height.
+        const float hc = sz - GZ[c];
+        if (hc > 1e-3F) cross[c] = std::min(cross[c], std::sqrt(D2[c]) * (sz - pz[c]) / hc);
+        if (!(first_z[c] == first_z[c])) {  // the first return after it
+          first_x[c] = GX[c];
+          first_y[c] = GY[c];
+          first_z[c] = GZ[c];
+        }
+      }
       if (l != kGround && l != kObstacle) continue;
       const float gx = GX[c], gy = GY[c], d2 = D2[c];
       if (l == kGround) {
@@ -222,16 +313,46 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
           // Most steps near the vehicle stay in the cell already freed or go on to a cell
           // sharing a side with it: nothing to walk.
           flags[cell] |= kFreeFlag;
+        } else if (drops && pz[c] == pz[c]) {
+          // A step from the column's last ground return: freed only when it fits ground.
+          Step st = judgeStep(px[c], py[c], pz[c], gx, gy, GZ[c], cross[c], sx, sy, drop);
+          // Down beyond a drop, the first return after the last ground one may tell it when
+          // this one does not (far returns allow more slope): a beam that went on below
+          // where the ground should have been. Only then: alone it may be a reflection.
+          if (st.continuous && pz[c] - GZ[c] > drop && first_z[c] < pz[c] - drop) {
+            const Step first = judgeStep(px[c], py[c], pz[c], first_x[c], first_y[c], first_z[c], cross[c], sx, sy, drop);
+            if (!first.continuous) st.continuous = false;
+          }
+          if (st.continuous) {
+            traceFree(px[c], py[c], gx, gy);
+          } else {
+            // (from the vehicle, where the edge lies is not known: the gap just stays unknown)
+            if (!edge_done[c] && last_row[c] >= 0 && pz[c] - GZ[c] > drop) markDrop(c, st, gx, gy, GZ[c]);
+            if (cell >= 0) flags[cell] |= kFreeFlag;
+          }
         } else {
           traceFree(px[c], py[c], gx, gy);
         }
         px[c] = gx;
         py[c] = gy;
+        pz[c] = GZ[c];
         last_cell[c] = cell;
+        last_row[c] = r;
+        edge_done[c] = 0;
+        cross[c] = inf;
+        first_z[c] = nan;
         continue;
       }
       const float h = zt[c] - ground_z[c];
-      if (!(h >= lo && h <= hi)) continue;  // outside the band: neither occupies nor blocks
+      if (!(h >= lo && h <= hi)) {
+        // Outside the band: neither occupies nor blocks. Far below the column's last ground
+        // return, beyond a gap no ground bridges: the ground ended in a drop.
+        if (drops && h < -drop && !edge_done[c] && last_row[c] >= 0 && d2 < block[c] && pz[c] - GZ[c] > drop) {
+          const Step st = judgeStep(px[c], py[c], pz[c], gx, gy, GZ[c], cross[c], sx, sy, drop);
+          if (!st.continuous) markDrop(c, st, gx, gy, GZ[c]);
+        }
+        continue;
+      }
       // The obstacle blocks its column and both neighbours (the seam wraps): a single column
       // the detector saw as ground through an object (a pixel of a pallet top) frees nothing
       // behind it.

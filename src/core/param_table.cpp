@@ -165,6 +165,11 @@ const std::vector<Row>& rows() {
       {{"grid_see_over_obstacles", B, "false", "", 0, 0, "", "grid",
         "true: floor seen beyond an obstacle is free, only its shadow stays unknown", true},
        boolean([](ParamSet& s) -> bool& { return s.grid.see_over_obstacles; })},
+      {{"grid_drop_height", D, "0.15", "m", 0, 100, "", "grid",
+        "where the ground ends in a drop deeper than this (dock edge, pit, stairs down) the edge is occupied "
+        "(drop_edges); 0: off",
+        true},
+       f32([](ParamSet& s) -> float& { return s.grid.drop_height; })},
       {{"grid_frame", S, "", "", 0, 0, "", "wrapper", "frame of free_space_grid (z up, e.g. odom); empty: target_frame",
         true},
        text([](ParamSet& s) -> std::string& { return s.wrapper.grid_frame; })},
