@@ -50,7 +50,7 @@ INPUT (exactly one):
   --pcd FILE...
         PCD files with x, y, z (float32/float64) and an integer "label" field; any field
         offsets and point_step. Organized files are used as the range image.
-  --sim hall|yard|flat [--sensor os0-128|hdl64] [--seed N] [--frames N] [--step M]
+  --sim hall|yard|flat|dock|hall_pit [--sensor os0-128|hdl64] [--seed N] [--frames N] [--step M]
         Labelled scenes simulated in memory (frame i moves the vehicle i*M m along +x,
         M = 1 by default); sensor_to_target = the simulated sensor_to_base.
 
@@ -86,6 +86,12 @@ Options:
                               ground, so its block always has ground: how far it sits
                               from the ground around it). With several sequences also one
                               breakdown per sequence.
+  --grid-png DIR              the free-space grid per scan (DIR/<scan>.png, 40 m at 0.1 m
+                              around the sensor, 2 px a cell; the nodelet's grid defaults):
+                              free light grey, unknown dark grey, occupied black, drop
+                              edges red; one "grid" line per scan with its cell counts
+  --grid-drop-height H        the grid's drop_height, m (default 0.15; 0: off, the grid of
+                              releases before drop edges)
   --png DIR                   bird's-eye PNG per scan (DIR/<scan>.png): 800 x 800 px,
                               0.1 m/px, sensor in the centre, x forward = up, y left = left.
                               Colours: green = ground predicted ground (TP), magenta =
@@ -110,9 +116,41 @@ struct Options : InputOptions {
   Options() { method = hfsd::toString(hfsd::Params().method); }  // the nodelet's default
   float step = 1.0F;
   Protocol protocol = Protocol::Benchmark;
-  std::string csv, png_dir;
+  std::string csv, png_dir, grid_png_dir;
+  float grid_drop_height = hfsd::GridParams().drop_height;
   bool breakdown = false;
 };
+
+std::string fileName(std::string name) {
+  for (char& ch : name) {
+    if (ch == '/' || ch == '#' || ch == ' ') ch = '_';
+  }
+  return name;
+}
+
+void writeGridPng(const Options& o, const std::string& scan, const hfsd::Result& res,
+                  const Eigen::Isometry3f& sensor_to_target) {
+  hfsd::GridParams gp;
+  gp.drop_height = o.grid_drop_height;
+  const std::string problem = hfsd::checkGridParams(gp);
+  if (!problem.empty()) throw UsageError("--grid-drop-height: " + problem);
+  hfsd::OccupancyGridBuilder builder(gp);
+  const hfsd::FreeSpaceGrid& g = builder.build(res, sensor_to_target, Eigen::Vector2f::Zero());
+  std::size_t n[3] = {0, 0, 0};
+  for (const std::int8_t c : g.data) ++n[c == hfsd::kCellUnknown ? 0 : c == hfsd::kCellFree ? 1 : 2];
+  std::printf("grid      %s: free %zu occupied %zu unknown %zu cells, %zu drop edges (drop_height %g)\n", scan.c_str(),
+              n[1], n[2], n[0], builder.dropEdges().size(), static_cast<double>(gp.drop_height));
+  std::error_code ec;
+  fs::create_directories(o.grid_png_dir, ec);
+  const std::string path = (fs::path(o.grid_png_dir) / (fileName(scan) + ".png")).string();
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, renderGrid(g, builder.dropEdges()));
+  } catch (const cv::Exception& e) {
+    throw EvalError("--grid-png '" + path + "': " + e.what());
+  }
+  if (!ok) throw EvalError("--grid-png '" + path + "': cv::imwrite failed");
+}
 
 Options parseArgs(int argc, char** argv, bool& help) {
   Options o;
@@ -133,6 +171,10 @@ Options parseArgs(int argc, char** argv, bool& help) {
       o.csv = a.value(f);
     } else if (f == "--png") {
       o.png_dir = a.value(f);
+    } else if (f == "--grid-png") {
+      o.grid_png_dir = a.value(f);
+    } else if (f == "--grid-drop-height") {
+      o.grid_drop_height = parseFloat(a.value(f), f);
     } else if (f == "--breakdown") {
       o.breakdown = true;
     } else {
@@ -337,6 +379,7 @@ int run(const Options& o) {
         const hfsd::Result& res = detector->detect(f.view, f.sensor_to_target);
         ms = w.elapsedMs();
         predicted = &res.point_labels;
+        if (!o.grid_png_dir.empty()) writeGridPng(o, l.name, res, f.sensor_to_target);
       }
     } catch (const hfsd::InvalidInput& e) {
       throw EvalError("scan '" + l.name + "': " + e.what());

@@ -1,5 +1,6 @@
 #include "tools/eval/birds_eye.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -94,6 +95,45 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
   std::ostringstream s;
   s << toString(protocol) << ", " << opt.metres_per_px << " m/px";
   cv::putText(img, s.str(), cv::Point(8, y), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  return img;
+}
+
+cv::Mat renderGrid(const hfsd::FreeSpaceGrid& grid, const std::vector<hfsd::DropEdge>& edges, int px_per_cell) {
+  const int k = std::max(1, px_per_cell);
+  cv::Mat img(grid.height * k, grid.width * k, CV_8UC3, cv::Scalar(60, 60, 60));
+  // Image row 0 is the grid's largest x (forward up), image column 0 its largest y (left left).
+  const auto pixel = [&](float x, float y, int& u, int& v) {
+    u = static_cast<int>((grid.origin.y() + static_cast<float>(grid.height) * grid.resolution - y) / grid.resolution *
+                         static_cast<float>(k));
+    v = static_cast<int>((grid.origin.x() + static_cast<float>(grid.width) * grid.resolution - x) / grid.resolution *
+                         static_cast<float>(k));
+    return u >= 0 && v >= 0 && u < img.cols && v < img.rows;
+  };
+  for (int iy = 0; iy < grid.height; ++iy) {
+    for (int ix = 0; ix < grid.width; ++ix) {
+      const std::int8_t c = grid.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(grid.width) +
+                                      static_cast<std::size_t>(ix)];
+      if (c == hfsd::kCellUnknown) continue;
+      const cv::Scalar colour = c >= 50 ? cv::Scalar(0, 0, 0) : cv::Scalar(215, 215, 215);
+      const int u = (grid.height - 1 - iy) * k, v = (grid.width - 1 - ix) * k;
+      cv::rectangle(img, cv::Rect(u, v, k, k), colour, cv::FILLED);
+    }
+  }
+  for (const hfsd::DropEdge& e : edges) {
+    int u = 0, v = 0;
+    if (pixel(e.point.x(), e.point.y(), u, v)) cv::circle(img, cv::Point(u, v), 1, cv::Scalar(0, 0, 255), cv::FILLED);
+  }
+  int u = 0, v = 0;
+  const Eigen::Vector2f centre = grid.origin + 0.5F * grid.resolution * Eigen::Vector2f(grid.width, grid.height);
+  if (pixel(centre.x(), centre.y(), u, v)) {
+    cv::line(img, cv::Point(u - 6, v), cv::Point(u + 6, v), cv::Scalar(255, 255, 255), 1);
+    cv::line(img, cv::Point(u, v - 6), cv::Point(u, v + 6), cv::Scalar(255, 255, 255), 1);
+  }
+  const char* legend[] = {"free: light grey", "unknown: dark grey", "occupied: black", "drop edges: red"};
+  for (int i = 0; i < 4; ++i) {
+    cv::putText(img, legend[i], cv::Point(8, 18 + 16 * i), cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                i == 3 ? cv::Scalar(0, 0, 255) : cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
   return img;
 }
 

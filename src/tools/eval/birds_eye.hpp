@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "hfsd/cloud_view.hpp"
+#include "hfsd/occupancy_grid.hpp"
 #include "tools/eval/metrics.hpp"
 
 namespace hfsd {
@@ -38,6 +39,11 @@ const char* birdsEyeLegend();
 cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& sensor_to_target,
                        const std::vector<std::uint8_t>& predicted, const std::vector<std::uint32_t>& raw_labels,
                        Protocol protocol, const BirdsEyeOptions& options = BirdsEyeOptions());
+
+/// Renders a free-space grid seen from above, `px_per_cell` pixels a cell, x forward = up,
+/// y left = left: free light grey, unknown dark grey, occupied black, the drop edges red,
+/// the grid's centre (the vehicle) a white cross. A legend is drawn in the top-left corner.
+cv::Mat renderGrid(const hfsd::FreeSpaceGrid& grid, const std::vector<hfsd::DropEdge>& edges, int px_per_cell = 2);
 
 }  // namespace eval
 }  // namespace hfsd
