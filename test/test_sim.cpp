@@ -279,6 +279,50 @@ TEST(SimScene, HallShowsAllItsClassesAndLeavesTheOriginFree) {
   for (const auto& p : c.points) ASSERT_GT(p.range_mm, 0U);
 }
 
+// The true drop edges: a raised patch drops on its four sides (down pointing out), a pit is
+// dropped into from the floor around it (down pointing in), each border listed once; the flat
+// floor and shallower steps have none.
+TEST(SimScene, DropEdgesOfARaisedPatchAPitAndTheDock) {
+  EXPECT_TRUE(makeScene("flat").dropEdges(0.15F).empty());
+  Scene s;
+  GroundPatch raised;
+  raised.x0 = 0.0F; raised.x1 = 2.0F; raised.y0 = 0.0F; raised.y1 = 1.0F; raised.z0 = 0.5F;
+  s.add(raised);
+  GroundPatch pit = raised;
+  pit.x0 = 10.0F; pit.x1 = 11.0F; pit.z0 = -0.3F;
+  s.add(pit);
+  GroundPatch curb = raised;
+  curb.x0 = 20.0F; curb.x1 = 21.0F; curb.z0 = 0.1F;  // shallower than 0.15: no drop
+  s.add(curb);
+  const std::vector<Scene::DropPoint> e = s.dropEdges(0.15F, 0.1F);
+  std::size_t on_raised = 0, on_pit = 0;
+  for (const Scene::DropPoint& d : e) {
+    const Eigen::Vector2f p = d.point.head<2>();
+    const Eigen::Vector2f upper = p - 0.01F * d.down, lower = p + 0.01F * d.down;
+    EXPECT_NEAR(s.groundHeight(upper.x(), upper.y()) - s.groundHeight(lower.x(), lower.y()), d.depth, 1e-4F);
+    EXPECT_NEAR(d.point.z(), s.groundHeight(upper.x(), upper.y()), 1e-4F);
+    if (p.x() < 5.0F) {
+      ++on_raised;
+      EXPECT_NEAR(d.depth, 0.5F, 1e-4F);
+    } else {
+      ++on_pit;
+      EXPECT_LT(p.x(), 11.01F);
+      EXPECT_NEAR(d.depth, 0.3F, 1e-4F);
+      EXPECT_NEAR(d.point.z(), 0.0F, 1e-4F);  // the floor's rim
+    }
+  }
+  EXPECT_EQ(on_raised, 60U);  // (2 + 1 + 2 + 1) m at 0.1 m
+  EXPECT_EQ(on_pit, 40U);
+  // The dock: its front edge 4-8 m ahead and its side edge, 1.2 m deep.
+  const Scene dock = makeScene("dock", 1);
+  std::size_t deep = 0;
+  for (const Scene::DropPoint& d : dock.dropEdges(0.15F)) deep += std::abs(d.depth - 1.2F) < 1e-3F;
+  EXPECT_GT(deep, 1000U);
+  EXPECT_GT(dock.groundHeight(0.0F, 0.0F), -0.01F);
+  EXPECT_NEAR(dock.groundHeight(9.0F, 0.0F), -1.2F, 1e-4F);
+  EXPECT_NEAR(dock.groundHeight(0.0F, -6.0F), -1.2F, 1e-4F);
+}
+
 TEST(SimNoise, BelowFloorReflectionsAndDropout) {
   SimOptions opt;
   opt.n_below_floor = 100;
