@@ -77,6 +77,7 @@ endfunction()
 # dynamic_reconfigure, two instances).
 hfsd_rostest(test_ros_nodelet nodelet.test SOURCES ros/test_nodelet.cpp ros/test_clouds.cpp
              NEEDS hfsd_nodelet ${PROJECT_NAME}_gencfg)
+target_link_libraries(test_ros_nodelet hfsd_sim)  # drop_edges: the simulated dock
 # use_sim_time and a clock jumping back (a looping rosbag), in-process.
 hfsd_rostest(test_ros_time_jump time_jump.test SOURCES ros/test_time_jump.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
 # Soak: 10,000 clouds, 100 load/unload cycles, a 4-thread manager with two instances, in-process.

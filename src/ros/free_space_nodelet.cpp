@@ -103,6 +103,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       grid_pub_ = advertise<nav_msgs::OccupancyGrid>(*nh_, "free_space_grid", 1);
       markers_pub_ = advertise<visualization_msgs::MarkerArray>(*nh_, "obstacle_clusters", 1);
       clusters_cloud_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "obstacle_clusters_cloud", 1);
+      drop_edges_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "drop_edges", 1);
     }
 
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
@@ -331,7 +332,9 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       if (!lookupSensorToTarget(msg->header, s, sensor_to_target)) return;
       // Looked up before the detector is locked; a miss costs the grid only.
       const std::optional<Eigen::Isometry3d> target_to_grid =
-          grid_pub_.getNumSubscribers() > 0 ? lookupTargetToGrid(msg->header, s) : std::nullopt;
+          grid_pub_.getNumSubscribers() > 0 || drop_edges_pub_.getNumSubscribers() > 0
+              ? lookupTargetToGrid(msg->header, s)
+              : std::nullopt;
 
       const WantedOutputs want = wanted();
       std::lock_guard<std::mutex> lock(state_mutex_);  // the detector's buffers are shared state
@@ -407,6 +410,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       keep("free_space_grid", o.grid);
       keep("obstacle_clusters", o.markers);
       keep("obstacle_clusters_cloud", o.clusters_cloud);
+      keep("drop_edges", o.drop_edges);
     }
     if (o.ground) ground_pub_.publish(o.ground);
     if (o.obstacles) obstacles_pub_.publish(o.obstacles);
@@ -416,6 +420,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     if (o.grid) grid_pub_.publish(o.grid);
     if (o.markers) markers_pub_.publish(o.markers);
     if (o.clusters_cloud) clusters_cloud_pub_.publish(o.clusters_cloud);
+    if (o.drop_edges) drop_edges_pub_.publish(o.drop_edges);
   }
 
   /// Which outputs have a subscriber now.
@@ -429,6 +434,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     w.grid = grid_pub_.getNumSubscribers() > 0;
     w.markers = markers_pub_.getNumSubscribers() > 0;
     w.clusters_cloud = clusters_cloud_pub_.getNumSubscribers() > 0;
+    w.drop_edges = drop_edges_pub_.getNumSubscribers() > 0;
     return w;
   }
 
@@ -513,7 +519,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   Settings settings_;
   HFSDConfig config_;
   ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
-  ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_;
+  ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_, drop_edges_pub_;
   // touched only by NodeletLazy's connection callbacks
   std::unique_ptr<message_filters::Subscriber<sensor_msgs::PointCloud2>> sub_;
   std::atomic<bool> subscribed_{false};

@@ -114,5 +114,38 @@ void clusterMarkers(const ClusterResult& clusters, const std_msgs::Header& heade
   }
 }
 
+void dropEdgeCloud(const std::vector<DropEdge>& edges, const Result& result, const Eigen::Isometry3f& sensor_to_frame,
+                   const std_msgs::Header& header, sensor_msgs::PointCloud2& out) {
+  out.header = header;
+  out.height = 1;
+  out.fields.resize(4);
+  const char* names[4] = {"x", "y", "z", "depth"};
+  for (std::uint32_t k = 0; k < 4; ++k) {
+    out.fields[k].name = names[k];
+    out.fields[k].offset = 4 * k;
+    out.fields[k].datatype = sensor_msgs::PointField::FLOAT32;
+    out.fields[k].count = 1;
+  }
+  out.is_bigendian = false;
+  out.point_step = 16;
+  out.is_dense = true;
+  const RangeImage& img = result.image;
+  std::size_t n = 0;
+  out.data.resize(edges.size() * 16);
+  for (const DropEdge& e : edges) {
+    if (e.row < 0 || e.col < 0 || e.row >= img.rows() || e.col >= img.cols()) continue;
+    const Eigen::Vector3f p = sensor_to_frame * Eigen::Vector3f(img.x.at<float>(e.row, e.col),
+                                                                img.y.at<float>(e.row, e.col),
+                                                                img.z.at<float>(e.row, e.col));
+    if (!p.allFinite()) continue;
+    const float v[4] = {p.x(), p.y(), p.z(), e.depth};
+    std::memcpy(out.data.data() + 16 * n, v, 16);
+    ++n;
+  }
+  out.data.resize(16 * n);
+  out.width = static_cast<std::uint32_t>(n);
+  out.row_step = 16 * out.width;
+}
+
 }  // namespace ros_conversion
 }  // namespace hfsd

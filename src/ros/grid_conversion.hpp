@@ -5,9 +5,11 @@
 
 #include <Eigen/Geometry>
 #include <nav_msgs/OccupancyGrid.h>
+#include <sensor_msgs/PointCloud2.h>
 #include <std_msgs/Header.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
 
@@ -30,6 +32,12 @@ FreeSpaceGrid fromGridMsg(const nav_msgs::OccupancyGrid& msg, Eigen::Isometry3f&
 /// (the boxes are in it) and the cloud's stamp.
 void clusterMarkers(const ClusterResult& clusters, const std_msgs::Header& header,
                     visualization_msgs::MarkerArray& out);
+
+/// The grid's drop edges as a cloud in `header`'s frame: one point per edge (the last ground
+/// return before the drop, its pixel of `result`'s image mapped by `sensor_to_frame`), fields
+/// x y z and depth (m the ground seen beyond lies below it), float32, height 1 (dense).
+void dropEdgeCloud(const std::vector<DropEdge>& edges, const Result& result, const Eigen::Isometry3f& sensor_to_frame,
+                   const std_msgs::Header& header, sensor_msgs::PointCloud2& out);
 
 }  // namespace ros_conversion
 }  // namespace hfsd

@@ -42,14 +42,22 @@ Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, 
     ros_conversion::toImageMsg(result.normals, h, *out.normals);
   }
 
-  if (want.grid && target_to_grid) {
+  if ((want.grid || want.drop_edges) && target_to_grid) {
     const std::string& frame = s.grid_frame.empty() ? s.target_frame : s.grid_frame;
     const FreeSpaceGrid& grid = b.grid.build(result, (*target_to_grid * sensor_to_target).cast<float>(),
                                              target_to_grid->translation().head<2>().cast<float>());
-    std_msgs::Header h = in.header;
-    h.frame_id = frame;
-    out.grid = boost::make_shared<nav_msgs::OccupancyGrid>();
-    ros_conversion::toGridMsg(grid, h, *out.grid);
+    if (want.grid) {
+      std_msgs::Header h = in.header;
+      h.frame_id = frame;
+      out.grid = boost::make_shared<nav_msgs::OccupancyGrid>();
+      ros_conversion::toGridMsg(grid, h, *out.grid);
+    }
+    if (want.drop_edges) {
+      std_msgs::Header h = in.header;
+      h.frame_id = s.target_frame;
+      out.drop_edges = boost::make_shared<sensor_msgs::PointCloud2>();
+      ros_conversion::dropEdgeCloud(b.grid.dropEdges(), result, sensor_to_target.cast<float>(), h, *out.drop_edges);
+    }
   }
 
   if (want.markers || want.clusters_cloud) {

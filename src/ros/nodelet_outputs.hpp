@@ -23,12 +23,12 @@ namespace hfsd {
 /// Which outputs have a subscriber.
 struct WantedOutputs {
   bool ground = false, obstacles = false, labels = false, labels_color = false, normals = false;
-  bool grid = false, markers = false, clusters_cloud = false;
+  bool grid = false, markers = false, clusters_cloud = false, drop_edges = false;
 };
 
 /// The messages of one cloud; null where nobody listens.
 struct Outputs {
-  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud;
+  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud, drop_edges;
   boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
   boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
   boost::shared_ptr<visualization_msgs::MarkerArray> markers;
@@ -41,8 +41,8 @@ struct OutputBuilders {
   cv::Mat color;
 };
 
-/// Builds the wanted outputs of `in` (viewed as `view`) from `result`. The grid needs
-/// `target_to_grid` (no grid without it); ground/obstacles are in target_frame unless the
+/// Builds the wanted outputs of `in` (viewed as `view`) from `result`. The grid and its drop
+/// edges (in target_frame) need `target_to_grid` (neither without it); ground/obstacles are in target_frame unless the
 /// settings say sensor. Throws hfsd::InvalidInput when the result does not match the cloud.
 Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
                      const Settings& s, const Eigen::Isometry3d& sensor_to_target,

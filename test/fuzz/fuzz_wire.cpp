@@ -24,6 +24,7 @@
 // reason (no other exception); an accepted one has a valid view over its data, a non-empty
 // frame and a non-zero stamp, and must not throw in detection or output building; outputs
 // exist exactly when wanted, with the input's stamp, the right frames and consistent sizes.
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -92,7 +93,7 @@ Walk walkPointCloud2(const std::uint8_t* d, std::size_t n) {
 
 // Settings picked by header.seq above the eight "wanted" bits.
 constexpr std::uint32_t kPaper = 1U << 8, kOrganized = 1U << 9, kSensorFrame = 1U << 10, kGridFrame = 1U << 11,
-                        kNoGridTf = 1U << 12, kSpherical = 1U << 13;
+                        kNoGridTf = 1U << 12, kSpherical = 1U << 13, kDropEdges = 1U << 14;
 constexpr int kSettingBits = 5;  // kPaper .. kGridFrame, kSpherical: which of the settings below
 
 hfsd::Settings settingsOf(int variant) {
@@ -192,6 +193,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   bool* const wanted[] = {&want.ground, &want.obstacles, &want.labels, &want.labels_color,
                           &want.normals, &want.grid, &want.markers, &want.clusters_cloud};
   for (int k = 0; k < 8; ++k) *wanted[k] = (seq >> k) & 1U;
+  want.drop_edges = (seq & kDropEdges) != 0;
 
   hfsd::FreeSpaceDetector detector(s.params);
   hfsd::OutputBuilders builders;
@@ -246,6 +248,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     HFSD_FUZZ_REQUIRE(g.header.stamp == stamp && g.header.frame_id == (s.grid_frame.empty() ? s.target_frame : s.grid_frame));
     HFSD_FUZZ_REQUIRE(g.info.width > 0 && g.data.size() == std::size_t{g.info.width} * g.info.height);
     for (const std::int8_t c : g.data) HFSD_FUZZ_REQUIRE(c == -1 || (c >= 0 && c <= 100));
+  }
+
+  HFSD_FUZZ_REQUIRE(!out.drop_edges == !(want.drop_edges && target_to_grid));
+  if (out.drop_edges) {
+    const auto& e = *out.drop_edges;
+    HFSD_FUZZ_REQUIRE(e.header.stamp == stamp && e.header.frame_id == s.target_frame && e.height == 1);
+    HFSD_FUZZ_REQUIRE(e.point_step == 16 && e.data.size() == std::size_t{e.width} * 16);
+    for (std::size_t i = 0; i < e.data.size(); i += 4) {
+      float v;
+      std::memcpy(&v, e.data.data() + i, 4);
+      HFSD_FUZZ_REQUIRE(std::isfinite(v));
+    }
   }
 
   HFSD_FUZZ_REQUIRE(!out.markers == !want.markers && !out.clusters_cloud == !want.clusters_cloud);

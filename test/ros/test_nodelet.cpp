@@ -41,6 +41,7 @@
 #include "ros/grid_conversion.hpp"
 #include "ros/published_messages.hpp"
 #include "ros_test_util.hpp"
+#include "sim/simulator.hpp"
 #include "test_clouds.hpp"
 
 using sensor_msgs::PointCloud2;
@@ -975,6 +976,49 @@ TEST(FreeSpaceNodelet, GridMarkersAndClusterCloudArePublishedAndLazy) {
       ASSERT_EQ(hfsd_test::readAs(*c, 0, k, "cluster"), expected.point_cluster[i]) << "point " << i;
     }
   }
+}
+
+// drop_edges: alone it makes the nodelet subscribe; one point per edge of the core's grid
+// (x y z in target_frame and the depth), here the simulated dock's edges 1.2 m over the yard.
+TEST(FreeSpaceNodelet, DropEdgesArePublishedAndLazy) {
+  sendStaticTf("sensor_drop", 1.8);
+  loadDetector("/t_drop/hfsd", {{"tf_timeout", "0.5"}});
+  Feeder feed("/t_drop/points");
+  EXPECT_EQ(masterSubscribers("/t_drop/points"), 0U) << "subscribed to points with nobody listening";
+  namespace sim = hfsd::sim;
+  const sim::SimCloud sc = sim::simulate(sim::makeScene("dock", 1), sim::sensorSpec("os0-128"), sim::SimOptions());
+  PointCloud2 cloud;
+  hfsd::ros_conversion::toCloudMsg(sim::pack(sc, sim::PointLayout::OusterRos48), cloud);
+  cloud.header.frame_id = "sensor_drop";
+  const Eigen::Isometry3d T = sensorToBase(1.8);
+  const hfsd::Result core = coreResult(cloud, T);
+  hfsd::OccupancyGridBuilder builder;
+  builder.build(core, T.cast<float>(), Eigen::Vector2f::Zero());
+  const std::vector<hfsd::DropEdge>& expected = builder.dropEdges();
+  ASSERT_GT(expected.size(), 500U);
+
+  Catcher<PointCloud2> edges("/t_drop/drop_edges");
+  ASSERT_TRUE(feed.waitSubscribed()) << "drop_edges does not count as an output";
+  const ros::Time stamp = feed.publish(cloud);
+  auto e = edges.waitFor(stamp);
+  ASSERT_TRUE(e) << "no drop_edges";
+  EXPECT_EQ(e->header.frame_id, "base_link");
+  EXPECT_EQ(e->height, 1U);
+  ASSERT_EQ(e->width, expected.size());
+  ASSERT_EQ(e->fields.size(), 4U);
+  EXPECT_EQ(e->fields[3].name, "depth");
+  for (std::uint32_t k = 0; k < e->width; k += 37) {
+    const hfsd::DropEdge& x = expected[k];
+    EXPECT_NEAR(hfsd_test::readAs(*e, 0, k, "x"), x.point.x(), 1e-3);
+    EXPECT_NEAR(hfsd_test::readAs(*e, 0, k, "y"), x.point.y(), 1e-3);
+    EXPECT_NEAR(hfsd_test::readAs(*e, 0, k, "z"), x.point.z(), 1e-3);
+    EXPECT_NEAR(hfsd_test::readAs(*e, 0, k, "depth"), x.depth, 1e-4);
+    EXPECT_NEAR(x.point.z(), 0.0, 0.05) << "on the dock";
+    EXPECT_GT(x.depth, 0.15F);  // the yard, or a wall face rising from it, below
+    EXPECT_LT(x.depth, 1.25F);
+  }
+  edges.shutdown();
+  EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, kHung)) << "kept the subscription after all left";
 }
 
 TEST(FreeSpaceNodelet, GridFrameFromTfAndGridParameters) {
