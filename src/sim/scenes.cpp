@@ -241,9 +241,9 @@ Scene makeDock(std::uint32_t seed) {
   for (float y : {kRampY0 - 0.1F, kRampY1 + 0.1F})
     s.add(box(Vector3f(edge_x + 0.5F * ramp_len, y, 0.5F * (0.5F - kDrop)), Vector3f(ramp_len, 0.2F, 0.5F + kDrop),
               kBuilding));
-  // A person in the yard.
   // The building behind the dock: its wall stands on the dock, across its whole width.
   s.add(standing(-12.0F, 0.5F * (20.0F - side_y), 0.0F, Vector3f(0.3F, 20.0F + side_y, 6.0F), kBuilding));
+  // A person in the yard.
   s.add(person(edge_x + rng.uniform(6.0F, 10.0F), -side_y - rng.uniform(1.0F, 4.0F), -kDrop));
   return s;
 }

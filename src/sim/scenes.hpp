@@ -40,9 +40,9 @@ std::vector<std::string> sceneNames();
 ///   its side edge along y = -3 to -5 m (seeded), for x < the front edge; it reaches back to
 ///   x = -30 and y = 30. A dock leveller ramp (49) goes down from the front edge at 10 % to
 ///   the yard (12 m long) for y in [2, 5.5], between side walls (50) 0.2 m thick reaching
-///   0.5 m above the dock. A building wall (50) on the dock at x = -12 (for y from the side edge to
-///   20), a person (30) in the yard beyond
-///   the side edge. Scene::dropEdges(0.15) lists the true edges.
+///   0.5 m above the dock. A building wall (50) on the dock at x = -12 (for y from the side
+///   edge to 20), a person (30) in the yard beyond the side edge. Scene::dropEdges(0.15)
+///   lists the true edges.
 ///
 /// "hall_pit": the hall of the same seed with a pit (40, walls 52) 2 m along x, 1 m across
 ///   (|y| < 0.5) and 0.5 m deep starting 5-8 m ahead, and a stairwell going down (49, risers
