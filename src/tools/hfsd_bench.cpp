@@ -92,6 +92,7 @@ Options:
                       cv::setNumThreads(0), i.e. no threading; N > 1: cv::setNumThreads(N))
   --grid-size S       free-space grid side, m (default 40)
   --grid-resolution R free-space grid cell size, m (default 0.1)
+  --grid-drop-height H  the grid's drop_height, m (default 0.15; 0: no drop handling)
   --no-ransac         skip the RANSAC row
   --help              this text
 
@@ -151,6 +152,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
       o.grid.size = parseFloat(a.value(f), f);
     } else if (f == "--grid-resolution") {
       o.grid.resolution = parseFloat(a.value(f), f);
+    } else if (f == "--grid-drop-height") {
+      o.grid.drop_height = parseFloat(a.value(f), f);
     } else if (f == "--no-ransac") {
       o.ransac = false;
     } else {
@@ -247,8 +250,8 @@ int run(const Options& o) {
     times.declare(kDetect, "hfsd::FreeSpaceDetector::detect, back to back");
     times.declare(kDetectBetween, "detect with grid + clusters between (partly out of cache)");
     char grid_note[96];
-    std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m", o.grid.size,
-                  o.grid.resolution);
+    std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m, drop %g m",
+                  o.grid.size, o.grid.resolution, o.grid.drop_height);
     times.declare(kGrid, grid_note);
     times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
 #ifdef HFSD_HAVE_ROS_CONVERSION
