@@ -1,4 +1,4 @@
-// The named scenes of the simulator (flat, hall, yard).
+// The named scenes of the simulator (flat, hall, yard, dock, hall_pit).
 #pragma once
 
 #include <cstdint>

@@ -90,7 +90,7 @@ TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
   const struct {
     std::string args, line;
   } cases[] = {
-      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)"},
+      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit)"},
       {"_sim_sensor:=os9 __name:=replay_os9",
        "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, kitti)"},
       {"_path:=/nonexistent/hfsd_clouds __name:=replay_missing",
@@ -120,7 +120,7 @@ TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
   const Outcome r = run("roslaunch hfsd demo.launch scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
   const std::string all = r.out + r.err;
   ASSERT_NE(r.code, 124) << "demo.launch did not stop after the replay died:\n" << all;
-  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard)"), std::string::npos) << all;
+  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit)"), std::string::npos) << all;
   EXPECT_NE(all.find("REQUIRED process [replay"), std::string::npos) << all;
 }
 
