@@ -35,6 +35,7 @@ hfsd_gtest(test_reference hfsd_core hfsd_sim)  # method paper against the paper'
 hfsd_gtest(test_threads hfsd_core hfsd_sim)    # Params::threads: same results on any number of bands
 hfsd_gtest(test_alloc hfsd_core hfsd_sim)      # its own executable: it replaces the global operator new
 hfsd_gtest(test_grid hfsd_core hfsd_sim)
+hfsd_gtest(test_drops hfsd_core hfsd_sim hfsd_io)   # drop edges in the grid: dock, pit, stairs, ramp; road cells of real scans
 hfsd_gtest(test_sim hfsd_sim)
 hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
 
@@ -89,7 +90,7 @@ endfunction()
 # dynamic_reconfigure, two instances).
 hfsd_rostest(test_ros_nodelet nodelet.test SOURCES ros/test_nodelet.cpp ros/test_clouds.cpp
              NEEDS hfsd_nodelet ${PROJECT_NAME}_gencfg)
-target_link_libraries(test_ros_nodelet hfsd_sim)  # a simulated hall for `labelled`
+target_link_libraries(test_ros_nodelet hfsd_sim)  # a simulated hall for `labelled`, the dock for drop_edges
 # use_sim_time and a clock jumping back (a looping rosbag), in-process.
 hfsd_rostest(test_ros_time_jump time_jump.test SOURCES ros/test_time_jump.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
 # Soak: 10,000 clouds, 100 load/unload cycles, a 4-thread manager with two instances, in-process.
