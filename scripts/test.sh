@@ -39,9 +39,13 @@ export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
 rm -rf "$BUILD_DIR/test_results" "$ROS_HOME/log"
 # -j1: tests measure nothing about time, but rostests start masters and must not overlap.
 # Show results, failures and every skip with its reason (the line after gtest's "Skipped").
+# A failing test does not fail make (catkin's run_tests.py writes its JUnit file and returns
+# 0); make itself failing means the run stopped early (a hung or killed test, a broken
+# target) and the tests after it wrote no results, so it counts as a failure.
 make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" |
   awk '/^\[( +OK|  FAILED|  SKIPPED|  PASSED|==========)/ || /FAIL|Failure|error:/ {print; next}
-       /: Skipped$/ {print; getline; print "    skip reason: " $0}' || true
+       /: Skipped$/ {print; getline; print "    skip reason: " $0}'
+make_rc=${PIPESTATUS[0]}
 
 echo
 catkin_test_results "$BUILD_DIR/test_results"
@@ -86,6 +90,11 @@ if [[ "$BUILD_DIR" == build_sanitize ]]; then
   else
     echo "test: no sanitizer report in the test output and ROS logs"
   fi
+fi
+
+if [[ "$make_rc" -ne 0 ]]; then
+  echo "test: make run_tests stopped early (exit $make_rc): the tests after that point did not run"
+  failed=$((failed + 1))
 fi
 
 rc=0
