@@ -121,7 +121,13 @@ void checkResult(const hfsd::Result& r, const hfsd::CloudView& view, const hfsd:
   for (std::size_t i = 0; i < r.point_labels.size(); ++i) {
     const std::int32_t pix = r.image.point_pixel[i];
     HFSD_FUZZ_REQUIRE(pix >= -1 && pix < rows * cols);
-    HFSD_FUZZ_REQUIRE(r.point_labels[i] == (pix < 0 ? hfsd::kInvalid : r.labels.ptr<std::uint8_t>()[pix]));
+    const std::uint8_t pixel_label = pix < 0 ? static_cast<std::uint8_t>(hfsd::kInvalid) : r.labels.ptr<std::uint8_t>()[pix];
+    if (r.point_labels[i] == pixel_label) continue;
+    // Only `local` on a projected image relabels a point: one that shares an obstacle pixel
+    // with the nearer point the pixel holds may be ground (the shared points' stage).
+    HFSD_FUZZ_REQUIRE(p.method == hfsd::Method::Local && r.image.projected && pix >= 0);
+    HFSD_FUZZ_REQUIRE(pixel_label == hfsd::kObstacle && r.point_labels[i] == hfsd::kGround);
+    HFSD_FUZZ_REQUIRE(r.image.pixel_point.ptr<std::int32_t>()[pix] != static_cast<std::int32_t>(i));
   }
   if (p.keep_normals) HFSD_FUZZ_REQUIRE(r.normals.rows == rows && r.normals.cols == cols);
 }
