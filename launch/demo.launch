@@ -2,6 +2,7 @@
   <!-- hfsd_replay -> hfsd/FreeSpaceNodelet (own manager) -> hfsd_demo_monitor (bird's-eye PNG),
        optionally rviz. Without data:= it replays a simulated scene (hfsd_sim), with data:= a
        KITTI .bin / PCD file or a directory of them. -->
+  <arg name="bond" default="true" doc="false: load the nodelets with --no-bond (the manager keeps them if their loader process dies)"/>
   <arg name="scene" default="hall" doc="simulated scene: hall | yard | flat"/>
   <arg name="sim_sensor" default="os0-128" doc="simulated sensor: os0-128 | os1-128 | os0-64 | hdl64 | vlp16"/>
   <arg name="sim_frames" default="3" doc="distinct simulated clouds, 1 m apart along x (hfsd_replay sim_step)"/>
@@ -45,6 +46,7 @@
     <arg name="method" value="$(arg method)"/>
     <arg name="log_clouds" value="$(arg log_clouds)"/>
     <arg name="config" value="$(arg config)"/>
+    <arg name="bond" value="$(arg bond)"/>
   </include>
 
   <!-- Not required: after its summary (or a failure) the monitor ends the launch itself, as

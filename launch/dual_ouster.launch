@@ -12,6 +12,7 @@
   <arg name="log_clouds" default="false" doc="the detectors log one line per cloud"/>
   <arg name="max_age" default="0.5" doc="s: an input grid older than this, relative to the one just in, is left out of the fused grid"/>
   <arg name="grid_frame" default="base_link" doc="frame of the fused grid (e.g. odom, if tf has it)"/>
+  <arg name="bond" default="true" doc="false: load the nodelets with --no-bond (the manager keeps them if their loader process dies)"/>
   <arg name="rviz" default="false" doc="start rviz with rviz/dual.rviz (both sensors' clouds, the fused grid)"/>
 
   <!-- HFSD_MANAGER_PREFIX: empty normally; the sanitize test pass preloads ASan through it -->
@@ -34,6 +35,7 @@
       <arg name="manager" value="/$(arg manager)"/>
       <arg name="sensor" value="os0-128"/>
       <arg name="log_clouds" value="$(arg log_clouds)"/>
+      <arg name="bond" value="$(arg bond)"/>
     </include>
   </group>
 
@@ -50,13 +52,14 @@
       <arg name="manager" value="/$(arg manager)"/>
       <arg name="sensor" value="os0-128"/>
       <arg name="log_clouds" value="$(arg log_clouds)"/>
+      <arg name="bond" value="$(arg bond)"/>
     </include>
   </group>
 
   <!-- One grid for the planner: each detector builds its grid in base_link, centred on the
        vehicle (same cells for both), only while this nodelet listens, i.e. while someone
        subscribes to /free_space_grid. -->
-  <node pkg="nodelet" type="nodelet" name="grid_fusion" args="load hfsd/GridFusionNodelet $(arg manager)"
+  <node pkg="nodelet" type="nodelet" name="grid_fusion" args="$(eval 'load hfsd/GridFusionNodelet ' + manager + ('' if bond else ' --no-bond'))"
         output="screen">
     <rosparam param="inputs">[front/free_space_grid, rear/free_space_grid]</rosparam>
     <param name="frame" value="$(arg grid_frame)"/>

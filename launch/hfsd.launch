@@ -18,6 +18,7 @@
   <arg name="config" default="$(find hfsd)/config/hfsd.yaml" doc="parameter file loaded first"/>
   <arg name="num_worker_threads" default="4" doc="threads of the manager we start"/>
   <arg name="output" default="screen" doc="where the manager and nodelet print: screen | log"/>
+  <arg name="bond" default="true" doc="true: the manager unloads the nodelet when this loader process dies (nodelet's bond); false: load with --no-bond"/>
 
   <!-- manager:="" also means own (as before the default was named) -->
   <arg name="own_manager" value="$(eval arg('manager') in ('', 'own'))"/>
@@ -31,7 +32,7 @@
     <param name="num_worker_threads" value="$(arg num_worker_threads)"/>
   </node>
 
-  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load hfsd/FreeSpaceNodelet $(arg manager_name)"
+  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="$(eval 'load hfsd/FreeSpaceNodelet ' + manager_name + ('' if bond else ' --no-bond'))"
         output="$(arg output)">
     <remap from="points" to="$(arg points)"/>
     <rosparam file="$(arg config)" command="load"/>

@@ -9,6 +9,7 @@
   <arg name="sensor" default="os0-128" doc="sensor preset for spherical projection (kitti, os0-128, ...)"/>
   <arg name="leaf_size" default="0.2" doc="m, VoxelGrid's cube edge"/>
   <arg name="log_clouds" default="false" doc="the detector logs one line per cloud"/>
+  <arg name="bond" default="true" doc="false: load the nodelets with --no-bond (the manager keeps them if their loader process dies)"/>
 
   <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen"
         launch-prefix="$(optenv HFSD_MANAGER_PREFIX)">
@@ -20,9 +21,10 @@
     <arg name="points" value="$(arg points)"/>
     <arg name="sensor" value="$(arg sensor)"/>
     <arg name="log_clouds" value="$(arg log_clouds)"/>
+    <arg name="bond" value="$(arg bond)"/>
   </include>
 
-  <node pkg="nodelet" type="nodelet" name="voxel_obstacles" args="load pcl/VoxelGrid $(arg manager)" output="screen">
+  <node pkg="nodelet" type="nodelet" name="voxel_obstacles" args="$(eval 'load pcl/VoxelGrid ' + manager + ('' if bond else ' --no-bond'))" output="screen">
     <remap from="~input" to="obstacles"/>
     <remap from="~output" to="obstacles_voxels"/>
     <param name="leaf_size" value="$(arg leaf_size)"/>

@@ -85,7 +85,8 @@ if [[ "$BUILD_DIR" == build_sanitize ]]; then
   if [[ -n "$reports" ]]; then
     echo "test: sanitizer reports in:"
     sed 's/^/  /' <<< "$reports"
-    grep -rhE -A12 "ERROR: (Address|Leak)Sanitizer|runtime error:" $reports | head -60
+    # the whole first report: where it happened, where the memory was freed
+    grep -rhE -A60 "ERROR: (Address|Leak)Sanitizer|runtime error:" $reports | head -150
     failed=$((failed + 1))
   else
     echo "test: no sanitizer report in the test output and ROS logs"

@@ -118,9 +118,10 @@ TEST(Executables, MonitorWithoutCloudsNamesTheTimeoutExit1) {
 }
 
 // demo.launch with a scene that does not exist: the replay (required) dies and the launch ends
-// with its line, instead of the monitor waiting for clouds that never come.
+// with its line, instead of the monitor waiting for clouds that never come. (bond:=false: see
+// test/ros/manager.test.)
 TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
-  const Outcome r = run("roslaunch hfsd demo.launch scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
+  const Outcome r = run("roslaunch hfsd demo.launch bond:=false scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
   const std::string all = r.out + r.err;
   ASSERT_NE(r.code, 124) << "demo.launch did not stop after the replay died:\n" << all;
   EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit)"), std::string::npos) << all;
@@ -131,7 +132,7 @@ TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
 // launch itself (end_launch), so no process "has died" and no REQUIRED banner follows; the
 // launch exits 0 by itself.
 TEST(Executables, DemoLaunchEndsCleanlyAfterItsClouds) {
-  const Outcome r = run("env ROSCONSOLE_STDOUT_LINE_BUFFERED=1 roslaunch hfsd demo.launch clouds:=2 log_clouds:=false out_dir:=" +
+  const Outcome r = run("env ROSCONSOLE_STDOUT_LINE_BUFFERED=1 roslaunch hfsd demo.launch bond:=false clouds:=2 log_clouds:=false out_dir:=" +
                             ::testing::TempDir(),
                         300);
   const std::string all = r.out + r.err;
