@@ -119,9 +119,9 @@ TEST(LocalSim, SlopesAreGround) {
   const double fp = static_cast<double>(paper_ground) / slope_points;
   const double fl = static_cast<double>(local_ground) / slope_points;
   std::printf("[ INFO     ] yard slope points labelled ground: paper %.1f %%, local %.1f %%\n", 100 * fp, 100 * fl);
-  // Measured 2026-12-12: paper 36.4 %, local 92.4 % (the misses are far rings of the 12 %
-  // section, where the ring spacing outgrows the tolerance).
-  EXPECT_GE(fl, 0.90);
+  // Measured: paper 36.4 %, local 99.6 % (94.0 % before the walk followed its column's slope:
+  // the far rings of the 12 % section, where the ring spacing outgrew the tolerance).
+  EXPECT_GE(fl, 0.97);
   EXPECT_GT(fl, fp + 0.40);
 }
 
@@ -249,7 +249,9 @@ TEST(LocalSim, DownhillRoadIsGround) {
   std::printf("[ INFO     ] downhill road points labelled ground: %.1f %% (symmetric rule (b): %.1f %%)\n",
               100 * kept, 100 * kept_symmetric);
   EXPECT_GE(kept, 0.97);
-  EXPECT_GT(kept, kept_symmetric + 0.03);  // measured: 98.1 % vs 92.9 %
+  // Measured: 98.3 % vs 95.8 % (98.1 % vs 92.9 % before the walk followed its column's
+  // slope, which keeps part of the falling road by itself).
+  EXPECT_GT(kept, kept_symmetric + 0.015);
 }
 
 // The ground falls away 0.5 m within 8 m to one side of the vehicle (a road banking sideways):

@@ -22,12 +22,13 @@ using hfsd::detail::SimdPath;
 
 // Per-column state of the walk for n columns, as classifyLocal starts it.
 struct Walk {
-  std::vector<float> z, d, run, base, lo, hi;
+  std::vector<float> z, d, run, base, lo, hi, g;
   std::vector<std::uint8_t> has_run, open;
   explicit Walk(int n, float ground)
-      : z(n, ground), d(n, 0.0F), run(n, 0.0F), base(n, ground), lo(n, 0.0F), hi(n, 0.0F), has_run(n, 0), open(n, 0) {}
+      : z(n, ground), d(n, 0.0F), run(n, 0.0F), base(n, ground), lo(n, 0.0F), hi(n, 0.0F), g(n, 0.0F), has_run(n, 0),
+        open(n, 0) {}
   ColumnState state() {
-    return {z.data(), d.data(), run.data(), base.data(), has_run.data(), open.data(), lo.data(), hi.data()};
+    return {z.data(), d.data(), run.data(), base.data(), has_run.data(), open.data(), lo.data(), hi.data(), g.data()};
   }
   template <class T>
   static bool same(const std::vector<T>& a, const std::vector<T>& b) {
@@ -35,7 +36,7 @@ struct Walk {
   }
   bool operator==(const Walk& o) const {
     return same(z, o.z) && same(d, o.d) && same(run, o.run) && same(base, o.base) && same(lo, o.lo) &&
-           same(hi, o.hi) && same(has_run, o.has_run) && same(open, o.open);
+           same(hi, o.hi) && same(g, o.g) && same(has_run, o.has_run) && same(open, o.open);
   }
 };
 
@@ -74,6 +75,7 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(0.0F, 1.0F);
   std::size_t labels_seen[8] = {};
+  std::size_t sloped_columns = 0;  // columns whose ground slope the walk changed
   for (const Case& k : cases) {
     // Heights on a 1 cm grid and normals at the thresholds themselves: comparisons that are
     // equal, not just near.
@@ -103,6 +105,7 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
                               SimdPath::Portable);
         wrong_rows += lab_fast != lab_portable || !(fast == portable);
         for (const std::uint8_t l : lab_portable) ++labels_seen[l & 7];
+        for (const float g : portable.g) sloped_columns += g != 0.0F;
       }
       EXPECT_EQ(wrong_rows, 0U) << "rows whose labels or column state differ";
     }
@@ -110,6 +113,7 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   // The inputs reached every label the walk writes: invalid, ground, obstacle, tentative and
   // both run-closing marks.
   for (const std::uint8_t l : {0, 1, 2, 3, 5, 6}) EXPECT_GT(labels_seen[l], 0U) << "label " << int(l);
+  EXPECT_GT(sloped_columns, 0U) << "the inputs never moved a column's ground slope";
 }
 
 }  // namespace

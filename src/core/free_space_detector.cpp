@@ -314,6 +314,7 @@ void FreeSpaceDetector::classifyLocal() {
   res.ground_height = p.ground_search > 0.0F ? estimateGroundHeight() : p.ground_height;
   col_z_.assign(cols, res.ground_height);
   col_d_.assign(cols, 0.0F);
+  col_g_.assign(cols, 0.0F);
   col_run_.assign(cols, 0.0F);
   col_has_run_.assign(cols, 0);
   col_base_.assign(cols, res.ground_height);
@@ -343,7 +344,7 @@ void FreeSpaceDetector::classifyLocal() {
     if (runs) std::fill(col_open_.begin() + c0, col_open_.begin() + c1, 0);
     const detail::ColumnState state{col_z_.data() + c0,       col_d_.data() + c0,    col_run_.data() + c0,
                                     col_base_.data() + c0,    col_has_run_.data() + c0, col_open_.data() + c0,
-                                    col_lo_.data() + c0,      col_hi_.data() + c0};
+                                    col_lo_.data() + c0,      col_hi_.data() + c0,      col_g_.data() + c0};
     for (int r = rows - 1; r >= 0; --r) {
       // The row's labels, and (with runs) the upward sweep of the step runs on them.
       detail::walkRow(q, n, dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,

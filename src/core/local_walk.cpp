@@ -15,13 +15,15 @@ namespace {
 HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist,
                                const float* __restrict zt, const float* __restrict nz, float* __restrict cz,
                                float* __restrict cd, float* __restrict crun, float* __restrict cbase,
-                               std::uint8_t* __restrict lab, std::uint8_t* __restrict has_run) {
+                               float* __restrict cg, std::uint8_t* __restrict lab, std::uint8_t* __restrict has_run) {
   for (int c = 0; c < cols; ++c) {
     const float d = dist[c];
     const float valid = d >= 0.0F ? 1.0F : 0.0F;
     const float z = zt[c], z_last = cz[c], d_last = cd[c];  // state in locals
     const float dd = std::max(d - d_last, 0.0F);
-    const float dz = z - z_last;
+    // Heights are judged against the column's slope (kSlopeReach), not its last height alone.
+    const float g = cg[c];
+    const float dz = z - (z_last + g * std::min(dd, kSlopeReach));
     const float adz = std::abs(dz);
     const float n = std::abs(nz[c]);                      // NaN: no normal
     const float normal_ok = std::max(n >= q.lnz ? 1.0F : 0.0F, n != n ? 1.0F : 0.0F);
@@ -44,6 +46,11 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     // selects per loop, arithmetic keeps the loop vectorised.
     cz[c] = ground * z + (1.0F - ground) * z_last;
     cd[c] = ground * d + (1.0F - ground) * d_last;
+    // The slope follows what rules (a) and (b) accept, far enough on (not a step's jump), on
+    // a surface facing up (an object's side or a missing normal bends nothing).
+    const float follows = valid * std::max(a, b) * (dd >= kSlopeMinRun ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
+    const float rise = std::min(std::max((z - z_last) / std::max(dd, kSlopeMinRun), -kSlopeCap), kSlopeCap);
+    cg[c] = follows * (kSlopeKeep * g + (1.0F - kSlopeKeep) * rise) + (1.0F - follows) * g;
     // A jump up that only a loose rule accepted (the step rule, or a tolerance grown over a
     // gap behind an occlusion) opens a tentative run of ground on the new surface; a jump
     // back down closes it. classifyLocal keeps a run only when it extends far enough to be
@@ -112,6 +119,7 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
   float* __restrict s_base = s.base;
   float* __restrict s_lo = s.lo;
   float* __restrict s_hi = s.hi;
+  float* __restrict s_g = s.g;
   std::uint8_t* __restrict s_has_run = s.has_run;
   std::uint8_t* __restrict s_open = s.open;
   const __m512 zero = _mm512_setzero_ps();
@@ -124,6 +132,9 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
   const __m512 tight = _mm512_set1_ps(q.tight), tslope = _mm512_set1_ps(kTightSlope), tcap = _mm512_set1_ps(kTightCap);
   const __m512 tol = _mm512_set1_ps(q.tol), neg_tol = _mm512_set1_ps(-q.tol), step = _mm512_set1_ps(q.step);
   const __m512 refl = _mm512_set1_ps(q.refl);
+  const __m512 reach = _mm512_set1_ps(kSlopeReach), min_run = _mm512_set1_ps(kSlopeMinRun);
+  const __m512 cap = _mm512_set1_ps(kSlopeCap), neg_cap = _mm512_set1_ps(-kSlopeCap);
+  const __m512 keep = _mm512_set1_ps(kSlopeKeep), renew = _mm512_set1_ps(1.0F - kSlopeKeep);
   const __mmask16 refl_on = q.refl_on != 0.0F ? 0xFFFF : 0;
   const bool runs = min_length > 0.0F;
   const __m512 min_len = _mm512_set1_ps(min_length), obj_len = _mm512_set1_ps(kObjectMaxLength);
@@ -142,7 +153,8 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
     const __m512 z_last = _mm512_maskz_loadu_ps(m, s_z + c);
     const __m512 d_last = _mm512_maskz_loadu_ps(m, s_d + c);
     const __m512 dd = maxPs(zero, _mm512_sub_ps(d, d_last));
-    const __m512 dz = _mm512_sub_ps(z, z_last);
+    const __m512 g = _mm512_maskz_loadu_ps(m, s_g + c);
+    const __m512 dz = _mm512_sub_ps(z, _mm512_add_ps(z_last, _mm512_mul_ps(g, minPs(reach, dd))));
     const __m512 adz = _mm512_and_ps(dz, abs_bits);
     const __m512 nabs = _mm512_and_ps(_mm512_maskz_loadu_ps(m, nz + c), abs_bits);
     const __mmask16 normal_ok = _mm512_cmp_ps_mask(nabs, lnz, _CMP_NLT_UQ);  // n >= lnz, or NaN
@@ -164,6 +176,16 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
     const __mmask16 below = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
     _mm512_mask_storeu_ps(s_z + c, m, _mm512_mask_blend_ps(ground, z_last, z));
     _mm512_mask_storeu_ps(s_d + c, m, _mm512_mask_blend_ps(ground, d_last, d));
+    // The slope's 0/1-weighted update as the portable loop's sums (exact for finite values,
+    // the same zero signs).
+    const __m512 follows = _mm512_maskz_mov_ps(
+        _mm512_mask_cmp_ps_mask(static_cast<__mmask16>(valid & (a | b) & _mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ)), dd,
+                                min_run, _CMP_GE_OQ),
+        one);
+    const __m512 rise = minPs(cap, maxPs(neg_cap, _mm512_div_ps(_mm512_sub_ps(z, z_last), maxPs(min_run, dd))));
+    const __m512 g_new = _mm512_add_ps(_mm512_mul_ps(keep, g), _mm512_mul_ps(renew, rise));
+    _mm512_mask_storeu_ps(s_g + c, m,
+                          _mm512_add_ps(_mm512_mul_ps(follows, g_new), _mm512_mul_ps(_mm512_sub_ps(one, follows), g)));
     const __mmask16 loose = static_cast<__mmask16>(ground & ~a);
     const __mmask16 up = _mm512_mask_cmp_ps_mask(loose, dz, tol, _CMP_GT_OQ);
     const __mmask16 down = _mm512_mask_cmp_ps_mask(loose, dz, neg_tol, _CMP_LT_OQ);
@@ -219,7 +241,7 @@ void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, cons
   }
 #endif
   (void)path;
-  localRow(q, n, dist, zt, nz, s.z, s.d, s.run, s.base, lab, s.has_run);
+  localRow(q, n, dist, zt, nz, s.z, s.d, s.run, s.base, s.g, lab, s.has_run);
   if (min_step_surface > 0.0F) {
     runsUpRow(n, min_step_surface, dist, lab, s.open, s.lo, s.hi);
   } else {

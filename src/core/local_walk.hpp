@@ -15,6 +15,16 @@ namespace detail {
 constexpr float kTightSlope = 0.02F;  // growth of the tight tolerance, m per m of run
 constexpr float kTightCap = 0.10F;    // m; the tight rule never grows more than this (gaps)
 constexpr float kWallNormalZ = 0.5F;  // |n_z| below this is a wall-like (not up) normal
+// The column's ground slope: each column carries the gradient of its ground (the rise over
+// run between consecutive ground pixels that rules (a) or (b) accepted at least kSlopeMinRun
+// apart, averaged with the slope before at kSlopeKeep, clamped to +-kSlopeCap) and judges
+// its next pixel against the height that slope predicts, extrapolated over at most
+// kSlopeReach: a ramp or a road going up or down a hill keeps its tolerances ring after ring,
+// and a long gap (an occlusion) is not bridged by a long extrapolation.
+constexpr float kSlopeCap = 0.15F;    // m/m; the steepest slope followed (a 15 % ramp)
+constexpr float kSlopeMinRun = 0.3F;  // m; the shortest horizontal step that updates it
+constexpr float kSlopeKeep = 0.5F;    // weight of the slope before in the update
+constexpr float kSlopeReach = 1.5F;   // m; the longest extrapolation of the slope
 constexpr float kObjectMaxLength = 1.6F;  // m; longest thing on the floor called an object (a
                                           // EUR pallet's diagonal is 1.44 m)
 // Labels of the walk besides kInvalid, kGround and kObstacle:
@@ -41,6 +51,7 @@ struct ColumnState {
   std::uint8_t* open;      // step runs: a run is open (0/1)
   float* lo;               // step runs: extent of the open run
   float* hi;
+  float* g;                // the column's ground slope (kSlopeCap), m/m
 };
 
 /// Labels n pixels of one row and advances the columns' state. `dist`: horizontal distance
