@@ -239,6 +239,36 @@ TEST(DropsDock, WithoutDropHeightTheAirIsFree) {
   EXPECT_TRUE(run.grid.dropEdges().empty());
 }
 
+// The yard seen beyond the dock's edge, 1.2 m below, is ground: far below the dock's ground
+// but a level surface facing up, not a reflection (those stay invalid: test_local). Measured:
+// 93.8-95.2 % (OS0-128) and 96.3-97.8 % (HDL-64) of its points ground; the rest is the first
+// ring beyond the edge, whose stencils reach over it. Before the lower-level test, 7,835 of
+// 24,278 yard points (OS0-128, seed 1) were invalid.
+TEST(DropsDock, LowerLevelBeyondTheEdgeIsGround) {
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      const DropRun run("dock", seed, sensor);
+      const Result& res = run.detector.result();
+      std::size_t lower = 0, ground = 0, invalid = 0;
+      for (std::size_t i = 0; i < run.cloud.points.size(); ++i) {
+        const sim::SimPoint& p = run.cloud.points[i];
+        if (p.range_mm == 0 || !sim::isGroundLabel(p.label)) continue;
+        const Eigen::Vector3f w = run.cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+        if (w.z() > -0.6F) continue;  // the dock, the leveller's upper half
+        ++lower;
+        ground += res.point_labels[i] == hfsd::kGround;
+        invalid += res.point_labels[i] == hfsd::kInvalid;
+      }
+      std::printf("[ INFO     ] dock %s seed %u: %zu of %zu points of the yard below ground (%.1f %%), %zu invalid\n",
+                  sensor, seed, ground, lower, 100.0 * share(ground, lower), invalid);
+      ASSERT_GT(lower, 10000U);
+      EXPECT_GE(share(ground, lower), 0.90);
+      EXPECT_LE(share(invalid, lower), 0.06);
+    }
+  }
+}
+
 // ---------------------------------------------------------------- the pit and the stairs
 
 bool pitEdge(const sim::Scene::DropPoint& e) { return e.point.x() > 0.0F && std::abs(e.depth - 0.5F) < 0.01F; }

@@ -22,13 +22,14 @@ using hfsd::detail::SimdPath;
 
 // Per-column state of the walk for n columns, as classifyLocal starts it.
 struct Walk {
-  std::vector<float> z, d, run, base, lo, hi, g;
+  std::vector<float> z, d, run, base, lo, hi, g, flat;
   std::vector<std::uint8_t> has_run, open;
   explicit Walk(int n, float ground)
-      : z(n, ground), d(n, 0.0F), run(n, 0.0F), base(n, ground), lo(n, 0.0F), hi(n, 0.0F), g(n, 0.0F), has_run(n, 0),
-        open(n, 0) {}
+      : z(n, ground), d(n, 0.0F), run(n, 0.0F), base(n, ground), lo(n, 0.0F), hi(n, 0.0F), g(n, 0.0F), flat(n, 0.0F),
+        has_run(n, 0), open(n, 0) {}
   ColumnState state() {
-    return {z.data(), d.data(), run.data(), base.data(), has_run.data(), open.data(), lo.data(), hi.data(), g.data()};
+    return {z.data(), d.data(), run.data(), base.data(), has_run.data(), open.data(), lo.data(), hi.data(), g.data(),
+            flat.data()};
   }
   template <class T>
   static bool same(const std::vector<T>& a, const std::vector<T>& b) {
@@ -99,9 +100,9 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
           nz[c] = u(rng) < 0.5F ? normals[static_cast<int>(u(rng) * 8.0F) % 8] : u(rng) * 2.0F - 1.0F;
         }
         ColumnState sf = fast.state(), sp = portable.state();
-        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), sf, k.min_step, lab_fast.data(),
+        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), false, false, sf, k.min_step, lab_fast.data(),
                               SimdPath::Fastest);
-        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), sp, k.min_step, lab_portable.data(),
+        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), false, false, sp, k.min_step, lab_portable.data(),
                               SimdPath::Portable);
         wrong_rows += lab_fast != lab_portable || !(fast == portable);
         for (const std::uint8_t l : lab_portable) ++labels_seen[l & 7];

@@ -81,7 +81,7 @@ class FreeSpaceDetector {
 
   Params params_;
   Result result_;
-  std::vector<float> col_z_, col_d_, col_run_, col_base_, col_g_;  // per-column state of the local method
+  std::vector<float> col_z_, col_d_, col_run_, col_base_, col_g_, col_flat_;  // per-column state of the local method
   std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
   std::vector<std::uint8_t> col_open_;     // step runs: a run is open / its decision
   std::vector<float> col_lo_, col_hi_;     // step runs: extent of the open run

@@ -321,6 +321,7 @@ void FreeSpaceDetector::classifyLocal() {
   col_open_.resize(cols);
   col_lo_.resize(cols);
   col_hi_.resize(cols);
+  col_flat_.resize(cols);
   const detail::LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
                             p.step_height,     p.step_normal_z_min, p.reflection_depth,
                             p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient,
@@ -344,11 +345,12 @@ void FreeSpaceDetector::classifyLocal() {
     if (runs) std::fill(col_open_.begin() + c0, col_open_.begin() + c1, 0);
     const detail::ColumnState state{col_z_.data() + c0,       col_d_.data() + c0,    col_run_.data() + c0,
                                     col_base_.data() + c0,    col_has_run_.data() + c0, col_open_.data() + c0,
-                                    col_lo_.data() + c0,      col_hi_.data() + c0,      col_g_.data() + c0};
+                                    col_lo_.data() + c0,      col_hi_.data() + c0,      col_g_.data() + c0,
+                                    col_flat_.data() + c0};
     for (int r = rows - 1; r >= 0; --r) {
       // The row's labels, and (with runs) the upward sweep of the step runs on them.
       detail::walkRow(q, n, dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
-                      state, p.min_step_surface, res.labels.ptr<std::uint8_t>(r) + c0);
+                      c0 > 0, c1 < cols, state, p.min_step_surface, res.labels.ptr<std::uint8_t>(r) + c0);
     }
     // With the neighbourhood, obstacles decided by a step run (a pallet top) keep a mark of
     // their own until it has run: it never makes them ground.

@@ -10,12 +10,38 @@ namespace hfsd {
 namespace detail {
 namespace {
 
+// flat[c] = 1 where pixel c and both its row neighbours are valid and within tol of each
+// other's height (the lower level test of the walk), else 0; the row's ends have a neighbour
+// only where has_left / has_right say the row goes on.
+HFSD_SIMD_CLONES void rowFlatInner(int n, const float* __restrict dist, const float* __restrict zt, float tol,
+                                   float* __restrict flat) {
+  for (int c = 1; c < n - 1; ++c) {
+    const bool ok = (dist[c - 1] >= 0.0F) & (dist[c + 1] >= 0.0F) & (std::abs(zt[c] - zt[c - 1]) <= tol) &
+                    (std::abs(zt[c] - zt[c + 1]) <= tol);
+    flat[c] = ok ? 1.0F : 0.0F;
+  }
+}
+
+void rowFlat(int n, const float* dist, const float* zt, float tol, bool has_left, bool has_right, float* flat) {
+  rowFlatInner(n, dist, zt, tol, flat);
+  const auto edge = [&](int c) {
+    const bool left = c > 0 || has_left, right = c < n - 1 || has_right;
+    return left && right && dist[c - 1] >= 0.0F && dist[c + 1] >= 0.0F && std::abs(zt[c] - zt[c - 1]) <= tol &&
+                   std::abs(zt[c] - zt[c + 1]) <= tol
+               ? 1.0F
+               : 0.0F;
+  };
+  flat[0] = edge(0);
+  if (n > 1) flat[n - 1] = edge(n - 1);
+}
+
 // The portable row: conditions are 0/1 floats combined with max (or) and * (and): selects,
 // not branches. `has_run` collects the columns with a tentative run.
 HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist,
                                const float* __restrict zt, const float* __restrict nz, float* __restrict cz,
                                float* __restrict cd, float* __restrict crun, float* __restrict cbase,
-                               float* __restrict cg, std::uint8_t* __restrict lab, std::uint8_t* __restrict has_run) {
+                               float* __restrict cg, const float* __restrict flat, std::uint8_t* __restrict lab,
+                               std::uint8_t* __restrict has_run) {
   for (int c = 0; c < cols; ++c) {
     const float d = dist[c];
     const float valid = d >= 0.0F ? 1.0F : 0.0F;
@@ -40,8 +66,14 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     const float sink = q.down * dd;
     const float b = (dz <= q.tol + grow ? 1.0F : 0.0F) * (dz >= -(q.tol + sink) ? 1.0F : 0.0F) * normal_ok * gradient_ok;
     const float st = (adz <= q.step + grow ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
-    const float ground = valid * std::max(a, std::max(b, st));
-    const float below = dz < -(q.refl + grow) ? q.refl_on : 0.0F;
+    // Far below the column's ground: a reflection (invalid), unless the pixel lies on a surface
+    // facing up, level with its row neighbours: a lower level, such as the yard beyond a
+    // dock's edge or the road beyond a crest, is ground, and the walk goes on from it. (A
+    // reflection is a pixel or a few among the floor's: not level with them.)
+    const float deep = dz < -(q.refl + grow) ? q.refl_on : 0.0F;
+    const float lower = deep * (n >= q.snz ? 1.0F : 0.0F) * flat[c];
+    const float ground = valid * std::max(std::max(a, std::max(b, st)), lower);
+    const float below = deep * (1.0F - lower);
     // Blends with 0/1 weights (exact: every value is finite): GCC if-converts only a few
     // selects per loop, arithmetic keeps the loop vectorised.
     cz[c] = ground * z + (1.0F - ground) * z_last;
@@ -120,6 +152,7 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
   float* __restrict s_lo = s.lo;
   float* __restrict s_hi = s.hi;
   float* __restrict s_g = s.g;
+  const float* __restrict s_flat = s.flat;
   std::uint8_t* __restrict s_has_run = s.has_run;
   std::uint8_t* __restrict s_open = s.open;
   const __m512 zero = _mm512_setzero_ps();
@@ -171,9 +204,12 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
     const __mmask16 b = static_cast<__mmask16>(normal_ok & gradient_ok & b_in);
     const __mmask16 st = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz,
                                                  _mm512_add_ps(step, grow), _CMP_LE_OQ);
-    const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st));
     const __m512 below_at = _mm512_xor_ps(_mm512_add_ps(refl, grow), sign_bit);  // -(refl + grow)
-    const __mmask16 below = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
+    const __mmask16 deep = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
+    const __mmask16 lower = _mm512_mask_cmp_ps_mask(_mm512_mask_cmp_ps_mask(deep, nabs, snz, _CMP_GE_OQ),
+                                                    _mm512_maskz_loadu_ps(m, s_flat + c), zero, _CMP_GT_OQ);
+    const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st | lower));
+    const __mmask16 below = static_cast<__mmask16>(deep & ~lower);
     _mm512_mask_storeu_ps(s_z + c, m, _mm512_mask_blend_ps(ground, z_last, z));
     _mm512_mask_storeu_ps(s_d + c, m, _mm512_mask_blend_ps(ground, d_last, d));
     // The slope's 0/1-weighted update as the portable loop's sums (exact for finite values,
@@ -232,8 +268,10 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
 
 }  // namespace
 
-void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
-             float min_step_surface, std::uint8_t* lab, SimdPath path) {
+void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, bool has_left,
+             bool has_right, const ColumnState& s, float min_step_surface, std::uint8_t* lab, SimdPath path) {
+  if (n <= 0) return;
+  rowFlat(n, dist, zt, q.tol, has_left, has_right, s.flat);
 #if defined(HFSD_AVX512)
   if (path == SimdPath::Fastest && haveAvx512()) {
     walkRowAvx512(q, n, dist, zt, nz, s, min_step_surface, lab);
@@ -241,7 +279,7 @@ void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, cons
   }
 #endif
   (void)path;
-  localRow(q, n, dist, zt, nz, s.z, s.d, s.run, s.base, s.g, lab, s.has_run);
+  localRow(q, n, dist, zt, nz, s.z, s.d, s.run, s.base, s.g, s.flat, lab, s.has_run);
   if (min_step_surface > 0.0F) {
     runsUpRow(n, min_step_surface, dist, lab, s.open, s.lo, s.hi);
   } else {

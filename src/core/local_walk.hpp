@@ -52,6 +52,7 @@ struct ColumnState {
   float* lo;               // step runs: extent of the open run
   float* hi;
   float* g;                // the column's ground slope (kSlopeCap), m/m
+  float* flat;             // scratch of the row: 1 where the pixel is level with both row neighbours
 };
 
 /// Labels n pixels of one row and advances the columns' state. `dist`: horizontal distance
@@ -59,8 +60,11 @@ struct ColumnState {
 /// min_step_surface > 0: the upward sweep of the step runs too (labels kTentative and the
 /// run-closing marks kCloseToGround / kCloseToObstacle stay for FreeSpaceDetector's downward
 /// sweep); 0: tentative ground is plain ground.
-void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, const ColumnState& s,
-             float min_step_surface, std::uint8_t* lab, SimdPath path = SimdPath::Fastest);
+/// has_left / has_right: dist[-1], zt[-1] / dist[n], zt[n] are the row's pixels beside the n
+/// (a band of columns inside the row), else the row ends there.
+void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, bool has_left,
+             bool has_right, const ColumnState& s, float min_step_surface, std::uint8_t* lab,
+             SimdPath path = SimdPath::Fastest);
 
 /// True when SimdPath::Fastest runs the AVX-512 implementation on this CPU.
 bool walkRowHasAvx512();
