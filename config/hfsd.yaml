@@ -32,7 +32,7 @@ max_gradient: 0.35          # rise over run allowed from the last ground pixel (
 height_noise: 0.03          # m, height noise allowed with no horizontal progress
 stencil_range_ratio: 1.5    # normals trusted when the stencil ranges stay within this ratio; 0 = off
 threads: 1                  # >1: split each stage into bands on OpenCV's thread pool (same labels)
-reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections); 0 = keep
+reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections) unless a level lower surface; 0 = keep
 down_slope: 0.15            # m of tolerance below the last ground per m of horizontal distance (downhill)
 neighbour_band: 0.12        # m; obstacle pixels this close to the neighbourhood's ground become ground; 0 = off
 target_frame: base_link     # vehicle frame, z up; the height features are computed in it

@@ -134,7 +134,9 @@ const std::vector<Row>& rows() {
         "local: an obstacle pixel this close to its neighbourhood's mean ground height becomes ground (0: off)", true},
        f32([](ParamSet& s) -> float& { return s.detector.neighbour_band; })},
       {{"reflection_depth", D, "0.50", "m", 0, 100, "", "detector",
-        "local: points this far below the ground are invalid (reflections); 0: keep them", true},
+        "local: points this far below the ground are invalid (reflections), unless level and facing up (a lower "
+        "level beyond a drop: ground); 0: keep them",
+        true},
        f32([](ParamSet& s) -> float& { return s.detector.reflection_depth; })},
       // --- wrapper
       {{"target_frame", S, "base_link", "", 0, 0, "", "wrapper", "vehicle frame, z up (REP-103)", true},
