@@ -31,7 +31,7 @@ endif()
 find_package(catkin QUIET)
 option(HFSD_WITH_ROS "Build the ROS nodelets, hfsd_replay and the rostests (needs catkin)" ${catkin_FOUND})
 set(HFSD_ROS_COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib std_msgs geometry_msgs sensor_msgs nav_msgs
-                        visualization_msgs tf2 tf2_ros tf2_eigen message_filters pcl_conversions dynamic_reconfigure diagnostic_updater)
+                        visualization_msgs pcl_msgs tf2 tf2_ros tf2_eigen message_filters pcl_conversions dynamic_reconfigure diagnostic_updater)
 
 # Every dependency found once, here.
 if(HFSD_WITH_ROS)

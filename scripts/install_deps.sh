@@ -11,7 +11,7 @@ PKGS=(
   build-essential cmake
   ros-base-dev catkin python3-catkin-pkg rosbash python3-rostest python3-roslaunch python3-rosbag
   libnodeletlib-dev libnodeletlib-tools libnodelet-topic-tools-dev
-  libpcl-ros-dev libpcl-conversions-dev libpcl-dev
+  libpcl-ros-dev libpcl-conversions-dev libpcl-msgs-dev libpcl-dev
   libtf2-sensor-msgs-dev libtf2-eigen-dev tf2-tools
   libcv-bridge-dev libopencv-dev libeigen3-dev
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure

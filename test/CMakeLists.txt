@@ -73,6 +73,11 @@ endif()
 # catkin_lint -W2 finds nothing; roslaunch --ros-args: every launch arg has a default and a doc.
 hfsd_gtest(test_package)
 
+# The nodelet's per-cloud function with recycled output messages: nothing allocated per cloud
+# once sized, a held message never written, the index outputs. Its own executable: it
+# replaces the global operator new and the malloc family.
+hfsd_gtest(test_output_pool hfsd_ros_conversion hfsd_sim)
+
 # ---------------------------------------------------------------- rostest integration tests
 find_package(rostest REQUIRED)
 find_package(rosgraph_msgs REQUIRED)  # /rosout records (ros/ros_test_util.hpp)
@@ -98,6 +103,9 @@ hfsd_rostest(test_ros_soak soak.test SOURCES ros/test_soak.cpp ros/test_clouds.c
 # The tf queue: tf 0.3 s late blocks no thread of a 2-thread manager (another nodelet keeps
 # its 50 Hz); a full queue drops the oldest cloud, counted. In-process.
 hfsd_rostest(test_ros_tf_filter tf_filter.test SOURCES ros/test_tf_filter.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
+# Recycled output messages: messages an in-process subscriber keeps (zero-copy) while 100 more
+# clouds pass are never written again. In-process.
+hfsd_rostest(test_ros_pool pool.test SOURCES ros/test_pool.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
 # hfsd_replay and hfsd_demo_monitor as child processes: --help, unknown arguments, a failure
 # named on stderr with exit 1, demo.launch ending when the replay dies.
 hfsd_rostest(test_ros_executables executables.test SOURCES ros/test_executables.cpp
@@ -131,6 +139,10 @@ if(HFSD_PCL_ROS_FILTERS_LIB)
     endif()
   endforeach()
   hfsd_rostest(test_ros_pcl_chain pcl_chain.test SOURCES ros/test_pcl_chain.cpp NEEDS hfsd_nodelet hfsd_replay)
+  # pcl/ExtractIndices in the detector's manager on the input cloud and ground_indices: its
+  # output is the ground cloud.
+  hfsd_rostest(test_ros_extract_indices extract_indices.test SOURCES ros/test_extract_indices.cpp
+               NEEDS hfsd_nodelet hfsd_replay)
 else()
   message(WARNING "libpcl_ros_filters not found (Debian: libpcl-ros-dev): the pcl_chain rostest is not built")
 endif()

@@ -21,6 +21,7 @@
 #include <message_filters/subscriber.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
+#include <pcl_msgs/PointIndices.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/callback_queue_interface.h>
 #include <ros/ros.h>
@@ -105,6 +106,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       clusters_cloud_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "obstacle_clusters_cloud", 1);
       labelled_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "labelled", 1);
       drop_edges_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "drop_edges", 1);
+      ground_indices_pub_ = advertise<pcl_msgs::PointIndices>(*nh_, "ground_indices", 1);
+      obstacle_indices_pub_ = advertise<pcl_msgs::PointIndices>(*nh_, "obstacle_indices", 1);
     }
 
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
@@ -396,7 +399,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     }
   }
 
-  /// Publishes the messages; they are never touched again.
+  /// Publishes the messages. They go back to their pools (builders_.pools) when `o` is gone,
+  /// and are written again only once no subscriber (nor roscpp's queue for one) holds them.
   void send(const Outputs& o) {
     if (keep_published_) {
       std::lock_guard<std::mutex> lock(published_mutex_);
@@ -413,6 +417,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       keep("obstacle_clusters_cloud", o.clusters_cloud);
       keep("labelled", o.labelled);
       keep("drop_edges", o.drop_edges);
+      keep("ground_indices", o.ground_indices);
+      keep("obstacle_indices", o.obstacle_indices);
     }
     if (o.ground) ground_pub_.publish(o.ground);
     if (o.obstacles) obstacles_pub_.publish(o.obstacles);
@@ -424,6 +430,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     if (o.clusters_cloud) clusters_cloud_pub_.publish(o.clusters_cloud);
     if (o.labelled) labelled_pub_.publish(o.labelled);
     if (o.drop_edges) drop_edges_pub_.publish(o.drop_edges);
+    if (o.ground_indices) ground_indices_pub_.publish(o.ground_indices);
+    if (o.obstacle_indices) obstacle_indices_pub_.publish(o.obstacle_indices);
   }
 
   /// Which outputs have a subscriber now.
@@ -439,6 +447,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     w.clusters_cloud = clusters_cloud_pub_.getNumSubscribers() > 0;
     w.labelled = labelled_pub_.getNumSubscribers() > 0;
     w.drop_edges = drop_edges_pub_.getNumSubscribers() > 0;
+    w.ground_indices = ground_indices_pub_.getNumSubscribers() > 0;
+    w.obstacle_indices = obstacle_indices_pub_.getNumSubscribers() > 0;
     return w;
   }
 
@@ -524,6 +534,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   HFSDConfig config_;
   ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
   ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_, labelled_pub_, drop_edges_pub_;
+  ros::Publisher ground_indices_pub_, obstacle_indices_pub_;
   // touched only by NodeletLazy's connection callbacks
   std::unique_ptr<message_filters::Subscriber<sensor_msgs::PointCloud2>> sub_;
   std::atomic<bool> subscribed_{false};

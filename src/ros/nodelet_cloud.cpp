@@ -17,6 +17,8 @@ const Result& detectAndBuild(FreeSpaceDetector& detector, const sensor_msgs::Poi
                              const Settings& s, const Eigen::Isometry3d& sensor_to_target,
                              const std::optional<Eigen::Isometry3d>& target_to_grid, const WantedOutputs& want,
                              OutputBuilders& builders, Outputs& out) {
+  // The caller's previous messages are let go first: a pool reuses only what nobody holds.
+  out = Outputs();
   // The normals image costs time; the detector makes it only while it is wanted.
   if (detector.params().keep_normals != want.normals) {
     Params p = detector.params();

@@ -22,7 +22,8 @@ CloudView checkArriving(const sensor_msgs::PointCloud2& msg);
 
 /// A checked cloud (`view` = viewOf(in)) whose transform to target_frame is known: `detector`
 /// runs (normals kept exactly while `want.normals`) and the wanted outputs are built into `out`
-/// (buildOutputs). Returns the detector's result (valid until its next detect).
+/// (buildOutputs; `out`'s previous messages are released first, so that they can be recycled
+/// when nobody else holds them). Returns the detector's result (valid until its next detect).
 /// Throws hfsd::InvalidInput as detect and buildOutputs do.
 const Result& detectAndBuild(FreeSpaceDetector& detector, const sensor_msgs::PointCloud2& in, const CloudView& view,
                              const Settings& s, const Eigen::Isometry3d& sensor_to_target,

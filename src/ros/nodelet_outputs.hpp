@@ -1,14 +1,18 @@
 // The messages the detector nodelet publishes for one cloud, built from the detector's
-// result: only those somebody listens to. hfsd_bench times the nodelet path through these
-// very functions.
+// result: only those somebody listens to, each in a recycled message of its output's pool
+// (message_pool.hpp) when nobody holds that one any more. hfsd_bench times the nodelet path
+// through these very functions.
 #pragma once
 
+#include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <boost/shared_ptr.hpp>
 #include <nav_msgs/OccupancyGrid.h>
 #include <opencv2/core.hpp>
+#include <pcl_msgs/PointIndices.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -16,6 +20,8 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
+#include "ros/cloud_conversion.hpp"
+#include "ros/message_pool.hpp"
 #include "ros/nodelet_settings.hpp"
 
 namespace hfsd {
@@ -24,6 +30,7 @@ namespace hfsd {
 struct WantedOutputs {
   bool ground = false, obstacles = false, labels = false, labels_color = false, normals = false;
   bool grid = false, markers = false, clusters_cloud = false, labelled = false, drop_edges = false;
+  bool ground_indices = false, obstacle_indices = false;
 };
 
 /// The messages of one cloud; null where nobody listens.
@@ -32,14 +39,34 @@ struct Outputs {
   boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
   boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
   boost::shared_ptr<visualization_msgs::MarkerArray> markers;
+  boost::shared_ptr<pcl_msgs::PointIndices> ground_indices, obstacle_indices;
 };
 
-/// Reused state of the output building (the grid and cluster builders, a colour image).
+/// One pool per recycled output (the marker array, nested vectors of strings, is made anew).
+struct OutputPools {
+  MessagePool<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud, labelled, drop_edges;
+  MessagePool<sensor_msgs::Image> labels, labels_color, normals;
+  MessagePool<nav_msgs::OccupancyGrid> grid;
+  MessagePool<pcl_msgs::PointIndices> ground_indices, obstacle_indices;
+};
+
+/// Reused state of the output building (the grid and cluster builders, a colour image, scratch
+/// buffers and the output messages' pools): after the first clouds of a size, building the
+/// outputs allocates nothing while nobody holds the previous messages (the markers excepted).
 struct OutputBuilders {
   OccupancyGridBuilder grid;
   ObstacleClusterer clusters;
   cv::Mat color;
+  std::vector<float> local_ground;        ///< buildLabelled's per-pixel ground height
+  ros_conversion::OutputOptions options;  ///< ground/obstacles/clusters_cloud frame (its string reused)
+  OutputPools pools;
 };
+
+/// `ground_indices` / `obstacle_indices`: header = the input's, indices (ascending) of the
+/// input points labelled `label` (row-major r * width + c for an organized cloud).
+/// Throws hfsd::InvalidInput when point_labels does not match the cloud.
+void buildIndices(const sensor_msgs::PointCloud2& in, const std::vector<std::uint8_t>& point_labels,
+                  std::uint8_t label, pcl_msgs::PointIndices& out);
 
 /// `labelled`: `in` (header, layout, every byte) with two fields appended, `label` (uint8: 0
 /// invalid, 1 ground, 2 obstacle, Result::point_labels) and `height` (float32, m: the point's
@@ -48,12 +75,15 @@ struct OutputBuilders {
 /// where the column has none yet, as the grid and the clusters measure obstacles; NaN for
 /// invalid points). An input field already named label or height is left out of the field
 /// list (its bytes stay, as padding) so that the names mean these values.
+/// `local_ground` is scratch space (resized to the image's pixels).
 void buildLabelled(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
-                   const Eigen::Isometry3d& sensor_to_target, sensor_msgs::PointCloud2& out);
+                   const Eigen::Isometry3d& sensor_to_target, sensor_msgs::PointCloud2& out,
+                   std::vector<float>& local_ground);
 
 /// Builds the wanted outputs of `in` (viewed as `view`) from `result`. The grid and its drop
 /// edges (in target_frame) need `target_to_grid` (neither without it); ground/obstacles are in target_frame unless the
-/// settings say sensor. Throws hfsd::InvalidInput when the result does not match the cloud.
+/// settings say sensor. The messages come from `builders.pools`; an output not wanted lets its
+/// pool go. Throws hfsd::InvalidInput when the result does not match the cloud.
 Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
                      const Settings& s, const Eigen::Isometry3d& sensor_to_target,
                      const std::optional<Eigen::Isometry3d>& target_to_grid, const WantedOutputs& want,

@@ -27,6 +27,7 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include "ros/cloud_conversion.hpp"
+#include "ros/nodelet_cloud.hpp"
 #include "ros/nodelet_outputs.hpp"
 #endif
 
@@ -50,16 +51,18 @@ const char* const kNodeletPath = "nodelet path";
 
 #ifdef HFSD_HAVE_ROS_CONVERSION
 // What FreeSpaceNodelet does per cloud with ground, obstacles and labels subscribed, through
-// the nodelet's own functions (viewOf, detect, buildOutputs) with its default settings.
+// the nodelet's own per-cloud function (detectAndBuild: detect, then buildOutputs into the
+// recycled messages of `builders`' pools) with its default settings. Nobody holds the
+// messages once a run ends, as with a subscriber that is done with them by the next cloud.
 void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det,
-                 hfsd::OutputBuilders& builders) {
+                 hfsd::OutputBuilders& builders, hfsd::Outputs& out) {
   static const hfsd::Settings settings = hfsd::settingsFrom(hfsd::ParamSet());
   hfsd::WantedOutputs want;
   want.ground = want.obstacles = want.labels = true;
   const hfsd::CloudView view = hfsd::ros_conversion::viewOf(msg);
-  const hfsd::Result& res = det.detect(view, tf);
-  const hfsd::Outputs out = hfsd::buildOutputs(msg, view, res, settings, tf.cast<double>(), std::nullopt, want, builders);
+  hfsd::detectAndBuild(det, msg, view, settings, tf.cast<double>(), std::nullopt, want, builders, out);
   if (!out.ground || !out.obstacles || !out.labels) throw std::logic_error("nodelet path: an output was not built");
+  out = hfsd::Outputs();  // as the nodelet after publishing: the pools own them again
 }
 #endif
 
@@ -255,7 +258,7 @@ int run(const Options& o) {
     times.declare(kGrid, grid_note);
     times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
 #ifdef HFSD_HAVE_ROS_CONVERSION
-    times.declare(kNodeletPath, "PointCloud2 in -> detect -> ground + obstacles clouds + labels image");
+    times.declare(kNodeletPath, "PointCloud2 in -> detectAndBuild -> ground + obstacles + labels, recycled messages");
 #endif
   }
   if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
@@ -311,8 +314,10 @@ int run(const Options& o) {
         msg.header.frame_id = "sensor";
         hfsd::FreeSpaceDetector path_detector(d);
         hfsd::OutputBuilders path_builders;
+        hfsd::Outputs path_out;
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
-          const double t = timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders); });
+          const double t =
+              timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
           if (i >= o.warmup) times.add(kNodeletPath, t);
         }
 #endif
