@@ -2,9 +2,11 @@
   <!-- hfsd/FreeSpaceNodelet: subscribes `points` (remap with points:=), publishes ground,
        obstacles (PointCloud2), labels (mono8 0/1/2), labels_color (rgb8), normals (32FC3),
        free_space_grid (nav_msgs/OccupancyGrid), obstacle_clusters (MarkerArray),
-       obstacle_clusters_cloud (PointCloud2 with a `cluster` field) and labelled (the input
-       with `label` and `height` fields) in the namespace this file
-       is included in (one namespace per sensor); each only while someone subscribes. -->
+       obstacle_clusters_cloud (PointCloud2 with a `cluster` field), labelled (the input
+       with `label` and `height` fields), drop_edges (PointCloud2) and ground_indices /
+       obstacle_indices (pcl_msgs/PointIndices into the input cloud, its header) in the
+       namespace this file is included in (one namespace per sensor); each only while someone
+       subscribes. -->
   <arg name="manager" default="own" doc="nodelet manager to load into (e.g. /lidar_manager); own: start one, named after the nodelet + _manager"/>
   <arg name="name" default="hfsd" doc="nodelet name (its private parameters live under it)"/>
   <arg name="points" default="points" doc="input PointCloud2 topic"/>

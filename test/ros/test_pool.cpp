@@ -57,9 +57,9 @@ std::vector<std::uint8_t> serialized(const M& m) {
 /// a deep copy of its bytes), lets go of the others in its callback. Every message arriving
 /// must be a new object or one nobody holds: never one it keeps.
 template <typename M>
-class Holder {
+class Keeper {
  public:
-  Holder(const std::string& topic, std::function<bool(std::size_t)> hold) : hold_(std::move(hold)) {
+  Keeper(const std::string& topic, std::function<bool(std::size_t)> hold) : hold_(std::move(hold)) {
     sub_ = ros::NodeHandle().subscribe<M>(topic, 200, [this](const boost::shared_ptr<const M>& m) {
       std::lock_guard<std::mutex> l(mutex_);
       if (kept_addresses_.count(m.get())) ++handed_out_held_;
@@ -98,11 +98,6 @@ class Holder {
     std::lock_guard<std::mutex> l(mutex_);
     return handed_out_held_;
   }
-  void release() {
-    std::lock_guard<std::mutex> l(mutex_);
-    kept_.clear();
-    kept_addresses_.clear();
-  }
 
  private:
   struct Kept {
@@ -132,10 +127,10 @@ TEST(OutputPool, MessagesSubscribersHoldAreNeverWrittenAgain) {
 
   // The first three clouds' messages and every tenth after them are kept.
   const auto hold = [](std::size_t k) { return k < 3 || k % 10 == 0; };
-  Holder<PointCloud2> ground(ns + "/ground", hold), obstacles(ns + "/obstacles", hold);
-  Holder<PointCloud2> labelled(ns + "/labelled", hold);
-  Holder<sensor_msgs::Image> labels(ns + "/labels", hold);
-  Holder<pcl_msgs::PointIndices> indices(ns + "/ground_indices", hold);
+  Keeper<PointCloud2> ground(ns + "/ground", hold), obstacles(ns + "/obstacles", hold);
+  Keeper<PointCloud2> labelled(ns + "/labelled", hold);
+  Keeper<sensor_msgs::Image> labels(ns + "/labels", hold);
+  Keeper<pcl_msgs::PointIndices> indices(ns + "/ground_indices", hold);
   ros::Publisher feed = ros::NodeHandle().advertise<PointCloud2>(ns + "/points", 10);
   ASSERT_TRUE(hfsd_test::waitFor([&] { return feed.getNumSubscribers() > 0; }, kHung)) << "the nodelet did not subscribe";
   // Clouds that differ (sensor height, size): a held message written with a later cloud
@@ -180,10 +175,8 @@ TEST(OutputPool, MessagesSubscribersHoldAreNeverWrittenAgain) {
     EXPECT_EQ(changed, 0U) << name << ": held messages were written again";
     EXPECT_EQ(reissued, 0U) << name << ": a held message was published again";
   }
-  for (auto* h : {&ground, &obstacles, &labelled}) h->release();
-  labels.release();
-  indices.release();
-  EXPECT_TRUE(g_loader->unload(ns + "/hfsd"));
+  // The nodelet stays loaded until main() clears the loader: unloading it while these
+  // subscribers live would leave roscpp calling its connection callbacks after it is gone.
 }
 
 }  // namespace
@@ -206,7 +199,7 @@ int main(int argc, char** argv) {
     tf.sendTransform(ts);
     pluginlib::ClassLoader<nodelet::Nodelet> plugins("nodelet", "nodelet::Nodelet");
     g_plugins = &plugins;
-    nodelet::Loader loader(boost::function<boost::shared_ptr<nodelet::Nodelet>(const std::string&)>(&createInstance));
+    nodelet::Loader loader{boost::function<boost::shared_ptr<nodelet::Nodelet>(const std::string&)>(&createInstance)};
     g_loader = &loader;
     result = RUN_ALL_TESTS();
     loader.clear();
