@@ -144,59 +144,81 @@ void prepareOutput(const sensor_msgs::PointCloud2& in, const OutputOptions& o, s
     out.is_dense = true;
   }
   out.row_step = out.width * out.point_step;
-  if (o.organized) {
-    out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
-  } else {
-    out.data.clear();  // filled by appending runs: no zero-fill of bytes about to be copied
-    out.data.reserve(static_cast<std::size_t>(out.row_step));
-  }
+  // Every byte is written by the caller. A recycled message of about the size already has the
+  // bytes (only growth is zero-filled once); a fresh one is zero-filled once here.
+  out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
 }
 
-// Appends the runs of consecutive points labelled `cls` (within each row) to `out`, one
-// memcpy per run.
-void appendRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, std::uint8_t cls,
-                std::vector<std::uint8_t>& out) {
+// x/y/z of `count` consecutive points at `p` (point_step apart), mapped in place by T. Float
+// maths for the common float32 "x y z" run (the values are float anyway), double otherwise.
+class PointMapper {
+ public:
+  PointMapper(const CloudView& view, const Eigen::Isometry3d& T)
+      : view_(view), R_(T.linear()), t_(T.translation()), Rf_(R_.cast<float>()), tf_(t_.cast<float>()),
+        packed_(view.x.type == FieldType::Float32 && view.y.type == FieldType::Float32 &&
+                view.z.type == FieldType::Float32 && view.y.offset == view.x.offset + 4 &&
+                view.z.offset == view.x.offset + 8) {}
+
+  void apply(std::uint8_t* p, std::size_t count) const {
+    const std::size_t step = view_.point_step;
+    if (packed_) {
+      // In locals: the stores through a byte pointer could alias the members (reloads).
+      const float r00 = Rf_(0, 0), r01 = Rf_(0, 1), r02 = Rf_(0, 2), r10 = Rf_(1, 0), r11 = Rf_(1, 1);
+      const float r12 = Rf_(1, 2), r20 = Rf_(2, 0), r21 = Rf_(2, 1), r22 = Rf_(2, 2);
+      const float t0 = tf_[0], t1 = tf_[1], t2 = tf_[2];
+      for (std::uint8_t* q = p + view_.x.offset; count > 0; --count, q += step) {
+        float v[3];
+        std::memcpy(v, q, sizeof v);
+        const float x = r00 * v[0] + r01 * v[1] + r02 * v[2] + t0;
+        const float y = r10 * v[0] + r11 * v[1] + r12 * v[2] + t1;
+        const float z = r20 * v[0] + r21 * v[1] + r22 * v[2] + t2;
+        v[0] = x;
+        v[1] = y;
+        v[2] = z;
+        std::memcpy(q, v, sizeof v);
+      }
+      return;
+    }
+    for (; count > 0; --count, p += step) {
+      const Eigen::Vector3d q =
+          R_ * Eigen::Vector3d(readCoordinate(p, view_.x), readCoordinate(p, view_.y), readCoordinate(p, view_.z)) + t_;
+      writeCoordinate(p, view_.x, q.x());
+      writeCoordinate(p, view_.y, q.y());
+      writeCoordinate(p, view_.z, q.z());
+    }
+  }
+
+ private:
+  const CloudView& view_;
+  Eigen::Matrix3d R_;
+  Eigen::Vector3d t_;
+  Eigen::Matrix3f Rf_;
+  Eigen::Vector3f tf_;
+  bool packed_;
+};
+
+// Dense outputs in one pass over the labels: each run of consecutive points (within a row) of
+// one class is one memcpy into its output, mapped (`mapper`, may be null) while it is still in
+// cache. `dst[k]` is where the next point of class k goes (null: class k not built).
+void copyRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, std::uint8_t* dst[3],
+              const PointMapper* mapper) {
   const std::size_t step = view.point_step;
   std::size_t i = 0;
-  for (std::uint32_t r = 0; r < view.height; ++r) {
+  for (std::uint32_t r = 0; r < view.height; ++r, i += view.width) {
     const std::uint8_t* row = view.point(r, 0);
     const std::uint8_t* lab = labels.data() + i;
     std::uint32_t c = 0;
     while (c < view.width) {
-      while (c < view.width && lab[c] != cls) ++c;
+      const std::uint8_t cls = lab[c];
       const std::uint32_t begin = c;
       while (c < view.width && lab[c] == cls) ++c;
-      if (c > begin) out.insert(out.end(), row + begin * step, row + c * step);
+      std::uint8_t*& out = dst[cls <= kObstacle ? cls : 0];
+      if (!out) continue;
+      const std::size_t n = c - begin, bytes = n * step;
+      std::memcpy(out, row + begin * step, bytes);
+      if (mapper) mapper->apply(out, n);
+      out += bytes;
     }
-    i += view.width;
-  }
-}
-
-// x/y/z of every point of a dense cloud, mapped in place (float maths for the common
-// float32 "x y z" run: the values are float anyway).
-void transformInPlace(std::vector<std::uint8_t>& data, const CloudView& view, const Eigen::Isometry3d& T) {
-  if (view.x.type == FieldType::Float32 && view.y.type == FieldType::Float32 && view.z.type == FieldType::Float32 &&
-      view.y.offset == view.x.offset + 4 && view.z.offset == view.x.offset + 8) {
-    const Eigen::Matrix3f Rf = T.linear().cast<float>();
-    const Eigen::Vector3f tf = T.translation().cast<float>();
-    for (std::size_t o = 0; o + view.point_step <= data.size(); o += view.point_step) {
-      float v[3];
-      std::uint8_t* p = data.data() + o + view.x.offset;
-      std::memcpy(v, p, sizeof v);
-      const Eigen::Vector3f q = Rf * Eigen::Vector3f(v[0], v[1], v[2]) + tf;
-      std::memcpy(p, q.data(), sizeof v);
-    }
-    return;
-  }
-  const Eigen::Matrix3d R = T.linear();
-  const Eigen::Vector3d t = T.translation();
-  for (std::size_t o = 0; o + view.point_step <= data.size(); o += view.point_step) {
-    std::uint8_t* p = data.data() + o;
-    const Eigen::Vector3d q = R * Eigen::Vector3d(readCoordinate(p, view.x), readCoordinate(p, view.y),
-                                                  readCoordinate(p, view.z)) + t;
-    writeCoordinate(p, view.x, q.x());
-    writeCoordinate(p, view.y, q.y());
-    writeCoordinate(p, view.z, q.z());
   }
 }
 
@@ -262,11 +284,9 @@ void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
   // With an identity transform the member points are plain byte copies.
   const bool transform = !o.sensor_to_output.matrix().isIdentity(0.0);
   if (!o.organized) {
-    for (auto [out, cls] : {std::pair<sensor_msgs::PointCloud2*, std::uint8_t>{ground, kGround}, {obstacles, kObstacle}}) {
-      if (!out) continue;
-      appendRuns(view, point_labels, cls, out->data);
-      if (transform) transformInPlace(out->data, view, o.sensor_to_output);
-    }
+    std::uint8_t* dst[3] = {nullptr, ground ? ground->data.data() : nullptr, obstacles ? obstacles->data.data() : nullptr};
+    const PointMapper mapper(view, o.sensor_to_output);
+    copyRuns(view, point_labels, dst, transform ? &mapper : nullptr);
     return;
   }
   const Eigen::Matrix3d R = o.sensor_to_output.linear();

@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <tuple>
 #include <memory>
 #include <optional>
 #include <string>
@@ -93,7 +94,8 @@ Walk walkPointCloud2(const std::uint8_t* d, std::size_t n) {
 
 // Settings picked by header.seq above the eight "wanted" bits.
 constexpr std::uint32_t kPaper = 1U << 8, kOrganized = 1U << 9, kSensorFrame = 1U << 10, kGridFrame = 1U << 11,
-                        kNoGridTf = 1U << 12, kSpherical = 1U << 13, kDropEdges = 1U << 14;
+                        kNoGridTf = 1U << 12, kSpherical = 1U << 13, kDropEdges = 1U << 14,
+                        kIndices = 1U << 15;
 constexpr int kSettingBits = 5;  // kPaper .. kGridFrame, kSpherical: which of the settings below
 
 hfsd::Settings settingsOf(int variant) {
@@ -194,6 +196,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                           &want.normals, &want.grid, &want.markers, &want.clusters_cloud};
   for (int k = 0; k < 8; ++k) *wanted[k] = (seq >> k) & 1U;
   want.drop_edges = (seq & kDropEdges) != 0;
+  want.ground_indices = want.obstacle_indices = (seq & kIndices) != 0;
 
   hfsd::FreeSpaceDetector detector(s.params);
   hfsd::OutputBuilders builders;
@@ -259,6 +262,24 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       float v;
       std::memcpy(&v, e.data.data() + i, 4);
       HFSD_FUZZ_REQUIRE(std::isfinite(v));
+    }
+  }
+
+  // ground_indices / obstacle_indices: the input's header, ascending indices of the points of
+  // their class, as many as it has.
+  HFSD_FUZZ_REQUIRE(!out.ground_indices == !want.ground_indices && !out.obstacle_indices == !want.obstacle_indices);
+  for (const auto& [indices, label, count] :
+       {std::tuple{out.ground_indices.get(), hfsd::kGround, n_ground},
+        std::tuple{out.obstacle_indices.get(), hfsd::kObstacle, n_obstacle}}) {
+    if (!indices) continue;
+    HFSD_FUZZ_REQUIRE(indices->header.stamp == stamp && indices->header.frame_id == msg.header.frame_id &&
+                      indices->header.seq == msg.header.seq);
+    HFSD_FUZZ_REQUIRE(indices->indices.size() == count);
+    std::int64_t previous = -1;
+    for (const std::int32_t i : indices->indices) {
+      HFSD_FUZZ_REQUIRE(i > previous && static_cast<std::size_t>(i) < r.point_labels.size());
+      HFSD_FUZZ_REQUIRE(r.point_labels[static_cast<std::size_t>(i)] == label);
+      previous = i;
     }
   }
 
