@@ -321,6 +321,10 @@ TEST(OutputPool, IndexOutputsNameTheGroundAndObstaclePoints) {
       }
       EXPECT_EQ(k, msg->indices.size());
     }
+    // Lazy: without a subscriber no index message is built.
+    want.ground_indices = want.obstacle_indices = false;
+    path.run(in, s, Eigen::Isometry3d::Identity(), want);
+    EXPECT_TRUE(path.out.ground && !path.out.ground_indices && !path.out.obstacle_indices);
   }
 }
 
