@@ -179,6 +179,36 @@ TEST(OutputPool, MessagesSubscribersHoldAreNeverWrittenAgain) {
   // subscribers live would leave roscpp calling its connection callbacks after it is gone.
 }
 
+// A manager unloads the detector (its loader died, `unload_nodelet`) while another nodelet in
+// the same process still subscribes to its outputs and holds messages; that subscriber goes
+// later. Nothing may crash, and the detector loads again under the same name.
+TEST(PoolUnload, UnloadWhileSubscribedInTheSameProcess) {
+  const std::string ns = "/t_unload";
+  hfsd_test::setParams(ns + "/hfsd", {});
+  ros::Publisher feed = ros::NodeHandle().advertise<PointCloud2>(ns + "/points", 10);
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_pool";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  for (int round = 0; round < 2; ++round) {
+    SCOPED_TRACE("round " + std::to_string(round));
+    ASSERT_TRUE(g_loader->load(ns + "/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
+    auto ground = std::make_unique<Keeper<PointCloud2>>(ns + "/ground", [](std::size_t) { return true; });
+    auto labels = std::make_unique<Keeper<sensor_msgs::Image>>(ns + "/labels", [](std::size_t) { return true; });
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return feed.getNumSubscribers() > 0; }, kHung)) << "the nodelet did not subscribe";
+    auto m = boost::make_shared<PointCloud2>(cloud);
+    m->header.stamp = ros::Time(3000 + round, 0);
+    feed.publish(m);
+    ASSERT_TRUE(ground->waitStamp(m->header.stamp, kHung) && labels->waitStamp(m->header.stamp, kHung));
+    ASSERT_TRUE(g_loader->unload(ns + "/hfsd"));
+    ros::Duration(0.2).sleep();  // the subscribers' disconnect callbacks run after the unload
+    ASSERT_EQ(ground->kept(), 1U);
+    EXPECT_EQ(ground->changed(), 0U) << "a message held past the unload changed";
+    ground.reset();
+    labels.reset();
+    ros::Duration(0.2).sleep();
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
