@@ -1,5 +1,6 @@
 #include "ros/cloud_conversion.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 #include <sstream>
@@ -12,6 +13,25 @@ namespace hfsd {
 namespace ros_conversion {
 
 using sensor_msgs::PointField;
+
+std::string printable(const std::string& name) {
+  constexpr std::size_t kMaxBytes = 64;
+  static const char* const hex = "0123456789abcdef";
+  std::string out;
+  const std::size_t n = std::min(name.size(), kMaxBytes);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = static_cast<unsigned char>(name[i]);
+    if (c >= 0x20 && c < 0x7f && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    }
+  }
+  if (name.size() > kMaxBytes) out += "...(" + std::to_string(name.size()) + " bytes)";
+  return out;
+}
 
 std::string datatypeName(std::uint8_t datatype) {
   switch (datatype) {
@@ -52,21 +72,24 @@ std::uint32_t datatypeSize(std::uint8_t datatype) {
 
 namespace {
 
-// Parses the field list into x/y/z layouts; returns "" or the first problem found.
+constexpr std::size_t kListedFields = 16;  // a "missing" error lists at most this many fields
+
+// Parses the field list into x/y/z layouts; returns "" or the first problem found. Field
+// names from the wire are quoted printable().
 std::string parseFields(const sensor_msgs::PointCloud2& msg, CloudView& view) {
   const char* names[3] = {"x", "y", "z"};
   FieldLayout* layouts[3] = {&view.x, &view.y, &view.z};
   for (const PointField& f : msg.fields) {
     const std::uint32_t size = datatypeSize(f.datatype);
     if (size == 0) {
-      return "field '" + f.name + "' has " + datatypeName(f.datatype) + " datatype";
+      return "field '" + printable(f.name) + "' has " + datatypeName(f.datatype) + " datatype";
     }
     // Every field must lie inside the point: outputs copy whole points and promise the
     // input's field list, so a field hanging over the end would describe bytes we do not have.
     const std::uint64_t end = static_cast<std::uint64_t>(f.offset) + static_cast<std::uint64_t>(size) * f.count;
     if (end > msg.point_step) {
       std::ostringstream s;
-      s << "field '" << f.name << "' at offset " << f.offset << " (" << f.count << " x " << size
+      s << "field '" << printable(f.name) << "' at offset " << f.offset << " (" << f.count << " x " << size
         << " bytes) does not fit in point_step " << msg.point_step;
       return s.str();
     }
@@ -91,7 +114,15 @@ std::string parseFields(const sensor_msgs::PointCloud2& msg, CloudView& view) {
   for (int k = 0; k < 3; ++k) {
     if (layouts[k]->present) continue;
     std::string have;
-    for (const PointField& f : msg.fields) have += (have.empty() ? "" : " ") + f.name;
+    std::size_t listed = 0;
+    for (const PointField& f : msg.fields) {
+      if (listed == kListedFields) {
+        have += " ... (" + std::to_string(msg.fields.size()) + " fields)";
+        break;
+      }
+      have += (have.empty() ? "" : " ") + printable(f.name);
+      ++listed;
+    }
     return std::string("field '") + names[k] + "' missing (fields: " + (have.empty() ? "none" : have) + ")";
   }
   return {};

@@ -24,6 +24,11 @@
 namespace hfsd {
 namespace ros_conversion {
 
+/// A name from the wire (a field name, a frame id) fit for a log line: bytes outside
+/// printable ASCII as \xNN (no terminal escapes, no line breaks, no NUL cutting the text short),
+/// at most 64 of its bytes, then "...(N bytes)".
+std::string printable(const std::string& name);
+
 /// Name of a sensor_msgs/PointField datatype ("FLOAT32", ...), "unknown (N)" otherwise.
 std::string datatypeName(std::uint8_t datatype);
 

@@ -307,22 +307,21 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   /// Runs `f`; a problem drops the cloud with a counted, throttled reason, never throws.
   template <typename F>
   void guarded(const sensor_msgs::PointCloud2ConstPtr& msg, F&& f) {
+    // The frame id comes from the wire: escaped for the log (ros_conversion::printable).
+    const auto from = [&] { return ros_conversion::printable(msg->header.frame_id); };
     try {
       f();
     } catch (const InvalidInput& e) {
       diagnostics_.dropped(Drop::Malformed, e.what());
       if (throttle(e.what())) {
-        NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", msg->header.frame_id.c_str(), msg->width,
-                      msg->height, e.what());
+        NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", from().c_str(), msg->width, msg->height, e.what());
       }
     } catch (const std::exception& e) {
       diagnostics_.dropped(Drop::Exception, e.what());
-      if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", msg->header.frame_id.c_str(), e.what());
+      if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", from().c_str(), e.what());
     } catch (...) {
       diagnostics_.dropped(Drop::Exception, "unknown exception");
-      if (throttle("unknown exception")) {
-        NODELET_ERROR("dropped cloud from '%s': unknown exception", msg->header.frame_id.c_str());
-      }
+      if (throttle("unknown exception")) NODELET_ERROR("dropped cloud from '%s': unknown exception", from().c_str());
     }
   }
 
@@ -356,7 +355,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
         // Published anyway (empty outputs): "no free space seen" is the truth for this cloud.
         NODELET_WARN("cloud from '%s' (%u x %u) has no valid return: every point is NaN, Inf, (0, 0, 0) or "
                      "outside [min_range, max_range]",
-                     msg->header.frame_id.c_str(), msg->width, msg->height);
+                     ros_conversion::printable(msg->header.frame_id).c_str(), msg->width, msg->height);
       }
       if (s.log_clouds) logCloud(*msg, result, ms);
     });

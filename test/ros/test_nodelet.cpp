@@ -504,6 +504,19 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
   variant("missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); },
           "field 'z' missing (fields: x y intensity index)");
   variant("no fields", [](PointCloud2& c) { c.fields.clear(); }, "field 'x' missing (fields: none)");
+  // Names from the wire reach the log escaped: no terminal escape, line break or NUL, at most
+  // 64 bytes of a name and 16 names.
+  variant("control bytes in a field name",
+          [](PointCloud2& c) { c.fields[2].name = std::string("z\x1b[2J\n\0b\\", 9); },
+          "field 'z' missing (fields: x y z\\x1b[2J\\x0a\\x00b\\x5c intensity index)");
+  variant("a long field name, many fields",
+          [](PointCloud2& c) {
+            c.fields.erase(c.fields.begin());
+            c.fields[0].name = std::string(300, 'y');
+            for (int k = 0; k < 20; ++k) c.fields.push_back(c.fields.back());
+          },
+          "field 'x' missing (fields: " + std::string(64, 'y') + "...(300 bytes) z intensity index index index index "
+          "index index index index index index index index index ... (24 fields))");
   variant("duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); },
           "field 'x' appears twice (offsets 0 and 0)");
   variant(
