@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "hfsd/free_space_detector.hpp"
 #include "hfsd/params.hpp"
 #include "core/local_walk.hpp"
 
@@ -77,6 +78,7 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   std::uniform_real_distribution<float> u(0.0F, 1.0F);
   std::size_t labels_seen[8] = {};
   std::size_t sloped_columns = 0;  // columns whose ground slope the walk changed
+  std::size_t lower_ground = 0;    // pixels of a lower level made ground
   for (const Case& k : cases) {
     // Heights on a 1 cm grid and normals at the thresholds themselves: comparisons that are
     // equal, not just near.
@@ -84,11 +86,29 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
     for (const int n : {1, 7, 16, 17, 40, 255}) {
       SCOPED_TRACE(k.name + ", " + std::to_string(n) + " columns");
       Walk fast(n, defaults.ground_height), portable(n, defaults.ground_height);
-      std::vector<float> dist(n), zt(n), nz(n);
+      // One pixel of padding either side: the row's neighbours when the walk is told it has
+      // them (a band inside the row), as in classifyLocal.
+      std::vector<float> dist_p(n + 2), zt_p(n + 2), nz(n);
+      float* const dist = dist_p.data() + 1;
+      float* const zt = zt_p.data() + 1;
       std::vector<std::uint8_t> lab_fast(n), lab_portable(n);
       std::size_t wrong_rows = 0;
       for (int row = 0; row < 120; ++row) {
-        for (int c = 0; c < n; ++c) {
+        const bool has_left = row % 2 == 1, has_right = row % 3 == 1;
+        // Every 11th row holds a lower level: a stretch 1 m down, level, facing up.
+        const bool lower_row = row % 11 == 5;
+        for (int c = -1; c <= n; ++c) {
+          if (c < 0 || c == n) {  // the padding: a neighbour beyond the n columns
+            dist[c] = u(rng) < 0.2F ? -1.0F : 0.25F * static_cast<float>(row);
+            zt[c] = defaults.ground_height + (lower_row ? -1.0F : 0.0F) + std::floor(u(rng) * 4.0F - 2.0F) * 0.01F;
+            continue;
+          }
+          if (lower_row) {
+            dist[c] = 0.25F * static_cast<float>(row) + 0.5F;
+            zt[c] = defaults.ground_height - 1.0F + std::floor(u(rng) * 4.0F - 2.0F) * 0.01F;
+            nz[c] = u(rng) < 0.8F ? 1.0F : 0.3F;
+            continue;
+          }
           const float r = u(rng);
           // Every 7th row has no return in its first 20 columns (whole vectors of invalid
           // pixels), the others a tenth missing.
@@ -100,12 +120,15 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
           nz[c] = u(rng) < 0.5F ? normals[static_cast<int>(u(rng) * 8.0F) % 8] : u(rng) * 2.0F - 1.0F;
         }
         ColumnState sf = fast.state(), sp = portable.state();
-        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), false, false, sf, k.min_step, lab_fast.data(),
+        hfsd::detail::walkRow(k.q, n, dist, zt, nz.data(), has_left, has_right, sf, k.min_step, lab_fast.data(),
                               SimdPath::Fastest);
-        hfsd::detail::walkRow(k.q, n, dist.data(), zt.data(), nz.data(), false, false, sp, k.min_step, lab_portable.data(),
+        hfsd::detail::walkRow(k.q, n, dist, zt, nz.data(), has_left, has_right, sp, k.min_step, lab_portable.data(),
                               SimdPath::Portable);
         wrong_rows += lab_fast != lab_portable || !(fast == portable);
         for (const std::uint8_t l : lab_portable) ++labels_seen[l & 7];
+        if (lower_row && k.q.refl_on != 0.0F) {
+          for (int c = 0; c < n; ++c) lower_ground += lab_portable[c] == hfsd::kGround && zt[c] < -0.9F;
+        }
         for (const float g : portable.g) sloped_columns += g != 0.0F;
       }
       EXPECT_EQ(wrong_rows, 0U) << "rows whose labels or column state differ";
@@ -115,6 +138,7 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   // both run-closing marks.
   for (const std::uint8_t l : {0, 1, 2, 3, 5, 6}) EXPECT_GT(labels_seen[l], 0U) << "label " << int(l);
   EXPECT_GT(sloped_columns, 0U) << "the inputs never moved a column's ground slope";
+  EXPECT_GT(lower_ground, 0U) << "the inputs never reached the lower-level test";
 }
 
 }  // namespace

@@ -142,8 +142,9 @@ HFSD_SIMD_CLONES void tentativeToGround(int n, std::uint8_t* __restrict lab) {
 // std::min(a, b) is min_ps(b, a), as they treat NaN alike), and blends stand for its
 // 0/1-weighted sums, which are exact for finite values.
 HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __restrict dist,
-                                      const float* __restrict zt, const float* __restrict nz, const ColumnState& s,
-                                      float min_length, std::uint8_t* __restrict lab) {
+                                      const float* __restrict zt, const float* __restrict nz, bool has_left,
+                                      bool has_right, const ColumnState& s, float min_length,
+                                      std::uint8_t* __restrict lab) {
   // The state's arrays in locals: nothing they point at changes another.
   float* __restrict s_z = s.z;
   float* __restrict s_d = s.d;
@@ -152,7 +153,6 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
   float* __restrict s_lo = s.lo;
   float* __restrict s_hi = s.hi;
   float* __restrict s_g = s.g;
-  const float* __restrict s_flat = s.flat;
   std::uint8_t* __restrict s_has_run = s.has_run;
   std::uint8_t* __restrict s_open = s.open;
   const __m512 zero = _mm512_setzero_ps();
@@ -206,8 +206,23 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
                                                  _mm512_add_ps(step, grow), _CMP_LE_OQ);
     const __m512 below_at = _mm512_xor_ps(_mm512_add_ps(refl, grow), sign_bit);  // -(refl + grow)
     const __mmask16 deep = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
-    const __mmask16 lower = _mm512_mask_cmp_ps_mask(_mm512_mask_cmp_ps_mask(deep, nabs, snz, _CMP_GE_OQ),
-                                                    _mm512_maskz_loadu_ps(m, s_flat + c), zero, _CMP_GT_OQ);
+    // rowFlat's test, here only where a pixel lies deep and faces up (seldom): a side the row
+    // does not have reads as an invalid neighbour (distance -1), as there.
+    __mmask16 lower = 0;
+    const __mmask16 deep_up = _mm512_mask_cmp_ps_mask(deep, nabs, snz, _CMP_GE_OQ);
+    if (deep_up != 0) {
+      const int lanes = std::min(16, n - c);
+      const __mmask16 lm = c == 0 && !has_left ? static_cast<__mmask16>(m & ~1U) : m;
+      const __mmask16 rm = c + lanes == n && !has_right ? static_cast<__mmask16>(m & ~(1U << (lanes - 1))) : m;
+      const __m512 none = _mm512_set1_ps(-1.0F);
+      const __m512 dl = _mm512_mask_loadu_ps(none, lm, dist + c - 1), dr = _mm512_mask_loadu_ps(none, rm, dist + c + 1);
+      const __m512 zl = _mm512_maskz_loadu_ps(lm, zt + c - 1), zr = _mm512_maskz_loadu_ps(rm, zt + c + 1);
+      const __mmask16 sides = static_cast<__mmask16>(_mm512_cmp_ps_mask(dl, zero, _CMP_GE_OQ) &
+                                                     _mm512_cmp_ps_mask(dr, zero, _CMP_GE_OQ));
+      const __mmask16 level_l = _mm512_cmp_ps_mask(_mm512_and_ps(_mm512_sub_ps(z, zl), abs_bits), tol, _CMP_LE_OQ);
+      const __mmask16 level_r = _mm512_cmp_ps_mask(_mm512_and_ps(_mm512_sub_ps(z, zr), abs_bits), tol, _CMP_LE_OQ);
+      lower = static_cast<__mmask16>(deep_up & sides & level_l & level_r);
+    }
     const __mmask16 ground = static_cast<__mmask16>(valid & (a | b | st | lower));
     const __mmask16 below = static_cast<__mmask16>(deep & ~lower);
     _mm512_mask_storeu_ps(s_z + c, m, _mm512_mask_blend_ps(ground, z_last, z));
@@ -271,14 +286,14 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
 void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, const float* nz, bool has_left,
              bool has_right, const ColumnState& s, float min_step_surface, std::uint8_t* lab, SimdPath path) {
   if (n <= 0) return;
-  rowFlat(n, dist, zt, q.tol, has_left, has_right, s.flat);
 #if defined(HFSD_AVX512)
   if (path == SimdPath::Fastest && haveAvx512()) {
-    walkRowAvx512(q, n, dist, zt, nz, s, min_step_surface, lab);
+    walkRowAvx512(q, n, dist, zt, nz, has_left, has_right, s, min_step_surface, lab);
     return;
   }
 #endif
   (void)path;
+  rowFlat(n, dist, zt, q.tol, has_left, has_right, s.flat);
   localRow(q, n, dist, zt, nz, s.z, s.d, s.run, s.base, s.g, s.flat, lab, s.has_run);
   if (min_step_surface > 0.0F) {
     runsUpRow(n, min_step_surface, dist, lab, s.open, s.lo, s.hi);

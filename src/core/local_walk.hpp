@@ -52,7 +52,8 @@ struct ColumnState {
   float* lo;               // step runs: extent of the open run
   float* hi;
   float* g;                // the column's ground slope (kSlopeCap), m/m
-  float* flat;             // scratch of the row: 1 where the pixel is level with both row neighbours
+  float* flat;             // scratch of the portable row: 1 where the pixel is level with both row
+                           // neighbours (the AVX-512 row tests them in place)
 };
 
 /// Labels n pixels of one row and advances the columns' state. `dist`: horizontal distance
