@@ -79,6 +79,7 @@ add_library(hfsd_core
   src/core/free_space_detector.cpp
   src/core/local_walk.cpp
   src/core/occupancy_grid.cpp
+  src/core/grid_rays.cpp
   src/core/obstacle_clusters.cpp
 )
 # OpenCV's include directories come with its imported targets (${OpenCV_LIBS}).

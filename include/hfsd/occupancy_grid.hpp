@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,10 @@
 #include "hfsd/free_space_detector.hpp"
 
 namespace hfsd {
+
+namespace detail {
+class RayCaster;
+}
 
 /// Cell values, those of nav_msgs/OccupancyGrid.
 enum GridCell : std::int8_t { kCellUnknown = -1, kCellFree = 0, kCellOccupied = 100 };
@@ -105,21 +110,37 @@ class OccupancyGridBuilder {
   const std::vector<DropEdge>& dropEdges() const { return edges_; }
 
  private:
-  void traceFree(float x0, float y0, float x1, float y1, std::uint8_t flag = 1);
+  // Scratch of the ray casting (src/core/grid_rays.hpp); a copy of the builder makes its own.
+  struct RayScratch {
+    RayScratch();
+    ~RayScratch();
+    RayScratch(const RayScratch&);
+    RayScratch& operator=(const RayScratch&);
+    std::unique_ptr<detail::RayCaster> caster;
+  };
 
   GridParams params_;
   FreeSpaceGrid grid_;
-  std::vector<std::uint8_t> flags_;  // per cell: 1 free, 2 occupied
+  // per cell: 1 where free (the first width x height bytes), then 1 where occupied (the next
+  // width x height), then one spare byte (written for nothing: idle SIMD lanes, other pixels)
+  std::vector<std::uint8_t> marks_;
   // per image column: last ground height (target frame), squared horizontal distance of the
-  // nearest blocking obstacle, last free point (grid frame) and its cell; the last ground
-  // return's grid-frame z (NaN: none yet), its row and whether its drop edge is marked
-  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_, col_pz_;
-  std::vector<std::int32_t> col_cell_, col_row_;
+  // nearest blocking obstacle, last free point (grid frame, and in cell units) and its cell
+  // (and cell row); the last ground return's grid-frame z (NaN: none yet), its image row and
+  // whether its drop edge is marked
+  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_, col_pz_, col_pu_, col_pv_;
+  std::vector<std::int32_t> col_cell_, col_iv_, col_row_;
   std::vector<std::uint8_t> col_edge_;
   std::vector<float> col_cross_;  // nearest distance a beam after the last ground return passed its height
   std::vector<float> col_first_x_, col_first_y_, col_first_z_;  // the first return after it (z NaN: none)
-  std::vector<float> row_gx_, row_gy_, row_gz_, row_d2_;  // one image row in the grid frame
+  // one image row: grid frame x/y/z, squared horizontal distance, cell units, cell (-1:
+  // outside) and cell row, the blocking distance of its in-band obstacles, the block seen by
+  // each pixel, what the walk does with it
+  std::vector<float> row_gx_, row_gy_, row_gz_, row_d2_, row_u_, row_v_, row_m_, row_blk_;
+  std::vector<std::int32_t> row_cell_, row_iv_, row_mark_;
+  std::vector<std::uint8_t> row_flags_, row_cont_, row_seg_, row_special_, row_behind_;
   std::vector<DropEdge> edges_;
+  RayScratch rays_;
 };
 
 /// The geometry (origin, size, resolution) of a grid of `params` centred on `centre`, cell

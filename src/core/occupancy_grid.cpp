@@ -1,4 +1,5 @@
 #include "hfsd/occupancy_grid.hpp"
+#include "grid_rays.hpp"
 #include "simd.hpp"
 
 #include <algorithm>
@@ -9,7 +10,6 @@ namespace hfsd {
 
 namespace {
 
-constexpr std::uint8_t kFreeFlag = 1, kOccupiedFlag = 2;
 constexpr int kMaxCellsPerSide = 4000;  // 16 M cells: 400 m at 0.1 m
 
 // Continuous ground between two consecutive ground returns of a column (drop_height > 0): the
@@ -28,21 +28,9 @@ constexpr std::int8_t kByRank[3] = {kCellUnknown, kCellFree, kCellOccupied};
 
 struct PlaneTransform {
   float r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, sx, sy;
+  float ox, oy, inv, W, H;  // grid origin, cells per m, cells per side
+  std::int32_t gw;
 };
-
-// Grid-frame x/y/z and squared horizontal distance from the sensor of one image row.
-HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* __restrict X,
-                                const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
-                                float* __restrict gy, float* __restrict gz, float* __restrict d2) {
-  for (int c = 0; c < cols; ++c) {
-    const float x = q.r00 * X[c] + q.r01 * Y[c] + q.r02 * Z[c] + q.tx;
-    const float y = q.r10 * X[c] + q.r11 * Y[c] + q.r12 * Z[c] + q.ty;
-    gx[c] = x;
-    gy[c] = y;
-    gz[c] = q.r20 * X[c] + q.r21 * Y[c] + q.r22 * Z[c] + q.tz;
-    d2[c] = (x - q.sx) * (x - q.sx) + (y - q.sy) * (y - q.sy);
-  }
-}
 
 // The step from ground return P to the point C of the same column, both grid frame, the
 // sensor over (sx, sy). `cross`: the nearest horizontal distance from the sensor at which a
@@ -127,71 +115,267 @@ void OccupancyGridBuilder::setParams(const GridParams& params) {
   params_ = params;
 }
 
-// Marks the cells a segment crosses (grid-frame metres) with `flag` (free by default): clipped
-// to the grid, then a cell-by-cell walk (each crossed cell once, in the order the ray meets them).
-void OccupancyGridBuilder::traceFree(float x0, float y0, float x1, float y1, std::uint8_t flag) {
-  if (!(std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1))) return;
-  const FreeSpaceGrid& g = grid_;
-  const float inv = 1.0F / g.resolution;
-  float u0 = (x0 - g.origin.x()) * inv, v0 = (y0 - g.origin.y()) * inv;
-  float u1 = (x1 - g.origin.x()) * inv, v1 = (y1 - g.origin.y()) * inv;
-  const float W = static_cast<float>(g.width), H = static_cast<float>(g.height);
-  // Liang-Barsky clip to [0, W) x [0, H) (a hair inside, so the last cell index stays valid).
-  const float du = u1 - u0, dv = v1 - v0;
-  float t0 = 0.0F, t1 = 1.0F;
-  const float eps = 1e-4F;
-  const auto clip = [&](float p, float q) {  // p t <= q
-    if (p == 0.0F) return q >= 0.0F;
-    const float t = q / p;
-    if (p < 0.0F) {
-      if (t > t1) return false;
-      t0 = std::max(t0, t);
-    } else {
-      if (t < t0) return false;
-      t1 = std::min(t1, t);
-    }
-    return true;
-  };
-  const bool inside = u0 >= 0.0F && v0 >= 0.0F && u0 < W && v0 < H && u1 >= 0.0F && v1 >= 0.0F && u1 < W && v1 < H;
-  if (!inside) {
-    if (!clip(-du, u0) || !clip(du, W - eps - u0) || !clip(-dv, v0) || !clip(dv, H - eps - v0)) return;
-    if (t0 > t1) return;
-  }
-  const float su = u0 + t0 * du, sv = v0 + t0 * dv, eu = u0 + t1 * du, ev = v0 + t1 * dv;
-  int iu = std::clamp(static_cast<int>(su), 0, g.width - 1), iv = std::clamp(static_cast<int>(sv), 0, g.height - 1);
-  const int ju = std::clamp(static_cast<int>(eu), 0, g.width - 1), jv = std::clamp(static_cast<int>(ev), 0, g.height - 1);
-  // Grid traversal: one step per crossed cell border, |ju - iu| + |jv - iv| steps in all; a
-  // step never goes past the end cell's column or row, so the walk stays inside the grid.
-  const std::ptrdiff_t w = g.width;
-  std::uint8_t* p = flags_.data() + static_cast<std::ptrdiff_t>(iv) * w + iu;
-  *p |= flag;
-  const int step_u = ju > iu ? 1 : -1, step_v = jv > iv ? 1 : -1;
-  const float inf = std::numeric_limits<float>::infinity();
-  const float adu = std::abs(du), adv = std::abs(dv);
-  const float delta_u = adu > 0.0F ? 1.0F / adu : inf, delta_v = adv > 0.0F ? 1.0F / adv : inf;
-  float next_u = adu > 0.0F ? (step_u > 0 ? (static_cast<float>(iu) + 1.0F - su) : (su - static_cast<float>(iu))) / adu : inf;
-  float next_v = adv > 0.0F ? (step_v > 0 ? (static_cast<float>(iv) + 1.0F - sv) : (sv - static_cast<float>(iv))) / adv : inf;
-  int left_u = std::abs(ju - iu), left_v = std::abs(jv - iv);
-  while (left_u + left_v > 0) {
-    if (left_v == 0 || (left_u > 0 && next_u < next_v)) {
-      p += step_u;
-      next_u += delta_u;
-      --left_u;
-    } else {
-      p += step_v * w;
-      next_v += delta_v;
-      --left_v;
-    }
-    *p |= flag;
+OccupancyGridBuilder::RayScratch::RayScratch() : caster(std::make_unique<detail::RayCaster>()) {}
+OccupancyGridBuilder::RayScratch::~RayScratch() = default;
+OccupancyGridBuilder::RayScratch::RayScratch(const RayScratch&) : caster(std::make_unique<detail::RayCaster>()) {}
+OccupancyGridBuilder::RayScratch& OccupancyGridBuilder::RayScratch::operator=(const RayScratch&) { return *this; }
+
+namespace {
+
+// Bits of row_flags_ (bandRow) and row_special_ (decideRow).
+constexpr std::uint8_t kInBand = 1, kLowObstacle = 2;
+constexpr std::uint8_t kGroundDrop = 1, kObstacleDrop = 2;
+
+// judgeStep's verdict alone, branch-free (the same operations): for the row kernels.
+inline bool continuousStep(float px, float py, float pz, float cx, float cy, float cz, float cross, float sx, float sy,
+                           float drop_height) {
+  const float dx = cx - px, dy = cy - py;
+  const float gap = std::sqrt(dx * dx + dy * dy);
+  const float dz = cz - pz;
+  const bool slope_ok = (dz <= drop_height + kUpSlope * gap) & (dz >= -(kDownNoise + kDownSlope * gap));
+  const float pd = std::sqrt((px - sx) * (px - sx) + (py - sy) * (py - sy));
+  const float a = cross - pd;
+  const float level = a < 0.0F ? 0.0F : a;  // std::max(a, 0.0F)
+  const bool gap_ok = !(gap > kGapFactor * level + kGapMargin);
+  return (!(gap > kGapMargin)) | (slope_ok & gap_ok);
+}
+
+inline bool finite(float x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
+
+// Grid-frame x/y/z, squared horizontal distance from the sensor, cell units, cell (-1
+// outside) and cell row of one image row.
+HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* __restrict X,
+                                const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
+                                float* __restrict gy, float* __restrict gz, float* __restrict d2, float* __restrict U,
+                                float* __restrict V, std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
+  const float r00 = q.r00, r01 = q.r01, r02 = q.r02, r10 = q.r10, r11 = q.r11, r12 = q.r12;
+  const float r20 = q.r20, r21 = q.r21, r22 = q.r22, tx = q.tx, ty = q.ty, tz = q.tz, sx = q.sx, sy = q.sy;
+  const float ox = q.ox, oy = q.oy, inv = q.inv, W = q.W, H = q.H;
+  const std::int32_t gw = q.gw;
+  for (int c = 0; c < cols; ++c) {
+    const float x = r00 * X[c] + r01 * Y[c] + r02 * Z[c] + tx;
+    const float y = r10 * X[c] + r11 * Y[c] + r12 * Z[c] + ty;
+    gx[c] = x;
+    gy[c] = y;
+    gz[c] = r20 * X[c] + r21 * Y[c] + r22 * Z[c] + tz;
+    d2[c] = (x - sx) * (x - sx) + (y - sy) * (y - sy);
+    const float u = (x - ox) * inv, v = (y - oy) * inv;
+    U[c] = u;
+    V[c] = v;
+    const bool in = (u >= 0.0F) & (v >= 0.0F) & (u < W) & (v < H);
+    const std::int32_t iu = static_cast<std::int32_t>(in ? u : 0.0F), iv = static_cast<std::int32_t>(in ? v : 0.0F);
+    IV[c] = iv;
+    cell[c] = in ? iv * gw + iu : -1;
   }
 }
+
+// Every valid return after a column's last ground return: the column's last ground height
+// before its first ground return, how far the next beam went before it passed that height,
+// the first return after it.
+HFSD_SIMD_CLONES void dropStateRow(int n, const std::uint8_t* __restrict valid, const float* __restrict gx,
+                                   const float* __restrict gy, const float* __restrict gz, const float* __restrict d2,
+                                   const float* __restrict zt, float ground_height, float sz, float* __restrict pz,
+                                   float* __restrict cross, float* __restrict fx, float* __restrict fy,
+                                   float* __restrict fz) {
+  for (int c = 0; c < n; ++c) {
+    const bool ok = valid[c] != 0;
+    const float p0 = pz[c];
+    const float p = (ok & !(p0 == p0)) ? ground_height + (gz[c] - zt[c]) : p0;
+    pz[c] = p;
+    const float hc = sz - gz[c];
+    const float cand = std::sqrt(d2[c]) * (sz - p) / hc;
+    const float cr = cross[c];
+    cross[c] = (ok & (hc > 1e-3F) & (cand < cr)) ? cand : cr;  // std::min(cross, cand)
+    const bool first = ok & !(fz[c] == fz[c]);
+    fx[c] = first ? gx[c] : fx[c];
+    fy[c] = first ? gy[c] : fy[c];
+    fz[c] = first ? gz[c] : fz[c];
+  }
+}
+
+// Obstacle pixels in the height band (their blocking distance, else infinity), those far
+// below the last ground return (drop candidates); the columns' last ground height.
+HFSD_SIMD_CLONES void bandRow(int n, const std::uint8_t* __restrict lab, const float* __restrict zt,
+                              const float* __restrict d2, const float* __restrict gz, const float* __restrict pz,
+                              float* __restrict ground_z, float* __restrict m, std::uint8_t* __restrict flags, float lo,
+                              float hi, float drop, bool drops) {
+  const float inf = std::numeric_limits<float>::infinity();
+  for (int c = 0; c < n; ++c) {
+    const bool iso = lab[c] == kObstacle, isg = lab[c] == kGround;
+    const float g = ground_z[c];
+    const float h = zt[c] - g;
+    const bool in = (h >= lo) & (h <= hi);
+    m[c] = (iso & in) ? d2[c] : inf;
+    const bool low = drops & iso & !in & (h < -drop) & (pz[c] - gz[c] > drop);
+    flags[c] = static_cast<std::uint8_t>(((iso & in) ? kInBand : 0) | (low ? kLowObstacle : 0));
+    ground_z[c] = isg ? zt[c] : g;
+  }
+}
+
+// The block each pixel of the row sees, walked in column order as the columns' obstacles
+// (each blocks its column and both neighbours, the seam wraps) come: the columns' block from
+// the rows below and the row's obstacles in earlier columns (c - 1; for the last column
+// column 0 too). Then the block the next row starts from: all of the row's obstacles, except
+// that a ground pixel beyond the block seen over (see_over) starts its column afresh, with
+// only the later columns' obstacles. Columns 1 .. n - 2, n >= 3.
+HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::uint8_t* __restrict lab,
+                                 const float* __restrict d2, float* __restrict block, float* __restrict seen,
+                                 std::uint8_t* __restrict behind, bool see_over) {
+  const float inf = std::numeric_limits<float>::infinity();
+  for (int c = 1; c < n - 1; ++c) {
+    const float b = block[c];
+    const float e = m[c - 1] < b ? m[c - 1] : b;
+    const bool beh = (lab[c] == kGround) & !(d2[c] < e);
+    float nb = e;
+    nb = m[c] < nb ? m[c] : nb;
+    nb = m[c + 1] < nb ? m[c + 1] : nb;
+    const float rb = m[c + 1] < inf ? m[c + 1] : inf;
+    block[c] = (beh & see_over) ? rb : nb;
+    seen[c] = e;
+    behind[c] = beh ? 1 : 0;
+  }
+}
+
+// The same for one column by the rule itself (the first and last column, any row length).
+void blockAt(int c, int n, const float* m, const std::uint8_t* lab, const float* d2, float* block, float* seen,
+             std::uint8_t* behind, bool see_over) {
+  const float inf = std::numeric_limits<float>::infinity();
+  const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
+  const float b = block[c];
+  float e = b;
+  for (const int a : {a1, a2}) {
+    if (a < c) e = m[a] < e ? m[a] : e;
+  }
+  const bool beh = (lab[c] == kGround) & !(d2[c] < e);
+  float nb = b;
+  for (const int a : {a1, c, a2}) nb = m[a] < nb ? m[a] : nb;
+  float rb = inf;
+  for (const int a : {a1, a2}) {
+    if (a > c) rb = m[a] < rb ? m[a] : rb;
+  }
+  block[c] = (beh & see_over) ? rb : nb;
+  seen[c] = e;
+  behind[c] = beh ? 1 : 0;
+}
+
+// The float tests of the walk for each pixel of the row (bits of `tests`): the step from the
+// column's last ground return to it continuous (kStepOk; kStepFirstOk: with the first return
+// after that ground return too, as a ground pixel's), the column has a last ground height
+// (kJudged, with drops), the segment to it is finite (kFinite), it lies more than drop below
+// that height (kBelow), nearer than the block it sees (kNearer).
+constexpr std::uint8_t kStepOk = 1, kStepFirstOk = 2, kJudged = 4, kFinite = 8, kBelow = 16, kNearer = 32;
+HFSD_SIMD_CLONES void testRow(int n, const float* __restrict px, const float* __restrict py,
+                              const float* __restrict pz, const float* __restrict gx, const float* __restrict gy,
+                              const float* __restrict gz, const float* __restrict cross, const float* __restrict fx,
+                              const float* __restrict fy, const float* __restrict fz, const float* __restrict d2,
+                              const float* __restrict seen, std::uint8_t* __restrict tests, float sx, float sy,
+                              float drop, bool drops) {
+  for (int c = 0; c < n; ++c) {
+    const float p = pz[c];
+    const bool c1 = continuousStep(px[c], py[c], p, gx[c], gy[c], gz[c], cross[c], sx, sy, drop);
+    const bool need_first = c1 & (p - gz[c] > drop) & (fz[c] < p - drop);
+    const bool cf = continuousStep(px[c], py[c], p, fx[c], fy[c], fz[c], cross[c], sx, sy, drop);
+    const bool c2 = c1 & !(need_first & !cf);
+    const bool judged = drops & (p == p);
+    const bool fin = finite(px[c]) & finite(py[c]) & finite(gx[c]) & finite(gy[c]);
+    tests[c] = static_cast<std::uint8_t>((c1 ? kStepOk : 0) | (c2 ? kStepFirstOk : 0) | (judged ? kJudged : 0) |
+                                         (fin ? kFinite : 0) | ((p - gz[c] > drop) ? kBelow : 0) |
+                                         ((d2[c] < seen[c]) ? kNearer : 0));
+  }
+}
+
+struct DecideConst {
+  std::int32_t gw, n_cells;
+  float drop;
+  bool drops, see_over;
+};
+
+// What the walk does with each pixel of the row: the segment to free (seg), the one cell to
+// mark (mark: a free cell, n_cells + 1 + an occupied one, n_cells nothing), the drop checks
+// left to the scalar code (special). Returns whether any pixel has one.
+HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* __restrict lab,
+                               const std::uint8_t* __restrict behind, const std::uint8_t* __restrict flags,
+                               const std::uint8_t* __restrict tests, const std::int32_t* __restrict cell,
+                               const std::int32_t* __restrict iv, const std::int32_t* __restrict last_cell,
+                               const std::int32_t* __restrict last_iv, const std::int32_t* __restrict last_row,
+                               const std::uint8_t* __restrict edge_done, std::uint8_t* __restrict seg,
+                               std::int32_t* __restrict mark, std::uint8_t* __restrict special) {
+  const std::int32_t gw = k.gw, n_cells = k.n_cells;
+  const int see_over = k.see_over ? 1 : 0;
+  int any = 0;
+  // (0/1 ints throughout, comparisons as selects: one lane width, so the loop vectorises)
+  for (int c = 0; c < n; ++c) {
+    const int isg = lab[c] == kGround ? 1 : 0;
+    const int beh = behind[c] != 0 ? 1 : 0;
+    const int gproc = isg & ((beh & (see_over ^ 1)) ^ 1);
+    const std::int32_t ce = cell[c], la = last_cell[c];
+    const int inside = ce >= 0 ? 1 : 0;
+    const int d = ce - la;
+    const int same_row = iv[c] == last_iv[c] ? 1 : 0;
+    const int step = d == 0 || d == gw || d == -gw ? 1 : (d == 1 || d == -1) ? same_row : 0;
+    const int nbr = inside & (la >= 0 ? 1 : 0) & step;
+    const int t = tests[c];
+    const int c1 = t & kStepOk, cf = (t >> 1) & 1, judged = (t >> 2) & 1, fin = (t >> 3) & 1;
+    const int below = (t >> 4) & 1, nearer = (t >> 5) & 1;
+    const int fresh = gproc & (beh ^ 1) & (nbr ^ 1);
+    const int s = fresh & ((judged ^ 1) | cf) & fin;
+    const int own = gproc & inside & (beh | nbr | (fresh & judged & (cf ^ 1)));
+    const int open = (edge_done[c] == 0 ? 1 : 0) & (last_row[c] >= 0 ? 1 : 0);
+    const int spg = fresh & judged & (cf ^ 1) & open & below;
+    const int spo = ((flags[c] >> 1) & 1) & open & nearer & (c1 ^ 1);
+    const int occ = (flags[c] & kInBand) & inside;
+    seg[c] = static_cast<std::uint8_t>(s);
+    mark[c] = own ? ce : occ ? n_cells + 1 + ce : n_cells;
+    const int sp = spg * kGroundDrop | spo * kObstacleDrop;
+    special[c] = static_cast<std::uint8_t>(sp);
+    any |= sp;
+  }
+  return any;
+}
+
+// The columns whose ground pixel the walk took: it is their last ground return now.
+HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __restrict lab,
+                                const std::uint8_t* __restrict behind, bool see_over, const float* __restrict gx,
+                                const float* __restrict gy, const float* __restrict gz, const float* __restrict U,
+                                const float* __restrict V, const std::int32_t* __restrict cell,
+                                const std::int32_t* __restrict iv, float* __restrict px, float* __restrict py,
+                                float* __restrict pz, float* __restrict pu, float* __restrict pv,
+                                std::int32_t* __restrict last_cell, std::int32_t* __restrict last_iv,
+                                std::int32_t* __restrict last_row, std::uint8_t* __restrict edge_done,
+                                float* __restrict cross, float* __restrict fz) {
+  const float inf = std::numeric_limits<float>::infinity();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int c = 0; c < n; ++c) {
+    const bool t = (lab[c] == kGround) & !((behind[c] != 0) & !see_over);
+    px[c] = t ? gx[c] : px[c];
+    py[c] = t ? gy[c] : py[c];
+    pz[c] = t ? gz[c] : pz[c];
+    pu[c] = t ? U[c] : pu[c];
+    pv[c] = t ? V[c] : pv[c];
+    last_cell[c] = t ? cell[c] : last_cell[c];
+    last_iv[c] = t ? iv[c] : last_iv[c];
+    last_row[c] = t ? r : last_row[c];
+    edge_done[c] = t ? 0 : edge_done[c];
+    cross[c] = t ? inf : cross[c];
+    fz[c] = t ? nan : fz[c];
+  }
+}
+
+// Cell values from the marks: occupied wins over free, free over unknown.
+HFSD_SIMD_CLONES void cellsFromMarks(std::size_t n, const std::uint8_t* __restrict free_mark,
+                                     const std::uint8_t* __restrict occ_mark, std::int8_t* __restrict out) {
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = occ_mark[i] ? kCellOccupied : free_mark[i] ? kCellFree : kCellUnknown;
+  }
+}
+
+}  // namespace
 
 const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen::Isometry3f& sensor_to_grid,
                                                  const Eigen::Vector2f& centre) {
   if (!sensor_to_grid.matrix().allFinite()) throw InvalidInput("sensor-to-grid transform is not finite");
   if (!centre.allFinite()) throw InvalidInput("grid centre is not finite");
   resetGrid(params_, centre, grid_);
-  flags_.assign(grid_.data.size(), 0);
 
   const RangeImage& img = res.image;
   const int rows = img.rows(), cols = img.cols();
@@ -199,12 +383,15 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   if (res.labels.rows != rows || res.labels.cols != cols || res.z_target.rows != rows || res.z_target.cols != cols) {
     throw InvalidInput("result images do not match the range image");
   }
+  const std::size_t n_cells = grid_.data.size();
+  marks_.assign(2 * n_cells + 2, 0);
+  std::uint8_t* const free_mark = marks_.data();
+  std::uint8_t* const occ_mark = marks_.data() + n_cells + 1;
 
   const Eigen::Matrix3f& R = sensor_to_grid.linear();
   const Eigen::Vector3f& t = sensor_to_grid.translation();
   const float sx = t.x(), sy = t.y(), sz = t.z();  // the sensor's cell: where every column's beams start
   const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
-  const std::size_t w = static_cast<std::size_t>(grid_.width);
   const float lo = params_.min_height, hi = params_.max_height;
   const bool see_over = params_.see_over_obstacles;
   const float drop = params_.drop_height;
@@ -213,32 +400,40 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
 
-  // Per-column state of the walk outward (bottom row first). Raw pointers: the flags are bytes,
-  // which may alias anything, so members would be reloaded after every write.
-  col_ground_z_.assign(static_cast<std::size_t>(cols), res.ground_height);
-  col_block_.assign(static_cast<std::size_t>(cols), inf);
-  col_px_.assign(static_cast<std::size_t>(cols), sx);
-  col_py_.assign(static_cast<std::size_t>(cols), sy);
-  col_pz_.assign(static_cast<std::size_t>(cols), nan);  // no ground return yet
-  col_cell_.assign(static_cast<std::size_t>(cols), -2);  // no cell freed yet (-1: outside)
-  col_row_.assign(static_cast<std::size_t>(cols), -1);
-  col_edge_.assign(static_cast<std::size_t>(cols), 0);
-  col_cross_.assign(static_cast<std::size_t>(cols), inf);
-  col_first_x_.resize(static_cast<std::size_t>(cols));
-  col_first_y_.resize(static_cast<std::size_t>(cols));
-  col_first_z_.assign(static_cast<std::size_t>(cols), nan);
-  row_gx_.resize(static_cast<std::size_t>(cols));
-  row_gy_.resize(static_cast<std::size_t>(cols));
-  row_gz_.resize(static_cast<std::size_t>(cols));
-  row_d2_.resize(static_cast<std::size_t>(cols));
+  const std::size_t nc = static_cast<std::size_t>(cols);
+  col_ground_z_.assign(nc, res.ground_height);
+  col_block_.assign(nc, inf);
+  col_px_.assign(nc, sx);
+  col_py_.assign(nc, sy);
+  col_pz_.assign(nc, nan);  // no ground return yet
+  col_pu_.assign(nc, (sx - ox) * inv);
+  col_pv_.assign(nc, (sy - oy) * inv);
+  col_cell_.assign(nc, -2);  // no cell freed yet (-1: outside)
+  col_iv_.assign(nc, -1);
+  col_row_.assign(nc, -1);
+  col_edge_.assign(nc, 0);
+  col_cross_.assign(nc, inf);
+  col_first_x_.resize(nc);
+  col_first_y_.resize(nc);
+  col_first_z_.assign(nc, nan);
+  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_u_, &row_v_, &row_m_, &row_blk_}) {
+    v->resize(nc);
+  }
+  for (std::vector<std::int32_t>* v : {&row_cell_, &row_iv_, &row_mark_}) v->resize(nc);
+  for (std::vector<std::uint8_t>* v : {&row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
+    v->resize(nc);
+  }
   edges_.clear();
-  if (drops && edges_.capacity() < 2 * static_cast<std::size_t>(cols)) edges_.reserve(2 * static_cast<std::size_t>(cols));
+  if (drops && edges_.capacity() < 2 * nc) edges_.reserve(2 * nc);
   float* const ground_z = col_ground_z_.data();
   float* const block = col_block_.data();
   float* const px = col_px_.data();
   float* const py = col_py_.data();
   float* const pz = col_pz_.data();
+  float* const pu = col_pu_.data();
+  float* const pv = col_pv_.data();
   std::int32_t* const last_cell = col_cell_.data();
+  std::int32_t* const last_iv = col_iv_.data();
   std::int32_t* const last_row = col_row_.data();
   std::uint8_t* const edge_done = col_edge_.data();
   float* const cross = col_cross_.data();
@@ -249,17 +444,35 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   float* const GY = row_gy_.data();
   float* const GZ = row_gz_.data();
   float* const D2 = row_d2_.data();
-  std::uint8_t* const flags = flags_.data();
-  const int gw = grid_.width;
-  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
-                         R(2, 1), R(2, 2), t.x(), t.y(), t.z(), sx, sy};
+  float* const U = row_u_.data();
+  float* const V = row_v_.data();
+  float* const M = row_m_.data();
+  float* const seen = row_blk_.data();
+  std::int32_t* const CELL = row_cell_.data();
+  std::int32_t* const IV = row_iv_.data();
+  std::int32_t* const mark = row_mark_.data();
+  std::uint8_t* const flags = row_flags_.data();
+  std::uint8_t* const cont = row_cont_.data();
+  std::uint8_t* const seg = row_seg_.data();
+  std::uint8_t* const special = row_special_.data();
+  std::uint8_t* const behind = row_behind_.data();
+  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
+                         R(2, 2), t.x(), t.y(), t.z(), sx, sy, ox, oy, inv, W, H, grid_.width};
+  const DecideConst k{grid_.width, static_cast<std::int32_t>(n_cells), drop, drops, see_over};
+  detail::RayCaster& rays = *rays_.caster;
+  rays.reset(grid_.width, grid_.height, free_mark);
 
-  // The ground of column c ended in a drop before the point (x, y, z) of row r: the cells from
-  // the column's last ground return to where the point's beam passed its height are occupied.
-  const auto markDrop = [&](int c, const Step& st, float x, float y, float z) {
+  // The ground of column c ended in a drop before the point (x, y, z): the cells from the
+  // column's last ground return to where the point's beam passed its height are occupied.
+  const auto markDrop = [&](int c, float x, float y, float z) {
+    const Step st = judgeStep(px[c], py[c], pz[c], x, y, z, cross[c], sx, sy, drop);
     edge_done[c] = 1;
     const float f = st.gap > 0.0F ? st.band / st.gap : 0.0F;
-    traceFree(px[c], py[c], px[c] + f * (x - px[c]), py[c] + f * (y - py[c]), kOccupiedFlag);
+    const float x0 = px[c], y0 = py[c], x1 = px[c] + f * (x - px[c]), y1 = py[c] + f * (y - py[c]);
+    if (std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1)) {
+      detail::traceSegment((x0 - ox) * inv, (y0 - oy) * inv, (x1 - ox) * inv, (y1 - oy) * inv, grid_.width,
+                           grid_.height, occ_mark);
+    }
     DropEdge e;
     e.row = last_row[c];
     e.col = c;
@@ -268,110 +481,37 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     edges_.push_back(e);
   };
 
+  // Row by row from the bottom (nearest the vehicle) up, every column at once: the walk's
+  // rules per pixel (see the header) as vector loops over the row, in the order the columns'
+  // pixels met them, the drop edges (rare) by the scalar code, in column order.
   for (int r = rows - 1; r >= 0; --r) {
-    const float* X = img.x.ptr<float>(r);
-    const float* Y = img.y.ptr<float>(r);
-    const float* Z = img.z.ptr<float>(r);
     const float* zt = res.z_target.ptr<float>(r);
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    const std::uint8_t* valid = img.valid.ptr<std::uint8_t>(r);
-    rowToGrid(q, cols, X, Y, Z, GX, GY, GZ, D2);  // the whole row at once (vectorises)
-    for (int c = 0; c < cols; ++c) {
-      const std::uint8_t l = lab[c];
-      if (drops && valid[c]) {
-        // Before the column's first ground return, its last ground is the vehicle's (the
-        // detector's ground height, in the grid frame by this pixel's two heights).
-        if (!(pz[c] == pz[c])) pz[c] = res.ground_height + (GZ[c] - zt[c]);
-        // Every return after the column's last ground return (a point the detector took for a
-        // reflection too) tells how far the next beam went before it passed that height.
-        const float hc = sz - GZ[c];
-        if (hc > 1e-3F) cross[c] = std::min(cross[c], std::sqrt(D2[c]) * (sz - pz[c]) / hc);
-        if (!(first_z[c] == first_z[c])) {  // the first return after it
-          first_x[c] = GX[c];
-          first_y[c] = GY[c];
-          first_z[c] = GZ[c];
-        }
-      }
-      if (l != kGround && l != kObstacle) continue;
-      const float gx = GX[c], gy = GY[c], d2 = D2[c];
-      if (l == kGround) {
-        ground_z[c] = zt[c];
-        const bool behind = !(d2 < block[c]);
-        if (behind && !see_over) continue;  // the column frees nothing beyond its first obstacle
-        const float u = (gx - ox) * inv, v = (gy - oy) * inv;
-        const std::int32_t cell =
-            u >= 0.0F && v >= 0.0F && u < W && v < H ? static_cast<std::int32_t>(v) * gw + static_cast<std::int32_t>(u) : -1;
-        const std::int32_t last = last_cell[c];
-        if (behind) {
-          // Floor seen over an obstacle: its own cell is free, the shadow before it is not;
-          // the column walks on from here.
-          if (cell >= 0) flags[cell] |= kFreeFlag;
-          block[c] = inf;
-        } else if (cell >= 0 && last >= 0 &&
-                   (cell == last || cell == last + gw || cell == last - gw ||
-                    ((cell == last + 1 || cell == last - 1) && cell / gw == last / gw))) {
-          // Most steps near the vehicle stay in the cell already freed or go on to a cell
-          // sharing a side with it: nothing to walk.
-          flags[cell] |= kFreeFlag;
-        } else if (drops && pz[c] == pz[c]) {
-          // A step from the column's last ground return: freed only when it fits ground.
-          Step st = judgeStep(px[c], py[c], pz[c], gx, gy, GZ[c], cross[c], sx, sy, drop);
-          // Down beyond a drop, the first return after the last ground one may tell it when
-          // this one does not (far returns allow more slope): a beam that went on below
-          // where the ground should have been. Only then: alone it may be a reflection.
-          if (st.continuous && pz[c] - GZ[c] > drop && first_z[c] < pz[c] - drop) {
-            const Step first = judgeStep(px[c], py[c], pz[c], first_x[c], first_y[c], first_z[c], cross[c], sx, sy, drop);
-            if (!first.continuous) st.continuous = false;
-          }
-          if (st.continuous) {
-            traceFree(px[c], py[c], gx, gy);
-          } else {
-            // (from the vehicle, where the edge lies is not known: the gap just stays unknown)
-            if (!edge_done[c] && last_row[c] >= 0 && pz[c] - GZ[c] > drop) markDrop(c, st, gx, gy, GZ[c]);
-            if (cell >= 0) flags[cell] |= kFreeFlag;
-          }
-        } else {
-          traceFree(px[c], py[c], gx, gy);
-        }
-        px[c] = gx;
-        py[c] = gy;
-        pz[c] = GZ[c];
-        last_cell[c] = cell;
-        last_row[c] = r;
-        edge_done[c] = 0;
-        cross[c] = inf;
-        first_z[c] = nan;
-        continue;
-      }
-      const float h = zt[c] - ground_z[c];
-      if (!(h >= lo && h <= hi)) {
-        // Outside the band: neither occupies nor blocks. Far below the column's last ground
-        // return, beyond a gap no ground bridges: the ground ended in a drop.
-        if (drops && h < -drop && !edge_done[c] && last_row[c] >= 0 && d2 < block[c] && pz[c] - GZ[c] > drop) {
-          const Step st = judgeStep(px[c], py[c], pz[c], gx, gy, GZ[c], cross[c], sx, sy, drop);
-          if (!st.continuous) markDrop(c, st, gx, gy, GZ[c]);
-        }
-        continue;
-      }
-      // The obstacle blocks its column and both neighbours (the seam wraps): a single column
-      // the detector saw as ground through an object (a pixel of a pallet top) frees nothing
-      // behind it.
-      const int left = c > 0 ? c - 1 : cols - 1;
-      const int right = c + 1 < cols ? c + 1 : 0;
-      block[left] = std::min(block[left], d2);
-      block[c] = std::min(block[c], d2);
-      block[right] = std::min(block[right], d2);
-      const float u = (gx - ox) * inv, v = (gy - oy) * inv;
-      if (u >= 0.0F && v >= 0.0F && u < W && v < H) {
-        flags[static_cast<std::size_t>(v) * w + static_cast<std::size_t>(u)] |= kOccupiedFlag;
+    rowToGrid(q, cols, img.x.ptr<float>(r), img.y.ptr<float>(r), img.z.ptr<float>(r), GX, GY, GZ, D2, U, V, IV, CELL);
+    if (drops) {
+      dropStateRow(cols, img.valid.ptr<std::uint8_t>(r), GX, GY, GZ, D2, zt, res.ground_height, sz, pz, cross, first_x,
+                   first_y, first_z);
+    }
+    bandRow(cols, lab, zt, D2, GZ, pz, ground_z, M, flags, lo, hi, drop, drops);
+    if (cols >= 3) blockInner(cols, M, lab, D2, block, seen, behind, see_over);
+    blockAt(0, cols, M, lab, D2, block, seen, behind, see_over);
+    if (cols > 1) blockAt(cols - 1, cols, M, lab, D2, block, seen, behind, see_over);
+    testRow(cols, px, py, pz, GX, GY, GZ, cross, first_x, first_y, first_z, D2, seen, cont, sx, sy, drop, drops);
+    const int any =
+        decideRow(cols, k, lab, behind, flags, cont, CELL, IV, last_cell, last_iv, last_row, edge_done, seg, mark, special);
+    if (any) {
+      for (int c = 0; c < cols; ++c) {
+        if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
       }
     }
+    rays.addRow(cols, seg, pu, pv, U, V);
+    std::uint8_t* const marks = marks_.data();
+    for (int c = 0; c < cols; ++c) marks[mark[c]] = 1;
+    updateRow(cols, r, lab, behind, see_over, GX, GY, GZ, U, V, CELL, IV, px, py, pz, pu, pv, last_cell, last_iv,
+              last_row, edge_done, cross, first_z);
   }
-
-  std::int8_t* const out = grid_.data.data();
-  for (std::size_t i = 0; i < flags_.size(); ++i) {
-    out[i] = (flags[i] & kOccupiedFlag) ? kCellOccupied : (flags[i] & kFreeFlag) ? kCellFree : kCellUnknown;
-  }
+  rays.finish();
+  cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
   return grid_;
 }
 
