@@ -57,7 +57,9 @@ struct ClusterResult {
 /// degree seam wraps) and the one below when both are obstacles and close (ClusterParams),
 /// 4-connected; when that neighbour is no obstacle (ground, invalid), with the next pixel in
 /// the same direction instead, so a one-pixel hole does not cut an object in two. Only pixels
-/// labelled kObstacle take part. Buffers are reused across calls.
+/// labelled kObstacle take part. Buffers are reused across calls. (Done as a scan in image
+/// order: a pixel takes the label of its left or upper partner, or a new one; labels that
+/// meet are joined, the smaller wins. The groups, and so the ids, are those of the rule.)
 class ObstacleClusterer {
  public:
   explicit ObstacleClusterer(const ClusterParams& params = ClusterParams());
@@ -72,13 +74,30 @@ class ObstacleClusterer {
                                bool wrap_columns = true);
   const ClusterResult& result() const { return out_; }
 
+  /// Wall time of each stage of the last cluster() (steady_clock, ms), for diagnostics and
+  /// hfsd_bench.
+  struct StageTimes {
+    double members = 0.0;   ///< obstacle pixels within the height band
+    double labels = 0.0;    ///< links and labels, scanning the image
+    double geometry = 0.0;  ///< groups, ids, pixel ids and the clusters' boxes and centroids
+    double points = 0.0;    ///< ids of the input points
+  };
+  const StageTimes& stageMs() const { return stage_ms_; }
+
  private:
   ClusterParams params_;
   ClusterResult out_;
-  std::vector<std::int32_t> parent_;  // union-find forest over pixels, -1 not an obstacle
-  std::vector<std::int32_t> size_;    // per root pixel: group size, then cluster id (-1 rejected)
-  std::vector<Eigen::Vector3d> sums_;  // per cluster
-  std::vector<float> col_ground_z_;    // per column: last ground height walking up the image
+  std::vector<std::uint8_t> member_;    // per pixel: 1 an obstacle pixel that takes part
+  std::vector<std::int32_t> links_;     // one row: which partners (left, up) a pixel joins
+  std::vector<std::int32_t> wide_;      // three rows of member flags as ints, a row of zeros
+  std::vector<std::int32_t> index_;     // one row: the columns of its members
+  std::vector<float> dir_;              // three rows of unit ray directions (x, y, z planes)
+  std::vector<std::int32_t> parent_;    // union-find forest over labels (a parent <= its child)
+  std::vector<std::int32_t> count_;     // per label: pixels, then per root the group size
+  std::vector<std::int32_t> label_id_;  // per label: cluster id (-1 rejected)
+  std::vector<Eigen::Vector3d> sums_;   // per cluster
+  std::vector<float> col_ground_z_;     // per column: last ground height walking up the image
+  StageTimes stage_ms_;
 };
 
 }  // namespace hfsd

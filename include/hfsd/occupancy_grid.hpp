@@ -109,6 +109,16 @@ class OccupancyGridBuilder {
   /// The drop edges of the last build() (empty with drop_height 0).
   const std::vector<DropEdge>& dropEdges() const { return edges_; }
 
+  /// Wall time of each stage of the last build() (steady_clock, ms), for diagnostics and
+  /// hfsd_bench.
+  struct StageTimes {
+    double clear = 0.0;  ///< grid geometry, marks cleared, per-column state
+    double walk = 0.0;   ///< the column walk, row by row (ray casting excluded)
+    double rays = 0.0;   ///< the ray casting (cells freed along segments)
+    double cells = 0.0;  ///< cell values from the marks
+  };
+  const StageTimes& stageMs() const { return stage_ms_; }
+
  private:
   // Scratch of the ray casting (src/core/grid_rays.hpp); a copy of the builder makes its own.
   struct RayScratch {
@@ -130,7 +140,7 @@ class OccupancyGridBuilder {
   // whether its drop edge is marked
   std::vector<float> col_ground_z_, col_block_, col_px_, col_py_, col_pz_, col_pu_, col_pv_;
   std::vector<std::int32_t> col_cell_, col_iv_, col_row_;
-  std::vector<std::uint8_t> col_edge_;
+  std::vector<std::int32_t> col_edge_;
   std::vector<float> col_cross_;  // nearest distance a beam after the last ground return passed its height
   std::vector<float> col_first_x_, col_first_y_, col_first_z_;  // the first return after it (z NaN: none)
   // one image row: grid frame x/y/z, squared horizontal distance, cell units, cell (-1:
@@ -138,9 +148,10 @@ class OccupancyGridBuilder {
   // each pixel, what the walk does with it
   std::vector<float> row_gx_, row_gy_, row_gz_, row_d2_, row_u_, row_v_, row_m_, row_blk_;
   std::vector<std::int32_t> row_cell_, row_iv_, row_mark_;
-  std::vector<std::uint8_t> row_flags_, row_cont_, row_seg_, row_special_, row_behind_;
+  std::vector<std::int32_t> row_lab_, row_valid_, row_flags_, row_cont_, row_seg_, row_special_, row_behind_;
   std::vector<DropEdge> edges_;
   RayScratch rays_;
+  StageTimes stage_ms_;
 };
 
 /// The geometry (origin, size, resolution) of a grid of `params` centred on `centre`, cell

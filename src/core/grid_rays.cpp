@@ -105,15 +105,15 @@ void RayCaster::reset(int width, int height, std::uint8_t* mark, SimdPath path) 
 
 namespace {
 
-HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::uint8_t* take, const float* u0, const float* v0,
+HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::int32_t* take, const float* u0, const float* v0,
                                            const float* u1, const float* v1, float* qu0, float* qv0, float* qu1,
                                            float* qv1, std::size_t at, std::size_t cap, std::size_t* next_col) {
   int c = static_cast<int>(*next_col);
   for (; c < n; c += 16) {
     if (at + 16 > cap) break;  // the caller sets the queued segments up and comes back
     const __mmask16 in = firstLanes(n - c);
-    const __m128i t = _mm_maskz_loadu_epi8(in, take + c);
-    const __mmask16 m = _mm_test_epi8_mask(t, t);
+    const __m512i t = _mm512_maskz_loadu_epi32(in, take + c);
+    const __mmask16 m = _mm512_test_epi32_mask(t, t);
     if (m == 0) continue;
     _mm512_storeu_ps(qu0 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, u0 + c)));
     _mm512_storeu_ps(qv0 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, v0 + c)));
@@ -210,7 +210,7 @@ HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float
 
 #endif  // HFSD_AVX512
 
-void RayCaster::addRow(int n, const std::uint8_t* take, const float* u0, const float* v0, const float* u1,
+void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
                        const float* v1) {
 #ifdef HFSD_AVX512
   if (vector_) {

@@ -27,7 +27,7 @@ class RayCaster {
  public:
   void reset(int width, int height, std::uint8_t* mark, SimdPath path = SimdPath::Fastest);
   /// Queues the segments (u0[c], v0[c])-(u1[c], v1[c]) of the columns c < n with take[c] != 0.
-  void addRow(int n, const std::uint8_t* take, const float* u0, const float* v0, const float* u1, const float* v1);
+  void addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1, const float* v1);
   /// Traces every segment queued (before the marks are read).
   void finish();
   /// True when SimdPath::Fastest runs the AVX-512 walk on this CPU.

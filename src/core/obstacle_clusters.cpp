@@ -1,8 +1,11 @@
 #include "hfsd/obstacle_clusters.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
+
+#include "simd.hpp"
 
 namespace hfsd {
 
@@ -26,13 +29,109 @@ inline void unite(std::int32_t* parent, std::int32_t a, std::int32_t b) {
   a = findRoot(parent, a);
   b = findRoot(parent, b);
   if (a == b) return;
-  // The smaller index becomes the root: ids do not depend on the order of the joins, and a
-  // root is the first pixel of its group in row-major order.
+  // The smaller label becomes the root: a root is the label its group's first pixel (row-major
+  // order) got, so roots come in the order of the groups' first pixels.
   if (a < b) {
     parent[b] = a;
   } else {
     parent[a] = b;
   }
+}
+
+// Bits of ObstacleClusterer::links_: a pixel joins its left partner (kLeft; kLeft2: two
+// columns away, across a pixel that is no member) or its upper one (kUp, kUp2 likewise).
+constexpr std::int32_t kLeft = 1, kLeft2 = 2, kUp = 4, kUp2 = 8;
+
+// Two pixels are one object: within tol, or within tol + kSpacingFactor x their beam spacing
+// (the smaller range times the chord between their unit ray directions d = (x, y, z) / range).
+inline bool closePixels(float xa, float ya, float za, float ra, float dxa, float dya, float dza, float xb, float yb,
+                        float zb, float rb, float dxb, float dyb, float dzb, float tol) {
+  const float dx = xa - xb, dy = ya - yb, dz = za - zb;
+  const float d2 = dx * dx + dy * dy + dz * dz;
+  const float ux = dxa - dxb, uy = dya - dyb, uz = dza - dzb;
+  const float rmin = rb < ra ? rb : ra;  // std::min(ra, rb)
+  const float thr = tol + kSpacingFactor * rmin * std::sqrt(ux * ux + uy * uy + uz * uz);
+  return (d2 <= tol * tol) | (d2 <= thr * thr);
+}
+
+// Members of one row: obstacle pixels, within the height band above the column's last ground
+// pixel when `band` (walking up the image: rows in reverse order).
+HFSD_SIMD_CLONES void memberRow(int n, const std::uint8_t* __restrict lab, const float* __restrict zt,
+                                float* __restrict ground, std::uint8_t* __restrict member, float lo, float hi,
+                                bool band) {
+  for (int c = 0; c < n; ++c) {
+    const bool iso = lab[c] == kObstacle, isg = lab[c] == kGround;
+    const float g = ground[c];
+    const float h = zt[c] - g;
+    const bool in = (h >= lo) & (h <= hi);
+    member[c] = static_cast<std::uint8_t>(iso & (!band | in));
+    ground[c] = isg ? zt[c] : g;
+  }
+}
+
+// Unit ray directions of one row (NaN or infinite where the range is 0: never read).
+HFSD_SIMD_CLONES void dirRow(int n, const float* __restrict X, const float* __restrict Y, const float* __restrict Z,
+                             const float* __restrict R, float* __restrict dx, float* __restrict dy,
+                             float* __restrict dz) {
+  for (int c = 0; c < n; ++c) {
+    dx[c] = X[c] / R[c];
+    dy[c] = Y[c] / R[c];
+    dz[c] = Z[c] / R[c];
+  }
+}
+
+// One row's pixel -> pixel values (x, y, z, range, direction x, y, z).
+struct RowData {
+  const float *x, *y, *z, *r, *dx, *dy, *dz;
+};
+
+// Member flags of a row as 0/1 ints (so the link loops run on one lane width).
+HFSD_SIMD_CLONES void widenRow(int n, const std::uint8_t* __restrict m, std::int32_t* __restrict out) {
+  for (int c = 0; c < n; ++c) out[c] = m[c];
+}
+
+// The left links of columns [2, n) of a row: each member pixel's left partner (the first
+// member of c - 1, c - 2), when close.
+HFSD_SIMD_CLONES void leftRow(int n, const std::int32_t* __restrict m, const float* __restrict x,
+                              const float* __restrict y, const float* __restrict z, const float* __restrict r,
+                              const float* __restrict dx, const float* __restrict dy, const float* __restrict dz,
+                              float tol, std::int32_t* __restrict links) {
+  for (int c = 2; c < n; ++c) {
+    const int l1 = m[c - 1], lany = l1 | m[c - 2];
+    const float xa = x[c - 1], xb = x[c - 2], ya = y[c - 1], yb = y[c - 2], za = z[c - 1], zb = z[c - 2];
+    const float ra = r[c - 1], rb = r[c - 2];
+    const float dxa = dx[c - 1], dxb = dx[c - 2], dya = dy[c - 1], dyb = dy[c - 2], dza = dz[c - 1], dzb = dz[c - 2];
+    const bool close = closePixels(x[c], y[c], z[c], r[c], dx[c], dy[c], dz[c], l1 ? xa : xb, l1 ? ya : yb,
+                                   l1 ? za : zb, l1 ? ra : rb, l1 ? dxa : dxb, l1 ? dya : dyb, l1 ? dza : dzb, tol);
+    const int left = m[c] & lany & (close ? 1 : 0);
+    links[c] = left * (l1 ? kLeft : kLeft | kLeft2);
+  }
+}
+
+// The upper links of a row's pixels to the row above, where that pixel is a member and close
+// (the partner two rows up, across a pixel that is no member, is left to the scalar scan).
+HFSD_SIMD_CLONES void upRow(int n, const std::int32_t* __restrict m, const std::int32_t* __restrict m1,
+                            const float* __restrict x, const float* __restrict y, const float* __restrict z,
+                            const float* __restrict r, const float* __restrict dx, const float* __restrict dy,
+                            const float* __restrict dz, const float* __restrict x1, const float* __restrict y1,
+                            const float* __restrict z1, const float* __restrict r1, const float* __restrict dx1,
+                            const float* __restrict dy1, const float* __restrict dz1, float tol,
+                            std::int32_t* __restrict links) {
+  for (int c = 0; c < n; ++c) {
+    const bool close =
+        closePixels(x[c], y[c], z[c], r[c], dx[c], dy[c], dz[c], x1[c], y1[c], z1[c], r1[c], dx1[c], dy1[c], dz1[c], tol);
+    links[c] |= (m[c] & m1[c] & (close ? 1 : 0)) * kUp;
+  }
+}
+
+// The columns of a row's members, in order; returns how many.
+HFSD_SIMD_CLONES int membersOf(int n, const std::uint8_t* __restrict m, std::int32_t* __restrict idx) {
+  int k = 0;
+  for (int c = 0; c < n; ++c) {
+    idx[k] = c;
+    k += m[c];
+  }
+  return k;
 }
 
 }  // namespace
@@ -65,14 +164,22 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   const RangeImage& img = res.image;
   const int rows = img.rows(), cols = img.cols();
   const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  using Clock = std::chrono::steady_clock;
+  const auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  const Clock::time_point t0 = Clock::now();
+  stage_ms_ = StageTimes();
   out_.clusters.clear();
   out_.groups = 0;
   out_.pixel_cluster.create(rows, cols, CV_32S);
-  out_.pixel_cluster.setTo(-1);
-  out_.point_cluster.assign(img.point_pixel.size(), -1);
-  if (n == 0) return out_;
-  if (res.labels.rows != rows || res.labels.cols != cols || res.z_target.rows != rows || res.z_target.cols != cols) {
-    throw InvalidInput("result images do not match the range image");
+  const bool mismatch = n > 0 && (res.labels.rows != rows || res.labels.cols != cols || res.z_target.rows != rows ||
+                                  res.z_target.cols != cols);
+  if (n == 0 || mismatch) {
+    out_.pixel_cluster.setTo(-1);
+    out_.point_cluster.assign(img.point_pixel.size(), -1);
+    if (mismatch) throw InvalidInput("result images do not match the range image");
+    return out_;
   }
 
   // All images are continuous (created whole), so pixel i is row i / cols, column i % cols.
@@ -81,125 +188,203 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   const float* Z = img.z.ptr<float>();
   const float* Rg = img.range.ptr<float>();
   const std::uint8_t* L = res.labels.ptr<std::uint8_t>();
-  parent_.resize(n);
-  std::int32_t* P = parent_.data();
-  for (std::size_t i = 0; i < n; ++i) P[i] = L[i] == kObstacle ? static_cast<std::int32_t>(i) : -1;
-  if (std::isfinite(params_.min_height) || std::isfinite(params_.max_height)) {
-    // The band above the local ground: walk each column up from the bottom row, as the grid.
-    const float* Zt = res.z_target.ptr<float>();
-    col_ground_z_.assign(static_cast<std::size_t>(cols), res.ground_height);
-    for (int r = rows - 1; r >= 0; --r) {
-      const std::size_t row0 = static_cast<std::size_t>(r) * static_cast<std::size_t>(cols);
-      for (int c = 0; c < cols; ++c) {
-        const std::size_t i = row0 + static_cast<std::size_t>(c);
-        float& ground = col_ground_z_[static_cast<std::size_t>(c)];
-        if (L[i] == kGround) {
-          ground = Zt[i];
-        } else if (P[i] >= 0) {
-          const float h = Zt[i] - ground;
-          if (!(h >= params_.min_height && h <= params_.max_height)) P[i] = -1;
-        }
-      }
-    }
+  const std::size_t nc = static_cast<std::size_t>(cols);
+
+  // Members: obstacle pixels, within the band above the local ground when it is one (walk
+  // each column up from the bottom row, as the grid). A row of zeros after them stands for
+  // the rows above the first.
+  member_.resize(n + nc);
+  std::uint8_t* const member = member_.data();
+  std::fill(member + n, member + n + nc, std::uint8_t{0});
+  const bool band = std::isfinite(params_.min_height) || std::isfinite(params_.max_height);
+  col_ground_z_.assign(nc, res.ground_height);
+  for (int r = rows - 1; r >= 0; --r) {
+    const std::size_t row0 = static_cast<std::size_t>(r) * nc;
+    memberRow(cols, L + row0, res.z_target.ptr<float>(r), col_ground_z_.data(), member + row0, params_.min_height,
+              params_.max_height, band);
   }
 
+  const Clock::time_point t1 = Clock::now();
+  // Scan in image order. Links: the right neighbour (seam wrapping) and the one below of the
+  // rule, seen from the other pixel: each member pixel's left partner (c - 1, or c - 2 when
+  // c - 1 is no member) and upper one, when close. A pixel takes its left partner's label,
+  // else its upper one's, else a new one; where both differ they are joined. The seam's links
+  // (a left partner on the row's other end) are joined after the row.
   const float tol = params_.tolerance;
-  const auto close = [&](std::size_t a, std::size_t b) {
-    const float dx = X[a] - X[b], dy = Y[a] - Y[b], dz = Z[a] - Z[b];
-    const float d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 <= tol * tol) return true;
-    // Beam spacing: the smaller range times the angle between the two rays (chord of the
-    // unit directions, exact enough for neighbouring pixels).
-    const float ra = Rg[a], rb = Rg[b];
-    const float ux = X[a] / ra - X[b] / rb, uy = Y[a] / ra - Y[b] / rb, uz = Z[a] / ra - Z[b] / rb;
-    const float thr = tol + kSpacingFactor * std::min(ra, rb) * std::sqrt(ux * ux + uy * uy + uz * uz);
-    return d2 <= thr * thr;
-  };
-
-  // Right neighbour (the seam wraps) and the one below; across one pixel that is no obstacle
-  // (a ground-labelled pixel on a pallet top, a dropout) to the next one, so an object is not
-  // cut in two by a single pixel.
-  const std::size_t stride = static_cast<std::size_t>(cols);
+  dir_.resize(9 * nc);
+  links_.resize(nc);
+  index_.resize(nc);
+  wide_.resize(4 * nc);
+  std::fill(wide_.begin() + static_cast<std::ptrdiff_t>(3 * nc), wide_.end(), 0);
+  parent_.resize(n);
+  count_.resize(n);
+  std::int32_t* const parent = parent_.data();
+  std::int32_t* const count = count_.data();
+  std::int32_t* const links = links_.data();
+  std::int32_t* const lbl0 = out_.pixel_cluster.ptr<std::int32_t>();
+  std::int32_t n_labels = 0;
   for (int r = 0; r < rows; ++r) {
-    const std::size_t row0 = static_cast<std::size_t>(r) * stride;
-    for (int c = 0; c < cols; ++c) {
-      const std::size_t i = row0 + static_cast<std::size_t>(c);
-      if (parent_[i] < 0) continue;
-      for (int step = 1; step <= 2; ++step) {
-        int cj = c + step;
-        if (cj >= cols) {
-          if (!wrap_columns || cols <= step) break;
-          cj -= cols;
-        }
-        const std::size_t j = row0 + static_cast<std::size_t>(cj);
-        if (parent_[j] >= 0) {
-          if (close(i, j)) unite(P, static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
-          break;
+    const std::size_t row0 = static_cast<std::size_t>(r) * nc;
+    float* const d = dir_.data() + static_cast<std::size_t>(r % 3) * 3 * nc;
+    dirRow(cols, X + row0, Y + row0, Z + row0, Rg + row0, d, d + nc, d + 2 * nc);
+    const RowData cur{X + row0, Y + row0, Z + row0, Rg + row0, d, d + nc, d + 2 * nc};
+    const auto rowData = [&](int k) {  // row r - k (k = 1, 2), or the current one's (unused)
+      if (r - k < 0) return cur;
+      const std::size_t o = static_cast<std::size_t>(r - k) * nc;
+      const float* dk = dir_.data() + static_cast<std::size_t>((r - k) % 3) * 3 * nc;
+      return RowData{X + o, Y + o, Z + o, Rg + o, dk, dk + nc, dk + 2 * nc};
+    };
+    const RowData a1 = rowData(1), a2 = rowData(2);
+    const std::uint8_t* m = member + row0;
+    std::int32_t* const w = wide_.data() + static_cast<std::size_t>(r % 3) * nc;
+    widenRow(cols, m, w);
+    const std::int32_t* w1 = r >= 1 ? wide_.data() + static_cast<std::size_t>((r + 2) % 3) * nc : wide_.data() + 3 * nc;
+    const std::int32_t* w2 = r >= 2 ? wide_.data() + static_cast<std::size_t>((r + 1) % 3) * nc : wide_.data() + 3 * nc;
+    links[0] = links[1 % cols] = 0;
+    leftRow(cols, w, cur.x, cur.y, cur.z, cur.r, cur.dx, cur.dy, cur.dz, tol, links);
+    upRow(cols, w, w1, cur.x, cur.y, cur.z, cur.r, cur.dx, cur.dy, cur.dz, a1.x, a1.y, a1.z, a1.r, a1.dx, a1.dy, a1.dz,
+          tol, links);
+    // Columns 0 and 1 by the rule itself (their left partner may lie across the seam).
+    int seam[2] = {-1, -1};  // the partner across the seam of columns 0 and 1
+    for (int c = 0; c < std::min(cols, 2); ++c) {
+      std::int32_t k = 0;
+      if (m[c]) {
+        for (int step = 1; step <= 2; ++step) {
+          int cj = c - step;
+          if (cj < 0) {
+            if (!wrap_columns || cols <= step) break;
+            cj += cols;
+          }
+          if (m[cj]) {
+            if (closePixels(cur.x[c], cur.y[c], cur.z[c], cur.r[c], cur.dx[c], cur.dy[c], cur.dz[c], cur.x[cj],
+                            cur.y[cj], cur.z[cj], cur.r[cj], cur.dx[cj], cur.dy[cj], cur.dz[cj], tol)) {
+              if (cj < c) {
+                k |= kLeft | (step == 2 ? kLeft2 : 0);
+              } else {
+                seam[c] = cj;
+              }
+            }
+            break;
+          }
         }
       }
-      for (int step = 1; step <= 2 && r + step < rows; ++step) {
-        const std::size_t j = i + static_cast<std::size_t>(step) * stride;
-        if (parent_[j] >= 0) {
-          if (close(i, j)) unite(P, static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
-          break;
+      links[c] |= k;
+    }
+    // Labels, member pixels only.
+    std::int32_t* const lbl = lbl0 + row0;
+    std::int32_t* const idx = index_.data();
+    const int n_members = membersOf(cols, m, idx);
+    std::int32_t joined_a = -1, joined_b = -1;  // the last pair joined (runs repeat it)
+    for (int j = 0; j < n_members; ++j) {
+      const int c = idx[j];
+      std::int32_t k = links[c];
+      if (r >= 2 && !w1[c] && w2[c] &&
+          closePixels(cur.x[c], cur.y[c], cur.z[c], cur.r[c], cur.dx[c], cur.dy[c], cur.dz[c], a2.x[c], a2.y[c],
+                      a2.z[c], a2.r[c], a2.dx[c], a2.dy[c], a2.dz[c], tol)) {
+        k |= kUp | kUp2;  // across a pixel that is no member to the one two rows up
+      }
+      std::int32_t l = -1;
+      if (k & kLeft) l = lbl[c - 1 - ((k & kLeft2) ? 1 : 0)];
+      if (k & kUp) {
+        const std::int32_t u = lbl[c - ((k & kUp2) ? 2 : 1) * cols];
+        if (l < 0) {
+          l = u;
+        } else if (u != l && !(u == joined_b && l == joined_a)) {
+          unite(parent, l, u);
+          joined_a = l;
+          joined_b = u;
         }
       }
+      if (l < 0) {
+        l = n_labels++;
+        parent[l] = l;
+        count[l] = 0;
+      }
+      lbl[c] = l;
+      ++count[l];
+    }
+    for (int c = 0; c < 2; ++c) {
+      if (seam[c] >= 0) unite(parent, lbl[c], lbl[seam[c]]);
     }
   }
 
-  // Flatten: parents precede children, so one forward pass leaves every pixel pointing at
-  // its root; count the groups' sizes at the roots on the way.
-  size_.assign(n, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (P[i] < 0) continue;
-    P[i] = P[P[i]];
-    ++size_[static_cast<std::size_t>(P[i])];
+  const Clock::time_point t2 = Clock::now();
+  // Flatten: parents precede children, so one forward pass leaves every label pointing at
+  // its root; the groups' sizes at the roots.
+  for (std::int32_t l = 0; l < n_labels; ++l) parent[l] = parent[parent[l]];
+  for (std::int32_t l = 0; l < n_labels; ++l) {
+    if (parent[l] != l) count[parent[l]] += count[l];
   }
   // Ids for the groups within [min_points, max_points], in order of their first pixel.
-  std::int32_t* pc = out_.pixel_cluster.ptr<std::int32_t>();
-  std::int32_t* root_id = size_.data();  // reused: a root's size is read before its id is written
+  label_id_.resize(static_cast<std::size_t>(std::max<std::int32_t>(n_labels, 1)));
+  std::int32_t* const label_id = label_id_.data();
   const float inf = std::numeric_limits<float>::infinity();
-  std::vector<Eigen::Vector3d>& sums = sums_;
-  sums.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    if (P[i] < 0) continue;
-    const std::size_t root = static_cast<std::size_t>(P[i]);
-    if (root == i) {  // the root comes first in row-major order
-      ++out_.groups;
-      const std::int32_t s = size_[i];
-      root_id[i] = -1;
-      if (s >= params_.min_points && s <= params_.max_points) {
-        root_id[i] = static_cast<std::int32_t>(out_.clusters.size());
-        ObstacleCluster cl;
-        cl.id = static_cast<std::uint32_t>(out_.clusters.size());
-        cl.min = Eigen::Vector3f::Constant(inf);
-        cl.max = Eigen::Vector3f::Constant(-inf);
-        out_.clusters.push_back(cl);
-        sums.emplace_back(Eigen::Vector3d::Zero());
-      }
+  for (std::int32_t l = 0; l < n_labels; ++l) {
+    if (parent[l] != l) {
+      label_id[l] = label_id[parent[l]];
+      continue;
     }
-    const std::int32_t id = root_id[root];
-    pc[i] = id;
-    if (id < 0) continue;
+    ++out_.groups;
+    label_id[l] = -1;
+    if (count[l] >= params_.min_points && count[l] <= params_.max_points) {
+      label_id[l] = static_cast<std::int32_t>(out_.clusters.size());
+      ObstacleCluster cl;
+      cl.id = static_cast<std::uint32_t>(out_.clusters.size());
+      cl.min = Eigen::Vector3f::Constant(inf);
+      cl.max = Eigen::Vector3f::Constant(-inf);
+      out_.clusters.push_back(cl);
+    }
+  }
+  std::vector<Eigen::Vector3d>& sums = sums_;
+  sums.assign(out_.clusters.size(), Eigen::Vector3d::Zero());
+  // Pixel ids, then the clusters' geometry, pixels in image order (a run of one cluster's
+  // pixels in registers: the same additions in the same order).
+  std::int32_t* const pc = lbl0;
+  for (std::size_t i = 0; i < n; ++i) pc[i] = member[i] ? label_id[pc[i]] : -1;
+  for (std::size_t i = 0; i < n;) {
+    const std::int32_t id = pc[i];
+    if (id < 0) {
+      ++i;
+      continue;
+    }
     ObstacleCluster& cl = out_.clusters[static_cast<std::size_t>(id)];
-    const Eigen::Vector3f p = T * Eigen::Vector3f(X[i], Y[i], Z[i]);
-    cl.min = cl.min.cwiseMin(p);
-    cl.max = cl.max.cwiseMax(p);
-    sums[static_cast<std::size_t>(id)] += p.cast<double>();
-    ++cl.pixels;
+    Eigen::Vector3f mn = cl.min, mx = cl.max;
+    Eigen::Vector3d sum = sums[static_cast<std::size_t>(id)];
+    const std::size_t first = i;
+    for (; i < n && pc[i] == id; ++i) {
+      const Eigen::Vector3f p = T * Eigen::Vector3f(X[i], Y[i], Z[i]);
+      mn = mn.cwiseMin(p);
+      mx = mx.cwiseMax(p);
+      sum += p.cast<double>();
+    }
+    cl.min = mn;
+    cl.max = mx;
+    sums[static_cast<std::size_t>(id)] = sum;
+    cl.pixels += i - first;
   }
   for (std::size_t k = 0; k < out_.clusters.size(); ++k) {
     ObstacleCluster& cl = out_.clusters[k];
     cl.centroid = (sums[k] / static_cast<double>(cl.pixels)).cast<float>();
   }
 
+  const Clock::time_point t3 = Clock::now();
   const auto& pix = img.point_pixel;
+  out_.point_cluster.resize(pix.size());
+  std::int32_t* const point_cluster = out_.point_cluster.data();
+  std::int32_t run_id = -1;  // points counted by runs of one id
+  std::size_t run = 0;
   for (std::size_t i = 0; i < pix.size(); ++i) {
-    if (pix[i] < 0) continue;
-    const std::int32_t id = pc[pix[i]];
-    out_.point_cluster[i] = id;
-    if (id >= 0) ++out_.clusters[static_cast<std::size_t>(id)].points;
+    const std::int32_t id = pix[i] < 0 ? -1 : pc[pix[i]];
+    point_cluster[i] = id;
+    if (id != run_id) {
+      if (run_id >= 0) out_.clusters[static_cast<std::size_t>(run_id)].points += run;
+      run_id = id;
+      run = 0;
+    }
+    ++run;
   }
+  if (run_id >= 0) out_.clusters[static_cast<std::size_t>(run_id)].points += run;
+  stage_ms_ = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, Clock::now())};
   return out_;
 }
 

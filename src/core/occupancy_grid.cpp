@@ -3,6 +3,7 @@
 #include "simd.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -123,8 +124,8 @@ OccupancyGridBuilder::RayScratch& OccupancyGridBuilder::RayScratch::operator=(co
 namespace {
 
 // Bits of row_flags_ (bandRow) and row_special_ (decideRow).
-constexpr std::uint8_t kInBand = 1, kLowObstacle = 2;
-constexpr std::uint8_t kGroundDrop = 1, kObstacleDrop = 2;
+constexpr std::int32_t kInBand = 1, kLowObstacle = 2;
+constexpr std::int32_t kGroundDrop = 1, kObstacleDrop = 2;
 
 // judgeStep's verdict alone, branch-free (the same operations): for the row kernels.
 inline bool continuousStep(float px, float py, float pz, float cx, float cy, float cz, float cross, float sx, float sy,
@@ -163,7 +164,7 @@ HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* 
     U[c] = u;
     V[c] = v;
     const bool in = (u >= 0.0F) & (v >= 0.0F) & (u < W) & (v < H);
-    const std::int32_t iu = static_cast<std::int32_t>(in ? u : 0.0F), iv = static_cast<std::int32_t>(in ? v : 0.0F);
+    const std::int32_t iu = (in ? u : 0.0F), iv = (in ? v : 0.0F);
     IV[c] = iv;
     cell[c] = in ? iv * gw + iu : -1;
   }
@@ -172,7 +173,7 @@ HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* 
 // Every valid return after a column's last ground return: the column's last ground height
 // before its first ground return, how far the next beam went before it passed that height,
 // the first return after it.
-HFSD_SIMD_CLONES void dropStateRow(int n, const std::uint8_t* __restrict valid, const float* __restrict gx,
+HFSD_SIMD_CLONES void dropStateRow(int n, const std::int32_t* __restrict valid, const float* __restrict gx,
                                    const float* __restrict gy, const float* __restrict gz, const float* __restrict d2,
                                    const float* __restrict zt, float ground_height, float sz, float* __restrict pz,
                                    float* __restrict cross, float* __restrict fx, float* __restrict fy,
@@ -195,9 +196,9 @@ HFSD_SIMD_CLONES void dropStateRow(int n, const std::uint8_t* __restrict valid, 
 
 // Obstacle pixels in the height band (their blocking distance, else infinity), those far
 // below the last ground return (drop candidates); the columns' last ground height.
-HFSD_SIMD_CLONES void bandRow(int n, const std::uint8_t* __restrict lab, const float* __restrict zt,
+HFSD_SIMD_CLONES void bandRow(int n, const std::int32_t* __restrict lab, const float* __restrict zt,
                               const float* __restrict d2, const float* __restrict gz, const float* __restrict pz,
-                              float* __restrict ground_z, float* __restrict m, std::uint8_t* __restrict flags, float lo,
+                              float* __restrict ground_z, float* __restrict m, std::int32_t* __restrict flags, float lo,
                               float hi, float drop, bool drops) {
   const float inf = std::numeric_limits<float>::infinity();
   for (int c = 0; c < n; ++c) {
@@ -207,7 +208,7 @@ HFSD_SIMD_CLONES void bandRow(int n, const std::uint8_t* __restrict lab, const f
     const bool in = (h >= lo) & (h <= hi);
     m[c] = (iso & in) ? d2[c] : inf;
     const bool low = drops & iso & !in & (h < -drop) & (pz[c] - gz[c] > drop);
-    flags[c] = static_cast<std::uint8_t>(((iso & in) ? kInBand : 0) | (low ? kLowObstacle : 0));
+    flags[c] = (((iso & in) ? kInBand : 0) | (low ? kLowObstacle : 0));
     ground_z[c] = isg ? zt[c] : g;
   }
 }
@@ -218,9 +219,9 @@ HFSD_SIMD_CLONES void bandRow(int n, const std::uint8_t* __restrict lab, const f
 // column 0 too). Then the block the next row starts from: all of the row's obstacles, except
 // that a ground pixel beyond the block seen over (see_over) starts its column afresh, with
 // only the later columns' obstacles. Columns 1 .. n - 2, n >= 3.
-HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::uint8_t* __restrict lab,
+HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::int32_t* __restrict lab,
                                  const float* __restrict d2, float* __restrict block, float* __restrict seen,
-                                 std::uint8_t* __restrict behind, bool see_over) {
+                                 std::int32_t* __restrict behind, bool see_over) {
   const float inf = std::numeric_limits<float>::infinity();
   for (int c = 1; c < n - 1; ++c) {
     const float b = block[c];
@@ -237,8 +238,8 @@ HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::ui
 }
 
 // The same for one column by the rule itself (the first and last column, any row length).
-void blockAt(int c, int n, const float* m, const std::uint8_t* lab, const float* d2, float* block, float* seen,
-             std::uint8_t* behind, bool see_over) {
+void blockAt(int c, int n, const float* m, const std::int32_t* lab, const float* d2, float* block, float* seen,
+             std::int32_t* behind, bool see_over) {
   const float inf = std::numeric_limits<float>::infinity();
   const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
   const float b = block[c];
@@ -263,12 +264,12 @@ void blockAt(int c, int n, const float* m, const std::uint8_t* lab, const float*
 // after that ground return too, as a ground pixel's), the column has a last ground height
 // (kJudged, with drops), the segment to it is finite (kFinite), it lies more than drop below
 // that height (kBelow), nearer than the block it sees (kNearer).
-constexpr std::uint8_t kStepOk = 1, kStepFirstOk = 2, kJudged = 4, kFinite = 8, kBelow = 16, kNearer = 32;
+constexpr std::int32_t kStepOk = 1, kStepFirstOk = 2, kJudged = 4, kFinite = 8, kBelow = 16, kNearer = 32;
 HFSD_SIMD_CLONES void testRow(int n, const float* __restrict px, const float* __restrict py,
                               const float* __restrict pz, const float* __restrict gx, const float* __restrict gy,
                               const float* __restrict gz, const float* __restrict cross, const float* __restrict fx,
                               const float* __restrict fy, const float* __restrict fz, const float* __restrict d2,
-                              const float* __restrict seen, std::uint8_t* __restrict tests, float sx, float sy,
+                              const float* __restrict seen, std::int32_t* __restrict tests, float sx, float sy,
                               float drop, bool drops) {
   for (int c = 0; c < n; ++c) {
     const float p = pz[c];
@@ -278,7 +279,7 @@ HFSD_SIMD_CLONES void testRow(int n, const float* __restrict px, const float* __
     const bool c2 = c1 & !(need_first & !cf);
     const bool judged = drops & (p == p);
     const bool fin = finite(px[c]) & finite(py[c]) & finite(gx[c]) & finite(gy[c]);
-    tests[c] = static_cast<std::uint8_t>((c1 ? kStepOk : 0) | (c2 ? kStepFirstOk : 0) | (judged ? kJudged : 0) |
+    tests[c] = ((c1 ? kStepOk : 0) | (c2 ? kStepFirstOk : 0) | (judged ? kJudged : 0) |
                                          (fin ? kFinite : 0) | ((p - gz[c] > drop) ? kBelow : 0) |
                                          ((d2[c] < seen[c]) ? kNearer : 0));
   }
@@ -293,13 +294,13 @@ struct DecideConst {
 // What the walk does with each pixel of the row: the segment to free (seg), the one cell to
 // mark (mark: a free cell, n_cells + 1 + an occupied one, n_cells nothing), the drop checks
 // left to the scalar code (special). Returns whether any pixel has one.
-HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* __restrict lab,
-                               const std::uint8_t* __restrict behind, const std::uint8_t* __restrict flags,
-                               const std::uint8_t* __restrict tests, const std::int32_t* __restrict cell,
+HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::int32_t* __restrict lab,
+                               const std::int32_t* __restrict behind, const std::int32_t* __restrict flags,
+                               const std::int32_t* __restrict tests, const std::int32_t* __restrict cell,
                                const std::int32_t* __restrict iv, const std::int32_t* __restrict last_cell,
                                const std::int32_t* __restrict last_iv, const std::int32_t* __restrict last_row,
-                               const std::uint8_t* __restrict edge_done, std::uint8_t* __restrict seg,
-                               std::int32_t* __restrict mark, std::uint8_t* __restrict special) {
+                               const std::int32_t* __restrict edge_done, std::int32_t* __restrict seg,
+                               std::int32_t* __restrict mark, std::int32_t* __restrict special) {
   const std::int32_t gw = k.gw, n_cells = k.n_cells;
   const int see_over = k.see_over ? 1 : 0;
   int any = 0;
@@ -324,24 +325,24 @@ HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* 
     const int spg = fresh & judged & (cf ^ 1) & open & below;
     const int spo = ((flags[c] >> 1) & 1) & open & nearer & (c1 ^ 1);
     const int occ = (flags[c] & kInBand) & inside;
-    seg[c] = static_cast<std::uint8_t>(s);
+    seg[c] = (s);
     mark[c] = own ? ce : occ ? n_cells + 1 + ce : n_cells;
     const int sp = spg * kGroundDrop | spo * kObstacleDrop;
-    special[c] = static_cast<std::uint8_t>(sp);
+    special[c] = (sp);
     any |= sp;
   }
   return any;
 }
 
 // The columns whose ground pixel the walk took: it is their last ground return now.
-HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __restrict lab,
-                                const std::uint8_t* __restrict behind, bool see_over, const float* __restrict gx,
+HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __restrict lab,
+                                const std::int32_t* __restrict behind, bool see_over, const float* __restrict gx,
                                 const float* __restrict gy, const float* __restrict gz, const float* __restrict U,
                                 const float* __restrict V, const std::int32_t* __restrict cell,
                                 const std::int32_t* __restrict iv, float* __restrict px, float* __restrict py,
                                 float* __restrict pz, float* __restrict pu, float* __restrict pv,
                                 std::int32_t* __restrict last_cell, std::int32_t* __restrict last_iv,
-                                std::int32_t* __restrict last_row, std::uint8_t* __restrict edge_done,
+                                std::int32_t* __restrict last_row, std::int32_t* __restrict edge_done,
                                 float* __restrict cross, float* __restrict fz) {
   const float inf = std::numeric_limits<float>::infinity();
   const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -361,6 +362,11 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __res
   }
 }
 
+// 8-bit flags of one row as ints (so the row loops run on one lane width).
+HFSD_SIMD_CLONES void widenRow(int n, const std::uint8_t* __restrict in, std::int32_t* __restrict out) {
+  for (int c = 0; c < n; ++c) out[c] = in[c];
+}
+
 // Cell values from the marks: occupied wins over free, free over unknown.
 HFSD_SIMD_CLONES void cellsFromMarks(std::size_t n, const std::uint8_t* __restrict free_mark,
                                      const std::uint8_t* __restrict occ_mark, std::int8_t* __restrict out) {
@@ -375,6 +381,12 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
                                                  const Eigen::Vector2f& centre) {
   if (!sensor_to_grid.matrix().allFinite()) throw InvalidInput("sensor-to-grid transform is not finite");
   if (!centre.allFinite()) throw InvalidInput("grid centre is not finite");
+  using Clock = std::chrono::steady_clock;
+  const auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  const Clock::time_point t0 = Clock::now();
+  stage_ms_ = StageTimes();
   resetGrid(params_, centre, grid_);
 
   const RangeImage& img = res.image;
@@ -420,7 +432,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     v->resize(nc);
   }
   for (std::vector<std::int32_t>* v : {&row_cell_, &row_iv_, &row_mark_}) v->resize(nc);
-  for (std::vector<std::uint8_t>* v : {&row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
+  for (std::vector<std::int32_t>* v : {&row_lab_, &row_valid_, &row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
     v->resize(nc);
   }
   edges_.clear();
@@ -435,7 +447,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   std::int32_t* const last_cell = col_cell_.data();
   std::int32_t* const last_iv = col_iv_.data();
   std::int32_t* const last_row = col_row_.data();
-  std::uint8_t* const edge_done = col_edge_.data();
+  std::int32_t* const edge_done = col_edge_.data();
   float* const cross = col_cross_.data();
   float* const first_x = col_first_x_.data();
   float* const first_y = col_first_y_.data();
@@ -451,16 +463,18 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   std::int32_t* const CELL = row_cell_.data();
   std::int32_t* const IV = row_iv_.data();
   std::int32_t* const mark = row_mark_.data();
-  std::uint8_t* const flags = row_flags_.data();
-  std::uint8_t* const cont = row_cont_.data();
-  std::uint8_t* const seg = row_seg_.data();
-  std::uint8_t* const special = row_special_.data();
-  std::uint8_t* const behind = row_behind_.data();
+  std::int32_t* const flags = row_flags_.data();
+  std::int32_t* const cont = row_cont_.data();
+  std::int32_t* const seg = row_seg_.data();
+  std::int32_t* const special = row_special_.data();
+  std::int32_t* const behind = row_behind_.data();
   const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
                          R(2, 2), t.x(), t.y(), t.z(), sx, sy, ox, oy, inv, W, H, grid_.width};
   const DecideConst k{grid_.width, static_cast<std::int32_t>(n_cells), drop, drops, see_over};
   detail::RayCaster& rays = *rays_.caster;
   rays.reset(grid_.width, grid_.height, free_mark);
+  double rays_ms = 0.0;
+  const Clock::time_point t1 = Clock::now();
 
   // The ground of column c ended in a drop before the point (x, y, z): the cells from the
   // column's last ground return to where the point's beam passed its height are occupied.
@@ -486,10 +500,12 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   // pixels met them, the drop edges (rare) by the scalar code, in column order.
   for (int r = rows - 1; r >= 0; --r) {
     const float* zt = res.z_target.ptr<float>(r);
-    const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+    std::int32_t* const lab = row_lab_.data();
+    widenRow(cols, res.labels.ptr<std::uint8_t>(r), lab);
     rowToGrid(q, cols, img.x.ptr<float>(r), img.y.ptr<float>(r), img.z.ptr<float>(r), GX, GY, GZ, D2, U, V, IV, CELL);
     if (drops) {
-      dropStateRow(cols, img.valid.ptr<std::uint8_t>(r), GX, GY, GZ, D2, zt, res.ground_height, sz, pz, cross, first_x,
+      widenRow(cols, img.valid.ptr<std::uint8_t>(r), row_valid_.data());
+      dropStateRow(cols, row_valid_.data(), GX, GY, GZ, D2, zt, res.ground_height, sz, pz, cross, first_x,
                    first_y, first_z);
     }
     bandRow(cols, lab, zt, D2, GZ, pz, ground_z, M, flags, lo, hi, drop, drops);
@@ -504,14 +520,20 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
         if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
       }
     }
+    const Clock::time_point ta = Clock::now();
     rays.addRow(cols, seg, pu, pv, U, V);
+    rays_ms += ms(ta, Clock::now());
     std::uint8_t* const marks = marks_.data();
     for (int c = 0; c < cols; ++c) marks[mark[c]] = 1;
     updateRow(cols, r, lab, behind, see_over, GX, GY, GZ, U, V, CELL, IV, px, py, pz, pu, pv, last_cell, last_iv,
               last_row, edge_done, cross, first_z);
   }
+  const Clock::time_point t2 = Clock::now();
   rays.finish();
+  const Clock::time_point t3 = Clock::now();
   cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
+  rays_ms += ms(t2, t3);
+  stage_ms_ = {ms(t0, t1), ms(t1, t2) - (rays_ms - ms(t2, t3)), rays_ms, ms(t3, Clock::now())};
   return grid_;
 }
 

@@ -45,6 +45,15 @@ const char* const kDetect = "detect (total)";
 const char* const kDetectBetween = "detect, interleaved";
 const char* const kGrid = "grid";
 const char* const kClusters = "clusters";
+// Their stages (OccupancyGridBuilder / ObstacleClusterer::stageMs, the same calls).
+const char* const kGridClear = " grid: clear";
+const char* const kGridWalk = " grid: walk";
+const char* const kGridRays = " grid: rays";
+const char* const kGridCells = " grid: cells";
+const char* const kClMembers = " clusters: members";
+const char* const kClLabels = " clusters: labels";
+const char* const kClGeometry = " clusters: geometry";
+const char* const kClPoints = " clusters: points";
 const char* const kRansac = "ransac (PCL plane)";
 const char* const kNodeletPath = "nodelet path";
 
@@ -110,8 +119,14 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
   grid             hfsd::OccupancyGridBuilder::build() on that result (in the target frame,
                    centred on the vehicle): the nodelet's free_space_grid before the copy
                    into the message
+   grid: clear, walk, rays, cells
+                   inside build() (OccupancyGridBuilder::stageMs): geometry, marks and
+                   column state; the column walk row by row; the ray casting; cell values
   clusters         hfsd::ObstacleClusterer::cluster() on that result (obstacle_clusters;
                    default parameters, the grid's height band 0.05-2.5 m, as the nodelet)
+   clusters: members, labels, geometry, points
+                   inside cluster() (ObstacleClusterer::stageMs): pixels in the band; links
+                   and labels; groups, ids and boxes; the input points' ids
   ransac           PCL SACSegmentation plane fit (SACMODEL_PLANE, SAC_RANSAC, 0.2 m,
                    100 iterations) + labelling; the conversion to pcl::PointXYZ is excluded
 
@@ -253,7 +268,15 @@ int run(const Options& o) {
     std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m, drop %g m",
                   o.grid.size, o.grid.resolution, o.grid.drop_height);
     times.declare(kGrid, grid_note);
+    times.declare(kGridClear, "in grid: geometry, marks cleared, column state");
+    times.declare(kGridWalk, "in grid: the column walk, row by row (rays excluded)");
+    times.declare(kGridRays, "in grid: ray casting (cells freed along segments)");
+    times.declare(kGridCells, "in grid: cell values from the marks");
     times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
+    times.declare(kClMembers, "in clusters: obstacle pixels in the height band");
+    times.declare(kClLabels, "in clusters: links and labels, one scan of the image");
+    times.declare(kClGeometry, "in clusters: groups, ids, boxes and centroids");
+    times.declare(kClPoints, "in clusters: ids of the input points");
 #ifdef HFSD_HAVE_ROS_CONVERSION
     times.declare(kNodeletPath, "PointCloud2 in -> detect -> ground + obstacles clouds + labels image");
 #endif
@@ -303,7 +326,17 @@ int run(const Options& o) {
           if (i < o.warmup) continue;
           times.add(kDetectBetween, t_detect);
           times.add(kGrid, t_grid);
+          const hfsd::OccupancyGridBuilder::StageTimes& gs = grid.stageMs();
+          times.add(kGridClear, gs.clear);
+          times.add(kGridWalk, gs.walk);
+          times.add(kGridRays, gs.rays);
+          times.add(kGridCells, gs.cells);
           times.add(kClusters, t_clusters);
+          const hfsd::ObstacleClusterer::StageTimes& cs = clusterer.stageMs();
+          times.add(kClMembers, cs.members);
+          times.add(kClLabels, cs.labels);
+          times.add(kClGeometry, cs.geometry);
+          times.add(kClPoints, cs.points);
         }
 #ifdef HFSD_HAVE_ROS_CONVERSION
         sensor_msgs::PointCloud2 msg;  // as the driver would send it: not timed
