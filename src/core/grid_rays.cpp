@@ -1,6 +1,7 @@
 #include "grid_rays.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -81,7 +82,7 @@ void RayCaster::reset(int width, int height, std::uint8_t* mark, SimdPath path) 
   mark_ = mark;
   vector_ = path == SimdPath::Fastest && hasAvx512();
   queued_ = ready_ = 0;
-  if (!vector_) return;
+  ms_ = 0.0;
   // raw queue: kBlock + 16 (a row's compress stops before its 16 stores would pass that);
   // walks: 32 more, for full 16-lane stores and loads past the last one
   for (std::vector<float>* v : {&qu0_, &qv0_, &qu1_, &qv1_}) {
@@ -226,17 +227,28 @@ void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const f
   }
 #endif
   for (int c = 0; c < n; ++c) {
-    if (take[c]) traceSegment(u0[c], v0[c], u1[c], v1[c], width_, height_, mark_);
+    if (!take[c]) continue;
+    if (queued_ == kBlock) flush(false);
+    qu0_[queued_] = u0[c];
+    qv0_[queued_] = v0[c];
+    qu1_[queued_] = u1[c];
+    qv1_[queued_] = v1[c];
+    ++queued_;
   }
 }
 
-void RayCaster::finish() {
-  if (vector_) flush(true);
-}
+void RayCaster::finish() { flush(true); }
 
 void RayCaster::flush(bool drain) {
-  setupBlock();
-  walk(drain);
+  const auto t0 = std::chrono::steady_clock::now();
+  if (vector_) {
+    setupBlock();
+    walk(drain);
+  } else {
+    for (std::size_t i = 0; i < queued_; ++i) traceSegment(qu0_[i], qv0_[i], qu1_[i], qv1_[i], width_, height_, mark_);
+    queued_ = 0;
+  }
+  ms_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 #ifdef HFSD_AVX512

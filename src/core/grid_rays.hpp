@@ -30,6 +30,8 @@ class RayCaster {
   void addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1, const float* v1);
   /// Traces every segment queued (before the marks are read).
   void finish();
+  /// Wall time spent tracing since reset(), ms (the queueing excluded).
+  double ms() const { return ms_; }
   /// True when SimdPath::Fastest runs the AVX-512 walk on this CPU.
   static bool hasAvx512();
 
@@ -41,6 +43,7 @@ class RayCaster {
   int width_ = 0, height_ = 0;
   std::uint8_t* mark_ = nullptr;
   bool vector_ = false;
+  double ms_ = 0.0;
   std::size_t queued_ = 0;                     // raw segments in q_*
   std::vector<float> qu0_, qv0_, qu1_, qv1_;  // raw segments (cell units)
   // walks set up, not yet started (structure of arrays, 16 spare entries for full loads)

@@ -127,14 +127,14 @@ namespace {
 constexpr std::int32_t kInBand = 1, kLowObstacle = 2;
 constexpr std::int32_t kGroundDrop = 1, kObstacleDrop = 2;
 
-// judgeStep's verdict alone, branch-free (the same operations): for the row kernels.
-inline bool continuousStep(float px, float py, float pz, float cx, float cy, float cz, float cross, float sx, float sy,
+// judgeStep's verdict alone, branch-free (the same operations), `pd` the horizontal distance
+// of P from the sensor (judgeStep's own square root, kept per column): for the row kernels.
+inline bool continuousStep(float px, float py, float pz, float cx, float cy, float cz, float cross, float pd,
                            float drop_height) {
   const float dx = cx - px, dy = cy - py;
   const float gap = std::sqrt(dx * dx + dy * dy);
   const float dz = cz - pz;
   const bool slope_ok = (dz <= drop_height + kUpSlope * gap) & (dz >= -(kDownNoise + kDownSlope * gap));
-  const float pd = std::sqrt((px - sx) * (px - sx) + (py - sy) * (py - sy));
   const float a = cross - pd;
   const float level = a < 0.0F ? 0.0F : a;  // std::max(a, 0.0F)
   const bool gap_ok = !(gap > kGapFactor * level + kGapMargin);
@@ -143,74 +143,78 @@ inline bool continuousStep(float px, float py, float pz, float cx, float cy, flo
 
 inline bool finite(float x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
 
-// Grid-frame x/y/z, squared horizontal distance from the sensor, cell units, cell (-1
-// outside) and cell row of one image row.
-HFSD_SIMD_CLONES void rowToGrid(const PlaneTransform& q, int cols, const float* __restrict X,
-                                const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
-                                float* __restrict gy, float* __restrict gz, float* __restrict d2, float* __restrict U,
-                                float* __restrict V, std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
+// A row's pixels on their own (no column's neighbour): grid-frame x/y/z, squared horizontal
+// distance from the sensor and its root, cell units, cell (-1 outside) and cell row. With
+// drops, every valid return after a column's last ground return: the column's last ground
+// height before its first ground return, how far the next beam went before it passed that
+// height, the first return after it. Obstacle pixels in the height band (their blocking
+// distance, else infinity), those far below the last ground return (drop candidates); the
+// columns' last ground height. Returns whether any pixel is ground or such a candidate.
+struct PixelConst {
+  float ground_height, lo, hi, drop;
+  bool drops;
+};
+HFSD_SIMD_CLONES int pixelsRow(const PlaneTransform& q, const PixelConst& k, int n, const float* __restrict X,
+                               const float* __restrict Y, const float* __restrict Z, const float* __restrict zt,
+                               const std::int32_t* __restrict valid, const std::int32_t* __restrict lab,
+                               float* __restrict gx, float* __restrict gy, float* __restrict gz, float* __restrict d2,
+                               float* __restrict sq, float* __restrict U, float* __restrict V,
+                               std::int32_t* __restrict IV, std::int32_t* __restrict cell, float* __restrict m,
+                               std::int32_t* __restrict flags, float* __restrict pz, float* __restrict cross,
+                               float* __restrict fx, float* __restrict fy, float* __restrict fz,
+                               float* __restrict ground_z) {
   const float r00 = q.r00, r01 = q.r01, r02 = q.r02, r10 = q.r10, r11 = q.r11, r12 = q.r12;
   const float r20 = q.r20, r21 = q.r21, r22 = q.r22, tx = q.tx, ty = q.ty, tz = q.tz, sx = q.sx, sy = q.sy;
+  const float sz = q.tz;
   const float ox = q.ox, oy = q.oy, inv = q.inv, W = q.W, H = q.H;
   const std::int32_t gw = q.gw;
-  for (int c = 0; c < cols; ++c) {
+  const float gh = k.ground_height, lo = k.lo, hi = k.hi, drop = k.drop;
+  const int drops = k.drops ? 1 : 0;
+  const float inf = std::numeric_limits<float>::infinity();
+  int any = 0;
+  for (int c = 0; c < n; ++c) {
     const float x = r00 * X[c] + r01 * Y[c] + r02 * Z[c] + tx;
     const float y = r10 * X[c] + r11 * Y[c] + r12 * Z[c] + ty;
+    const float z = r20 * X[c] + r21 * Y[c] + r22 * Z[c] + tz;
     gx[c] = x;
     gy[c] = y;
-    gz[c] = r20 * X[c] + r21 * Y[c] + r22 * Z[c] + tz;
-    d2[c] = (x - sx) * (x - sx) + (y - sy) * (y - sy);
+    gz[c] = z;
+    const float dd = (x - sx) * (x - sx) + (y - sy) * (y - sy);
+    d2[c] = dd;
+    const float s = std::sqrt(dd);
+    sq[c] = s;
     const float u = (x - ox) * inv, v = (y - oy) * inv;
     U[c] = u;
     V[c] = v;
     const bool in = (u >= 0.0F) & (v >= 0.0F) & (u < W) & (v < H);
-    const std::int32_t iu = (in ? u : 0.0F), iv = (in ? v : 0.0F);
+    const std::int32_t iu = static_cast<std::int32_t>(in ? u : 0.0F), iv = static_cast<std::int32_t>(in ? v : 0.0F);
     IV[c] = iv;
     cell[c] = in ? iv * gw + iu : -1;
-  }
-}
-
-// Every valid return after a column's last ground return: the column's last ground height
-// before its first ground return, how far the next beam went before it passed that height,
-// the first return after it.
-HFSD_SIMD_CLONES void dropStateRow(int n, const std::int32_t* __restrict valid, const float* __restrict gx,
-                                   const float* __restrict gy, const float* __restrict gz, const float* __restrict d2,
-                                   const float* __restrict zt, float ground_height, float sz, float* __restrict pz,
-                                   float* __restrict cross, float* __restrict fx, float* __restrict fy,
-                                   float* __restrict fz) {
-  for (int c = 0; c < n; ++c) {
-    const bool ok = valid[c] != 0;
+    // the drop state
+    const bool ok = (valid[c] != 0) & (drops != 0);
     const float p0 = pz[c];
-    const float p = (ok & !(p0 == p0)) ? ground_height + (gz[c] - zt[c]) : p0;
+    const float p = (ok & !(p0 == p0)) ? gh + (z - zt[c]) : p0;
     pz[c] = p;
-    const float hc = sz - gz[c];
-    const float cand = std::sqrt(d2[c]) * (sz - p) / hc;
+    const float hc = sz - z;
+    const float cand = s * (sz - p) / hc;
     const float cr = cross[c];
     cross[c] = (ok & (hc > 1e-3F) & (cand < cr)) ? cand : cr;  // std::min(cross, cand)
     const bool first = ok & !(fz[c] == fz[c]);
-    fx[c] = first ? gx[c] : fx[c];
-    fy[c] = first ? gy[c] : fy[c];
-    fz[c] = first ? gz[c] : fz[c];
-  }
-}
-
-// Obstacle pixels in the height band (their blocking distance, else infinity), those far
-// below the last ground return (drop candidates); the columns' last ground height.
-HFSD_SIMD_CLONES void bandRow(int n, const std::int32_t* __restrict lab, const float* __restrict zt,
-                              const float* __restrict d2, const float* __restrict gz, const float* __restrict pz,
-                              float* __restrict ground_z, float* __restrict m, std::int32_t* __restrict flags, float lo,
-                              float hi, float drop, bool drops) {
-  const float inf = std::numeric_limits<float>::infinity();
-  for (int c = 0; c < n; ++c) {
+    fx[c] = first ? x : fx[c];
+    fy[c] = first ? y : fy[c];
+    fz[c] = first ? z : fz[c];
+    // the band
     const bool iso = lab[c] == kObstacle, isg = lab[c] == kGround;
     const float g = ground_z[c];
     const float h = zt[c] - g;
-    const bool in = (h >= lo) & (h <= hi);
-    m[c] = (iso & in) ? d2[c] : inf;
-    const bool low = drops & iso & !in & (h < -drop) & (pz[c] - gz[c] > drop);
-    flags[c] = (((iso & in) ? kInBand : 0) | (low ? kLowObstacle : 0));
+    const bool inb = (h >= lo) & (h <= hi);
+    m[c] = (iso & inb) ? dd : inf;
+    const bool low = (drops != 0) & iso & !inb & (h < -drop) & (p - z > drop);
+    flags[c] = ((iso & inb) ? kInBand : 0) | (low ? kLowObstacle : 0);
     ground_z[c] = isg ? zt[c] : g;
+    any |= (isg | low) ? 1 : 0;
   }
+  return any;
 }
 
 // The block each pixel of the row sees, walked in column order as the columns' obstacles
@@ -218,12 +222,13 @@ HFSD_SIMD_CLONES void bandRow(int n, const std::int32_t* __restrict lab, const f
 // the rows below and the row's obstacles in earlier columns (c - 1; for the last column
 // column 0 too). Then the block the next row starts from: all of the row's obstacles, except
 // that a ground pixel beyond the block seen over (see_over) starts its column afresh, with
-// only the later columns' obstacles. Columns 1 .. n - 2, n >= 3.
+// only the later columns' obstacles. Columns 0 .. n - 1 of pointers into the row's inner
+// columns (m[-1] and m[n] are read).
 HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::int32_t* __restrict lab,
                                  const float* __restrict d2, float* __restrict block, float* __restrict seen,
                                  std::int32_t* __restrict behind, bool see_over) {
   const float inf = std::numeric_limits<float>::infinity();
-  for (int c = 1; c < n - 1; ++c) {
+  for (int c = 0; c < n; ++c) {
     const float b = block[c];
     const float e = m[c - 1] < b ? m[c - 1] : b;
     const bool beh = (lab[c] == kGround) & !(d2[c] < e);
@@ -237,26 +242,27 @@ HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::in
   }
 }
 
-// The same for one column by the rule itself (the first and last column, any row length).
-void blockAt(int c, int n, const float* m, const std::int32_t* lab, const float* d2, float* block, float* seen,
-             std::int32_t* behind, bool see_over) {
-  const float inf = std::numeric_limits<float>::infinity();
+// The same for one column by the rule itself (the first and last column, any row length):
+// what it sees (blockSeen), then the block of the next row (blockNext, from the same block).
+void blockSeen(int c, int n, const float* m, const std::int32_t* lab, const float* d2, const float* block,
+               float* seen, std::int32_t* behind) {
   const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
-  const float b = block[c];
-  float e = b;
+  float e = block[c];
   for (const int a : {a1, a2}) {
     if (a < c) e = m[a] < e ? m[a] : e;
   }
-  const bool beh = (lab[c] == kGround) & !(d2[c] < e);
-  float nb = b;
+  seen[c] = e;
+  behind[c] = (lab[c] == kGround && !(d2[c] < e)) ? 1 : 0;
+}
+void blockNext(int c, int n, const float* m, const std::int32_t* behind, float* block, bool see_over) {
+  const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
+  float nb = block[c];
   for (const int a : {a1, c, a2}) nb = m[a] < nb ? m[a] : nb;
-  float rb = inf;
+  float rb = std::numeric_limits<float>::infinity();
   for (const int a : {a1, a2}) {
     if (a > c) rb = m[a] < rb ? m[a] : rb;
   }
-  block[c] = (beh & see_over) ? rb : nb;
-  seen[c] = e;
-  behind[c] = beh ? 1 : 0;
+  block[c] = (behind[c] && see_over) ? rb : nb;
 }
 
 // The float tests of the walk for each pixel of the row (bits of `tests`): the step from the
@@ -265,24 +271,32 @@ void blockAt(int c, int n, const float* m, const std::int32_t* lab, const float*
 // (kJudged, with drops), the segment to it is finite (kFinite), it lies more than drop below
 // that height (kBelow), nearer than the block it sees (kNearer).
 constexpr std::int32_t kStepOk = 1, kStepFirstOk = 2, kJudged = 4, kFinite = 8, kBelow = 16, kNearer = 32;
-HFSD_SIMD_CLONES void testRow(int n, const float* __restrict px, const float* __restrict py,
-                              const float* __restrict pz, const float* __restrict gx, const float* __restrict gy,
-                              const float* __restrict gz, const float* __restrict cross, const float* __restrict fx,
-                              const float* __restrict fy, const float* __restrict fz, const float* __restrict d2,
-                              const float* __restrict seen, std::int32_t* __restrict tests, float sx, float sy,
-                              float drop, bool drops) {
+constexpr std::int32_t kNeedFirst = 64;  // kStepFirstOk waits for the first return's own step (scalar)
+HFSD_SIMD_CLONES int testRow(int n, const float* __restrict px, const float* __restrict py,
+                             const float* __restrict pz, const float* __restrict pd, const float* __restrict gx,
+                             const float* __restrict gy, const float* __restrict gz, const float* __restrict cross,
+                             const float* __restrict fz, const float* __restrict d2, const float* __restrict seen,
+                             std::int32_t* __restrict tests, float drop, bool drops) {
+  int any = 0;
   for (int c = 0; c < n; ++c) {
     const float p = pz[c];
-    const bool c1 = continuousStep(px[c], py[c], p, gx[c], gy[c], gz[c], cross[c], sx, sy, drop);
+    const bool c1 = continuousStep(px[c], py[c], p, gx[c], gy[c], gz[c], cross[c], pd[c], drop);
     const bool need_first = c1 & (p - gz[c] > drop) & (fz[c] < p - drop);
-    const bool cf = continuousStep(px[c], py[c], p, fx[c], fy[c], fz[c], cross[c], sx, sy, drop);
-    const bool c2 = c1 & !(need_first & !cf);
+    const bool c2 = c1 & !need_first;
     const bool judged = drops & (p == p);
     const bool fin = finite(px[c]) & finite(py[c]) & finite(gx[c]) & finite(gy[c]);
-    tests[c] = ((c1 ? kStepOk : 0) | (c2 ? kStepFirstOk : 0) | (judged ? kJudged : 0) |
-                                         (fin ? kFinite : 0) | ((p - gz[c] > drop) ? kBelow : 0) |
-                                         ((d2[c] < seen[c]) ? kNearer : 0));
+    tests[c] = (c1 ? kStepOk : 0) | (c2 ? kStepFirstOk : 0) | (judged ? kJudged : 0) | (fin ? kFinite : 0) |
+               ((p - gz[c] > drop) ? kBelow : 0) | ((d2[c] < seen[c]) ? kNearer : 0) | (need_first ? kNeedFirst : 0);
+    any |= need_first ? 1 : 0;
   }
+  return any;
+}
+
+// Cells marked by a row's in-band obstacles alone (a chunk without ground pixels or drop
+// candidates: decideRow's marks there).
+HFSD_SIMD_CLONES void occupiedRow(int n, std::int32_t n_cells, const std::int32_t* __restrict flags,
+                                  const std::int32_t* __restrict cell, std::int32_t* __restrict mark) {
+  for (int c = 0; c < n; ++c) mark[c] = ((flags[c] & kInBand) != 0 && cell[c] >= 0) ? n_cells + 1 + cell[c] : n_cells;
 }
 
 struct DecideConst {
@@ -343,7 +357,8 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __res
                                 float* __restrict pz, float* __restrict pu, float* __restrict pv,
                                 std::int32_t* __restrict last_cell, std::int32_t* __restrict last_iv,
                                 std::int32_t* __restrict last_row, std::int32_t* __restrict edge_done,
-                                float* __restrict cross, float* __restrict fz) {
+                                float* __restrict cross, float* __restrict fz, const float* __restrict sq,
+                                float* __restrict pd) {
   const float inf = std::numeric_limits<float>::infinity();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (int c = 0; c < n; ++c) {
@@ -359,6 +374,7 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __res
     edge_done[c] = t ? 0 : edge_done[c];
     cross[c] = t ? inf : cross[c];
     fz[c] = t ? nan : fz[c];
+    pd[c] = t ? sq[c] : pd[c];
   }
 }
 
@@ -402,7 +418,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
 
   const Eigen::Matrix3f& R = sensor_to_grid.linear();
   const Eigen::Vector3f& t = sensor_to_grid.translation();
-  const float sx = t.x(), sy = t.y(), sz = t.z();  // the sensor's cell: where every column's beams start
+  const float sx = t.x(), sy = t.y();  // the sensor's cell: where every column's beams start
   const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
   const float lo = params_.min_height, hi = params_.max_height;
   const bool see_over = params_.see_over_obstacles;
@@ -425,10 +441,11 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   col_row_.assign(nc, -1);
   col_edge_.assign(nc, 0);
   col_cross_.assign(nc, inf);
+  col_pd_.assign(nc, 0.0F);  // the sensor's own distance
   col_first_x_.resize(nc);
   col_first_y_.resize(nc);
   col_first_z_.assign(nc, nan);
-  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_u_, &row_v_, &row_m_, &row_blk_}) {
+  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_sq_, &row_u_, &row_v_, &row_m_, &row_blk_}) {
     v->resize(nc);
   }
   for (std::vector<std::int32_t>* v : {&row_cell_, &row_iv_, &row_mark_}) v->resize(nc);
@@ -449,6 +466,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   std::int32_t* const last_row = col_row_.data();
   std::int32_t* const edge_done = col_edge_.data();
   float* const cross = col_cross_.data();
+  float* const pd = col_pd_.data();
   float* const first_x = col_first_x_.data();
   float* const first_y = col_first_y_.data();
   float* const first_z = col_first_z_.data();
@@ -456,6 +474,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   float* const GY = row_gy_.data();
   float* const GZ = row_gz_.data();
   float* const D2 = row_d2_.data();
+  float* const SQ = row_sq_.data();
   float* const U = row_u_.data();
   float* const V = row_v_.data();
   float* const M = row_m_.data();
@@ -471,9 +490,9 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
                          R(2, 2), t.x(), t.y(), t.z(), sx, sy, ox, oy, inv, W, H, grid_.width};
   const DecideConst k{grid_.width, static_cast<std::int32_t>(n_cells), drop, drops, see_over};
+  const PixelConst pk{res.ground_height, lo, hi, drop, drops};
   detail::RayCaster& rays = *rays_.caster;
   rays.reset(grid_.width, grid_.height, free_mark);
-  double rays_ms = 0.0;
   const Clock::time_point t1 = Clock::now();
 
   // The ground of column c ended in a drop before the point (x, y, z): the cells from the
@@ -497,43 +516,78 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
 
   // Row by row from the bottom (nearest the vehicle) up, every column at once: the walk's
   // rules per pixel (see the header) as vector loops over the row, in the order the columns'
-  // pixels met them, the drop edges (rare) by the scalar code, in column order.
+  // pixels met them, the drop edges (rare) by the scalar code, in column order. A row goes in
+  // chunks of kChunk columns, so that what a chunk's loops pass on stays in L1: first the
+  // pixels' own values (A), then, one chunk behind (the block needs the next column's
+  // obstacle), the walk (B).
+  constexpr int kChunk = 512;
+  std::uint8_t* const marks = marks_.data();
   for (int r = rows - 1; r >= 0; --r) {
     const float* zt = res.z_target.ptr<float>(r);
+    const std::uint8_t* lab8 = res.labels.ptr<std::uint8_t>(r);
+    const std::uint8_t* valid8 = img.valid.ptr<std::uint8_t>(r);
+    const float* X = img.x.ptr<float>(r);
+    const float* Y = img.y.ptr<float>(r);
+    const float* Z = img.z.ptr<float>(r);
     std::int32_t* const lab = row_lab_.data();
-    widenRow(cols, res.labels.ptr<std::uint8_t>(r), lab);
-    rowToGrid(q, cols, img.x.ptr<float>(r), img.y.ptr<float>(r), img.z.ptr<float>(r), GX, GY, GZ, D2, U, V, IV, CELL);
-    if (drops) {
-      widenRow(cols, img.valid.ptr<std::uint8_t>(r), row_valid_.data());
-      dropStateRow(cols, row_valid_.data(), GX, GY, GZ, D2, zt, res.ground_height, sz, pz, cross, first_x,
-                   first_y, first_z);
-    }
-    bandRow(cols, lab, zt, D2, GZ, pz, ground_z, M, flags, lo, hi, drop, drops);
-    if (cols >= 3) blockInner(cols, M, lab, D2, block, seen, behind, see_over);
-    blockAt(0, cols, M, lab, D2, block, seen, behind, see_over);
-    if (cols > 1) blockAt(cols - 1, cols, M, lab, D2, block, seen, behind, see_over);
-    testRow(cols, px, py, pz, GX, GY, GZ, cross, first_x, first_y, first_z, D2, seen, cont, sx, sy, drop, drops);
-    const int any =
-        decideRow(cols, k, lab, behind, flags, cont, CELL, IV, last_cell, last_iv, last_row, edge_done, seg, mark, special);
-    if (any) {
-      for (int c = 0; c < cols; ++c) {
-        if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
+    std::int32_t* const valid = row_valid_.data();
+    const auto pixels = [&](int a, int b) {  // A: columns [a, b); whether the walk has work there
+      const int m = b - a;
+      widenRow(m, lab8 + a, lab + a);
+      if (drops) widenRow(m, valid8 + a, valid + a);
+      return pixelsRow(q, pk, m, X + a, Y + a, Z + a, zt + a, valid + a, lab + a, GX + a, GY + a, GZ + a, D2 + a,
+                       SQ + a, U + a, V + a, IV + a, CELL + a, M + a, flags + a, pz + a, cross + a, first_x + a,
+                       first_y + a, first_z + a, ground_z + a) != 0;
+    };
+    const auto walk = [&](int a, int b, bool work) {  // B: columns [a, b)
+      const int m = b - a;
+      const int ia = std::max(a, 1), ib = std::min(b, cols - 1);
+      if (ib > ia) blockInner(ib - ia, M + ia, lab + ia, D2 + ia, block + ia, seen + ia, behind + ia, see_over);
+      if (a == 0) blockSeen(0, cols, M, lab, D2, block, seen, behind);  // its next block: after the row
+      if (b == cols && cols > 1) {
+        blockSeen(cols - 1, cols, M, lab, D2, block, seen, behind);
+        blockNext(cols - 1, cols, M, behind, block, see_over);
       }
+      if (!work) {  // no ground pixel, no drop candidate: only the in-band obstacles' cells
+        occupiedRow(m, k.n_cells, flags + a, CELL + a, mark + a);
+        for (int c = a; c < b; ++c) marks[mark[c]] = 1;
+        return;
+      }
+      if (testRow(m, px + a, py + a, pz + a, pd + a, GX + a, GY + a, GZ + a, cross + a, first_z + a, D2 + a, seen + a,
+                  cont + a, drop, drops)) {
+        for (int c = a; c < b; ++c) {  // the first return after the last ground one decides (rare)
+          if ((cont[c] & kNeedFirst) &&
+              continuousStep(px[c], py[c], pz[c], first_x[c], first_y[c], first_z[c], cross[c], pd[c], drop)) {
+            cont[c] |= kStepFirstOk;
+          }
+        }
+      }
+      const int any = decideRow(m, k, lab + a, behind + a, flags + a, cont + a, CELL + a, IV + a, last_cell + a,
+                                last_iv + a, last_row + a, edge_done + a, seg + a, mark + a, special + a);
+      if (any) {
+        for (int c = a; c < b; ++c) {
+          if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
+        }
+      }
+      rays.addRow(m, seg + a, pu + a, pv + a, U + a, V + a);
+      for (int c = a; c < b; ++c) marks[mark[c]] = 1;
+      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, U + a, V + a, CELL + a, IV + a, px + a,
+                py + a, pz + a, pu + a, pv + a, last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a,
+                first_z + a, SQ + a, pd + a);
+    };
+    bool work = pixels(0, std::min(kChunk, cols));
+    for (int a = 0; a < cols; a += kChunk) {
+      const int b = std::min(a + kChunk, cols);
+      const bool next = b < cols && pixels(b, std::min(b + kChunk, cols));
+      walk(a, b, work);
+      work = next;
     }
-    const Clock::time_point ta = Clock::now();
-    rays.addRow(cols, seg, pu, pv, U, V);
-    rays_ms += ms(ta, Clock::now());
-    std::uint8_t* const marks = marks_.data();
-    for (int c = 0; c < cols; ++c) marks[mark[c]] = 1;
-    updateRow(cols, r, lab, behind, see_over, GX, GY, GZ, U, V, CELL, IV, px, py, pz, pu, pv, last_cell, last_iv,
-              last_row, edge_done, cross, first_z);
+    blockNext(0, cols, M, behind, block, see_over);
   }
-  const Clock::time_point t2 = Clock::now();
   rays.finish();
-  const Clock::time_point t3 = Clock::now();
+  const Clock::time_point t2 = Clock::now();
   cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
-  rays_ms += ms(t2, t3);
-  stage_ms_ = {ms(t0, t1), ms(t1, t2) - (rays_ms - ms(t2, t3)), rays_ms, ms(t3, Clock::now())};
+  stage_ms_ = {ms(t0, t1), ms(t1, t2) - rays.ms(), rays.ms(), ms(t2, Clock::now())};
   return grid_;
 }
 
