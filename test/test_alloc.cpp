@@ -8,6 +8,7 @@
 #include <new>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/obstacle_clusters.hpp"
 #include "hfsd/occupancy_grid.hpp"
 #include "sim/simulator.hpp"
 
@@ -92,6 +93,37 @@ TEST(Allocations, GridNoneOnceSized) {
       g_allocations = 0;
       g_counting = true;
       grid.build(*r, second_cloud.sensor_to_base, centre);
+      g_counting = false;
+      EXPECT_EQ(g_allocations.load(), 0) << sensor;
+    }
+  }
+}
+
+
+// The clusters too: the hall (many clusters) and a dock, two clouds each, in the nodelet's band.
+TEST(Allocations, ClustersNoneOnceSized) {
+  namespace sim = hfsd::sim;
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    const sim::SimCloud a = sim::simulate(sim::makeScene("hall", 1), spec, sim::SimOptions());
+    const sim::SimCloud b = sim::simulate(sim::makeScene("dock", 1), spec, sim::SimOptions());
+    const sim::PackedCloud pa = sim::pack(a, sim::PointLayout::OusterRos48), pb = sim::pack(b, sim::PointLayout::OusterRos48);
+    hfsd::Params p;
+    p.sensor = spec.model;
+    hfsd::FreeSpaceDetector d1(p), d2(p);
+    const hfsd::Result& r1 = d1.detect(pa.view(), a.sensor_to_base);
+    const hfsd::Result& r2 = d2.detect(pb.view(), b.sensor_to_base);
+    hfsd::ClusterParams cp;
+    cp.min_height = 0.05F;
+    cp.max_height = 2.5F;
+    hfsd::ObstacleClusterer clusterer(cp);
+    clusterer.cluster(r1, a.sensor_to_base);
+    clusterer.cluster(r2, b.sensor_to_base);
+    EXPECT_GT(clusterer.cluster(r1, a.sensor_to_base).clusters.size(), 20U) << "the hall's objects";
+    for (const hfsd::Result* r : {&r1, &r2, &r1}) {
+      g_allocations = 0;
+      g_counting = true;
+      clusterer.cluster(*r, a.sensor_to_base);
       g_counting = false;
       EXPECT_EQ(g_allocations.load(), 0) << sensor;
     }

@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <map>
+#include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -696,6 +699,287 @@ TEST(OccupancyGridHall, SeeOverObstaclesKeepsTheirShadowsUnknown) {
     }
   }
   EXPECT_GE(judged_objects, 40U);
+}
+
+
+// ------------------------------------------------------------------------ against plain references
+
+/// A random labelled range image: rows x cols rays over 360 degrees, ranges from a smooth
+/// field with jumps (objects in front of a background), blobs of obstacle pixels among ground
+/// and invalid ones, heights above a floor; some pixels hold two input points.
+Result randomImage(std::uint32_t seed, int rows, int cols) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> uni(0.0F, 1.0F);
+  Result res;
+  hfsd::RangeImage& img = res.image;
+  for (cv::Mat* m : {&img.x, &img.y, &img.z, &img.range, &res.z_target}) m->create(rows, cols, CV_32F);
+  img.valid.create(rows, cols, CV_8U);
+  res.labels.create(rows, cols, CV_8U);
+  res.ground_height = -1.7F;
+  // obstacle blobs: centre (row, col), radius (pixels), range
+  struct Blob {
+    float r, c, radius, range;
+  };
+  std::vector<Blob> blobs;
+  const int n_blobs = 3 + static_cast<int>(uni(rng) * 8.0F);
+  for (int k = 0; k < n_blobs; ++k) {
+    blobs.push_back({uni(rng) * static_cast<float>(rows), uni(rng) * static_cast<float>(cols), 1.0F + uni(rng) * 6.0F,
+                     2.0F + uni(rng) * 25.0F});
+  }
+  for (int r = 0; r < rows; ++r) {
+    const float el = 0.3F - 0.6F * static_cast<float>(r) / static_cast<float>(rows);
+    for (int c = 0; c < cols; ++c) {
+      const float az = 6.2831853F * static_cast<float>(c) / static_cast<float>(cols);
+      float range = 10.0F + 5.0F * std::sin(0.1F * static_cast<float>(c)) + uni(rng) * 0.3F;
+      std::uint8_t label = uni(rng) < 0.7F ? hfsd::kGround : hfsd::kObstacle;
+      for (const Blob& b : blobs) {
+        const float dr = static_cast<float>(r) - b.r;
+        float dc = std::abs(static_cast<float>(c) - b.c);
+        dc = std::min(dc, static_cast<float>(cols) - dc);  // across the seam too
+        if (dr * dr + dc * dc < b.radius * b.radius) {
+          label = hfsd::kObstacle;
+          range = b.range + uni(rng) * 0.2F;
+        }
+      }
+      if (uni(rng) < 0.08F) label = hfsd::kGround;  // holes in the blobs
+      const bool valid = uni(rng) > 0.05F;
+      if (!valid) label = hfsd::kInvalid;
+      const float x = valid ? range * std::cos(el) * std::cos(az) : 0.0F;
+      const float y = valid ? range * std::cos(el) * std::sin(az) : 0.0F;
+      const float z = valid ? range * std::sin(el) : 0.0F;
+      img.x.at<float>(r, c) = x;
+      img.y.at<float>(r, c) = y;
+      img.z.at<float>(r, c) = z;
+      img.range.at<float>(r, c) = valid ? std::sqrt(x * x + y * y + z * z) : 0.0F;
+      img.valid.at<std::uint8_t>(r, c) = valid ? 255 : 0;
+      res.labels.at<std::uint8_t>(r, c) = label;
+      res.z_target.at<float>(r, c) = valid ? z + 1.7F + (label == hfsd::kGround ? uni(rng) * 0.05F : 0.0F) : 0.0F;
+    }
+  }
+  for (int i = 0; i < rows * cols; ++i) {
+    const int pixel = img.valid.at<std::uint8_t>(i / cols, i % cols) ? i : -1;
+    img.point_pixel.push_back(pixel);
+    if (pixel >= 0 && uni(rng) < 0.1F) img.point_pixel.push_back(pixel);  // a second point on it
+  }
+  return res;
+}
+
+/// ObstacleClusterer's rule written out plainly: an explicit list of links (right and down,
+/// across one pixel that is no member, the seam wrapping), groups by a flood fill from each
+/// group's first pixel, the clusters' geometry summed in image order.
+hfsd::ClusterResult referenceClusters(const Result& res, const Eigen::Isometry3f& T, const hfsd::ClusterParams& p,
+                                      bool wrap) {
+  const hfsd::RangeImage& img = res.image;
+  const int rows = img.rows(), cols = img.cols(), n = rows * cols;
+  const auto X = [&](int i) { return img.x.at<float>(i / cols, i % cols); };
+  const auto Y = [&](int i) { return img.y.at<float>(i / cols, i % cols); };
+  const auto Z = [&](int i) { return img.z.at<float>(i / cols, i % cols); };
+  const auto R = [&](int i) { return img.range.at<float>(i / cols, i % cols); };
+  std::vector<bool> member(static_cast<std::size_t>(n), false);
+  for (int c = 0; c < cols; ++c) {
+    float ground = res.ground_height;
+    for (int r = rows - 1; r >= 0; --r) {
+      const std::uint8_t l = res.labels.at<std::uint8_t>(r, c);
+      const float zt = res.z_target.at<float>(r, c);
+      if (l == hfsd::kGround) ground = zt;
+      const bool band = std::isfinite(p.min_height) || std::isfinite(p.max_height);
+      member[static_cast<std::size_t>(r * cols + c)] =
+          l == hfsd::kObstacle && (!band || (zt - ground >= p.min_height && zt - ground <= p.max_height));
+    }
+  }
+  const auto close = [&](int a, int b) {
+    const float dx = X(a) - X(b), dy = Y(a) - Y(b), dz = Z(a) - Z(b);
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 <= p.tolerance * p.tolerance) return true;
+    const float ux = X(a) / R(a) - X(b) / R(b), uy = Y(a) / R(a) - Y(b) / R(b), uz = Z(a) / R(a) - Z(b) / R(b);
+    const float thr = p.tolerance + 2.0F * std::min(R(a), R(b)) * std::sqrt(ux * ux + uy * uy + uz * uz);
+    return d2 <= thr * thr;
+  };
+  std::vector<std::vector<int>> adj(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    if (!member[static_cast<std::size_t>(i)]) continue;
+    const int r = i / cols, c = i % cols;
+    for (int step = 1; step <= 2; ++step) {  // right
+      int cj = c + step;
+      if (cj >= cols) {
+        if (!wrap || cols <= step) break;
+        cj -= cols;
+      }
+      const int j = r * cols + cj;
+      if (member[static_cast<std::size_t>(j)]) {
+        if (close(i, j)) {
+          adj[static_cast<std::size_t>(i)].push_back(j);
+          adj[static_cast<std::size_t>(j)].push_back(i);
+        }
+        break;
+      }
+    }
+    for (int step = 1; step <= 2 && r + step < rows; ++step) {  // down
+      const int j = i + step * cols;
+      if (member[static_cast<std::size_t>(j)]) {
+        if (close(i, j)) {
+          adj[static_cast<std::size_t>(i)].push_back(j);
+          adj[static_cast<std::size_t>(j)].push_back(i);
+        }
+        break;
+      }
+    }
+  }
+  std::vector<int> group(static_cast<std::size_t>(n), -1);
+  std::vector<std::vector<int>> groups;
+  for (int i = 0; i < n; ++i) {
+    if (!member[static_cast<std::size_t>(i)] || group[static_cast<std::size_t>(i)] >= 0) continue;
+    const int g = static_cast<int>(groups.size());
+    groups.emplace_back();
+    std::vector<int> todo{i};
+    group[static_cast<std::size_t>(i)] = g;
+    while (!todo.empty()) {
+      const int k = todo.back();
+      todo.pop_back();
+      groups.back().push_back(k);
+      for (int j : adj[static_cast<std::size_t>(k)]) {
+        if (group[static_cast<std::size_t>(j)] < 0) {
+          group[static_cast<std::size_t>(j)] = g;
+          todo.push_back(j);
+        }
+      }
+    }
+  }
+  hfsd::ClusterResult out;
+  out.groups = groups.size();
+  std::vector<int> id_of(groups.size(), -1);
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const int s = static_cast<int>(groups[g].size());
+    if (s < p.min_points || s > p.max_points) continue;
+    id_of[g] = static_cast<int>(out.clusters.size());
+    hfsd::ObstacleCluster cl;
+    cl.id = static_cast<std::uint32_t>(out.clusters.size());
+    cl.min = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
+    cl.max = -cl.min;
+    out.clusters.push_back(cl);
+  }
+  out.pixel_cluster = cv::Mat(rows, cols, CV_32S, cv::Scalar(-1));
+  std::vector<Eigen::Vector3d> sums(out.clusters.size(), Eigen::Vector3d::Zero());
+  for (int i = 0; i < n; ++i) {  // image order
+    const int g = group[static_cast<std::size_t>(i)];
+    const int id = g >= 0 ? id_of[static_cast<std::size_t>(g)] : -1;
+    out.pixel_cluster.at<std::int32_t>(i / cols, i % cols) = id;
+    if (id < 0) continue;
+    hfsd::ObstacleCluster& cl = out.clusters[static_cast<std::size_t>(id)];
+    const Eigen::Vector3f q = T * Eigen::Vector3f(X(i), Y(i), Z(i));
+    cl.min = cl.min.cwiseMin(q);
+    cl.max = cl.max.cwiseMax(q);
+    sums[static_cast<std::size_t>(id)] += q.cast<double>();
+    ++cl.pixels;
+  }
+  for (std::size_t k = 0; k < out.clusters.size(); ++k) {
+    out.clusters[k].centroid = (sums[k] / static_cast<double>(out.clusters[k].pixels)).cast<float>();
+  }
+  for (const std::int32_t px : img.point_pixel) {
+    const std::int32_t id = px < 0 ? -1 : out.pixel_cluster.at<std::int32_t>(px / cols, px % cols);
+    out.point_cluster.push_back(id);
+    if (id >= 0) ++out.clusters[static_cast<std::size_t>(id)].points;
+  }
+  return out;
+}
+
+// The clusterer's scan (labels joined as they meet, links computed a row at a time) against
+// the rule written out plainly, on random images: the same groups, ids, boxes and counts.
+TEST(ObstacleClusters, EqualAPlainReferenceOnRandomImages) {
+  hfsd::ObstacleClusterer clusterer;  // one for all images: its buffers are reused
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.rotate(Eigen::AngleAxisf(0.3F, Eigen::Vector3f::UnitZ()));
+  T.translation() = Eigen::Vector3f(0.2F, -0.1F, 1.7F);
+  std::size_t clusters = 0, groups = 0;
+  for (std::uint32_t seed = 1; seed <= 40; ++seed) {
+    const int rows = 1 + static_cast<int>(seed % 7) * 6, cols = seed % 5 == 0 ? 1 + static_cast<int>(seed % 4) : 16 + 24 * static_cast<int>(seed % 4);
+    const Result res = randomImage(seed, rows, cols);
+    hfsd::ClusterParams p;
+    p.min_points = 1 + static_cast<int>(seed % 3) * 4;
+    p.max_points = seed % 4 == 0 ? 40 : 100000;
+    p.tolerance = seed % 2 ? 0.4F : 0.15F;
+    if (seed % 3 == 1) {
+      p.min_height = 0.3F;
+      p.max_height = 2.0F;
+    }
+    for (const bool wrap : {true, false}) {
+      SCOPED_TRACE("seed " + std::to_string(seed) + " " + std::to_string(rows) + "x" + std::to_string(cols) +
+                   (wrap ? " wrap" : " no wrap"));
+      clusterer.setParams(p);
+      const hfsd::ClusterResult& got = clusterer.cluster(res, T, wrap);
+      const hfsd::ClusterResult want = referenceClusters(res, T, p, wrap);
+      ASSERT_EQ(got.groups, want.groups);
+      ASSERT_EQ(got.clusters.size(), want.clusters.size());
+      EXPECT_EQ(cv::countNonZero(got.pixel_cluster != want.pixel_cluster), 0);
+      EXPECT_EQ(got.point_cluster, want.point_cluster);
+      for (std::size_t k = 0; k < want.clusters.size(); ++k) {
+        const hfsd::ObstacleCluster &a = got.clusters[k], &b = want.clusters[k];
+        EXPECT_EQ(a.id, b.id);
+        EXPECT_EQ(a.pixels, b.pixels);
+        EXPECT_EQ(a.points, b.points);
+        EXPECT_EQ(a.min, b.min);
+        EXPECT_EQ(a.max, b.max);
+        EXPECT_EQ(a.centroid, b.centroid);
+      }
+      clusters += want.clusters.size();
+      groups += want.groups;
+    }
+  }
+  EXPECT_GT(clusters, 100U);  // the images hold real work
+  EXPECT_GT(groups, clusters);
+}
+
+// The grid's buffers are reused: a grid built after other clouds (other sensors, parameters,
+// geometry) equals one a fresh builder makes, cell for cell, drop edges too.
+TEST(OccupancyGrid, BuiltAfterOtherCloudsEqualsAFreshBuild) {
+  struct Run {
+    sim::SimCloud cloud;
+    sim::PackedCloud packed;
+    hfsd::FreeSpaceDetector detector;
+  };
+  std::vector<std::unique_ptr<Run>> runs;
+  for (const auto& [scene, sensor] : std::vector<std::pair<std::string, std::string>>{
+           {"dock", "os0-128"}, {"hall", "hdl64"}, {"hall_pit", "os0-128"}, {"yard", "hdl64"}}) {
+    auto run = std::make_unique<Run>();
+    run->cloud = sim::simulate(sim::makeScene(scene, 2), sim::sensorSpec(sensor), sim::SimOptions());
+    run->packed =
+        sim::pack(run->cloud, run->cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16);
+    hfsd::Params p;
+    p.sensor = run->cloud.model;
+    run->detector.setParams(p);
+    run->detector.detect(run->packed.view(), run->cloud.sensor_to_base);
+    runs.push_back(std::move(run));
+  }
+  std::vector<hfsd::GridParams> params(4);
+  params[1].see_over_obstacles = true;
+  params[2].drop_height = 0.0F;
+  params[3].resolution = 0.2F;
+  params[3].size = 30.0F;
+  hfsd::OccupancyGridBuilder reused;
+  std::size_t free_cells = 0, edges = 0;
+  for (int k = 0; k < 12; ++k) {
+    const Run& run = *runs[static_cast<std::size_t>(k % 4)];
+    const hfsd::GridParams& gp = params[static_cast<std::size_t>((k / 2) % 4)];
+    const Eigen::Vector2f centre(0.1F * static_cast<float>(k), -0.3F);
+    SCOPED_TRACE("build " + std::to_string(k));
+    reused.setParams(gp);
+    const FreeSpaceGrid& a = reused.build(run.detector.result(), run.cloud.sensor_to_base, centre);
+    hfsd::OccupancyGridBuilder fresh(gp);
+    const FreeSpaceGrid& b = fresh.build(run.detector.result(), run.cloud.sensor_to_base, centre);
+    ASSERT_EQ(a.width, b.width);
+    ASSERT_EQ(a.origin, b.origin);
+    EXPECT_TRUE(a.data == b.data);
+    ASSERT_EQ(reused.dropEdges().size(), fresh.dropEdges().size());
+    for (std::size_t i = 0; i < fresh.dropEdges().size(); ++i) {
+      EXPECT_EQ(reused.dropEdges()[i].row, fresh.dropEdges()[i].row);
+      EXPECT_EQ(reused.dropEdges()[i].col, fresh.dropEdges()[i].col);
+      EXPECT_EQ(reused.dropEdges()[i].point, fresh.dropEdges()[i].point);
+    }
+    for (std::int8_t v : b.data) free_cells += v == hfsd::kCellFree;
+    edges += fresh.dropEdges().size();
+  }
+  EXPECT_GT(free_cells, 100000U);
+  EXPECT_GT(edges, 100U);
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// The hand-written AVX-512 path of the core (the local method's column walk) against the
+// The hand-written AVX-512 paths of the core (the local method's column walk, the grid's ray
+// casting) against the
 // portable loop it stands for: the same outputs, bit for bit, on inputs that hit every rule's
 // boundary, NaN and invalid pixels, and row lengths with partial vectors. Skipped (with the
 // reason) on a CPU without AVX-512, where only the portable loop runs.
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "hfsd/params.hpp"
+#include "core/grid_rays.hpp"
 #include "core/local_walk.hpp"
 
 namespace {
@@ -110,6 +112,85 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   // The inputs reached every label the walk writes: invalid, ground, obstacle, tentative and
   // both run-closing marks.
   for (const std::uint8_t l : {0, 1, 2, 3, 5, 6}) EXPECT_GT(labels_seen[l], 0U) << "label " << int(l);
+}
+
+
+// The grid's ray casting: sixteen cell walks side by side (lanes refilled from a queue, the
+// clip and step lengths set up sixteen at a time) against one segment at a time, on segments
+// inside, across and outside a grid, zero-length, axis-parallel, through cell corners (45
+// degrees from a corner: ties between the two next borders), rows of any length and more
+// than one queue block.
+TEST(Avx512, RayCastingMarksTheCellsOfTheSegmentWalk) {
+  if (!hfsd::detail::RayCaster::hasAvx512()) {
+    GTEST_SKIP() << "this CPU has no AVX-512 F/BW/VL/DQ: only the portable ray casting runs here";
+  }
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.0F, 1.0F);
+  std::size_t segments = 0, trials_partly_marked = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    const int sizes[4][2] = {{53, 37}, {400, 400}, {1, 9}, {16, 1}};
+    const int w = sizes[trial % 4][0], h = sizes[trial % 4][1];
+    const std::size_t cells = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    std::vector<std::uint8_t> fast(cells + 1, 0), portable(cells + 1, 0), single(cells + 1, 0);
+    hfsd::detail::RayCaster vec, one;
+    vec.reset(w, h, fast.data(), SimdPath::Fastest);
+    one.reset(w, h, portable.data(), SimdPath::Portable);
+    const float W = static_cast<float>(w), H = static_cast<float>(h);
+    for (int row = 0; row <= trial % 3; ++row) {  // up to 900 segments: more than one queue block
+      const int n = 1 + static_cast<int>(u(rng) * 300.0F);
+      std::vector<float> u0(n), v0(n), u1(n), v1(n);
+      std::vector<std::int32_t> take(n);
+      for (int c = 0; c < n; ++c) {
+        const float r = u(rng);
+        // mostly from near the centre outwards, as the grid's; some far outside, some short
+        const float sx = r < 0.7F ? 0.5F * W + u(rng) : (u(rng) * 3.0F - 1.0F) * W;
+        const float sy = r < 0.7F ? 0.5F * H + u(rng) : (u(rng) * 3.0F - 1.0F) * H;
+        float ex = r < 0.5F ? sx + (u(rng) - 0.5F) * 4.0F : (u(rng) * 1.6F - 0.3F) * W;
+        float ey = r < 0.5F ? sy + (u(rng) - 0.5F) * 4.0F : (u(rng) * 1.6F - 0.3F) * H;
+        const float kind = u(rng);
+        if (kind < 0.05F) {
+          ex = sx;  // a point
+          ey = sy;
+        } else if (kind < 0.1F) {
+          ey = sy;  // along u
+        } else if (kind < 0.15F) {
+          ex = sx;  // along v
+        } else if (kind < 0.25F) {  // from a cell corner at 45 degrees
+          const float x0 = std::floor(sx), y0 = std::floor(sy), d = std::floor(u(rng) * 20.0F) - 10.0F;
+          u0[c] = x0;
+          v0[c] = y0;
+          u1[c] = x0 + d;
+          v1[c] = y0 + (u(rng) < 0.5F ? d : -d);
+          take[c] = u(rng) < 0.9F;
+          continue;
+        }
+        u0[c] = sx;
+        v0[c] = sy;
+        u1[c] = ex;
+        v1[c] = ey;
+        take[c] = u(rng) < 0.9F;
+      }
+      vec.addRow(n, take.data(), u0.data(), v0.data(), u1.data(), v1.data());
+      one.addRow(n, take.data(), u0.data(), v0.data(), u1.data(), v1.data());
+      for (int c = 0; c < n; ++c) {
+        if (!take[c]) continue;
+        hfsd::detail::traceSegment(u0[c], v0[c], u1[c], v1[c], w, h, single.data());
+        ++segments;
+      }
+    }
+    vec.finish();
+    one.finish();
+    SCOPED_TRACE("trial " + std::to_string(trial) + ", " + std::to_string(w) + " x " + std::to_string(h));
+    std::size_t marked = 0, differ = 0;
+    for (std::size_t i = 0; i < cells; ++i) {
+      marked += single[i];
+      differ += fast[i] != single[i] || portable[i] != single[i];
+    }
+    EXPECT_EQ(differ, 0U) << "cells marked differently";
+    trials_partly_marked += marked > 0 && marked < cells;
+  }
+  EXPECT_GT(segments, 30000U);
+  EXPECT_GT(trials_partly_marked, 50U);  // the comparisons mean something
 }
 
 }  // namespace
