@@ -134,6 +134,24 @@ HFSD_SIMD_CLONES int membersOf(int n, const std::uint8_t* __restrict m, std::int
   return k;
 }
 
+// Pixel ids from the labels (members only).
+HFSD_SIMD_CLONES void pixelIds(std::size_t n, const std::uint8_t* __restrict member,
+                               const std::int32_t* __restrict label_id, std::int32_t* __restrict pc) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t l = member[i] ? pc[i] : 0;  // (a non-member's label is stale)
+    pc[i] = member[i] ? label_id[l] : -1;
+  }
+}
+
+// Input points' ids from their pixels'.
+HFSD_SIMD_CLONES void pointIds(std::size_t n, const std::int32_t* __restrict pix, const std::int32_t* __restrict pc,
+                               std::int32_t* __restrict out) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t p = pix[i];
+    out[i] = p < 0 ? -1 : pc[p < 0 ? 0 : p];
+  }
+}
+
 }  // namespace
 
 std::string checkClusterParams(const ClusterParams& p) {
@@ -275,6 +293,9 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     std::int32_t* const idx = index_.data();
     const int n_members = membersOf(cols, m, idx);
     std::int32_t joined_a = -1, joined_b = -1;  // the last pair joined (runs repeat it)
+    // A left partner is always the row's previous member (c - 1, or c - 2 when c - 1 is none):
+    // its label stays in a register, and so does the count of a run of one label.
+    std::int32_t prev = -1, run_label = -1, run = 0;
     for (int j = 0; j < n_members; ++j) {
       const int c = idx[j];
       std::int32_t k = links[c];
@@ -283,8 +304,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
                       a2.z[c], a2.r[c], a2.dx[c], a2.dy[c], a2.dz[c], tol)) {
         k |= kUp | kUp2;  // across a pixel that is no member to the one two rows up
       }
-      std::int32_t l = -1;
-      if (k & kLeft) l = lbl[c - 1 - ((k & kLeft2) ? 1 : 0)];
+      std::int32_t l = (k & kLeft) ? prev : -1;
       if (k & kUp) {
         const std::int32_t u = lbl[c - ((k & kUp2) ? 2 : 1) * cols];
         if (l < 0) {
@@ -301,8 +321,15 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
         count[l] = 0;
       }
       lbl[c] = l;
-      ++count[l];
+      prev = l;
+      if (l != run_label) {
+        if (run_label >= 0) count[run_label] += run;
+        run_label = l;
+        run = 0;
+      }
+      ++run;
     }
+    if (run_label >= 0) count[run_label] += run;
     for (int c = 0; c < 2; ++c) {
       if (seam[c] >= 0) unite(parent, lbl[c], lbl[seam[c]]);
     }
@@ -340,7 +367,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   // Pixel ids, then the clusters' geometry, pixels in image order (a run of one cluster's
   // pixels in registers: the same additions in the same order).
   std::int32_t* const pc = lbl0;
-  for (std::size_t i = 0; i < n; ++i) pc[i] = member[i] ? label_id[pc[i]] : -1;
+  pixelIds(n, member, label_id, pc);
   for (std::size_t i = 0; i < n;) {
     const std::int32_t id = pc[i];
     if (id < 0) {
@@ -373,9 +400,9 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   std::int32_t* const point_cluster = out_.point_cluster.data();
   std::int32_t run_id = -1;  // points counted by runs of one id
   std::size_t run = 0;
+  pointIds(pix.size(), pix.data(), pc, point_cluster);
   for (std::size_t i = 0; i < pix.size(); ++i) {
-    const std::int32_t id = pix[i] < 0 ? -1 : pc[pix[i]];
-    point_cluster[i] = id;
+    const std::int32_t id = point_cluster[i];
     if (id != run_id) {
       if (run_id >= 0) out_.clusters[static_cast<std::size_t>(run_id)].points += run;
       run_id = id;
