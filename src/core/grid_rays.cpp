@@ -13,7 +13,8 @@ namespace {
 
 constexpr std::size_t kBlock = 512;  // raw segments set up at once (their walks stay in L1)
 constexpr std::size_t kQueueCap = kBlock + 16;
-constexpr float kClipEps = 1e-4F;    // the clip stays this far inside the far borders
+constexpr float kClipEps = 1e-4F;
+constexpr int kRefill = 8;  // lanes idle before the walk takes new segments (each refill: 9 loads)    // the clip stays this far inside the far borders
 
 }  // namespace
 
@@ -298,7 +299,7 @@ void RayCaster::walk(bool drain) {
     __mmask16 idle = _mm512_cmpeq_epi32_mask(_mm512_add_epi32(left_u, left_v), izero);
     if (idle) {
       const std::size_t avail = ready - q;
-      if (avail > 0) {
+      if (avail > 0 && (__builtin_popcount(idle) >= kRefill || idle == 0xFFFF)) {
         __mmask16 take = idle;
         std::size_t k = static_cast<std::size_t>(__builtin_popcount(take));
         while (k > avail) {  // keep the lowest `avail` idle lanes
@@ -316,7 +317,7 @@ void RayCaster::walk(bool drain) {
         delta_v = _mm512_mask_expand_ps(delta_v, take, _mm512_loadu_ps(sdelta_v_.data() + q));
         q += k;
         idle = static_cast<__mmask16>(idle & ~take);
-      } else if (!drain || idle == 0xFFFF) {
+      } else if (avail == 0 && (!drain || idle == 0xFFFF)) {
         break;  // more segments to come first, or all done
       }
     }

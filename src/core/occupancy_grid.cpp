@@ -154,35 +154,24 @@ struct PixelConst {
   float ground_height, lo, hi, drop;
   bool drops;
 };
-HFSD_SIMD_CLONES int pixelsRow(const PlaneTransform& q, const PixelConst& k, int n, const float* __restrict X,
-                               const float* __restrict Y, const float* __restrict Z, const float* __restrict zt,
-                               const std::int32_t* __restrict valid, const std::int32_t* __restrict lab,
-                               float* __restrict gx, float* __restrict gy, float* __restrict gz, float* __restrict d2,
-                               float* __restrict sq, float* __restrict U, float* __restrict V,
-                               std::int32_t* __restrict IV, std::int32_t* __restrict cell, float* __restrict m,
-                               std::int32_t* __restrict flags, float* __restrict pz, float* __restrict cross,
-                               float* __restrict fx, float* __restrict fy, float* __restrict fz,
-                               float* __restrict ground_z) {
+HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* __restrict X,
+                                   const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
+                                   float* __restrict gy, float* __restrict gz, float* __restrict d2,
+                                   float* __restrict sq, float* __restrict U, float* __restrict V,
+                                   std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
   const float r00 = q.r00, r01 = q.r01, r02 = q.r02, r10 = q.r10, r11 = q.r11, r12 = q.r12;
   const float r20 = q.r20, r21 = q.r21, r22 = q.r22, tx = q.tx, ty = q.ty, tz = q.tz, sx = q.sx, sy = q.sy;
-  const float sz = q.tz;
   const float ox = q.ox, oy = q.oy, inv = q.inv, W = q.W, H = q.H;
   const std::int32_t gw = q.gw;
-  const float gh = k.ground_height, lo = k.lo, hi = k.hi, drop = k.drop;
-  const int drops = k.drops ? 1 : 0;
-  const float inf = std::numeric_limits<float>::infinity();
-  int any = 0;
   for (int c = 0; c < n; ++c) {
     const float x = r00 * X[c] + r01 * Y[c] + r02 * Z[c] + tx;
     const float y = r10 * X[c] + r11 * Y[c] + r12 * Z[c] + ty;
-    const float z = r20 * X[c] + r21 * Y[c] + r22 * Z[c] + tz;
     gx[c] = x;
     gy[c] = y;
-    gz[c] = z;
+    gz[c] = r20 * X[c] + r21 * Y[c] + r22 * Z[c] + tz;
     const float dd = (x - sx) * (x - sx) + (y - sy) * (y - sy);
     d2[c] = dd;
-    const float s = std::sqrt(dd);
-    sq[c] = s;
+    sq[c] = std::sqrt(dd);
     const float u = (x - ox) * inv, v = (y - oy) * inv;
     U[c] = u;
     V[c] = v;
@@ -190,25 +179,41 @@ HFSD_SIMD_CLONES int pixelsRow(const PlaneTransform& q, const PixelConst& k, int
     const std::int32_t iu = static_cast<std::int32_t>(in ? u : 0.0F), iv = static_cast<std::int32_t>(in ? v : 0.0F);
     IV[c] = iv;
     cell[c] = in ? iv * gw + iu : -1;
+  }
+}
+
+HFSD_SIMD_CLONES int stateRow(const PixelConst& k, float sz, int n, const float* __restrict zt,
+                              const std::int32_t* __restrict valid, const std::int32_t* __restrict lab,
+                              const float* __restrict gx, const float* __restrict gy, const float* __restrict gz,
+                              const float* __restrict d2, const float* __restrict sq, float* __restrict m,
+                              std::int32_t* __restrict flags, float* __restrict pz, float* __restrict cross,
+                              float* __restrict fx, float* __restrict fy, float* __restrict fz,
+                              float* __restrict ground_z) {
+  const float gh = k.ground_height, lo = k.lo, hi = k.hi, drop = k.drop;
+  const int drops = k.drops ? 1 : 0;
+  const float inf = std::numeric_limits<float>::infinity();
+  int any = 0;
+  for (int c = 0; c < n; ++c) {
+    const float z = gz[c];
     // the drop state
     const bool ok = (valid[c] != 0) & (drops != 0);
     const float p0 = pz[c];
     const float p = (ok & !(p0 == p0)) ? gh + (z - zt[c]) : p0;
     pz[c] = p;
     const float hc = sz - z;
-    const float cand = s * (sz - p) / hc;
+    const float cand = sq[c] * (sz - p) / hc;
     const float cr = cross[c];
     cross[c] = (ok & (hc > 1e-3F) & (cand < cr)) ? cand : cr;  // std::min(cross, cand)
     const bool first = ok & !(fz[c] == fz[c]);
-    fx[c] = first ? x : fx[c];
-    fy[c] = first ? y : fy[c];
+    fx[c] = first ? gx[c] : fx[c];
+    fy[c] = first ? gy[c] : fy[c];
     fz[c] = first ? z : fz[c];
     // the band
     const bool iso = lab[c] == kObstacle, isg = lab[c] == kGround;
     const float g = ground_z[c];
     const float h = zt[c] - g;
     const bool inb = (h >= lo) & (h <= hi);
-    m[c] = (iso & inb) ? dd : inf;
+    m[c] = (iso & inb) ? d2[c] : inf;
     const bool low = (drops != 0) & iso & !inb & (h < -drop) & (p - z > drop);
     flags[c] = ((iso & inb) ? kInBand : 0) | (low ? kLowObstacle : 0);
     ground_z[c] = isg ? zt[c] : g;
@@ -535,9 +540,9 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
       const int m = b - a;
       widenRow(m, lab8 + a, lab + a);
       if (drops) widenRow(m, valid8 + a, valid + a);
-      return pixelsRow(q, pk, m, X + a, Y + a, Z + a, zt + a, valid + a, lab + a, GX + a, GY + a, GZ + a, D2 + a,
-                       SQ + a, U + a, V + a, IV + a, CELL + a, M + a, flags + a, pz + a, cross + a, first_x + a,
-                       first_y + a, first_z + a, ground_z + a) != 0;
+      transformRow(q, m, X + a, Y + a, Z + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, U + a, V + a, IV + a, CELL + a);
+      return stateRow(pk, q.tz, m, zt + a, valid + a, lab + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, M + a, flags + a,
+                      pz + a, cross + a, first_x + a, first_y + a, first_z + a, ground_z + a) != 0;
     };
     const auto walk = [&](int a, int b, bool work) {  // B: columns [a, b)
       const int m = b - a;
