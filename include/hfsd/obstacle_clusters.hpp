@@ -96,6 +96,7 @@ class ObstacleClusterer {
   std::vector<std::int32_t> count_;     // per label: pixels, then per root the group size
   std::vector<std::int32_t> label_id_;  // per label: cluster id (-1 rejected)
   std::vector<Eigen::Vector3d> sums_;   // per cluster
+  std::vector<std::int32_t> point_count_;  // four interleaved point counts per cluster (+1: none)
   std::vector<float> col_ground_z_;     // per column: last ground height walking up the image
   StageTimes stage_ms_;
 };
