@@ -496,6 +496,19 @@ void FreeSpaceDetector::groundHeightsPadded() {
   });
 }
 
+namespace {
+
+constexpr int kConsensusChunk = 64;  // columns the consensus skips at once where none is an obstacle
+
+// Whether any of n labels is kObstacle.
+HFSD_SIMD_CLONES bool anyObstacle(int n, const std::uint8_t* __restrict lab) {
+  std::uint32_t any = 0;
+  for (int c = 0; c < n; ++c) any |= lab[c] == kObstacle ? 1U : 0U;
+  return any != 0;
+}
+
+}  // namespace
+
 // After the neighbourhood: obstacle pixels at the height of the ground pixels around them
 // (at least kConsensus of the 3 x 9 window within tight_tolerance) become ground, except at
 // the foot of a vertical face. Decided on the labels before the stage (rows bottom up, each
@@ -516,12 +529,19 @@ void FreeSpaceDetector::consensusGround() {
       expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
                    ref_c);
       const bool up = r > 0, down = r + 1 < rows;
-      consensusRow(n, tol, up_to, ref_c, res.z_target.ptr<float>(r) + c0, dist_.ptr<float>(r) + c0,
-                   res.normal_z.ptr<float>(r) + c0, up ? res.z_target.ptr<float>(r - 1) + c0 : edge_d_.data() + c0,
-                   up ? dist_.ptr<float>(r - 1) + c0 : edge_d_.data() + c0,
-                   up ? res.labels.ptr<std::uint8_t>(r - 1) + c0 : edge_lab_.data() + c0,
-                   (up ? ground_z_.ptr<float>(r - 1) : nan_row_.data()) + c0, ground_z_.ptr<float>(r) + c0,
-                   (down ? ground_z_.ptr<float>(r + 1) : nan_row_.data()) + c0, res.labels.ptr<std::uint8_t>(r) + c0);
+      std::uint8_t* const lab = res.labels.ptr<std::uint8_t>(r) + c0;
+      // Every column is decided on its own: stretches of the row without an obstacle pixel
+      // (most of the ground near the vehicle) are left out, the others run as they are.
+      for (int k = 0; k < n; k += kConsensusChunk) {
+        const int m = std::min(kConsensusChunk, n - k), o = c0 + k;
+        if (!anyObstacle(m, lab + k)) continue;
+        consensusRow(m, tol, up_to, ref_c + k, res.z_target.ptr<float>(r) + o, dist_.ptr<float>(r) + o,
+                     res.normal_z.ptr<float>(r) + o, up ? res.z_target.ptr<float>(r - 1) + o : edge_d_.data() + o,
+                     up ? dist_.ptr<float>(r - 1) + o : edge_d_.data() + o,
+                     up ? res.labels.ptr<std::uint8_t>(r - 1) + o : edge_lab_.data() + o,
+                     (up ? ground_z_.ptr<float>(r - 1) : nan_row_.data()) + o, ground_z_.ptr<float>(r) + o,
+                     (down ? ground_z_.ptr<float>(r + 1) : nan_row_.data()) + o, lab + k);
+      }
     }
   });
 }
