@@ -25,7 +25,7 @@ tight_tolerance: 0.05       # m
 height_tolerance: 0.10      # m
 tolerance_slope: 0.05       # m of tolerance per m of horizontal distance
 local_normal_z_min: 0.80    # relaxed cos(gamma) bound
-step_height: 0.20           # m, largest step onto a flat surface (curb)
+step_height: 0.25           # m, largest step onto a flat surface (curb)
 step_normal_z_min: 0.95     # cos(gamma) bound behind a step
 min_step_surface: 1.0       # m, smallest extent of a surface reached by a jump up (else: obstacle, e.g. a pallet)
 max_gradient: 0.35          # rise over run allowed from the last ground pixel (stops wall climbing)

@@ -98,7 +98,7 @@ struct Params {
                                      ///< occlusion); also grows reflection_depth. = tolerance_slope:
                                      ///< the symmetric rule
   float local_normal_z_min = 0.80F;  ///< relaxed cos(gamma) bound of rule (b)
-  float step_height = 0.20F;         ///< m; largest step onto a flat surface (curb)
+  float step_height = 0.25F;         ///< m; largest step onto a flat surface (curb)
   float step_normal_z_min = 0.95F;   ///< cos(gamma) bound for a flat surface behind a step
   float min_step_surface = 1.0F;     ///< m; smallest extent of a surface reached by a jump up
   float max_gradient = 0.35F;        ///< rise over run allowed from the last ground pixel

@@ -164,8 +164,8 @@ constexpr std::int32_t kBlockMinGround = 8;  // ground pixels the 3 x 3 blocks n
 constexpr float kHeightScale = 1000.0F;    // block sums in integer mm: exact, in any order
 constexpr float kHeightClamp = 1000.0F;    // m; |z| beyond (an absurd transform) is clamped first, so
                                            // 3 x 3 blocks of 16 sum within int32
-constexpr float kFootRun = 0.10F;          // m; the pixel above a wall foot is this close in distance
-constexpr float kFootRise = 0.05F;         // m; and at least this much higher
+constexpr float kFootRun = 0.13F;          // m; the pixel above a wall foot is this close in distance
+constexpr float kFootRise = 0.03F;         // m; and at least this much higher
 constexpr float kFootAbove = 0.01F;        // m; a wall foot is at least this far above the neighbourhood's
                                            // ground (a floor pixel in front of a box is not)
 constexpr float kUpFraction = 0.5F;        // a pixel is made ground up to this fraction of neighbour_band

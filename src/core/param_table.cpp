@@ -106,7 +106,7 @@ const std::vector<Row>& rows() {
        f32([](ParamSet& s) -> float& { return s.detector.tolerance_slope; })},
       {{"local_normal_z_min", D, "0.80", "", 0, 1, "", "detector", "local: cos(gamma) bound of rule (b)", true},
        f32([](ParamSet& s) -> float& { return s.detector.local_normal_z_min; })},
-      {{"step_height", D, "0.20", "m", 0, 100, "", "detector", "local: largest step onto a flat surface, rule (c)",
+      {{"step_height", D, "0.25", "m", 0, 100, "", "detector", "local: largest step onto a flat surface, rule (c)",
         true},
        f32([](ParamSet& s) -> float& { return s.detector.step_height; })},
       {{"step_normal_z_min", D, "0.95", "", 0, 1, "", "detector", "local: cos(gamma) bound of rule (c)", true},
