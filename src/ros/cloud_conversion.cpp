@@ -14,8 +14,8 @@ namespace ros_conversion {
 
 using sensor_msgs::PointField;
 
-std::string printable(const std::string& name) {
-  constexpr std::size_t kMaxBytes = 64;
+std::string printable(const std::string& name, std::size_t max_bytes) {
+  const std::size_t kMaxBytes = max_bytes;
   static const char* const hex = "0123456789abcdef";
   std::string out;
   const std::size_t n = std::min(name.size(), kMaxBytes);

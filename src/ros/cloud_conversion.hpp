@@ -26,8 +26,9 @@ namespace ros_conversion {
 
 /// A name from the wire (a field name, a frame id) fit for a log line: bytes outside
 /// printable ASCII as \xNN (no terminal escapes, no line breaks, no NUL cutting the text short),
-/// at most 64 of its bytes, then "...(N bytes)".
-std::string printable(const std::string& name);
+/// at most `max_bytes` of its bytes, then "...(N bytes)". Also for texts that quote such a
+/// name (a tf2 exception's what(): a frame id from the wire), with a larger `max_bytes`.
+std::string printable(const std::string& name, std::size_t max_bytes = 64);
 
 /// Name of a sensor_msgs/PointField datatype ("FLOAT32", ...), "unknown (N)" otherwise.
 std::string datatypeName(std::uint8_t datatype);

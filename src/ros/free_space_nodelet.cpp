@@ -220,16 +220,16 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
                                 " clouds wait for their transforms): the oldest one is dropped";
         diagnostics_.dropped(Drop::TfQueueFull, why);
         if (throttle("tf queue " + source + ": " + why)) {
-          NODELET_WARN("dropped cloud from '%s' at t = %.3f: %s", source.c_str(), msg->header.stamp.toSec(),
-                       why.c_str());
+          NODELET_WARN("dropped cloud from '%s' at t = %.3f: %s", shownName(source).c_str(),
+                       msg->header.stamp.toSec(), why.c_str());
         }
         return;
       }
       const std::string why = "its stamp is older than the transforms tf keeps";
       diagnostics_.dropped(Drop::Tf, why);
       if (throttle("tf " + source + " -> " + target + ": " + why)) {
-        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(), target.c_str(),
-                     msg->header.stamp.toSec(), why.c_str());
+        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
+                     target.c_str(), msg->header.stamp.toSec(), why.c_str());
       }
     } catch (const std::exception& e) {  // called by tf2 or the filter: never throw into them
       NODELET_ERROR_THROTTLE(10.0, "tf queue drop: %s", e.what());
@@ -272,10 +272,10 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       const std::string why =
           now < e.since ? std::string("ros::Time jumped back while the cloud waited for it")
                         : std::string(waited) + (tf_error.empty() ? "" : " (" + tf_error + ")");
-      diagnostics_.dropped(Drop::Tf, why);
+      diagnostics_.dropped(Drop::Tf, shownText(why));
       if (throttle("tf " + source + " -> " + target + ": " + why)) {
-        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(), target.c_str(),
-                     e.msg->header.stamp.toSec(), why.c_str());
+        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
+                     target.c_str(), e.msg->header.stamp.toSec(), shownText(why).c_str());
       }
     }
   }
@@ -363,6 +363,11 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
 
   bool throttle(const std::string& problem) { return diagnostics_.shouldLog(problem); }
 
+  /// A frame id from the wire, and a text quoting one (tf2's errors name the frames), fit for
+  /// a log line and the diagnostics: no terminal escapes or line breaks (ros_conversion::printable).
+  static std::string shownName(const std::string& frame) { return ros_conversion::printable(frame); }
+  static std::string shownText(const std::string& text) { return ros_conversion::printable(text, 512); }
+
   /// ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per
   /// jump. tf2_ros's TransformListener clears the tf buffer itself when the first tf message
   /// after the jump arrives ("Detected jump back in time ... Clearing TF buffer"), and a
@@ -389,10 +394,10 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       out = tf2::transformToEigen(tf_buffer_->lookupTransform(s.target_frame, source, header.stamp));
       return true;
     } catch (const tf2::TransformException& e) {
-      diagnostics_.dropped(Drop::Tf, e.what());
+      diagnostics_.dropped(Drop::Tf, shownText(e.what()));
       if (throttle("tf " + source + " -> " + s.target_frame + ": " + e.what())) {
-        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", source.c_str(),
-                     s.target_frame.c_str(), header.stamp.toSec(), e.what());
+        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
+                     s.target_frame.c_str(), header.stamp.toSec(), shownText(e.what()).c_str());
       }
       return false;
     }
@@ -462,7 +467,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       diagnostics_.gridSkippedTf();
       if (throttle("grid tf " + s.target_frame + " -> " + s.grid_frame + ": " + e.what())) {
         NODELET_WARN("no free_space_grid: no transform from '%s' to grid_frame '%s' at t = %.3f: %s",
-                     s.target_frame.c_str(), s.grid_frame.c_str(), header.stamp.toSec(), e.what());
+                     s.target_frame.c_str(), s.grid_frame.c_str(), header.stamp.toSec(), shownText(e.what()).c_str());
       }
       return std::nullopt;
     }

@@ -29,6 +29,7 @@
 #include <tf2_ros/transform_listener.h>
 
 #include "hfsd/occupancy_grid.hpp"
+#include "ros/cloud_conversion.hpp"
 #include "ros/grid_conversion.hpp"
 
 namespace hfsd {
@@ -145,8 +146,8 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
       return true;
     } catch (const tf2::TransformException& e) {
       if (throttle()) {
-        NODELET_WARN("no transform from '%s' to '%s' at t = %.3f: %s", src.c_str(), target.c_str(),
-                     source_stamp.toSec(), e.what());
+        NODELET_WARN("no transform from '%s' to '%s' at t = %.3f: %s", ros_conversion::printable(src).c_str(),
+                     target.c_str(), source_stamp.toSec(), ros_conversion::printable(e.what(), 512).c_str());
       }
       return false;
     }

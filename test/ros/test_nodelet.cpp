@@ -459,6 +459,28 @@ TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
   EXPECT_EQ(g->width, coreResult(cloud, sensorToBase(2.0, 0.3)).n_ground);
 }
 
+// A frame id from the wire reaches the tf warning and the diagnostics escaped: tf2's own error
+// text quotes the frame too, so both the name and the error go through printable.
+TEST(FreeSpaceNodelet, TfWarningShowsAWireFrameIdEscaped) {
+  DiagnosticsCatcher diag;
+  LogCatcher log;
+  loadDetector("/t_tfesc/hfsd", {{"tf_timeout", "0.02"}});
+  Catcher<PointCloud2> ground("/t_tfesc/ground");
+  Feeder feed("/t_tfesc/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = std::string("sensor\x1b[2J\nx", 12);  // a terminal escape and a line break; no transform
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  std::string counted;
+  feed.publish(cloud);
+  ASSERT_TRUE(diag.waitEquals("t_tfesc/hfsd: clouds", "dropped: tf", "1", kHung, &counted)) << counted;
+  ASSERT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN, "no transform from 'sensor\\x1b[2J\\x0ax' to 'base_link'", kHung))
+      << "the tf warning does not show the frame id escaped";
+  EXPECT_EQ(log.count(rosgraph_msgs::Log::WARN, "\x1b"), 0U) << "a raw escape byte reached the log";
+  EXPECT_EQ(log.count(rosgraph_msgs::Log::WARN, "sensor\x1b"), 0U);
+  EXPECT_EQ(ground.count(), 0U);
+}
+
 /// The part of a problem's text the nodelet throttles by (before the first digit).
 std::string causeOf(const std::string& problem) { return problem.substr(0, problem.find_first_of("0123456789")); }
 
