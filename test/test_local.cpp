@@ -512,9 +512,9 @@ TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
 // The whole dev set (26 scans of sequences 00, 02, 03, 04, 06), summed over points: ahead of
 // Patchwork++ on the same scans (../shared/data/README.md: benchmark IoU 96.91 %, precision
 // 98.32 %, hfsd protocol 77.53 %) with benchmark IoU >= 97.5 %, precision >= 98.8 %, hfsd
-// >= 79.0 %, no sequence more than 0.3 points below Patchwork++'s IoU, and recall not below
-// 98.3 % (Patchwork++ 98.54 %). Measured 2026-12-18: IoU 97.61, P 99.21, R 98.37, hfsd 79.13.
-// docs/accuracy.md has the table.
+// >= 79.0 %, recall >= 98.5 % (Patchwork++ 98.54 %) and no sequence more than 0.3 points
+// below Patchwork++'s IoU. Measured 2026-12-22: IoU 97.67, P 99.14, R 98.51, hfsd 79.00 (both
+// protocols' targets hold together only near this corner: docs/accuracy.md has the frontier).
 TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   const std::vector<std::pair<std::string, double>> sequences = {
       {"00", 97.96}, {"02", 98.86}, {"03", 91.90}, {"04", 97.08}, {"06", 97.11}};
@@ -541,7 +541,7 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   ASSERT_EQ(present, sequences.size()) << "part of the dev set is missing";
   EXPECT_EQ(total.scans, 26U);
   EXPECT_GE(total.iou(0), 0.975);
-  EXPECT_GE(total.recall(), 0.983);
+  EXPECT_GE(total.recall(), 0.985);
   EXPECT_GE(total.precision(), 0.988);
   EXPECT_GE(total.iou(1), 0.790);
 }
