@@ -60,21 +60,24 @@ cv::Mat RangeImage::xyz() const {
 
 namespace {
 
-// atan2 with |error| < 2e-6 rad (measured over the circle) (odd minimax polynomial on [0, 1] plus octant folding).
-// Callers re-evaluate std::atan2 where the result is this close to a pixel border, so the
-// pixel is the one the exact formula gives.
+// atan2 within 4.8e-7 rad of std::atan2 (measured over the circle: 7e7 points, the folds
+// included): an odd polynomial of degree 15 on [0, 1] (least squares with Lawson weights,
+// 1.3e-7 rad in float arithmetic) plus octant folding, whose float roundings near pi are most
+// of the error. Callers re-evaluate std::atan2 where the result is this close to a pixel
+// border, so the pixel is the one the exact formula gives; the closer the polynomial, the
+// fewer points take that path (degree 11, 1.9e-6 rad, sent 1.1 % of a KITTI scan there).
 inline float fastAtan2(float y, float x) {
   const float ax = std::abs(x), ay = std::abs(y);
   const float mx = std::max(ax, ay), mn = std::min(ax, ay);
   const float a = mx > 0.0F ? mn / mx : 0.0F;
   const float s = a * a;
-  float r = ((((-0.0117212F * s + 0.05265332F) * s - 0.11643287F) * s + 0.19354346F) * s - 0.33262347F) * s * a +
-            0.99997726F * a;
+  float r = ((((((-0.00405456517F * s + 0.0218629554F) * s - 0.0559123329F) * s + 0.0964219876F) * s - 0.139086307F) * s +
+              0.199465661F) * s - 0.333298608F) * s * a + 0.999999336F * a;
   if (ay > ax) r = 1.57079637F - r;
   if (x < 0.0F) r = 3.14159274F - r;
   return y < 0.0F ? -r : r;
 }
-constexpr float kFastAtanMaxErr = 4.0e-6F;  // twice the measured maximum
+constexpr float kFastAtanMaxErr = 1.0e-6F;  // twice the measured maximum
 
 // x, y, z of n consecutive points `kStep` bytes apart, float32 at byte offsets 0, 4, 8 of
 // `s`: a fixed stride lets the loads vectorise (memcpy: any alignment, no aliasing).
