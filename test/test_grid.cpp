@@ -707,7 +707,9 @@ TEST(OccupancyGridHall, SeeOverObstaclesKeepsTheirShadowsUnknown) {
 /// A random labelled range image: rows x cols rays over 360 degrees, ranges from a smooth
 /// field with jumps (objects in front of a background), blobs of obstacle pixels among ground
 /// and invalid ones, heights above a floor; some pixels hold two input points.
-Result randomImage(std::uint32_t seed, int rows, int cols) {
+// identity: one point per pixel in image order (an organized cloud, RangeImage::identity),
+// else some pixels hold a second point (a projected one).
+Result randomImage(std::uint32_t seed, int rows, int cols, bool identity = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> uni(0.0F, 1.0F);
   Result res;
@@ -759,8 +761,9 @@ Result randomImage(std::uint32_t seed, int rows, int cols) {
   for (int i = 0; i < rows * cols; ++i) {
     const int pixel = img.valid.at<std::uint8_t>(i / cols, i % cols) ? i : -1;
     img.point_pixel.push_back(pixel);
-    if (pixel >= 0 && uni(rng) < 0.1F) img.point_pixel.push_back(pixel);  // a second point on it
+    if (!identity && pixel >= 0 && uni(rng) < 0.1F) img.point_pixel.push_back(pixel);  // a second point on it
   }
+  img.identity = identity;
   return res;
 }
 
@@ -884,7 +887,8 @@ hfsd::ClusterResult referenceClusters(const Result& res, const Eigen::Isometry3f
 }
 
 // The clusterer's scan (labels joined as they meet, links computed a row at a time) against
-// the rule written out plainly, on random images: the same groups, ids, boxes and counts.
+// the rule written out plainly, on random images: the same groups, ids, boxes and counts (every
+// other image organized, one point per pixel: the per-point ids and counts taken as the pixels').
 TEST(ObstacleClusters, EqualAPlainReferenceOnRandomImages) {
   hfsd::ObstacleClusterer clusterer;  // one for all images: its buffers are reused
   Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
@@ -893,7 +897,7 @@ TEST(ObstacleClusters, EqualAPlainReferenceOnRandomImages) {
   std::size_t clusters = 0, groups = 0;
   for (std::uint32_t seed = 1; seed <= 40; ++seed) {
     const int rows = 1 + static_cast<int>(seed % 7) * 6, cols = seed % 5 == 0 ? 1 + static_cast<int>(seed % 4) : 16 + 24 * static_cast<int>(seed % 4);
-    const Result res = randomImage(seed, rows, cols);
+    const Result res = randomImage(seed, rows, cols, seed % 2 == 0);
     hfsd::ClusterParams p;
     p.min_points = 1 + static_cast<int>(seed % 3) * 4;
     p.max_points = seed % 4 == 0 ? 40 : 100000;

@@ -76,6 +76,9 @@ struct RangeImage {
   std::size_t n_shared = 0;
   bool projected = false;        ///< true when built by spherical projection
   bool rows_from_order = false;  ///< true when the rows came from the firing order
+  /// Organized and not transposed: point i is pixel i (point_pixel[i] is i, or -1 where the
+  /// point is invalid), so per-pixel results are the per-point ones as they are.
+  bool identity = false;
 
   int rows() const { return x.rows; }
   int cols() const { return x.cols; }

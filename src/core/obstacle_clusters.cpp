@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "simd.hpp"
@@ -398,24 +399,31 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   const auto& pix = img.point_pixel;
   out_.point_cluster.resize(pix.size());
   std::int32_t* const point_cluster = out_.point_cluster.data();
-  pointIds(pix.size(), pix.data(), pc, point_cluster);
-  // Points per cluster: four interleaved counts (id + 1, so -1 counts too), so that a run of
-  // one id does not wait on its own increments.
-  const std::size_t bins = out_.clusters.size() + 1;
-  point_count_.assign(4 * bins, 0);
-  std::int32_t* const cnt = point_count_.data();
-  const std::size_t np = pix.size();
-  std::size_t i = 0;
-  for (; i + 4 <= np; i += 4) {
-    ++cnt[static_cast<std::size_t>(point_cluster[i] + 1)];
-    ++cnt[bins + static_cast<std::size_t>(point_cluster[i + 1] + 1)];
-    ++cnt[2 * bins + static_cast<std::size_t>(point_cluster[i + 2] + 1)];
-    ++cnt[3 * bins + static_cast<std::size_t>(point_cluster[i + 3] + 1)];
-  }
-  for (; i < np; ++i) ++cnt[static_cast<std::size_t>(point_cluster[i] + 1)];
-  for (std::size_t k = 0; k < out_.clusters.size(); ++k) {
-    out_.clusters[k].points =
-        static_cast<std::size_t>(cnt[k + 1]) + cnt[bins + k + 1] + cnt[2 * bins + k + 1] + cnt[3 * bins + k + 1];
+  if (img.identity && pix.size() == n) {
+    // Point i is pixel i (invalid points are on invalid pixels, which are no members): the
+    // pixel ids are the point ids, and a cluster has as many points as pixels.
+    std::memcpy(point_cluster, pc, n * sizeof(std::int32_t));
+    for (ObstacleCluster& cl : out_.clusters) cl.points = cl.pixels;
+  } else {
+    pointIds(pix.size(), pix.data(), pc, point_cluster);
+    // Points per cluster: four interleaved counts (id + 1, so -1 counts too), so that a run of
+    // one id does not wait on its own increments.
+    const std::size_t bins = out_.clusters.size() + 1;
+    point_count_.assign(4 * bins, 0);
+    std::int32_t* const cnt = point_count_.data();
+    const std::size_t np = pix.size();
+    std::size_t i = 0;
+    for (; i + 4 <= np; i += 4) {
+      ++cnt[static_cast<std::size_t>(point_cluster[i] + 1)];
+      ++cnt[bins + static_cast<std::size_t>(point_cluster[i + 1] + 1)];
+      ++cnt[2 * bins + static_cast<std::size_t>(point_cluster[i + 2] + 1)];
+      ++cnt[3 * bins + static_cast<std::size_t>(point_cluster[i + 3] + 1)];
+    }
+    for (; i < np; ++i) ++cnt[static_cast<std::size_t>(point_cluster[i] + 1)];
+    for (std::size_t k = 0; k < out_.clusters.size(); ++k) {
+      out_.clusters[k].points =
+          static_cast<std::size_t>(cnt[k + 1]) + cnt[bins + k + 1] + cnt[2 * bins + k + 1] + cnt[3 * bins + k + 1];
+    }
   }
   stage_ms_ = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, Clock::now())};
   return out_;

@@ -529,6 +529,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   out.n_shared = 0;
   out.projected = spherical;
   out.rows_from_order = false;
+  out.identity = !spherical && !params.organized_transposed;
 
   if (!spherical) {
     const bool t = params.organized_transposed;
