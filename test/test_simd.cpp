@@ -1,11 +1,13 @@
 // The hand-written AVX-512 paths of the core (the local method's column walk, the grid's ray
-// casting) against the
+// casting, the shared points' window) against the
 // portable loop it stands for: the same outputs, bit for bit, on inputs that hit every rule's
 // boundary, NaN and invalid pixels, and row lengths with partial vectors. Skipped (with the
 // reason) on a CPU without AVX-512, where only the portable loop runs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -16,6 +18,7 @@
 #include "hfsd/params.hpp"
 #include "core/grid_rays.hpp"
 #include "core/local_walk.hpp"
+#include "core/simd.hpp"
 
 namespace {
 
@@ -220,6 +223,118 @@ TEST(Avx512, RayCastingMarksTheCellsOfTheSegmentWalk) {
   }
   EXPECT_GT(segments, 30000U);
   EXPECT_GT(trials_partly_marked, 50U);  // the comparisons mean something
+}
+
+// The shared points' window (FreeSpaceDetector's labels of a projected cloud): both paths
+// against a plain reference (row and column by / and %, the 3 x 9 window by index) on
+// images with and without the seam's wrap, pixels on every edge, heights exactly tol away
+// from ground, NaN off the ground and labels of every kind. On a CPU without AVX-512 the
+// fastest path is the portable one, still checked against the reference.
+TEST(Avx512, SharedPointsWindowMatchesAPlainReference) {
+  std::mt19937 rng(20261222);
+  std::uniform_real_distribution<float> u(0.0F, 1.0F);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  struct Shape {
+    int rows, cols;
+  };
+  const Shape shapes[] = {{64, 2048}, {1, 9}, {2, 8}, {3, 5}, {7, 33}, {16, 100}, {128, 1024}};
+  std::size_t promoted_total = 0, kept_obstacle = 0, points_total = 0;
+  for (const Shape& s : shapes) {
+    // 0: heights on a 1/64 m grid and tol 1/32 m, so |h - g| == tol exactly (<= against <);
+    // 1: a tilted sensor, a row pitch beyond cols + 8, tol 0.03 m.
+    for (int variant = 0; variant < 2; ++variant) {
+      const float tol = variant == 0 ? 0.03125F : 0.03F, grid = variant == 0 ? 0.015625F : 0.01F;
+      SCOPED_TRACE(std::to_string(s.rows) + " x " + std::to_string(s.cols) + " variant " + std::to_string(variant));
+      const int m = 4, rows = s.rows, cols = s.cols;
+      const std::size_t step = static_cast<std::size_t>(cols + 2 * m + (variant == 1 ? 5 : 0));
+      std::vector<float> ground(static_cast<std::size_t>(rows) * step, nan);
+      for (int r = 0; r < rows; ++r) {
+        float* g = ground.data() + static_cast<std::size_t>(r) * step + m;
+        for (int c = 0; c < cols; ++c) g[c] = u(rng) < 0.3F ? -1.75F + std::floor(u(rng) * 20.0F) * grid : nan;
+        for (int j = 1; j <= m; ++j) {  // the margins as groundHeightsPadded fills them
+          g[-j] = cols >= 2 * m + 1 ? g[cols - j] : nan;
+          g[cols - 1 + j] = cols >= 2 * m + 1 ? g[j - 1] : nan;
+        }
+      }
+      const float zrow[4] = {variant == 1 ? 0.05F : 0.0F, variant == 1 ? -0.02F : 0.0F, 1.0F,
+                             variant == 1 ? 0.01F : 0.0F};
+      const std::size_t n_points = 4000;
+      std::vector<hfsd::SharedPoint> shared(n_points);
+      std::vector<std::int32_t> pixel(n_points);
+      std::vector<std::uint8_t> labels(n_points);
+      const std::int32_t n_pixels = rows * cols;
+      for (std::size_t i = 0; i < n_points; ++i) {
+        // Every 4th point on an edge pixel: first or last row or column, either side of a row's end.
+        std::int32_t p = static_cast<std::int32_t>(u(rng) * static_cast<float>(n_pixels)) % n_pixels;
+        if (i % 4 == 0) {
+          const int r = static_cast<int>(u(rng) * static_cast<float>(rows)) % rows;
+          const int pick = static_cast<int>(i / 4) % 4;
+          p = pick == 0   ? r * cols
+              : pick == 1 ? r * cols + cols - 1
+              : pick == 2 ? static_cast<int>(u(rng) * cols) % cols
+                          : (rows - 1) * cols + static_cast<int>(u(rng) * cols) % cols;
+        }
+        pixel[i] = p;
+        const float l = u(rng);
+        labels[i] = l < 0.1F ? hfsd::kInvalid : l < 0.25F ? hfsd::kGround : hfsd::kObstacle;
+        // Heights: often exactly a ground height of the window +- tol (the compare's boundary),
+        // else anywhere around the ground.
+        const int r = p / cols, c = p % cols;
+        const int rr = std::min(std::max(r + static_cast<int>(u(rng) * 3.0F) - 1, 0), rows - 1);
+        const float g = ground[static_cast<std::size_t>(rr) * step + static_cast<std::size_t>(c) +
+                               static_cast<std::size_t>(static_cast<int>(u(rng) * 9.0F) % 9)];
+        const float kind = u(rng);
+        float z = -1.7F + (u(rng) - 0.5F) * 0.4F;
+        if (!std::isnan(g) && kind < 0.3F) z = g + tol;
+        if (!std::isnan(g) && kind >= 0.3F && kind < 0.6F) z = g - tol;
+        if (!std::isnan(g) && kind >= 0.6F && kind < 0.7F) z = g + tol * 1.001F;
+        const float x = variant == 1 ? (u(rng) - 0.5F) * 20.0F : 0.0F,
+                    y = variant == 1 ? (u(rng) - 0.5F) * 20.0F : 0.0F;
+        shared[i] = {static_cast<std::int32_t>(i), x, y, z - (variant == 1 ? 0.05F * x - 0.02F * y + 0.01F : 0.0F)};
+      }
+      // The reference.
+      std::vector<std::uint8_t> expect = labels;
+      std::size_t expect_promoted = 0;
+      for (std::size_t i = 0; i < n_points; ++i) {
+        if (expect[i] != hfsd::kObstacle) continue;
+        const hfsd::SharedPoint& sp = shared[i];
+        const float h = zrow[0] * sp.x + zrow[1] * sp.y + zrow[2] * sp.z + zrow[3];
+        const int r = pixel[i] / cols, c = pixel[i] % cols;
+        bool near = false;
+        for (int rr = r - 1; rr <= r + 1; ++rr) {
+          if (rr < 0 || rr >= rows) continue;
+          for (int j = 0; j < 9; ++j) {
+            near = near ||
+                   std::abs(h - ground[static_cast<std::size_t>(rr) * step + static_cast<std::size_t>(c + j)]) <= tol;
+          }
+        }
+        if (near) {
+          expect[i] = hfsd::kGround;
+          ++expect_promoted;
+        } else {
+          ++kept_obstacle;
+        }
+      }
+      for (const SimdPath path : {SimdPath::Fastest, SimdPath::Portable}) {
+        std::vector<std::uint8_t> got = labels;
+        // In two pieces, as bands of points are run.
+        const hfsd::detail::SharedWindow w{
+            shared.data(), pixel.data(), ground.data(), step, rows, cols, {zrow[0], zrow[1], zrow[2], zrow[3]},
+            tol,           got.data()};
+        const std::size_t promoted = hfsd::detail::promoteShared(w, 0, n_points / 3, path) +
+                                     hfsd::detail::promoteShared(w, n_points / 3, n_points, path);
+        EXPECT_EQ(promoted, expect_promoted) << (path == SimdPath::Fastest ? "fastest" : "portable");
+        EXPECT_TRUE(got == expect) << (path == SimdPath::Fastest ? "fastest" : "portable") << ": labels differ";
+      }
+      promoted_total += expect_promoted;
+      points_total += n_points;
+    }
+  }
+  // The comparisons mean something: many points promoted, many obstacle points kept.
+  EXPECT_GT(promoted_total, points_total / 10);
+  EXPECT_GT(kept_obstacle, points_total / 10);
+  if (!hfsd::detail::promoteSharedHasAvx512())
+    std::printf("[ note ] no AVX-512 here: the fastest path is the portable one\n");
 }
 
 }  // namespace

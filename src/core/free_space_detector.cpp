@@ -612,36 +612,138 @@ HFSD_SIMD_CLONES void countLabels(const std::uint8_t* __restrict labels, std::si
 // pixel, and these are 45 % of the ground the walk misses: road and terrain seen past a grass
 // blade, a kerb edge, a car's lower edge, rings that fall on the same pixel row). Such a point
 // becomes ground when its own height is within tight_tolerance of a ground pixel at most
-// kSharedRows rows and kSharedCols columns away. The labels image is unchanged.
-std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin,
-                                                   std::size_t end) {
-  Result& res = result_;
-  const int rows = res.image.rows(), cols = res.image.cols();
-  const std::int32_t* P = res.image.point_pixel.data();
-  const SharedPoint* S = res.image.shared.data();
-  std::uint8_t* out = res.point_labels.data();
-  const Eigen::Matrix<float, 1, 4> zrow = sensor_to_target.matrix().row(2);
-  const float tol = params_.tight_tolerance;
+// kWindowRows rows and kWindowCols columns away. The labels image is unchanged.
+namespace detail {
+namespace {
+
+static_assert(kWindowRows == 1, "the window's rows: the one above, the point's own and the one below");
+constexpr int kWindowWidth = 2 * kWindowCols + 1;  // columns of the window
+static_assert(kWindowWidth <= 16, "a row of the window fits one AVX-512 vector");
+
+// The window's inputs in locals: the labels' byte stores could alias the SharedWindow.
+struct WindowLocals {
+  const SharedPoint* shared;
+  const std::int32_t* pixel;
+  const float* ground;
+  std::size_t step;
+  int rows, cols;
+  float z0, z1, z2, z3, tol;
+  std::uint8_t* labels;
+  explicit WindowLocals(const SharedWindow& w)
+      : shared(w.shared),
+        pixel(w.point_pixel),
+        ground(w.ground_z),
+        step(w.ground_step),
+        rows(w.rows),
+        cols(w.cols),
+        z0(w.zrow[0]),
+        z1(w.zrow[1]),
+        z2(w.zrow[2]),
+        z3(w.zrow[3]),
+        tol(w.tol),
+        labels(w.point_labels) {}
+  float height(const SharedPoint& sp) const { return z0 * sp.x + z1 * sp.y + z2 * sp.z + z3; }
+};
+
+// The portable loop: branch-free over the window (ground_z is NaN off the ground and in its
+// margins where nothing wraps, and NaN compares false).
+std::size_t promotePortable(const SharedWindow& w, std::size_t begin, std::size_t end) {
+  const WindowLocals q(w);
   std::size_t promoted = 0;
   for (std::size_t k = begin; k < end; ++k) {
-    const SharedPoint& sp = S[k];
-    if (out[sp.index] != kObstacle) continue;
-    const float h = zrow(0) * sp.x + zrow(1) * sp.y + zrow(2) * sp.z + zrow(3);
-    const std::int32_t p = P[sp.index];
-    const int r = p / cols, c = p % cols;
+    const SharedPoint& sp = q.shared[k];
+    if (q.labels[sp.index] != kObstacle) continue;
+    const float h = q.height(sp);
+    const std::int32_t p = q.pixel[sp.index];
+    const int r = p / q.cols, c = p % q.cols;
+    // Rows r - 1 .. r + 1, columns c - 4 .. c + 4; a row beyond the image's edge is row r once
+    // more, which changes no "or".
+    const float* g = q.ground + static_cast<std::size_t>(r) * q.step + static_cast<std::size_t>(c);
+    const float* g_up = r > 0 ? g - q.step : g;
+    const float* g_down = r + 1 < q.rows ? g + q.step : g;
     bool near = false;
-    // Branch-free over the window: ground_z_ is NaN off the ground (and in its margins where
-    // nothing wraps), and NaN compares false.
-    for (int rr = std::max(r - kWindowRows, 0); rr <= std::min(r + kWindowRows, rows - 1); ++rr) {
-      const float* g = ground_z_.ptr<float>(rr) + c;  // columns c - kWindowCols .. c + kWindowCols
-      for (int j = 0; j <= 2 * kWindowCols; ++j) near |= std::abs(h - g[j]) <= tol;
+    for (int j = 0; j < kWindowWidth; ++j) {
+      near |= (std::abs(h - g_up[j]) <= q.tol) | (std::abs(h - g[j]) <= q.tol) | (std::abs(h - g_down[j]) <= q.tol);
     }
     if (near) {
-      out[sp.index] = kGround;
+      q.labels[sp.index] = kGround;
       ++promoted;
     }
   }
   return promoted;
+}
+
+#if defined(HFSD_AVX512)
+// One masked vector compare per row of the window (9 lanes of 16), operation for operation
+// the portable test: |h - g| (the sign bit cleared) <= tol, ordered (NaN: false). A row beyond
+// the image's edge is the point's own row once more, which changes no "or". The division
+// stays: a reciprocal or a multiply-shift in its place measured no faster here.
+HFSD_AVX512_TARGET std::size_t promoteAvx512(const SharedWindow& w, std::size_t begin, std::size_t end) {
+  const WindowLocals q(w);
+  const __mmask16 row_lanes = static_cast<__mmask16>((1U << kWindowWidth) - 1U);
+  const __m512 tol = _mm512_set1_ps(q.tol);
+  const __m512 magnitude = _mm512_castsi512_ps(_mm512_set1_epi32(0x7FFFFFFF));
+  const std::size_t step = q.step;
+  std::size_t promoted = 0;
+  for (std::size_t k = begin; k < end; ++k) {
+    const SharedPoint& sp = q.shared[k];
+    if (q.labels[sp.index] != kObstacle) continue;
+    const float h = q.height(sp);
+    const std::int32_t p = q.pixel[sp.index];
+    const int r = p / q.cols, c = p % q.cols;
+    const float* g = q.ground + static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c);
+    const float* g_up = r > 0 ? g - step : g;
+    const float* g_down = r + 1 < q.rows ? g + step : g;
+    const __m512 hv = _mm512_set1_ps(h);
+    const __m512 d0 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, g_up)), magnitude);
+    const __m512 d1 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, g)), magnitude);
+    const __m512 d2 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, g_down)), magnitude);
+    const __mmask16 near = _mm512_mask_cmp_ps_mask(row_lanes, d0, tol, _CMP_LE_OQ) |
+                           _mm512_mask_cmp_ps_mask(row_lanes, d1, tol, _CMP_LE_OQ) |
+                           _mm512_mask_cmp_ps_mask(row_lanes, d2, tol, _CMP_LE_OQ);
+    if (near != 0) {
+      q.labels[sp.index] = kGround;
+      ++promoted;
+    }
+  }
+  return promoted;
+}
+#endif
+
+}  // namespace
+
+std::size_t promoteShared(const SharedWindow& w, std::size_t begin, std::size_t end, SimdPath path) {
+#if defined(HFSD_AVX512)
+  if (path == SimdPath::Fastest && haveAvx512()) return promoteAvx512(w, begin, end);
+#endif
+  (void)path;
+  return promotePortable(w, begin, end);
+}
+
+bool promoteSharedHasAvx512() {
+#if defined(HFSD_AVX512)
+  return haveAvx512();
+#else
+  return false;
+#endif
+}
+
+}  // namespace detail
+
+std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin,
+                                                   std::size_t end) {
+  Result& res = result_;
+  const Eigen::Matrix<float, 1, 4> zrow = sensor_to_target.matrix().row(2);
+  const detail::SharedWindow w{res.image.shared.data(),
+                               res.image.point_pixel.data(),
+                               ground_z_.ptr<float>(0),
+                               ground_z_.step1(),
+                               res.image.rows(),
+                               res.image.cols(),
+                               {zrow(0), zrow(1), zrow(2), zrow(3)},
+                               params_.tight_tolerance,
+                               res.point_labels.data()};
+  return detail::promoteShared(w, begin, end, detail::SimdPath::Fastest);
 }
 
 void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
