@@ -18,6 +18,7 @@
 #include "hfsd/params.hpp"
 #include "core/grid_rays.hpp"
 #include "core/local_walk.hpp"
+#include "core/shared_points.hpp"
 #include "core/simd.hpp"
 
 namespace {

@@ -4,6 +4,7 @@
 #include "height_histogram.hpp"
 #include "normals_in_target.hpp"
 #include "local_walk.hpp"
+#include "shared_points.hpp"
 
 #include <algorithm>
 #include <atomic>
