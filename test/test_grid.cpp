@@ -709,7 +709,8 @@ TEST(OccupancyGridHall, SeeOverObstaclesKeepsTheirShadowsUnknown) {
 /// and invalid ones, heights above a floor; some pixels hold two input points.
 // identity: one point per pixel in image order (an organized cloud, RangeImage::identity),
 // else some pixels hold a second point (a projected one).
-Result randomImage(std::uint32_t seed, int rows, int cols, bool identity = false) {
+// sparse: obstacles only in the blobs (long stretches of a row without one).
+Result randomImage(std::uint32_t seed, int rows, int cols, bool identity = false, bool sparse = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> uni(0.0F, 1.0F);
   Result res;
@@ -733,7 +734,7 @@ Result randomImage(std::uint32_t seed, int rows, int cols, bool identity = false
     for (int c = 0; c < cols; ++c) {
       const float az = 6.2831853F * static_cast<float>(c) / static_cast<float>(cols);
       float range = 10.0F + 5.0F * std::sin(0.1F * static_cast<float>(c)) + uni(rng) * 0.3F;
-      std::uint8_t label = uni(rng) < 0.7F ? hfsd::kGround : hfsd::kObstacle;
+      std::uint8_t label = sparse || uni(rng) < 0.7F ? hfsd::kGround : hfsd::kObstacle;
       for (const Blob& b : blobs) {
         const float dr = static_cast<float>(r) - b.r;
         float dc = std::abs(static_cast<float>(c) - b.c);
@@ -895,9 +896,14 @@ TEST(ObstacleClusters, EqualAPlainReferenceOnRandomImages) {
   T.rotate(Eigen::AngleAxisf(0.3F, Eigen::Vector3f::UnitZ()));
   T.translation() = Eigen::Vector3f(0.2F, -0.1F, 1.7F);
   std::size_t clusters = 0, groups = 0;
-  for (std::uint32_t seed = 1; seed <= 40; ++seed) {
-    const int rows = 1 + static_cast<int>(seed % 7) * 6, cols = seed % 5 == 0 ? 1 + static_cast<int>(seed % 4) : 16 + 24 * static_cast<int>(seed % 4);
-    const Result res = randomImage(seed, rows, cols, seed % 2 == 0);
+  for (std::uint32_t seed = 1; seed <= 60; ++seed) {
+    // Seeds 41-60: wide images with obstacles only in a few blobs, so that many 64-column
+    // stretches of a row hold no member (the clusterer skips those) beside ones that do.
+    const bool wide = seed > 40;
+    const int rows = wide ? 4 + static_cast<int>(seed % 5) * 5 : 1 + static_cast<int>(seed % 7) * 6;
+    const int cols = wide ? 200 + 97 * static_cast<int>(seed % 7)
+                          : seed % 5 == 0 ? 1 + static_cast<int>(seed % 4) : 16 + 24 * static_cast<int>(seed % 4);
+    const Result res = randomImage(seed, rows, cols, seed % 2 == 0, wide);
     hfsd::ClusterParams p;
     p.min_points = 1 + static_cast<int>(seed % 3) * 4;
     p.max_points = seed % 4 == 0 ? 40 : 100000;

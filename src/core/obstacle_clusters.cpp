@@ -125,6 +125,15 @@ HFSD_SIMD_CLONES void upRow(int n, const std::int32_t* __restrict m, const std::
   }
 }
 
+constexpr int kLinkChunk = 64;  // columns whose directions and links are skipped at once where none is a member
+
+// Whether any of n member flags is set.
+HFSD_SIMD_CLONES bool anyMember(int n, const std::uint8_t* __restrict m) {
+  std::uint32_t any = 0;
+  for (int c = 0; c < n; ++c) any |= m[c];
+  return any != 0;
+}
+
 // The columns of a row's members, in order; returns how many.
 HFSD_SIMD_CLONES int membersOf(int n, const std::uint8_t* __restrict m, std::int32_t* __restrict idx) {
   int k = 0;
@@ -245,7 +254,6 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   for (int r = 0; r < rows; ++r) {
     const std::size_t row0 = static_cast<std::size_t>(r) * nc;
     float* const d = dir_.data() + static_cast<std::size_t>(r % 3) * 3 * nc;
-    dirRow(cols, X + row0, Y + row0, Z + row0, Rg + row0, d, d + nc, d + 2 * nc);
     const RowData cur{X + row0, Y + row0, Z + row0, Rg + row0, d, d + nc, d + 2 * nc};
     const auto rowData = [&](int k) {  // row r - k (k = 1, 2), or the current one's (unused)
       if (r - k < 0) return cur;
@@ -260,9 +268,21 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     const std::int32_t* w1 = r >= 1 ? wide_.data() + static_cast<std::size_t>((r + 2) % 3) * nc : wide_.data() + 3 * nc;
     const std::int32_t* w2 = r >= 2 ? wide_.data() + static_cast<std::size_t>((r + 1) % 3) * nc : wide_.data() + 3 * nc;
     links[0] = links[1 % cols] = 0;
-    leftRow(cols, w, cur.x, cur.y, cur.z, cur.r, cur.dx, cur.dy, cur.dz, tol, links);
-    upRow(cols, w, w1, cur.x, cur.y, cur.z, cur.r, cur.dx, cur.dy, cur.dz, a1.x, a1.y, a1.z, a1.r, a1.dx, a1.dy, a1.dz,
-          tol, links);
+    // Directions and links only in stretches of the row that hold a member: a link is read
+    // only at a member, every link test is gated by the members it joins, and a direction is
+    // read only where its own row has a member there (a stretch without one is left as the
+    // last cloud or row left it: gated off wherever it is read).
+    for (int o = 0; o < cols; o += kLinkChunk) {
+      const int k = std::min(kLinkChunk, cols - o);
+      if (!anyMember(k, m + o)) continue;
+      dirRow(k, cur.x + o, cur.y + o, cur.z + o, cur.r + o, d + o, d + nc + o, d + 2 * nc + o);
+      // leftRow labels columns [2, n) of what it is given: from column o on, two before it.
+      const int b = o >= 2 ? o - 2 : 0;
+      leftRow(o + k - b, w + b, cur.x + b, cur.y + b, cur.z + b, cur.r + b, cur.dx + b, cur.dy + b, cur.dz + b, tol,
+              links + b);
+      upRow(k, w + o, w1 + o, cur.x + o, cur.y + o, cur.z + o, cur.r + o, cur.dx + o, cur.dy + o, cur.dz + o, a1.x + o,
+            a1.y + o, a1.z + o, a1.r + o, a1.dx + o, a1.dy + o, a1.dz + o, tol, links + o);
+    }
     // Columns 0 and 1 by the rule itself (their left partner may lie across the seam).
     int seam[2] = {-1, -1};  // the partner across the seam of columns 0 and 1
     for (int c = 0; c < std::min(cols, 2); ++c) {
