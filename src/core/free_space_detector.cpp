@@ -643,7 +643,18 @@ struct WindowLocals {
         z3(w.zrow[3]),
         tol(w.tol),
         labels(w.point_labels) {}
-  float height(const SharedPoint& sp) const { return z0 * sp.x + z1 * sp.y + z2 * sp.z + z3; }
+  // The window of a shared point: its height and the ground heights of rows r - 1, r, r + 1
+  // from column c - 4 (a row beyond the image's edge is row r once more, which changes no "or").
+  struct Rows {
+    float h;
+    const float *up, *mid, *down;
+  };
+  Rows rowsOf(const SharedPoint& sp) const {
+    const std::int32_t p = pixel[sp.index];
+    const int r = p / cols, c = p % cols;
+    const float* g = ground + static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c);
+    return {z0 * sp.x + z1 * sp.y + z2 * sp.z + z3, r > 0 ? g - step : g, g, r + 1 < rows ? g + step : g};
+  }
 };
 
 // The portable loop: branch-free over the window (ground_z is NaN off the ground and in its
@@ -654,17 +665,11 @@ std::size_t promotePortable(const SharedWindow& w, std::size_t begin, std::size_
   for (std::size_t k = begin; k < end; ++k) {
     const SharedPoint& sp = q.shared[k];
     if (q.labels[sp.index] != kObstacle) continue;
-    const float h = q.height(sp);
-    const std::int32_t p = q.pixel[sp.index];
-    const int r = p / q.cols, c = p % q.cols;
-    // Rows r - 1 .. r + 1, columns c - 4 .. c + 4; a row beyond the image's edge is row r once
-    // more, which changes no "or".
-    const float* g = q.ground + static_cast<std::size_t>(r) * q.step + static_cast<std::size_t>(c);
-    const float* g_up = r > 0 ? g - q.step : g;
-    const float* g_down = r + 1 < q.rows ? g + q.step : g;
+    const WindowLocals::Rows w3 = q.rowsOf(sp);
+    const float h = w3.h;
     bool near = false;
     for (int j = 0; j < kWindowWidth; ++j) {
-      near |= (std::abs(h - g_up[j]) <= q.tol) | (std::abs(h - g[j]) <= q.tol) | (std::abs(h - g_down[j]) <= q.tol);
+      near |= (std::abs(h - w3.up[j]) <= q.tol) | (std::abs(h - w3.mid[j]) <= q.tol) | (std::abs(h - w3.down[j]) <= q.tol);
     }
     if (near) {
       q.labels[sp.index] = kGround;
@@ -684,21 +689,15 @@ HFSD_AVX512_TARGET std::size_t promoteAvx512(const SharedWindow& w, std::size_t 
   const __mmask16 row_lanes = static_cast<__mmask16>((1U << kWindowWidth) - 1U);
   const __m512 tol = _mm512_set1_ps(q.tol);
   const __m512 magnitude = _mm512_castsi512_ps(_mm512_set1_epi32(0x7FFFFFFF));
-  const std::size_t step = q.step;
   std::size_t promoted = 0;
   for (std::size_t k = begin; k < end; ++k) {
     const SharedPoint& sp = q.shared[k];
     if (q.labels[sp.index] != kObstacle) continue;
-    const float h = q.height(sp);
-    const std::int32_t p = q.pixel[sp.index];
-    const int r = p / q.cols, c = p % q.cols;
-    const float* g = q.ground + static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c);
-    const float* g_up = r > 0 ? g - step : g;
-    const float* g_down = r + 1 < q.rows ? g + step : g;
-    const __m512 hv = _mm512_set1_ps(h);
-    const __m512 d0 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, g_up)), magnitude);
-    const __m512 d1 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, g)), magnitude);
-    const __m512 d2 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, g_down)), magnitude);
+    const WindowLocals::Rows w3 = q.rowsOf(sp);
+    const __m512 hv = _mm512_set1_ps(w3.h);
+    const __m512 d0 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, w3.up)), magnitude);
+    const __m512 d1 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, w3.mid)), magnitude);
+    const __m512 d2 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, w3.down)), magnitude);
     const __mmask16 near = _mm512_mask_cmp_ps_mask(row_lanes, d0, tol, _CMP_LE_OQ) |
                            _mm512_mask_cmp_ps_mask(row_lanes, d1, tol, _CMP_LE_OQ) |
                            _mm512_mask_cmp_ps_mask(row_lanes, d2, tol, _CMP_LE_OQ);
