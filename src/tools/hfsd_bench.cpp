@@ -394,23 +394,4 @@ int run(const Options& o) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    bool help = false;
-    const Options o = parseArgs(argc, argv, help);
-    if (help) {
-      printUsage(std::cout);
-      return 0;
-    }
-    return run(o);
-  } catch (const UsageError& e) {
-    std::cerr << "hfsd_bench: " << e.what() << '\n';
-    return 2;
-  } catch (const hfsd::InvalidInput& e) {
-    std::cerr << "hfsd_bench: " << e.what() << '\n';
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "hfsd_bench: error: " << e.what() << '\n';
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return hfsd::eval::toolMain("hfsd_bench", argc, argv, parseArgs, printUsage, run); }

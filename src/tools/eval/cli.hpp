@@ -3,9 +3,12 @@
 #pragma once
 
 #include <cstdint>
+#include <exception>
+#include <iostream>
 #include <string>
 #include <vector>
 
+#include "hfsd/cloud_view.hpp"
 #include "tools/eval/errors.hpp"
 
 namespace hfsd {
@@ -63,6 +66,32 @@ std::vector<std::string> splitSequences(const std::string& list);
 /// UsageError unless exactly one input is given (`inputs`: their names for the message, e.g.
 /// "--root/--sequence, --pcd or --sim"), --root comes with --sequence and first <= last.
 void checkInputOptions(const InputOptions& o, const std::string& inputs);
+
+/// The tools' main(): the options from `parse(argc, argv, help)`, the usage text on --help,
+/// else `run(options)`'s exit code. A usage error or a refused value (UsageError,
+/// InvalidInput: a bad --param, method or sensor) prints "<tool>: <what>" and exits 2; any
+/// other failure (a data error, ...) "<tool>: error: <what>" and exits 1.
+template <class Parse, class Usage, class Run>
+int toolMain(const char* tool, int argc, char** argv, Parse parse, Usage usage, Run run) {
+  try {
+    bool help = false;
+    const auto o = parse(argc, argv, help);
+    if (help) {
+      usage(std::cout);
+      return 0;
+    }
+    return run(o);
+  } catch (const UsageError& e) {
+    std::cerr << tool << ": " << e.what() << '\n';
+    return 2;
+  } catch (const InvalidInput& e) {
+    std::cerr << tool << ": " << e.what() << '\n';
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << tool << ": error: " << e.what() << '\n';
+    return 1;
+  }
+}
 
 }  // namespace eval
 }  // namespace hfsd
