@@ -55,7 +55,7 @@ LocalRule ruleOf(const hfsd::Params& p) {
 }
 
 TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
-  if (!hfsd::detail::walkRowHasAvx512()) {
+  if (!hfsd::detail::fastestIsAvx512()) {
     GTEST_SKIP() << "this CPU has no AVX-512 F/BW/VL/DQ: only the portable walk runs here";
   }
   const hfsd::Params defaults;
@@ -334,7 +334,7 @@ TEST(Avx512, SharedPointsWindowMatchesAPlainReference) {
   // The comparisons mean something: many points promoted, many obstacle points kept.
   EXPECT_GT(promoted_total, points_total / 10);
   EXPECT_GT(kept_obstacle, points_total / 10);
-  if (!hfsd::detail::promoteSharedHasAvx512())
+  if (!hfsd::detail::fastestIsAvx512())
     std::printf("[ note ] no AVX-512 here: the fastest path is the portable one\n");
 }
 

@@ -720,14 +720,6 @@ std::size_t promoteShared(const SharedWindow& w, std::size_t begin, std::size_t 
   return promotePortable(w, begin, end);
 }
 
-bool promoteSharedHasAvx512() {
-#if defined(HFSD_AVX512)
-  return haveAvx512();
-#else
-  return false;
-#endif
-}
-
 }  // namespace detail
 
 std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin,

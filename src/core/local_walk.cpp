@@ -302,13 +302,5 @@ void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, cons
   }
 }
 
-bool walkRowHasAvx512() {
-#if defined(HFSD_AVX512)
-  return haveAvx512();
-#else
-  return false;
-#endif
-}
-
 }  // namespace detail
 }  // namespace hfsd

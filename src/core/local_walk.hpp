@@ -67,8 +67,5 @@ void walkRow(const LocalRule& q, int n, const float* dist, const float* zt, cons
              bool has_right, const ColumnState& s, float min_step_surface, std::uint8_t* lab,
              SimdPath path = SimdPath::Fastest);
 
-/// True when SimdPath::Fastest runs the AVX-512 implementation on this CPU.
-bool walkRowHasAvx512();
-
 }  // namespace detail
 }  // namespace hfsd

@@ -29,8 +29,5 @@ struct SharedWindow {
 /// same labels.
 std::size_t promoteShared(const SharedWindow& w, std::size_t begin, std::size_t end, SimdPath path);
 
-/// True when SimdPath::Fastest runs the AVX-512 implementation on this CPU.
-bool promoteSharedHasAvx512();
-
 }  // namespace detail
 }  // namespace hfsd

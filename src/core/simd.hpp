@@ -57,3 +57,19 @@ inline __mmask16 firstLanes(int n) {
 }  // namespace detail
 }  // namespace hfsd
 #endif
+
+namespace hfsd {
+namespace detail {
+
+/// True when SimdPath::Fastest runs the hand-written AVX-512 paths on this CPU (compiled in,
+/// and the CPU has the subsets they use); tests that compare the paths skip otherwise.
+inline bool fastestIsAvx512() {
+#if defined(HFSD_AVX512)
+  return haveAvx512();
+#else
+  return false;
+#endif
+}
+
+}  // namespace detail
+}  // namespace hfsd
