@@ -621,58 +621,38 @@ static_assert(kWindowRows == 1, "the window's rows: the one above, the point's o
 constexpr int kWindowWidth = 2 * kWindowCols + 1;  // columns of the window
 static_assert(kWindowWidth <= 16, "a row of the window fits one AVX-512 vector");
 
-// The window's inputs in locals: the labels' byte stores could alias the SharedWindow.
-struct WindowLocals {
-  const SharedPoint* shared;
-  const std::int32_t* pixel;
-  const float* ground;
-  std::size_t step;
-  int rows, cols;
-  float z0, z1, z2, z3, tol;
-  std::uint8_t* labels;
-  explicit WindowLocals(const SharedWindow& w)
-      : shared(w.shared),
-        pixel(w.point_pixel),
-        ground(w.ground_z),
-        step(w.ground_step),
-        rows(w.rows),
-        cols(w.cols),
-        z0(w.zrow[0]),
-        z1(w.zrow[1]),
-        z2(w.zrow[2]),
-        z3(w.zrow[3]),
-        tol(w.tol),
-        labels(w.point_labels) {}
-  // The window of a shared point: its height and the ground heights of rows r - 1, r, r + 1
-  // from column c - 4 (a row beyond the image's edge is row r once more, which changes no "or").
-  struct Rows {
-    float h;
-    const float *up, *mid, *down;
-  };
-  Rows rowsOf(const SharedPoint& sp) const {
-    const std::int32_t p = pixel[sp.index];
-    const int r = p / cols, c = p % cols;
-    const float* g = ground + static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c);
-    return {z0 * sp.x + z1 * sp.y + z2 * sp.z + z3, r > 0 ? g - step : g, g, r + 1 < rows ? g + step : g};
-  }
+// The window of a shared point: its height and the ground heights of rows r - 1, r, r + 1
+// from column c - 4 (a row beyond the image's edge is row r once more, which changes no "or").
+struct WindowRows {
+  float h;
+  const float *up, *mid, *down;
 };
+inline WindowRows windowRows(const SharedWindow& q, const SharedPoint& sp) {
+  const std::int32_t p = q.point_pixel[sp.index];
+  const int r = p / q.cols, c = p % q.cols;
+  const std::size_t step = q.ground_step;
+  const float* g = q.ground_z + static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c);
+  return {q.zrow[0] * sp.x + q.zrow[1] * sp.y + q.zrow[2] * sp.z + q.zrow[3], r > 0 ? g - step : g, g,
+          r + 1 < q.rows ? g + step : g};
+}
 
 // The portable loop: branch-free over the window (ground_z is NaN off the ground and in its
 // margins where nothing wraps, and NaN compares false).
+// Both loops read a local copy of the window: the labels' byte stores could alias `w`.
 std::size_t promotePortable(const SharedWindow& w, std::size_t begin, std::size_t end) {
-  const WindowLocals q(w);
+  const SharedWindow q = w;
   std::size_t promoted = 0;
   for (std::size_t k = begin; k < end; ++k) {
     const SharedPoint& sp = q.shared[k];
-    if (q.labels[sp.index] != kObstacle) continue;
-    const WindowLocals::Rows w3 = q.rowsOf(sp);
+    if (q.point_labels[sp.index] != kObstacle) continue;
+    const WindowRows w3 = windowRows(q, sp);
     const float h = w3.h;
     bool near = false;
     for (int j = 0; j < kWindowWidth; ++j) {
       near |= (std::abs(h - w3.up[j]) <= q.tol) | (std::abs(h - w3.mid[j]) <= q.tol) | (std::abs(h - w3.down[j]) <= q.tol);
     }
     if (near) {
-      q.labels[sp.index] = kGround;
+      q.point_labels[sp.index] = kGround;
       ++promoted;
     }
   }
@@ -685,15 +665,15 @@ std::size_t promotePortable(const SharedWindow& w, std::size_t begin, std::size_
 // the image's edge is the point's own row once more, which changes no "or". The division
 // stays: a reciprocal or a multiply-shift in its place measured no faster here.
 HFSD_AVX512_TARGET std::size_t promoteAvx512(const SharedWindow& w, std::size_t begin, std::size_t end) {
-  const WindowLocals q(w);
+  const SharedWindow q = w;
   const __mmask16 row_lanes = static_cast<__mmask16>((1U << kWindowWidth) - 1U);
   const __m512 tol = _mm512_set1_ps(q.tol);
   const __m512 magnitude = _mm512_castsi512_ps(_mm512_set1_epi32(0x7FFFFFFF));
   std::size_t promoted = 0;
   for (std::size_t k = begin; k < end; ++k) {
     const SharedPoint& sp = q.shared[k];
-    if (q.labels[sp.index] != kObstacle) continue;
-    const WindowLocals::Rows w3 = q.rowsOf(sp);
+    if (q.point_labels[sp.index] != kObstacle) continue;
+    const WindowRows w3 = windowRows(q, sp);
     const __m512 hv = _mm512_set1_ps(w3.h);
     const __m512 d0 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, w3.up)), magnitude);
     const __m512 d1 = _mm512_and_ps(_mm512_sub_ps(hv, _mm512_maskz_loadu_ps(row_lanes, w3.mid)), magnitude);
@@ -702,7 +682,7 @@ HFSD_AVX512_TARGET std::size_t promoteAvx512(const SharedWindow& w, std::size_t 
                            _mm512_mask_cmp_ps_mask(row_lanes, d1, tol, _CMP_LE_OQ) |
                            _mm512_mask_cmp_ps_mask(row_lanes, d2, tol, _CMP_LE_OQ);
     if (near != 0) {
-      q.labels[sp.index] = kGround;
+      q.point_labels[sp.index] = kGround;
       ++promoted;
     }
   }
@@ -746,7 +726,7 @@ void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
   res.n_ground = res.n_obstacle = 0;
   const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
   std::uint8_t* out = res.point_labels.data();
-  const bool identity = !res.image.projected && !params_.organized_transposed;
+  const bool identity = res.image.identity;
   const bool shared = res.image.projected && params_.method == Method::Local;
   if (shared) groundHeightsPadded();  // of the final labels
   const std::int32_t* P = pix.data();

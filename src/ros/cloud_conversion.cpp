@@ -15,10 +15,9 @@ namespace ros_conversion {
 using sensor_msgs::PointField;
 
 std::string printable(const std::string& name, std::size_t max_bytes) {
-  const std::size_t kMaxBytes = max_bytes;
   static const char* const hex = "0123456789abcdef";
   std::string out;
-  const std::size_t n = std::min(name.size(), kMaxBytes);
+  const std::size_t n = std::min(name.size(), max_bytes);
   for (std::size_t i = 0; i < n; ++i) {
     const auto c = static_cast<unsigned char>(name[i]);
     if (c >= 0x20 && c < 0x7f && c != '\\') {
@@ -29,7 +28,7 @@ std::string printable(const std::string& name, std::size_t max_bytes) {
       out += hex[c & 15];
     }
   }
-  if (name.size() > kMaxBytes) out += "...(" + std::to_string(name.size()) + " bytes)";
+  if (name.size() > max_bytes) out += "...(" + std::to_string(name.size()) + " bytes)";
   return out;
 }
 

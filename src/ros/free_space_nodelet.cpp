@@ -272,10 +272,11 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       const std::string why =
           now < e.since ? std::string("ros::Time jumped back while the cloud waited for it")
                         : std::string(waited) + (tf_error.empty() ? "" : " (" + tf_error + ")");
-      diagnostics_.dropped(Drop::Tf, shownText(why));
+      const std::string shown = shownText(why);
+      diagnostics_.dropped(Drop::Tf, shown);
       if (throttle("tf " + source + " -> " + target + ": " + why)) {
         NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
-                     target.c_str(), e.msg->header.stamp.toSec(), shownText(why).c_str());
+                     target.c_str(), e.msg->header.stamp.toSec(), shown.c_str());
       }
     }
   }
@@ -394,10 +395,11 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       out = tf2::transformToEigen(tf_buffer_->lookupTransform(s.target_frame, source, header.stamp));
       return true;
     } catch (const tf2::TransformException& e) {
-      diagnostics_.dropped(Drop::Tf, shownText(e.what()));
+      const std::string shown = shownText(e.what());
+      diagnostics_.dropped(Drop::Tf, shown);
       if (throttle("tf " + source + " -> " + s.target_frame + ": " + e.what())) {
         NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
-                     s.target_frame.c_str(), header.stamp.toSec(), shownText(e.what()).c_str());
+                     s.target_frame.c_str(), header.stamp.toSec(), shown.c_str());
       }
       return false;
     }
