@@ -77,6 +77,8 @@ hfsd_gtest(test_package)
 # once sized, a held message never written, the index outputs. Its own executable: it
 # replaces the global operator new and the malloc family.
 hfsd_gtest(test_output_pool hfsd_ros_conversion hfsd_sim)
+# splitByLabel on its own: the dense outputs' bytes and mapped x/y/z, every point size and run length.
+hfsd_gtest(test_cloud_conversion hfsd_ros_conversion)
 
 # ---------------------------------------------------------------- rostest integration tests
 find_package(rostest REQUIRED)

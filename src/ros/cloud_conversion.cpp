@@ -5,6 +5,10 @@
 #include <limits>
 #include <sstream>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include <sensor_msgs/PointField.h>
 
 #include "hfsd/free_space_detector.hpp"
@@ -179,6 +183,78 @@ void prepareOutput(const sensor_msgs::PointCloud2& in, const OutputOptions& o, s
   out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
 }
 
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#define HFSD_MAPPER_AVX2 1
+inline bool haveAvx2() {
+  static const bool have = __builtin_cpu_supports("avx2");
+  return have;
+}
+
+// The float map of PointMapper::apply on points `kStep` bytes apart whose 16 bytes from x on
+// lie inside the point, eight at a time: each point's (x y z w) is one load, two rounds of
+// shuffles give eight x, y and z, the map runs on them with the scalar loop's multiplies and
+// adds in its order (no FMA: AVX2 alone does not contract them), so every value is the same
+// bit for bit, and the inverse shuffles put (x' y' z' w) back. Returns how many points it did.
+__attribute__((target("avx2"))) inline __m256 mapRow(__m256 e0, __m256 e1, __m256 e2, __m256 t, __m256 x, __m256 y,
+                                                     __m256 z) {
+  return _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(e0, x), _mm256_mul_ps(e1, y)), _mm256_mul_ps(e2, z)),
+                       t);
+}
+
+template <std::size_t kStep>
+__attribute__((target("avx2"))) std::size_t mapEight(std::uint8_t* q, std::size_t count, const float* m) {
+  static_assert(kStep >= 16, "a point's first 16 bytes are read and written");
+  const __m256 r00 = _mm256_set1_ps(m[0]), r01 = _mm256_set1_ps(m[1]), r02 = _mm256_set1_ps(m[2]);
+  const __m256 r10 = _mm256_set1_ps(m[3]), r11 = _mm256_set1_ps(m[4]), r12 = _mm256_set1_ps(m[5]);
+  const __m256 r20 = _mm256_set1_ps(m[6]), r21 = _mm256_set1_ps(m[7]), r22 = _mm256_set1_ps(m[8]);
+  const __m256 t0 = _mm256_set1_ps(m[9]), t1 = _mm256_set1_ps(m[10]), t2 = _mm256_set1_ps(m[11]);
+  std::size_t k = 0;
+  for (; k + 8 <= count; k += 8, q += 8 * kStep) {
+    float* const at[8] = {reinterpret_cast<float*>(q),
+                          reinterpret_cast<float*>(q + kStep),
+                          reinterpret_cast<float*>(q + 2 * kStep),
+                          reinterpret_cast<float*>(q + 3 * kStep),
+                          reinterpret_cast<float*>(q + 4 * kStep),
+                          reinterpret_cast<float*>(q + 5 * kStep),
+                          reinterpret_cast<float*>(q + 6 * kStep),
+                          reinterpret_cast<float*>(q + 7 * kStep)};
+    // Lane 0 holds points 0-3, lane 1 points 4-7: a = (x y z w) of points 0 and 4, and so on.
+    const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[0])), _mm_loadu_ps(at[4]), 1);
+    const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[1])), _mm_loadu_ps(at[5]), 1);
+    const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[2])), _mm_loadu_ps(at[6]), 1);
+    const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[3])), _mm_loadu_ps(at[7]), 1);
+    const __m256 ab_xy = _mm256_unpacklo_ps(a, b);  // x0 x1 y0 y1 | x4 x5 y4 y5
+    const __m256 ab_zw = _mm256_unpackhi_ps(a, b);  // z0 z1 w0 w1 | z4 z5 w4 w5
+    const __m256 cd_xy = _mm256_unpacklo_ps(c, d);  // x2 x3 y2 y3 | x6 x7 y6 y7
+    const __m256 cd_zw = _mm256_unpackhi_ps(c, d);
+    const __m256 x = _mm256_shuffle_ps(ab_xy, cd_xy, 0x44);  // x0 x1 x2 x3 | x4 x5 x6 x7
+    const __m256 y = _mm256_shuffle_ps(ab_xy, cd_xy, 0xEE);
+    const __m256 z = _mm256_shuffle_ps(ab_zw, cd_zw, 0x44);
+    const __m256 w = _mm256_shuffle_ps(ab_zw, cd_zw, 0xEE);
+    const __m256 xo = mapRow(r00, r01, r02, t0, x, y, z), yo = mapRow(r10, r11, r12, t1, x, y, z);
+    const __m256 zo = mapRow(r20, r21, r22, t2, x, y, z);
+    // Back: (x y z w) per point, points 0-3 in lane 0 and 4-7 in lane 1.
+    const __m256 xy_lo = _mm256_unpacklo_ps(xo, yo);  // x0 y0 x1 y1 | x4 y4 x5 y5
+    const __m256 xy_hi = _mm256_unpackhi_ps(xo, yo);  // x2 y2 x3 y3 | x6 y6 x7 y7
+    const __m256 zw_lo = _mm256_unpacklo_ps(zo, w);   // z0 w0 z1 w1 | z4 w4 z5 w5
+    const __m256 zw_hi = _mm256_unpackhi_ps(zo, w);
+    const __m256 p0 = _mm256_shuffle_ps(xy_lo, zw_lo, 0x44);  // point 0 | point 4
+    const __m256 p1 = _mm256_shuffle_ps(xy_lo, zw_lo, 0xEE);  // point 1 | point 5
+    const __m256 p2 = _mm256_shuffle_ps(xy_hi, zw_hi, 0x44);
+    const __m256 p3 = _mm256_shuffle_ps(xy_hi, zw_hi, 0xEE);
+    _mm_storeu_ps(at[0], _mm256_castps256_ps128(p0));
+    _mm_storeu_ps(at[1], _mm256_castps256_ps128(p1));
+    _mm_storeu_ps(at[2], _mm256_castps256_ps128(p2));
+    _mm_storeu_ps(at[3], _mm256_castps256_ps128(p3));
+    _mm_storeu_ps(at[4], _mm256_extractf128_ps(p0, 1));
+    _mm_storeu_ps(at[5], _mm256_extractf128_ps(p1, 1));
+    _mm_storeu_ps(at[6], _mm256_extractf128_ps(p2, 1));
+    _mm_storeu_ps(at[7], _mm256_extractf128_ps(p3, 1));
+  }
+  return k;
+}
+#endif
+
 // x/y/z of `count` consecutive points at `p` (point_step apart), mapped in place by T. Float
 // maths for the common float32 "x y z" run (the values are float anyway), double otherwise.
 class PointMapper {
@@ -196,7 +272,22 @@ class PointMapper {
       const float r00 = Rf_(0, 0), r01 = Rf_(0, 1), r02 = Rf_(0, 2), r10 = Rf_(1, 0), r11 = Rf_(1, 1);
       const float r12 = Rf_(1, 2), r20 = Rf_(2, 0), r21 = Rf_(2, 1), r22 = Rf_(2, 2);
       const float t0 = tf_[0], t1 = tf_[1], t2 = tf_[2];
-      for (std::uint8_t* q = p + view_.x.offset; count > 0; --count, q += step) {
+      std::uint8_t* q = p + view_.x.offset;
+#if defined(HFSD_MAPPER_AVX2)
+      if (view_.x.offset + 16 <= step && haveAvx2()) {
+        const float m[12] = {r00, r01, r02, r10, r11, r12, r20, r21, r22, t0, t1, t2};
+        std::size_t done = 0;
+        switch (step) {  // the usual point sizes: KITTI / PointXYZI, PCL's padded points, ouster-ros
+          case 16: done = mapEight<16>(q, count, m); break;
+          case 32: done = mapEight<32>(q, count, m); break;
+          case 48: done = mapEight<48>(q, count, m); break;
+          default: break;
+        }
+        q += done * step;
+        count -= done;
+      }
+#endif
+      for (; count > 0; --count, q += step) {
         float v[3];
         std::memcpy(v, q, sizeof v);
         const float x = r00 * v[0] + r01 * v[1] + r02 * v[2] + t0;
@@ -227,6 +318,21 @@ class PointMapper {
   bool packed_;
 };
 
+// The first index in [c, n) whose label is not `cls` (n when none): eight labels a word.
+inline std::uint32_t runEnd(const std::uint8_t* lab, std::uint32_t c, std::uint32_t n, std::uint8_t cls) {
+#if defined(__GNUC__) && defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  const std::uint64_t all = 0x0101010101010101ULL * cls;
+  for (; c + 8 <= n; c += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, lab + c, sizeof w);
+    const std::uint64_t diff = w ^ all;  // little-endian: byte i of the word is label c + i
+    if (diff != 0) return c + static_cast<std::uint32_t>(__builtin_ctzll(diff) / 8);
+  }
+#endif
+  while (c < n && lab[c] == cls) ++c;
+  return c;
+}
+
 // Dense outputs in one pass over the labels: each run of consecutive points (within a row) of
 // one class is one memcpy into its output, mapped (`mapper`, may be null) while it is still in
 // cache. `dst[k]` is where the next point of class k goes (null: class k not built).
@@ -241,7 +347,7 @@ void copyRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, st
     while (c < view.width) {
       const std::uint8_t cls = lab[c];
       const std::uint32_t begin = c;
-      while (c < view.width && lab[c] == cls) ++c;
+      c = runEnd(lab, c + 1, view.width, cls);
       std::uint8_t*& out = dst[cls <= kObstacle ? cls : 0];
       if (!out) continue;
       const std::size_t n = c - begin, bytes = n * step;
