@@ -2,7 +2,8 @@
 // casting, the shared points' window) against the
 // portable loop it stands for: the same outputs, bit for bit, on inputs that hit every rule's
 // boundary, NaN and invalid pixels, and row lengths with partial vectors. Skipped (with the
-// reason) on a CPU without AVX-512, where only the portable loop runs.
+// reason) on a CPU without AVX-512, where only the portable loop runs. Also the word-at-a-time
+// ground groups that let the consensus leave stretches out, against every window.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/params.hpp"
 #include "core/grid_rays.hpp"
+#include "core/ground_groups.hpp"
 #include "core/local_walk.hpp"
 #include "core/shared_points.hpp"
 #include "core/simd.hpp"
@@ -336,6 +338,70 @@ TEST(Avx512, SharedPointsWindowMatchesAPlainReference) {
   EXPECT_GT(kept_obstacle, points_total / 10);
   if (!hfsd::detail::fastestIsAvx512())
     std::printf("[ note ] no AVX-512 here: the fastest path is the portable one\n");
+}
+
+
+// The consensus leaves out a stretch when windowHasGround says its windows hold no ground
+// pixel: that must never be said of a window that holds one (it would change labels), and
+// should be said of a window whose groups hold none. On random label images with sparse
+// ground, widths around the group size and the seam test (9 columns), every row and stretch.
+TEST(ConsensusWindow, GroundGroupsFindEveryWindowWithGround) {
+  std::mt19937 rng(11);
+  constexpr int kHalf = 4;
+  long checked = 0, empty = 0;
+  for (const int cols : {1, 5, 8, 9, 15, 16, 17, 63, 130, 2048}) {
+    for (const int rows : {1, 2, 3, 7}) {
+      for (const double density : {0.0, 0.002, 0.02, 0.3}) {
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        const std::size_t step = static_cast<std::size_t>(cols) + 3;  // rows padded, as cv::Mat may be
+        std::vector<std::uint8_t> lab(step * static_cast<std::size_t>(rows), hfsd::kObstacle);
+        for (int r = 0; r < rows; ++r) {
+          for (int c = 0; c < cols; ++c) {
+            const double x = u(rng);
+            lab[static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c)] =
+                x < density ? hfsd::kGround : x < 0.5 ? hfsd::kObstacle : x < 0.75 ? hfsd::kInvalid : 5;
+          }
+          for (std::size_t c = static_cast<std::size_t>(cols); c < step; ++c) lab[static_cast<std::size_t>(r) * step + c] = hfsd::kGround;  // padding: never read
+        }
+        const int groups = hfsd::detail::groundGroupCount(cols);
+        std::vector<std::uint8_t> flags(static_cast<std::size_t>(rows) * static_cast<std::size_t>(groups), 7);
+        hfsd::detail::groundGroups(lab.data(), step, rows, cols, flags.data());
+        const bool wraps = cols >= 2 * kHalf + 1;
+        const auto ground = [&](int r, int c) {  // column c of row r, across the seam when it wraps
+          if (c < 0 || c >= cols) {
+            if (!wraps) return false;
+            c = (c + cols) % cols;
+          }
+          return lab[static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c)] == hfsd::kGround;
+        };
+        for (const int chunk : {8, 64, 128}) {
+          for (int r = 0; r < rows; ++r) {
+            for (int o = 0; o < cols; o += chunk) {
+              const int m = std::min(chunk, cols - o);
+              bool in_window = false, in_groups = false;
+              for (int rr = std::max(r - 1, 0); rr <= std::min(r + 1, rows - 1); ++rr) {
+                for (int c = o - kHalf; c < o + m + kHalf; ++c) in_window |= ground(rr, c);
+                // The groups the window touches, whole.
+                for (int c = o - kHalf; c < o + m + kHalf; ++c) {
+                  if (!wraps && (c < 0 || c >= cols)) continue;
+                  const int cc = (c + cols) % cols, g0 = cc / hfsd::detail::kGroupCols * hfsd::detail::kGroupCols;
+                  for (int k = g0; k < std::min(g0 + hfsd::detail::kGroupCols, cols); ++k) in_groups |= ground(rr, k);
+                }
+              }
+              const bool said = hfsd::detail::windowHasGround(flags.data(), rows, cols, wraps, kHalf, r, o, m);
+              ASSERT_TRUE(!in_window || said) << "cols " << cols << " rows " << rows << " row " << r << " stretch "
+                                              << o << "+" << m << ": a window with ground was left out";
+              ASSERT_EQ(said, in_groups) << "cols " << cols << " rows " << rows << " row " << r << " stretch " << o
+                                         << "+" << m;
+              ++checked;
+              empty += !said;
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(empty, checked / 10) << "the windows without ground should be many in these images";
 }
 
 }  // namespace

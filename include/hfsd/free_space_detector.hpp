@@ -94,6 +94,7 @@ class FreeSpaceDetector {
   std::vector<std::uint8_t> edge_lab_;     // and its labels (kInvalid)
   cv::Mat ground_z_;  // local: height of each ground pixel, NaN elsewhere, with margins across the seam
   std::vector<float> nan_row_;  // local: a row of ground_z_ beyond the image's edge
+  std::vector<std::uint8_t> ground_group_;  // local: per row, 1 where a group of 8 columns has a ground pixel
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
 };

@@ -4,6 +4,7 @@
 #include "height_histogram.hpp"
 #include "normals_in_target.hpp"
 #include "local_walk.hpp"
+#include "ground_groups.hpp"
 #include "shared_points.hpp"
 
 #include <algorithm>
@@ -157,6 +158,8 @@ constexpr int kBlockShift = 4;             // blocks of 16 columns
 constexpr int kBlockCols = 1 << kBlockShift;
 constexpr int kWindowRows = 1;  // the consensus' and the shared points' window: rows either side
 constexpr int kWindowCols = 4;  // and columns (the 360-degree seam wraps)
+constexpr int kConsensusChunk = 128;  // columns the consensus skips at once where none is an obstacle
+                                      // or its window holds no ground (ground_groups.hpp)
 constexpr int kConsensus = 3;   // ground pixels at its height that make an obstacle pixel ground
 constexpr float kConsensusAbove = 0.10F;  // m above the neighbourhood's mean ground: higher is an object's
                                           // deck (a EUR pallet's is 0.144 m), never made ground by consensus
@@ -499,8 +502,6 @@ void FreeSpaceDetector::groundHeightsPadded() {
 
 namespace {
 
-constexpr int kConsensusChunk = 64;  // columns the consensus skips at once where none is an obstacle
-
 // Whether any of n labels is kObstacle.
 HFSD_SIMD_CLONES bool anyObstacle(int n, const std::uint8_t* __restrict lab) {
   std::uint32_t any = 0;
@@ -518,6 +519,10 @@ void FreeSpaceDetector::consensusGround() {
   Result& res = result_;
   const int rows = res.image.rows(), cols = res.image.cols();
   groundHeightsPadded();
+  // Which groups of columns hold ground (the labels before the stage, as ground_z_).
+  ground_group_.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(detail::groundGroupCount(cols)));
+  detail::groundGroups(res.labels.ptr<std::uint8_t>(), res.labels.step, rows, cols, ground_group_.data());
+  const bool wraps = cols >= 2 * kWindowCols + 1;  // as groundHeightsPadded
   if (nan_row_.size() != static_cast<std::size_t>(cols + 2 * kWindowCols)) {
     nan_row_.assign(static_cast<std::size_t>(cols + 2 * kWindowCols), std::numeric_limits<float>::quiet_NaN());
   }
@@ -536,6 +541,9 @@ void FreeSpaceDetector::consensusGround() {
       for (int k = 0; k < n; k += kConsensusChunk) {
         const int m = std::min(kConsensusChunk, n - k), o = c0 + k;
         if (!anyObstacle(m, lab + k)) continue;
+        // Without a ground height in the window of any of the stretch's columns (padded
+        // columns [o, o + m + 2 kWindowCols) of rows r - 1 to r + 1) nothing is promoted.
+        if (!detail::windowHasGround(ground_group_.data(), rows, cols, wraps, kWindowCols, r, o, m)) continue;
         consensusRow(m, tol, up_to, ref_c + k, res.z_target.ptr<float>(r) + o, dist_.ptr<float>(r) + o,
                      res.normal_z.ptr<float>(r) + o, up ? res.z_target.ptr<float>(r - 1) + o : edge_d_.data() + o,
                      up ? dist_.ptr<float>(r - 1) + o : edge_d_.data() + o,
@@ -756,5 +764,50 @@ void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
   res.n_obstacle = n_obstacle;
   res.n_invalid = res.n_points - n_ground - n_obstacle;
 }
+
+
+namespace detail {
+
+void groundGroups(const std::uint8_t* labels, std::size_t step, int rows, int cols, std::uint8_t* flags) {
+  const int groups = groundGroupCount(cols), full = cols / kGroupCols;
+  static_assert(kGroupCols == 8 && kGround == 1, "a group is one 64-bit word of labels, ground is byte value 1");
+  constexpr std::uint64_t kOnes = 0x0101010101010101ULL, kHigh = 0x8080808080808080ULL;
+  for (int r = 0; r < rows; ++r) {
+    const std::uint8_t* lab = labels + static_cast<std::size_t>(r) * step;
+    std::uint8_t* out = flags + static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+    for (int j = 0; j < full; ++j) {
+      std::uint64_t w;
+      std::memcpy(&w, lab + static_cast<std::size_t>(j) * kGroupCols, sizeof w);
+      // A byte of x is zero where the label is kGround; (x - 1s) & ~x & 80s is non-zero
+      // exactly when some byte of x is zero (the first such byte's high bit is exact).
+      const std::uint64_t x = w ^ kOnes;
+      out[j] = ((x - kOnes) & ~x & kHigh) != 0 ? 1 : 0;
+    }
+    if (full < groups) {
+      std::uint8_t any = 0;
+      for (int c = full * kGroupCols; c < cols; ++c) any |= lab[c] == kGround ? 1 : 0;
+      out[full] = any;
+    }
+  }
+}
+
+bool windowHasGround(const std::uint8_t* flags, int rows, int cols, bool wraps, int half_width, int r, int o, int m) {
+  const int groups = groundGroupCount(cols);
+  const int a = o - half_width, b = o + m + half_width - 1;  // the window's first and last column
+  std::uint32_t any = 0;
+  for (int rr = std::max(r - 1, 0); rr <= std::min(r + 1, rows - 1); ++rr) {
+    const std::uint8_t* f = flags + static_cast<std::size_t>(rr) * static_cast<std::size_t>(groups);
+    for (int j = std::max(a, 0) / kGroupCols; j <= std::min(b, cols - 1) / kGroupCols; ++j) any |= f[j];
+    if (wraps && a < 0) {  // columns cols + a .. cols - 1
+      for (int j = std::max(cols + a, 0) / kGroupCols; j < groups; ++j) any |= f[j];
+    }
+    if (wraps && b >= cols) {  // columns 0 .. b - cols
+      for (int j = 0; j <= std::min(b - cols, cols - 1) / kGroupCols; ++j) any |= f[j];
+    }
+  }
+  return any != 0;
+}
+
+}  // namespace detail
 
 }  // namespace hfsd
