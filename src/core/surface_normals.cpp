@@ -215,15 +215,6 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
       for (int r = r_begin; r < r_end; ++r) {
         const int rr[3] = {std::max(r - 1, 0), r, std::min(r + 1, rows - 1)};  // rows replicate
         for (; next <= rr[2]; ++next) sums(next);
-        // The chunk's inputs of row next + 1, which the sums reach after the next output row,
-        // asked for now: per plane a 1 KB run an image row from the last one, which the
-        // hardware prefetcher does not run ahead of.
-        if (next + 1 < rows) {
-          for (const cv::Mat* plane : {&image.x, &image.y, &image.z, &image.range}) {
-            const float* q = plane->ptr<float>(next + 1) + c0;
-            for (int o = 0; o < m; o += 16) __builtin_prefetch(q + o, 0, 3);
-          }
-        }
         v_run(h[rr[0] % 3], h[rr[1] % 3], h[rr[2] % 3], image.x.ptr<float>(r) + c0, image.y.ptr<float>(r) + c0,
               image.z.ptr<float>(r) + c0, image.range.ptr<float>(r) + c0, m, R, normal_z.ptr<float>(r) + c0,
               has_normal.ptr<std::uint8_t>(r) + c0, z_target.ptr<float>(r) + c0,
