@@ -522,10 +522,11 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   // Row by row from the bottom (nearest the vehicle) up, every column at once: the walk's
   // rules per pixel (see the header) as vector loops over the row, in the order the columns'
   // pixels met them, the drop edges (rare) by the scalar code, in column order. A row goes in
-  // chunks of kChunk columns, so that what a chunk's loops pass on stays in L1: first the
-  // pixels' own values (A), then, one chunk behind (the block needs the next column's
-  // obstacle), the walk (B).
-  constexpr int kChunk = 512;
+  // chunks of kChunk columns: first the pixels' own values (A), then, one chunk behind (the
+  // block needs the next column's obstacle), the walk (B). A chunk is a whole row of the
+  // 2048-column sensors: fewer, longer loops beat keeping a chunk's arrays in L1 (OS0-128
+  // hall, by turns: 512 columns 1.16 ms, 256 1.21 ms, 1024 1.14 ms, 2048 1.12 ms).
+  constexpr int kChunk = 2048;
   std::uint8_t* const marks = marks_.data();
   for (int r = rows - 1; r >= 0; --r) {
     const float* zt = res.z_target.ptr<float>(r);
