@@ -167,17 +167,22 @@ HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float
                            _mm512_cmp_ps_mask(u1, zero, _CMP_GE_OQ) & _mm512_cmp_ps_mask(v1, zero, _CMP_GE_OQ) &
                            _mm512_cmp_ps_mask(u1, W, _CMP_LT_OQ) & _mm512_cmp_ps_mask(v1, H, _CMP_LT_OQ);
   __m512 t0 = zero, t1 = one;
-  __mmask16 ok = 0xFFFF;
-  const __m512 eps = _mm512_set1_ps(kClipEps);
-  const __m512 sign = _mm512_set1_ps(-0.0F);
-  clip16(_mm512_xor_ps(du, sign), u0, t0, t1, ok);
-  clip16(du, _mm512_sub_ps(_mm512_sub_ps(W, eps), u0), t0, t1, ok);
-  clip16(_mm512_xor_ps(dv, sign), v0, t0, t1, ok);
-  clip16(dv, _mm512_sub_ps(_mm512_sub_ps(H, eps), v0), t0, t1, ok);
-  ok &= static_cast<__mmask16>(~_mm512_cmp_ps_mask(t0, t1, _CMP_GT_OQ));
-  ok = static_cast<__mmask16>((ok | inside) & in);
-  t0 = _mm512_mask_mov_ps(t0, inside, zero);
-  t1 = _mm512_mask_mov_ps(t1, inside, one);
+  __mmask16 ok = in;
+  // The clip only for lanes that need it: the inside ones take t0 = 0, t1 = 1 and are kept
+  // whatever it says (most blocks: every segment inside the grid, no clip at all).
+  if (static_cast<__mmask16>(in & ~inside) != 0) {
+    ok = 0xFFFF;
+    const __m512 eps = _mm512_set1_ps(kClipEps);
+    const __m512 sign = _mm512_set1_ps(-0.0F);
+    clip16(_mm512_xor_ps(du, sign), u0, t0, t1, ok);
+    clip16(du, _mm512_sub_ps(_mm512_sub_ps(W, eps), u0), t0, t1, ok);
+    clip16(_mm512_xor_ps(dv, sign), v0, t0, t1, ok);
+    clip16(dv, _mm512_sub_ps(_mm512_sub_ps(H, eps), v0), t0, t1, ok);
+    ok &= static_cast<__mmask16>(~_mm512_cmp_ps_mask(t0, t1, _CMP_GT_OQ));
+    ok = static_cast<__mmask16>((ok | inside) & in);
+    t0 = _mm512_mask_mov_ps(t0, inside, zero);
+    t1 = _mm512_mask_mov_ps(t1, inside, one);
+  }
   const __m512 su = _mm512_add_ps(u0, _mm512_mul_ps(t0, du)), sv = _mm512_add_ps(v0, _mm512_mul_ps(t0, dv));
   const __m512 eu = _mm512_add_ps(u0, _mm512_mul_ps(t1, du)), ev = _mm512_add_ps(v0, _mm512_mul_ps(t1, dv));
   const __m512i izero = _mm512_setzero_si512();
