@@ -183,7 +183,7 @@ HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* 
 }
 
 HFSD_SIMD_CLONES int stateRow(const PixelConst& k, float sz, int n, const float* __restrict zt,
-                              const std::int32_t* __restrict valid, const std::int32_t* __restrict lab,
+                              const std::uint8_t* __restrict valid, const std::uint8_t* __restrict lab,
                               const float* __restrict gx, const float* __restrict gy, const float* __restrict gz,
                               const float* __restrict d2, const float* __restrict sq, float* __restrict m,
                               std::int32_t* __restrict flags, float* __restrict pz, float* __restrict cross,
@@ -229,7 +229,7 @@ HFSD_SIMD_CLONES int stateRow(const PixelConst& k, float sz, int n, const float*
 // that a ground pixel beyond the block seen over (see_over) starts its column afresh, with
 // only the later columns' obstacles. Columns 0 .. n - 1 of pointers into the row's inner
 // columns (m[-1] and m[n] are read).
-HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::int32_t* __restrict lab,
+HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::uint8_t* __restrict lab,
                                  const float* __restrict d2, float* __restrict block, float* __restrict seen,
                                  std::int32_t* __restrict behind, bool see_over) {
   const float inf = std::numeric_limits<float>::infinity();
@@ -249,7 +249,7 @@ HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::in
 
 // The same for one column by the rule itself (the first and last column, any row length):
 // what it sees (blockSeen), then the block of the next row (blockNext, from the same block).
-void blockSeen(int c, int n, const float* m, const std::int32_t* lab, const float* d2, const float* block,
+void blockSeen(int c, int n, const float* m, const std::uint8_t* lab, const float* d2, const float* block,
                float* seen, std::int32_t* behind) {
   const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
   float e = block[c];
@@ -313,7 +313,7 @@ struct DecideConst {
 // What the walk does with each pixel of the row: the segment to free (seg), the one cell to
 // mark (mark: a free cell, n_cells + 1 + an occupied one, n_cells nothing), the drop checks
 // left to the scalar code (special). Returns whether any pixel has one.
-HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::int32_t* __restrict lab,
+HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* __restrict lab,
                                const std::int32_t* __restrict behind, const std::int32_t* __restrict flags,
                                const std::int32_t* __restrict tests, const std::int32_t* __restrict cell,
                                const std::int32_t* __restrict iv, const std::int32_t* __restrict last_cell,
@@ -354,7 +354,7 @@ HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::int32_t* 
 }
 
 // The columns whose ground pixel the walk took: it is their last ground return now.
-HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __restrict lab,
+HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __restrict lab,
                                 const std::int32_t* __restrict behind, bool see_over, const float* __restrict gx,
                                 const float* __restrict gy, const float* __restrict gz, const float* __restrict U,
                                 const float* __restrict V, const std::int32_t* __restrict cell,
@@ -381,11 +381,6 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __res
     fz[c] = t ? nan : fz[c];
     pd[c] = t ? sq[c] : pd[c];
   }
-}
-
-// 8-bit flags of one row as ints (so the row loops run on one lane width).
-HFSD_SIMD_CLONES void widenRow(int n, const std::uint8_t* __restrict in, std::int32_t* __restrict out) {
-  for (int c = 0; c < n; ++c) out[c] = in[c];
 }
 
 // Cell values from the marks: occupied wins over free, free over unknown.
@@ -454,7 +449,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     v->resize(nc);
   }
   for (std::vector<std::int32_t>* v : {&row_cell_, &row_iv_, &row_mark_}) v->resize(nc);
-  for (std::vector<std::int32_t>* v : {&row_lab_, &row_valid_, &row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
+  for (std::vector<std::int32_t>* v : {&row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
     v->resize(nc);
   }
   edges_.clear();
@@ -530,17 +525,13 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   std::uint8_t* const marks = marks_.data();
   for (int r = rows - 1; r >= 0; --r) {
     const float* zt = res.z_target.ptr<float>(r);
-    const std::uint8_t* lab8 = res.labels.ptr<std::uint8_t>(r);
-    const std::uint8_t* valid8 = img.valid.ptr<std::uint8_t>(r);
+    const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);  // read as they are (no widened copy)
+    const std::uint8_t* valid = img.valid.ptr<std::uint8_t>(r);
     const float* X = img.x.ptr<float>(r);
     const float* Y = img.y.ptr<float>(r);
     const float* Z = img.z.ptr<float>(r);
-    std::int32_t* const lab = row_lab_.data();
-    std::int32_t* const valid = row_valid_.data();
     const auto pixels = [&](int a, int b) {  // A: columns [a, b); whether the walk has work there
       const int m = b - a;
-      widenRow(m, lab8 + a, lab + a);
-      if (drops) widenRow(m, valid8 + a, valid + a);
       transformRow(q, m, X + a, Y + a, Z + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, U + a, V + a, IV + a, CELL + a);
       return stateRow(pk, q.tz, m, zt + a, valid + a, lab + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, M + a, flags + a,
                       pz + a, cross + a, first_x + a, first_y + a, first_z + a, ground_z + a) != 0;
