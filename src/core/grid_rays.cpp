@@ -13,8 +13,10 @@ namespace {
 
 constexpr std::size_t kBlock = 512;  // raw segments set up at once (their walks stay in L1)
 constexpr std::size_t kQueueCap = kBlock + 16;
-constexpr float kClipEps = 1e-4F;
-constexpr int kRefill = 8;  // lanes idle before the walk takes new segments (each refill: 9 loads)    // the clip stays this far inside the far borders
+constexpr float kClipEps = 1e-4F;  // the clip stays this far inside the far borders
+// Lanes idle before the walk takes new segments (each refill: 9 loads and expands). 14 of 16
+// (OS0-128 hall rays by turns: 8 lanes 0.258 ms, 12 0.245 ms, 14 0.243 ms; 4 lanes 0.29 ms).
+constexpr int kRefill = 14;
 
 }  // namespace
 
