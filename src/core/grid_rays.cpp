@@ -109,9 +109,21 @@ void RayCaster::reset(int width, int height, std::uint8_t* mark, SimdPath path) 
 
 namespace {
 
+// To cell units: (x - o) * inv (kMetric), else x as it is.
+struct ToCells {
+  float ox = 0.0F, oy = 0.0F, inv = 1.0F;
+};
+template <bool kMetric>
+HFSD_AVX512_TARGET inline __m512 cells16(__m512 x, float o, float inv) {
+  if (!kMetric) return x;
+  return _mm512_mul_ps(_mm512_sub_ps(x, _mm512_set1_ps(o)), _mm512_set1_ps(inv));
+}
+
+template <bool kMetric>
 HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::int32_t* take, const float* u0, const float* v0,
-                                           const float* u1, const float* v1, float* qu0, float* qv0, float* qu1,
-                                           float* qv1, std::size_t at, std::size_t cap, std::size_t* next_col) {
+                                           const float* u1, const float* v1, const ToCells& tc, float* qu0,
+                                           float* qv0, float* qu1, float* qv1, std::size_t at, std::size_t cap,
+                                           std::size_t* next_col) {
   int c = static_cast<int>(*next_col);
   for (; c < n; c += 16) {
     if (at + 16 > cap) break;  // the caller sets the queued segments up and comes back
@@ -119,10 +131,14 @@ HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::int32_t* take, cons
     const __m512i t = _mm512_maskz_loadu_epi32(in, take + c);
     const __mmask16 m = _mm512_test_epi32_mask(t, t);
     if (m == 0) continue;
-    _mm512_storeu_ps(qu0 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, u0 + c)));
-    _mm512_storeu_ps(qv0 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, v0 + c)));
-    _mm512_storeu_ps(qu1 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, u1 + c)));
-    _mm512_storeu_ps(qv1 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, v1 + c)));
+    const __m512 a = cells16<kMetric>(_mm512_maskz_loadu_ps(in, u0 + c), tc.ox, tc.inv);
+    const __m512 b = cells16<kMetric>(_mm512_maskz_loadu_ps(in, v0 + c), tc.oy, tc.inv);
+    const __m512 e = cells16<kMetric>(_mm512_maskz_loadu_ps(in, u1 + c), tc.ox, tc.inv);
+    const __m512 f = cells16<kMetric>(_mm512_maskz_loadu_ps(in, v1 + c), tc.oy, tc.inv);
+    _mm512_storeu_ps(qu0 + at, _mm512_maskz_compress_ps(m, a));
+    _mm512_storeu_ps(qv0 + at, _mm512_maskz_compress_ps(m, b));
+    _mm512_storeu_ps(qu1 + at, _mm512_maskz_compress_ps(m, e));
+    _mm512_storeu_ps(qv1 + at, _mm512_maskz_compress_ps(m, f));
     at += static_cast<std::size_t>(__builtin_popcount(m));
   }
   *next_col = static_cast<std::size_t>(c);
@@ -219,14 +235,19 @@ HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float
 
 #endif  // HFSD_AVX512
 
-void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
-                       const float* v1) {
+template <bool kMetric>
+void RayCaster::queueRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
+                         const float* v1, float ox, float oy, float inv) {
 #ifdef HFSD_AVX512
   if (vector_) {
+    ToCells tc;
+    tc.ox = ox;
+    tc.oy = oy;
+    tc.inv = inv;
     std::size_t col = 0;
     for (;;) {
-      queued_ = compressRow(n, take, u0, v0, u1, v1, qu0_.data(), qv0_.data(), qu1_.data(), qv1_.data(), queued_,
-                            kQueueCap, &col);
+      queued_ = compressRow<kMetric>(n, take, u0, v0, u1, v1, tc, qu0_.data(), qv0_.data(), qu1_.data(), qv1_.data(),
+                                     queued_, kQueueCap, &col);
       if (static_cast<int>(col) >= n) break;
       flush(false);  // the queue is full: set up and walk what it holds
     }
@@ -234,15 +255,27 @@ void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const f
     return;
   }
 #endif
+  const auto cu = [&](float x) { return kMetric ? (x - ox) * inv : x; };
+  const auto cv = [&](float y) { return kMetric ? (y - oy) * inv : y; };
   for (int c = 0; c < n; ++c) {
     if (!take[c]) continue;
     if (queued_ == kBlock) flush(false);
-    qu0_[queued_] = u0[c];
-    qv0_[queued_] = v0[c];
-    qu1_[queued_] = u1[c];
-    qv1_[queued_] = v1[c];
+    qu0_[queued_] = cu(u0[c]);
+    qv0_[queued_] = cv(v0[c]);
+    qu1_[queued_] = cu(u1[c]);
+    qv1_[queued_] = cv(v1[c]);
     ++queued_;
   }
+}
+
+void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
+                       const float* v1) {
+  queueRow<false>(n, take, u0, v0, u1, v1, 0.0F, 0.0F, 1.0F);
+}
+
+void RayCaster::addRowMetric(int n, const std::int32_t* take, const float* x0, const float* y0, const float* x1,
+                             const float* y1, float ox, float oy, float inv) {
+  queueRow<true>(n, take, x0, y0, x1, y1, ox, oy, inv);
 }
 
 void RayCaster::finish() { flush(true); }

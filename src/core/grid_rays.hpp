@@ -28,6 +28,10 @@ class RayCaster {
   void reset(int width, int height, std::uint8_t* mark, SimdPath path = SimdPath::Fastest);
   /// Queues the segments (u0[c], v0[c])-(u1[c], v1[c]) of the columns c < n with take[c] != 0.
   void addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1, const float* v1);
+  /// The same for segments given in metres, (x0[c], y0[c])-(x1[c], y1[c]): each end goes to
+  /// cell units as ((x - ox) * inv, (y - oy) * inv), the operations of the grid's own cells.
+  void addRowMetric(int n, const std::int32_t* take, const float* x0, const float* y0, const float* x1,
+                    const float* y1, float ox, float oy, float inv);
   /// Traces every segment queued (before the marks are read).
   void finish();
   /// Wall time spent tracing since reset(), ms (the queueing excluded).
@@ -36,6 +40,9 @@ class RayCaster {
   static bool hasAvx512();
 
  private:
+  template <bool kMetric>
+  void queueRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1, const float* v1,
+                float ox, float oy, float inv);
   void flush(bool drain);
   void setupBlock();
   void walk(bool drain);

@@ -144,7 +144,8 @@ inline bool continuousStep(float px, float py, float pz, float cx, float cy, flo
 inline bool finite(float x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
 
 // A row's pixels on their own (no column's neighbour): grid-frame x/y/z, squared horizontal
-// distance from the sensor and its root, cell units, cell (-1 outside) and cell row. With
+// distance from the sensor and its root, cell (-1 outside) and cell row (the cell units are
+// not kept: the ray casting takes the segments in metres and converts them alike). With
 // drops, every valid return after a column's last ground return: the column's last ground
 // height before its first ground return, how far the next beam went before it passed that
 // height, the first return after it. Obstacle pixels in the height band (their blocking
@@ -157,8 +158,7 @@ struct PixelConst {
 HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* __restrict X,
                                    const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
                                    float* __restrict gy, float* __restrict gz, float* __restrict d2,
-                                   float* __restrict sq, float* __restrict U, float* __restrict V,
-                                   std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
+                                   float* __restrict sq, std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
   const float r00 = q.r00, r01 = q.r01, r02 = q.r02, r10 = q.r10, r11 = q.r11, r12 = q.r12;
   const float r20 = q.r20, r21 = q.r21, r22 = q.r22, tx = q.tx, ty = q.ty, tz = q.tz, sx = q.sx, sy = q.sy;
   const float ox = q.ox, oy = q.oy, inv = q.inv, W = q.W, H = q.H;
@@ -173,8 +173,6 @@ HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* 
     d2[c] = dd;
     sq[c] = std::sqrt(dd);
     const float u = (x - ox) * inv, v = (y - oy) * inv;
-    U[c] = u;
-    V[c] = v;
     const bool in = (u >= 0.0F) & (v >= 0.0F) & (u < W) & (v < H);
     const std::int32_t iu = static_cast<std::int32_t>(in ? u : 0.0F), iv = static_cast<std::int32_t>(in ? v : 0.0F);
     IV[c] = iv;
@@ -356,10 +354,9 @@ HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* 
 // The columns whose ground pixel the walk took: it is their last ground return now.
 HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __restrict lab,
                                 const std::int32_t* __restrict behind, bool see_over, const float* __restrict gx,
-                                const float* __restrict gy, const float* __restrict gz, const float* __restrict U,
-                                const float* __restrict V, const std::int32_t* __restrict cell,
+                                const float* __restrict gy, const float* __restrict gz, const std::int32_t* __restrict cell,
                                 const std::int32_t* __restrict iv, float* __restrict px, float* __restrict py,
-                                float* __restrict pz, float* __restrict pu, float* __restrict pv,
+                                float* __restrict pz,
                                 std::int32_t* __restrict last_cell, std::int32_t* __restrict last_iv,
                                 std::int32_t* __restrict last_row, std::int32_t* __restrict edge_done,
                                 float* __restrict cross, float* __restrict fz, const float* __restrict sq,
@@ -371,8 +368,6 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __res
     px[c] = t ? gx[c] : px[c];
     py[c] = t ? gy[c] : py[c];
     pz[c] = t ? gz[c] : pz[c];
-    pu[c] = t ? U[c] : pu[c];
-    pv[c] = t ? V[c] : pv[c];
     last_cell[c] = t ? cell[c] : last_cell[c];
     last_iv[c] = t ? iv[c] : last_iv[c];
     last_row[c] = t ? r : last_row[c];
@@ -434,8 +429,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   col_px_.assign(nc, sx);
   col_py_.assign(nc, sy);
   col_pz_.assign(nc, nan);  // no ground return yet
-  col_pu_.assign(nc, (sx - ox) * inv);
-  col_pv_.assign(nc, (sy - oy) * inv);
   col_cell_.assign(nc, -2);  // no cell freed yet (-1: outside)
   col_iv_.assign(nc, -1);
   col_row_.assign(nc, -1);
@@ -445,7 +438,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   col_first_x_.resize(nc);
   col_first_y_.resize(nc);
   col_first_z_.assign(nc, nan);
-  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_sq_, &row_u_, &row_v_, &row_m_, &row_blk_}) {
+  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_sq_, &row_m_, &row_blk_}) {
     v->resize(nc);
   }
   for (std::vector<std::int32_t>* v : {&row_cell_, &row_iv_, &row_mark_}) v->resize(nc);
@@ -459,8 +452,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   float* const px = col_px_.data();
   float* const py = col_py_.data();
   float* const pz = col_pz_.data();
-  float* const pu = col_pu_.data();
-  float* const pv = col_pv_.data();
   std::int32_t* const last_cell = col_cell_.data();
   std::int32_t* const last_iv = col_iv_.data();
   std::int32_t* const last_row = col_row_.data();
@@ -475,8 +466,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   float* const GZ = row_gz_.data();
   float* const D2 = row_d2_.data();
   float* const SQ = row_sq_.data();
-  float* const U = row_u_.data();
-  float* const V = row_v_.data();
   float* const M = row_m_.data();
   float* const seen = row_blk_.data();
   std::int32_t* const CELL = row_cell_.data();
@@ -532,7 +521,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     const float* Z = img.z.ptr<float>(r);
     const auto pixels = [&](int a, int b) {  // A: columns [a, b); whether the walk has work there
       const int m = b - a;
-      transformRow(q, m, X + a, Y + a, Z + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, U + a, V + a, IV + a, CELL + a);
+      transformRow(q, m, X + a, Y + a, Z + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, IV + a, CELL + a);
       return stateRow(pk, q.tz, m, zt + a, valid + a, lab + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, M + a, flags + a,
                       pz + a, cross + a, first_x + a, first_y + a, first_z + a, ground_z + a) != 0;
     };
@@ -566,10 +555,10 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
           if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
         }
       }
-      rays.addRow(m, seg + a, pu + a, pv + a, U + a, V + a);
+      rays.addRowMetric(m, seg + a, px + a, py + a, GX + a, GY + a, ox, oy, inv);  // from the last free point
       for (int c = a; c < b; ++c) marks[mark[c]] = 1;
-      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, U + a, V + a, CELL + a, IV + a, px + a,
-                py + a, pz + a, pu + a, pv + a, last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a,
+      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, CELL + a, IV + a, px + a,
+                py + a, pz + a, last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a,
                 first_z + a, SQ + a, pd + a);
     };
     bool work = pixels(0, std::min(kChunk, cols));
