@@ -13,8 +13,10 @@ namespace {
 
 constexpr std::size_t kBlock = 512;  // raw segments set up at once (their walks stay in L1)
 constexpr std::size_t kQueueCap = kBlock + 16;
-constexpr float kClipEps = 1e-4F;
-constexpr int kRefill = 8;  // lanes idle before the walk takes new segments (each refill: 9 loads)    // the clip stays this far inside the far borders
+constexpr float kClipEps = 1e-4F;  // the clip stays this far inside the far borders
+// Lanes idle before the walk takes new segments (each refill: 9 loads and expands). 14 of 16
+// (OS0-128 hall rays by turns: 8 lanes 0.258 ms, 12 0.245 ms, 14 0.243 ms; 4 lanes 0.29 ms).
+constexpr int kRefill = 14;
 
 }  // namespace
 
@@ -107,9 +109,21 @@ void RayCaster::reset(int width, int height, std::uint8_t* mark, SimdPath path) 
 
 namespace {
 
+// To cell units: (x - o) * inv (kMetric), else x as it is.
+struct ToCells {
+  float ox = 0.0F, oy = 0.0F, inv = 1.0F;
+};
+template <bool kMetric>
+HFSD_AVX512_TARGET inline __m512 cells16(__m512 x, float o, float inv) {
+  if (!kMetric) return x;
+  return _mm512_mul_ps(_mm512_sub_ps(x, _mm512_set1_ps(o)), _mm512_set1_ps(inv));
+}
+
+template <bool kMetric>
 HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::int32_t* take, const float* u0, const float* v0,
-                                           const float* u1, const float* v1, float* qu0, float* qv0, float* qu1,
-                                           float* qv1, std::size_t at, std::size_t cap, std::size_t* next_col) {
+                                           const float* u1, const float* v1, const ToCells& tc, float* qu0,
+                                           float* qv0, float* qu1, float* qv1, std::size_t at, std::size_t cap,
+                                           std::size_t* next_col) {
   int c = static_cast<int>(*next_col);
   for (; c < n; c += 16) {
     if (at + 16 > cap) break;  // the caller sets the queued segments up and comes back
@@ -117,10 +131,14 @@ HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::int32_t* take, cons
     const __m512i t = _mm512_maskz_loadu_epi32(in, take + c);
     const __mmask16 m = _mm512_test_epi32_mask(t, t);
     if (m == 0) continue;
-    _mm512_storeu_ps(qu0 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, u0 + c)));
-    _mm512_storeu_ps(qv0 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, v0 + c)));
-    _mm512_storeu_ps(qu1 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, u1 + c)));
-    _mm512_storeu_ps(qv1 + at, _mm512_maskz_compress_ps(m, _mm512_maskz_loadu_ps(in, v1 + c)));
+    const __m512 a = cells16<kMetric>(_mm512_maskz_loadu_ps(in, u0 + c), tc.ox, tc.inv);
+    const __m512 b = cells16<kMetric>(_mm512_maskz_loadu_ps(in, v0 + c), tc.oy, tc.inv);
+    const __m512 e = cells16<kMetric>(_mm512_maskz_loadu_ps(in, u1 + c), tc.ox, tc.inv);
+    const __m512 f = cells16<kMetric>(_mm512_maskz_loadu_ps(in, v1 + c), tc.oy, tc.inv);
+    _mm512_storeu_ps(qu0 + at, _mm512_maskz_compress_ps(m, a));
+    _mm512_storeu_ps(qv0 + at, _mm512_maskz_compress_ps(m, b));
+    _mm512_storeu_ps(qu1 + at, _mm512_maskz_compress_ps(m, e));
+    _mm512_storeu_ps(qv1 + at, _mm512_maskz_compress_ps(m, f));
     at += static_cast<std::size_t>(__builtin_popcount(m));
   }
   *next_col = static_cast<std::size_t>(c);
@@ -167,17 +185,22 @@ HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float
                            _mm512_cmp_ps_mask(u1, zero, _CMP_GE_OQ) & _mm512_cmp_ps_mask(v1, zero, _CMP_GE_OQ) &
                            _mm512_cmp_ps_mask(u1, W, _CMP_LT_OQ) & _mm512_cmp_ps_mask(v1, H, _CMP_LT_OQ);
   __m512 t0 = zero, t1 = one;
-  __mmask16 ok = 0xFFFF;
-  const __m512 eps = _mm512_set1_ps(kClipEps);
-  const __m512 sign = _mm512_set1_ps(-0.0F);
-  clip16(_mm512_xor_ps(du, sign), u0, t0, t1, ok);
-  clip16(du, _mm512_sub_ps(_mm512_sub_ps(W, eps), u0), t0, t1, ok);
-  clip16(_mm512_xor_ps(dv, sign), v0, t0, t1, ok);
-  clip16(dv, _mm512_sub_ps(_mm512_sub_ps(H, eps), v0), t0, t1, ok);
-  ok &= static_cast<__mmask16>(~_mm512_cmp_ps_mask(t0, t1, _CMP_GT_OQ));
-  ok = static_cast<__mmask16>((ok | inside) & in);
-  t0 = _mm512_mask_mov_ps(t0, inside, zero);
-  t1 = _mm512_mask_mov_ps(t1, inside, one);
+  __mmask16 ok = in;
+  // The clip only for lanes that need it: the inside ones take t0 = 0, t1 = 1 and are kept
+  // whatever it says (most blocks: every segment inside the grid, no clip at all).
+  if (static_cast<__mmask16>(in & ~inside) != 0) {
+    ok = 0xFFFF;
+    const __m512 eps = _mm512_set1_ps(kClipEps);
+    const __m512 sign = _mm512_set1_ps(-0.0F);
+    clip16(_mm512_xor_ps(du, sign), u0, t0, t1, ok);
+    clip16(du, _mm512_sub_ps(_mm512_sub_ps(W, eps), u0), t0, t1, ok);
+    clip16(_mm512_xor_ps(dv, sign), v0, t0, t1, ok);
+    clip16(dv, _mm512_sub_ps(_mm512_sub_ps(H, eps), v0), t0, t1, ok);
+    ok &= static_cast<__mmask16>(~_mm512_cmp_ps_mask(t0, t1, _CMP_GT_OQ));
+    ok = static_cast<__mmask16>((ok | inside) & in);
+    t0 = _mm512_mask_mov_ps(t0, inside, zero);
+    t1 = _mm512_mask_mov_ps(t1, inside, one);
+  }
   const __m512 su = _mm512_add_ps(u0, _mm512_mul_ps(t0, du)), sv = _mm512_add_ps(v0, _mm512_mul_ps(t0, dv));
   const __m512 eu = _mm512_add_ps(u0, _mm512_mul_ps(t1, du)), ev = _mm512_add_ps(v0, _mm512_mul_ps(t1, dv));
   const __m512i izero = _mm512_setzero_si512();
@@ -212,14 +235,19 @@ HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float
 
 #endif  // HFSD_AVX512
 
-void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
-                       const float* v1) {
+template <bool kMetric>
+void RayCaster::queueRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
+                         const float* v1, float ox, float oy, float inv) {
 #ifdef HFSD_AVX512
   if (vector_) {
+    ToCells tc;
+    tc.ox = ox;
+    tc.oy = oy;
+    tc.inv = inv;
     std::size_t col = 0;
     for (;;) {
-      queued_ = compressRow(n, take, u0, v0, u1, v1, qu0_.data(), qv0_.data(), qu1_.data(), qv1_.data(), queued_,
-                            kQueueCap, &col);
+      queued_ = compressRow<kMetric>(n, take, u0, v0, u1, v1, tc, qu0_.data(), qv0_.data(), qu1_.data(), qv1_.data(),
+                                     queued_, kQueueCap, &col);
       if (static_cast<int>(col) >= n) break;
       flush(false);  // the queue is full: set up and walk what it holds
     }
@@ -227,15 +255,27 @@ void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const f
     return;
   }
 #endif
+  const auto cu = [&](float x) { return kMetric ? (x - ox) * inv : x; };
+  const auto cv = [&](float y) { return kMetric ? (y - oy) * inv : y; };
   for (int c = 0; c < n; ++c) {
     if (!take[c]) continue;
     if (queued_ == kBlock) flush(false);
-    qu0_[queued_] = u0[c];
-    qv0_[queued_] = v0[c];
-    qu1_[queued_] = u1[c];
-    qv1_[queued_] = v1[c];
+    qu0_[queued_] = cu(u0[c]);
+    qv0_[queued_] = cv(v0[c]);
+    qu1_[queued_] = cu(u1[c]);
+    qv1_[queued_] = cv(v1[c]);
     ++queued_;
   }
+}
+
+void RayCaster::addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1,
+                       const float* v1) {
+  queueRow<false>(n, take, u0, v0, u1, v1, 0.0F, 0.0F, 1.0F);
+}
+
+void RayCaster::addRowMetric(int n, const std::int32_t* take, const float* x0, const float* y0, const float* x1,
+                             const float* y1, float ox, float oy, float inv) {
+  queueRow<true>(n, take, x0, y0, x1, y1, ox, oy, inv);
 }
 
 void RayCaster::finish() { flush(true); }

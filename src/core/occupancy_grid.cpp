@@ -144,7 +144,8 @@ inline bool continuousStep(float px, float py, float pz, float cx, float cy, flo
 inline bool finite(float x) { return std::abs(x) <= std::numeric_limits<float>::max(); }
 
 // A row's pixels on their own (no column's neighbour): grid-frame x/y/z, squared horizontal
-// distance from the sensor and its root, cell units, cell (-1 outside) and cell row. With
+// distance from the sensor and its root, cell (-1 outside) and cell row (the cell units are
+// not kept: the ray casting takes the segments in metres and converts them alike). With
 // drops, every valid return after a column's last ground return: the column's last ground
 // height before its first ground return, how far the next beam went before it passed that
 // height, the first return after it. Obstacle pixels in the height band (their blocking
@@ -157,8 +158,7 @@ struct PixelConst {
 HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* __restrict X,
                                    const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
                                    float* __restrict gy, float* __restrict gz, float* __restrict d2,
-                                   float* __restrict sq, float* __restrict U, float* __restrict V,
-                                   std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
+                                   float* __restrict sq, std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
   const float r00 = q.r00, r01 = q.r01, r02 = q.r02, r10 = q.r10, r11 = q.r11, r12 = q.r12;
   const float r20 = q.r20, r21 = q.r21, r22 = q.r22, tx = q.tx, ty = q.ty, tz = q.tz, sx = q.sx, sy = q.sy;
   const float ox = q.ox, oy = q.oy, inv = q.inv, W = q.W, H = q.H;
@@ -173,8 +173,6 @@ HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* 
     d2[c] = dd;
     sq[c] = std::sqrt(dd);
     const float u = (x - ox) * inv, v = (y - oy) * inv;
-    U[c] = u;
-    V[c] = v;
     const bool in = (u >= 0.0F) & (v >= 0.0F) & (u < W) & (v < H);
     const std::int32_t iu = static_cast<std::int32_t>(in ? u : 0.0F), iv = static_cast<std::int32_t>(in ? v : 0.0F);
     IV[c] = iv;
@@ -183,7 +181,7 @@ HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* 
 }
 
 HFSD_SIMD_CLONES int stateRow(const PixelConst& k, float sz, int n, const float* __restrict zt,
-                              const std::int32_t* __restrict valid, const std::int32_t* __restrict lab,
+                              const std::uint8_t* __restrict valid, const std::uint8_t* __restrict lab,
                               const float* __restrict gx, const float* __restrict gy, const float* __restrict gz,
                               const float* __restrict d2, const float* __restrict sq, float* __restrict m,
                               std::int32_t* __restrict flags, float* __restrict pz, float* __restrict cross,
@@ -229,7 +227,7 @@ HFSD_SIMD_CLONES int stateRow(const PixelConst& k, float sz, int n, const float*
 // that a ground pixel beyond the block seen over (see_over) starts its column afresh, with
 // only the later columns' obstacles. Columns 0 .. n - 1 of pointers into the row's inner
 // columns (m[-1] and m[n] are read).
-HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::int32_t* __restrict lab,
+HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::uint8_t* __restrict lab,
                                  const float* __restrict d2, float* __restrict block, float* __restrict seen,
                                  std::int32_t* __restrict behind, bool see_over) {
   const float inf = std::numeric_limits<float>::infinity();
@@ -249,7 +247,7 @@ HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::in
 
 // The same for one column by the rule itself (the first and last column, any row length):
 // what it sees (blockSeen), then the block of the next row (blockNext, from the same block).
-void blockSeen(int c, int n, const float* m, const std::int32_t* lab, const float* d2, const float* block,
+void blockSeen(int c, int n, const float* m, const std::uint8_t* lab, const float* d2, const float* block,
                float* seen, std::int32_t* behind) {
   const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
   float e = block[c];
@@ -313,7 +311,7 @@ struct DecideConst {
 // What the walk does with each pixel of the row: the segment to free (seg), the one cell to
 // mark (mark: a free cell, n_cells + 1 + an occupied one, n_cells nothing), the drop checks
 // left to the scalar code (special). Returns whether any pixel has one.
-HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::int32_t* __restrict lab,
+HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* __restrict lab,
                                const std::int32_t* __restrict behind, const std::int32_t* __restrict flags,
                                const std::int32_t* __restrict tests, const std::int32_t* __restrict cell,
                                const std::int32_t* __restrict iv, const std::int32_t* __restrict last_cell,
@@ -354,12 +352,11 @@ HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::int32_t* 
 }
 
 // The columns whose ground pixel the walk took: it is their last ground return now.
-HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __restrict lab,
+HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __restrict lab,
                                 const std::int32_t* __restrict behind, bool see_over, const float* __restrict gx,
-                                const float* __restrict gy, const float* __restrict gz, const float* __restrict U,
-                                const float* __restrict V, const std::int32_t* __restrict cell,
+                                const float* __restrict gy, const float* __restrict gz, const std::int32_t* __restrict cell,
                                 const std::int32_t* __restrict iv, float* __restrict px, float* __restrict py,
-                                float* __restrict pz, float* __restrict pu, float* __restrict pv,
+                                float* __restrict pz,
                                 std::int32_t* __restrict last_cell, std::int32_t* __restrict last_iv,
                                 std::int32_t* __restrict last_row, std::int32_t* __restrict edge_done,
                                 float* __restrict cross, float* __restrict fz, const float* __restrict sq,
@@ -371,8 +368,6 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __res
     px[c] = t ? gx[c] : px[c];
     py[c] = t ? gy[c] : py[c];
     pz[c] = t ? gz[c] : pz[c];
-    pu[c] = t ? U[c] : pu[c];
-    pv[c] = t ? V[c] : pv[c];
     last_cell[c] = t ? cell[c] : last_cell[c];
     last_iv[c] = t ? iv[c] : last_iv[c];
     last_row[c] = t ? r : last_row[c];
@@ -381,11 +376,6 @@ HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::int32_t* __res
     fz[c] = t ? nan : fz[c];
     pd[c] = t ? sq[c] : pd[c];
   }
-}
-
-// 8-bit flags of one row as ints (so the row loops run on one lane width).
-HFSD_SIMD_CLONES void widenRow(int n, const std::uint8_t* __restrict in, std::int32_t* __restrict out) {
-  for (int c = 0; c < n; ++c) out[c] = in[c];
 }
 
 // Cell values from the marks: occupied wins over free, free over unknown.
@@ -439,8 +429,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   col_px_.assign(nc, sx);
   col_py_.assign(nc, sy);
   col_pz_.assign(nc, nan);  // no ground return yet
-  col_pu_.assign(nc, (sx - ox) * inv);
-  col_pv_.assign(nc, (sy - oy) * inv);
   col_cell_.assign(nc, -2);  // no cell freed yet (-1: outside)
   col_iv_.assign(nc, -1);
   col_row_.assign(nc, -1);
@@ -450,11 +438,11 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   col_first_x_.resize(nc);
   col_first_y_.resize(nc);
   col_first_z_.assign(nc, nan);
-  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_sq_, &row_u_, &row_v_, &row_m_, &row_blk_}) {
+  for (std::vector<float>* v : {&row_gx_, &row_gy_, &row_gz_, &row_d2_, &row_sq_, &row_m_, &row_blk_}) {
     v->resize(nc);
   }
   for (std::vector<std::int32_t>* v : {&row_cell_, &row_iv_, &row_mark_}) v->resize(nc);
-  for (std::vector<std::int32_t>* v : {&row_lab_, &row_valid_, &row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
+  for (std::vector<std::int32_t>* v : {&row_flags_, &row_cont_, &row_seg_, &row_special_, &row_behind_}) {
     v->resize(nc);
   }
   edges_.clear();
@@ -464,8 +452,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   float* const px = col_px_.data();
   float* const py = col_py_.data();
   float* const pz = col_pz_.data();
-  float* const pu = col_pu_.data();
-  float* const pv = col_pv_.data();
   std::int32_t* const last_cell = col_cell_.data();
   std::int32_t* const last_iv = col_iv_.data();
   std::int32_t* const last_row = col_row_.data();
@@ -480,8 +466,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   float* const GZ = row_gz_.data();
   float* const D2 = row_d2_.data();
   float* const SQ = row_sq_.data();
-  float* const U = row_u_.data();
-  float* const V = row_v_.data();
   float* const M = row_m_.data();
   float* const seen = row_blk_.data();
   std::int32_t* const CELL = row_cell_.data();
@@ -522,25 +506,22 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   // Row by row from the bottom (nearest the vehicle) up, every column at once: the walk's
   // rules per pixel (see the header) as vector loops over the row, in the order the columns'
   // pixels met them, the drop edges (rare) by the scalar code, in column order. A row goes in
-  // chunks of kChunk columns, so that what a chunk's loops pass on stays in L1: first the
-  // pixels' own values (A), then, one chunk behind (the block needs the next column's
-  // obstacle), the walk (B).
-  constexpr int kChunk = 512;
+  // chunks of kChunk columns: first the pixels' own values (A), then, one chunk behind (the
+  // block needs the next column's obstacle), the walk (B). A chunk is a whole row of the
+  // 2048-column sensors: fewer, longer loops beat keeping a chunk's arrays in L1 (OS0-128
+  // hall, by turns: 512 columns 1.16 ms, 256 1.21 ms, 1024 1.14 ms, 2048 1.12 ms).
+  constexpr int kChunk = 2048;
   std::uint8_t* const marks = marks_.data();
   for (int r = rows - 1; r >= 0; --r) {
     const float* zt = res.z_target.ptr<float>(r);
-    const std::uint8_t* lab8 = res.labels.ptr<std::uint8_t>(r);
-    const std::uint8_t* valid8 = img.valid.ptr<std::uint8_t>(r);
+    const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);  // read as they are (no widened copy)
+    const std::uint8_t* valid = img.valid.ptr<std::uint8_t>(r);
     const float* X = img.x.ptr<float>(r);
     const float* Y = img.y.ptr<float>(r);
     const float* Z = img.z.ptr<float>(r);
-    std::int32_t* const lab = row_lab_.data();
-    std::int32_t* const valid = row_valid_.data();
     const auto pixels = [&](int a, int b) {  // A: columns [a, b); whether the walk has work there
       const int m = b - a;
-      widenRow(m, lab8 + a, lab + a);
-      if (drops) widenRow(m, valid8 + a, valid + a);
-      transformRow(q, m, X + a, Y + a, Z + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, U + a, V + a, IV + a, CELL + a);
+      transformRow(q, m, X + a, Y + a, Z + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, IV + a, CELL + a);
       return stateRow(pk, q.tz, m, zt + a, valid + a, lab + a, GX + a, GY + a, GZ + a, D2 + a, SQ + a, M + a, flags + a,
                       pz + a, cross + a, first_x + a, first_y + a, first_z + a, ground_z + a) != 0;
     };
@@ -574,10 +555,10 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
           if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
         }
       }
-      rays.addRow(m, seg + a, pu + a, pv + a, U + a, V + a);
+      rays.addRowMetric(m, seg + a, px + a, py + a, GX + a, GY + a, ox, oy, inv);  // from the last free point
       for (int c = a; c < b; ++c) marks[mark[c]] = 1;
-      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, U + a, V + a, CELL + a, IV + a, px + a,
-                py + a, pz + a, pu + a, pv + a, last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a,
+      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, CELL + a, IV + a, px + a,
+                py + a, pz + a, last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a,
                 first_z + a, SQ + a, pd + a);
     };
     bool work = pixels(0, std::min(kChunk, cols));
