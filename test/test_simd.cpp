@@ -171,7 +171,8 @@ TEST(Avx512, RayCastingMarksTheCellsOfTheSegmentWalk) {
     vec.reset(w, h, fast.data(), SimdPath::Fastest);
     one.reset(w, h, portable.data(), SimdPath::Portable);
     const float W = static_cast<float>(w), H = static_cast<float>(h);
-    for (int row = 0; row <= trial % 3; ++row) {  // up to 900 segments: more than one queue block
+    for (int row = 0; row <= trial % 3; ++row) {  // up to 900 segments: more than one queue block;
+                                                 // odd rows through addRowMetric
       const int n = 1 + static_cast<int>(u(rng) * 300.0F);
       std::vector<float> u0(n), v0(n), u1(n), v1(n);
       std::vector<std::int32_t> take(n);
@@ -205,8 +206,27 @@ TEST(Avx512, RayCastingMarksTheCellsOfTheSegmentWalk) {
         v1[c] = ey;
         take[c] = u(rng) < 0.9F;
       }
-      vec.addRow(n, take.data(), u0.data(), v0.data(), u1.data(), v1.data());
-      one.addRow(n, take.data(), u0.data(), v0.data(), u1.data(), v1.data());
+      if (row % 2 == 1) {
+        // The grid's own call: ends in metres, to cells as (x - ox) * inv inside the caster;
+        // the reference traces the ends converted the same way.
+        const float ox = -20.05F, oy = -19.95F, inv = 10.0F;
+        std::vector<float> x0(n), y0(n), x1(n), y1(n);
+        for (int c = 0; c < n; ++c) {
+          x0[c] = u0[c] / inv + ox;
+          y0[c] = v0[c] / inv + oy;
+          x1[c] = u1[c] / inv + ox;
+          y1[c] = v1[c] / inv + oy;
+          u0[c] = (x0[c] - ox) * inv;
+          v0[c] = (y0[c] - oy) * inv;
+          u1[c] = (x1[c] - ox) * inv;
+          v1[c] = (y1[c] - oy) * inv;
+        }
+        vec.addRowMetric(n, take.data(), x0.data(), y0.data(), x1.data(), y1.data(), ox, oy, inv);
+        one.addRowMetric(n, take.data(), x0.data(), y0.data(), x1.data(), y1.data(), ox, oy, inv);
+      } else {
+        vec.addRow(n, take.data(), u0.data(), v0.data(), u1.data(), v1.data());
+        one.addRow(n, take.data(), u0.data(), v0.data(), u1.data(), v1.data());
+      }
       for (int c = 0; c < n; ++c) {
         if (!take[c]) continue;
         hfsd::detail::traceSegment(u0[c], v0[c], u1[c], v1[c], w, h, single.data());

@@ -135,21 +135,21 @@ class OccupancyGridBuilder {
   // width x height), then one spare byte (written for nothing: idle SIMD lanes, other pixels)
   std::vector<std::uint8_t> marks_;
   // per image column: last ground height (target frame), squared horizontal distance of the
-  // nearest blocking obstacle, last free point (grid frame, and in cell units) and its cell
+  // nearest blocking obstacle, last free point (grid frame) and its cell
   // (and cell row); the last ground return's grid-frame z (NaN: none yet), its image row and
   // whether its drop edge is marked
-  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_, col_pz_, col_pu_, col_pv_;
+  std::vector<float> col_ground_z_, col_block_, col_px_, col_py_, col_pz_;
   std::vector<std::int32_t> col_cell_, col_iv_, col_row_;
   std::vector<std::int32_t> col_edge_;
   std::vector<float> col_cross_;  // nearest distance a beam after the last ground return passed its height
   std::vector<float> col_pd_;     // horizontal distance of the last free point from the sensor
   std::vector<float> col_first_x_, col_first_y_, col_first_z_;  // the first return after it (z NaN: none)
-  // one image row: grid frame x/y/z, squared horizontal distance, cell units, cell (-1:
+  // one image row: grid frame x/y/z, squared horizontal distance, cell (-1:
   // outside) and cell row, the blocking distance of its in-band obstacles, the block seen by
   // each pixel, what the walk does with it
-  std::vector<float> row_gx_, row_gy_, row_gz_, row_d2_, row_sq_, row_u_, row_v_, row_m_, row_blk_;
+  std::vector<float> row_gx_, row_gy_, row_gz_, row_d2_, row_sq_, row_m_, row_blk_;
   std::vector<std::int32_t> row_cell_, row_iv_, row_mark_;
-  std::vector<std::int32_t> row_lab_, row_valid_, row_flags_, row_cont_, row_seg_, row_special_, row_behind_;
+  std::vector<std::int32_t> row_flags_, row_cont_, row_seg_, row_special_, row_behind_;
   std::vector<DropEdge> edges_;
   RayScratch rays_;
   StageTimes stage_ms_;

@@ -168,9 +168,12 @@ HFSD_AVX512_TARGET inline void clip16(__m512 p, __m512 q, __m512& t0, __m512& t1
   t1 = _mm512_mask_mov_ps(t1, pos & _mm512_cmp_ps_mask(t, t1, _CMP_LT_OQ), t);  // std::min(t1, t)
 }
 
-// std::clamp(static_cast<int>(x), 0, hi) for 16 lanes.
+// std::clamp(static_cast<int>(x), 0, hi) for 16 lanes. The zero-masking forms with every lane
+// set are the same instructions; GCC 12's plain forms warn of an uninitialised operand of
+// their own (as maxPs / minPs in simd.hpp).
 HFSD_AVX512_TARGET inline __m512i cell16(__m512 x, __m512i hi) {
-  return _mm512_min_epi32(_mm512_max_epi32(_mm512_cvttps_epi32(x), _mm512_setzero_si512()), hi);
+  const __m512i c = _mm512_maskz_cvttps_epi32(0xFFFF, x);
+  return _mm512_maskz_min_epi32(0xFFFF, _mm512_maskz_max_epi32(0xFFFF, c, _mm512_setzero_si512()), hi);
 }
 
 HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float* pv0, const float* pu1,
@@ -216,13 +219,13 @@ HFSD_AVX512_TARGET __mmask16 setup16(__mmask16 in, const float* pu0, const float
   const __mmask16 mu = _mm512_cmp_ps_mask(adu, zero, _CMP_GT_OQ), mv = _mm512_cmp_ps_mask(adv, zero, _CMP_GT_OQ);
   s.delta_u = _mm512_mask_div_ps(inf, mu, one, adu);
   s.delta_v = _mm512_mask_div_ps(inf, mv, one, adv);
-  const __m512 fiu = _mm512_cvtepi32_ps(iu), fiv = _mm512_cvtepi32_ps(iv);
+  const __m512 fiu = _mm512_maskz_cvtepi32_ps(0xFFFF, iu), fiv = _mm512_maskz_cvtepi32_ps(0xFFFF, iv);
   const __m512 ru = _mm512_mask_mov_ps(_mm512_sub_ps(su, fiu), up_u, _mm512_sub_ps(_mm512_add_ps(fiu, one), su));
   const __m512 rv = _mm512_mask_mov_ps(_mm512_sub_ps(sv, fiv), up_v, _mm512_sub_ps(_mm512_add_ps(fiv, one), sv));
   s.next_u = _mm512_mask_div_ps(inf, mu, ru, adu);
   s.next_v = _mm512_mask_div_ps(inf, mv, rv, adv);
-  s.left_u = _mm512_abs_epi32(_mm512_sub_epi32(ju, iu));
-  s.left_v = _mm512_abs_epi32(_mm512_sub_epi32(jv, iv));
+  s.left_u = _mm512_maskz_abs_epi32(0xFFFF, _mm512_sub_epi32(ju, iu));  // zero-masking forms: as cell16
+  s.left_v = _mm512_maskz_abs_epi32(0xFFFF, _mm512_sub_epi32(jv, iv));
   // the start cells
   alignas(64) std::int32_t idx[16];
   _mm512_store_si512(idx, _mm512_mask_mov_epi32(_mm512_set1_epi32(width * height), ok, s.p));

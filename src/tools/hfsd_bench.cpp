@@ -57,6 +57,8 @@ const char* const kClGeometry = " clusters: geometry";
 const char* const kClPoints = " clusters: points";
 const char* const kRansac = "ransac (PCL plane)";
 const char* const kNodeletPath = "nodelet path";
+const char* const kNodeletDetect = " nodelet: detect";
+const char* const kNodeletOutputs = " nodelet: outputs";
 
 #ifdef HFSD_HAVE_ROS_CONVERSION
 // What FreeSpaceNodelet does per cloud with ground, obstacles and labels subscribed, through
@@ -130,6 +132,12 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
    clusters: members, labels, geometry, points
                    inside cluster() (ObstacleClusterer::stageMs): pixels in the band; links
                    and labels; groups, ids and boxes; the input points' ids
+  nodelet path     (built with ROS) the nodelet's per-cloud function with ground, obstacles
+                   and labels subscribed: PointCloud2 in, detect, the three messages built
+                   into recycled ones (default settings: clouds in the target frame)
+   nodelet: detect, outputs
+                   inside it: detect's stages (Result::stage_ms); the rest (the cloud's
+                   checks and the three messages)
   ransac           PCL SACSegmentation plane fit (SACMODEL_PLANE, SAC_RANSAC, 0.2 m,
                    100 iterations) + labelling; the conversion to pcl::PointXYZ is excluded
 
@@ -282,6 +290,8 @@ int run(const Options& o) {
     times.declare(kClPoints, "in clusters: ids of the input points");
 #ifdef HFSD_HAVE_ROS_CONVERSION
     times.declare(kNodeletPath, "PointCloud2 in -> detectAndBuild -> ground + obstacles + labels, recycled messages");
+    times.declare(kNodeletDetect, "in the nodelet path: detect's stages (Result::stage_ms summed)");
+    times.declare(kNodeletOutputs, "in the nodelet path: the rest (cloud checks, the three output messages)");
 #endif
   }
   if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
@@ -351,7 +361,12 @@ int run(const Options& o) {
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
           const double t =
               timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
-          if (i >= o.warmup) times.add(kNodeletPath, t);
+          if (i < o.warmup) continue;
+          times.add(kNodeletPath, t);
+          const hfsd::Result::StageTimes& st = path_detector.result().stage_ms;
+          const double in_detect = st.range_image + st.normals + st.classify + st.point_labels;
+          times.add(kNodeletDetect, in_detect);
+          times.add(kNodeletOutputs, t - in_detect);
         }
 #endif
       }
