@@ -288,15 +288,18 @@ class PointMapper {
       }
 #endif
       for (; count > 0; --count, q += step) {
-        float v[3];
-        std::memcpy(v, q, sizeof v);
-        const float x = r00 * v[0] + r01 * v[1] + r02 * v[2] + t0;
-        const float y = r10 * v[0] + r11 * v[1] + r12 * v[2] + t1;
-        const float z = r20 * v[0] + r21 * v[1] + r22 * v[2] + t2;
-        v[0] = x;
-        v[1] = y;
-        v[2] = z;
-        std::memcpy(q, v, sizeof v);
+        // Each float loaded and stored on its own: a 12-byte array through the stack made
+        // GCC store three floats and load them back as 8 + 4 bytes, which stalls every point.
+        float px, py, pz;
+        std::memcpy(&px, q, 4);
+        std::memcpy(&py, q + 4, 4);
+        std::memcpy(&pz, q + 8, 4);
+        const float x = r00 * px + r01 * py + r02 * pz + t0;
+        const float y = r10 * px + r11 * py + r12 * pz + t1;
+        const float z = r20 * px + r21 * py + r22 * pz + t2;
+        std::memcpy(q, &x, 4);
+        std::memcpy(q + 4, &y, 4);
+        std::memcpy(q + 8, &z, 4);
       }
       return;
     }
