@@ -541,8 +541,9 @@ void FreeSpaceDetector::consensusGround() {
       for (int k = 0; k < n; k += kConsensusChunk) {
         const int m = std::min(kConsensusChunk, n - k), o = c0 + k;
         if (!anyObstacle(m, lab + k)) continue;
-        // Without a ground height in the window of any of the stretch's columns (padded
-        // columns [o, o + m + 2 kWindowCols) of rows r - 1 to r + 1) nothing is promoted.
+        // Without a ground pixel in the window of any of the stretch's columns (columns
+        // [o - kWindowCols, o + m + kWindowCols) of rows r - 1 to r + 1, across the seam)
+        // nothing is promoted.
         if (!detail::windowHasGround(ground_group_.data(), rows, cols, wraps, kWindowCols, r, o, m)) continue;
         consensusRow(m, tol, up_to, ref_c + k, res.z_target.ptr<float>(r) + o, dist_.ptr<float>(r) + o,
                      res.normal_z.ptr<float>(r) + o, up ? res.z_target.ptr<float>(r - 1) + o : edge_d_.data() + o,
@@ -764,7 +765,6 @@ void FreeSpaceDetector::labelPoints(const Eigen::Isometry3f& sensor_to_target) {
   res.n_obstacle = n_obstacle;
   res.n_invalid = res.n_points - n_ground - n_obstacle;
 }
-
 
 namespace detail {
 

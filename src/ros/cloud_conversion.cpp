@@ -190,17 +190,18 @@ inline bool haveAvx2() {
   return have;
 }
 
-// The float map of PointMapper::apply on points `kStep` bytes apart whose 16 bytes from x on
-// lie inside the point, eight at a time: each point's (x y z w) is one load, two rounds of
-// shuffles give eight x, y and z, the map runs on them with the scalar loop's multiplies and
-// adds in its order (no FMA: AVX2 alone does not contract them), so every value is the same
-// bit for bit, and the inverse shuffles put (x' y' z' w) back. Returns how many points it did.
+// One output coordinate of eight points: ((e0 x + e1 y) + e2 z) + t, the scalar loop's order.
 __attribute__((target("avx2"))) inline __m256 mapRow(__m256 e0, __m256 e1, __m256 e2, __m256 t, __m256 x, __m256 y,
                                                      __m256 z) {
   return _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(e0, x), _mm256_mul_ps(e1, y)), _mm256_mul_ps(e2, z)),
                        t);
 }
 
+// The float map of PointMapper::apply on points `kStep` bytes apart whose 16 bytes from x on
+// lie inside the point, eight at a time: each point's (x y z w) is one load, two rounds of
+// shuffles give eight x, y and z, the map runs on them with the scalar loop's multiplies and
+// adds in its order (no FMA: AVX2 alone does not contract them), so every value is the same
+// bit for bit, and the inverse shuffles put (x' y' z' w) back. Returns how many points it did.
 template <std::size_t kStep>
 __attribute__((target("avx2"))) std::size_t mapEight(std::uint8_t* q, std::size_t count, const float* m) {
   static_assert(kStep >= 16, "a point's first 16 bytes are read and written");
