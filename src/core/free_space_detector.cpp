@@ -158,6 +158,8 @@ constexpr int kBlockShift = 4;             // blocks of 16 columns
 constexpr int kBlockCols = 1 << kBlockShift;
 constexpr int kWindowRows = 1;  // the consensus' and the shared points' window: rows either side
 constexpr int kWindowCols = 4;  // and columns (the 360-degree seam wraps)
+// Whether ground_z_'s margins wrap across the seam: the image is wide enough to wrap once.
+constexpr bool seamWraps(int cols) { return cols >= 2 * kWindowCols + 1; }
 constexpr int kConsensusChunk = 128;  // columns the consensus skips at once where none is an obstacle
                                       // or its window holds no ground (ground_groups.hpp)
 constexpr int kConsensus = 3;   // ground pixels at its height that make an obstacle pixel ground
@@ -486,7 +488,7 @@ void FreeSpaceDetector::groundHeightsPadded() {
   Result& res = result_;
   const int rows = res.image.rows(), cols = res.image.cols(), m = kWindowCols;
   ground_z_.create(rows, cols + 2 * m, CV_32F);
-  const bool wraps = cols >= 2 * m + 1;
+  const bool wraps = seamWraps(cols);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   forBands(rows, params_.threads, [&](int r0, int r1) {
     for (int r = r0; r < r1; ++r) {
@@ -522,7 +524,7 @@ void FreeSpaceDetector::consensusGround() {
   // Which groups of columns hold ground (the labels before the stage, as ground_z_).
   ground_group_.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(detail::groundGroupCount(cols)));
   detail::groundGroups(res.labels.ptr<std::uint8_t>(), res.labels.step, rows, cols, ground_group_.data());
-  const bool wraps = cols >= 2 * kWindowCols + 1;  // as groundHeightsPadded
+  const bool wraps = seamWraps(cols);
   if (nan_row_.size() != static_cast<std::size_t>(cols + 2 * kWindowCols)) {
     nan_row_.assign(static_cast<std::size_t>(cols + 2 * kWindowCols), std::numeric_limits<float>::quiet_NaN());
   }

@@ -6,9 +6,6 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
 namespace hfsd {
 
@@ -91,7 +88,7 @@ HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float
   }
 }
 
-#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && !defined(HFSD_NO_CLONES)
+#if defined(HFSD_AVX512)  // simd.hpp's x86 paths
 // x, y, z of the first n - n % 8 of n points `kStep` bytes apart, as gatherFixed, eight at a
 // time: each point's first 16 bytes (x, y, z and the next float, inside the point as
 // kStep >= 16) are one load, and two rounds of shuffles transpose them into x, y and z. A
@@ -103,32 +100,19 @@ HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float
 constexpr std::size_t kPrefetchAhead = 4096;
 
 template <std::uint32_t kStep>
-__attribute__((target("avx2"))) int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x,
-                                                     float* __restrict y, float* __restrict z) {
-  static_assert(kStep >= 16, "a point's first 16 bytes are read");
+HFSD_AVX2_TARGET int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x,
+                                      float* __restrict y, float* __restrict z) {
   int k = 0;
   for (; k + 8 <= n; k += 8) {
     const std::uint8_t* p = s + static_cast<std::size_t>(k) * kStep;
     for (std::uint32_t line = 0; line < 8 * kStep; line += 64) __builtin_prefetch(p + kPrefetchAhead + line, 0, 2);
-    const auto load = [p](int i) { return _mm_loadu_ps(reinterpret_cast<const float*>(p + i * kStep)); };
-    // Lane 0 holds points 0-3, lane 1 points 4-7: a = (x y z w) of points 0 and 4, and so on.
-    const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(load(0)), load(4), 1);
-    const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(load(1)), load(5), 1);
-    const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(load(2)), load(6), 1);
-    const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(load(3)), load(7), 1);
-    const __m256 ab_xy = _mm256_unpacklo_ps(a, b);  // x0 x1 y0 y1 | x4 x5 y4 y5
-    const __m256 ab_zw = _mm256_unpackhi_ps(a, b);  // z0 z1 w0 w1 | z4 z5 w4 w5
-    const __m256 cd_xy = _mm256_unpacklo_ps(c, d);  // x2 x3 y2 y3 | x6 x7 y6 y7
-    const __m256 cd_zw = _mm256_unpackhi_ps(c, d);
-    _mm256_storeu_ps(x + k, _mm256_shuffle_ps(ab_xy, cd_xy, 0x44));  // x0 x1 x2 x3 | x4 x5 x6 x7
-    _mm256_storeu_ps(y + k, _mm256_shuffle_ps(ab_xy, cd_xy, 0xEE));
-    _mm256_storeu_ps(z + k, _mm256_shuffle_ps(ab_zw, cd_zw, 0x44));
+    __m256 vx, vy, vz, vw;
+    detail::loadXyzw8<kStep>(p, vx, vy, vz, vw);
+    _mm256_storeu_ps(x + k, vx);
+    _mm256_storeu_ps(y + k, vy);
+    _mm256_storeu_ps(z + k, vz);
   }
   return k;
-}
-inline bool haveAvx2() {
-  static const bool have = __builtin_cpu_supports("avx2");
-  return have;
 }
 #define HFSD_TRANSPOSED_GATHER 1
 #endif
@@ -140,7 +124,7 @@ void gatherRun(const std::uint8_t* s, std::uint32_t x_offset, int n, float* x, f
   int k = 0;
 #if defined(HFSD_TRANSPOSED_GATHER)
   if constexpr (kStep >= 16) {
-    if (x_offset + 16 <= kStep && haveAvx2()) k = gatherTransposed<kStep>(s, n, x, y, z);
+    if (x_offset + 16 <= kStep && detail::haveAvx2()) k = gatherTransposed<kStep>(s, n, x, y, z);
   }
 #endif
   (void)x_offset;

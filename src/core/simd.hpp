@@ -9,8 +9,11 @@
 //    this CPU has the F, BW, VL and DQ subsets they use, and SimdPath lets a test pick the
 //    portable loop. Each such path computes what the portable loop does, operation for
 //    operation, so results are bit-identical (test_simd, test_local compare them).
-// Internal to hfsd_core.
+// Internal to hfsd (its header-only x86 helpers also serve the ROS conversion's AVX2 map).
 #pragma once
+
+#include <cstddef>
+#include <cstdint>
 
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(HFSD_NO_CLONES)
 #define HFSD_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
@@ -40,6 +43,36 @@ inline bool haveAvx512() {
   static const bool have = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
                            __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
   return have;
+}
+
+// AVX2 paths (compiled in with the AVX-512 ones), for clouds whose points hold x, y, z as
+// floats with a fourth 4 bytes after them inside the point.
+#define HFSD_AVX2_TARGET __attribute__((target("avx2")))
+inline bool haveAvx2() {
+  static const bool have = __builtin_cpu_supports("avx2");
+  return have;
+}
+
+// The first 16 bytes (x y z w, floats) of eight points `kStep` bytes apart from p, transposed:
+// one load per point, two rounds of shuffles. Lane 0 of each result holds points 0-3, lane 1
+// points 4-7, in order.
+template <std::size_t kStep>
+HFSD_AVX2_TARGET inline void loadXyzw8(const std::uint8_t* p, __m256& x, __m256& y, __m256& z, __m256& w) {
+  static_assert(kStep >= 16, "a point's first 16 bytes are read");
+  const auto at = [p](int i) { return reinterpret_cast<const float*>(p + static_cast<std::size_t>(i) * kStep); };
+  // a = (x y z w) of points 0 and 4, b of points 1 and 5, and so on.
+  const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at(0))), _mm_loadu_ps(at(4)), 1);
+  const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at(1))), _mm_loadu_ps(at(5)), 1);
+  const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at(2))), _mm_loadu_ps(at(6)), 1);
+  const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at(3))), _mm_loadu_ps(at(7)), 1);
+  const __m256 ab_xy = _mm256_unpacklo_ps(a, b);  // x0 x1 y0 y1 | x4 x5 y4 y5
+  const __m256 ab_zw = _mm256_unpackhi_ps(a, b);  // z0 z1 w0 w1 | z4 z5 w4 w5
+  const __m256 cd_xy = _mm256_unpacklo_ps(c, d);  // x2 x3 y2 y3 | x6 x7 y6 y7
+  const __m256 cd_zw = _mm256_unpackhi_ps(c, d);
+  x = _mm256_shuffle_ps(ab_xy, cd_xy, 0x44);  // x0 x1 x2 x3 | x4 x5 x6 x7
+  y = _mm256_shuffle_ps(ab_xy, cd_xy, 0xEE);
+  z = _mm256_shuffle_ps(ab_zw, cd_zw, 0x44);
+  w = _mm256_shuffle_ps(ab_zw, cd_zw, 0xEE);
 }
 
 // max_ps / min_ps through their zero-masking forms with every lane set (the same

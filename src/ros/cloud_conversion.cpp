@@ -5,13 +5,10 @@
 #include <limits>
 #include <sstream>
 
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
-
 #include <sensor_msgs/PointField.h>
 
 #include "hfsd/free_space_detector.hpp"
+#include "core/simd.hpp"  // haveAvx2, loadXyzw8 (header-only)
 
 namespace hfsd {
 namespace ros_conversion {
@@ -183,16 +180,9 @@ void prepareOutput(const sensor_msgs::PointCloud2& in, const OutputOptions& o, s
   out.data.resize(static_cast<std::size_t>(out.row_step) * out.height);
 }
 
-#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
-#define HFSD_MAPPER_AVX2 1
-inline bool haveAvx2() {
-  static const bool have = __builtin_cpu_supports("avx2");
-  return have;
-}
-
+#if defined(HFSD_AVX512)  // simd.hpp's x86 paths
 // One output coordinate of eight points: ((e0 x + e1 y) + e2 z) + t, the scalar loop's order.
-__attribute__((target("avx2"))) inline __m256 mapRow(__m256 e0, __m256 e1, __m256 e2, __m256 t, __m256 x, __m256 y,
-                                                     __m256 z) {
+HFSD_AVX2_TARGET inline __m256 mapRow(__m256 e0, __m256 e1, __m256 e2, __m256 t, __m256 x, __m256 y, __m256 z) {
   return _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(e0, x), _mm256_mul_ps(e1, y)), _mm256_mul_ps(e2, z)),
                        t);
 }
@@ -203,7 +193,7 @@ __attribute__((target("avx2"))) inline __m256 mapRow(__m256 e0, __m256 e1, __m25
 // adds in its order (no FMA: AVX2 alone does not contract them), so every value is the same
 // bit for bit, and the inverse shuffles put (x' y' z' w) back. Returns how many points it did.
 template <std::size_t kStep>
-__attribute__((target("avx2"))) std::size_t mapEight(std::uint8_t* q, std::size_t count, const float* m) {
+HFSD_AVX2_TARGET std::size_t mapEight(std::uint8_t* q, std::size_t count, const float* m) {
   static_assert(kStep >= 16, "a point's first 16 bytes are read and written");
   const __m256 r00 = _mm256_set1_ps(m[0]), r01 = _mm256_set1_ps(m[1]), r02 = _mm256_set1_ps(m[2]);
   const __m256 r10 = _mm256_set1_ps(m[3]), r11 = _mm256_set1_ps(m[4]), r12 = _mm256_set1_ps(m[5]);
@@ -211,27 +201,9 @@ __attribute__((target("avx2"))) std::size_t mapEight(std::uint8_t* q, std::size_
   const __m256 t0 = _mm256_set1_ps(m[9]), t1 = _mm256_set1_ps(m[10]), t2 = _mm256_set1_ps(m[11]);
   std::size_t k = 0;
   for (; k + 8 <= count; k += 8, q += 8 * kStep) {
-    float* const at[8] = {reinterpret_cast<float*>(q),
-                          reinterpret_cast<float*>(q + kStep),
-                          reinterpret_cast<float*>(q + 2 * kStep),
-                          reinterpret_cast<float*>(q + 3 * kStep),
-                          reinterpret_cast<float*>(q + 4 * kStep),
-                          reinterpret_cast<float*>(q + 5 * kStep),
-                          reinterpret_cast<float*>(q + 6 * kStep),
-                          reinterpret_cast<float*>(q + 7 * kStep)};
-    // Lane 0 holds points 0-3, lane 1 points 4-7: a = (x y z w) of points 0 and 4, and so on.
-    const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[0])), _mm_loadu_ps(at[4]), 1);
-    const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[1])), _mm_loadu_ps(at[5]), 1);
-    const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[2])), _mm_loadu_ps(at[6]), 1);
-    const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(at[3])), _mm_loadu_ps(at[7]), 1);
-    const __m256 ab_xy = _mm256_unpacklo_ps(a, b);  // x0 x1 y0 y1 | x4 x5 y4 y5
-    const __m256 ab_zw = _mm256_unpackhi_ps(a, b);  // z0 z1 w0 w1 | z4 z5 w4 w5
-    const __m256 cd_xy = _mm256_unpacklo_ps(c, d);  // x2 x3 y2 y3 | x6 x7 y6 y7
-    const __m256 cd_zw = _mm256_unpackhi_ps(c, d);
-    const __m256 x = _mm256_shuffle_ps(ab_xy, cd_xy, 0x44);  // x0 x1 x2 x3 | x4 x5 x6 x7
-    const __m256 y = _mm256_shuffle_ps(ab_xy, cd_xy, 0xEE);
-    const __m256 z = _mm256_shuffle_ps(ab_zw, cd_zw, 0x44);
-    const __m256 w = _mm256_shuffle_ps(ab_zw, cd_zw, 0xEE);
+    const auto at = [q](int i) { return reinterpret_cast<float*>(q + static_cast<std::size_t>(i) * kStep); };
+    __m256 x, y, z, w;
+    detail::loadXyzw8<kStep>(q, x, y, z, w);
     const __m256 xo = mapRow(r00, r01, r02, t0, x, y, z), yo = mapRow(r10, r11, r12, t1, x, y, z);
     const __m256 zo = mapRow(r20, r21, r22, t2, x, y, z);
     // Back: (x y z w) per point, points 0-3 in lane 0 and 4-7 in lane 1.
@@ -243,14 +215,14 @@ __attribute__((target("avx2"))) std::size_t mapEight(std::uint8_t* q, std::size_
     const __m256 p1 = _mm256_shuffle_ps(xy_lo, zw_lo, 0xEE);  // point 1 | point 5
     const __m256 p2 = _mm256_shuffle_ps(xy_hi, zw_hi, 0x44);
     const __m256 p3 = _mm256_shuffle_ps(xy_hi, zw_hi, 0xEE);
-    _mm_storeu_ps(at[0], _mm256_castps256_ps128(p0));
-    _mm_storeu_ps(at[1], _mm256_castps256_ps128(p1));
-    _mm_storeu_ps(at[2], _mm256_castps256_ps128(p2));
-    _mm_storeu_ps(at[3], _mm256_castps256_ps128(p3));
-    _mm_storeu_ps(at[4], _mm256_extractf128_ps(p0, 1));
-    _mm_storeu_ps(at[5], _mm256_extractf128_ps(p1, 1));
-    _mm_storeu_ps(at[6], _mm256_extractf128_ps(p2, 1));
-    _mm_storeu_ps(at[7], _mm256_extractf128_ps(p3, 1));
+    _mm_storeu_ps(at(0), _mm256_castps256_ps128(p0));
+    _mm_storeu_ps(at(1), _mm256_castps256_ps128(p1));
+    _mm_storeu_ps(at(2), _mm256_castps256_ps128(p2));
+    _mm_storeu_ps(at(3), _mm256_castps256_ps128(p3));
+    _mm_storeu_ps(at(4), _mm256_extractf128_ps(p0, 1));
+    _mm_storeu_ps(at(5), _mm256_extractf128_ps(p1, 1));
+    _mm_storeu_ps(at(6), _mm256_extractf128_ps(p2, 1));
+    _mm_storeu_ps(at(7), _mm256_extractf128_ps(p3, 1));
   }
   return k;
 }
@@ -274,8 +246,8 @@ class PointMapper {
       const float r12 = Rf_(1, 2), r20 = Rf_(2, 0), r21 = Rf_(2, 1), r22 = Rf_(2, 2);
       const float t0 = tf_[0], t1 = tf_[1], t2 = tf_[2];
       std::uint8_t* q = p + view_.x.offset;
-#if defined(HFSD_MAPPER_AVX2)
-      if (view_.x.offset + 16 <= step && haveAvx2()) {
+#if defined(HFSD_AVX512)
+      if (view_.x.offset + 16 <= step && detail::haveAvx2()) {
         const float m[12] = {r00, r01, r02, r10, r11, r12, r20, r21, r22, t0, t1, t2};
         std::size_t done = 0;
         switch (step) {  // the usual point sizes: KITTI / PointXYZI, PCL's padded points, ouster-ros
