@@ -78,6 +78,7 @@ add_library(hfsd_core
   src/core/surface_normals.cpp
   src/core/free_space_detector.cpp
   src/core/local_walk.cpp
+  src/core/surface_class.cpp
   src/core/occupancy_grid.cpp
   src/core/grid_rays.cpp
   src/core/obstacle_clusters.cpp

@@ -35,6 +35,10 @@ threads: 1                  # >1: split each stage into bands on OpenCV's thread
 reflection_depth: 0.50      # m below the expected ground -> invalid (wet-floor reflections) unless a level lower surface; 0 = keep
 down_slope: 0.15            # m of tolerance below the last ground per m of horizontal distance (downhill)
 neighbour_band: 0.12        # m; obstacle pixels this close to the neighbourhood's ground become ground; 0 = off
+terrain_class: true         # split the ground: paved (label 1, drivable) and terrain (label 3: grass, soil, gravel)
+terrain_roughness: 0.008    # m; terrain where roughness along the rings x relative intensity^power exceeds this
+terrain_intensity_power: 2  # exponent of the ground's intensity relative to the ground under the vehicle; 0 = roughness alone
+terrain_reference_range: 10.0  # m; the ground within this horizontal distance is the intensity reference
 target_frame: base_link     # vehicle frame, z up; the height features are computed in it
 output_frame: target        # target: ground/obstacles x/y/z in target_frame | sensor: as received
 organized_output: false     # true: ground/obstacles keep H x W with NaN x/y/z for non-members
@@ -49,6 +53,8 @@ grid_see_over_obstacles: false  # true: floor seen beyond an obstacle is free, o
                             #   (false: a column frees nothing beyond its first obstacle)
 grid_drop_height: 0.15      # m; a drop deeper than this where the ground ends (dock edge, pit, stairs
                             #   down) occupies the edge cells and is published on drop_edges; 0 = off
+grid_terrain: not_free      # cells freed by terrain (label 3: grass, soil): not_free (100) | cost | free (0, off-road)
+grid_terrain_cost: 50       # cell value of terrain with grid_terrain cost (1-99; costmap_2d: trinary_costmap false)
 grid_frame: ""              # grid frame, z up (e.g. odom; looked up in tf); empty = target_frame
 cluster_tolerance: 0.40     # m; neighbouring obstacle pixels closer than this + 2 beam spacings are one object
 cluster_min_points: 10      # range-image points; smaller groups are no cluster

@@ -257,7 +257,7 @@ TEST(DropsDock, LowerLevelBeyondTheEdgeIsGround) {
         const Eigen::Vector3f w = run.cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
         if (w.z() > -0.6F) continue;  // the dock, the leveller's upper half
         ++lower;
-        ground += res.point_labels[i] == hfsd::kGround;
+        ground += hfsd::isGround(res.point_labels[i]);
         invalid += res.point_labels[i] == hfsd::kInvalid;
       }
       std::printf("[ INFO     ] dock %s seed %u: %zu of %zu points of the yard below ground (%.1f %%), %zu invalid\n",

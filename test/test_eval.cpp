@@ -446,7 +446,7 @@ TEST(Ransac, PlaneInliersAreGroundAndRunsRepeat) {
   ASSERT_EQ(first.size(), v.size());
   std::size_t ground_on_floor = 0, ground_on_wall = 0;
   for (std::size_t i = 0; i < first.size() - 1; ++i) {
-    (i < n_floor ? ground_on_floor : ground_on_wall) += first[i] == hfsd::kGround;
+    (i < n_floor ? ground_on_floor : ground_on_wall) += hfsd::isGround(first[i]);
   }
   EXPECT_EQ(ground_on_floor, n_floor);
   EXPECT_EQ(ground_on_wall, 20U);  // only the wall's lowest row (0.1 m up) is within 0.2 m

@@ -44,7 +44,7 @@ SimScore scoreSim(const sim::Scene& scene, const sim::SimCloud& cloud, const Res
     const sim::SimPoint& p = cloud.points[i];
     if (p.range_mm == 0 || p.label <= sim::kOutlier) continue;
     const bool truth = sim::isGroundLabel(p.label);
-    const bool ground = res.point_labels[i] == hfsd::kGround;
+    const bool ground = hfsd::isGround(res.point_labels[i]);
     s.tp += truth && ground;
     s.fp += !truth && ground;
     s.fn += truth && !ground;
@@ -112,8 +112,8 @@ TEST(LocalSim, SlopesAreGround) {
     const int patch = scene.patchAt(w.x(), w.y());
     if (patch < 0 || scene.patches()[static_cast<std::size_t>(patch)].slope < 0.05F) continue;
     ++slope_points;
-    paper_ground += rp.point_labels[i] == hfsd::kGround;
-    local_ground += rl.point_labels[i] == hfsd::kGround;
+    paper_ground += hfsd::isGround(rp.point_labels[i]);
+    local_ground += hfsd::isGround(rl.point_labels[i]);
   }
   ASSERT_GT(slope_points, 2000U);
   const double fp = static_cast<double>(paper_ground) / slope_points;
@@ -144,7 +144,7 @@ TEST(LocalSim, PalletTopIsAnObstacle) {
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
     if (cloud.points[i].label != sim::kOtherObject) continue;
     ++pallet_pts;
-    pallet_ground += res.point_labels[i] == hfsd::kGround;
+    pallet_ground += hfsd::isGround(res.point_labels[i]);
   }
   ASSERT_GT(pallet_pts, 200U);
   EXPECT_LE(pallet_ground, pallet_pts / 10) << pallet_ground << " of " << pallet_pts << " pallet points are ground";
@@ -156,7 +156,7 @@ TEST(LocalSim, PalletTopIsAnObstacle) {
   const Result& loose = det.detect(packed.view(), cloud.sensor_to_base);
   std::size_t loose_ground = 0;
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
-    loose_ground += cloud.points[i].label == sim::kOtherObject && loose.point_labels[i] == hfsd::kGround;
+    loose_ground += cloud.points[i].label == sim::kOtherObject && hfsd::isGround(loose.point_labels[i]);
   }
   EXPECT_GT(loose_ground, 5 * pallet_ground);
 }
@@ -180,7 +180,7 @@ TEST(LocalSim, ReflectionsBelowTheFloorAreInvalid) {
     if (w.z() > -0.6F) continue;  // a reflection shallower than reflection_depth: allowed either way
     ++reflections;
     invalid += res.point_labels[i] == hfsd::kInvalid;
-    ground += res.point_labels[i] == hfsd::kGround;
+    ground += hfsd::isGround(res.point_labels[i]);
   }
   ASSERT_GT(reflections, 100U);
   EXPECT_EQ(ground, 0U);
@@ -219,7 +219,7 @@ double groundKept(const sim::Scene& scene, const sim::SimCloud& cloud, const Res
     const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
     if (patch >= 0 && scene.patchAt(w.x(), w.y()) != patch) continue;
     ++n;
-    kept += res.point_labels[i] == hfsd::kGround;
+    kept += hfsd::isGround(res.point_labels[i]);
   }
   return n ? static_cast<double>(kept) / static_cast<double>(n) : -1.0;
 }
@@ -308,7 +308,7 @@ TEST(LocalSim, PoleAndCarBesideTheRoadAreNotClimbed) {
       const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
       if (w.z() <= 0.25F) continue;
       ++object_pts;
-      climbed += res.point_labels[i] == hfsd::kGround;
+      climbed += hfsd::isGround(res.point_labels[i]);
     }
     const SimScore s = scoreSim(scene, cloud, res);
     std::printf("[ INFO     ] %s pole + car: %zu of %zu object points above 0.25 m labelled ground; ground IoU %.2f %%\n",
@@ -351,7 +351,7 @@ TEST(LocalSim, ThinPoleWithoutNormalsIsNotClimbed) {
       ++pole_pts;
       const std::int32_t px = res.image.point_pixel[i];
       without_normal += px >= 0 && std::isnan(res.normal_z.ptr<float>()[px]);
-      climbed += res.point_labels[i] == hfsd::kGround;
+      climbed += hfsd::isGround(res.point_labels[i]);
     }
     std::printf("[ INFO     ] %s thin poles: %zu of %zu points above 0.25 m labelled ground, %zu without a normal\n", sensor,
                 climbed, pole_pts, without_normal);
@@ -427,7 +427,7 @@ TEST(LocalSim, GroundSharingAPixelWithANearerObstacleIsGround) {
   std::size_t ground_hidden = 0, raised = 0, raised_ground = 0;
   for (std::size_t i = n_scene; i < xyz.size() / 3; ++i) {
     const float z_base = xyz[3 * i + 2] + h;
-    const bool ground = b.point_labels[i] == hfsd::kGround;
+    const bool ground = hfsd::isGround(b.point_labels[i]);
     if (z_base < 0.15F) {
       ground_hidden += ground;
     } else {
@@ -478,7 +478,7 @@ bool scoreKitti(FreeSpaceDetector& det, const std::string& sequence, int frames,
       std::memcpy(&l, &lab[i * 4], 4);
       l &= 0xFFFFU;
       if (l <= 1) continue;
-      const bool pred = res.point_labels[i] == hfsd::kGround;
+      const bool pred = hfsd::isGround(res.point_labels[i]);
       const bool road = l == 40 || l == 44 || l == 48 || l == 49 || l == 60;
       for (int proto = 0; proto < 2; ++proto) {
         if (proto == 0 && l == 70) continue;

@@ -311,7 +311,7 @@ TEST(OutputPool, IndexOutputsNameTheGroundAndObstaclePoints) {
       ASSERT_GT(msg->indices.size(), 1000U);
       std::size_t k = 0;
       for (std::size_t i = 0; i < labels.size(); ++i) {
-        if (labels[i] != label) continue;
+        if (label == hfsd::kGround ? !hfsd::isGround(labels[i]) : labels[i] != label) continue;  // ground: 1 and 3
         ASSERT_EQ(msg->indices[k], static_cast<std::int32_t>(i));
         const std::size_t r = i / in.width, col = i % in.width;
         ASSERT_EQ(0, std::memcmp(cloud->data.data() + k * cloud->point_step,

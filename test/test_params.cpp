@@ -158,6 +158,8 @@ TEST(ParamTable, RangesAgreeWithCoreChecks) {
       {"reflection_depth", &hfsd::Params::reflection_depth},
       {"down_slope", &hfsd::Params::down_slope},
       {"neighbour_band", &hfsd::Params::neighbour_band},
+      {"terrain_roughness", &hfsd::Params::terrain_roughness},
+      {"terrain_reference_range", &hfsd::Params::terrain_reference_range},
   };
   const std::set<std::string> aside = {"fov_up", "fov_down", "min_range", "max_range", "sigma_factor"};
   for (const hfsd::ParamSpec& p : hfsd::paramTable()) {

@@ -110,7 +110,10 @@ Params paramsFor(const Scan& s, const std::string& method) {
 std::vector<std::uint8_t> coreLabels(const Scan& s, const std::vector<float>& xyz, const Params& p) {
   FreeSpaceDetector det(p);
   const hfsd::CloudView view = hfsd::packedFloatView(xyz.data(), xyz.size() / 3, 3, s.cloud.height);
-  return det.detect(view, s.cloud.sensor_to_base).point_labels;
+  std::vector<std::uint8_t> labels = det.detect(view, s.cloud.sensor_to_base).point_labels;
+  // The ground's two surfaces are one class here (segment()'s `ground`).
+  for (std::uint8_t& l : labels) l = hfsd::isGround(l) ? static_cast<std::uint8_t>(hfsd::kGround) : l;
+  return labels;
 }
 
 // The two outputs as per-point labels; fails on an index in both or twice.
@@ -318,7 +321,7 @@ TEST(PclInvalidPoints, InNeitherOutput) {
       for (const pcl::index_t i : obstacles.indices) in[static_cast<std::size_t>(i)] += 2;
       std::size_t invalid = 0;
       for (std::size_t i = 0; i < cloud->size(); ++i) {
-        const int expected = res.point_labels[i] == hfsd::kGround ? 1 : res.point_labels[i] == hfsd::kObstacle ? 2 : 0;
+        const int expected = hfsd::isGround(res.point_labels[i]) ? 1 : res.point_labels[i] == hfsd::kObstacle ? 2 : 0;
         ASSERT_EQ(in[i], expected) << method << ": point " << i << " label " << int(res.point_labels[i]);
         invalid += res.point_labels[i] == hfsd::kInvalid;
       }

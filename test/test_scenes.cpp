@@ -49,7 +49,7 @@ Scored score(const sim::SimCloud& cloud, const Result& res) {
     const sim::SimPoint& p = cloud.points[i];
     if (p.range_mm == 0) continue;
     const bool floor = sim::isGroundLabel(p.label);
-    const bool ground = res.point_labels[i] == hfsd::kGround;
+    const bool ground = hfsd::isGround(res.point_labels[i]);
     if (floor) {
       ++s.floor_valid;
       s.floor_ground += ground;
@@ -117,7 +117,7 @@ TEST(PaperScenes, OneSigmaFilterKeepsAboutTwoThirdsOfNoisyFloor) {
     for (int c = 0; c < res.labels.cols; ++c) {
       if (!res.has_normal.at<std::uint8_t>(r, c)) continue;
       ++in_v;
-      in_g += res.labels.at<std::uint8_t>(r, c) == hfsd::kGround;
+      in_g += hfsd::isGround(res.labels.at<std::uint8_t>(r, c));
     }
   ASSERT_EQ(in_v, res.n_vertical);
   const double kept = static_cast<double>(in_g) / in_v;
@@ -188,7 +188,7 @@ TEST(PaperScenes, WallAndBoxSidesAreNeverGround) {
     const sim::SimPoint& sp = cloud.points[i];
     if (sp.range_mm == 0 || sim::isGroundLabel(sp.label)) continue;
     const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(sp.x, sp.y, sp.z);
-    const bool ground = res.point_labels[i] == hfsd::kGround;
+    const bool ground = hfsd::isGround(res.point_labels[i]);
     if (sp.label == sim::kBuilding) {
       ++wall_pts;
       if (w.z() < 0.06F) {
@@ -367,7 +367,7 @@ TEST(PaperKitti, LabelsEveryPointOfFrame0) {
     l &= 0xFFFFU;
     if (l == 0 || l == 1 || l == 70) continue;
     const bool truth = l == 40 || l == 44 || l == 48 || l == 49 || l == 60 || l == 72;
-    const bool pred = res.point_labels[i] == hfsd::kGround;
+    const bool pred = hfsd::isGround(res.point_labels[i]);
     tp += truth && pred;
     fp += !truth && pred;
     fn += truth && !pred;

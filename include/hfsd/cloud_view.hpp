@@ -36,6 +36,10 @@ struct CloudView {
   std::uint32_t point_step = 0;
   std::uint32_t row_step = 0;
   FieldLayout x, y, z;
+  /// Optional return strength (`intensity`, KITTI remission, Ouster reflectivity) in any
+  /// scale: the detector only compares it with the ground under the vehicle in the same
+  /// cloud (the terrain cue). Not present: that cue is left out.
+  FieldLayout intensity;
   bool is_bigendian = false;
 
   std::size_t size() const { return static_cast<std::size_t>(width) * height; }
@@ -71,7 +75,8 @@ std::string checkCloud(const CloudView& cloud);
 void validateCloud(const CloudView& cloud);
 
 /// Convenience: view of a packed float array with `floats_per_point` floats per
-/// point and x, y, z as the first three (e.g. KITTI .bin: 4).
+/// point and x, y, z as the first three (e.g. KITTI .bin: 4); with 4 or more floats the
+/// fourth is the intensity (KITTI's remission).
 CloudView packedFloatView(const float* data, std::size_t n_points, std::uint32_t floats_per_point = 3,
                           std::uint32_t height = 1);
 

@@ -15,7 +15,13 @@
 
 namespace hfsd {
 
-enum Label : std::uint8_t { kInvalid = 0, kGround = 1, kObstacle = 2 };
+/// Per-pixel and per-point labels. Ground is split by its surface (method local): kGround is
+/// paved, drivable ground (asphalt, concrete, markings); kTerrain is ground that is rough or
+/// unpaved (grass, soil, gravel). Both are ground (isGround()).
+enum Label : std::uint8_t { kInvalid = 0, kGround = 1, kObstacle = 2, kTerrain = 3 };
+
+/// True for both ground labels (kGround: paved, kTerrain).
+constexpr bool isGround(std::uint8_t label) { return label == kGround || label == kTerrain; }
 
 /// Everything the detector made for one cloud. Buffers are reused across clouds.
 struct Result {
@@ -25,18 +31,22 @@ struct Result {
   cv::Mat normal_z;     ///< CV_32F, z of the unit normal in the target frame = cos(gamma), NaN where none
   cv::Mat has_normal;   ///< CV_8U 255/0
   cv::Mat z_target;     ///< CV_32F, z of each valid pixel in the target frame
-  cv::Mat labels;       ///< CV_8U per pixel: kInvalid / kGround / kObstacle
+  cv::Mat labels;       ///< CV_8U per pixel: kInvalid / kGround / kObstacle / kTerrain
   std::vector<std::uint8_t> point_labels;  ///< per input point (cloud order)
 
   // statistics of the last cloud
   std::size_t n_points = 0;     ///< input points
-  std::size_t n_ground = 0;     ///< input points labelled ground
+  std::size_t n_ground = 0;     ///< input points labelled ground (kGround or kTerrain)
+  std::size_t n_terrain = 0;    ///< of those, the points labelled kTerrain
   std::size_t n_obstacle = 0;   ///< input points labelled obstacle
   std::size_t n_invalid = 0;    ///< input points labelled invalid
   std::size_t n_vertical = 0;   ///< pixels in V (|n_z| >= normal_z_min)
   double mu_v = 0.0;            ///< mean target-frame z over V
   double sigma_v = 0.0;         ///< standard deviation of target-frame z over V
   float ground_height = 0.0F;   ///< local: ground height at the vehicle the column walks start from
+  /// local: mean intensity of the ground within Params::terrain_reference_range (the surface
+  /// under the vehicle) the terrain cue compares with; 0 when the cloud has no intensity
+  float reference_intensity = 0.0F;
 
   /// Wall time of each stage of the last detect() (steady_clock, ms): for diagnostics and
   /// hfsd_bench, never for decisions.
@@ -45,6 +55,7 @@ struct Result {
     double normals = 0.0;       ///< the fused normals kernel (heights, distances)
     double classify = 0.0;      ///< method paper or local on the image (ground height included)
     double point_labels = 0.0;  ///< pixel labels back to the input points, counts
+    double surface = 0.0;       ///< local: ground split into paved and terrain
   } stage_ms;
 };
 
@@ -75,6 +86,7 @@ class FreeSpaceDetector {
   void consensusGround();      // local, after the neighbourhood
   void groundHeightsPadded();  // ground_z_ from the labels
   void labelPoints(const Eigen::Isometry3f& sensor_to_target);
+  void classifySurface(const CloudView& cloud);  // local, last: kGround -> kTerrain (surface_class.cpp)
   // local, projected clouds: shared points [begin, end) of the image's list; returns how many
   // became ground
   std::size_t promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin, std::size_t end);
@@ -97,6 +109,11 @@ class FreeSpaceDetector {
   std::vector<std::uint8_t> ground_group_;  // local: per row, 1 where a group of 8 columns has a ground pixel
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
+  // surface class: per row and group of columns, sums of roughness, roughness samples,
+  // intensity and ground pixels; per group, whether it is terrain; one row's roughness
+  std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_;
+  std::vector<std::uint8_t> sg_terrain_;
+  std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_;
 };
 
 }  // namespace hfsd

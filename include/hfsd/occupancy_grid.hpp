@@ -39,7 +39,19 @@ struct GridParams {
   /// stairs down) occupies the edge cells; 0 = off: every gap between two ground returns of a
   /// column is freed and no edge is found (the grid of earlier releases).
   float drop_height = 0.15F;
+  /// What terrain (ground labelled kTerrain: grass, soil) makes of a cell it frees: NotFree
+  /// (default: occupied, 100, for forklifts and cars that must stay on paved ground), Cost
+  /// (terrain_cost, 1-99: drivable at a cost, as costmap_2d reads an OccupancyGrid with
+  /// trinary_costmap false) or Free (0, as paved ground: off-road vehicles). Occupied wins over
+  /// terrain, terrain over free. Drops stay drops whatever the surface.
+  enum class Terrain { Free, Cost, NotFree };
+  Terrain terrain = Terrain::NotFree;
+  int terrain_cost = 50;  ///< the cell value of terrain with Terrain::Cost, 1-99
 };
+
+const char* toString(GridParams::Terrain t);
+/// Parse "free" / "cost" / "not_free"; throws InvalidInput naming the accepted values.
+GridParams::Terrain parseGridTerrain(const std::string& s);
 
 /// A drop edge found by the grid: the last ground return of a column before a drop (the edge
 /// lies at most one beam spacing beyond it).
@@ -127,6 +139,7 @@ class OccupancyGridBuilder {
     RayScratch(const RayScratch&);
     RayScratch& operator=(const RayScratch&);
     std::unique_ptr<detail::RayCaster> caster;
+    std::unique_ptr<detail::RayCaster> terrain;  // segments ending on terrain (GridParams::terrain)
   };
 
   GridParams params_;
@@ -151,6 +164,9 @@ class OccupancyGridBuilder {
   std::vector<std::int32_t> row_cell_, row_iv_, row_mark_;
   std::vector<std::int32_t> row_flags_, row_cont_, row_seg_, row_special_, row_behind_;
   std::vector<DropEdge> edges_;
+  cv::Mat ground_labels_;                // the labels with kTerrain as kGround: what the walk reads
+  std::vector<std::uint8_t> terr_mark_;  // per cell (+1 spare): freed by a segment ending on terrain
+  std::vector<std::int32_t> row_terr_seg_;
   RayScratch rays_;
   StageTimes stage_ms_;
 };

@@ -112,6 +112,21 @@ struct Params {
                                      ///< the walk's ground around it becomes ground (see above);
                                      ///< 0 = off (and no wall-foot check either)
 
+  // --- method local: the ground's surface (kGround paved, kTerrain rough or unpaved) ---
+  // Per image row and group of columns (about 0.7 degrees of azimuth), two cues over a
+  // window of 3 rows x 5 groups: the roughness, the mean of |z(c-k) - 2 z(c) + z(c+k)| / 2
+  // over ground pixels whose ring neighbours k columns away (about 0.35 degrees) are ground
+  // too (capped at 5 terrain_roughness each: a curb's edge is not texture), and the relative
+  // intensity, the window's mean ground intensity over the mean of the ground within
+  // terrain_reference_range of the vehicle (the surface it stands on), so any intensity scale
+  // works. The window's ground is terrain when
+  //   roughness * relative_intensity^terrain_intensity_power > terrain_roughness.
+  // Without an intensity field (or terrain_intensity_power 0) the roughness alone decides.
+  bool terrain_class = true;              ///< false: every ground pixel stays kGround
+  float terrain_roughness = 0.008F;       ///< m; see above
+  int terrain_intensity_power = 2;        ///< exponent of the relative intensity (0: not used)
+  float terrain_reference_range = 10.0F;  ///< m; horizontal distance of the ground the intensity is relative to
+
   /// Keep the unit normals in the target frame as an image (Result::normals, for display;
   /// costs about a third of the normal stage).
   bool keep_normals = false;

@@ -38,6 +38,10 @@ std::string checkCloud(const CloudView& c) {
     std::string e = checkField(name, f, c.point_step);
     if (!e.empty()) return e;
   }
+  if (c.intensity.present) {
+    std::string e = checkField("intensity", c.intensity, c.point_step);
+    if (!e.empty()) return e;
+  }
   if (c.width == 0 || c.height == 0) {
     std::ostringstream s;
     s << "empty cloud (width " << c.width << ", height " << c.height << ")";
@@ -80,6 +84,7 @@ CloudView packedFloatView(const float* data, std::size_t n_points, std::uint32_t
   v.x = {0, FieldType::Float32, true};
   v.y = {4, FieldType::Float32, true};
   v.z = {8, FieldType::Float32, true};
+  if (floats_per_point >= 4) v.intensity = {12, FieldType::Float32, true};
   return v;
 }
 

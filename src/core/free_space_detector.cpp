@@ -60,7 +60,13 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   const Clock::time_point t3 = Clock::now();
   labelPoints(sensor_to_target);
   const Clock::time_point t4 = Clock::now();
-  res.stage_ms = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4)};
+  if (local) {
+    classifySurface(cloud);
+  } else {
+    res.n_terrain = 0;
+    res.reference_intensity = 0.0F;
+  }
+  res.stage_ms = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4), ms(t4, Clock::now())};
   return res;
 }
 

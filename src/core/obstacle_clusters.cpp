@@ -61,7 +61,7 @@ HFSD_SIMD_CLONES void memberRow(int n, const std::uint8_t* __restrict lab, const
                                 float* __restrict ground, std::uint8_t* __restrict member, float lo, float hi,
                                 bool band) {
   for (int c = 0; c < n; ++c) {
-    const bool iso = lab[c] == kObstacle, isg = lab[c] == kGround;
+    const bool iso = lab[c] == kObstacle, isg = isGround(lab[c]);
     const float g = ground[c];
     const float h = zt[c] - g;
     const bool in = (h >= lo) & (h <= hi);

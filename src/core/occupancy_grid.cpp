@@ -77,7 +77,26 @@ std::string checkGridParams(const GridParams& p) {
   if (!(p.drop_height >= 0.0F) || !std::isfinite(p.drop_height)) {
     return "grid_drop_height " + std::to_string(p.drop_height) + " must be >= 0 (0 = off)";
   }
+  if (p.terrain_cost < 1 || p.terrain_cost > 99) {
+    return "grid_terrain_cost " + std::to_string(p.terrain_cost) + " must be in [1, 99]";
+  }
   return "";
+}
+
+const char* toString(GridParams::Terrain t) {
+  switch (t) {
+    case GridParams::Terrain::Free: return "free";
+    case GridParams::Terrain::Cost: return "cost";
+    case GridParams::Terrain::NotFree: return "not_free";
+  }
+  return "?";
+}
+
+GridParams::Terrain parseGridTerrain(const std::string& s) {
+  if (s == "free") return GridParams::Terrain::Free;
+  if (s == "cost") return GridParams::Terrain::Cost;
+  if (s == "not_free") return GridParams::Terrain::NotFree;
+  throw InvalidInput("unknown grid_terrain '" + s + "' (known: free, cost, not_free)");
 }
 
 bool FreeSpaceGrid::cellOf(float x, float y, int& ix, int& iy) const {
@@ -116,9 +135,11 @@ void OccupancyGridBuilder::setParams(const GridParams& params) {
   params_ = params;
 }
 
-OccupancyGridBuilder::RayScratch::RayScratch() : caster(std::make_unique<detail::RayCaster>()) {}
+OccupancyGridBuilder::RayScratch::RayScratch()
+    : caster(std::make_unique<detail::RayCaster>()), terrain(std::make_unique<detail::RayCaster>()) {}
 OccupancyGridBuilder::RayScratch::~RayScratch() = default;
-OccupancyGridBuilder::RayScratch::RayScratch(const RayScratch&) : caster(std::make_unique<detail::RayCaster>()) {}
+OccupancyGridBuilder::RayScratch::RayScratch(const RayScratch&)
+    : caster(std::make_unique<detail::RayCaster>()), terrain(std::make_unique<detail::RayCaster>()) {}
 OccupancyGridBuilder::RayScratch& OccupancyGridBuilder::RayScratch::operator=(const RayScratch&) { return *this; }
 
 namespace {
@@ -406,8 +427,24 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   if (res.labels.rows != rows || res.labels.cols != cols || res.z_target.rows != rows || res.z_target.cols != cols) {
     throw InvalidInput("result images do not match the range image");
   }
+  // The walk sees both ground labels as kGround; the surface only decides what a freed cell
+  // becomes (GridParams::terrain).
+  bool any_terrain = false;
+  ground_labels_.create(rows, cols, CV_8U);
+  for (int r = 0; r < rows; ++r) {
+    const std::uint8_t* l = res.labels.ptr<std::uint8_t>(r);
+    std::uint8_t* g = ground_labels_.ptr<std::uint8_t>(r);
+    std::uint8_t t = 0;
+    for (int c = 0; c < cols; ++c) {
+      t |= l[c] == kTerrain;
+      g[c] = l[c] == kTerrain ? static_cast<std::uint8_t>(kGround) : l[c];
+    }
+    any_terrain |= t != 0;
+  }
+  const bool split = any_terrain && params_.terrain != GridParams::Terrain::Free;
   const std::size_t n_cells = grid_.data.size();
   marks_.assign(2 * n_cells + 2, 0);
+  if (split) terr_mark_.assign(n_cells + 1, 0);
   std::uint8_t* const free_mark = marks_.data();
   std::uint8_t* const occ_mark = marks_.data() + n_cells + 1;
 
@@ -482,6 +519,11 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   const PixelConst pk{res.ground_height, lo, hi, drop, drops};
   detail::RayCaster& rays = *rays_.caster;
   rays.reset(grid_.width, grid_.height, free_mark);
+  detail::RayCaster& terrain_rays = *rays_.terrain;
+  if (split) {
+    terrain_rays.reset(grid_.width, grid_.height, terr_mark_.data());
+    row_terr_seg_.resize(nc);
+  }
   const Clock::time_point t1 = Clock::now();
 
   // The ground of column c ended in a drop before the point (x, y, z): the cells from the
@@ -514,7 +556,8 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   std::uint8_t* const marks = marks_.data();
   for (int r = rows - 1; r >= 0; --r) {
     const float* zt = res.z_target.ptr<float>(r);
-    const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);  // read as they are (no widened copy)
+    const std::uint8_t* lab = ground_labels_.ptr<std::uint8_t>(r);  // read as they are (no widened copy)
+    const std::uint8_t* surface = res.labels.ptr<std::uint8_t>(r);
     const std::uint8_t* valid = img.valid.ptr<std::uint8_t>(r);
     const float* X = img.x.ptr<float>(r);
     const float* Y = img.y.ptr<float>(r);
@@ -555,6 +598,20 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
           if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
         }
       }
+      if (split) {  // segments ending on terrain go to the terrain marks, with the pixel's own cell
+        std::int32_t* tseg = row_terr_seg_.data();
+        for (int c = a; c < b; ++c) {
+          const bool t = surface[c] == kTerrain;
+          tseg[c] = t ? seg[c] : 0;
+          seg[c] = t ? 0 : seg[c];
+        }
+        terrain_rays.addRowMetric(m, tseg + a, px + a, py + a, GX + a, GY + a, ox, oy, inv);
+        for (int c = a; c < b; ++c) {
+          if (surface[c] == kTerrain && mark[c] >= 0 && static_cast<std::size_t>(mark[c]) < n_cells) {
+            terr_mark_[static_cast<std::size_t>(mark[c])] = 1;
+          }
+        }
+      }
       rays.addRowMetric(m, seg + a, px + a, py + a, GX + a, GY + a, ox, oy, inv);  // from the last free point
       for (int c = a; c < b; ++c) marks[mark[c]] = 1;
       updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, CELL + a, IV + a, px + a,
@@ -571,8 +628,16 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     blockNext(0, cols, M, behind, block, see_over);
   }
   rays.finish();
+  if (split) terrain_rays.finish();
   const Clock::time_point t2 = Clock::now();
   cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
+  if (split) {
+    const std::int8_t value = params_.terrain == GridParams::Terrain::Cost ? static_cast<std::int8_t>(params_.terrain_cost)
+                                                                           : static_cast<std::int8_t>(kCellOccupied);
+    std::int8_t* d = grid_.data.data();
+    const std::uint8_t* t = terr_mark_.data();
+    for (std::size_t i = 0; i < n_cells; ++i) d[i] = (t[i] != 0) & (d[i] != kCellOccupied) ? value : d[i];
+  }
   stage_ms_ = {ms(t0, t1), ms(t1, t2) - rays.ms(), rays.ms(), ms(t2, Clock::now())};
   return grid_;
 }

@@ -78,6 +78,13 @@ std::string checkParams(const Params& p) {
     s << "max_points " << p.max_points << " must be >= 1";
   } else if (p.threads < 1 || p.threads > kMaxThreads) {
     s << "threads " << p.threads << " must be in [1, " << kMaxThreads << "]";
+  } else if (!finite(p.terrain_roughness) || p.terrain_roughness <= 0.0F || p.terrain_roughness > 1.0F) {
+    s << "terrain_roughness " << p.terrain_roughness << " must be in (0, 1] m";
+  } else if (p.terrain_intensity_power < 0 || p.terrain_intensity_power > 4) {
+    s << "terrain_intensity_power " << p.terrain_intensity_power << " must be in [0, 4]";
+  } else if (!finite(p.terrain_reference_range) || p.terrain_reference_range <= 0.0F ||
+             p.terrain_reference_range > 1000.0F) {
+    s << "terrain_reference_range " << p.terrain_reference_range << " must be in (0, 1000] m";
   } else {
     const std::pair<const char*, float> non_negative[] = {
         {"tight_tolerance", p.tight_tolerance}, {"height_tolerance", p.height_tolerance},

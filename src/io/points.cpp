@@ -14,6 +14,18 @@ hfsd::FieldLayout coordinate(const PackedPoints& cloud, const char* name) {
   return f;
 }
 
+// The return strength: the first of intensity, reflectivity, remission stored as FLOAT32 or
+// FLOAT64 (other types are left out: the detector then works without it).
+hfsd::FieldLayout intensity(const PackedPoints& cloud) {
+  for (const char* name : {"intensity", "reflectivity", "remission"}) {
+    const PackedPoints::Field* field = cloud.field(name);
+    if (field != nullptr && (field->datatype == PackedPoints::FLOAT32 || field->datatype == PackedPoints::FLOAT64)) {
+      return coordinate(cloud, name);
+    }
+  }
+  return {};
+}
+
 }  // namespace
 
 const PackedPoints::Field* PackedPoints::field(const std::string& name) const {
@@ -34,6 +46,7 @@ hfsd::CloudView PackedPoints::view() const {
   v.x = coordinate(*this, "x");
   v.y = coordinate(*this, "y");
   v.z = coordinate(*this, "z");
+  v.intensity = intensity(*this);
   v.is_bigendian = is_bigendian;
   return v;
 }

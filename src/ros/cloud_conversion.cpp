@@ -310,8 +310,9 @@ inline std::uint32_t runEnd(const std::uint8_t* lab, std::uint32_t c, std::uint3
 }
 
 // Dense outputs in one pass over the labels: each run of consecutive points (within a row) of
-// one class is one memcpy into its output, mapped (`mapper`, may be null) while it is still in
-// cache. `dst[k]` is where the next point of class k goes (null: class k not built).
+// one class is one memcpy into each output it belongs to, mapped (`mapper`, may be null)
+// while it is still in cache. `dst[k]` is where the next point of output k goes (null: not
+// built): 0 ground (kGround and kTerrain), 1 obstacles, 2 drivable (kGround).
 void copyRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, std::uint8_t* dst[3],
               const PointMapper* mapper) {
   const std::size_t step = view.point_step;
@@ -324,12 +325,22 @@ void copyRuns(const CloudView& view, const std::vector<std::uint8_t>& labels, st
       const std::uint8_t cls = lab[c];
       const std::uint32_t begin = c;
       c = runEnd(lab, c + 1, view.width, cls);
-      std::uint8_t*& out = dst[cls <= kObstacle ? cls : 0];
-      if (!out) continue;
+      std::uint8_t** targets[2] = {nullptr, nullptr};
+      if (cls == kGround) {
+        targets[0] = &dst[0];
+        targets[1] = &dst[2];
+      } else if (cls == kTerrain) {
+        targets[0] = &dst[0];
+      } else if (cls == kObstacle) {
+        targets[0] = &dst[1];
+      }
       const std::size_t n = c - begin, bytes = n * step;
-      std::memcpy(out, row + begin * step, bytes);
-      if (mapper) mapper->apply(out, n);
-      out += bytes;
+      for (std::uint8_t** t : targets) {
+        if (!t || !*t) continue;
+        std::memcpy(*t, row + begin * step, bytes);
+        if (mapper) mapper->apply(*t, n);
+        *t += bytes;
+      }
     }
   }
 }
@@ -379,24 +390,28 @@ CloudView viewOf(const sensor_msgs::PointCloud2& msg) {
 
 void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
                   const std::vector<std::uint8_t>& point_labels, const OutputOptions& o,
-                  sensor_msgs::PointCloud2* ground, sensor_msgs::PointCloud2* obstacles) {
+                  sensor_msgs::PointCloud2* ground, sensor_msgs::PointCloud2* obstacles,
+                  sensor_msgs::PointCloud2* drivable) {
   if (point_labels.size() != view.size()) {
     throw InvalidInput("point_labels has " + std::to_string(point_labels.size()) + " labels for a cloud of " +
                        std::to_string(view.size()) + " points");
   }
-  if (!ground && !obstacles) return;
-  std::size_t n_ground = 0, n_obstacle = 0;
+  if (!ground && !obstacles && !drivable) return;
+  std::size_t n_paved = 0, n_terrain = 0, n_obstacle = 0;
   for (const std::uint8_t l : point_labels) {
-    n_ground += l == kGround;
+    n_paved += l == kGround;
+    n_terrain += l == kTerrain;
     n_obstacle += l == kObstacle;
   }
-  if (ground) prepareOutput(in, o, n_ground, *ground);
+  if (ground) prepareOutput(in, o, n_paved + n_terrain, *ground);
   if (obstacles) prepareOutput(in, o, n_obstacle, *obstacles);
+  if (drivable) prepareOutput(in, o, n_paved, *drivable);
 
   // With an identity transform the member points are plain byte copies.
   const bool transform = !o.sensor_to_output.matrix().isIdentity(0.0);
   if (!o.organized) {
-    std::uint8_t* dst[3] = {nullptr, ground ? ground->data.data() : nullptr, obstacles ? obstacles->data.data() : nullptr};
+    std::uint8_t* dst[3] = {ground ? ground->data.data() : nullptr, obstacles ? obstacles->data.data() : nullptr,
+                            drivable ? drivable->data.data() : nullptr};
     const PointMapper mapper(view, o.sensor_to_output);
     copyRuns(view, point_labels, dst, transform ? &mapper : nullptr);
     return;
@@ -408,31 +423,38 @@ void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
 
   std::uint8_t* dst_ground = ground ? ground->data.data() : nullptr;
   std::uint8_t* dst_obstacle = obstacles ? obstacles->data.data() : nullptr;
+  std::uint8_t* dst_drivable = drivable ? drivable->data.data() : nullptr;
   std::size_t i = 0;
   for (std::uint32_t r = 0; r < view.height; ++r) {
     for (std::uint32_t c = 0; c < view.width; ++c, ++i) {
       const std::uint8_t* src = view.point(r, c);
       const std::uint8_t label = point_labels[i];
-      std::uint8_t* member = nullptr;
-      // Organized: every point goes to both outputs; the one it does not belong to gets NaN x/y/z.
-      for (auto [dst, cls] : {std::pair<std::uint8_t**, std::uint8_t>{&dst_ground, kGround}, {&dst_obstacle, kObstacle}}) {
-        if (!*dst) continue;
-        std::memcpy(*dst, src, step);
-        if (label == cls) {
-          member = *dst;
+      // Organized: every point goes to every output; those it does not belong to get NaN x/y/z.
+      const bool in_output[3] = {isGround(label), label == kObstacle, label == kGround};
+      std::uint8_t** dsts[3] = {&dst_ground, &dst_obstacle, &dst_drivable};
+      std::uint8_t* members[3] = {nullptr, nullptr, nullptr};
+      for (int k = 0; k < 3; ++k) {
+        std::uint8_t*& dst = *dsts[k];
+        if (!dst) continue;
+        std::memcpy(dst, src, step);
+        if (in_output[k]) {
+          members[k] = dst;
         } else {
-          writeCoordinate(*dst, view.x, nan);
-          writeCoordinate(*dst, view.y, nan);
-          writeCoordinate(*dst, view.z, nan);
+          writeCoordinate(dst, view.x, nan);
+          writeCoordinate(dst, view.y, nan);
+          writeCoordinate(dst, view.z, nan);
         }
-        *dst += step;
+        dst += step;
       }
-      if (member && transform) {
+      if (transform && (members[0] || members[1] || members[2])) {
         const Eigen::Vector3d p(readCoordinate(src, view.x), readCoordinate(src, view.y), readCoordinate(src, view.z));
         const Eigen::Vector3d q = R * p + t;
-        writeCoordinate(member, view.x, q.x());
-        writeCoordinate(member, view.y, q.y());
-        writeCoordinate(member, view.z, q.z());
+        for (std::uint8_t* member : members) {
+          if (!member) continue;
+          writeCoordinate(member, view.x, q.x());
+          writeCoordinate(member, view.y, q.y());
+          writeCoordinate(member, view.z, q.z());
+        }
       }
     }
   }
@@ -518,7 +540,10 @@ void labelsToColor(const cv::Mat& labels, cv::Mat& rgb) {
     const auto* l = labels.ptr<std::uint8_t>(r);
     auto* p = rgb.ptr<cv::Vec3b>(r);
     for (int c = 0; c < labels.cols; ++c) {
-      p[c] = l[c] == kGround ? cv::Vec3b(0, 200, 0) : l[c] == kObstacle ? cv::Vec3b(230, 0, 0) : cv::Vec3b(0, 0, 0);
+      p[c] = l[c] == kGround     ? cv::Vec3b(0, 200, 0)
+             : l[c] == kObstacle ? cv::Vec3b(230, 0, 0)
+             : l[c] == kTerrain  ? cv::Vec3b(170, 140, 40)
+                                 : cv::Vec3b(0, 0, 0);
     }
   }
 }

@@ -62,15 +62,17 @@ struct OutputOptions {
   bool organized = false;  ///< keep H x W, non-members get NaN x/y/z (other bytes kept)
 };
 
-/// Builds the clouds of the points labelled `kGround` (1) and `kObstacle` (2) in one pass.
+/// Builds the clouds of the ground (points labelled `kGround` 1 or `kTerrain` 3), of the
+/// obstacles (`kObstacle` 2) and of the drivable ground (`kGround` alone) in one pass.
 /// `point_labels` has one label per input point in cloud order (hfsd::Result::point_labels).
-/// `view` must be viewOf(in). Either output may be nullptr (not built). Outputs have the
+/// `view` must be viewOf(in). Any output may be nullptr (not built). Outputs have the
 /// input's header stamp, fields, point_step and endianness; dense outputs are 1 x N with
 /// is_dense = true, organized ones keep width x height with is_dense = false.
 /// Throws hfsd::InvalidInput when point_labels does not match the cloud.
 void splitByLabel(const sensor_msgs::PointCloud2& in, const CloudView& view,
                   const std::vector<std::uint8_t>& point_labels, const OutputOptions& options,
-                  sensor_msgs::PointCloud2* ground, sensor_msgs::PointCloud2* obstacles);
+                  sensor_msgs::PointCloud2* ground, sensor_msgs::PointCloud2* obstacles,
+                  sensor_msgs::PointCloud2* drivable = nullptr);
 
 /// Builds the cloud of the points with a cluster (hfsd::ClusterResult::point_cluster >= 0), in
 /// cloud order, dense 1 x N: every input field byte-for-byte (x/y/z in the output frame, as

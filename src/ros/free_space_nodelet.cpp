@@ -98,6 +98,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       std::lock_guard<std::mutex> lock(state_mutex_);
       ground_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "ground", 1);
       obstacles_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "obstacles", 1);
+      drivable_pub_ = advertise<sensor_msgs::PointCloud2>(*nh_, "drivable", 1);
       labels_pub_ = advertise<sensor_msgs::Image>(*nh_, "labels", 1);
       labels_color_pub_ = advertise<sensor_msgs::Image>(*nh_, "labels_color", 1);
       normals_pub_ = advertise<sensor_msgs::Image>(*nh_, "normals", 1);
@@ -415,6 +416,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       };
       keep("ground", o.ground);
       keep("obstacles", o.obstacles);
+      keep("drivable", o.drivable);
       keep("labels", o.labels);
       keep("labels_color", o.labels_color);
       keep("normals", o.normals);
@@ -428,6 +430,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     }
     if (o.ground) ground_pub_.publish(o.ground);
     if (o.obstacles) obstacles_pub_.publish(o.obstacles);
+    if (o.drivable) drivable_pub_.publish(o.drivable);
     if (o.labels) labels_pub_.publish(o.labels);
     if (o.labels_color) labels_color_pub_.publish(o.labels_color);
     if (o.normals) normals_pub_.publish(o.normals);
@@ -445,6 +448,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     WantedOutputs w;
     w.ground = ground_pub_.getNumSubscribers() > 0;
     w.obstacles = obstacles_pub_.getNumSubscribers() > 0;
+    w.drivable = drivable_pub_.getNumSubscribers() > 0;
     w.labels = labels_pub_.getNumSubscribers() > 0;
     w.labels_color = labels_color_pub_.getNumSubscribers() > 0;
     w.normals = normals_pub_.getNumSubscribers() > 0;
@@ -538,7 +542,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   OutputBuilders builders_;
   Settings settings_;
   HFSDConfig config_;
-  ros::Publisher ground_pub_, obstacles_pub_, labels_pub_, labels_color_pub_, normals_pub_;
+  ros::Publisher ground_pub_, obstacles_pub_, drivable_pub_, labels_pub_, labels_color_pub_, normals_pub_;
   ros::Publisher grid_pub_, markers_pub_, clusters_cloud_pub_, labelled_pub_, drop_edges_pub_;
   ros::Publisher ground_indices_pub_, obstacle_indices_pub_;
   // touched only by NodeletLazy's connection callbacks

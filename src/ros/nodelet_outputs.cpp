@@ -15,7 +15,7 @@
 namespace hfsd {
 
 void buildIndices(const sensor_msgs::PointCloud2& in, const std::vector<std::uint8_t>& point_labels,
-                  std::uint8_t label, pcl_msgs::PointIndices& out) {
+                  bool (*member)(std::uint8_t), pcl_msgs::PointIndices& out) {
   const std::size_t n = static_cast<std::size_t>(in.width) * in.height;
   if (point_labels.size() != n) {
     throw InvalidInput("point_labels has " + std::to_string(point_labels.size()) + " labels for a cloud of " +
@@ -23,11 +23,11 @@ void buildIndices(const sensor_msgs::PointCloud2& in, const std::vector<std::uin
   }
   out.header = in.header;
   std::size_t members = 0;
-  for (const std::uint8_t l : point_labels) members += l == label;
+  for (const std::uint8_t l : point_labels) members += member(l) ? 1 : 0;
   out.indices.resize(members);  // n <= INT32_MAX (checkCloud): every index fits
   std::int32_t* dst = out.indices.data();
   for (std::size_t i = 0; i < n; ++i) {
-    if (point_labels[i] == label) *dst++ = static_cast<std::int32_t>(i);
+    if (member(point_labels[i])) *dst++ = static_cast<std::int32_t>(i);
   }
 }
 
@@ -49,7 +49,7 @@ void buildLabelled(const sensor_msgs::PointCloud2& in, const CloudView& view, co
   for (int c = 0; c < cols; ++c) {
     float g = result.ground_height;
     for (int r = rows - 1; r >= 0; --r) {
-      if (result.labels.at<std::uint8_t>(r, c) == kGround) g = result.z_target.at<float>(r, c);
+      if (isGround(result.labels.at<std::uint8_t>(r, c))) g = result.z_target.at<float>(r, c);
       local_ground[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c)] = g;
     }
   }
@@ -137,12 +137,14 @@ Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, 
   }
   out.ground = take(pools.ground, want.ground);
   out.obstacles = take(pools.obstacles, want.obstacles);
-  ros_conversion::splitByLabel(in, view, result.point_labels, o, out.ground.get(), out.obstacles.get());
+  out.drivable = take(pools.drivable, want.drivable);
+  ros_conversion::splitByLabel(in, view, result.point_labels, o, out.ground.get(), out.obstacles.get(),
+                               out.drivable.get());
 
   out.ground_indices = take(pools.ground_indices, want.ground_indices);
-  if (out.ground_indices) buildIndices(in, result.point_labels, kGround, *out.ground_indices);
+  if (out.ground_indices) buildIndices(in, result.point_labels, isGround, *out.ground_indices);
   out.obstacle_indices = take(pools.obstacle_indices, want.obstacle_indices);
-  if (out.obstacle_indices) buildIndices(in, result.point_labels, kObstacle, *out.obstacle_indices);
+  if (out.obstacle_indices) buildIndices(in, result.point_labels, isObstacle, *out.obstacle_indices);
 
   // The images have the range image's layout; labels are per pixel of the sensor's image,
   // normals are unit vectors in target_frame (zero where none).

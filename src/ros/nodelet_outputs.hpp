@@ -28,14 +28,14 @@ namespace hfsd {
 
 /// Which outputs have a subscriber.
 struct WantedOutputs {
-  bool ground = false, obstacles = false, labels = false, labels_color = false, normals = false;
+  bool ground = false, obstacles = false, drivable = false, labels = false, labels_color = false, normals = false;
   bool grid = false, markers = false, clusters_cloud = false, labelled = false, drop_edges = false;
   bool ground_indices = false, obstacle_indices = false;
 };
 
 /// The messages of one cloud; null where nobody listens.
 struct Outputs {
-  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud, labelled, drop_edges;
+  boost::shared_ptr<sensor_msgs::PointCloud2> ground, obstacles, drivable, clusters_cloud, labelled, drop_edges;
   boost::shared_ptr<sensor_msgs::Image> labels, labels_color, normals;
   boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
   boost::shared_ptr<visualization_msgs::MarkerArray> markers;
@@ -44,7 +44,7 @@ struct Outputs {
 
 /// One pool per recycled output (the marker array, nested vectors of strings, is made anew).
 struct OutputPools {
-  MessagePool<sensor_msgs::PointCloud2> ground, obstacles, clusters_cloud, labelled, drop_edges;
+  MessagePool<sensor_msgs::PointCloud2> ground, obstacles, drivable, clusters_cloud, labelled, drop_edges;
   MessagePool<sensor_msgs::Image> labels, labels_color, normals;
   MessagePool<nav_msgs::OccupancyGrid> grid;
   MessagePool<pcl_msgs::PointIndices> ground_indices, obstacle_indices;
@@ -63,13 +63,17 @@ struct OutputBuilders {
 };
 
 /// `ground_indices` / `obstacle_indices`: header = the input's, indices (ascending) of the
-/// input points labelled `label` (row-major r * width + c for an organized cloud).
+/// input points whose label `member` accepts (isGround: kGround and kTerrain, as `ground`;
+/// row-major r * width + c for an organized cloud).
 /// Throws hfsd::InvalidInput when point_labels does not match the cloud.
 void buildIndices(const sensor_msgs::PointCloud2& in, const std::vector<std::uint8_t>& point_labels,
-                  std::uint8_t label, pcl_msgs::PointIndices& out);
+                  bool (*member)(std::uint8_t), pcl_msgs::PointIndices& out);
+
+/// The label tests of buildIndices.
+inline bool isObstacle(std::uint8_t label) { return label == kObstacle; }
 
 /// `labelled`: `in` (header, layout, every byte) with two fields appended, `label` (uint8: 0
-/// invalid, 1 ground, 2 obstacle, Result::point_labels) and `height` (float32, m: the point's
+/// invalid, 1 ground paved, 2 obstacle, 3 ground terrain: Result::point_labels) and `height` (float32, m: the point's
 /// target-frame z above the local ground, i.e. above the last ground pixel at or below its
 /// pixel in its image column, walking up from the vehicle, or above Result::ground_height
 /// where the column has none yet, as the grid and the clusters measure obstacles; NaN for

@@ -100,7 +100,8 @@ Options:
                               not scored, black = no point; errors are drawn on top.
   --help                      this text
 
-Scoring: predicted ground = label kGround. kObstacle AND kInvalid (no return, out of
+Scoring: predicted ground = labels kGround and kTerrain (benchmark) or kGround alone
+(hfsd: free space is paved ground). kObstacle AND kInvalid (no return, out of
 [min_range, max_range]) are predicted non-ground, so a ground point the detector could not
 use counts as a miss. Totals are summed over all scored points of all scans (not a mean of
 per-scan values). hz = scans / total time of detect() (or the RANSAC fit) alone, steady_clock,
@@ -327,6 +328,7 @@ int run(const Options& o) {
   std::unique_ptr<RansacBaseline> ransac;
   ToolParams params;
   Confusion total;
+  SurfaceSplit surface;
   Breakdown total_breakdown;
   // Per sequence (several sequences): sums in the order the sequences were given.
   struct Group {
@@ -398,9 +400,9 @@ int run(const Options& o) {
     const Confusion c = score(o.protocol, *predicted, f.labels);
     std::uint64_t n_ground = 0, n_obstacle = 0, n_invalid = 0;
     for (const std::uint8_t p : *predicted) {
-      n_ground += p == hfsd::kGround;
+      n_ground += hfsd::isGround(p);
       n_obstacle += p == hfsd::kObstacle;
-      n_invalid += p != hfsd::kGround && p != hfsd::kObstacle;
+      n_invalid += !hfsd::isGround(p) && p != hfsd::kObstacle;
     }
     printRow(l.name, f.view.size(), n_invalid, c, ms);
     std::fflush(stdout);
@@ -419,6 +421,7 @@ int run(const Options& o) {
       g.ms += ms;
     }
     total += c;
+    surface += surfaceSplit(*predicted, f.labels);
     total_points += f.view.size();
     total_invalid += n_invalid;
     total_ms += ms;
@@ -451,6 +454,7 @@ int run(const Options& o) {
 
   for (const Group& g : groups) printRow("SEQ " + g.name, g.points, g.invalid, g.c, g.ms);
   printRow("TOTAL", total_points, total_invalid, total, total_ms);
+  std::printf("%s\n", surfaceLine(surface).c_str());
   if (o.breakdown) {
     for (const Group& g : groups) printBreakdown(g.b, "sequence " + g.name);
     printBreakdown(total_breakdown, "TOTAL");

@@ -126,7 +126,7 @@ void checkResult(const hfsd::Result& r, const hfsd::CloudView& view, const hfsd:
     // Only `local` on a projected image relabels a point: one that shares an obstacle pixel
     // with the nearer point the pixel holds may be ground (the shared points' stage).
     HFSD_FUZZ_REQUIRE(p.method == hfsd::Method::Local && r.image.projected && pix >= 0);
-    HFSD_FUZZ_REQUIRE(pixel_label == hfsd::kObstacle && r.point_labels[i] == hfsd::kGround);
+    HFSD_FUZZ_REQUIRE(pixel_label == hfsd::kObstacle && hfsd::isGround(r.point_labels[i]));
     HFSD_FUZZ_REQUIRE(r.image.pixel_point.ptr<std::int32_t>()[pix] != static_cast<std::int32_t>(i));
   }
   if (p.keep_normals) HFSD_FUZZ_REQUIRE(r.normals.rows == rows && r.normals.cols == cols);

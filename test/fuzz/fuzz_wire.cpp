@@ -211,7 +211,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::size_t n_ground = 0, n_obstacle = 0;
   for (const std::uint8_t l : r.point_labels) {
     HFSD_FUZZ_REQUIRE(l <= hfsd::kObstacle);
-    n_ground += l == hfsd::kGround;
+    n_ground += hfsd::isGround(l);
     n_obstacle += l == hfsd::kObstacle;
   }
   HFSD_FUZZ_REQUIRE(n_ground == r.n_ground && n_obstacle == r.n_obstacle);

@@ -863,7 +863,7 @@ TEST(FreeSpaceNodelet, DynamicReconfigureTakesEffectOnTheNextCloud) {
       const std::size_t i = static_cast<std::size_t>(r) * cloud.width + c;
       const std::uint8_t* a = cloud.data.data() + r * cloud.row_step + c * cloud.point_step;
       const std::uint8_t* b = g3->data.data() + r * g3->row_step + c * g3->point_step;
-      if (full.point_labels[i] == hfsd::kGround) {
+      if (hfsd::isGround(full.point_labels[i])) {
         ++members;
         ASSERT_EQ(0, std::memcmp(a, b, cloud.point_step)) << "sensor-frame member not byte-identical at " << i;
       } else {

@@ -105,6 +105,10 @@ class FreeSpaceSegmentation : public pcl::PCLBase<PointT> {
   /// empty and a PCL_ERROR printed, when there is nothing usable to segment (see above); an
   /// empty index set is not an error (true, both outputs empty).
   bool segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles);
+  /// The same, and `drivable`: the ground points of the paved surface (label kGround), the
+  /// ground without its terrain (kTerrain: grass, soil; Params::terrain_class). `ground`
+  /// holds both. A point type with an `intensity` field gives the terrain cue its intensity.
+  bool segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles, pcl::PointIndices& drivable);
 
   /// Everything the core made in the last successful segment(): the range image, per-pixel
   /// labels, mu_V / sigma_V. Its point_labels are in the order of the points the core saw:
@@ -123,7 +127,8 @@ class FreeSpaceSegmentation : public pcl::PCLBase<PointT> {
   /// The core's view of the whole input cloud, in place.
   CloudView inputView() const;
   /// Runs the core; throws hfsd::InvalidInput on a cloud it refuses.
-  bool run(pcl::PointIndices& ground, pcl::PointIndices& obstacles);
+  bool segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles, pcl::PointIndices* drivable);
+  bool run(pcl::PointIndices& ground, pcl::PointIndices& obstacles, pcl::PointIndices* drivable);
 
   FreeSpaceDetector detector_;
   Eigen::Isometry3f sensor_to_target_ = Eigen::Isometry3f::Identity();

@@ -57,7 +57,7 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
       const int col = static_cast<int>(std::floor(centre - q.y() * inv_res));
       const int row = static_cast<int>(std::floor(centre - q.x() * inv_res));
       if (col < 0 || col >= n || row < 0 || row >= n) continue;
-      const bool pred_ground = predicted[i] == hfsd::kGround;
+      const bool pred_ground = predictedGround(protocol, predicted[i]);
       std::uint8_t k = kUnscoredCat;
       switch (groundTruth(protocol, raw_labels[i])) {
         case Truth::Unscored: k = kUnscoredCat; break;

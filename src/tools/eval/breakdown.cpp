@@ -192,7 +192,7 @@ Breakdown breakdown(const hfsd::CloudView& cloud, const Eigen::Isometry3f& senso
     const Truth t = groundTruth(protocol, raw_labels[i]);
     if (t == Truth::Unscored) continue;
     const Eigen::Vector3f q = targetPoint(cloud, sensor_to_target, i);
-    const bool pg = predicted[i] == hfsd::kGround;
+    const bool pg = predictedGround(protocol, predicted[i]);
     const bool fp = pg && t == Truth::NonGround, fn = !pg && t == Truth::Ground;
     Breakdown::Count& c = b.per_class[io::semanticClass(raw_labels[i])];
     Breakdown::Count& r = b.per_range[rangeBand(std::hypot(q.x(), q.y()))];

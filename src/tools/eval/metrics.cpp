@@ -1,6 +1,7 @@
 #include "tools/eval/metrics.hpp"
 
 #include <limits>
+#include <cstdio>
 #include <sstream>
 
 #include "tools/eval/errors.hpp"
@@ -69,6 +70,10 @@ Metrics computeMetrics(const Confusion& c) {
   return m;
 }
 
+bool predictedGround(Protocol protocol, std::uint8_t label) {
+  return protocol == Protocol::Benchmark ? hfsd::isGround(label) : label == hfsd::kGround;
+}
+
 Confusion score(Protocol protocol, const std::vector<std::uint8_t>& predicted,
                 const std::vector<std::uint32_t>& raw_labels) {
   if (predicted.size() != raw_labels.size()) {
@@ -78,9 +83,53 @@ Confusion score(Protocol protocol, const std::vector<std::uint8_t>& predicted,
   }
   Confusion c;
   for (std::size_t i = 0; i < predicted.size(); ++i) {
-    c.add(predicted[i] == hfsd::kGround, groundTruth(protocol, raw_labels[i]));
+    c.add(predictedGround(protocol, predicted[i]), groundTruth(protocol, raw_labels[i]));
   }
   return c;
+}
+
+SurfaceSplit& SurfaceSplit::operator+=(const SurfaceSplit& o) {
+  paved_as_paved += o.paved_as_paved;
+  paved_as_terrain += o.paved_as_terrain;
+  terrain_as_paved += o.terrain_as_paved;
+  terrain_as_terrain += o.terrain_as_terrain;
+  vegetation_as_paved += o.vegetation_as_paved;
+  vegetation_as_terrain += o.vegetation_as_terrain;
+  return *this;
+}
+
+SurfaceSplit surfaceSplit(const std::vector<std::uint8_t>& predicted, const std::vector<std::uint32_t>& raw_labels) {
+  if (predicted.size() != raw_labels.size()) throw EvalError("surface split: prediction and labels differ in length");
+  SurfaceSplit s;
+  for (std::size_t i = 0; i < predicted.size(); ++i) {
+    const std::uint8_t p = predicted[i];
+    if (!hfsd::isGround(p)) continue;
+    const bool t = p == hfsd::kTerrain;
+    switch (raw_labels[i] & 0xFFFFU) {
+      case 40: case 44: case 48: case 49: case 60: (t ? s.paved_as_terrain : s.paved_as_paved)++; break;
+      case 72: (t ? s.terrain_as_terrain : s.terrain_as_paved)++; break;
+      case 70: (t ? s.vegetation_as_terrain : s.vegetation_as_paved)++; break;
+      default: break;
+    }
+  }
+  return s;
+}
+
+std::string surfaceLine(const SurfaceSplit& s) {
+  const auto share = [](std::uint64_t part, std::uint64_t other) {
+    const std::uint64_t n = part + other;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.2f%%", n ? 100.0 * static_cast<double>(part) / static_cast<double>(n) : 0.0);
+    return std::string(buf);
+  };
+  std::ostringstream o;
+  o << "SURFACE paved_ground=" << s.paved_as_paved + s.paved_as_terrain
+    << " as_paved=" << share(s.paved_as_paved, s.paved_as_terrain)
+    << " terrain_ground=" << s.terrain_as_paved + s.terrain_as_terrain
+    << " as_terrain=" << share(s.terrain_as_terrain, s.terrain_as_paved)
+    << " vegetation_ground=" << s.vegetation_as_paved + s.vegetation_as_terrain
+    << " as_terrain=" << share(s.vegetation_as_terrain, s.vegetation_as_paved);
+  return o.str();
 }
 
 }  // namespace eval

@@ -65,11 +65,30 @@ struct Metrics {
 
 Metrics computeMetrics(const Confusion& c);
 
-/// Scores per-point predictions (hfsd::Label: only kGround counts as predicted ground;
-/// kObstacle and kInvalid are predicted non-ground) against raw SemanticKITTI labels.
+/// Whether a predicted label counts as ground under a protocol: benchmark (ground
+/// segmentation) both ground labels, kGround and kTerrain; hfsd (free space) kGround only.
+bool predictedGround(Protocol protocol, std::uint8_t label);
+
+/// Scores per-point predictions (hfsd::Label, counted by predictedGround(); kObstacle and
+/// kInvalid are predicted non-ground) against raw SemanticKITTI labels.
 /// Throws EvalError when the two vectors differ in length.
 Confusion score(Protocol protocol, const std::vector<std::uint8_t>& predicted,
                 const std::vector<std::uint32_t>& raw_labels);
+
+/// How the ground labels split by surface: points of the paved classes (40, 44, 48, 49, 60),
+/// terrain (72) and vegetation (70) predicted kGround (paved) or kTerrain.
+struct SurfaceSplit {
+  std::uint64_t paved_as_paved = 0, paved_as_terrain = 0;
+  std::uint64_t terrain_as_paved = 0, terrain_as_terrain = 0;
+  std::uint64_t vegetation_as_paved = 0, vegetation_as_terrain = 0;
+  SurfaceSplit& operator+=(const SurfaceSplit& o);
+};
+
+SurfaceSplit surfaceSplit(const std::vector<std::uint8_t>& predicted, const std::vector<std::uint32_t>& raw_labels);
+
+/// One line: "SURFACE paved_ground=N as_terrain=P% terrain_ground=N as_terrain=P% ..."
+/// (each share of the points of that class predicted ground).
+std::string surfaceLine(const SurfaceSplit& s);
 
 }  // namespace eval
 }  // namespace hfsd

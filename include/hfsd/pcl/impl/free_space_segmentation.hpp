@@ -42,6 +42,14 @@ inline Params segmentationDefaults() {
   return p;
 }
 
+// A point type with a float member `intensity` (pcl::PointXYZI, PointXYZINormal, ...): the
+// terrain cue's intensity.
+template <typename T, typename = void>
+struct HasFloatIntensity : std::false_type {};
+template <typename T>
+struct HasFloatIntensity<T, std::void_t<decltype(std::declval<const T&>().intensity)>>
+    : std::is_same<std::decay_t<decltype(std::declval<const T&>().intensity)>, float> {};
+
 }  // namespace pcl_detail
 
 template <typename PointT>
@@ -84,13 +92,29 @@ CloudView FreeSpaceSegmentation<PointT>::inputView() const {
   v.x = FieldLayout{pcl_detail::memberOffset(p0, p0.x), type, true};
   v.y = FieldLayout{pcl_detail::memberOffset(p0, p0.y), type, true};
   v.z = FieldLayout{pcl_detail::memberOffset(p0, p0.z), type, true};
+  if constexpr (pcl_detail::HasFloatIntensity<PointT>::value) {
+    v.intensity = FieldLayout{pcl_detail::memberOffset(p0, p0.intensity), FieldType::Float32, true};
+  }
   return v;
 }
 
 template <typename PointT>
 bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles) {
+  return segment(ground, obstacles, nullptr);
+}
+
+template <typename PointT>
+bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles,
+                                            pcl::PointIndices& drivable) {
+  return segment(ground, obstacles, &drivable);
+}
+
+template <typename PointT>
+bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles,
+                                            pcl::PointIndices* drivable) {
   ground.indices.clear();
   obstacles.indices.clear();
+  if (drivable) drivable->indices.clear();
   if (!input_) {
     PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] No input cloud: call setInputCloud() first.\n");
     return false;
@@ -109,7 +133,7 @@ bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::Poin
   if (!initCompute()) return false;
   bool ok = false;
   try {
-    ok = run(ground, obstacles);
+    ok = run(ground, obstacles, drivable);
   } catch (const InvalidInput& e) {
     PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] %s\n", e.what());
     ok = false;
@@ -117,13 +141,15 @@ bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::Poin
   if (!ok) {
     ground.indices.clear();
     obstacles.indices.clear();
+    if (drivable) drivable->indices.clear();
   }
   deinitCompute();
   return ok;
 }
 
 template <typename PointT>
-bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointIndices& obstacles) {
+bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointIndices& obstacles,
+                                        pcl::PointIndices* drivable) {
   const PointCloud& cloud = *input_;
   const std::size_t n = cloud.size();
 
@@ -133,8 +159,9 @@ bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointInd
     obstacles.indices.reserve(res.n_obstacle);
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint8_t l = res.point_labels[i];
-      if (l == kGround) ground.indices.push_back(static_cast<pcl::index_t>(i));
+      if (isGround(l)) ground.indices.push_back(static_cast<pcl::index_t>(i));
       else if (l == kObstacle) obstacles.indices.push_back(static_cast<pcl::index_t>(i));
+      if (drivable && l == kGround) drivable->indices.push_back(static_cast<pcl::index_t>(i));
     }
     return true;
   }
@@ -173,8 +200,9 @@ bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointInd
   const Result& res = detector_.detect(view, sensor_to_target_);
   for (std::size_t k = 0; k < order_.size(); ++k) {
     const std::uint8_t l = res.point_labels[organized ? static_cast<std::size_t>(order_[k]) : k];
-    if (l == kGround) ground.indices.push_back(order_[k]);
+    if (isGround(l)) ground.indices.push_back(order_[k]);
     else if (l == kObstacle) obstacles.indices.push_back(order_[k]);
+    if (drivable && l == kGround) drivable->indices.push_back(order_[k]);
   }
   return true;
 }
