@@ -111,7 +111,7 @@ class FreeSpaceDetector {
   std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
   // surface class: per row and group of columns, sums of roughness, roughness samples,
   // intensity and ground pixels; per group, whether it is terrain; one row's roughness
-  std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_;
+  std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_, sg_ground_;
   std::vector<std::uint8_t> sg_terrain_;
   std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_;
 };
