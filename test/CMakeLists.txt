@@ -31,6 +31,7 @@ hfsd_gtest(test_simd hfsd_core)          # hand-written AVX-512 paths against th
 target_include_directories(test_simd PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal headers ("core/...")
 hfsd_gtest(test_scenes hfsd_core hfsd_sim)
 hfsd_gtest(test_local hfsd_core hfsd_sim)
+hfsd_gtest(test_surface hfsd_core)      # the ground's surface class (paved / terrain) and the grid's terrain choices
 hfsd_gtest(test_reference hfsd_core hfsd_sim)  # method paper against the paper's equations written out
 hfsd_gtest(test_threads hfsd_core hfsd_sim)    # Params::threads: same results on any number of bands
 hfsd_gtest(test_alloc hfsd_core hfsd_sim)      # its own executable: it replaces the global operator new

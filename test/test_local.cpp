@@ -478,10 +478,11 @@ bool scoreKitti(FreeSpaceDetector& det, const std::string& sequence, int frames,
       std::memcpy(&l, &lab[i * 4], 4);
       l &= 0xFFFFU;
       if (l <= 1) continue;
-      const bool pred = hfsd::isGround(res.point_labels[i]);
       const bool road = l == 40 || l == 44 || l == 48 || l == 49 || l == 60;
       for (int proto = 0; proto < 2; ++proto) {
         if (proto == 0 && l == 70) continue;
+        // benchmark: both ground labels are ground; hfsd (free space): paved ground alone
+        const bool pred = proto == 0 ? hfsd::isGround(res.point_labels[i]) : res.point_labels[i] == hfsd::kGround;
         const bool truth = proto == 0 ? (road || l == 72) : road;
         s.tp[proto] += truth && pred;
         s.fp[proto] += !truth && pred;
@@ -493,7 +494,7 @@ bool scoreKitti(FreeSpaceDetector& det, const std::string& sequence, int frames,
 }
 
 // Frames 0-2 of sequence 00, summed over points: benchmark ground IoU >= 98 %, hfsd protocol
-// >= 90 %, precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
+// >= 90 % (paved ground alone: label 1), precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
 TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
   FreeSpaceDetector det;  // the defaults: method local, KITTI preset, rows from the firing order
   KittiScore s;
@@ -543,7 +544,14 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   EXPECT_GE(total.iou(0), 0.975);
   EXPECT_GE(total.recall(), 0.985);
   EXPECT_GE(total.precision(), 0.988);
-  EXPECT_GE(total.iou(1), 0.790);
+  // Free space (hfsd protocol: paved ground, label 1, alone), measured 2026-12-23 with the
+  // surface class: IoU 89.24, precision 91.45, recall 97.37 (79.00 / 79.39 / 99.39 without).
+  EXPECT_GE(total.iou(1), 0.885);
+  const double p1 = static_cast<double>(total.tp[1]) / static_cast<double>(total.tp[1] + total.fp[1]);
+  const double r1 = static_cast<double>(total.tp[1]) / static_cast<double>(total.tp[1] + total.fn[1]);
+  std::printf("[ INFO     ] dev set, hfsd protocol: precision %.2f %%, recall %.2f %%\n", 100 * p1, 100 * r1);
+  EXPECT_GE(p1, 0.905);
+  EXPECT_GE(r1, 0.970);
 }
 
 }  // namespace

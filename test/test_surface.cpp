@@ -1,0 +1,249 @@
+// The ground's surface class (Params: terrain_*): paved ground stays kGround, rough or
+// brighter ground becomes kTerrain, and the free-space grid follows GridParams::terrain.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "hfsd/free_space_detector.hpp"
+#include "hfsd/occupancy_grid.hpp"
+#include "label_counts.hpp"
+
+namespace {
+
+using hfsd::FreeSpaceDetector;
+using hfsd::Params;
+using hfsd::Result;
+
+constexpr float kHeight = 1.8F;  // sensor above the floor (m)
+constexpr int kRows = 64, kCols = 1024;
+
+// A patch of the floor: x in [x0, x1], y in [y0, y1].
+struct Patch {
+  float x0, x1, y0, y1;
+  bool contains(float x, float y) const { return x >= x0 && x <= x1 && y >= y0 && y <= y1; }
+};
+
+// An organized 64 x 1024 scan (x y z intensity per point, sensor frame) of a level floor
+// kHeight below the sensor, beams from -3 to -30 degrees: the floor has intensity
+// `intensity`; inside `rough` its height is uniform noise of +-`amplitude` m and its
+// intensity `patch_intensity`; beyond `step_x` the floor is `step` m higher (a sidewalk).
+struct Floor {
+  float intensity = 0.2F;
+  Patch rough{0, 0, 0, 0};
+  float amplitude = 0.0F;
+  float patch_intensity = 0.2F;
+  float step_x = 1e9F, step = 0.0F;
+  std::uint32_t seed = 1;
+
+  std::vector<float> scan() const {
+    std::vector<float> pts(static_cast<std::size_t>(kRows) * kCols * 4, 0.0F);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> noise(-1.0F, 1.0F);
+    for (int r = 0; r < kRows; ++r) {
+      const float elev = (-3.0F - 27.0F * static_cast<float>(r) / (kRows - 1)) * static_cast<float>(M_PI) / 180.0F;
+      for (int c = 0; c < kCols; ++c) {
+        const float az = static_cast<float>(M_PI) - 2.0F * static_cast<float>(M_PI) * (static_cast<float>(c) + 0.5F) / kCols;
+        const float dx = std::cos(elev) * std::cos(az), dy = std::cos(elev) * std::sin(az), dz = std::sin(elev);
+        float t = kHeight / -dz;  // the level floor
+        float x = t * dx, y = t * dy;
+        float ground = 0.0F;
+        if (x > step_x) {
+          ground = step;
+          t = (kHeight - step) / -dz;
+          x = t * dx;
+          y = t * dy;
+        }
+        float value = intensity;
+        if (rough.contains(x, y)) {
+          ground += amplitude * noise(rng);
+          t = (kHeight - ground) / -dz;
+          x = t * dx;
+          y = t * dy;
+          value = patch_intensity;
+        }
+        float* p = &pts[(static_cast<std::size_t>(r) * kCols + c) * 4];
+        p[0] = x;
+        p[1] = y;
+        p[2] = t * dz;
+        p[3] = value;
+      }
+    }
+    return pts;
+  }
+};
+
+Eigen::Isometry3f sensorToBase() {
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.translation() = Eigen::Vector3f(0.0F, 0.0F, kHeight);
+  return T;
+}
+
+struct Split {
+  std::size_t paved_in = 0, terrain_in = 0, paved_out = 0, terrain_out = 0;
+  double terrainShareIn() const { return static_cast<double>(terrain_in) / std::max<std::size_t>(paved_in + terrain_in, 1); }
+  double terrainShareOut() const {
+    return static_cast<double>(terrain_out) / std::max<std::size_t>(paved_out + terrain_out, 1);
+  }
+};
+
+// Labels of the ground points inside and outside `patch`, from a detect() of `pts`.
+Split split(const Result& res, const std::vector<float>& pts, const Patch& patch, std::size_t floats = 4) {
+  Split s;
+  for (std::size_t i = 0; i < res.point_labels.size(); ++i) {
+    const std::uint8_t l = res.point_labels[i];
+    if (!hfsd::isGround(l)) continue;
+    const bool in = patch.contains(pts[i * floats], pts[i * floats + 1]);
+    const bool t = l == hfsd::kTerrain;
+    (in ? (t ? s.terrain_in : s.paved_in) : (t ? s.terrain_out : s.paved_out))++;
+  }
+  return s;
+}
+
+const Patch kLawn{4.0F, 12.0F, 2.0F, 9.0F};
+
+// A smooth floor stays paved whatever the scale of its intensity (KITTI 0-1, Ouster 0-65535).
+TEST(Surface, SmoothFloorStaysPavedAtAnyIntensityScale) {
+  for (const float scale : {0.2F, 1.0F, 3000.0F}) {
+    Floor f;
+    f.intensity = scale;
+    const std::vector<float> pts = f.scan();
+    FreeSpaceDetector det;
+    const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+    ASSERT_TRUE(hfsd_test::countsMatchLabels(res, pts.size() / 4));
+    EXPECT_GT(res.n_ground, pts.size() / 4 * 9 / 10) << "scale " << scale;
+    EXPECT_EQ(res.n_terrain, 0U) << "intensity scale " << scale;
+    EXPECT_NEAR(res.reference_intensity, scale, 1e-3F * scale);
+  }
+}
+
+// A rough patch (grass: +-4 cm) in a smooth floor of the same intensity becomes terrain by its
+// roughness alone; the floor around it stays paved.
+TEST(Surface, RoughPatchBecomesTerrain) {
+  Floor f;
+  f.rough = kLawn;
+  f.amplitude = 0.04F;
+  const std::vector<float> pts = f.scan();
+  FreeSpaceDetector det;
+  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  ASSERT_TRUE(hfsd_test::countsMatchLabels(res, pts.size() / 4));
+  const Split s = split(res, pts, kLawn);
+  std::printf("[ INFO     ] rough patch: %.1f %% of its ground terrain, %.2f %% of the floor around it\n",
+              100 * s.terrainShareIn(), 100 * s.terrainShareOut());
+  ASSERT_GT(s.paved_in + s.terrain_in, 500U) << "the patch is seen";
+  EXPECT_GE(s.terrainShareIn(), 0.85);
+  EXPECT_LE(s.terrainShareOut(), 0.03);
+
+  // The same patch with the surface class off: all ground paved, the same ground.
+  Params p;
+  p.terrain_class = false;
+  FreeSpaceDetector off(p);
+  const Result& r2 = off.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  EXPECT_EQ(r2.n_terrain, 0U);
+  EXPECT_EQ(r2.n_ground, res.n_ground) << "the surface class changes no ground / obstacle decision";
+}
+
+// Intensity: a patch only slightly rough (+-1.2 cm, paved-like alone) but twice as bright as the
+// ground under the vehicle is terrain; without the intensity field it is not (roughness alone).
+TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
+  Floor f;
+  f.rough = kLawn;
+  f.amplitude = 0.012F;
+  f.intensity = 0.15F;
+  f.patch_intensity = 0.40F;
+  const std::vector<float> pts = f.scan();
+  FreeSpaceDetector det;
+  const Result& with = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Split a = split(with, pts, kLawn);
+  // x y z only (no intensity field): the same points, 4 floats a point, intensity not declared.
+  hfsd::CloudView xyz = hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows);
+  xyz.intensity.present = false;
+  FreeSpaceDetector det2;
+  const Result& without = det2.detect(xyz, sensorToBase());
+  const Split b = split(without, pts, kLawn);
+  std::printf("[ INFO     ] bright patch: terrain %.1f %% with intensity, %.1f %% without\n", 100 * a.terrainShareIn(),
+              100 * b.terrainShareIn());
+  EXPECT_GE(a.terrainShareIn(), 0.85);
+  EXPECT_LE(a.terrainShareOut(), 0.03);
+  EXPECT_LE(b.terrainShareIn(), 0.30);
+  EXPECT_EQ(without.reference_intensity, 0.0F);
+  // terrain_intensity_power 0: the intensity is not used either.
+  Params p;
+  p.terrain_intensity_power = 0;
+  FreeSpaceDetector det3(p);
+  EXPECT_LE(split(det3.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase()), pts, kLawn)
+                .terrainShareIn(),
+            0.30);
+}
+
+// A step up to a smooth sidewalk (0.12 m, a curb) leaves both surfaces paved: the curb's edge
+// is not texture.
+TEST(Surface, StepToASidewalkStaysPaved) {
+  Floor f;
+  f.step_x = 6.0F;
+  f.step = 0.12F;
+  const std::vector<float> pts = f.scan();
+  FreeSpaceDetector det;
+  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  std::size_t beyond = 0;
+  for (std::size_t i = 0; i < res.point_labels.size(); ++i) beyond += hfsd::isGround(res.point_labels[i]) && pts[i * 4] > 6.5F;
+  ASSERT_GT(beyond, 1000U) << "the sidewalk is ground";
+  EXPECT_LE(static_cast<double>(res.n_terrain), 0.01 * static_cast<double>(res.n_ground));
+}
+
+// The grid's three choices for terrain cells: not_free (occupied), cost, free.
+TEST(Surface, GridMarksTerrainAsChosen) {
+  Floor f;
+  f.rough = kLawn;
+  f.amplitude = 0.04F;
+  const std::vector<float> pts = f.scan();
+  FreeSpaceDetector det;
+  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  ASSERT_GT(res.n_terrain, 500U);
+  const Eigen::Isometry3f T = sensorToBase();
+  const auto cellsIn = [](const hfsd::FreeSpaceGrid& g, const Patch& p, std::int8_t value) {
+    std::size_t n = 0, all = 0;
+    for (float x = p.x0 + 0.5F; x < p.x1 - 0.5F; x += 0.1F) {
+      for (float y = p.y0 + 0.5F; y < p.y1 - 0.5F; y += 0.1F) {
+        ++all;
+        n += g.at(x, y) == value;
+      }
+    }
+    return static_cast<double>(n) / static_cast<double>(all);
+  };
+  const Patch paved{4.0F, 12.0F, -9.0F, -2.0F};  // the mirror of the lawn: smooth floor
+  hfsd::GridParams gp;
+  for (const auto& [mode, value] : {std::pair{hfsd::GridParams::Terrain::NotFree, std::int8_t{hfsd::kCellOccupied}},
+                                    std::pair{hfsd::GridParams::Terrain::Cost, std::int8_t{37}},
+                                    std::pair{hfsd::GridParams::Terrain::Free, std::int8_t{hfsd::kCellFree}}}) {
+    gp.terrain = mode;
+    gp.terrain_cost = 37;
+    hfsd::OccupancyGridBuilder b(gp);
+    const hfsd::FreeSpaceGrid& g = b.build(res, T, Eigen::Vector2f::Zero());
+    SCOPED_TRACE(hfsd::toString(mode));
+    EXPECT_GE(cellsIn(g, kLawn, value), 0.80) << "the lawn's cells";
+    EXPECT_GE(cellsIn(g, paved, hfsd::kCellFree), 0.80) << "the paved floor's cells stay free";
+  }
+  EXPECT_EQ(hfsd::parseGridTerrain("cost"), hfsd::GridParams::Terrain::Cost);
+  EXPECT_THROW(hfsd::parseGridTerrain("lawn"), hfsd::InvalidInput);
+  gp.terrain_cost = 100;
+  EXPECT_THROW(hfsd::OccupancyGridBuilder{gp}, hfsd::InvalidInput);
+}
+
+// method paper keeps the paper: no surface class.
+TEST(Surface, PaperMethodHasNoTerrain) {
+  Floor f;
+  f.rough = kLawn;
+  f.amplitude = 0.04F;
+  const std::vector<float> pts = f.scan();
+  Params p;
+  p.method = hfsd::Method::Paper;
+  FreeSpaceDetector det(p);
+  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  EXPECT_EQ(res.n_terrain, 0U);
+  for (const std::uint8_t l : res.point_labels) ASSERT_NE(l, hfsd::kTerrain);
+}
+
+}  // namespace
