@@ -98,7 +98,7 @@ add_library(hfsd_io STATIC src/io/points.cpp src/io/kitti.cpp src/io/pcd.cpp)
 target_include_directories(hfsd_io PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "io/..."
 target_include_directories(hfsd_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(hfsd_io PRIVATE ${PCL_DEFINITIONS})
-target_link_libraries(hfsd_io PUBLIC hfsd_core PRIVATE ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
+target_link_libraries(hfsd_io PUBLIC hfsd_core PRIVATE hfsd_pcl ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
 set_target_properties(hfsd_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Each part of the package has its own fragment (paths relative to this directory).

@@ -1,10 +1,11 @@
 # hfsd_pcl: hfsd::FreeSpaceSegmentation<PointT>, the core as a pcl::PCLBase segmentation class
-# (include/hfsd/pcl/), precompiled for the common point types; a plain CMake package config so
+# (include/hfsd/pcl/), precompiled for the common point types, and hfsd::checkPcdFile (what a
+# PCD file must pass before PCL's reader sees it; hfsd_io and segment_pcd use it); a plain CMake package config so
 # projects outside catkin can find_package(hfsd CONFIG) and link hfsd::hfsd_pcl, from this
 # build tree (-Dhfsd_DIR=<build dir>) or from an install (<prefix>/lib/cmake/hfsd); the
 # segment_pcd example (examples/segment_pcd).
 # Only PCL's component libraries are linked: ${PCL_LIBRARIES} would pull in all of VTK.
-add_library(hfsd_pcl src/pcl/free_space_segmentation.cpp)
+add_library(hfsd_pcl src/pcl/free_space_segmentation.cpp src/pcl/pcd_check.cpp)
 target_link_libraries(hfsd_pcl PUBLIC hfsd_core ${PCL_COMMON_LIBRARIES})
 set_target_properties(hfsd_pcl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

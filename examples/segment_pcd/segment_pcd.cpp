@@ -6,6 +6,8 @@
 // Reads any PCD with x, y, z (as pcl::PointXYZI when it has an intensity field, else
 // pcl::PointXYZ; organized clouds stay organized), writes DIR/ground.pcd and DIR/obstacles.pcd
 // (binary, the input's point type) and prints the counts; the last line is machine-readable.
+// A file that is not a PCD PCL can read as declared (hfsd::checkPcdFile) is refused with one
+// line naming it and the problem, exit 1.
 // The cloud is taken to be in the sensor frame of a level sensor mounted --sensor-height m above
 // the ground (base_link = sensor frame shifted down by that height).
 #include <cstdlib>
@@ -15,10 +17,12 @@
 #include <vector>
 
 #include <pcl/common/io.h>
+#include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
 #include "hfsd/pcl/free_space_segmentation.h"
+#include "hfsd/pcl/pcd_check.h"
 
 namespace {
 
@@ -80,8 +84,12 @@ int parse(int argc, char** argv, Options& o) {
 template <typename PointT>
 int run(const Options& o, const hfsd::Params& params, const char* type_name) {
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
-  if (pcl::io::loadPCDFile<PointT>(o.input, *cloud) != 0) {
-    std::cerr << "segment_pcd: cannot read '" << o.input << "'\n";
+  const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // one line of ours on failure, not PCL's too
+  const int read = pcl::io::loadPCDFile<PointT>(o.input, *cloud);
+  pcl::console::setVerbosityLevel(level);
+  if (read != 0) {
+    std::cerr << "segment_pcd: '" << o.input << "': PCL cannot read the data (corrupt binary_compressed data?)\n";
     return 1;
   }
 
@@ -131,6 +139,13 @@ int main(int argc, char** argv) {
     std::cerr << "segment_pcd: " << e.what() << '\n';
     usage(std::cerr);
     return 2;
+  }
+
+  // A file PCL's reader could crash on or allocate too much for is refused first (empty,
+  // header only, truncated, a directory, ...).
+  if (const std::string problem = hfsd::checkPcdFile(o.input); !problem.empty()) {
+    std::cerr << "segment_pcd: '" << o.input << "': " << problem << '\n';
+    return 1;
   }
 
   // Pick the point type from the file's fields.

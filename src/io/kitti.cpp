@@ -7,6 +7,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "hfsd/pcl/pcd_check.h"  // readFileBytes
+
 
 namespace hfsd {
 namespace io {
@@ -14,26 +16,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Size of a regular file; throws DataError naming it when it is missing or not a file.
-std::uintmax_t fileSize(const std::string& path, const char* what) {
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (ec || !fs::exists(st)) throw DataError(std::string(what) + " '" + path + "': no such file");
-  if (!fs::is_regular_file(st)) throw DataError(std::string(what) + " '" + path + "': not a regular file");
-  const std::uintmax_t size = fs::file_size(path, ec);
-  if (ec) throw DataError(std::string(what) + " '" + path + "': cannot get size: " + ec.message());
-  return size;
-}
-
-void readAll(const std::string& path, const char* what, void* dst, std::size_t bytes) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DataError(std::string(what) + " '" + path + "': cannot open: " + std::strerror(errno));
-  in.read(static_cast<char*>(dst), static_cast<std::streamsize>(bytes));
-  if (static_cast<std::size_t>(in.gcount()) != bytes) {
-    std::ostringstream s;
-    s << what << " '" << path << "': read " << in.gcount() << " of " << bytes << " bytes";
-    throw DataError(s.str());
+// The bytes of a file; DataError "<what> '<path>': <problem>" when it cannot be read.
+std::vector<std::uint8_t> fileBytes(const std::string& path, const char* what) {
+  std::vector<std::uint8_t> bytes;
+  if (const std::string problem = readFileBytes(path, bytes); !problem.empty()) {
+    throw DataError(std::string(what) + " '" + path + "': " + problem);
   }
+  return bytes;
 }
 
 std::string frameName(int index) {
@@ -44,19 +33,23 @@ std::string frameName(int index) {
 
 }  // namespace
 
-std::vector<float> readKittiBin(const std::string& path) {
-  const std::uintmax_t size = fileSize(path, "KITTI scan");
-  const std::uintmax_t point_bytes = kKittiFloatsPerPoint * sizeof(float);
-  if (size == 0) throw DataError("KITTI scan '" + path + "': empty file (no points)");
+std::vector<float> parseKittiBin(const std::uint8_t* data, std::size_t size, const std::string& name) {
+  const std::size_t point_bytes = kKittiFloatsPerPoint * sizeof(float);
+  if (size == 0) throw DataError("KITTI scan '" + name + "': empty file (no points)");
   if (size % point_bytes != 0) {
     std::ostringstream s;
-    s << "KITTI scan '" << path << "': size " << size << " bytes is not a multiple of " << point_bytes
+    s << "KITTI scan '" << name << "': size " << size << " bytes is not a multiple of " << point_bytes
       << " (float32 x, y, z, remission per point)";
     throw DataError(s.str());
   }
-  std::vector<float> data(static_cast<std::size_t>(size / sizeof(float)));
-  readAll(path, "KITTI scan", data.data(), static_cast<std::size_t>(size));
-  return data;
+  std::vector<float> xyzi(size / sizeof(float));
+  std::memcpy(xyzi.data(), data, size);
+  return xyzi;
+}
+
+std::vector<float> readKittiBin(const std::string& path) {
+  const std::vector<std::uint8_t> bytes = fileBytes(path, "KITTI scan");
+  return parseKittiBin(bytes.data(), bytes.size(), path);
 }
 
 void writeKittiBin(const std::string& path, const std::vector<float>& xyzi) {
@@ -92,23 +85,28 @@ void writeKittiLabels(const std::string& path, const std::vector<std::uint32_t>&
   if (!out) throw DataError("label file '" + path + "': write failed");
 }
 
-std::vector<std::uint32_t> readKittiLabels(const std::string& path, std::size_t expected_points) {
-  const std::uintmax_t size = fileSize(path, "label file");
+std::vector<std::uint32_t> parseKittiLabels(const std::uint8_t* data, std::size_t size, std::size_t expected_points,
+                                            const std::string& name) {
   if (size % sizeof(std::uint32_t) != 0) {
     std::ostringstream s;
-    s << "label file '" << path << "': size " << size << " bytes is not a multiple of 4 (uint32 per point)";
+    s << "label file '" << name << "': size " << size << " bytes is not a multiple of 4 (uint32 per point)";
     throw DataError(s.str());
   }
-  const std::uintmax_t n = size / sizeof(std::uint32_t);
+  const std::size_t n = size / sizeof(std::uint32_t);
   if (n != expected_points) {
     std::ostringstream s;
-    s << "label file '" << path << "': holds " << n << " labels but the scan has " << expected_points
+    s << "label file '" << name << "': holds " << n << " labels but the scan has " << expected_points
       << " points (wrong file or truncated)";
     throw DataError(s.str());
   }
-  std::vector<std::uint32_t> labels(static_cast<std::size_t>(n));
-  if (n > 0) readAll(path, "label file", labels.data(), static_cast<std::size_t>(size));
+  std::vector<std::uint32_t> labels(n);
+  if (n > 0) std::memcpy(labels.data(), data, size);
   return labels;
+}
+
+std::vector<std::uint32_t> readKittiLabels(const std::string& path, std::size_t expected_points) {
+  const std::vector<std::uint8_t> bytes = fileBytes(path, "label file");
+  return parseKittiLabels(bytes.data(), bytes.size(), expected_points, path);
 }
 
 std::string kittiScanPath(const std::string& root, const std::string& sequence, int index) {
