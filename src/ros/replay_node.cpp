@@ -19,12 +19,14 @@
 //                          simulates; default z = 1.8 there, 0 for files)
 //   publish_tf  publish the static base_frame -> frame_id transform (default true)
 //
-// Exit: 0 done, 1 a failure (one line on stderr naming it), 2 an unknown argument (usage).
+// Exit: 0 done, 1 a failure (one line on stderr naming it: e.g. a file that cannot be read,
+// found at start-up before waiting for a subscriber), 2 an unknown argument (usage).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -92,16 +94,40 @@ class Source {
 
 class FileSource : public Source {
  public:
-  explicit FileSource(std::vector<std::string> files) : files_(std::move(files)) {}
+  /// Loads the files in order until one loads (kept for the first get()); throws
+  /// std::runtime_error naming the file and the problem when none does, so a bad file is
+  /// refused at start-up, not after a subscriber came.
+  explicit FileSource(std::vector<std::string> files) : files_(std::move(files)) {
+    std::string error;
+    for (first_ = 0; first_ < files_.size(); ++first_) {
+      if (loadFile(files_[first_], first_msg_, error)) {
+        have_first_ = true;
+        return;
+      }
+    }
+    throw std::runtime_error(files_.size() == 1 ? error
+                                                : "none of the " + std::to_string(files_.size()) +
+                                                      " files can be read (the last: " + error + ")");
+  }
   std::size_t size() const override { return files_.size(); }
+  /// The first loadable file.
+  std::size_t first() const { return first_; }
   bool get(std::size_t i, sensor_msgs::PointCloud2& msg, std::string& error) override {
-    const std::string& f = files_[i];
-    return loadFile(f, msg, error);
+    if (i == first_ && have_first_) {
+      msg = std::move(first_msg_);
+      first_msg_ = sensor_msgs::PointCloud2();
+      have_first_ = false;
+      return true;
+    }
+    return loadFile(files_[i], msg, error);
   }
   std::string name(std::size_t i) const override { return files_[i]; }
 
  private:
   std::vector<std::string> files_;
+  std::size_t first_ = 0;
+  sensor_msgs::PointCloud2 first_msg_;
+  bool have_first_ = false;
 };
 
 class SimSource : public Source {
@@ -208,13 +234,16 @@ int run() {
 
   std::unique_ptr<Source> source;
   std::string what;
+  std::size_t start = 0;
   if (!path.empty()) {
     std::vector<std::string> files = collectFiles(path);
     if (files.empty()) {
       return fail("no .bin or .pcd file at '" + path + "'");
     }
     what = std::to_string(files.size()) + " file(s) from " + path;
-    source = std::make_unique<FileSource>(std::move(files));
+    auto file_source = std::make_unique<FileSource>(std::move(files));  // throws when none can be read
+    start = file_source->first();
+    source = std::move(file_source);
   } else {
     const std::string scene = pnh.param<std::string>("scene", "hall");
     const std::string sensor = pnh.param<std::string>("sim_sensor", "os0-128");
@@ -252,8 +281,9 @@ int run() {
 
   ros::Rate r(rate);
   int published = 0;
-  std::size_t failures = 0;
-  for (std::size_t i = 0; ros::ok(); ++i) {
+  std::size_t failures = 0;                              // in a row
+  std::vector<bool> reported(source->size(), false);     // files whose failure was logged
+  for (std::size_t i = start; ros::ok(); ++i) {
     if (i == source->size()) {
       if (!loop) break;
       i = 0;
@@ -261,12 +291,14 @@ int run() {
     auto msg = boost::make_shared<sensor_msgs::PointCloud2>();
     std::string error;
     if (!source->get(i, *msg, error)) {
-      ROS_ERROR("hfsd_replay: skipping '%s': %s", source->name(i).c_str(), error.c_str());
-      if (++failures >= source->size() * 2) {
-        return fail("no cloud could be loaded (" + source->name(i) + ": " + error + ")");
+      if (!reported[i]) ROS_ERROR("hfsd_replay: skipping '%s': %s", source->name(i).c_str(), error.c_str());
+      reported[i] = true;
+      if (++failures >= source->size()) {  // a whole pass without a cloud (files changed since start-up)
+        return fail("no cloud could be loaded (" + error + ")");
       }
       continue;
     }
+    failures = 0;
     msg->header.stamp = ros::Time::now();
     msg->header.frame_id = frame_id;
     pub.publish(msg);  // shared_ptr: zero-copy to nodelets in this process; never touched again
