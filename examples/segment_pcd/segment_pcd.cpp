@@ -82,14 +82,15 @@ int parse(int argc, char** argv, Options& o) {
 }
 
 template <typename PointT>
-int run(const Options& o, const hfsd::Params& params, const char* type_name) {
+int run(const Options& o, const hfsd::Params& params, const char* type_name, bool compressed) {
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
   const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // one line of ours on failure, not PCL's too
   const int read = pcl::io::loadPCDFile<PointT>(o.input, *cloud);
   pcl::console::setVerbosityLevel(level);
   if (read != 0) {
-    std::cerr << "segment_pcd: '" << o.input << "': PCL cannot read the data (corrupt binary_compressed data?)\n";
+    std::cerr << "segment_pcd: '" << o.input << "': "
+              << (compressed ? "corrupt LZF data (PCL cannot decompress it)" : "PCL cannot read the data") << '\n';
     return 1;
   }
 
@@ -170,7 +171,9 @@ int main(int argc, char** argv) {
   for (const pcl::PCLPointField& f : header.fields) has_intensity = has_intensity || f.name == "intensity";
 
   try {
-    return has_intensity ? run<pcl::PointXYZI>(o, params, "PointXYZI") : run<pcl::PointXYZ>(o, params, "PointXYZ");
+    const bool compressed = data_type == 2;  // binary_compressed
+    return has_intensity ? run<pcl::PointXYZI>(o, params, "PointXYZI", compressed)
+                         : run<pcl::PointXYZ>(o, params, "PointXYZ", compressed);
   } catch (const std::exception& e) {
     std::cerr << "segment_pcd: " << e.what() << '\n';
     return 1;
