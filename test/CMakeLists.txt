@@ -38,6 +38,9 @@ hfsd_gtest(test_grid hfsd_core hfsd_sim)
 hfsd_gtest(test_drops hfsd_core hfsd_sim hfsd_io)   # drop edges in the grid: dock, pit, stairs, ramp; road cells of real scans
 hfsd_gtest(test_sim hfsd_sim)
 hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
+# The file readers on bad files (test/bad_files.hpp, the fuzz seeds): one-line refusals, no
+# allocation of the declared size. Its own executable: it replaces the global operator new.
+hfsd_gtest(test_io hfsd_io hfsd_pcl ${PCL_IO_LIBRARIES})
 
 # The tools' flags agree (frame spacing default, --sensor, hfsd_eval's --method error), run as
 # child processes.
@@ -45,6 +48,13 @@ hfsd_gtest(test_tool_flags hfsd_sim)
 add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_segment_pcd)
 target_compile_definitions(test_tool_flags PRIVATE HFSD_SIM_TOOL="$<TARGET_FILE:hfsd_sim_tool>"
                            HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
+
+# Every kind of bad file (test/bad_files.hpp) through hfsd_eval, hfsd_bench and
+# hfsd_segment_pcd as child processes: exit 1, one line naming the file and the problem.
+hfsd_gtest(test_tool_files)
+add_dependencies(test_tool_files hfsd_eval hfsd_bench hfsd_segment_pcd)
+target_compile_definitions(test_tool_files PRIVATE HFSD_EVAL="$<TARGET_FILE:hfsd_eval>"
+                           HFSD_BENCH="$<TARGET_FILE:hfsd_bench>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
 
 # ---------------------------------------------------------------- PCL class and its example
 # test_pcl also configures and builds examples/segment_pcd as a separate CMake project against
@@ -113,7 +123,7 @@ hfsd_rostest(test_ros_pool pool.test SOURCES ros/test_pool.cpp ros/test_clouds.c
 hfsd_rostest(test_ros_executables executables.test SOURCES ros/test_executables.cpp
              NEEDS hfsd_nodelet hfsd_replay hfsd_demo_monitor)
 target_compile_definitions(test_ros_executables PRIVATE HFSD_REPLAY="$<TARGET_FILE:hfsd_replay>"
-                           HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>")
+                           HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>" HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
 # hfsd_node (the nodelet in its own process, no manager): private parameters and remappings

@@ -9,12 +9,15 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "../bad_files.hpp"
 
 namespace {
 
@@ -107,6 +110,57 @@ TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
     EXPECT_EQ(r.err.rfind(c.line + "\n", 0), 0U) << r.err;
     EXPECT_EQ(linesOf(r.err, "hfsd_replay:"), std::vector<std::string>{c.line}) << r.err;
   }
+}
+
+// Every kind of bad file (../bad_files.hpp) as _path: refused at start-up, before waiting for
+// a subscriber, with one line naming the file and the problem, exit 1 (a hang ends in
+// `timeout` and fails). A directory is a folder of clouds to the replay: one without any.
+TEST(Executables, ReplayRefusesBadFilesAtStartUpExit1) {
+  const std::string dir = hfsd_test::freshDir("replay_bad");
+  std::vector<hfsd_test::BadFile> files = hfsd_test::badPcdFiles(dir + "/pcd");
+  for (const hfsd_test::BadFile& f : hfsd_test::badKittiScans(dir + "/kitti")) files.push_back(f);
+  int n = 0;
+  for (const hfsd_test::BadFile& f : files) {
+    SCOPED_TRACE(f.kind + ": " + f.path);
+    const Outcome r = run(kReplay + " _path:=" + f.path + " __name:=replay_bad_" + std::to_string(++n), 30);
+    ASSERT_NE(r.code, 124) << "hung";
+    EXPECT_EQ(r.code, 1) << r.err;
+    const std::vector<std::string> lines = linesOf(r.err, "hfsd_replay:");
+    ASSERT_EQ(lines.size(), 1U) << r.err;
+    const bool folder = f.problem == "is a directory" || f.problem == "no such file";
+    EXPECT_NE(lines[0].find(folder ? "no .bin or .pcd file at '" + f.path + "'" : "'" + f.path + "': "),
+              std::string::npos) << lines[0];
+    if (!folder) EXPECT_NE(lines[0].find(f.problem), std::string::npos) << lines[0];
+  }
+}
+
+// A file the replay may not open (run unprivileged when the test is root, who may open any).
+TEST(Executables, ReplayRefusesAFileItMayNotOpenExit1) {
+  const std::string dir = hfsd_test::freshDir("replay_locked");
+  const std::string locked = hfsd_test::unreadableFile(dir, "locked.pcd");
+  const std::string home = dir + "/ros_home";  // logs of the unprivileged user
+  std::filesystem::create_directories(home);
+  std::filesystem::permissions(home, std::filesystem::perms::all);
+  const std::string command = hfsd_test::asUnprivileged("env ROS_HOME=" + home + " ROS_LOG_DIR=" + home + " " +
+                                                        kReplay + " _path:=" + locked + " __name:=replay_locked");
+  if (command.empty()) GTEST_SKIP() << "running as root without setpriv: cannot drop the privilege to open any file";
+  const Outcome r = run(command, 30);
+  ASSERT_NE(r.code, 124) << "hung";
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(linesOf(r.err, "hfsd_replay:"),
+            std::vector<std::string>{"hfsd_replay: PCD '" + locked + "': cannot open: Permission denied"}) << r.err;
+}
+
+// A bad file among good ones is skipped (logged), the good one published.
+TEST(Executables, ReplaySkipsABadFileInAFolder) {
+  const std::string dir = hfsd_test::freshDir("replay_mixed");
+  hfsd_test::writeBytes(dir + "/a_empty.pcd", {});
+  std::filesystem::copy_file(std::string(HFSD_SOURCE_DIR) + "/test/fuzz/corpus/pcd/organized_4x64_binary",
+                             dir + "/b_good.pcd");
+  const Outcome r = run(kReplay + " _path:=" + dir + " _wait_for_subscriber:=false _max_clouds:=1 __name:=replay_mixed", 60);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(linesOf(r.err, "hfsd_replay:"), std::vector<std::string>{}) << r.err;
+  EXPECT_NE((r.out + r.err).find("2 file(s) from " + dir), std::string::npos) << r.out << r.err;
 }
 
 TEST(Executables, MonitorWithoutCloudsNamesTheTimeoutExit1) {
