@@ -1,9 +1,11 @@
 # libFuzzer harnesses (scripts/fuzz.sh builds this with clang; not part of the catkin build).
-# The core, the PointCloud2 conversion and the detector nodelet's per-cloud functions are
-# compiled here again with coverage instrumentation and ASan + UBSan; OpenCV and the ROS
-# libraries (gcc-built, libstdc++ like clang's default) are used as installed.
+# The core, the PointCloud2 conversion, the detector nodelet's per-cloud functions and the file
+# readers (src/io, hfsd::checkPcd) are compiled here again with coverage instrumentation and
+# ASan + UBSan; OpenCV, PCL and the ROS libraries (gcc-built, libstdc++ like clang's default)
+# are used as installed.
 cmake_minimum_required(VERSION 3.16)
-project(hfsd_fuzz CXX)
+# C as well as C++: Debian's PCL io config finds VTK, whose MPI target needs the C compiler.
+project(hfsd_fuzz C CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -12,6 +14,7 @@ endif()
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 find_package(Eigen3 REQUIRED)
+find_package(PCL REQUIRED COMPONENTS common io)
 set(HFSD_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../..)
 file(GLOB HFSD_CORE_SOURCES ${HFSD_ROOT}/src/core/*.cpp)
 
@@ -41,12 +44,25 @@ if(NOT HFSD_FUZZ_COVERAGE)
   target_link_options(hfsd_core_fuzz PUBLIC -fsanitize=address,undefined)
 endif()
 
-foreach(harness detector cloud_msg wire)
+# The file readers: KITTI .bin/.label, PCD (hfsd::checkPcd, then PCL's reader).
+add_library(hfsd_io_fuzz STATIC ${HFSD_ROOT}/src/io/points.cpp ${HFSD_ROOT}/src/io/kitti.cpp ${HFSD_ROOT}/src/io/pcd.cpp
+                                ${HFSD_ROOT}/src/pcl/pcd_check.cpp)
+target_include_directories(hfsd_io_fuzz SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(hfsd_io_fuzz PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(hfsd_io_fuzz PUBLIC hfsd_core_fuzz PRIVATE ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
+
+foreach(harness detector cloud_msg wire pcd kitti)
   add_executable(fuzz_${harness} fuzz_${harness}.cpp)
   target_link_libraries(fuzz_${harness} PRIVATE hfsd_core_fuzz)
   target_link_options(fuzz_${harness} PRIVATE -fsanitize=fuzzer)
 endforeach()
+target_link_libraries(fuzz_pcd PRIVATE hfsd_io_fuzz)
+target_link_libraries(fuzz_kitti PRIVATE hfsd_io_fuzz)
 
-# Plain program that writes the seed corpus (corpus/ is committed; this documents it).
+# Plain programs that write the seed corpus (corpus/ is committed; these document it).
 add_executable(make_seeds make_seeds.cpp)
 target_link_libraries(make_seeds PRIVATE roscpp_serialization rostime)
+add_executable(make_file_seeds make_file_seeds.cpp)
+target_include_directories(make_file_seeds SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(make_file_seeds PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(make_file_seeds PRIVATE ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})
