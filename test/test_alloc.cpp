@@ -1,11 +1,14 @@
 // The core allocates nothing per cloud once its buffers are sized: global operator new is
 // counted while detect() runs again on clouds of the same size (both methods, organized and
-// unorganized input).
+// unorganized input). A cloud over max_points is refused before anything sized by it is
+// allocated.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <string>
+#include <vector>
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/obstacle_clusters.hpp"
@@ -14,11 +17,17 @@
 
 namespace {
 std::atomic<long> g_allocations{0};
+std::atomic<std::size_t> g_largest{0};  // the largest allocation while counting
 std::atomic<bool> g_counting{false};
 }  // namespace
 
 void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
+    std::size_t seen = g_largest.load(std::memory_order_relaxed);
+    while (n > seen && !g_largest.compare_exchange_weak(seen, n, std::memory_order_relaxed)) {
+    }
+  }
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
@@ -127,6 +136,66 @@ TEST(Allocations, ClustersNoneOnceSized) {
       g_counting = false;
       EXPECT_EQ(g_allocations.load(), 0) << sensor;
     }
+  }
+}
+
+// A cloud of more than max_points points is refused before anything is allocated for it: the
+// only allocations during the refused detect() are the error's text (a few short strings),
+// none the size of a per-point buffer. A fresh detector, so no buffer of an earlier cloud is
+// there to reuse.
+TEST(Allocations, CloudOverMaxPointsIsRefusedBeforeAnythingIsAllocated) {
+  const std::uint32_t width = 1024, height = 64;  // 65,536 points, 768 KiB
+  std::vector<float> xyz(3U * width * height);
+  for (std::size_t i = 0; i < width * height; ++i) {
+    xyz[3 * i] = 5.0F + static_cast<float>(i % 7);
+    xyz[3 * i + 1] = static_cast<float>(i % 11) - 5.0F;
+    xyz[3 * i + 2] = -1.8F;
+  }
+  hfsd::CloudView v;
+  v.data = reinterpret_cast<const std::uint8_t*>(xyz.data());
+  v.data_size = xyz.size() * sizeof(float);
+  v.width = width;
+  v.height = height;
+  v.point_step = 12;
+  v.row_step = width * 12;
+  v.x = {0, hfsd::FieldType::Float32, true};
+  v.y = {4, hfsd::FieldType::Float32, true};
+  v.z = {8, hfsd::FieldType::Float32, true};
+  for (const bool organized : {true, false}) {
+    SCOPED_TRACE(organized ? "organized" : "unorganized");
+    hfsd::CloudView c = v;
+    if (!organized) {
+      c.width = width * height;
+      c.height = 1;
+      c.row_step = c.width * 12;
+    }
+    hfsd::Params p;
+    p.max_points = 1000;
+    hfsd::FreeSpaceDetector det(p);
+    std::string error;
+    g_allocations = 0;
+    g_largest = 0;
+    g_counting = true;
+    try {
+      det.detect(c);
+    } catch (const hfsd::InvalidInput& e) {
+      g_counting = false;
+      error = e.what();
+    }
+    g_counting = false;
+    EXPECT_EQ(error, std::string("cloud of ") + std::to_string(c.width) + " x " + std::to_string(c.height) +
+                         " = 65536 points exceeds max_points 1000");
+    // The error's text: strings of under 100 bytes. One byte per point would be 65,536.
+    EXPECT_LT(g_largest.load(), 256U) << "an allocation of " << g_largest.load() << " bytes before the refusal";
+    EXPECT_LT(g_allocations.load(), 16) << "allocations before the refusal";
+    // The same cloud with the limit raised allocates its buffers: the counter sees them.
+    p.max_points = static_cast<int>(width * height);
+    det.setParams(p);
+    g_largest = 0;
+    g_counting = true;
+    det.detect(c);
+    g_counting = false;
+    EXPECT_GE(g_largest.load(), static_cast<std::size_t>(width) * height) << "the counter counts";
   }
 }
 

@@ -3,6 +3,7 @@
 // harnesses in test/fuzz (each test names the input the fuzzer found).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -32,7 +33,9 @@ TEST(Robustness, CloudsWithNoValidReturnAreAllInvalid) {
         const hfsd::Result& r = d.detect(packed(xyz, height));
         EXPECT_EQ(r.n_points, 16U * 64U);
         EXPECT_EQ(r.n_invalid, r.n_points);
-        EXPECT_EQ(r.n_ground + r.n_obstacle, 0U);
+        // The per-point labels on their own (the counts above are a sum over them).
+        EXPECT_EQ(static_cast<std::size_t>(std::count(r.point_labels.begin(), r.point_labels.end(), hfsd::kInvalid)),
+                  r.n_points);
         EXPECT_EQ(cv::countNonZero(r.labels), 0);
       }
     }

@@ -54,7 +54,9 @@ class DiagnosticsCatcher {
         "/diagnostics", 20, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& a) {
           std::lock_guard<std::mutex> l(mutex_);
           for (const auto& s : a->status) {
-            for (const auto& kv : s.values) latest_[s.name][kv.key] = kv.value;
+            std::map<std::string, std::string>& values = latest_[s.name];
+            values.clear();  // one message's values together
+            for (const auto& kv : s.values) values[kv.key] = kv.value;
           }
         });
   }
@@ -70,6 +72,20 @@ class DiagnosticsCatcher {
           if (v == s->second.end()) return false;
           if (value) *value = v->second;
           return pred(v->second);
+        },
+        seconds);
+  }
+  /// Waits for the values of status `name` (one diagnostics message's, all keys at once) to
+  /// satisfy `pred`; `values` gets the last seen ones.
+  bool waitStatus(const std::string& name, const std::function<bool(const std::map<std::string, std::string>&)>& pred,
+                  double seconds, std::map<std::string, std::string>* values = nullptr) {
+    return waitFor(
+        [&] {
+          std::lock_guard<std::mutex> l(mutex_);
+          auto s = latest_.find(name);
+          if (s == latest_.end()) return false;
+          if (values) *values = s->second;
+          return pred(s->second);
         },
         seconds);
   }

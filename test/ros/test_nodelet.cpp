@@ -23,6 +23,7 @@
 #include <nav_msgs/OccupancyGrid.h>
 #include <nodelet/loader.h>
 #include <nodelet/nodelet.h>
+#include <pcl_msgs/PointIndices.h>
 #include <pluginlib/class_loader.hpp>
 #include <ros/master.h>
 #include <ros/ros.h>
@@ -318,8 +319,18 @@ TEST(FreeSpaceNodelet, KnownSceneCountsFramesFieldsStamps) {
     const hfsd::Result core = coreResult(cloud, T);
     EXPECT_GT(core.n_ground, 1000U);
     EXPECT_GT(core.n_obstacle, 100U);
-    EXPECT_GT(core.n_invalid, 0U);
-    EXPECT_EQ(g->width + ob->width + core.n_invalid, cloud.width * cloud.height);
+    // Every point with a return is in one of the two outputs: counted from the input itself
+    // (NaN or (0, 0, 0) x/y/z; the scan has no point beyond max_range), not from the core.
+    std::size_t no_return = 0;
+    for (std::uint32_t r = 0; r < cloud.height; ++r) {
+      for (std::uint32_t c = 0; c < cloud.width; ++c) {
+        const double x = hfsd_test::readAs(cloud, r, c, "x"), y = hfsd_test::readAs(cloud, r, c, "y"),
+                     z = hfsd_test::readAs(cloud, r, c, "z");
+        no_return += std::isnan(x + y + z) || (x == 0.0 && y == 0.0 && z == 0.0);
+      }
+    }
+    EXPECT_GT(no_return, 0U);
+    EXPECT_EQ(g->width + ob->width + no_return, cloud.width * cloud.height);
     EXPECT_EQ(g->header.frame_id, "base_link");
     EXPECT_EQ(ob->header.frame_id, "base_link");
     EXPECT_EQ(g->header.stamp, stamp);
@@ -400,6 +411,108 @@ TEST(FreeSpaceNodelet, ZeroCopyToSubscribersAndNodeletsInTheSameProcess) {
   published->keepPublished(false);
 }
 
+/// Every output topic of the detector, relative to its namespace.
+const std::vector<std::string> kOutputs = {
+    "ground", "obstacles", "labels", "labels_color", "normals", "free_space_grid", "obstacle_clusters",
+    "obstacle_clusters_cloud", "labelled", "drop_edges", "ground_indices", "obstacle_indices"};
+
+// Every output, not only the clouds: with a subscriber on each of the twelve topics, each one
+// receives the very object the nodelet handed to publish() (a copy, e.g. publishing
+// *grid by value, hands it another object).
+TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
+  sendStaticTf("sensor_zca", 1.8);
+  loadDetector("/t_zca/hfsd");
+  const boost::shared_ptr<nodelet::Nodelet> detector = g_process->last_detector.lock();
+  ASSERT_TRUE(detector);
+  auto* published = dynamic_cast<hfsd::PublishedMessages*>(detector.get());
+  ASSERT_TRUE(published);
+  published->keepPublished(true);
+  // Typed catchers: the subscriber's message type decides what roscpp hands over in-process.
+  Catcher<PointCloud2> ground("/t_zca/ground"), obstacles("/t_zca/obstacles"),
+      clusters_cloud("/t_zca/obstacle_clusters_cloud"), labelled("/t_zca/labelled"), edges("/t_zca/drop_edges");
+  Catcher<sensor_msgs::Image> labels("/t_zca/labels"), color("/t_zca/labels_color"), normals("/t_zca/normals");
+  Catcher<nav_msgs::OccupancyGrid> grid("/t_zca/free_space_grid");
+  Catcher<visualization_msgs::MarkerArray> markers("/t_zca/obstacle_clusters");
+  std::map<std::string, boost::shared_ptr<const pcl_msgs::PointIndices>> indices;
+  std::mutex indices_mutex;
+  std::vector<ros::Subscriber> index_subs;
+  for (const std::string topic : {"ground_indices", "obstacle_indices"}) {
+    index_subs.push_back(ros::NodeHandle().subscribe<pcl_msgs::PointIndices>(
+        "/t_zca/" + topic, 5, [&, topic](const boost::shared_ptr<const pcl_msgs::PointIndices>& m) {
+          std::lock_guard<std::mutex> l(indices_mutex);
+          indices[topic] = m;
+        }));
+  }
+  Feeder feed("/t_zca/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_zca";
+  const ros::Time stamp = feed.publish(hfsd_test::makeScan(o));
+  std::map<std::string, const void*> got;
+  got["ground"] = ground.waitFor(stamp).get();
+  got["obstacles"] = obstacles.waitFor(stamp).get();
+  got["obstacle_clusters_cloud"] = clusters_cloud.waitFor(stamp).get();
+  got["labelled"] = labelled.waitFor(stamp).get();
+  got["drop_edges"] = edges.waitFor(stamp).get();
+  got["labels"] = labels.waitFor(stamp).get();
+  got["labels_color"] = color.waitFor(stamp).get();
+  got["normals"] = normals.waitFor(stamp).get();
+  got["free_space_grid"] = grid.waitFor(stamp).get();
+  got["obstacle_clusters"] = markers.waitFor(stamp).get();
+  ASSERT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(indices_mutex);
+        return indices.size() == 2 && indices["ground_indices"]->header.stamp == stamp &&
+               indices["obstacle_indices"]->header.stamp == stamp;
+      },
+      kHung))
+      << "no index messages for the cloud";
+  {
+    std::lock_guard<std::mutex> l(indices_mutex);
+    got["ground_indices"] = indices["ground_indices"].get();
+    got["obstacle_indices"] = indices["obstacle_indices"].get();
+  }
+  ASSERT_FALSE(markers.get(stamp)->markers.empty()) << "the scan's box makes a cluster";
+  // One cloud went in, and every output has a subscriber: the nodelet kept each message.
+  const auto sent = published->lastPublished();
+  for (const std::string& topic : kOutputs) {
+    SCOPED_TRACE(topic);
+    ASSERT_NE(got[topic], nullptr) << "no " << topic << " for the cloud";
+    ASSERT_EQ(sent.count(topic), 1U) << "not published";
+    EXPECT_EQ(sent.at(topic).get(), got[topic]) << "the subscriber got another object than the nodelet published: "
+                                                << topic << " was copied";
+  }
+  published->keepPublished(false);
+}
+
+// "Each output is built only while it has a subscriber": with only ground and labels
+// subscribed, the nodelet publishes those two and builds none of the other ten (what it hands
+// to publish() is what it built).
+TEST(FreeSpaceNodelet, AnOutputWithoutASubscriberIsNotBuilt) {
+  sendStaticTf("sensor_only", 1.8);
+  loadDetector("/t_only/hfsd");
+  const boost::shared_ptr<nodelet::Nodelet> detector = g_process->last_detector.lock();
+  ASSERT_TRUE(detector);
+  auto* published = dynamic_cast<hfsd::PublishedMessages*>(detector.get());
+  ASSERT_TRUE(published);
+  published->keepPublished(true);
+  Catcher<PointCloud2> ground("/t_only/ground");
+  Catcher<sensor_msgs::Image> labels("/t_only/labels");
+  Feeder feed("/t_only/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_only";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  for (int k = 0; k < 2; ++k) {  // the second cloud after the first one's outputs came
+    const ros::Time stamp = feed.publish(cloud);
+    ASSERT_TRUE(ground.waitFor(stamp) && labels.waitFor(stamp)) << "no output for the cloud";
+    std::set<std::string> built;
+    for (const auto& [topic, m] : published->lastPublished()) built.insert(topic);
+    EXPECT_EQ(built, (std::set<std::string>{"ground", "labels"})) << "an output nobody subscribes to was built";
+  }
+  published->keepPublished(false);
+}
+
 TEST(FreeSpaceNodelet, LazySubscription) {
   sendStaticTf("sensor_lazy", 1.8);
   loadDetector("/t_lazy/hfsd");
@@ -457,6 +570,115 @@ TEST(FreeSpaceNodelet, MissingTfDropsThenRecovers) {
   auto g = ground.get(stamp);
   EXPECT_EQ(g->header.frame_id, "base_link");
   EXPECT_EQ(g->width, coreResult(cloud, sensorToBase(2.0, 0.3)).n_ground);
+}
+
+/// A diagnostics value as a number (NaN when absent or not a number).
+double numberOf(const std::map<std::string, std::string>& values, const std::string& key) {
+  const auto it = values.find(key);
+  if (it == values.end()) return std::nan("");
+  try {
+    return std::stod(it->second);
+  } catch (const std::exception&) {
+    return std::nan("");
+  }
+}
+
+// A cloud of more than max_points points is refused with an error naming its size, counted as
+// malformed and shown as the last problem; the diagnostics' rate and processing times are
+// those of the clouds sent: above zero while clouds come (the mean within the maximum), the
+// rate back at zero once none comes. Each report is read whole (one message's values).
+TEST(FreeSpaceNodelet, CloudOverMaxPointsIsRefusedAndDiagnosticsShowWhatCame) {
+  DiagnosticsCatcher diag;
+  LogCatcher log;
+  loadDetector("/t_diag/hfsd", {{"max_points", "5000"}, {"queue_size", "50"}});
+  Catcher<PointCloud2> ground("/t_diag/ground");
+  Feeder feed("/t_diag/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "base_link";  // identity: only the cloud's size matters
+  o.cols = 300;              // 16 x 300 = 4800 points: within max_points
+  const PointCloud2 small = hfsd_test::makeScan(o);
+  o.cols = 360;  // 16 x 360 = 5760 points: over it
+  const PointCloud2 large = hfsd_test::makeScan(o);
+  const std::string status = "t_diag/hfsd: clouds";
+
+  // Clouds one after the other (each waited for) until a report covers some of them.
+  std::map<std::string, std::string> v;
+  const auto busy = [](const std::map<std::string, std::string>& s) {
+    return numberOf(s, "input rate (Hz)") > 0.0 && numberOf(s, "processing time max (ms)") > 0.0;
+  };
+  std::size_t sent = 0;
+  ASSERT_TRUE(waitFor(
+      [&] {
+        ++sent;
+        if (!ground.waitFor(feed.publish(small), kHung)) return false;
+        return diag.waitStatus(status, busy, 0.0, &v);
+      },
+      kHung))
+      << "no report with clouds in it: input rate " << v["input rate (Hz)"] << ", processing time max "
+      << v["processing time max (ms)"];
+  EXPECT_GT(numberOf(v, "processing time last (ms)"), 0.0);
+  EXPECT_GT(numberOf(v, "processing time mean (ms)"), 0.0);
+  EXPECT_LE(numberOf(v, "processing time mean (ms)"), numberOf(v, "processing time max (ms)"));
+  EXPECT_GE(numberOf(v, "clouds processed"), 1.0);
+  EXPECT_LE(numberOf(v, "clouds processed"), static_cast<double>(sent));
+  EXPECT_EQ(v["last problem"], "");
+  // No cloud comes: a later report's rate is zero, the totals stay.
+  ASSERT_TRUE(diag.waitStatus(status, [](const auto& s) { return numberOf(s, "input rate (Hz)") == 0.0; }, kHung, &v))
+      << "the input rate does not follow the input: " << v["input rate (Hz)"];
+  EXPECT_EQ(numberOf(v, "clouds received"), static_cast<double>(sent));
+
+  // Over max_points: refused, named, counted; the next cloud is processed.
+  const std::string text = "cloud of 360 x 16 = 5760 points exceeds max_points 5000";
+  const ros::Time bad = feed.publish(large);
+  ASSERT_TRUE(ground.waitFor(feed.publish(small), kHung));
+  EXPECT_FALSE(ground.get(bad)) << "a cloud over max_points was processed";
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, text, kHung)) << "no error naming the cloud's size";
+  EXPECT_TRUE(diag.waitStatus(
+      status, [&](const auto& s) { return s.at("last problem") == text && s.at("dropped: malformed") == "1"; }, kHung,
+      &v))
+      << "last problem '" << v["last problem"] << "', dropped: malformed " << v["dropped: malformed"];
+}
+
+// A cloud older than the transforms tf keeps (tf2's 10 s behind the newest) can never be
+// transformed: dropped at once, counted, warned with the reason.
+TEST(FreeSpaceNodelet, CloudOlderThanTheTfBufferIsDropped) {
+  DiagnosticsCatcher diag;
+  LogCatcher log;
+  loadDetector("/t_old/hfsd", {{"tf_timeout", "60.0"}});  // a wait would only end a hung test
+  Catcher<PointCloud2> ground("/t_old/ground");
+  ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>("/t_old/points", 10);
+  ASSERT_TRUE(waitFor([&] { return pub.getNumSubscribers() > 0; }, kHung));
+  tf2_ros::TransformBroadcaster tf;
+  for (const double t : {3000.0, 3001.0}) {  // a moving transform, known for [3000, 3001]
+    geometry_msgs::TransformStamped ts = tf2::eigenToTransform(sensorToBase(1.8));
+    ts.header.stamp = ros::Time(t);
+    ts.header.frame_id = "base_link";
+    ts.child_frame_id = "sensor_old";
+    tf.sendTransform(ts);
+  }
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_old";
+  const auto send = [&](const ros::Time& stamp) {
+    auto m = boost::make_shared<PointCloud2>(hfsd_test::makeScan(o));
+    m->header.stamp = stamp;
+    pub.publish(m);
+  };
+  // Within the transforms: processed (and so tf has them).
+  send(ros::Time(3000.5));
+  ASSERT_TRUE(ground.waitFor(ros::Time(3000.5), kHung)) << "a cloud within the transforms was not processed";
+  // 20 s before the newest transform: tf keeps 10 s.
+  send(ros::Time(2981.0));
+  std::string counted;
+  EXPECT_TRUE(diag.waitEquals("t_old/hfsd: clouds", "dropped: tf", "1", kHung, &counted)) << counted;
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN,
+                          "no transform from 'sensor_old' to 'base_link' at t = 2981.000: its stamp is older than the "
+                          "transforms tf keeps",
+                          kHung));
+  EXPECT_TRUE(diag.waitEquals("t_old/hfsd: clouds", "last problem", "its stamp is older than the transforms tf keeps",
+                              kHung, &counted))
+      << counted;
+  EXPECT_FALSE(ground.get(ros::Time(2981.0)));
 }
 
 // A frame id from the wire reaches the tf warning and the diagnostics escaped: tf2's own error
