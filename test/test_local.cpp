@@ -385,6 +385,35 @@ TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {
   EXPECT_LE(with.max_ground_height, 0.25F);
 }
 
+// The consensus (the last stage of the neighbourhood): an obstacle pixel at the height of at
+// least three ground pixels around it becomes ground. On a rough floor with missing returns
+// (3 cm range noise, 30 % dropout) the walk and the band leave floor pixels as obstacles; the
+// consensus gives nearly all back (measured: 18 of 72,685 floor points left obstacles; 722
+// without the consensus).
+TEST(LocalSim, ConsensusMakesFloorPixelsAtTheirNeighboursHeightGround) {
+  const sim::Scene scene = sim::makeScene("hall", 1);
+  const sim::SensorSpec spec = sim::sensorSpec("os0-128");
+  sim::SimOptions opt;
+  opt.range_noise_sigma = 0.03F;
+  opt.dropout_prob = 0.3F;
+  opt.seed = 7;
+  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+  const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+  FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+  const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+  std::size_t floor = 0, floor_obstacle = 0;
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const sim::SimPoint& p = cloud.points[i];
+    if (p.range_mm == 0 || !sim::isGroundLabel(p.label)) continue;
+    ++floor;
+    floor_obstacle += res.point_labels[i] == hfsd::kObstacle;
+  }
+  std::printf("[ INFO     ] hall, 3 cm range noise, 30 %% dropout: %zu of %zu floor points obstacles\n", floor_obstacle,
+              floor);
+  ASSERT_GT(floor, 50000U);
+  EXPECT_LT(floor_obstacle, floor / 500);
+}
+
 // A projected cloud can put several points on one pixel; the pixel keeps the nearest. Ground
 // seen past the edge of a nearer obstacle on the same pixel (beam divergence, rings falling on
 // one pixel row) is ground: here every ray that meets a thin post (0.1 m wide, 0.5 degrees at

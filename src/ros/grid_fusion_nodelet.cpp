@@ -14,7 +14,15 @@
 //   fixed_frame     "" (default): each input is transformed into `frame` at its own stamp;
 //                   e.g. odom: moved from its stamp to the output's through odom (a moving
 //                   vehicle whose sensors fire at different times)
-//   tf_timeout      s (0.1)
+//   tf_queue_size   grids (2) of one input waiting for their transforms at most
+//
+// A grid whose transforms are not there yet waits in its input's tf queue
+// (tf2_ros::MessageFilter, as the detector's clouds do), holding no thread; it is fused once
+// they come. A newer grid pushes the oldest waiting one out of a full queue (warned), and one
+// older than tf keeps is dropped at once (warned).
+#include <algorithm>
+#include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -26,6 +34,7 @@
 #include <ros/ros.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_ros/message_filter.h>
 #include <tf2_ros/transform_listener.h>
 
 #include "hfsd/occupancy_grid.hpp"
@@ -37,8 +46,14 @@ namespace hfsd {
 class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
  public:
   ~GridFusionNodelet() override {
-    std::lock_guard<std::mutex> lock(subs_mutex_);
-    for (ros::Subscriber& s : subs_) s.shutdown();
+    {
+      std::lock_guard<std::mutex> lock(subs_mutex_);
+      for (ros::Subscriber& s : subs_) s.shutdown();
+    }
+    // The tf listener's thread calls the filters: stopped first, then the filters (each takes
+    // its queued callbacks off the callback queue, waiting for one that runs).
+    tf_listener_.reset();
+    filters_.clear();
   }
 
  private:
@@ -54,7 +69,16 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     pnh_->param("grid_resolution", resolution, resolution);
     pnh_->param("grid_size", size, size);
     pnh_->param("max_age", max_age_, 0.5);
-    pnh_->param("tf_timeout", tf_timeout_, 0.1);
+    int tf_queue_size = 2;
+    pnh_->param("tf_queue_size", tf_queue_size, tf_queue_size);
+    if (tf_queue_size < 1) {
+      NODELET_ERROR("tf_queue_size %d must be >= 1; using 2", tf_queue_size);
+      tf_queue_size = 2;
+    }
+    if (pnh_->hasParam("tf_timeout")) {
+      NODELET_WARN("~tf_timeout is not used: a grid waits in its input's tf queue (tf_queue_size) until its "
+                   "transforms come");
+    }
     params_.resolution = static_cast<float>(resolution);
     params_.size = static_cast<float>(size);
     const std::string problem = checkGridParams(params_);
@@ -64,6 +88,22 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     }
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
+    // Per input: the output frame, the centre frame (at the grid's stamp: the output's stamp
+    // when the grid is the newest) and the fixed frame must be reachable from the grid's frame
+    // at its stamp; then every lookup of onGrid finds its transforms without waiting. Released
+    // (and dropped) grids come on the nodelet's callback queue.
+    std::vector<std::string> targets{frame_};
+    for (const std::string& f : {centre_frame_, fixed_frame_}) {
+      if (!f.empty() && std::find(targets.begin(), targets.end(), f) == targets.end()) targets.push_back(f);
+    }
+    for (std::size_t k = 0; k < inputs_.size(); ++k) {
+      auto filter = std::make_unique<TfFilter>(*tf_buffer_, "", static_cast<std::uint32_t>(tf_queue_size), *nh_);
+      filter->setTargetFrames(targets);
+      filter->registerCallback([this, k](const nav_msgs::OccupancyGridConstPtr& m) { onGrid(k, m); });
+      filter->registerFailureCallback(
+          [this, k](const nav_msgs::OccupancyGridConstPtr& m, tf2_ros::FilterFailureReason r) { onDropped(k, m, r); });
+      filters_.push_back(std::move(filter));
+    }
     {
       std::lock_guard<std::mutex> lock(mutex_);
       latest_.assign(inputs_.size(), nullptr);
@@ -84,7 +124,7 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     for (std::size_t k = 0; k < inputs_.size(); ++k) {
       try {
         subs_.push_back(nh_->subscribe<nav_msgs::OccupancyGrid>(
-            inputs_[k], 1, [this, k](const nav_msgs::OccupancyGridConstPtr& m) { onGrid(k, m); }));
+            inputs_[k], 1, [this, k](const nav_msgs::OccupancyGridConstPtr& m) { onArrived(k, m); }));
       } catch (const std::exception& e) {
         NODELET_ERROR("cannot subscribe to '%s': %s", inputs_[k].c_str(), e.what());
       }
@@ -98,12 +138,27 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     }
     std::lock_guard<std::mutex> lock(mutex_);
     latest_.assign(inputs_.size(), nullptr);  // stale grids never come back after a pause
+    // Grids still waiting in a filter are ignored when it releases them (the filter is not
+    // cleared: that races with tf2 calling it from the listener's thread).
+    ++generation_;
   }
 
   // ----------------------------------------------------------------------- the story
+  /// A grid from input k: into its tf queue, which releases it (onGrid) once its transforms
+  /// are there, possibly right away (on the callback queue either way).
+  void onArrived(std::size_t k, const nav_msgs::OccupancyGridConstPtr& m) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (arrived_.size() > 64 * inputs_.size()) arrived_.clear();  // bounded, whatever happens
+      arrived_[m.get()] = generation_;
+    }
+    filters_[k]->add(m);
+  }
+
+  /// A grid whose transforms are there (released by its input's filter).
   void onGrid(std::size_t k, const nav_msgs::OccupancyGridConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (k >= latest_.size()) return;
+    if (k >= latest_.size() || !isCurrent(msg)) return;
     latest_[k] = msg;
     const ros::Time stamp = msg->header.stamp;
     try {
@@ -129,6 +184,27 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     }
   }
 
+  /// A grid its input's filter dropped: pushed out of a full queue, or older than tf keeps.
+  void onDropped(std::size_t k, const nav_msgs::OccupancyGridConstPtr& msg, tf2_ros::FilterFailureReason reason) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!isCurrent(msg) || !throttle()) return;
+    const char* why = reason == tf2_ros::filter_failure_reasons::OutTheBack
+                          ? "its stamp is older than the transforms tf keeps"
+                          : "a newer grid pushed it out of the tf queue (tf_queue_size) before its transforms came";
+    NODELET_WARN("grid from '%s' (frame '%s', t = %.3f) not fused: %s", inputs_[k].c_str(),
+                 ros_conversion::printable(msg->header.frame_id).c_str(), msg->header.stamp.toSec(), why);
+  }
+
+  /// Whether `msg` came in since the last unsubscribe (grids from before a pause are stale);
+  /// called with mutex_ held. The subscriber's callback marks each grid it adds.
+  bool isCurrent(const nav_msgs::OccupancyGridConstPtr& msg) {
+    const auto it = arrived_.find(msg.get());
+    if (it == arrived_.end()) return false;
+    const bool current = it->second == generation_;
+    arrived_.erase(it);
+    return current;
+  }
+
   /// target <- source at the given stamps (through fixed_frame when set); identity for one frame.
   bool lookup(const std::string& target, const ros::Time& target_stamp, const std::string& source,
               const ros::Time& source_stamp, Eigen::Isometry3d& out) {
@@ -137,12 +213,11 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
       out = Eigen::Isometry3d::Identity();
       return true;
     }
-    try {
-      const ros::Duration timeout(tf_timeout_);
+    try {  // no waiting: the tf queue released the grid once its transforms were there
       out = tf2::transformToEigen(
           fixed_frame_.empty()
-              ? tf_buffer_->lookupTransform(target, src, source_stamp, timeout)
-              : tf_buffer_->lookupTransform(target, target_stamp, src, source_stamp, fixed_frame_, timeout));
+              ? tf_buffer_->lookupTransform(target, src, source_stamp)
+              : tf_buffer_->lookupTransform(target, target_stamp, src, source_stamp, fixed_frame_));
       return true;
     } catch (const tf2::TransformException& e) {
       if (throttle()) {
@@ -163,10 +238,12 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
 
   std::vector<std::string> inputs_;
   std::string frame_, centre_frame_, fixed_frame_;
-  double max_age_ = 0.5, tf_timeout_ = 0.1;
+  double max_age_ = 0.5;
   GridParams params_;
+  using TfFilter = tf2_ros::MessageFilter<nav_msgs::OccupancyGrid>;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::vector<std::unique_ptr<TfFilter>> filters_;  // per input, made in onInit
 
   std::mutex subs_mutex_;  // subs_
   std::vector<ros::Subscriber> subs_;
@@ -175,6 +252,8 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
   FreeSpaceGrid fused_;
   ros::Publisher pub_;
   ros::WallTime last_warning_;
+  std::map<const nav_msgs::OccupancyGrid*, std::uint64_t> arrived_;  // grids in the filters: generation_ then
+  std::uint64_t generation_ = 0;  // unsubscribe() counts up
 };
 
 }  // namespace hfsd

@@ -1340,8 +1340,9 @@ nav_msgs::OccupancyGrid makeGrid(const std::string& frame, int n, double x0, dou
   return g;
 }
 
+// The rear grid comes before its transform does: it waits in the fusion's tf queue (a front
+// grid after it is fused meanwhile, the waiting one not) and is fused once the transform comes.
 TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
-  sendStaticTranslation("base_fuse", "rear_fuse", Eigen::Vector3d(-1.0, 0.0, 0.0));
   ros::param::set("/t_fuse/fusion/inputs", std::vector<std::string>{"/t_fuse/front/free_space_grid",
                                                                      "/t_fuse/rear/free_space_grid"});
   ros::param::set("/t_fuse/fusion/frame", std::string("base_fuse"));
@@ -1378,10 +1379,15 @@ TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
 
   front.publish(boost::make_shared<nav_msgs::OccupancyGrid>(a));
   ASSERT_TRUE(fused.waitFor(a.header.stamp)) << "no fused grid for the front input";
-  ros::WallDuration(0.1).sleep();
-  rear.publish(boost::make_shared<nav_msgs::OccupancyGrid>(b));
+  rear.publish(boost::make_shared<nav_msgs::OccupancyGrid>(b));  // no base_fuse -> rear_fuse yet
+  nav_msgs::OccupancyGrid a2 = a;
+  a2.header.stamp = ros::Time(2000, 100000000);
+  front.publish(boost::make_shared<nav_msgs::OccupancyGrid>(a2));  // in the callback queue after b
+  ASSERT_TRUE(fused.waitFor(a2.header.stamp)) << "a grid waiting for its transform held the next one up";
+  EXPECT_FALSE(fused.get(b.header.stamp)) << "the rear grid was fused without its transform";
+  sendStaticTranslation("base_fuse", "rear_fuse", Eigen::Vector3d(-1.0, 0.0, 0.0));
   auto f = fused.waitFor(b.header.stamp);
-  ASSERT_TRUE(f) << "no fused grid for the rear input";
+  ASSERT_TRUE(f) << "the rear grid was not fused once its transform came";
   EXPECT_EQ(f->header.frame_id, "base_fuse");
   EXPECT_EQ(f->info.width, 20U);
   EXPECT_NEAR(f->info.origin.position.x, -1.0, 1e-6);
