@@ -10,7 +10,7 @@ set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 cd "$(dirname "$0")/.."
 exec /usr/bin/python3 - "$PWD" "$@" <<'PY'
-import os, random, shutil, signal, subprocess, sys, time
+import filecmp, os, random, shutil, signal, subprocess, sys, time
 
 # name: what the bug breaks; edits: (file, text, replacement), each text found exactly once;
 # build: targets; tests: (executable, gtest filter); ros: the tests need a ROS master.
@@ -110,8 +110,15 @@ build = os.path.join(tree, "build")
 os.makedirs(tree, exist_ok=True)
 files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=root, check=True,
                        capture_output=True).stdout
-subprocess.run(["rsync", "-a", "--checksum", "--files-from=-", "--from0", "./", tree + "/"], cwd=root, input=files,
-               check=True)
+for rel in files.decode().split("\0"):
+    src, dst = os.path.join(root, rel), os.path.join(tree, rel)
+    if not rel or not os.path.isfile(src):
+        continue
+    # only what differs is copied: the rest keeps its mtime, and make rebuilds only that
+    if not (os.path.exists(dst) and filecmp.cmp(src, dst, shallow=False)):
+        os.makedirs(os.path.dirname(dst), exist_ok=True)
+        shutil.copy2(src, dst)
+        os.utime(dst)
 env = dict(os.environ, CCACHE_BASEDIR=tree)
 log_path = os.path.join(scratch, "mutants.log")
 log = open(log_path, "w")

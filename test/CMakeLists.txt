@@ -130,7 +130,7 @@ hfsd_rostest(test_ros_grid dual_grid.test SOURCES ros/test_grid_outputs.cpp NEED
 # in the devel space's lib/ (on CMAKE_PREFIX_PATH after sourcing devel/setup.bash) fix that
 # inside the build tree.
 find_library(HFSD_PCL_ROS_FILTERS_LIB pcl_ros_filters)
-if(HFSD_PCL_ROS_FILTERS_LIB)
+if(HFSD_PCL_ROS_FILTERS_LIB AND EXISTS "${HFSD_PCL_ROS_FILTERS_LIB}")
   get_filename_component(_pcl_ros_lib_dir ${HFSD_PCL_ROS_FILTERS_LIB} DIRECTORY)
   file(GLOB _pcl_ros_libs ${_pcl_ros_lib_dir}/libpcl_ros_*.so)
   file(MAKE_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)
@@ -146,7 +146,12 @@ if(HFSD_PCL_ROS_FILTERS_LIB)
   hfsd_rostest(test_ros_extract_indices extract_indices.test SOURCES ros/test_extract_indices.cpp
                NEEDS hfsd_nodelet hfsd_replay)
 else()
-  message(WARNING "libpcl_ros_filters not found (Debian: libpcl-ros-dev): the pcl_chain rostest is not built")
+  set(_reason "libpcl_ros_filters not found (Debian: libpcl-ros-dev)")
+  message(WARNING "${_reason}: the pcl_chain and extract_indices rostests are not built; test_skipped_pcl_ros "
+                  "reports them as skipped")
+  # Two skipped test cases in the closing count of scripts/test.sh, with the reason.
+  hfsd_gtest(test_skipped_pcl_ros)
+  target_compile_definitions(test_skipped_pcl_ros PRIVATE HFSD_SKIP_REASON="${_reason}")
 endif()
 # A replay of a real Ouster PCD ($(find hfsd)/../shared/data; skipped with a message without it).
 add_rostest(ros/ouster_replay.test DEPENDENCIES test_ros_outputs hfsd_nodelet hfsd_replay)

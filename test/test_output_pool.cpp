@@ -163,12 +163,13 @@ Clouds makeClouds(const char* sensor, const std::string& frame) {
   return c;
 }
 
-/// Every output whose building is this package's ROS side (the markers and the cluster cloud
-/// also run the clusterer, tested in test_alloc's way by the core's own tests).
-hfsd::WantedOutputs allButClusters() {
+/// Every output but obstacle_clusters: the MarkerArray (nested vectors of strings, one marker
+/// pair per cluster) is made anew per cloud, as README and docs/ros.md say.
+hfsd::WantedOutputs allButMarkers() {
   hfsd::WantedOutputs w;
   w.ground = w.obstacles = w.labels = w.labels_color = w.normals = true;
   w.grid = w.drop_edges = w.labelled = true;
+  w.clusters_cloud = true;
   w.ground_indices = w.obstacle_indices = true;
   return w;
 }
@@ -213,7 +214,7 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
         hfsd::Params p = s.params;
         p.sensor = sim::sensorSpec(sensor).model;
         Path path(p);
-        const hfsd::WantedOutputs want = allButClusters();
+        const hfsd::WantedOutputs want = allButMarkers();
         // The first two clouds size the buffers and the pools' messages (a dense output's
         // size varies: the larger cloud sets the capacity).
         const long sizing = path.run(c.first, s, c.sensor_to_base, want) + path.run(c.second, s, c.sensor_to_base, want);
@@ -222,8 +223,9 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
           EXPECT_EQ(path.run(*m, s, c.sensor_to_base, want), 0) << "cloud at " << m->header.stamp;
           const hfsd::Outputs& o = path.out;
           ASSERT_TRUE(o.ground && o.obstacles && o.labels && o.labels_color && o.normals && o.grid && o.drop_edges &&
-                      o.labelled && o.ground_indices && o.obstacle_indices)
+                      o.labelled && o.clusters_cloud && o.ground_indices && o.obstacle_indices)
               << "an output was not built";
+          EXPECT_GT(o.clusters_cloud->width, 0U) << "the hall's objects are clustered";
           EXPECT_EQ(o.ground->header.stamp, m->header.stamp) << "a recycled message kept an old header";
           EXPECT_EQ(o.ground->header.frame_id, in_sensor_frame ? frame : s.target_frame);
         }
@@ -231,11 +233,20 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
         const hfsd::OutputPools& pools = path.builders.pools;
         for (const std::size_t made : {pools.ground.made(), pools.obstacles.made(), pools.labels.made(),
                                        pools.labels_color.made(), pools.normals.made(), pools.grid.made(),
-                                       pools.drop_edges.made(), pools.labelled.made(), pools.ground_indices.made(),
-                                       pools.obstacle_indices.made()}) {
+                                       pools.drop_edges.made(), pools.labelled.made(), pools.clusters_cloud.made(),
+                                       pools.ground_indices.made(), pools.obstacle_indices.made()}) {
           EXPECT_EQ(made, 1U);
         }
         EXPECT_EQ(pools.ground.reused(), 5U);
+        // The one exception the docs name: obstacle_clusters allocates its MarkerArray per
+        // cloud. (Should this fail, the markers are recycled too: README and docs/ros.md then
+        // say too little.)
+        hfsd::WantedOutputs with_markers = want;
+        with_markers.markers = true;
+        path.run(c.first, s, c.sensor_to_base, with_markers);
+        EXPECT_GT(path.run(c.second, s, c.sensor_to_base, with_markers), 0) << "obstacle_clusters allocated nothing";
+        ASSERT_TRUE(path.out.markers);
+        EXPECT_GT(path.out.markers->markers.size(), 1U);
         // A recycled message holds what a fresh one would: the same bytes on the wire.
         Path fresh(p);
         fresh.run(c.first, s, c.sensor_to_base, want);
@@ -255,7 +266,7 @@ TEST(OutputPool, HeldMessagesAreNeverWrittenAgain) {
   hfsd::Params p = s.params;
   p.sensor = sim::sensorSpec("os0-128").model;
   Path path(p);
-  const hfsd::WantedOutputs want = allButClusters();
+  const hfsd::WantedOutputs want = allButMarkers();
   path.run(c.first, s, c.sensor_to_base, want);
   // A subscriber keeps the first cloud's messages (and deep copies to compare with).
   const hfsd::Outputs held = path.out;

@@ -22,7 +22,7 @@ inline bool waitFor(const std::function<bool()>& done, double seconds) {
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
   while (ros::ok() && ros::WallTime::now() < end) {
     if (done()) return true;
-    ros::WallDuration(0.002).sleep();
+    ros::WallDuration(0.002).sleep();  // the poll's interval: the event, not the sleep, ends the wait
   }
   return done();
 }

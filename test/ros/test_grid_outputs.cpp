@@ -74,7 +74,7 @@ TEST(LaunchGrid, FusedGridHoldsEveryInputAndMarkersArrive) {
   // way on a slow machine).
   while (ros::ok() && ros::WallTime::now() < end &&
          (checked < static_cast<std::size_t>(grids) || more_than_each == 0)) {
-    ros::WallDuration(0.05).sleep();
+    ros::WallDuration(0.05).sleep();  // the poll's interval: the matched grids, not the sleep, end the loop
     std::lock_guard<std::mutex> l(mutex);
     for (const auto& [stamp, f] : fused) {
       if (done.count(stamp)) continue;

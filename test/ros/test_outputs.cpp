@@ -116,7 +116,7 @@ TEST(LaunchOutputs, GroundAndObstaclesMatchTheirInput) {
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
   bool done = false;
   while (ros::ok() && !done && ros::WallTime::now() < end) {
-    ros::WallDuration(0.05).sleep();
+    ros::WallDuration(0.05).sleep();  // the poll's interval: the checked outputs, not the sleep, end the loop
     std::lock_guard<std::mutex> l(mutex);
     done = true;
     for (Stream& s : streams) {

@@ -94,6 +94,8 @@ class Keeper {
     std::lock_guard<std::mutex> l(mutex_);
     return kept_.size();
   }
+  /// Publishers this subscriber is linked to.
+  std::uint32_t publishers() const { return sub_.getNumPublishers(); }
   std::size_t handedOutHeld() {
     std::lock_guard<std::mutex> l(mutex_);
     return handed_out_held_;
@@ -200,12 +202,15 @@ TEST(PoolUnload, UnloadWhileSubscribedInTheSameProcess) {
     feed.publish(m);
     ASSERT_TRUE(ground->waitStamp(m->header.stamp, kHung) && labels->waitStamp(m->header.stamp, kHung));
     ASSERT_TRUE(g_loader->unload(ns + "/hfsd"));
-    ros::Duration(0.2).sleep();  // the subscribers' disconnect callbacks run after the unload
+    // The unload took the detector's links down: its subscription to points, its publishers'
+    // links to the holders (their disconnect callbacks ran by then).
+    ASSERT_TRUE(hfsd_test::waitFor(
+        [&] { return feed.getNumSubscribers() == 0 && ground->publishers() == 0 && labels->publishers() == 0; }, kHung))
+        << "links of the unloaded detector left";
     ASSERT_EQ(ground->kept(), 1U);
     EXPECT_EQ(ground->changed(), 0U) << "a message held past the unload changed";
     ground.reset();
     labels.reset();
-    ros::Duration(0.2).sleep();
   }
 }
 

@@ -97,9 +97,13 @@ class Counter {
 
 ros::Time stampOf(std::uint32_t k) { return ros::Time(100000 + k / 1000, (k % 1000) * 1000000U); }
 
+/// Wall seconds a wait may last before the test counts as hung: a failure guard only, nothing
+/// measures speed by it (a cloud takes milliseconds, under ASan tens of them).
+constexpr double kHung = 120.0;
+
 /// Publishes `cloud` stamped k and waits for its ground output.
 bool roundTrip(ros::Publisher& pub, const PointCloud2& cloud, Counter<PointCloud2>& ground, std::uint32_t k,
-               double seconds = 10.0) {
+               double seconds = kHung) {
   auto m = boost::make_shared<PointCloud2>(cloud);
   m->header.stamp = stampOf(k);
   pub.publish(m);
@@ -192,7 +196,8 @@ TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
     ASSERT_TRUE(hfsd_test::waitFor([&] { return pub.getNumSubscribers() > 0; }, 30.0)) << "not subscribed";
     // Published until it comes out: the first may go out before the link is up.
     const std::uint32_t k = static_cast<std::uint32_t>(c);
-    ASSERT_TRUE(hfsd_test::waitFor([&] { return roundTrip(pub, cloud, ground, k, 0.5); }, 60.0));
+    // Retried every 0.5 s (not a limit on the cloud): the first may go out before the link is up.
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return roundTrip(pub, cloud, ground, k, 0.5); }, kHung));
     if (c % 2 == 0) {
       EXPECT_EQ(ground.width(), expected_ground);
     }
@@ -251,7 +256,6 @@ TEST(Soak, FourThreadManagerTwoInstancesUnderReconfiguration) {
   ASSERT_TRUE(reconfigureMaxRange("/mt/a/hfsd", 20.0)) << "the first reconfiguration was not acknowledged";
 
   constexpr int kReconfigurations = 20;
-  constexpr double kHung = 60.0;  // wall seconds: ends a hung test only
   std::atomic<bool> done{false};
   std::mutex m;
   std::condition_variable cv;

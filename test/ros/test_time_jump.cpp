@@ -75,7 +75,7 @@ class Player {
           last_tf_ = now;
         }
       }
-      ros::WallDuration(0.01).sleep();
+      ros::WallDuration(0.01).sleep();  // the simulated clock's tick (it is the clock source), not a wait
     }
   }
 
