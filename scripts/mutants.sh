@@ -14,73 +14,64 @@ import filecmp, os, random, shutil, signal, subprocess, sys, time
 
 # name: what the bug breaks; edits: (file, text, replacement), each text found exactly once;
 # build: targets; tests: (executable, gtest filter); ros: the tests need a ROS master.
+MAX_POINTS_CHECK = (
+    "  if (cloud.size() > static_cast<std::size_t>(params.max_points)) {\n"
+    "    throw InvalidInput(\"cloud of \" + std::to_string(cloud.width) + \" x \" + std::to_string(cloud.height) + \" = \" +\n"
+    "                       std::to_string(cloud.size()) + \" points exceeds max_points \" +\n"
+    "                       std::to_string(params.max_points));\n"
+    "  }\n")
+RESIZE = "  out.point_pixel.resize(cloud.size());\n"
+
+def nodelet(name, what, path, old, new, test):
+    """A mutant of the nodelet caught by a test of test_ros_nodelet (in-process, own master)."""
+    return dict(name=name, what=what, edits=[(path, old, new)], build=["test_ros_nodelet"],
+                tests=[("test_ros_nodelet", test)], ros=True)
+
+def core(name, what, edits, target, test):
+    """A mutant caught by a gtest of `target`."""
+    return dict(name=name, what=what, edits=edits, build=[target], tests=[(target, test)])
+
+# name: what the bug breaks; edits: (file, text, replacement), each text found exactly once;
+# build: targets; tests: (executable, gtest filter); ros: the tests need a ROS master.
 MUTANTS = [
-    dict(name="max_points_after_alloc",
-         what="the max_points check moved below point_pixel.resize() (the buffer allocated before the refusal)",
-         edits=[("src/core/range_image.cpp",
-                 "  if (cloud.size() > static_cast<std::size_t>(params.max_points)) {\n"
-                 "    throw InvalidInput(\"cloud of \" + std::to_string(cloud.width) + \" x \" + std::to_string(cloud.height) + \" = \" +\n"
-                 "                       std::to_string(cloud.size()) + \" points exceeds max_points \" +\n"
-                 "                       std::to_string(params.max_points));\n"
-                 "  }\n", ""),
-                ("src/core/range_image.cpp",
-                 "  out.point_pixel.resize(cloud.size());\n",
-                 "  out.point_pixel.resize(cloud.size());\n"
-                 "  if (cloud.size() > static_cast<std::size_t>(params.max_points)) {\n"
-                 "    throw InvalidInput(\"cloud of \" + std::to_string(cloud.width) + \" x \" + std::to_string(cloud.height) + \" = \" +\n"
-                 "                       std::to_string(cloud.size()) + \" points exceeds max_points \" +\n"
-                 "                       std::to_string(params.max_points));\n"
-                 "  }\n")],
-         build=["test_alloc"], tests=[("test_alloc", "Allocations.CloudOverMaxPoints*")]),
-    dict(name="normals_without_subscriber",
-         what="wanted() says normals are wanted with nobody subscribed",
-         edits=[("src/ros/free_space_nodelet.cpp", "w.normals = normals_pub_.getNumSubscribers() > 0;",
-                 "w.normals = true;")],
-         build=["test_ros_nodelet"], tests=[("test_ros_nodelet", "FreeSpaceNodelet.AnOutputWithoutASubscriberIsNotBuilt")],
-         ros=True),
-    dict(name="grid_copied",
-         what="the free_space_grid published by value (a copy) instead of its shared pointer",
-         edits=[("src/ros/free_space_nodelet.cpp", "if (o.grid) grid_pub_.publish(o.grid);",
-                 "if (o.grid) grid_pub_.publish(*o.grid);")],
-         build=["test_ros_nodelet"], tests=[("test_ros_nodelet", "FreeSpaceNodelet.EveryOutputIsZeroCopy")], ros=True),
-    dict(name="input_rate_zero",
-         what="diagnostics report an input rate of 0",
-         edits=[("src/ros/nodelet_diagnostics.cpp", 'stat.addf("input rate (Hz)", "%.2f", rate);',
-                 'stat.addf("input rate (Hz)", "%.2f", 0.0);')],
-         build=["test_ros_nodelet"],
-         tests=[("test_ros_nodelet", "FreeSpaceNodelet.CloudOverMaxPointsIsRefusedAndDiagnosticsShowWhatCame")], ros=True),
-    dict(name="last_problem_empty",
-         what="diagnostics report no last problem",
-         edits=[("src/ros/nodelet_diagnostics.cpp", 'stat.add("last problem", last_problem_);',
-                 'stat.add("last problem", std::string());')],
-         build=["test_ros_nodelet"],
-         tests=[("test_ros_nodelet", "FreeSpaceNodelet.CloudOverMaxPointsIsRefusedAndDiagnosticsShowWhatCame")], ros=True),
-    dict(name="ground_not_recycled",
-         what="the ground cloud made anew per cloud instead of taken from its pool",
-         edits=[("src/ros/nodelet_outputs.cpp", "out.ground = take(pools.ground, want.ground);",
-                 "out.ground = want.ground ? boost::make_shared<sensor_msgs::PointCloud2>() : nullptr;")],
-         build=["test_output_pool"], tests=[("test_output_pool", "OutputPool.NoAllocationPerCloud*")]),
-    dict(name="gradient_b_removed",
-         what="rule (b) without its gradient check (portable and AVX-512 paths)",
-         edits=[("src/core/local_walk.cpp", "* normal_ok * gradient_ok;", "* normal_ok;"),
-                ("src/core/local_walk.cpp", "static_cast<__mmask16>(normal_ok & gradient_ok & b_in)",
-                 "static_cast<__mmask16>(normal_ok & b_in)")],
-         build=["test_local"], tests=[("test_local", "LocalSim.ThinPole*:LocalSim.Wall*")]),
-    dict(name="consensus_removed",
-         what="the consensus stage not run",
-         edits=[("src/core/free_space_detector.cpp", "    consensusGround();\n", "")],
-         build=["test_local"], tests=[("test_local", "LocalSim.Consensus*")]),
-    dict(name="reflection_rule_removed",
-         what="no point is taken for a reflection below the ground (portable and AVX-512 paths)",
-         edits=[("src/core/local_walk.cpp", "const float deep = dz < -(q.refl + grow) ? q.refl_on : 0.0F;",
-                 "const float deep = 0.0F;"),
-                ("src/core/local_walk.cpp", "const __mmask16 refl_on = q.refl_on != 0.0F ? 0xFFFF : 0;",
-                 "const __mmask16 refl_on = 0;")],
-         build=["test_local"], tests=[("test_local", "LocalSim.Reflections*")]),
-    dict(name="fusion_grid_not_waited_for",
-         what="the fusion nodelet fuses a grid without waiting for its transform (no tf queue)",
-         edits=[("src/ros/grid_fusion_nodelet.cpp", "filters_[k]->add(m);", "onGrid(k, m);")],
-         build=["test_ros_nodelet"], tests=[("test_ros_nodelet", "GridFusionNodelet.*")], ros=True),
+    core("max_points_after_alloc",
+         "the max_points check moved below point_pixel.resize() (the buffer allocated before the refusal)",
+         [("src/core/range_image.cpp", MAX_POINTS_CHECK, ""),
+          ("src/core/range_image.cpp", RESIZE, RESIZE + MAX_POINTS_CHECK)],
+         "test_alloc", "Allocations.CloudOverMaxPoints*"),
+    nodelet("normals_without_subscriber", "wanted() says normals are wanted with nobody subscribed",
+            "src/ros/free_space_nodelet.cpp", "w.normals = normals_pub_.getNumSubscribers() > 0;", "w.normals = true;",
+            "FreeSpaceNodelet.AnOutputWithoutASubscriberIsNotBuilt"),
+    nodelet("grid_copied", "the free_space_grid published by value (a copy) instead of its shared pointer",
+            "src/ros/free_space_nodelet.cpp", "if (o.grid) grid_pub_.publish(o.grid);",
+            "if (o.grid) grid_pub_.publish(*o.grid);", "FreeSpaceNodelet.EveryOutputIsZeroCopy"),
+    nodelet("input_rate_zero", "diagnostics report an input rate of 0", "src/ros/nodelet_diagnostics.cpp",
+            'stat.addf("input rate (Hz)", "%.2f", rate);', 'stat.addf("input rate (Hz)", "%.2f", 0.0);',
+            "FreeSpaceNodelet.CloudOverMaxPointsIsRefusedAndDiagnosticsShowWhatCame"),
+    nodelet("last_problem_empty", "diagnostics report no last problem", "src/ros/nodelet_diagnostics.cpp",
+            'stat.add("last problem", last_problem_);', 'stat.add("last problem", std::string());',
+            "FreeSpaceNodelet.CloudOverMaxPointsIsRefusedAndDiagnosticsShowWhatCame"),
+    core("ground_not_recycled", "the ground cloud made anew per cloud instead of taken from its pool",
+         [("src/ros/nodelet_outputs.cpp", "out.ground = take(pools.ground, want.ground);",
+           "out.ground = want.ground ? boost::make_shared<sensor_msgs::PointCloud2>() : nullptr;")],
+         "test_output_pool", "OutputPool.NoAllocationPerCloud*"),
+    core("gradient_b_removed", "rule (b) without its gradient check (portable and AVX-512 paths)",
+         [("src/core/local_walk.cpp", "* normal_ok * gradient_ok;", "* normal_ok;"),
+          ("src/core/local_walk.cpp", "static_cast<__mmask16>(normal_ok & gradient_ok & b_in)",
+           "static_cast<__mmask16>(normal_ok & b_in)")],
+         "test_local", "LocalSim.ThinPole*"),
+    core("consensus_removed", "the consensus stage not run",
+         [("src/core/free_space_detector.cpp", "    consensusGround();\n", "")], "test_local", "LocalSim.Consensus*"),
+    core("reflection_rule_removed",
+         "no point is taken for a reflection below the ground (portable and AVX-512 paths)",
+         [("src/core/local_walk.cpp", "const float deep = dz < -(q.refl + grow) ? q.refl_on : 0.0F;",
+           "const float deep = 0.0F;"),
+          ("src/core/local_walk.cpp", "const __mmask16 refl_on = q.refl_on != 0.0F ? 0xFFFF : 0;",
+           "const __mmask16 refl_on = 0;")],
+         "test_local", "LocalSim.Reflections*"),
+    nodelet("fusion_grid_not_waited_for",
+            "the fusion nodelet fuses a grid without waiting for its transform (no tf queue)",
+            "src/ros/grid_fusion_nodelet.cpp", "filters_[k]->add(m);", "onGrid(k, m);", "GridFusionNodelet.*"),
 ]
 
 root = sys.argv[1]

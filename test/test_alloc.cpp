@@ -151,24 +151,9 @@ TEST(Allocations, CloudOverMaxPointsIsRefusedBeforeAnythingIsAllocated) {
     xyz[3 * i + 1] = static_cast<float>(i % 11) - 5.0F;
     xyz[3 * i + 2] = -1.8F;
   }
-  hfsd::CloudView v;
-  v.data = reinterpret_cast<const std::uint8_t*>(xyz.data());
-  v.data_size = xyz.size() * sizeof(float);
-  v.width = width;
-  v.height = height;
-  v.point_step = 12;
-  v.row_step = width * 12;
-  v.x = {0, hfsd::FieldType::Float32, true};
-  v.y = {4, hfsd::FieldType::Float32, true};
-  v.z = {8, hfsd::FieldType::Float32, true};
   for (const bool organized : {true, false}) {
     SCOPED_TRACE(organized ? "organized" : "unorganized");
-    hfsd::CloudView c = v;
-    if (!organized) {
-      c.width = width * height;
-      c.height = 1;
-      c.row_step = c.width * 12;
-    }
+    const hfsd::CloudView c = hfsd::packedFloatView(xyz.data(), std::size_t{width} * height, 3, organized ? height : 1);
     hfsd::Params p;
     p.max_points = 1000;
     hfsd::FreeSpaceDetector det(p);

@@ -361,15 +361,21 @@ TEST(LocalSim, ThinPoleWithoutNormalsIsNotClimbed) {
   }
 }
 
+/// The hall seen by an OS0-128 with 3 cm range noise (and `dropout` of the returns missing).
+sim::SimCloud roughHall(const sim::Scene& scene, std::uint32_t seed, float dropout = 0.0F) {
+  sim::SimOptions opt;
+  opt.range_noise_sigma = 0.03F;
+  opt.dropout_prob = dropout;
+  opt.seed = seed;
+  return sim::simulate(scene, sim::sensorSpec("os0-128"), opt);
+}
+
 // Range noise (3 cm along the ray) makes the floor rough: single pixels leave the walk's
 // tolerance, and the neighbourhood (neighbour_band) gives them back.
 TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {
   const sim::Scene scene = sim::makeScene("hall", 1);
   const sim::SensorSpec spec = sim::sensorSpec("os0-128");
-  sim::SimOptions opt;
-  opt.range_noise_sigma = 0.03F;
-  opt.seed = 5;
-  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+  const sim::SimCloud cloud = roughHall(scene, 5);
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
   Params p = paramsFor(spec, hfsd::Method::Local);
   FreeSpaceDetector det(p);
@@ -393,11 +399,7 @@ TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {
 TEST(LocalSim, ConsensusMakesFloorPixelsAtTheirNeighboursHeightGround) {
   const sim::Scene scene = sim::makeScene("hall", 1);
   const sim::SensorSpec spec = sim::sensorSpec("os0-128");
-  sim::SimOptions opt;
-  opt.range_noise_sigma = 0.03F;
-  opt.dropout_prob = 0.3F;
-  opt.seed = 7;
-  const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+  const sim::SimCloud cloud = roughHall(scene, 7, 0.3F);
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
   FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
   const Result& res = det.detect(packed.view(), cloud.sensor_to_base);

@@ -411,6 +411,17 @@ TEST(FreeSpaceNodelet, ZeroCopyToSubscribersAndNodeletsInTheSameProcess) {
   published->keepPublished(false);
 }
 
+/// Loads the detector as `name` and makes it keep the messages it publishes (the test hook);
+/// `published` is that hook. The loader owns the detector: the pointer lives as long as it.
+void loadKeepingDetector(const std::string& name, hfsd::PublishedMessages*& published) {
+  loadDetector(name);
+  const boost::shared_ptr<nodelet::Nodelet> detector = g_process->last_detector.lock();
+  ASSERT_TRUE(detector);
+  published = dynamic_cast<hfsd::PublishedMessages*>(detector.get());
+  ASSERT_TRUE(published) << "hfsd/FreeSpaceNodelet does not implement hfsd::PublishedMessages";
+  published->keepPublished(true);
+}
+
 /// Every output topic of the detector, relative to its namespace.
 const std::vector<std::string> kOutputs = {
     "ground", "obstacles", "labels", "labels_color", "normals", "free_space_grid", "obstacle_clusters",
@@ -421,12 +432,8 @@ const std::vector<std::string> kOutputs = {
 // *grid by value, hands it another object).
 TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
   sendStaticTf("sensor_zca", 1.8);
-  loadDetector("/t_zca/hfsd");
-  const boost::shared_ptr<nodelet::Nodelet> detector = g_process->last_detector.lock();
-  ASSERT_TRUE(detector);
-  auto* published = dynamic_cast<hfsd::PublishedMessages*>(detector.get());
-  ASSERT_TRUE(published);
-  published->keepPublished(true);
+  hfsd::PublishedMessages* published = nullptr;
+  ASSERT_NO_FATAL_FAILURE(loadKeepingDetector("/t_zca/hfsd", published));
   // Typed catchers: the subscriber's message type decides what roscpp hands over in-process.
   Catcher<PointCloud2> ground("/t_zca/ground"), obstacles("/t_zca/obstacles"),
       clusters_cloud("/t_zca/obstacle_clusters_cloud"), labelled("/t_zca/labelled"), edges("/t_zca/drop_edges");
@@ -490,12 +497,8 @@ TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
 // to publish() is what it built).
 TEST(FreeSpaceNodelet, AnOutputWithoutASubscriberIsNotBuilt) {
   sendStaticTf("sensor_only", 1.8);
-  loadDetector("/t_only/hfsd");
-  const boost::shared_ptr<nodelet::Nodelet> detector = g_process->last_detector.lock();
-  ASSERT_TRUE(detector);
-  auto* published = dynamic_cast<hfsd::PublishedMessages*>(detector.get());
-  ASSERT_TRUE(published);
-  published->keepPublished(true);
+  hfsd::PublishedMessages* published = nullptr;
+  ASSERT_NO_FATAL_FAILURE(loadKeepingDetector("/t_only/hfsd", published));
   Catcher<PointCloud2> ground("/t_only/ground");
   Catcher<sensor_msgs::Image> labels("/t_only/labels");
   Feeder feed("/t_only/points");
