@@ -190,6 +190,8 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     if (!isCurrent(msg) || !throttle()) return;
     const char* why = reason == tf2_ros::filter_failure_reasons::OutTheBack
                           ? "its stamp is older than the transforms tf keeps"
+                      : reason == tf2_ros::filter_failure_reasons::EmptyFrameID
+                          ? "its header.frame_id is empty"
                           : "a newer grid pushed it out of the tf queue (tf_queue_size) before its transforms came";
     NODELET_WARN("grid from '%s' (frame '%s', t = %.3f) not fused: %s", inputs_[k].c_str(),
                  ros_conversion::printable(msg->header.frame_id).c_str(), msg->header.stamp.toSec(), why);
