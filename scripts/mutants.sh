@@ -10,7 +10,7 @@ set -euo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 cd "$(dirname "$0")/.."
 exec /usr/bin/python3 - "$PWD" "$@" <<'PY'
-import filecmp, os, random, shutil, signal, subprocess, sys, time
+import filecmp, os, shutil, signal, socket, subprocess, sys, time
 
 # name: what the bug breaks; edits: (file, text, replacement), each text found exactly once;
 # build: targets; tests: (executable, gtest filter); ros: the tests need a ROS master.
@@ -129,7 +129,10 @@ def ros_env():
     out = subprocess.run(["bash", "-c", f"set +u; source {build}/devel/setup.bash && env -0"], check=True,
                          capture_output=True, env=env).stdout
     e = dict(kv.split("=", 1) for kv in out.decode().split("\0") if "=" in kv)
-    e["ROS_MASTER_URI"] = f"http://localhost:{20000 + random.randrange(20000)}"
+    with socket.socket() as sock:  # a port nobody listens on: our own master, no other run's
+        sock.bind(("localhost", 0))
+        port = sock.getsockname()[1]
+    e["ROS_MASTER_URI"] = f"http://localhost:{port}"
     e["ROS_HOME"] = os.path.join(build, "ros_home")
     return e
 
@@ -143,6 +146,8 @@ def run_tests(m):
                                   start_new_session=True)
         # the master answers once it is up (rosnode list fails before)
         for _ in range(300):
+            if master.poll() is not None:
+                sys.exit(f"mutants: roscore -p {port} ended (see {log_path})")
             if subprocess.run(["rosnode", "list"], env=e, capture_output=True).returncode == 0:
                 break
             time.sleep(0.1)  # polls the master's start-up only; no test depends on it
@@ -160,17 +165,22 @@ def run_tests(m):
 def build_targets(m):
     return run(["cmake", "--build", build, "--target", *m["build"], "-j2"], env=env) == 0
 
-def apply(m, undo):
-    for path, old, new in (reversed(m["edits"]) if undo else m["edits"]):
+def apply(m):
+    """Applies the edits of `m`; returns the files' original contents."""
+    originals = {}
+    for path, old, new in m["edits"]:
         p = os.path.join(tree, path)
         text = open(p).read()
-        a, b = (new, old) if undo else (old, new)
-        if a and text.count(a) != 1:
-            sys.exit(f"mutants: {m['name']}: the text to replace is in {path} {text.count(a)} times, not once")
-        open(p, "w").write(text.replace(a, b, 1) if a else text)
-    if undo:  # restored content, a new mtime: rebuilt (from ccache) next time
-        for path, _, _ in m["edits"]:
-            os.utime(os.path.join(tree, path))
+        originals.setdefault(p, text)
+        if text.count(old) != 1:
+            restore(originals)
+            sys.exit(f"mutants: {m['name']}: the text to replace is in {path} {text.count(old)} times, not once")
+        open(p, "w").write(text.replace(old, new, 1))
+    return originals
+
+def restore(originals):
+    for p, text in originals.items():  # the original content, a new mtime: rebuilt (from ccache) next time
+        open(p, "w").write(text)
 
 # The unmutated tree must pass every test named below, else a "caught" proves nothing.
 targets = sorted({t for m in chosen for t in m["build"]})
@@ -185,14 +195,14 @@ if baseline_bad:
 results = []
 for m in chosen:
     t0 = time.monotonic()
-    apply(m, undo=False)
+    originals = apply(m)
     try:
         if not build_targets(m):
             verdict = "caught (does not build)"
         else:
             verdict = "SURVIVED" if run_tests(m) else "caught"
     finally:
-        apply(m, undo=True)
+        restore(originals)
     tests = ", ".join(f"{exe} {flt}" for exe, flt in m["tests"])
     results.append((m["name"], verdict))
     print(f"{m['name']}: {verdict} by {tests} ({time.monotonic() - t0:.0f} s): {m['what']}", flush=True)
