@@ -44,6 +44,7 @@ done
 if [[ -n "$DATA" && ! -e "$DATA" ]]; then echo "demo: --data $DATA does not exist" >&2; exit 2; fi
 CLOUDS=${CLOUDS:-$([[ -n "$DATA" ]] && echo 6 || echo 3)}
 mkdir -p "$OUT"
+DEVEL=$(bash scripts/build.sh --devel-of "$BUILD_DIR")  # devel/ for build/ (rosrun skips build/)
 
 # ------------------------------------------------------------------ build
 if [[ $BUILD == 1 ]]; then
@@ -52,7 +53,7 @@ if [[ $BUILD == 1 ]]; then
     ./scripts/build.sh --build-dir "$BUILD_DIR" > "$OUT/build.log" 2>&1 ||
       { tail -40 "$OUT/build.log"; echo "demo: build failed (log: demo_out/build.log)"; exit 1; }
   else
-    { cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 &&
+    { cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCATKIN_DEVEL_PREFIX="$DEVEL" &&
       cmake --build "$BUILD_DIR" -j2 --target hfsd_nodelet hfsd_replay hfsd_demo_monitor; } \
       > "$OUT/build.log" 2>&1 || { tail -40 "$OUT/build.log"; echo "demo: build failed"; exit 1; }
   fi
@@ -71,7 +72,7 @@ fi
 
 set +u
 # shellcheck disable=SC1091
-source "$BUILD_DIR/devel/setup.bash"
+source "$DEVEL/setup.bash"
 set -u
 
 # ------------------------------------------------------------------ a private master

@@ -16,6 +16,7 @@ PKGS=(
   libcv-bridge-dev libopencv-dev libeigen3-dev
   libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
   libdiagnostic-updater-dev python3-sensor-msgs libnav-msgs-dev libvisualization-msgs-dev
+  python3-nav-msgs python3-pcl-msgs python3-visualization-msgs python3-diagnostic-msgs python3-rostopic
   libgtest-dev libgmock-dev python3-nose libbenchmark-dev
   catkin-lint
 )

@@ -7,7 +7,7 @@
 set -uo pipefail
 export PATH=/usr/bin:/bin:$PATH
 cd "$(dirname "$0")/.."
-B=${B:-build/devel/lib/hfsd}
+B=${B:-devel/lib/hfsd}
 DATA=${1:-../shared/data}
 SEQUENCES=${SEQUENCES:-00,02,03,04,06}
 row() { echo "| \`$*\` | $("$@" 2>/dev/null | tail -n 1 | sed 's/^RESULT //') |"; }

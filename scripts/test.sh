@@ -2,7 +2,7 @@
 # Builds hfsd and runs every test (gtest unit tests and rostest integration tests).
 # Ends with the line "N passed, N failed" counting test cases; exits non-zero on any
 # failure or when no test ran.
-# Usage: scripts/test.sh [--sanitize]   (--sanitize: ASan + UBSan build in build_sanitize/)
+# Usage: scripts/test.sh [--sanitize]   (--sanitize: ASan + UBSan build in build/sanitize/)
 set -uo pipefail
 export PATH=/usr/bin:/bin:/usr/sbin:/sbin:$PATH
 cd "$(dirname "$0")/.."
@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."
 BUILD_DIR=build
 BUILD_ARGS=()
 if [[ "${1:-}" == "--sanitize" ]]; then
-  BUILD_DIR=build_sanitize
+  BUILD_DIR=build/sanitize
   BUILD_ARGS=(--sanitize)
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
@@ -31,7 +31,7 @@ cmake --build "$BUILD_DIR" --target tests -j"$JOBS" || { echo "test: building te
 # setup.bash reads unset variables: relax -u while sourcing it.
 set +u
 # shellcheck disable=SC1091
-source "$BUILD_DIR/devel/setup.bash"
+source "$(scripts/build.sh --devel-of "$BUILD_DIR")/setup.bash"
 set -u
 # rostest starts its own master; a private port keeps parallel runs apart.
 export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
@@ -80,7 +80,7 @@ PY
 )
 # A sanitizer report after a test's results were written (LeakSanitizer at exit) or in a
 # node that is not a test (the manager, hfsd_replay) fails no JUnit file: look for them.
-if [[ "$BUILD_DIR" == build_sanitize ]]; then
+if [[ "$BUILD_DIR" == build/sanitize ]]; then
   reports=$(grep -rlE "ERROR: (Address|Leak)Sanitizer|runtime error:" "$BUILD_DIR/run_tests.log" "$ROS_HOME/log" 2>/dev/null || true)
   if [[ -n "$reports" ]]; then
     echo "test: sanitizer reports in:"
