@@ -34,8 +34,12 @@ add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 # hfsd_node: the detector nodelet loaded in-process by nodelet::Loader, for users without a
 # manager (found through pluginlib like any nodelet, so it needs hfsd_nodelet built).
 add_executable(hfsd_node src/ros/hfsd_node.cpp)
-target_link_libraries(hfsd_node PRIVATE ${catkin_LIBRARIES})
+target_link_libraries(hfsd_node PRIVATE hfsd_core ${catkin_LIBRARIES})  # hfsd_core: --help lists the table
 add_dependencies(hfsd_node hfsd_nodelet)
+
+# hfsd_manager_check: hfsd.launch reports a manager:= that does not exist.
+add_executable(hfsd_manager_check src/ros/manager_check.cpp)
+target_link_libraries(hfsd_manager_check PRIVATE ${catkin_LIBRARIES})
 
 # hfsd_label_view: a taller copy of the label image for rviz (the demo and dual_ouster configs).
 add_executable(hfsd_label_view src/ros/label_view_node.cpp)
@@ -50,9 +54,9 @@ target_link_libraries(hfsd_replay PRIVATE hfsd_sim)
 add_executable(hfsd_demo_monitor src/ros/demo_monitor.cpp)
 target_link_libraries(hfsd_demo_monitor PRIVATE hfsd_ros_conversion ${OpenCV_LIBS} ${catkin_LIBRARIES})
 
-set_target_properties(hfsd_node hfsd_label_view hfsd_replay hfsd_demo_monitor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
+set_target_properties(hfsd_node hfsd_manager_check hfsd_label_view hfsd_replay hfsd_demo_monitor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
 
 install(TARGETS hfsd_nodelet
   ARCHIVE DESTINATION ${HFSD_INSTALL_LIB}
   LIBRARY DESTINATION ${HFSD_INSTALL_LIB})
-install(TARGETS hfsd_node hfsd_label_view hfsd_replay hfsd_demo_monitor RUNTIME DESTINATION ${HFSD_INSTALL_BIN})
+install(TARGETS hfsd_node hfsd_manager_check hfsd_label_view hfsd_replay hfsd_demo_monitor RUNTIME DESTINATION ${HFSD_INSTALL_BIN})

@@ -21,6 +21,14 @@
   <arg name="num_worker_threads" default="4" doc="threads of the manager we start"/>
   <arg name="output" default="screen" doc="where the manager and nodelet print: screen | log"/>
   <arg name="bond" default="true" doc="true: the manager unloads the nodelet when this loader process dies (nodelet's bond); false: load with --no-bond"/>
+  <arg name="mount" default="false" doc="true: publish the sensor mount x y z roll pitch yaw as the static transform target_frame -> sensor_frame; false: another node publishes it"/>
+  <arg name="sensor_frame" default="os_sensor" doc="sensor mount: the clouds' frame (header.frame_id)"/>
+  <arg name="x" default="0" doc="sensor mount: x of sensor_frame in target_frame, m"/>
+  <arg name="y" default="0" doc="sensor mount: y, m"/>
+  <arg name="z" default="0" doc="sensor mount: z (height above target_frame), m"/>
+  <arg name="roll" default="0" doc="sensor mount: roll about x, rad"/>
+  <arg name="pitch" default="0" doc="sensor mount: pitch about y, rad"/>
+  <arg name="yaw" default="0" doc="sensor mount: yaw about z, rad"/>
 
   <!-- manager:="" also means own (as before the default was named) -->
   <arg name="own_manager" value="$(eval arg('manager') in ('', 'own'))"/>
@@ -33,6 +41,14 @@
         output="$(arg output)" launch-prefix="$(optenv HFSD_MANAGER_PREFIX)">
     <param name="num_worker_threads" value="$(arg num_worker_threads)"/>
   </node>
+
+  <!-- A manager:= that does not exist is reported after 5 s (the loader itself waits silently). -->
+  <node unless="$(arg own_manager)" pkg="hfsd" type="hfsd_manager_check" name="$(arg name)_manager_check"
+        args="$(arg manager_name)" output="screen"/>
+
+  <!-- The sensor mount (static_transform_publisher takes yaw pitch roll in that order). -->
+  <node if="$(arg mount)" pkg="tf2_ros" type="static_transform_publisher"
+        name="$(arg name)_mount" args="$(arg x) $(arg y) $(arg z) $(arg yaw) $(arg pitch) $(arg roll) $(arg target_frame) $(arg sensor_frame)"/>
 
   <node pkg="nodelet" type="nodelet" name="$(arg name)" args="$(eval 'load hfsd/FreeSpaceNodelet ' + manager_name + ('' if bond else ' --no-bond'))"
         output="$(arg output)">

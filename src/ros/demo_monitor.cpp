@@ -318,7 +318,7 @@ int main(int argc, char** argv) {
         std::fputs(kUsage, stdout);
         return 0;
       }
-      std::fprintf(stderr, "hfsd_demo_monitor: unknown argument '%s'\n%s", a.c_str(), kUsage);
+      std::fprintf(stderr, "hfsd_demo_monitor: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(), kUsage);
       return 2;
     }
     return run();

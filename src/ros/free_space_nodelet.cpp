@@ -64,10 +64,16 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
 
  private:
   void onInit() override {
+    // Every private parameter checked before anyone reads it (NodeletLazy reads ~lazy, the
+    // reconfigure server the rest): a refused one is replaced by its default on the server.
+    // Also known: what NodeletLazy, diagnostic_updater and hfsd_node's loader read.
+    ros::NodeHandle pnh = getPrivateNodeHandle();
+    const ParamSet once = checkPrivateParams(
+        pnh, {"use_multithread_callback", "verbose_connection", "duration_to_warn_no_connection", "diagnostic_period",
+              "num_worker_threads"},
+        [this](const std::string& e) { NODELET_ERROR("%s", e.c_str()); },
+        [this](const std::string& w) { NODELET_WARN("%s", w.c_str()); });
     NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
-    // Read once at load (not reconfigurable), through the table: a refused value keeps the default.
-    const ParamSet once = readAtLoad(*pnh_, {"queue_size", "tf_queue_size", "error_log_period"},
-                                     [this](const std::string& e) { NODELET_ERROR("%s", e.c_str()); });
     queue_size_ = once.wrapper.queue_size;
     tf_queue_size_ = once.wrapper.tf_queue_size;
     diagnostics_.setLogPeriod(once.wrapper.error_log_period);
@@ -136,6 +142,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     // The first callback (inside setCallback) applies the parameter server's values.
     config_ = HFSDConfig::__getDefault__();
     server_ = std::make_unique<dynamic_reconfigure::Server<HFSDConfig>>(*pnh_);
+    {
+      HFSDConfig min, max;  // the table's ranges, for rqt_reconfigure and dynparam
+      rangesOf(min, max);
+      server_->setConfigMin(min);
+      server_->setConfigMax(max);
+    }
     server_->setCallback([this](HFSDConfig& config, std::uint32_t level) { reconfigure(config, level); });
 
     NODELET_INFO("ready: points '%s' -> ground/obstacles in '%s' (method %s, sensor %s)",

@@ -1,8 +1,11 @@
 #include "ros/nodelet_config.hpp"
 
+#include <algorithm>
 #include <cstdio>
+#include <set>
 
 #include <boost/any.hpp>
+#include <ros/param.h>
 #include <xmlrpcpp/XmlRpcValue.h>
 
 namespace hfsd {
@@ -39,27 +42,167 @@ ParamSet paramSetFrom(const HFSDConfig& config) {
 
 Settings settingsFrom(const HFSDConfig& config) { return settingsFrom(paramSetFrom(config)); }
 
-ParamSet readAtLoad(const ros::NodeHandle& nh, const std::vector<std::string>& names,
-                    const std::function<void(const std::string&)>& error) {
-  ParamSet set;
-  for (const std::string& name : names) {
-    XmlRpc::XmlRpcValue v;
-    if (!nh.getParam(name, v)) continue;
-    std::string text;
-    switch (v.getType()) {
-      case XmlRpc::XmlRpcValue::TypeInt: text = std::to_string(static_cast<int>(v)); break;
-      case XmlRpc::XmlRpcValue::TypeDouble: text = textOf(static_cast<double>(v)); break;
-      case XmlRpc::XmlRpcValue::TypeBoolean: text = static_cast<bool>(v) ? "true" : "false"; break;
-      case XmlRpc::XmlRpcValue::TypeString: text = static_cast<std::string>(v); break;
-      default: text = "(" + v.toXml() + ")"; break;
+std::string closestName(const std::string& name, const std::vector<std::string>& known) {
+  std::string best;
+  std::size_t best_d = std::string::npos;
+  for (const std::string& k : known) {
+    // Levenshtein distance, one row at a time
+    std::vector<std::size_t> row(k.size() + 1);
+    for (std::size_t j = 0; j <= k.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= name.size(); ++i) {
+      std::size_t diag = row[0];
+      row[0] = i;
+      for (std::size_t j = 1; j <= k.size(); ++j) {
+        const std::size_t up = row[j];
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (name[i - 1] == k[j - 1] ? 0 : 1)});
+        diag = up;
+      }
     }
-    try {
-      setParam(set, name, text);
-    } catch (const InvalidInput& e) {
-      error(std::string("refused parameter ") + e.what() + "; using the default " + getParam(set, name));
+    if (row[k.size()] < best_d) {
+      best_d = row[k.size()];
+      best = k;
     }
   }
+  return best;
+}
+
+namespace {
+
+const char* typeName(ParamType t) {
+  switch (t) {
+    case ParamType::Double: return "a number";
+    case ParamType::Int: return "an integer";
+    case ParamType::Bool: return "true or false";
+    case ParamType::String: return "a string";
+  }
+  return "";
+}
+
+// The parameter server's value as the table's text, or "" with `why` set when its type does
+// not fit the row's (a string for a number, a number for a string, a list, ...).
+std::string serverText(const XmlRpc::XmlRpcValue& v, const ParamSpec& s, std::string& why) {
+  using X = XmlRpc::XmlRpcValue;
+  XmlRpc::XmlRpcValue copy = v;
+  const X::Type t = copy.getType();
+  if ((s.type == ParamType::Double || s.type == ParamType::Int) && t == X::TypeInt) {
+    return std::to_string(static_cast<int>(copy));
+  }
+  if ((s.type == ParamType::Double || s.type == ParamType::Int) && t == X::TypeDouble) {
+    return textOf(static_cast<double>(copy));
+  }
+  if (s.type == ParamType::Bool && t == X::TypeBoolean) return static_cast<bool>(copy) ? "true" : "false";
+  if (s.type == ParamType::String && t == X::TypeString) return static_cast<std::string>(copy);
+  std::string shown = t == X::TypeString ? "'" + static_cast<std::string>(copy) + "'" : copy.toXml();
+  if (t == X::TypeInt) shown = std::to_string(static_cast<int>(copy));
+  if (t == X::TypeDouble) shown = textOf(static_cast<double>(copy));
+  if (t == X::TypeBoolean) shown = static_cast<bool>(copy) ? "true" : "false";
+  why = std::string(s.name) + ": " + shown + " is not " + typeName(s.type);
+  return {};
+}
+
+// Writes `set`'s value of row `s` to the parameter server with the row's type.
+void writeBack(ros::NodeHandle& pnh, const ParamSpec& s, const ParamSet& set) {
+  const std::string text = getParam(set, s.name);
+  switch (s.type) {
+    case ParamType::Double: pnh.setParam(s.name, std::strtod(text.c_str(), nullptr)); break;
+    case ParamType::Int: pnh.setParam(s.name, std::stoi(text)); break;
+    case ParamType::Bool: pnh.setParam(s.name, text == "true"); break;
+    case ParamType::String: pnh.setParam(s.name, text); break;
+  }
+}
+
+}  // namespace
+
+ParamSet checkPrivateParams(ros::NodeHandle& pnh, const std::vector<std::string>& also_known,
+                            const std::function<void(const std::string&)>& error,
+                            const std::function<void(const std::string&)>& warning) {
+  const ParamSet defaults;
+  ParamSet set;
+  std::vector<const ParamSpec*> present;  // table order
+  for (const ParamSpec& s : paramTable()) {
+    XmlRpc::XmlRpcValue v;
+    if (!pnh.getParam(s.name, v)) continue;
+    present.push_back(&s);
+    std::string why;
+    const std::string text = serverText(v, s, why);
+    if (why.empty()) {
+      try {
+        setParam(set, s.name, text);
+      } catch (const InvalidInput& e) {
+        why = e.what();
+      }
+    }
+    if (!why.empty()) {
+      error("refused parameter ~" + why + "; using the default " + getParam(defaults, s.name));
+    }
+  }
+  // Together: revert the first value (in table order) whose default makes the set usable, until it is.
+  for (std::string problem = checkParamSet(set); !problem.empty(); problem = checkParamSet(set)) {
+    const ParamSpec* culprit = nullptr;
+    for (const ParamSpec* s : present) {
+      if (getParam(set, s->name) == getParam(defaults, s->name)) continue;
+      ParamSet trial = set;
+      setParam(trial, s->name, getParam(defaults, s->name));
+      if (checkParamSet(trial) != problem) {
+        culprit = s;
+        break;
+      }
+    }
+    if (!culprit) {  // nothing the user set is to blame (cannot happen with the table's defaults)
+      error("unusable parameters: " + problem + "; using the defaults");
+      set = defaults;
+      break;
+    }
+    error("refused parameter ~" + std::string(culprit->name) + ": " + getParam(set, culprit->name) + " (" + problem +
+          "); using the default " + getParam(defaults, culprit->name));
+    setParam(set, culprit->name, getParam(defaults, culprit->name));
+  }
+  for (const ParamSpec* s : present) writeBack(pnh, *s, set);
+
+  // Unknown names (the first component below the private namespace).
+  std::vector<std::string> known(also_known);
+  for (const ParamSpec& s : paramTable()) known.emplace_back(s.name);
+  std::vector<std::string> all;
+  ros::param::getParamNames(all);
+  const std::string prefix = pnh.getNamespace() + "/";
+  std::set<std::string> seen;
+  for (const std::string& n : all) {
+    if (n.rfind(prefix, 0) != 0) continue;
+    const std::string child = n.substr(prefix.size(), n.find('/', prefix.size()) - prefix.size());
+    if (child.empty() || !seen.insert(child).second) continue;
+    if (std::find(known.begin(), known.end(), child) != known.end()) continue;
+    warning("unknown parameter ~" + child + " is ignored (did you mean " + closestName(child, known) + "?)");
+  }
   return set;
+}
+
+void rangesOf(HFSDConfig& min, HFSDConfig& max) {
+  min = HFSDConfig::__getMin__();
+  max = HFSDConfig::__getMax__();
+  dynamic_reconfigure::Config lo, hi;
+  for (const HFSDConfig::AbstractParamDescriptionConstPtr& d : HFSDConfig::__getParamDescriptions__()) {
+    const ParamSpec* s = findParam(d->name);
+    if (!s) continue;
+    if (s->type == ParamType::Double) {
+      lo.doubles.emplace_back();
+      lo.doubles.back().name = s->name;
+      lo.doubles.back().value = s->min;
+      hi.doubles.emplace_back();
+      hi.doubles.back().name = s->name;
+      hi.doubles.back().value = s->max;
+    } else if (s->type == ParamType::Int) {
+      lo.ints.emplace_back();
+      lo.ints.back().name = s->name;
+      lo.ints.back().value = static_cast<int>(s->min);
+      hi.ints.emplace_back();
+      hi.ints.back().name = s->name;
+      hi.ints.back().value = static_cast<int>(s->max);
+    }
+  }
+  for (const HFSDConfig::AbstractParamDescriptionConstPtr& d : HFSDConfig::__getParamDescriptions__()) {
+    d->fromMessage(lo, min);
+    d->fromMessage(hi, max);
+  }
 }
 
 }  // namespace hfsd

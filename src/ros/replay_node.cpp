@@ -163,8 +163,12 @@ std::string usage() {
     "  _sim_frames:=1 _sim_step:=") + step + " _sim_noise:=0.01 _seed:=1\n"
     "  _rate:=10 _loop:=true _max_clouds:=0 _wait_for_subscriber:=true\n"
     "  _frame_id:=lidar _base_frame:=base_link _publish_tf:=true\n"
-    "  _x _y _z _roll _pitch _yaw   sensor pose in base_frame (m, rad)\n"
-    "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown argument.\n";
+    "  _x:=0 _y:=0 _z:=1.8 _roll:=0 _pitch:=0 _yaw:=0   sensor pose in base_frame (m, rad);\n"
+    "                   _z defaults to 1.8 for simulated scenes (the simulated mount), 0 for files\n"
+    "With _wait_for_subscriber:=true it says so and waits until something subscribes to `points`.\n"
+    "Private parameters set with _name:= stay on the master after the run and apply to the next\n"
+    "one of the same node name (rosparam delete /hfsd_replay clears them).\n"
+    "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown option or argument.\n";
 }
 
 /// A failure: one line on stderr (ROS may be shut down already, its log would not show).
@@ -246,8 +250,11 @@ int run() {
 
   ROS_INFO("hfsd_replay: %s on %s, frame '%s', %.1f Hz%s", what.c_str(), pub.getTopic().c_str(), frame_id.c_str(),
            rate, loop ? ", looping" : "");
-  if (wait_for_subscriber) {
+  if (wait_for_subscriber && pub.getNumSubscribers() == 0) {
+    ROS_INFO("hfsd_replay: waiting for a subscriber to %s before publishing (_wait_for_subscriber:=false: at once)",
+             pub.getTopic().c_str());
     while (ros::ok() && pub.getNumSubscribers() == 0) ros::WallDuration(0.02).sleep();
+    if (ros::ok()) ROS_INFO("hfsd_replay: %s has a subscriber, publishing", pub.getTopic().c_str());
   }
 
   ros::Rate r(rate);
@@ -290,7 +297,7 @@ int main(int argc, char** argv) {
         std::fputs(usage().c_str(), stdout);
         return 0;
       }
-      std::fprintf(stderr, "hfsd_replay: unknown argument '%s'\n%s", a.c_str(), usage().c_str());
+      std::fprintf(stderr, "hfsd_replay: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(), usage().c_str());
       return 2;
     }
     return run();

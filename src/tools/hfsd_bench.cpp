@@ -183,7 +183,7 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--no-ransac") {
       o.ransac = false;
     } else {
-      throw UsageError("unknown argument '" + f + "' (see --help)");
+      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f + "' (see --help)");
     }
   }
   checkInputOptions(o, "--kitti, --root/--sequence, --pcd or --sim");

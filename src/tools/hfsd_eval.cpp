@@ -178,7 +178,7 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--breakdown") {
       o.breakdown = true;
     } else {
-      throw UsageError("unknown argument '" + f + "' (see --help)");
+      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f + "' (see --help)");
     }
   }
   checkInputOptions(o, "--root/--sequence, --pcd or --sim");

@@ -1,4 +1,6 @@
 // hfsd_sim: writes labelled synthetic LiDAR scans (SemanticKITTI layout or organized PCD).
+#include <algorithm>
+#include <iterator>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -90,6 +92,10 @@ Args parse(int argc, char** argv) {
       std::exit(0);
     }
     if (flag.rfind("--", 0) != 0) fail("unexpected argument '" + flag + "'");
+    static const char* const kFlags[] = {"--scene", "--sensor", "--seed", "--noise", "--dropout", "--below-floor",
+                                         "--mount-height", "--roll", "--pitch", "--yaw", "--max-range", "--frames",
+                                         "--step", "--out", "--format"};
+    if (std::find(std::begin(kFlags), std::end(kFlags), flag) == std::end(kFlags)) fail("unknown option '" + flag + "'");
     if (i + 1 >= argc) fail(flag + " needs a value");
     const std::string v = argv[++i];
     if (flag == "--scene") a.scene = v;

@@ -82,7 +82,8 @@ TEST(Executables, UnknownArgumentPrintsTheUsageAndExits2) {
       SCOPED_TRACE(name + " " + arg);
       const Outcome r = run(exe + " " + arg);
       EXPECT_EQ(r.code, 2);
-      EXPECT_EQ(r.err.rfind(name + ": unknown argument '" + arg + "'\nusage: " + name, 0), 0U) << r.err;
+      const std::string what = arg[0] == '-' ? "option" : "argument";
+      EXPECT_EQ(r.err.rfind(name + ": unknown " + what + " '" + arg + "'\nusage: " + name, 0), 0U) << r.err;
       EXPECT_EQ(r.out, "");
     }
   }
