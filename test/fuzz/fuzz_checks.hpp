@@ -10,8 +10,13 @@
 
 #include "fuzz_input.hpp"
 #include "hfsd/cloud_view.hpp"
+#include "hfsd/free_space_detector.hpp"
 
 namespace hfsd_fuzz {
+
+/// Whether a point labelled `l` belongs to the output of class `cls`: kGround stands for the
+/// `ground` output (kGround and kTerrain).
+inline bool inOutput(std::uint8_t l, std::uint8_t cls) { return cls == hfsd::kGround ? hfsd::isGround(l) : l == cls; }
 
 /// `out` is splitByLabel's cloud of the points labelled `cls` of `in` (viewed as `view`): the
 /// input's fields and point_step, exactly the members' size (dense 1 x N) or the input's
@@ -21,7 +26,7 @@ inline void checkLabelCloud(const sensor_msgs::PointCloud2& in, const hfsd::Clou
                             const std::vector<std::uint8_t>& labels, std::uint8_t cls, bool organized,
                             bool identity, const sensor_msgs::PointCloud2& out) {
   std::size_t members = 0;
-  for (const std::uint8_t l : labels) members += l == cls;
+  for (const std::uint8_t l : labels) members += inOutput(l, cls) ? 1 : 0;
   HFSD_FUZZ_REQUIRE(out.point_step == in.point_step && out.fields.size() == in.fields.size());
   HFSD_FUZZ_REQUIRE(out.row_step == out.width * out.point_step);
   HFSD_FUZZ_REQUIRE(out.data.size() == static_cast<std::size_t>(out.row_step) * out.height);
@@ -35,7 +40,7 @@ inline void checkLabelCloud(const sensor_msgs::PointCloud2& in, const hfsd::Clou
   std::size_t k = 0, i = 0;
   for (std::uint32_t r = 0; r < view.height; ++r) {
     for (std::uint32_t c = 0; c < view.width; ++c, ++i) {
-      if (labels[i] != cls) continue;
+      if (!inOutput(labels[i], cls)) continue;
       HFSD_FUZZ_REQUIRE(std::memcmp(out.data.data() + k * out.point_step, view.point(r, c), view.point_step) == 0);
       ++k;
     }

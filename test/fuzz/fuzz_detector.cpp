@@ -93,12 +93,13 @@ void checkResult(const hfsd::Result& r, const hfsd::CloudView& view, const hfsd:
   HFSD_FUZZ_REQUIRE(r.point_labels.size() == view.size());
   HFSD_FUZZ_REQUIRE(r.n_points == view.size());
   // The counts are the labels' counts (n_invalid is the remainder: summing them proves nothing).
-  std::size_t counted[3] = {0, 0, 0};
+  std::size_t counted[4] = {0, 0, 0, 0};
   for (const std::uint8_t l : r.point_labels) {
-    HFSD_FUZZ_REQUIRE(l <= hfsd::kObstacle);
+    HFSD_FUZZ_REQUIRE(l <= hfsd::kTerrain);
     ++counted[l];
   }
-  HFSD_FUZZ_REQUIRE(counted[hfsd::kGround] == r.n_ground);
+  HFSD_FUZZ_REQUIRE(counted[hfsd::kGround] + counted[hfsd::kTerrain] == r.n_ground);
+  HFSD_FUZZ_REQUIRE(counted[hfsd::kTerrain] == r.n_terrain);
   HFSD_FUZZ_REQUIRE(counted[hfsd::kObstacle] == r.n_obstacle);
   HFSD_FUZZ_REQUIRE(counted[hfsd::kInvalid] == r.n_invalid);
   const int rows = r.image.rows(), cols = r.image.cols();

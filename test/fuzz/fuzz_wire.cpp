@@ -278,7 +278,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::int64_t previous = -1;
     for (const std::int32_t i : indices->indices) {
       HFSD_FUZZ_REQUIRE(i > previous && static_cast<std::size_t>(i) < r.point_labels.size());
-      HFSD_FUZZ_REQUIRE(r.point_labels[static_cast<std::size_t>(i)] == label);
+      HFSD_FUZZ_REQUIRE(hfsd_fuzz::inOutput(r.point_labels[static_cast<std::size_t>(i)], label));
       previous = i;
     }
   }
