@@ -115,7 +115,7 @@ void checkResult(const hfsd::Result& r, const hfsd::CloudView& view, const hfsd:
     const std::uint8_t* l = r.labels.ptr<std::uint8_t>(y);
     const std::uint8_t* ok = r.image.valid.ptr<std::uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
-      HFSD_FUZZ_REQUIRE(l[x] <= hfsd::kObstacle);
+      HFSD_FUZZ_REQUIRE(l[x] <= hfsd::kTerrain);
       HFSD_FUZZ_REQUIRE((l[x] == hfsd::kInvalid) == (ok[x] == 0) || (p.method == hfsd::Method::Local && ok[x]));
     }
   }

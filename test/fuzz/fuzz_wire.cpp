@@ -210,7 +210,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   HFSD_FUZZ_REQUIRE(r.point_labels.size() == view.size() && r.n_points == view.size());
   std::size_t n_ground = 0, n_obstacle = 0;
   for (const std::uint8_t l : r.point_labels) {
-    HFSD_FUZZ_REQUIRE(l <= hfsd::kObstacle);
+    HFSD_FUZZ_REQUIRE(l <= hfsd::kTerrain);
     n_ground += hfsd::isGround(l);
     n_obstacle += l == hfsd::kObstacle;
   }
@@ -233,7 +233,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   HFSD_FUZZ_REQUIRE(!out.labels == !want.labels && !out.labels_color == !want.labels_color);
   if (out.labels) {
     checkImage(*out.labels, r.labels, sensor_msgs::image_encodings::MONO8, 1, stamp, msg.header.frame_id);
-    for (const std::uint8_t l : out.labels->data) HFSD_FUZZ_REQUIRE(l <= hfsd::kObstacle);
+    for (const std::uint8_t l : out.labels->data) HFSD_FUZZ_REQUIRE(l <= hfsd::kTerrain);
   }
   if (out.labels_color) {
     checkImage(*out.labels_color, r.labels, sensor_msgs::image_encodings::RGB8, 3, stamp, msg.header.frame_id);
