@@ -277,7 +277,8 @@ void expectDenseClass(const PointCloud2& in, const PointCloud2& out, const hfsd:
   for (std::size_t i = 0; i < core.point_labels.size(); ++i) {
     const std::uint32_t r = static_cast<std::uint32_t>(i / in.width), c = static_cast<std::uint32_t>(i % in.width);
     const auto it = idx.find(static_cast<std::uint32_t>(hfsd_test::readAs(in, r, c, "index")));
-    ASSERT_EQ(core.point_labels[i] == label, it != idx.end()) << "point " << i;
+    const bool member = label == hfsd::kGround ? hfsd::isGround(core.point_labels[i]) : core.point_labels[i] == label;
+    ASSERT_EQ(member, it != idx.end()) << "point " << i;
     if (it == idx.end()) continue;
     const Eigen::Vector3d p(hfsd_test::readAs(in, r, c, "x"), hfsd_test::readAs(in, r, c, "y"),
                             hfsd_test::readAs(in, r, c, "z"));
