@@ -81,6 +81,17 @@ Eigen::Isometry3f sensorToBase() {
   return T;
 }
 
+// The scan as the detector's view: x y z intensity.
+hfsd::CloudView floorView(const std::vector<float>& pts) { return hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows); }
+
+// A lawn (kLawn, +-4 cm) in a smooth floor of one intensity.
+Floor lawn() {
+  Floor f;
+  f.rough = Patch{4.0F, 12.0F, 2.0F, 9.0F};
+  f.amplitude = 0.04F;
+  return f;
+}
+
 struct Split {
   std::size_t paved_in = 0, terrain_in = 0, paved_out = 0, terrain_out = 0;
   double terrainShareIn() const { return static_cast<double>(terrain_in) / std::max<std::size_t>(paved_in + terrain_in, 1); }
@@ -111,7 +122,7 @@ TEST(Surface, SmoothFloorStaysPavedAtAnyIntensityScale) {
     f.intensity = scale;
     const std::vector<float> pts = f.scan();
     FreeSpaceDetector det;
-    const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+    const Result& res = det.detect(floorView(pts), sensorToBase());
     ASSERT_TRUE(hfsd_test::countsMatchLabels(res, pts.size() / 4));
     EXPECT_GT(res.n_ground, pts.size() / 4 * 9 / 10) << "scale " << scale;
     EXPECT_EQ(res.n_terrain, 0U) << "intensity scale " << scale;
@@ -122,12 +133,9 @@ TEST(Surface, SmoothFloorStaysPavedAtAnyIntensityScale) {
 // A rough patch (grass: +-4 cm) in a smooth floor of the same intensity becomes terrain by its
 // roughness alone; the floor around it stays paved.
 TEST(Surface, RoughPatchBecomesTerrain) {
-  Floor f;
-  f.rough = kLawn;
-  f.amplitude = 0.04F;
-  const std::vector<float> pts = f.scan();
+  const std::vector<float> pts = lawn().scan();
   FreeSpaceDetector det;
-  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Result& res = det.detect(floorView(pts), sensorToBase());
   ASSERT_TRUE(hfsd_test::countsMatchLabels(res, pts.size() / 4));
   const Split s = split(res, pts, kLawn);
   std::printf("[ INFO     ] rough patch: %.1f %% of its ground terrain, %.2f %% of the floor around it\n",
@@ -140,7 +148,7 @@ TEST(Surface, RoughPatchBecomesTerrain) {
   Params p;
   p.terrain_class = false;
   FreeSpaceDetector off(p);
-  const Result& r2 = off.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Result& r2 = off.detect(floorView(pts), sensorToBase());
   EXPECT_EQ(r2.n_terrain, 0U);
   EXPECT_EQ(r2.n_ground, res.n_ground) << "the surface class changes no ground / obstacle decision";
 }
@@ -155,10 +163,10 @@ TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
   f.patch_intensity = 0.40F;
   const std::vector<float> pts = f.scan();
   FreeSpaceDetector det;
-  const Result& with = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Result& with = det.detect(floorView(pts), sensorToBase());
   const Split a = split(with, pts, kLawn);
   // x y z only (no intensity field): the same points, 4 floats a point, intensity not declared.
-  hfsd::CloudView xyz = hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows);
+  hfsd::CloudView xyz = floorView(pts);
   xyz.intensity.present = false;
   FreeSpaceDetector det2;
   const Result& without = det2.detect(xyz, sensorToBase());
@@ -173,7 +181,7 @@ TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
   Params p;
   p.terrain_intensity_power = 0;
   FreeSpaceDetector det3(p);
-  EXPECT_LE(split(det3.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase()), pts, kLawn)
+  EXPECT_LE(split(det3.detect(floorView(pts), sensorToBase()), pts, kLawn)
                 .terrainShareIn(),
             0.30);
 }
@@ -186,7 +194,7 @@ TEST(Surface, StepToASidewalkStaysPaved) {
   f.step = 0.12F;
   const std::vector<float> pts = f.scan();
   FreeSpaceDetector det;
-  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Result& res = det.detect(floorView(pts), sensorToBase());
   std::size_t beyond = 0;
   for (std::size_t i = 0; i < res.point_labels.size(); ++i) beyond += hfsd::isGround(res.point_labels[i]) && pts[i * 4] > 6.5F;
   ASSERT_GT(beyond, 1000U) << "the sidewalk is ground";
@@ -195,12 +203,9 @@ TEST(Surface, StepToASidewalkStaysPaved) {
 
 // The grid's three choices for terrain cells: not_free (occupied), cost, free.
 TEST(Surface, GridMarksTerrainAsChosen) {
-  Floor f;
-  f.rough = kLawn;
-  f.amplitude = 0.04F;
-  const std::vector<float> pts = f.scan();
+  const std::vector<float> pts = lawn().scan();
   FreeSpaceDetector det;
-  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Result& res = det.detect(floorView(pts), sensorToBase());
   ASSERT_GT(res.n_terrain, 500U);
   const Eigen::Isometry3f T = sensorToBase();
   const auto cellsIn = [](const hfsd::FreeSpaceGrid& g, const Patch& p, std::int8_t value) {
@@ -234,14 +239,11 @@ TEST(Surface, GridMarksTerrainAsChosen) {
 
 // method paper keeps the paper: no surface class.
 TEST(Surface, PaperMethodHasNoTerrain) {
-  Floor f;
-  f.rough = kLawn;
-  f.amplitude = 0.04F;
-  const std::vector<float> pts = f.scan();
+  const std::vector<float> pts = lawn().scan();
   Params p;
   p.method = hfsd::Method::Paper;
   FreeSpaceDetector det(p);
-  const Result& res = det.detect(hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows), sensorToBase());
+  const Result& res = det.detect(floorView(pts), sensorToBase());
   EXPECT_EQ(res.n_terrain, 0U);
   for (const std::uint8_t l : res.point_labels) ASSERT_NE(l, hfsd::kTerrain);
 }

@@ -16,36 +16,15 @@
 #include <vector>
 
 #include "bad_files.hpp"
+#include "child_process.hpp"
 
 namespace {
 
 using hfsd_test::BadFile;
 
-struct Outcome {
-  int code = -1;  // exit code; 124: ended by `timeout` (hung)
-  std::string out, err;
-};
+using hfsd_test::Outcome;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-Outcome run(const std::string& command) {
-  static int n = 0;
-  const std::string base = ::testing::TempDir() + "hfsd_tool_files_" + std::to_string(::getpid()) + "_" +
-                           std::to_string(++n);
-  const int status = std::system(("timeout 30 " + command + " >" + base + ".out 2>" + base + ".err").c_str());
-  Outcome r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(base + ".out");
-  r.err = slurp(base + ".err");
-  std::remove((base + ".out").c_str());
-  std::remove((base + ".err").c_str());
-  return r;
-}
+Outcome run(const std::string& command) { return hfsd_test::runCommand(command, 30); }
 
 const std::string kEval = HFSD_EVAL;
 const std::string kBench = HFSD_BENCH;

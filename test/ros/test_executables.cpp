@@ -18,35 +18,14 @@
 #include <gtest/gtest.h>
 
 #include "../bad_files.hpp"
+#include "../child_process.hpp"
 
 namespace {
 
-struct Outcome {
-  int code = -1;  // exit code; 124: ended by `timeout` (hung)
-  std::string out, err;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hfsd_test::Outcome;
 
 /// Runs `command` through the shell under `timeout` (only ends a hung process).
-Outcome run(const std::string& command, int timeout_s = 120) {
-  static int n = 0;
-  const std::string base = ::testing::TempDir() + "hfsd_exe_" + std::to_string(::getpid()) + "_" + std::to_string(++n);
-  const std::string full = "timeout " + std::to_string(timeout_s) + " " + command + " >" + base + ".out 2>" + base + ".err";
-  const int status = std::system(full.c_str());
-  Outcome r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = slurp(base + ".out");
-  r.err = slurp(base + ".err");
-  std::remove((base + ".out").c_str());
-  std::remove((base + ".err").c_str());
-  return r;
-}
+Outcome run(const std::string& command, int timeout_s = 120) { return hfsd_test::runCommand(command, timeout_s); }
 
 /// The stderr lines of `err` that start with `prefix` (what the executable wrote itself; a
 /// sanitizer build may add its own report after them).

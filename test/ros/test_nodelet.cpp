@@ -1525,14 +1525,14 @@ TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) 
     expectLabelledLayout(cloud, *l);
     sensor_msgs::PointCloud2ConstIterator<std::uint8_t> label(*l, "label");
     sensor_msgs::PointCloud2ConstIterator<float> height(*l, "height");
-    std::size_t n[3] = {0, 0, 0}, ground_off = 0, obstacle_above = 0, obstacle_far_below = 0, bad_nan = 0;
+    std::size_t n[4] = {0, 0, 0, 0}, ground_off = 0, obstacle_above = 0, obstacle_far_below = 0, bad_nan = 0;
     std::vector<float> obstacle_heights;
     for (std::uint32_t k = 0; k < l->width * l->height; ++k, ++label, ++height) {
       const std::uint8_t c = *label;
-      ASSERT_LT(c, 3);
+      ASSERT_LE(c, hfsd::kTerrain);
       ++n[c];
       bad_nan += (c == 0) != std::isnan(*height);
-      if (c == 1) ground_off += !(std::abs(*height) < 0.01F);  // one point per pixel: its own ground
+      if (hfsd::isGround(c)) ground_off += !(std::abs(*height) < 0.01F);  // one point per pixel: its own ground
       if (c == 2) {
         obstacle_heights.push_back(*height);
         obstacle_above += *height > 0.05F;
@@ -1540,7 +1540,7 @@ TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) 
       }
     }
     EXPECT_EQ(bad_nan, 0U);
-    EXPECT_EQ(n[1], static_cast<std::size_t>(g->width) * g->height);
+    EXPECT_EQ(n[1] + n[3], static_cast<std::size_t>(g->width) * g->height) << "ground: paved and terrain";
     EXPECT_EQ(n[2], static_cast<std::size_t>(ob->width) * ob->height);
     ASSERT_GT(n[1], 1000U);
     ASSERT_GT(n[2], 1000U);
