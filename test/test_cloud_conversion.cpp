@@ -126,4 +126,57 @@ TEST(SplitByLabel, DenseOutputsAreTheMembersMappedByTheFloatMap) {
   }
 }
 
+// The three outputs by surface: `ground` holds kGround and kTerrain, `drivable` kGround alone,
+// `obstacles` kObstacle; dense (members in cloud order, their bytes) and organized (every
+// point, non-members NaN, members mapped to the output frame).
+TEST(SplitByLabel, GroundHoldsBothSurfacesDrivableThePavedOne) {
+  std::mt19937 rng(11);
+  const PointCloud2 in = patternCloud(64, 4, 16, 0, rng);
+  const hfsd::CloudView view = hfsd::ros_conversion::viewOf(in);
+  std::vector<std::uint8_t> labels(view.size());
+  const std::uint8_t classes[4] = {hfsd::kInvalid, hfsd::kGround, hfsd::kObstacle, hfsd::kTerrain};
+  for (std::size_t i = 0; i < labels.size(); ++i) labels[i] = classes[(i / 3 + i % 5) % 4];
+  const auto members = [&](std::uint8_t a, std::uint8_t b) {
+    std::vector<std::size_t> m;
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      if (labels[i] == a || labels[i] == b) m.push_back(i);
+    }
+    return m;
+  };
+  const std::vector<std::size_t> want[3] = {members(hfsd::kGround, hfsd::kTerrain), members(hfsd::kObstacle, 255),
+                                            members(hfsd::kGround, 255)};
+  hfsd::ros_conversion::OutputOptions o;
+  PointCloud2 out[3];
+  hfsd::ros_conversion::splitByLabel(in, view, labels, o, &out[0], &out[1], &out[2]);
+  for (int k = 0; k < 3; ++k) {
+    SCOPED_TRACE("output " + std::to_string(k));
+    ASSERT_EQ(out[k].width, want[k].size());
+    for (std::size_t j = 0; j < want[k].size(); ++j) {
+      ASSERT_EQ(std::memcmp(out[k].data.data() + j * 16, in.data.data() + want[k][j] * 16, 16), 0) << "member " << j;
+    }
+  }
+  // Organized, through a transform: members mapped, the others NaN.
+  o.organized = true;
+  o.sensor_to_output = Eigen::Isometry3d::Identity();
+  o.sensor_to_output.translation() = Eigen::Vector3d(0.0, 0.0, 2.0);
+  hfsd::ros_conversion::splitByLabel(in, view, labels, o, &out[0], &out[1], &out[2]);
+  bool (*const in_output[3])(std::uint8_t) = {
+      [](std::uint8_t l) { return hfsd::isGround(l); }, [](std::uint8_t l) { return l == hfsd::kObstacle; },
+      [](std::uint8_t l) { return l == hfsd::kGround; }};
+  for (int k = 0; k < 3; ++k) {
+    SCOPED_TRACE("organized output " + std::to_string(k));
+    ASSERT_EQ(out[k].width * out[k].height, labels.size());
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      float p[3], q[3];
+      std::memcpy(p, in.data.data() + i * 16, sizeof p);
+      std::memcpy(q, out[k].data.data() + i * 16, sizeof q);
+      if (in_output[k](labels[i])) {
+        ASSERT_FLOAT_EQ(q[2], p[2] + 2.0F) << "point " << i;
+      } else {
+        ASSERT_TRUE(std::isnan(q[0]) && std::isnan(q[2])) << "point " << i;
+      }
+    }
+  }
+}
+
 }  // namespace
