@@ -113,7 +113,7 @@ class FreeSpaceDetector {
   // intensity and ground pixels; per group, whether it is terrain; one row's roughness
   std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_, sg_ground_;
   std::vector<std::uint8_t> sg_terrain_;
-  std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_;
+  std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_, s_row_gr_, s_row_ni_, s_row_nn_;
 };
 
 }  // namespace hfsd

@@ -74,6 +74,10 @@ struct RangeImage {
   /// each once, with its sensor-frame coordinates. The vector only grows.
   std::vector<SharedPoint> shared;
   std::size_t n_shared = 0;
+  /// Projected images of clouds with an intensity field, when the detector uses it
+  /// (wantsIntensity): CV_32F, the intensity of the point stored at each pixel (defined where
+  /// a point is stored). Empty otherwise.
+  cv::Mat intensity;
   bool projected = false;        ///< true when built by spherical projection
   bool rows_from_order = false;  ///< true when the rows came from the firing order
   /// Organized and not transposed: point i is pixel i (point_pixel[i] is i, or -1 where the
@@ -93,6 +97,10 @@ inline bool isValidReturn(float x, float y, float z, float min_range, float max_
   r = std::sqrt(r2);
   return r >= min_range && r <= max_range;
 }
+
+/// Whether buildRangeImage fills RangeImage::intensity: a projected cloud with an intensity
+/// field, method local with the surface class's intensity cue on.
+bool wantsIntensity(const CloudView& cloud, const Params& params);
 
 /// Builds the range image: organized clouds as they are (or transposed), unorganized
 /// ones through SphericalProjection with nearest range winning per pixel.

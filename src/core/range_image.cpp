@@ -101,7 +101,7 @@ constexpr std::size_t kPrefetchAhead = 4096;
 
 template <std::uint32_t kStep>
 HFSD_AVX2_TARGET int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x,
-                                      float* __restrict y, float* __restrict z) {
+                                      float* __restrict y, float* __restrict z, float* __restrict w) {
   int k = 0;
   for (; k + 8 <= n; k += 8) {
     const std::uint8_t* p = s + static_cast<std::size_t>(k) * kStep;
@@ -111,6 +111,7 @@ HFSD_AVX2_TARGET int gatherTransposed(const std::uint8_t* __restrict s, int n, f
     _mm256_storeu_ps(x + k, vx);
     _mm256_storeu_ps(y + k, vy);
     _mm256_storeu_ps(z + k, vz);
+    if (w != nullptr) _mm256_storeu_ps(w + k, vw);
   }
   return k;
 }
@@ -119,16 +120,20 @@ HFSD_AVX2_TARGET int gatherTransposed(const std::uint8_t* __restrict s, int n, f
 
 // n points `kStep` bytes apart: transposed eight at a time where the CPU has AVX2 and a
 // point's 16 bytes from x on lie inside it, the rest one by one. The same values either way.
+// `w` (or nullptr): the float after z of the points the transposed loads read. Returns how
+// many points have their w.
 template <std::uint32_t kStep>
-void gatherRun(const std::uint8_t* s, std::uint32_t x_offset, int n, float* x, float* y, float* z) {
+int gatherRun(const std::uint8_t* s, std::uint32_t x_offset, int n, float* x, float* y, float* z, float* w) {
   int k = 0;
 #if defined(HFSD_TRANSPOSED_GATHER)
   if constexpr (kStep >= 16) {
-    if (x_offset + 16 <= kStep && detail::haveAvx2()) k = gatherTransposed<kStep>(s, n, x, y, z);
+    if (x_offset + 16 <= kStep && detail::haveAvx2()) k = gatherTransposed<kStep>(s, n, x, y, z, w);
   }
 #endif
   (void)x_offset;
+  const int with_w = w != nullptr ? k : 0;
   if (k < n) gatherFixed<kStep>(s + static_cast<std::size_t>(k) * kStep, n - k, x + k, y + k, z + k);
+  return with_w;
 }
 
 // Reads x, y, z of one point, or of a run of points of one cloud row: fast paths for the
@@ -154,22 +159,52 @@ struct Reader {
       z = readField(pt, c.z);
     }
   }
-  // n consecutive points of one cloud row, the first at `pt`.
-  void run(const std::uint8_t* pt, int n, float* x, float* y, float* z) const {
+  // n consecutive points of one cloud row, the first at `pt`; with `in`, their intensities.
+  void run(const std::uint8_t* pt, int n, float* x, float* y, float* z, float* in = nullptr) const {
+    int done = 0;  // points whose intensity is in `in`
     if (packed_f32) {
       const std::uint8_t* s = pt + c.x.offset;
       const std::uint32_t o = c.x.offset;
+      // The intensity right after z (KITTI) comes with the transposed loads.
+      float* w = in != nullptr && c.intensity.type == FieldType::Float32 && c.intensity.offset == o + 12 ? in : nullptr;
+      bool fixed = true;
       switch (c.point_step) {
-        case 12: gatherRun<12>(s, o, n, x, y, z); return;
-        case 16: gatherRun<16>(s, o, n, x, y, z); return;  // KITTI, PointXYZI-style
-        case 32: gatherRun<32>(s, o, n, x, y, z); return;  // PCL's padded points
-        case 48: gatherRun<48>(s, o, n, x, y, z); return;  // ouster-ros
-        default: break;
+        case 12: gatherRun<12>(s, o, n, x, y, z, nullptr); break;
+        case 16: done = gatherRun<16>(s, o, n, x, y, z, w); break;  // KITTI, PointXYZI-style
+        case 32: done = gatherRun<32>(s, o, n, x, y, z, w); break;  // PCL's padded points
+        case 48: done = gatherRun<48>(s, o, n, x, y, z, w); break;  // ouster-ros
+        default: fixed = false; break;
+      }
+      if (fixed) {
+        if (in != nullptr && done < n) intensities(pt + static_cast<std::size_t>(done) * c.point_step, n - done, in + done);
+        return;
       }
     }
     for (int k = 0; k < n; ++k, pt += c.point_step) (*this)(pt, x[k], y[k], z[k]);
+    if (in != nullptr) intensities(pt - static_cast<std::size_t>(n) * c.point_step, n, in);
   }
+  void intensities(const std::uint8_t* pt, int n, float* in) const;
 };
+
+// n intensities of consecutive points `step` bytes apart, the first at `pt` (a float32 field
+// read as floats at a fixed step where it can, so the loop vectorises).
+template <std::uint32_t kStep>
+HFSD_SIMD_CLONES void intensityRunFixed(const std::uint8_t* __restrict pt, int n, float* __restrict in) {
+  for (int k = 0; k < n; ++k) std::memcpy(in + k, pt + static_cast<std::size_t>(k) * kStep, sizeof(float));
+}
+
+void Reader::intensities(const std::uint8_t* pt, int n, float* in) const {
+  if (c.intensity.type == FieldType::Float32) {
+    const std::uint8_t* s = pt + c.intensity.offset;
+    switch (c.point_step) {
+      case 16: intensityRunFixed<16>(s, n, in); return;
+      case 32: intensityRunFixed<32>(s, n, in); return;
+      case 48: intensityRunFixed<48>(s, n, in); return;
+      default: break;
+    }
+  }
+  for (int k = 0; k < n; ++k, pt += c.point_step) in[k] = readField(pt, c.intensity);
+}
 
 // Column (and inclination row) of a projected point, identical to SphericalProjection::project
 // but with the exact functions evaluated only near pixel borders.
@@ -216,7 +251,7 @@ void allocate(RangeImage& out, int rows, int cols, bool projecting) {
 constexpr int kBlock = 256;
 
 struct Block {
-  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock];
+  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], in[kBlock];
   std::int32_t ok[kBlock], col[kBlock], row[kBlock], exact_u[kBlock], exact_v[kBlock];
 };
 
@@ -280,10 +315,11 @@ HFSD_SIMD_CLONES void blockPixels(const Block& b, int n, std::int32_t cols, std:
   }
 }
 
-// Spherical projection of every point; rows from the firing order when `kUseOrder`.
+// Spherical projection of every point; rows from the firing order when `kUseOrder`; with
+// `kIntensity` the stored point's intensity goes to out.intensity.
 // Returns false (image incomplete) when the firing order gives more rings than rows.
 // The range plane holds squared ranges (kEmpty where no point is) until finishProjection().
-template <bool kUseOrder>
+template <bool kUseOrder, bool kIntensity>
 bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out) {
   const SphericalProjection proj(params.sensor);
   const FastProjector fast(proj);
@@ -294,6 +330,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   float* Z = out.z.ptr<float>();
   float* R2 = out.range.ptr<float>();
   std::int32_t* W = out.pixel_point.ptr<std::int32_t>();
+  float* INT = kIntensity ? out.intensity.ptr<float>() : nullptr;
   // The shared points' list grows as needed (about a tenth of a KITTI scan; a point adds at
   // most one entry) and never shrinks.
   SharedPoint* S = out.shared.data();
@@ -326,7 +363,8 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
     }
     for (int k = 0; k < n;) {  // gather the block, a cloud row at a time (row_step honoured)
       const int m = static_cast<int>(std::min<std::uint32_t>(static_cast<std::uint32_t>(n - k), cloud.width - col_in_row));
-      read.run(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, b.x + k, b.y + k, b.z + k);
+      read.run(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, b.x + k, b.y + k, b.z + k,
+               kIntensity ? b.in + k : nullptr);
       k += m;
       col_in_row += static_cast<std::uint32_t>(m);
       if (col_in_row == cloud.width) {
@@ -387,6 +425,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
         Z[p] = b.z[k];
         R2[p] = r2;
         W[p] = index;
+        if (kIntensity) INT[p] = b.in[k];
       } else {
         S[n_shared++] = {index, b.x[k], b.y[k], b.z[k]};
       }
@@ -490,6 +529,11 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
 
 }  // namespace
 
+bool wantsIntensity(const CloudView& cloud, const Params& params) {
+  return cloud.intensity.present && params.method == Method::Local && params.terrain_class &&
+         params.terrain_intensity_power > 0;
+}
+
 void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out) {
   validateCloud(cloud);
   if (cloud.size() > static_cast<std::size_t>(params.max_points)) {
@@ -516,6 +560,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   out.identity = !spherical && !params.organized_transposed;
 
   if (!spherical) {
+    out.intensity.release();
     const bool t = params.organized_transposed;
     // Every pixel is written: no clearing.
     allocate(out, static_cast<int>(t ? cloud.width : cloud.height), static_cast<int>(t ? cloud.height : cloud.width),
@@ -525,9 +570,23 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   }
 
   allocate(out, params.sensor.rows, params.sensor.cols, true);
+  // The surface class's intensity cue reads the stored points' intensities: taken here, where
+  // each point is read anyway, instead of gathered from the cloud later.
+  const bool intensity = wantsIntensity(cloud, params);
+  if (intensity) {
+    out.intensity.create(params.sensor.rows, params.sensor.cols, CV_32F);
+  } else {
+    out.intensity.release();
+  }
+  const auto run = [&](bool use_order, int& rings) {
+    if (use_order) {
+      return intensity ? project<true, true>(cloud, params, rings, out) : project<true, false>(cloud, params, rings, out);
+    }
+    return intensity ? project<false, true>(cloud, params, rings, out) : project<false, false>(cloud, params, rings, out);
+  };
   if (params.row_source != RowSource::Inclination) {
     int rings = 0;
-    const bool fits = project</*kUseOrder=*/true>(cloud, params, rings, out);
+    const bool fits = run(true, rings);
     if (fits && rings == params.sensor.rows) {
       out.rows_from_order = true;
       finishProjection(out, params.threads);
@@ -541,7 +600,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
     allocate(out, params.sensor.rows, params.sensor.cols, true);  // not in firing order: start again
   }
   int rings = 0;
-  project</*kUseOrder=*/false>(cloud, params, rings, out);
+  run(false, rings);
   finishProjection(out, params.threads);
 }
 

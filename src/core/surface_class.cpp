@@ -7,7 +7,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <initializer_list>
+#include <utility>
 
 namespace hfsd {
 
@@ -50,12 +53,13 @@ HFSD_SIMD_CLONES void verticalSums(int groups, int r0, int r1, const float* __re
 
 // One row's decisions from the 3-row sums, padded by kWindowGroups on each side (P*[j] is
 // group j - kWindowGroups): terrain where the group has ground and
-// roughness * relative intensity^power > thr (inv_ref 0: no intensity).
-HFSD_SIMD_CLONES void decideRow(int groups, float thr, float inv_ref, int power, const float* __restrict pv,
-                                const float* __restrict pw, const float* __restrict pi, const float* __restrict pg,
-                                const float* __restrict own_int, const float* __restrict own_ground,
-                                std::uint8_t* __restrict terrain) {
-  (void)own_int;
+// roughness * relative intensity^Power > thr (inv_ref 0: no intensity). Power is a template
+// argument so the loop over groups vectorises.
+template <int Power>
+inline __attribute__((always_inline)) void decideRowPow(int groups, float thr, float inv_ref, const float* __restrict pv,
+                                   const float* __restrict pw, const float* __restrict pi,
+                                   const float* __restrict pg, const float* __restrict own_ground,
+                                   std::uint8_t* __restrict terrain) {
   for (int j = 0; j < groups; ++j) {
     float sv = 0.0F, sw = 0.0F, si = 0.0F, sg = 0.0F;
     for (int d = 0; d <= 2 * kWindowGroups; ++d) {
@@ -67,8 +71,20 @@ HFSD_SIMD_CLONES void decideRow(int groups, float thr, float inv_ref, int power,
     const float rough = sw >= kMinSamples ? sv / std::max(sw, 1.0F) : 0.0F;
     const float rel = inv_ref > 0.0F && sg > 0.0F ? si / std::max(sg, 1.0F) * inv_ref : 1.0F;
     float f = 1.0F;
-    for (int e = 0; e < power; ++e) f *= rel;
+    for (int e = 0; e < Power; ++e) f *= rel;
     terrain[j] = (own_ground[j] > 0.0F) & (rough * f > thr) ? 1 : 0;
+  }
+}
+
+HFSD_SIMD_CLONES void decideRow(int groups, float thr, float inv_ref, int power, const float* __restrict pv,
+                                const float* __restrict pw, const float* __restrict pi, const float* __restrict pg,
+                                const float* __restrict own_ground, std::uint8_t* __restrict terrain) {
+  switch (power) {  // the parameter's range is 0..4
+    case 0: decideRowPow<0>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
+    case 1: decideRowPow<1>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
+    case 2: decideRowPow<2>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
+    case 3: decideRowPow<3>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
+    default: decideRowPow<4>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
   }
 }
 
@@ -85,28 +101,70 @@ HFSD_SIMD_CLONES std::size_t terrainPoints(std::size_t n, const std::int32_t* __
   return count;
 }
 
-// Per group of `gc` columns: the sums of v, w, g, i and the kGround pixels.
-HFSD_SIMD_CLONES void groupSums(int cols, int gc, const std::uint8_t* __restrict lab, const float* __restrict v,
-                                const float* __restrict w, const float* __restrict g, const float* __restrict in,
-                                float* __restrict sv, float* __restrict sw, float* __restrict sg,
-                                float* __restrict si, float* __restrict sn) {
-  const int groups = (cols + gc - 1) / gc;
-  for (int j = 0; j < groups; ++j) {
-    const int a = j * gc, b = std::min(a + gc, cols);
-    float x0 = 0.0F, x1 = 0.0F, x2 = 0.0F, x3 = 0.0F, x4 = 0.0F;
-    for (int c = a; c < b; ++c) {
-      x0 += v[c];
-      x1 += w[c];
-      x2 += g[c];
-      x3 += in[c];
-      x4 += lab[c] == kGround ? 1.0F : 0.0F;
-    }
-    sv[j] = x0;
-    sw[j] = x1;
-    sg[j] = x2;
-    si[j] = x3;
-    sn[j] = x4;
+// out[j] = the sum of x over group j's columns [j * gc, min(j * gc + gc, cols)), added in
+// column order. GC > 0: the group width as a constant (the full groups vectorise), 0: any.
+template <int GC>
+HFSD_SIMD_CLONES void groupSum(int cols, int gc, const float* __restrict x, float* __restrict out) {
+  const int width = GC > 0 ? GC : gc;
+  const int full = cols / width, groups = (cols + width - 1) / width;
+  for (int j = 0; j < full; ++j) {
+    const float* a = x + static_cast<std::ptrdiff_t>(j) * width;
+    float t = a[0];
+    for (int e = 1; e < width; ++e) t += a[e];
+    out[j] = t;
   }
+  if (full < groups) {
+    float t = 0.0F;
+    for (int c = full * width; c < cols; ++c) t += x[c];
+    out[full] = t;
+  }
+}
+
+// Per group of `gc` columns: the sums of each of the `n` rows xs[k] into outs[k].
+void groupSums(int cols, int gc, std::initializer_list<std::pair<const float*, float*>> arrays) {
+  for (const auto& a : arrays) {
+    switch (gc) {  // the widths of 2048-, 1024- and 512-column images
+      case 4: groupSum<4>(cols, gc, a.first, a.second); break;
+      case 2: groupSum<2>(cols, gc, a.first, a.second); break;
+      case 1: groupSum<1>(cols, gc, a.first, a.second); break;
+      default: groupSum<0>(cols, gc, a.first, a.second); break;
+    }
+  }
+}
+
+// A float32 field read as floats where the cloud's layout allows (aligned offset and
+// strides): pixel c of a row is f[base + c * stride] (organized) or f[idx[c] * stride]
+// (projected, one row of points).
+using AliasFloat = float __attribute__((may_alias));
+
+// Row intensities: where the pixel is kGround and its value usable (finite, >= 0), I = the
+// value and G = 1, else 0; NI / NN the same restricted to distance < ref_range (the
+// reference's samples). The value of pixel c is f[c * stride].
+template <typename T>
+HFSD_SIMD_CLONES void intensityRow(int cols, const std::uint8_t* __restrict lab, const T* __restrict f,
+                                   std::size_t stride, const float* __restrict d, float ref_range,
+                                   float* __restrict I, float* __restrict G, float* __restrict NI,
+                                   float* __restrict NN) {
+  for (int c = 0; c < cols; ++c) {
+    const float v = f[static_cast<std::size_t>(c) * stride];
+    const bool ok = (lab[c] == kGround) & (v >= 0.0F) & (v <= 3.4e38F);  // false for NaN and Inf
+    const bool near = ok & (d[c] < ref_range);
+    I[c] = ok ? v : 0.0F;
+    G[c] = ok ? 1.0F : 0.0F;
+    NI[c] = near ? v : 0.0F;
+    NN[c] = near ? 1.0F : 0.0F;
+  }
+}
+
+// acc[k] += the sum of x[i] over i = k mod kLanes (lanes of doubles, so the loop vectorises
+// and the sum does not depend on how the row is split).
+constexpr int kLanes = 16;
+HFSD_SIMD_CLONES void accumulateLanes(int n, const float* __restrict x, double* __restrict acc) {
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    for (int k = 0; k < kLanes; ++k) acc[k] += static_cast<double>(x[i + k]);
+  }
+  for (int k = 0; i < n; ++i, ++k) acc[k] += static_cast<double>(x[i]);
 }
 
 // Pixel (r, c)'s point, for an image that is not projected.
@@ -134,58 +192,87 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
   const std::int32_t* pixel_point = projected ? res.image.pixel_point.ptr<std::int32_t>() : nullptr;
   const bool single_row = cloud.height == 1;
 
-  for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->assign(n_cells, 0.0F);
-  sg_terrain_.assign(n_cells, 0);
+  // Every cell is written below (group sums, then decisions): no clearing.
+  for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->resize(n_cells);
+  sg_terrain_.resize(n_cells);
   const std::size_t nc = static_cast<std::size_t>(cols);
-  for (std::vector<float>* s : {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_}) s->resize(nc);
+  for (std::vector<float>* s : {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_}) {
+    s->resize(nc);
+  }
   float* const V = s_row_v_.data();
   float* const W = s_row_w_.data();
   float* const I = s_row_i_.data();
   float* const G = s_row_g_.data();
+  float* const GR = s_row_gr_.data();
+  float* const NI = s_row_ni_.data();
+  float* const NN = s_row_nn_.data();
+
+  // Where the intensities are: a projected image has them in its intensity plane
+  // (buildRangeImage, wantsIntensity); an organized cloud's float32 field at aligned offsets is
+  // read as floats (the loops vectorise); any other layout point by point.
+  const FieldLayout& fi = cloud.intensity;
+  const bool plane = use_intensity && projected && res.image.intensity.rows == rows && res.image.intensity.cols == cols;
+  const bool as_floats = use_intensity && !projected && fi.type == FieldType::Float32 &&
+                         reinterpret_cast<std::uintptr_t>(cloud.data + fi.offset) % alignof(float) == 0 &&
+                         cloud.point_step % sizeof(float) == 0 && cloud.row_step % sizeof(float) == 0;
+  const AliasFloat* const F = as_floats ? reinterpret_cast<const AliasFloat*>(cloud.data + fi.offset) : nullptr;
+  const std::size_t point_floats = cloud.point_step / sizeof(float), row_floats = cloud.row_step / sizeof(float);
 
   // 1. Per row: roughness samples, ground intensity, summed per group; the reference.
-  double ref_sum = 0.0;
-  std::size_t ref_n = 0;
+  double ref_lanes[kLanes] = {}, near_lanes[kLanes] = {};
   for (int r = 0; r < rows; ++r) {
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    roughnessRow(cols, k, cap, lab, res.z_target.ptr<float>(r), V, W, G);
+    roughnessRow(cols, k, cap, lab, res.z_target.ptr<float>(r), V, W, GR);
+    const float* g_src = GR;  // the intensity's samples: every kGround pixel without intensity
     if (use_intensity) {
       const float* d = dist_.ptr<float>(r);
-      float row_sum = 0.0F;  // in registers (a double through memory stalled the loop)
-      std::uint32_t row_n = 0;
-      for (int c = 0; c < cols; ++c) {
-        if (lab[c] != kGround) {
-          I[c] = 0.0F;
-          continue;
+      if (plane) {
+        intensityRow<float>(cols, lab, res.image.intensity.ptr<float>(r), 1, d, ref_range, I, G, NI, NN);
+      } else if (as_floats) {
+        // organized: pixel (r, c) is point (r, c), or (c, r) when transposed
+        const AliasFloat* row = transposed ? F + static_cast<std::size_t>(r) * point_floats
+                                           : F + static_cast<std::size_t>(r) * row_floats;
+        intensityRow<AliasFloat>(cols, lab, row, transposed ? row_floats : point_floats, d, ref_range, I, G, NI, NN);
+      } else {
+        for (int c = 0; c < cols; ++c) {
+          float v = 0.0F;
+          if (lab[c] == kGround) {
+            const std::uint8_t* pt;
+            if (projected) {
+              const std::size_t idx = static_cast<std::size_t>(pixel_point[static_cast<std::size_t>(r) * nc + c]);
+              pt = single_row ? cloud.data + idx * cloud.point_step
+                              : cloud.point(static_cast<std::uint32_t>(idx / cloud.width),
+                                            static_cast<std::uint32_t>(idx % cloud.width));
+            } else {
+              pt = organizedPoint(cloud, transposed, r, c);
+            }
+            v = readField(pt, fi);
+          }
+          const bool ok = lab[c] == kGround && std::isfinite(v) && v >= 0.0F;
+          const bool near = ok && d[c] < ref_range;
+          I[c] = ok ? v : 0.0F;
+          G[c] = ok ? 1.0F : 0.0F;
+          NI[c] = near ? v : 0.0F;
+          NN[c] = near ? 1.0F : 0.0F;
         }
-        const std::uint8_t* pt;
-        if (projected) {
-          const std::size_t idx = static_cast<std::size_t>(pixel_point[static_cast<std::size_t>(r) * nc + c]);
-          pt = single_row ? cloud.data + idx * cloud.point_step
-                          : cloud.point(static_cast<std::uint32_t>(idx / cloud.width),
-                                        static_cast<std::uint32_t>(idx % cloud.width));
-        } else {
-          pt = organizedPoint(cloud, transposed, r, c);
-        }
-        const float v = readField(pt, cloud.intensity);
-        const bool ok = std::isfinite(v) && v >= 0.0F;
-        I[c] = ok ? v : 0.0F;
-        G[c] = ok ? 1.0F : 0.0F;  // the intensity's samples: ground with a usable value
-        const bool near = ok && d[c] < ref_range;
-        row_sum += near ? v : 0.0F;
-        row_n += near ? 1U : 0U;
       }
-      ref_sum += row_sum;
-      ref_n += row_n;
+      accumulateLanes(cols, NI, ref_lanes);
+      accumulateLanes(cols, NN, near_lanes);
+      g_src = G;
+    } else {
+      std::fill(I, I + cols, 0.0F);
     }
-    float* rough = sg_rough_.data() + static_cast<std::size_t>(r) * groups;
-    float* nrough = sg_nrough_.data() + static_cast<std::size_t>(r) * groups;
-    float* isum = sg_int_.data() + static_cast<std::size_t>(r) * groups;
-    float* nint = sg_nint_.data() + static_cast<std::size_t>(r) * groups;
-    float* nground = sg_ground_.data() + static_cast<std::size_t>(r) * groups;
-    if (!use_intensity) std::fill(I, I + cols, 0.0F);
-    groupSums(cols, gc, lab, V, W, G, I, rough, nrough, nint, isum, nground);
+    const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+    groupSums(cols, gc,
+              {{V, sg_rough_.data() + at}, {W, sg_nrough_.data() + at}, {g_src, sg_nint_.data() + at},
+               {I, sg_int_.data() + at}, {GR, sg_ground_.data() + at}});
   }
+  double ref_sum = 0.0, near_sum = 0.0;
+  for (int e = 0; e < kLanes; ++e) {
+    ref_sum += ref_lanes[e];
+    near_sum += near_lanes[e];
+  }
+  const std::size_t ref_n = static_cast<std::size_t>(near_sum);
   const bool relative = use_intensity && ref_n > 0 && ref_sum > 0.0;
   const float ref = relative ? static_cast<float>(ref_sum / static_cast<double>(ref_n)) : 0.0F;
   res.reference_intensity = ref;
@@ -216,26 +303,56 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
         P[kWindowGroups + groups + e] = wraps ? P[kWindowGroups + e] : 0.0F;
       }
     }
-    decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_nint_.data() + own,
-              sg_ground_.data() + own, sg_terrain_.data() + own);
+    decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_ground_.data() + own,
+              sg_terrain_.data() + own);
   }
 
-  // 3. Labels: the pixels, then the points (a point labelled kGround on a terrain pixel).
+  // 3. Labels: the pixels, and with them the points labelled kGround on a terrain pixel. A
+  // projected pixel's own point took its label; the points sharing it are visited after.
+  std::uint8_t* out = res.point_labels.data();
+  const std::size_t n = res.point_labels.size();
+  const bool by_pixel = projected || res.image.identity;
+  std::size_t n_terrain = 0;
   for (int r = 0; r < rows; ++r) {
     std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
     const std::uint8_t* t = sg_terrain_.data() + static_cast<std::size_t>(r) * groups;
-    for (int j = 0; j < groups; ++j) {
-      if (!t[j]) continue;
-      for (int c = j * gc; c < std::min(j * gc + gc, cols); ++c) {
-        lab[c] = lab[c] == kGround ? static_cast<std::uint8_t>(kTerrain) : lab[c];
+    const std::size_t row0 = static_cast<std::size_t>(r) * nc;
+    // Eight groups' flags (bytes 0 / 1) a word: most words hold no terrain group.
+    for (int j0 = 0; j0 < groups; j0 += 8) {
+      std::uint64_t w = 0;
+      std::memcpy(&w, t + j0, static_cast<std::size_t>(std::min(8, groups - j0)));
+      while (w != 0) {
+        const int byte = __builtin_ctzll(w) >> 3;
+        w &= ~(std::uint64_t{0xFF} << (8 * byte));
+        const int j = j0 + byte;
+        for (int c = j * gc; c < std::min(j * gc + gc, cols); ++c) {
+          if (lab[c] != kGround) continue;
+          lab[c] = kTerrain;
+          if (!by_pixel) continue;
+          // The pixel's own point took its label (kGround); the points sharing it come below.
+          const std::size_t i = projected ? static_cast<std::size_t>(pixel_point[row0 + c]) : row0 + c;
+          n_terrain += out[i] == kGround ? 1 : 0;
+          out[i] = kTerrain;
+        }
       }
     }
   }
-  const std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
-  const std::int32_t* P = res.image.point_pixel.data();
-  std::uint8_t* out = res.point_labels.data();
-  const std::size_t n = res.point_labels.size();
-  res.n_terrain = terrainPoints(n, P, lab, out);
+  if (projected) {
+    const std::uint8_t* all = res.labels.ptr<std::uint8_t>();
+    const std::int32_t* P = res.image.point_pixel.data();
+    const SharedPoint* shared = res.image.shared.data();
+    std::size_t count = 0;
+    for (std::size_t s = 0; s < res.image.n_shared; ++s) {  // branch-free: the outcome is a coin toss
+      const std::size_t i = static_cast<std::size_t>(shared[s].index);
+      const bool to_terrain = (out[i] == kGround) & (all[P[i]] == kTerrain);
+      out[i] = to_terrain ? static_cast<std::uint8_t>(kTerrain) : out[i];
+      count += to_terrain ? 1 : 0;
+    }
+    n_terrain += count;
+  } else if (!by_pixel) {
+    n_terrain = terrainPoints(n, res.image.point_pixel.data(), res.labels.ptr<std::uint8_t>(), out);
+  }
+  res.n_terrain = n_terrain;
 }
 
 }  // namespace hfsd

@@ -352,8 +352,9 @@ int run(const Options& o) {
       std::printf("hfsd_eval: input %s, method %s, protocol %s\n", input.c_str(), o.method.c_str(),
                   toString(o.protocol));
       std::printf("protocol  %s\n", describe(o.protocol));
-      std::printf("scoring   predicted ground = kGround; kObstacle and kInvalid (no return / out of range) are "
-                  "predicted non-ground\n");
+      std::printf("scoring   predicted ground = %s; kObstacle and kInvalid (no return / out of range) are "
+                  "predicted non-ground\n",
+                  o.protocol == Protocol::Benchmark ? "kGround and kTerrain" : "kGround (paved) alone");
       std::printf("totals    summed over all scored points of all scans; hz = scans / time of %s alone\n",
                   o.method == "ransac" ? "the RANSAC fit" : "detect()");
       if (o.method == "ransac") {
