@@ -543,10 +543,10 @@ TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
 
 // The whole dev set (26 scans of sequences 00, 02, 03, 04, 06), summed over points: ahead of
 // Patchwork++ on the same scans (../shared/data/README.md: benchmark IoU 96.91 %, precision
-// 98.32 %, hfsd protocol 77.53 %) with benchmark IoU >= 97.5 %, precision >= 98.8 %, hfsd
-// >= 79.0 %, recall >= 98.5 % (Patchwork++ 98.54 %) and no sequence more than 0.3 points
-// below Patchwork++'s IoU. Measured 2026-12-22: IoU 97.67, P 99.14, R 98.51, hfsd 79.00 (both
-// protocols' targets hold together only near this corner: docs/accuracy.md has the frontier).
+// 98.32 %, recall 98.54 %, hfsd protocol 77.53 %) with benchmark IoU >= 97.7 %, precision
+// >= 99.0 %, recall >= 98.55 % and no sequence more than 0.1 points below Patchwork++'s IoU.
+// Measured 2026-12-24 (rough ground kept as terrain): IoU 97.77, P 99.12, R 98.63; per
+// sequence 98.85, 99.00, 95.15, 97.86, 97.10.
 TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   const std::vector<std::pair<std::string, double>> sequences = {
       {"00", 97.96}, {"02", 98.86}, {"03", 91.90}, {"04", 97.08}, {"06", 97.11}};
@@ -559,7 +559,7 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
     ++present;
     std::printf("[ INFO     ] dev set %s: benchmark IoU %.2f %% (Patchwork++ %.2f %%), hfsd IoU %.2f %%\n", sequence.c_str(),
                 100 * s.iou(0), patchwork, 100 * s.iou(1));
-    EXPECT_GE(100 * s.iou(0), patchwork - 0.3) << "sequence " << sequence;
+    EXPECT_GE(100 * s.iou(0), patchwork - 0.1) << "sequence " << sequence;
     for (int k = 0; k < 2; ++k) {
       total.tp[k] += s.tp[k];
       total.fp[k] += s.fp[k];
@@ -572,11 +572,11 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
               100 * total.iou(0), 100 * total.precision(), 100 * total.recall(), 100 * total.iou(1));
   ASSERT_EQ(present, sequences.size()) << "part of the dev set is missing";
   EXPECT_EQ(total.scans, 26U);
-  EXPECT_GE(total.iou(0), 0.975);
-  EXPECT_GE(total.recall(), 0.985);
-  EXPECT_GE(total.precision(), 0.988);
-  // Free space (hfsd protocol: paved ground, label 1, alone), measured 2026-12-23 with the
-  // surface class: IoU 89.24, precision 91.45, recall 97.37 (79.00 / 79.39 / 99.39 without).
+  EXPECT_GE(total.iou(0), 0.977);
+  EXPECT_GE(total.recall(), 0.9855);
+  EXPECT_GE(total.precision(), 0.990);
+  // Free space (hfsd protocol: paved ground, label 1, alone), measured 2026-12-24 with the
+  // surface class: IoU 89.26, precision 91.47, recall 97.37 (79.00 / 79.39 / 99.39 without).
   EXPECT_GE(total.iou(1), 0.885);
   const double p1 = static_cast<double>(total.tp[1]) / static_cast<double>(total.tp[1] + total.fp[1]);
   const double r1 = static_cast<double>(total.tp[1]) / static_cast<double>(total.tp[1] + total.fn[1]);

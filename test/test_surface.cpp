@@ -29,13 +29,16 @@ struct Patch {
 // An organized 64 x 1024 scan (x y z intensity per point, sensor frame) of a level floor
 // kHeight below the sensor, beams from -3 to -30 degrees: the floor has intensity
 // `intensity`; inside `rough` its height is uniform noise of +-`amplitude` m and its
-// intensity `patch_intensity`; beyond `step_x` the floor is `step` m higher (a sidewalk).
+// intensity `patch_intensity`; beyond `step_x` the floor is `step` m higher (a sidewalk); a
+// wall (the plane x = wall_x) stands on it.
 struct Floor {
   float intensity = 0.2F;
   Patch rough{0, 0, 0, 0};
   float amplitude = 0.0F;
   float patch_intensity = 0.2F;
   float step_x = 1e9F, step = 0.0F;
+  float wall_x = 1e9F;
+  float bumps = 0.0F, wavelength = 2.0F;  // inside `rough`: bumps * sin(2 pi x / wl) * sin(2 pi y / wl) too
   std::uint32_t seed = 1;
 
   std::vector<float> scan() const {
@@ -58,11 +61,18 @@ struct Floor {
         }
         float value = intensity;
         if (rough.contains(x, y)) {
-          ground += amplitude * noise(rng);
+          const float k = 2.0F * static_cast<float>(M_PI) / wavelength;
+          ground += amplitude * noise(rng) + bumps * std::sin(k * x) * std::sin(k * y);
           t = (kHeight - ground) / -dz;
           x = t * dx;
           y = t * dy;
           value = patch_intensity;
+        }
+        if (x > wall_x && dx > 0.0F) {  // the ray meets the wall first
+          t = wall_x / dx;
+          x = wall_x;
+          y = t * dy;
+          value = intensity;
         }
         float* p = &pts[(static_cast<std::size_t>(r) * kCols + c) * 4];
         p[0] = x;
@@ -150,7 +160,52 @@ TEST(Surface, RoughPatchBecomesTerrain) {
   FreeSpaceDetector off(p);
   const Result& r2 = off.detect(floorView(pts), sensorToBase());
   EXPECT_EQ(r2.n_terrain, 0U);
-  EXPECT_EQ(r2.n_ground, res.n_ground) << "the surface class changes no ground / obstacle decision";
+  // This lawn is all ground to the column walk already: the same ground, only split.
+  EXPECT_EQ(r2.n_ground, res.n_ground);
+}
+
+// Bumpy grass: the column walk calls some of its points obstacles; the surface class keeps
+// those that are low, rough and gently sloped as terrain (ground). Measured: 83.4 % of the
+// lawn ground with it, 82.0 % without. A wall rising from the lawn gains no ground point.
+TEST(Surface, BumpyGrassStaysGroundAWallDoesNot) {
+  Floor f = lawn();
+  f.amplitude = 0.02F;  // +-2 cm of noise on bumps of +-0.2 m, 3 m apart (slopes up to 23 degrees)
+  f.bumps = 0.2F;
+  f.wavelength = 3.0F;
+  f.wall_x = 10.0F;
+  const std::vector<float> pts = f.scan();
+  FreeSpaceDetector with;
+  Params p;
+  p.terrain_class = false;
+  FreeSpaceDetector without(p);
+  const Result& a = with.detect(floorView(pts), sensorToBase());
+  const Result& b = without.detect(floorView(pts), sensorToBase());
+  ASSERT_TRUE(hfsd_test::countsMatchLabels(a, pts.size() / 4));
+  std::size_t lawn_pts = 0, ground_a = 0, ground_b = 0, wall = 0, wall_ground = 0, wall_ground_b = 0;
+  for (std::size_t i = 0; i < pts.size() / 4; ++i) {
+    const float x = pts[i * 4], y = pts[i * 4 + 1], z = pts[i * 4 + 2] + kHeight;
+    if (x >= f.wall_x - 1e-3F) {
+      if (z > 0.03F) {  // the wall from 3 cm up
+        ++wall;
+        wall_ground += hfsd::isGround(a.point_labels[i]);
+        wall_ground_b += hfsd::isGround(b.point_labels[i]);
+      }
+      continue;
+    }
+    if (!kLawn.contains(x, y) || x > f.wall_x - 0.5F) continue;
+    ++lawn_pts;
+    ground_a += hfsd::isGround(a.point_labels[i]);
+    ground_b += hfsd::isGround(b.point_labels[i]);
+    // what the walk calls ground stays ground
+    if (hfsd::isGround(b.point_labels[i])) EXPECT_TRUE(hfsd::isGround(a.point_labels[i])) << i;
+  }
+  std::printf("[ INFO     ] bumpy lawn: %.1f %% ground with the surface class, %.1f %% without; wall %zu points, "
+              "%zu ground (%zu without)\n",
+              100.0 * ground_a / lawn_pts, 100.0 * ground_b / lawn_pts, wall, wall_ground, wall_ground_b);
+  ASSERT_GT(lawn_pts, 500U);
+  ASSERT_GT(wall, 500U);
+  EXPECT_GT(ground_a, ground_b + lawn_pts / 200) << "at least 0.5 % more of the lawn kept as ground";
+  EXPECT_EQ(wall_ground, wall_ground_b) << "the surface class makes no wall point ground";
 }
 
 // Intensity: a patch only slightly rough (+-1.2 cm, paved-like alone) but twice as bright as the

@@ -86,7 +86,8 @@ class FreeSpaceDetector {
   void consensusGround();      // local, after the neighbourhood
   void groundHeightsPadded();  // ground_z_ from the labels
   void labelPoints(const Eigen::Isometry3f& sensor_to_target);
-  void classifySurface(const CloudView& cloud);  // local, last: kGround -> kTerrain (surface_class.cpp)
+  // local, last: kGround -> kTerrain, rough low kObstacle -> kTerrain (surface_class.cpp)
+  void classifySurface(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target);
   // local, projected clouds: shared points [begin, end) of the image's list; returns how many
   // became ground
   std::size_t promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin, std::size_t end);
@@ -113,6 +114,10 @@ class FreeSpaceDetector {
   // intensity and ground pixels; per group, whether it is terrain; one row's roughness
   std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_, sg_ground_;
   std::vector<std::uint8_t> sg_terrain_;
+  // rough ground kept as ground: per row and group, sums of ground heights, the window's mean
+  // ground height; one row's buffer; per pixel, the raised flat obstacles
+  std::vector<float> sg_gz_, sg_mz_, s_row_gz_;
+  std::vector<std::uint8_t> s_flat_mask_;
   std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_, s_row_gr_, s_row_ni_, s_row_nn_;
 };
 

@@ -61,7 +61,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   labelPoints(sensor_to_target);
   const Clock::time_point t4 = Clock::now();
   if (local) {
-    classifySurface(cloud);
+    classifySurface(cloud, sensor_to_target);
   } else {
     res.n_terrain = 0;
     res.reference_intensity = 0.0F;

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <initializer_list>
 #include <utility>
 
@@ -86,6 +87,79 @@ HFSD_SIMD_CLONES void decideRow(int groups, float thr, float inv_ref, int power,
     case 3: decideRowPow<3>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
     default: decideRowPow<4>(groups, thr, inv_ref, pv, pw, pi, pg, own_ground, terrain); break;
   }
+}
+
+// out[j] = the window's (3-row sums, padded as in decideRow) ground height sum / ground
+// pixels; NaN with fewer than nmin ground pixels.
+HFSD_SIMD_CLONES void meanRow(int groups, float nmin, const float* __restrict pz, const float* __restrict pn,
+                              float* __restrict out) {
+  for (int j = 0; j < groups; ++j) {
+    float sz = 0.0F, sn = 0.0F;
+    for (int d = 0; d <= 2 * kWindowGroups; ++d) {
+      sz += pz[j + d];
+      sn += pn[j + d];
+    }
+    out[j] = sn >= nmin ? sz / sn : std::numeric_limits<float>::quiet_NaN();
+  }
+}
+
+// flat = 1 on kObstacle pixels with |normal z| of at least nz_min more than step above the
+// window's mean ground height mz (the top of a box, a pallet), 0 elsewhere.
+HFSD_SIMD_CLONES void raisedFlat(int cols, float nz_min, float step, const std::uint8_t* __restrict lab,
+                                 const float* __restrict z, const float* __restrict nz, const float* __restrict mz,
+                                 std::uint8_t* __restrict flat) {
+  for (int c = 0; c < cols; ++c) {
+    const bool raised = z[c] - mz[c] > step;  // false for NaN
+    flat[c] = (lab[c] == kObstacle) & (std::abs(nz[c]) >= nz_min) & raised ? 1 : 0;
+  }
+}
+
+constexpr std::uint8_t kLenient = 200;  // a pixel about to become kTerrain from kObstacle
+constexpr float kLenientHeight = 0.12F;     // m from the window's mean ground height
+constexpr float kLenientSlope = 1.0F;      // dz / horizontal distance (45 degrees)
+constexpr float kLenientMargin = 0.01F;    // m of height change allowed on top of the slope
+constexpr float kLenientMinGround = 6.0F;  // ground pixels a window needs for its mean height
+constexpr float kLenientRingRoughness = 0.001F;  // m: the ring's second difference at the pixel
+constexpr float kLenientFlatStep = 0.08F;  // m: a flat obstacle this far above the ground is a box's top
+
+// Whether the column rises from a pixel at z, d to one at zo, do (do > 0: a return) no more
+// steeply than slope (the farther one may be higher by slope * the distance between them).
+inline bool gentle(float z_near, float d_near, float z_far, float d_far, float slope, float margin) {
+  return z_far - z_near <= slope * std::max(d_far - d_near, 0.0F) + margin;
+}
+
+// One row's rough ground: kObstacle pixels within h of the window's mean ground height mz
+// (NaN: no mean), rough along the ring (second difference over k columns above rough_min: the
+// side of a box or a wall's foot is a straight line there), not flat (normal z below nz_min, or none: a flat surface reached by a step,
+// a pallet's top, is the column walk's to decide), whose column is gentle towards the nearer
+// neighbour (zn, dn) and the two farther ones (zf, df; zf2, df2) where those are returns
+// become kLenient. Returns how many.
+HFSD_SIMD_CLONES std::size_t lenientRow(int cols, float h, float slope, float margin, int k, float rough_min,
+                                        const std::uint8_t* __restrict flat, const std::uint8_t* __restrict flat_n,
+                                        const std::uint8_t* __restrict flat_f, const float* __restrict mz,
+                                        const float* __restrict z, const float* __restrict d,
+                                        const float* __restrict zn, const float* __restrict dn,
+                                        const float* __restrict zf, const float* __restrict df,
+                                        const float* __restrict zf2, const float* __restrict df2,
+                                        std::uint8_t* __restrict lab) {
+  std::uint32_t count = 0;
+  for (int c = 0; c < cols; ++c) {
+    // rough along the ring: the second difference over k columns, both neighbours returns
+    const int a = c - k < 0 ? c : c - k, b = c + k >= cols ? c : c + k;
+    const float rough = std::abs(z[a] - 2.0F * z[c] + z[b]) * 0.5F;
+    const bool ring_ok = (d[a] > 0.0F) & (d[b] > 0.0F) & (rough > rough_min);
+    const bool near_ok = !(dn[c] > 0.0F) | gentle(zn[c], dn[c], z[c], d[c], slope, margin);
+    const bool far_ok = !(df[c] > 0.0F) | gentle(z[c], d[c], zf[c], df[c], slope, margin);
+    const bool far2_ok = !(df2[c] > 0.0F) | gentle(z[c], d[c], zf2[c], df2[c], slope, margin);
+    const bool low = std::abs(z[c] - mz[c]) < h;  // false for NaN
+    // beside a raised flat obstacle: its rim
+    const int l = c < 2 ? 0 : c - 2, rr = c + 2 >= cols ? cols - 1 : c + 2;
+    const bool rim = (flat[l] | flat[(l + c) / 2] | flat[c] | flat[(c + rr + 1) / 2] | flat[rr] | flat_n[c] | flat_f[c]) != 0;
+    const bool t = (lab[c] == kObstacle) & low & !rim & ring_ok & near_ok & far_ok & far2_ok;
+    lab[c] = t ? kLenient : lab[c];
+    count += t ? 1U : 0U;
+  }
+  return count;
 }
 
 // Points labelled kGround on a kTerrain pixel become kTerrain; returns how many.
@@ -175,7 +249,7 @@ const std::uint8_t* organizedPoint(const CloudView& cloud, bool transposed, int 
 
 }  // namespace
 
-void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
+void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
   Result& res = result_;
   res.n_terrain = 0;
   res.reference_intensity = 0.0F;
@@ -206,6 +280,13 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
   float* const GR = s_row_gr_.data();
   float* const NI = s_row_ni_.data();
   float* const NN = s_row_nn_.data();
+  s_row_gz_.resize(nc);
+  float* const GZ = s_row_gz_.data();
+  const bool lenient = kLenientHeight > 0.0F;
+  const float nz_min = params_.normal_z_min;
+  if (lenient) {
+    for (std::vector<float>* s : {&sg_gz_, &sg_mz_}) s->resize(n_cells);
+  }
 
   // Where the intensities are: a projected image has them in its intensity plane
   // (buildRangeImage, wantsIntensity); an organized cloud's float32 field at aligned offsets is
@@ -263,6 +344,12 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
       std::fill(I, I + cols, 0.0F);
     }
     const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+    if (lenient) {
+      // the ground's heights and the flat obstacles (a box's top) for the rough ground below
+      const float* z = res.z_target.ptr<float>(r);
+      for (int c = 0; c < cols; ++c) GZ[c] = lab[c] == kGround ? z[c] : 0.0F;
+      groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
+    }
     groupSums(cols, gc,
               {{V, sg_rough_.data() + at}, {W, sg_nrough_.data() + at}, {g_src, sg_nint_.data() + at},
                {I, sg_int_.data() + at}, {GR, sg_ground_.data() + at}});
@@ -305,13 +392,106 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
     }
     decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_ground_.data() + own,
               sg_terrain_.data() + own);
+    if (!lenient) continue;
+    // the window's mean ground height
+    verticalSums(groups, r0, r1, sg_gz_.data(), PV + kWindowGroups);
+    verticalSums(groups, r0, r1, sg_ground_.data(), PW + kWindowGroups);
+    for (float* P : {PV, PW}) {
+      for (int e = 0; e < kWindowGroups; ++e) {
+        P[e] = wraps ? P[groups + e] : 0.0F;
+        P[kWindowGroups + groups + e] = wraps ? P[kWindowGroups + e] : 0.0F;
+      }
+    }
+    meanRow(groups, kLenientMinGround, PV, PW, sg_mz_.data() + own);
+  }
+  if (lenient) {
+    // Flat obstacles raised above the window's ground (the top of a box, a pallet): their
+    // neighbours keep their obstacles.
+    s_flat_mask_.resize(static_cast<std::size_t>(rows) * nc);
+    for (int r = 0; r < rows; ++r) {
+      const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+      for (int c = 0; c < cols; ++c) GZ[c] = sg_mz_[own + static_cast<std::size_t>(c / gc)];
+      raisedFlat(cols, nz_min, kLenientFlatStep, res.labels.ptr<std::uint8_t>(r), res.z_target.ptr<float>(r),
+                 res.normal_z.ptr<float>(r), GZ, s_flat_mask_.data() + static_cast<std::size_t>(r) * nc);
+    }
+  }
+
+  std::uint8_t* out = res.point_labels.data();
+  const std::size_t n = res.point_labels.size();
+  const bool by_pixel = projected || res.image.identity;
+
+  // 2b. Rough ground kept as ground: an obstacle pixel within kLenientHeight of its window's
+  // mean ground height, rough along its ring, not flat, on a surface no steeper than
+  // kLenientSlope towards its nearer neighbour and its two farther ones in the column (a wall,
+  // a trunk or a car's side rises steeply from its foot) becomes terrain (lenientRow), and its
+  // own point with it (projected: the pixel's; organized: the point itself); a point sharing
+  // the pixel where its own height is within kLenientHeight too.
+  std::size_t n_lenient = 0;
+  if (lenient) {
+    std::fill(NI, NI + cols, -1.0F);  // a row of no returns beyond the image's edge
+    std::fill(NN, NN + cols, 0.0F);
+    for (int r = 0; r < rows; ++r) {
+      const auto zrow = [&](int rr) { return rr >= 0 && rr < rows ? res.z_target.ptr<float>(rr) : NN; };
+      const auto drow = [&](int rr) { return rr >= 0 && rr < rows ? dist_.ptr<float>(rr) : NI; };
+      const auto frow = [&](int rr) {
+        return s_flat_mask_.data() + static_cast<std::size_t>(std::min(std::max(rr, 0), rows - 1)) * nc;
+      };
+      std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+      const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+      // the window's mean ground height per column
+      const float* mz = sg_mz_.data() + own;
+      for (int c = 0; c < cols; ++c) GZ[c] = mz[c / gc];
+      const std::size_t changed =
+          lenientRow(cols, kLenientHeight, kLenientSlope, kLenientMargin, k, kLenientRingRoughness, frow(r),
+                     frow(r + 1), frow(r - 1), GZ, zrow(r), drow(r), zrow(r + 1),
+                     drow(r + 1), zrow(r - 1), drow(r - 1), zrow(r - 2), drow(r - 2), lab);
+      if (changed == 0 || !by_pixel) continue;
+      const std::size_t row0 = static_cast<std::size_t>(r) * nc;
+      for (int c = 0; c < cols; ++c) {
+        if (lab[c] != kLenient) continue;
+        const std::size_t i = projected ? static_cast<std::size_t>(pixel_point[row0 + c]) : row0 + c;
+        if (out[i] == kObstacle) {
+          out[i] = kTerrain;
+          ++n_lenient;
+        }
+      }
+    }
+    const std::int32_t* P = res.image.point_pixel.data();
+    std::uint8_t* all = res.labels.ptr<std::uint8_t>();
+    if (projected) {
+      // The points sharing such a pixel: terrain where their own height is as low.
+      const Eigen::Matrix<float, 1, 4> zr = sensor_to_target.matrix().row(2);
+      const SharedPoint* shared = res.image.shared.data();
+      for (std::size_t s = 0; s < res.image.n_shared; ++s) {
+        const SharedPoint& sp = shared[s];
+        const std::size_t i = static_cast<std::size_t>(sp.index);
+        const std::int32_t p = P[i];
+        if (out[i] != kObstacle || all[p] != kLenient) continue;
+        const float zt = zr(0) * sp.x + zr(1) * sp.y + zr(2) * sp.z + zr(3);
+        const float mz = sg_mz_[static_cast<std::size_t>(p / cols) * static_cast<std::size_t>(groups) +
+                                static_cast<std::size_t>((p % cols) / gc)];
+        if (std::abs(zt - mz) < kLenientHeight) {
+          out[i] = kTerrain;
+          ++n_lenient;
+        }
+      }
+    } else if (!by_pixel) {  // organized and transposed: the points through their pixels
+      for (std::size_t i = 0; i < n; ++i) {
+        if (out[i] == kObstacle && P[i] >= 0 && all[P[i]] == kLenient) {
+          out[i] = kTerrain;
+          ++n_lenient;
+        }
+      }
+    }
+    for (std::size_t q = 0; q < static_cast<std::size_t>(rows) * nc; ++q) {
+      all[q] = all[q] == kLenient ? static_cast<std::uint8_t>(kTerrain) : all[q];
+    }
+    res.n_ground += n_lenient;
+    res.n_obstacle -= n_lenient;
   }
 
   // 3. Labels: the pixels, and with them the points labelled kGround on a terrain pixel. A
   // projected pixel's own point took its label; the points sharing it are visited after.
-  std::uint8_t* out = res.point_labels.data();
-  const std::size_t n = res.point_labels.size();
-  const bool by_pixel = projected || res.image.identity;
   std::size_t n_terrain = 0;
   for (int r = 0; r < rows; ++r) {
     std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
@@ -352,7 +532,7 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
   } else if (!by_pixel) {
     n_terrain = terrainPoints(n, res.image.point_pixel.data(), res.labels.ptr<std::uint8_t>(), out);
   }
-  res.n_terrain = n_terrain;
+  res.n_terrain = n_terrain + n_lenient;
 }
 
 }  // namespace hfsd
