@@ -186,6 +186,12 @@ TEST(PcdFrame, HonoursFieldOffsetsAndReadsLabels) {
   EXPECT_FLOAT_EQ(hfsd::readField(f.view.point(0, 1), f.view.z), -1.6F);
   EXPECT_EQ(f.labels, (std::vector<std::uint32_t>{40, 72, 50, 0}));
 
+  // hfsd_sim's ground-truth field is gt_label; it wins over a field named label.
+  const std::string gt = dir.file("gt.pcd");
+  std::ofstream(gt) << "VERSION 0.7\nFIELDS x y z label gt_label\nSIZE 4 4 4 1 2\nTYPE F F F U U\nCOUNT 1 1 1 1 1\n"
+                       "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n5 0 -1.7 2 48\n6 1 -1.7 1 72\n";
+  EXPECT_EQ(loadPcdFrame(gt, true, 0.0F).labels, (std::vector<std::uint32_t>{48, 72}));
+
   // Without a label field: an error when labels are required, fine otherwise.
   const std::string nolabel = dir.file("nolabel.pcd");
   std::ofstream(nolabel) << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"

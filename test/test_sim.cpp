@@ -201,7 +201,7 @@ TEST(SimPack, EveryLayoutReadsBackThroughCloudView) {
   ASSERT_EQ(layouts.size(), 5U);
   for (std::size_t k = 0; k < layouts.size(); ++k) {
     for (bool with_label : {false, true}) {
-      SCOPED_TRACE(std::string(toString(layouts[k])) + (with_label ? " +label" : ""));
+      SCOPED_TRACE(std::string(toString(layouts[k])) + (with_label ? " +gt_label" : ""));
       const PackedCloud packed = pack(cloud, layouts[k], with_label);
       EXPECT_EQ(packed.point_step, steps[k] + (with_label ? 4U : 0U));
       EXPECT_EQ(packed.row_step, packed.point_step * cloud.width);
@@ -211,8 +211,13 @@ TEST(SimPack, EveryLayoutReadsBackThroughCloudView) {
       EXPECT_EQ(v.data_size, packed.bytes.size());
       ASSERT_TRUE(v.x.present && v.y.present && v.z.present);
       EXPECT_EQ(hfsd::checkCloud(v), "");
-      const PackedCloud::Field* label = packed.field("label");
+      // The ground truth is gt_label: a field named label would read as the detector's own.
+      const PackedCloud::Field* label = packed.field("gt_label");
       ASSERT_EQ(label != nullptr, with_label);
+      EXPECT_EQ(packed.field("label"), nullptr);
+      if (label != nullptr) {
+        EXPECT_EQ(label->datatype, PackedCloud::UINT32);
+      }
       for (std::uint32_t r = 0; r < v.height; r += 5) {
         for (std::uint32_t c = 0; c < v.width; c += 13) {
           const SimPoint& p = cloud.points[r * cloud.width + c];

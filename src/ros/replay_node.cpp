@@ -1,5 +1,5 @@
 // hfsd_replay: publishes KITTI .bin files, PCD files (organized or not) or simulated scenes
-// (hfsd_sim, with a per-point SemanticKITTI `label` field) as sensor_msgs/PointCloud2 at a
+// (hfsd_sim, with a per-point ground-truth SemanticKITTI class in a `gt_label` field) as sensor_msgs/PointCloud2 at a
 // fixed rate, plus the static base_frame -> frame_id transform, so the package demos and
 // tests itself without a rosbag.
 //
@@ -187,6 +187,8 @@ std::string usage() {
     "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16\n"
     "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
     "  _sim_frames:=1 _sim_step:=") + step + " _sim_noise:=0.01 _seed:=1\n"
+    "                   simulated clouds carry their ground truth (SemanticKITTI class, uint32)\n"
+    "                   in a field `gt_label`; files are published with the fields they have\n"
     "  _rate:=10 _loop:=true _max_clouds:=0 _wait_for_subscriber:=true\n"
     "  _frame_id:=lidar _base_frame:=base_link _publish_tf:=true\n"
     "  _x:=0 _y:=0 _z:=1.8 _roll:=0 _pitch:=0 _yaw:=0   sensor pose in base_frame (m, rad);\n"

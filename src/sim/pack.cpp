@@ -76,7 +76,7 @@ PackedCloud pack(const SimCloud& cloud, PointLayout layout, bool with_label_fiel
   out.fields = std::move(spec.fields);
   out.point_step = spec.point_step;
   if (with_label_field) {
-    out.fields.push_back({"label", out.point_step, PackedCloud::UINT32, 1});
+    out.fields.push_back({kGroundTruthField, out.point_step, PackedCloud::UINT32, 1});
     out.point_step += 4;
   }
   out.width = cloud.width;

@@ -32,8 +32,12 @@ std::vector<PointLayout> allPointLayouts();
 /// A packed cloud is the I/O unit's packed points (fields, bytes, view()).
 using PackedCloud = hfsd::io::PackedPoints;
 
-/// Packs a cloud. with_label_field appends a uint32 "label" at the end of each point
-/// (point_step + 4). No-return points have x y z intensity range = 0 (ring and t kept).
+/// Name of the simulated clouds' ground-truth field: the SemanticKITTI class of each point.
+/// Not "label", which is what the detector's `labelled` output appends (its own label).
+constexpr const char* kGroundTruthField = "gt_label";
+
+/// Packs a cloud. with_label_field appends a uint32 ground-truth field (kGroundTruthField,
+/// the point's SemanticKITTI class) at the end of each point (point_step + 4). No-return points have x y z intensity range = 0 (ring and t kept).
 PackedCloud pack(const SimCloud& cloud, PointLayout layout, bool with_label_field = false);
 
 // ------------------------------------------------------------------------------ writers

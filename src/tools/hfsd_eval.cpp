@@ -48,7 +48,8 @@ INPUT (exactly one):
         scans) before the TOTAL row (summed over all scans of all sequences).
         Sensor preset "kitti" (64 x 2048, +2 .. -24.9 deg) unless --sensor is given.
   --pcd FILE...
-        PCD files with x, y, z (float32/float64) and an integer "label" field; any field
+        PCD files with x, y, z (float32/float64) and an integer ground-truth field
+        "gt_label" (hfsd_sim --format pcd) or "label" (older files); any field
         offsets and point_step. Organized files are used as the range image.
   --sim hall|yard|flat|dock|hall_pit [--sensor os0-128|hdl64] [--seed N] [--frames N] [--step M]
         Labelled scenes simulated in memory (frame i moves the vehicle i*M m along +x,

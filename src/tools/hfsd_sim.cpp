@@ -50,7 +50,7 @@ void usage(std::ostream& os) {
      << kDefaultFrameStep << ")\n"
         "  --out DIR           output folder; without it nothing is written\n"
         "  --format F          kitti: DIR/sequences/00/{velodyne/NNNNNN.bin, labels/NNNNNN.label}\n"
-        "                      pcd:   DIR/NNNNNN.pcd, binary, fields x y z intensity ring range label\n"
+        "                      pcd:   DIR/NNNNNN.pcd, binary, fields x y z intensity ring range gt_label\n"
         "                      (default kitti). Both also write sensor_to_base.txt, one 3x4\n"
         "                      row-major matrix per frame (sensor frame -> base_link).\n"
         "  --help              this text\n"

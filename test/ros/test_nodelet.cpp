@@ -1496,7 +1496,7 @@ TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) 
   }
   EXPECT_TRUE(waitFor([&] { return feed.subscribers() == 0; }, kHung)) << "kept the subscription after all left";
 
-  {  // the simulated hall (organized OS0-64, ouster-ros layout with a SemanticKITTI uint32 label)
+  {  // the simulated hall (organized OS0-64, ouster-ros layout with the ground truth, uint32 gt_label)
     namespace sim = hfsd::sim;
     sim::SimOptions so;
     so.seed = 3;
@@ -1504,8 +1504,13 @@ TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) 
     PointCloud2 cloud;
     hfsd::ros_conversion::toCloudMsg(sim::pack(simulated, sim::PointLayout::OusterRos48, true), cloud);
     cloud.header.frame_id = "sensor_lab_sim";
-    ASSERT_EQ(fieldsNamed(cloud, "label").size(), 1U);
-    ASSERT_EQ(fieldsNamed(cloud, "label")[0].datatype, sensor_msgs::PointField::UINT32);
+    ASSERT_EQ(fieldsNamed(cloud, "gt_label").size(), 1U);
+    ASSERT_EQ(fieldsNamed(cloud, "label").size(), 0U) << "the simulator's ground truth is gt_label, not label";
+    // A cloud with a field of its own named `label` (the ground truth renamed, as hfsd_sim
+    // named it before gt_label): labelled hides it (its bytes stay) and appends its own.
+    for (auto& f : cloud.fields) {
+      if (f.name == "gt_label") f.name = "label";
+    }
     geometry_msgs::TransformStamped ts = tf2::eigenToTransform(Eigen::Isometry3d(simulated.sensor_to_base.cast<double>()));
     ts.header.stamp = ros::Time::now();
     ts.header.frame_id = "base_link";

@@ -51,12 +51,13 @@ std::size_t validReturns(const PointCloud2& cloud) {
   return n;
 }
 
-/// Histogram of a uint32 `label` field (byte-for-byte passthrough check); empty without one.
+/// Histogram of a uint32 `gt_label` field (the simulator's ground truth: byte-for-byte
+/// passthrough check); empty without one.
 std::map<std::uint32_t, std::size_t> labelHistogram(const PointCloud2& cloud, bool valid_only) {
   std::map<std::uint32_t, std::size_t> h;
   int off = -1;
   for (const auto& f : cloud.fields) {
-    if (f.name == "label") off = static_cast<int>(f.offset);
+    if (f.name == "gt_label") off = static_cast<int>(f.offset);
   }
   if (off < 0) return h;
   const hfsd::CloudView v = hfsd::ros_conversion::viewOf(cloud);
@@ -152,7 +153,7 @@ TEST(LaunchOutputs, GroundAndObstaclesMatchTheirInput) {
             << "ground + obstacles (" << members << ") miss more valid input points (" << valid
             << ") than the reflections allowed";
         EXPECT_GE(static_cast<double>(validReturns(*g)), min_ground_fraction * static_cast<double>(valid));
-        // Label field (simulated clouds): every valid input point's bytes arrive in one output.
+        // Ground-truth field (simulated clouds): every valid input point's bytes arrive in one output.
         auto h_in = labelHistogram(input, true), h_g = labelHistogram(*g, false), h_o = labelHistogram(*ob->second, false);
         for (const auto& [lab, n] : h_o) h_g[lab] += n;
         EXPECT_EQ(h_in, h_g);

@@ -76,14 +76,17 @@ Frame loadPcdFrame(const std::string& path, bool require_labels, float sensor_he
   const std::string problem = hfsd::checkCloud(f.view);
   if (!problem.empty()) throw EvalError("PCD '" + path + "': " + problem);
 
-  if (const io::PackedPoints::Field* lf = points->field("label")) {
+  // hfsd_sim writes the ground truth as "gt_label"; files written before it as "label".
+  const io::PackedPoints::Field* lf = points->field("gt_label");
+  if (lf == nullptr) lf = points->field("label");
+  if (lf != nullptr) {
     const std::uint32_t size = integerSize(lf->datatype);
     if (size == 0) {
-      throw EvalError("PCD '" + path + "': field 'label' has datatype " + std::to_string(lf->datatype) +
+      throw EvalError("PCD '" + path + "': field '" + lf->name + "' has datatype " + std::to_string(lf->datatype) +
                       " (an integer type is needed)");
     }
     if (lf->offset + size > points->point_step) {
-      throw EvalError("PCD '" + path + "': field 'label' does not fit in point_step " +
+      throw EvalError("PCD '" + path + "': field '" + lf->name + "' does not fit in point_step " +
                       std::to_string(points->point_step));
     }
     const hfsd::CloudView& v = f.view;
@@ -95,7 +98,7 @@ Frame loadPcdFrame(const std::string& path, bool require_labels, float sensor_he
       }
     }
   } else if (require_labels) {
-    throw EvalError("PCD '" + path + "': no 'label' field (hfsd_eval needs SemanticKITTI labels per point)");
+    throw EvalError("PCD '" + path + "': no 'gt_label' or 'label' field (hfsd_eval needs SemanticKITTI labels per point)");
   }
   f.sensor_to_target = lifted(sensor_height);
   f.points = points;

@@ -35,7 +35,8 @@ Frame loadKittiFrame(const std::string& bin_path, const std::string& label_path,
 
 /// A PCD file (io::readPcd); the view honours the
 /// file's field offsets and point_step (x, y, z float32 or float64). The labels come from a
-/// field named "label" of any integer type. `require_labels`: a missing field is an error.
+/// field named "gt_label" (hfsd_sim's), or else "label" (older files), of any integer type.
+/// `require_labels`: a missing field is an error.
 /// sensor_to_target = translation (0, 0, sensor_height). Throws EvalError naming the file.
 Frame loadPcdFrame(const std::string& path, bool require_labels, float sensor_height);
 
