@@ -1,6 +1,6 @@
 // segment_pcd: free space of one LiDAR scan stored as PCD, with hfsd::FreeSpaceSegmentation.
 //
-//   segment_pcd scan.pcd [--sensor-height M] [--sensor NAME] [--method paper|local]
+//   segment_pcd scan.pcd [--sensor-height M] [--sensor NAME] [--method local|paper]
 //               [--projection auto|organized|spherical] [--out-dir DIR]
 //
 // Reads any PCD with x, y, z (as pcl::PointXYZI when it has an intensity field, else
