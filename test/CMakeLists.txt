@@ -46,9 +46,10 @@ hfsd_gtest(test_io hfsd_io hfsd_pcl ${PCL_IO_LIBRARIES})
 # The tools' flags agree (frame spacing default, --sensor, hfsd_eval's --method error), run as
 # child processes.
 hfsd_gtest(test_tool_flags hfsd_sim)
-add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_segment_pcd)
+add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_bench hfsd_segment_pcd)
 target_compile_definitions(test_tool_flags PRIVATE HFSD_SIM_TOOL="$<TARGET_FILE:hfsd_sim_tool>"
-                           HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
+                           HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_BENCH="$<TARGET_FILE:hfsd_bench>"
+                           HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")
 
 # Every kind of bad file (test/bad_files.hpp) through hfsd_eval, hfsd_bench and
 # hfsd_segment_pcd as child processes: exit 1, one line naming the file and the problem.
@@ -119,12 +120,15 @@ hfsd_rostest(test_ros_tf_filter tf_filter.test SOURCES ros/test_tf_filter.cpp ro
 # Recycled output messages: messages an in-process subscriber keeps (zero-copy) while 100 more
 # clouds pass are never written again. In-process.
 hfsd_rostest(test_ros_pool pool.test SOURCES ros/test_pool.cpp ros/test_clouds.cpp NEEDS hfsd_nodelet)
-# hfsd_replay and hfsd_demo_monitor as child processes: --help, unknown arguments, a failure
+# hfsd_replay and hfsd_demo_monitor as child processes: --help, unknown arguments (also of
+# hfsd_node, hfsd_label_view, hfsd_manager_check), a failure
 # named on stderr with exit 1, demo.launch ending when the replay dies.
 hfsd_rostest(test_ros_executables executables.test SOURCES ros/test_executables.cpp
-             NEEDS hfsd_nodelet hfsd_replay hfsd_demo_monitor)
+             NEEDS hfsd_nodelet hfsd_replay hfsd_demo_monitor hfsd_node hfsd_label_view hfsd_manager_check)
 target_compile_definitions(test_ros_executables PRIVATE HFSD_REPLAY="$<TARGET_FILE:hfsd_replay>"
-                           HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>" HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                           HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>" HFSD_NODE="$<TARGET_FILE:hfsd_node>"
+                           HFSD_LABEL_VIEW="$<TARGET_FILE:hfsd_label_view>"
+                           HFSD_MANAGER_CHECK="$<TARGET_FILE:hfsd_manager_check>" HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
 # hfsd_node (the nodelet in its own process, no manager): private parameters and remappings

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <string>
 
+#include "child_process.hpp"
 #include "sim/defaults.hpp"
 
 namespace {
@@ -53,6 +54,27 @@ std::string simRows(const std::string& output) {
 const std::string kSim = HFSD_SIM_TOOL;
 const std::string kEval = HFSD_EVAL;
 const std::string kSegmentPcd = HFSD_SEGMENT_PCD;
+const std::string kBench = HFSD_BENCH;
+
+// Every tool: --help prints its usage on stdout and exits 0, nothing on stderr; an unknown
+// option is named on stderr with exit 2 (usage), nothing on stdout.
+TEST(ToolFlags, EveryToolAnswersHelpAndNamesAnUnknownOption) {
+  const std::pair<std::string, std::string> tools[] = {
+      {kSim, "hfsd_sim"}, {kEval, "hfsd_eval"}, {kBench, "hfsd_bench"}, {kSegmentPcd, "segment_pcd"}};
+  for (const auto& [exe, name] : tools) {
+    SCOPED_TRACE(name);
+    for (const char* flag : {"--help", "-h"}) {
+      const hfsd_test::Outcome h = hfsd_test::runCommand(exe + " " + flag, 120);
+      EXPECT_EQ(h.code, 0) << flag;
+      EXPECT_EQ(h.out.rfind("usage: " + name, 0), 0U) << h.out;
+      EXPECT_EQ(h.err, "") << flag;
+    }
+    const hfsd_test::Outcome u = hfsd_test::runCommand(exe + " --bogus", 120);
+    EXPECT_EQ(u.code, 2);
+    EXPECT_NE(u.err.find(name + ": "), std::string::npos) << u.err;
+    EXPECT_NE(u.err.find("unknown option '--bogus'"), std::string::npos) << u.err;
+  }
+}
 
 TEST(ToolFlags, OneDefaultFrameSpacing) {
   EXPECT_EQ(hfsd::sim::kDefaultFrameStep, 1.0F);

@@ -57,6 +57,24 @@ TEST(Executables, HelpPrintsTheUsageAndExits0) {
   EXPECT_NE(run(kReplay + " --help").out.find(" _sim_step:=1 "), std::string::npos);
 }
 
+// The nodelet's own process, the label image view and the manager check answer the same way
+// (no master needed for --help: hfsd_node starts nothing).
+TEST(Executables, EveryRosExecutableAnswersHelpAndNamesAnUnknownOption) {
+  for (const std::string& exe : {std::string(HFSD_NODE), std::string(HFSD_LABEL_VIEW), std::string(HFSD_MANAGER_CHECK),
+                                 kReplay, kMonitor}) {
+    const std::string name = exe.substr(exe.rfind('/') + 1);
+    SCOPED_TRACE(name);
+    const Outcome h = run(exe + " --help");
+    EXPECT_EQ(h.code, 0);
+    EXPECT_EQ(h.out.rfind("usage: " + name, 0), 0U) << h.out;
+    EXPECT_EQ(h.err, "");
+    const Outcome u = run(exe + " --bogus");
+    EXPECT_EQ(u.code, 2);
+    EXPECT_EQ(u.err.rfind(name + ": unknown option '--bogus'\nusage: " + name, 0), 0U) << u.err;
+    EXPECT_EQ(u.out, "");
+  }
+}
+
 TEST(Executables, UnknownArgumentPrintsTheUsageAndExits2) {
   for (const std::string& exe : {kReplay, kMonitor}) {
     const std::string name = exe.substr(exe.rfind('/') + 1);

@@ -1590,6 +1590,61 @@ TEST(FreeSpaceNodelet, OutOfRangeValuesAreRefusedNotClamped) {
   EXPECT_EQ(g1->width, expected) << "a refused live change altered the detector";
 }
 
+// Start-up: every private parameter is checked for its type and range, alone and together;
+// a refused one is an error naming the value and the default used instead, which is written
+// back to the parameter server; an unknown name gets a warning with the closest known one.
+TEST(FreeSpaceNodelet, StartUpParametersAreCheckedByTypeRangeAndName) {
+  LogCatcher log;
+  sendStaticTf("sensor_start", 1.8);
+  const std::string node = "/t_start/hfsd";
+  loadDetector(node, {{"height_tolerance", "abc"},  // a string for a number
+                      {"threads", "2.5"},           // a fraction for an integer: not rounded
+                      {"method", "bogus"},          // not one of the choices
+                      {"min_range", "10.0"},        // alone fine, together with max_range not
+                      {"max_range", "5.0"},
+                      {"height_tolernce", "0.2"}});  // a typo
+  using rosgraph_msgs::Log;
+  EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~height_tolerance: 'abc' is not a number; using the default 0.1"));
+  EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~threads: '2.5' is not an integer; using the default 1"));
+  EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~method: 'bogus' is not one of"));
+  EXPECT_TRUE(log.waitFor(Log::ERROR, "; using the default local"));
+  EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~min_range: 10"));
+  EXPECT_TRUE(log.waitFor(Log::WARN, "unknown parameter ~height_tolernce is ignored (did you mean height_tolerance?)"));
+  EXPECT_EQ(log.count(Log::ERROR, "refused parameter ~max_range"), 0U) << "both of a conflicting pair reverted";
+  EXPECT_EQ(log.count(Log::WARN, "unknown parameter ~height_tolerance "), 0U) << "a known name called unknown";
+
+  // The values in use are on the parameter server, with the table's types.
+  double height_tolerance = -1.0, min_range = -1.0, max_range = -1.0;
+  int threads = -1;
+  std::string method;
+  EXPECT_TRUE(ros::param::get(node + "/height_tolerance", height_tolerance));
+  EXPECT_DOUBLE_EQ(height_tolerance, 0.1);
+  EXPECT_TRUE(ros::param::get(node + "/threads", threads));
+  EXPECT_EQ(threads, 1);
+  EXPECT_TRUE(ros::param::get(node + "/method", method));
+  EXPECT_EQ(method, "local");
+  EXPECT_TRUE(ros::param::get(node + "/min_range", min_range));
+  EXPECT_DOUBLE_EQ(min_range, 0.0);
+  EXPECT_TRUE(ros::param::get(node + "/max_range", max_range));
+  EXPECT_DOUBLE_EQ(max_range, 5.0);
+
+  // And the detector runs on them: the defaults but max_range 5.
+  Catcher<PointCloud2> ground("/t_start/ground");
+  Feeder feed("/t_start/points");
+  ASSERT_TRUE(feed.waitSubscribed());
+  hfsd_test::ScanOptions o;
+  o.frame_id = "sensor_start";
+  const PointCloud2 cloud = hfsd_test::makeScan(o);
+  hfsd::Params expected_params;
+  expected_params.max_range = 5.0F;
+  const std::size_t expected = coreResult(cloud, sensorToBase(1.8), expected_params).n_ground;
+  ASSERT_GT(expected, 0U);
+  ASSERT_NE(expected, coreResult(cloud, sensorToBase(1.8)).n_ground) << "max_range 5 changes nothing on this scan";
+  auto g = ground.waitFor(feed.publish(cloud));
+  ASSERT_TRUE(g);
+  EXPECT_EQ(g->width, expected);
+}
+
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   ros::init(argc, argv, "test_ros_nodelet");
