@@ -42,6 +42,7 @@ const char* const kRangeImage = "range_image";
 const char* const kNormals = "normals";
 const char* const kClassify = "classify";
 const char* const kPointLabels = "point_labels";
+const char* const kSurface = "surface";
 const char* const kDetect = "detect (total)";
 const char* const kDetectBetween = "detect, interleaved";
 const char* const kGrid = "grid";
@@ -116,6 +117,7 @@ Stages (steady_clock, per run, median and nearest-rank p95 over all runs of all 
   normals          inside detect(): the fused normals kernel (computeNormalsInTarget)
   classify         inside detect(): method paper / local on the image
   point_labels     inside detect(): pixel labels back to the input points
+  surface          inside detect(), method local: the ground split into paved and terrain
   detect (total)   hfsd::FreeSpaceDetector::detect(), the whole method, run back to back (as
                    the nodelet path and RANSAC rows run theirs)
   detect, interleaved
@@ -273,6 +275,7 @@ int run(const Options& o) {
     times.declare(kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)");
     times.declare(kClassify, "in detect: method paper / local on the image");
     times.declare(kPointLabels, "in detect: labels back to the input points");
+    times.declare(kSurface, "in detect: the ground split into paved and terrain (local)");
     times.declare(kDetect, "hfsd::FreeSpaceDetector::detect, back to back");
     times.declare(kDetectBetween, "detect with grid + clusters between (partly out of cache)");
     char grid_note[96];
@@ -326,6 +329,7 @@ int run(const Options& o) {
           times.add(kNormals, st.normals);
           times.add(kClassify, st.classify);
           times.add(kPointLabels, st.point_labels);
+          times.add(kSurface, st.surface);
           times.add(kDetect, t_detect);
           cloud_detect.push_back(t_detect);
         }
@@ -364,7 +368,7 @@ int run(const Options& o) {
           if (i < o.warmup) continue;
           times.add(kNodeletPath, t);
           const hfsd::Result::StageTimes& st = path_detector.result().stage_ms;
-          const double in_detect = st.range_image + st.normals + st.classify + st.point_labels;
+          const double in_detect = st.range_image + st.normals + st.classify + st.point_labels + st.surface;
           times.add(kNodeletDetect, in_detect);
           times.add(kNodeletOutputs, t - in_detect);
         }
