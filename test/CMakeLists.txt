@@ -90,6 +90,9 @@ hfsd_gtest(test_package)
 hfsd_gtest(test_output_pool hfsd_ros_conversion hfsd_sim)
 # splitByLabel on its own: the dense outputs' bytes and mapped x/y/z, every point size and run length.
 hfsd_gtest(test_cloud_conversion hfsd_ros_conversion)
+# The nodelets' tf queue on its own (no master, simulated ros::Time): a cloud released once its
+# transform comes, dropped with its reason when older than tf keeps, after the timeout, from a full queue.
+hfsd_gtest(test_tf_queue hfsd_ros_conversion)
 
 # ---------------------------------------------------------------- rostest integration tests
 find_package(rostest REQUIRED)
