@@ -1,11 +1,18 @@
 // The messages the detector nodelet publishes for one cloud, built from the detector's
 // result: only those somebody listens to, each in a recycled message of its output's pool
 // (message_pool.hpp) when nobody holds that one any more. hfsd_bench times the nodelet path
-// through these very functions.
+// through these very functions. OutputPublishers: the output topics, published zero-copy.
 #pragma once
 
+#include <array>
+#include <atomic>
 #include <cstdint>
+#include <map>
+#include <mutex>
 #include <optional>
+#include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -13,6 +20,7 @@
 #include <nav_msgs/OccupancyGrid.h>
 #include <opencv2/core.hpp>
 #include <pcl_msgs/PointIndices.h>
+#include <ros/publisher.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -40,6 +48,62 @@ struct Outputs {
   boost::shared_ptr<nav_msgs::OccupancyGrid> grid;
   boost::shared_ptr<visualization_msgs::MarkerArray> markers;
   boost::shared_ptr<pcl_msgs::PointIndices> ground_indices, obstacle_indices;
+};
+
+/// Every output, in the order they are advertised and published: f(index, topic, its message
+/// in Outputs, whether it is wanted in WantedOutputs).
+template <class F>
+void forEachOutput(F&& f) {
+  f(0, "ground", &Outputs::ground, &WantedOutputs::ground);
+  f(1, "obstacles", &Outputs::obstacles, &WantedOutputs::obstacles);
+  f(2, "drivable", &Outputs::drivable, &WantedOutputs::drivable);
+  f(3, "labels", &Outputs::labels, &WantedOutputs::labels);
+  f(4, "labels_color", &Outputs::labels_color, &WantedOutputs::labels_color);
+  f(5, "normals", &Outputs::normals, &WantedOutputs::normals);
+  f(6, "free_space_grid", &Outputs::grid, &WantedOutputs::grid);
+  f(7, "obstacle_clusters", &Outputs::markers, &WantedOutputs::markers);
+  f(8, "obstacle_clusters_cloud", &Outputs::clusters_cloud, &WantedOutputs::clusters_cloud);
+  f(9, "labelled", &Outputs::labelled, &WantedOutputs::labelled);
+  f(10, "drop_edges", &Outputs::drop_edges, &WantedOutputs::drop_edges);
+  f(11, "ground_indices", &Outputs::ground_indices, &WantedOutputs::ground_indices);
+  f(12, "obstacle_indices", &Outputs::obstacle_indices, &WantedOutputs::obstacle_indices);
+}
+
+/// The detector's output topics: one publisher each. The messages are published as shared
+/// pointers, so an in-process subscriber receives the very object (zero-copy). For tests in
+/// the same process it can keep the newest message of each output (PublishedMessages).
+class OutputPublishers {
+ public:
+  static constexpr std::size_t kCount = 13;
+  template <class T>
+  struct Type {
+    using type = T;
+  };
+
+  /// Advertises every output: `advertise(Type<Message>{}, topic)` returns its publisher (the
+  /// nodelet's NodeletLazy::advertise, so that a subscriber makes the nodelet subscribe).
+  template <class Advertise>
+  void advertise(Advertise&& advertise) {
+    forEachOutput([&](std::size_t k, const char* topic, auto message, bool WantedOutputs::*) {
+      using Message = typename std::decay_t<decltype(std::declval<Outputs&>().*message)>::element_type;
+      publishers_[k] = advertise(Type<Message>{}, topic);
+    });
+  }
+  /// The outputs that have a subscriber now.
+  WantedOutputs wanted() const;
+  /// Publishes every message of `o` (null ones are not built: nobody listens).
+  void publish(const Outputs& o);
+
+  /// Starts (or stops and forgets) keeping the messages handed to publish().
+  void keepPublished(bool keep);
+  /// Output topic -> the message last handed to publish() on it while kept.
+  std::map<std::string, boost::shared_ptr<const void>> lastPublished() const;
+
+ private:
+  std::array<ros::Publisher, kCount> publishers_;
+  std::atomic<bool> keep_{false};
+  mutable std::mutex kept_mutex_;
+  std::map<std::string, boost::shared_ptr<const void>> kept_;
 };
 
 /// One pool per recycled output (the marker array, nested vectors of strings, is made anew).
