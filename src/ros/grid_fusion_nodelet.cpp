@@ -16,9 +16,8 @@
 //                   vehicle whose sensors fire at different times)
 //   tf_queue_size   grids (2) of one input waiting for their transforms at most
 //
-// A grid whose transforms are not there yet waits in its input's tf queue
-// (tf2_ros::MessageFilter, as the detector's clouds do), holding no thread; it is fused once
-// they come. A newer grid pushes the oldest waiting one out of a full queue (warned), and one
+// A grid whose transforms are not there yet waits in its input's tf queue (tf_queue.hpp, as
+// the detector's clouds do), holding no thread; it is fused once they come. A newer grid pushes the oldest waiting one out of a full queue (warned), and one
 // older than tf keeps is dropped at once (warned).
 #include <algorithm>
 #include <cstdint>
@@ -34,12 +33,12 @@
 #include <ros/ros.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
-#include <tf2_ros/message_filter.h>
 #include <tf2_ros/transform_listener.h>
 
 #include "hfsd/occupancy_grid.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "ros/grid_conversion.hpp"
+#include "ros/tf_queue.hpp"
 
 namespace hfsd {
 
@@ -50,10 +49,10 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
       std::lock_guard<std::mutex> lock(subs_mutex_);
       for (ros::Subscriber& s : subs_) s.shutdown();
     }
-    // The tf listener's thread calls the filters: stopped first, then the filters (each takes
-    // its queued callbacks off the callback queue, waiting for one that runs).
+    // The tf listener's thread calls the tf queues: stopped first, then the queues (each takes
+    // its released grids off the callback queue, waiting for one being fused).
     tf_listener_.reset();
-    filters_.clear();
+    queues_.clear();
   }
 
  private:
@@ -91,18 +90,17 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     // Per input: the output frame, the centre frame (at the grid's stamp: the output's stamp
     // when the grid is the newest) and the fixed frame must be reachable from the grid's frame
     // at its stamp; then every lookup of onGrid finds its transforms without waiting. Released
-    // (and dropped) grids come on the nodelet's callback queue.
+    // grids come in onArrived's thread when their transforms are there, else on the nodelet's
+    // callback queue.
     std::vector<std::string> targets{frame_};
     for (const std::string& f : {centre_frame_, fixed_frame_}) {
       if (!f.empty() && std::find(targets.begin(), targets.end(), f) == targets.end()) targets.push_back(f);
     }
     for (std::size_t k = 0; k < inputs_.size(); ++k) {
-      auto filter = std::make_unique<TfFilter>(*tf_buffer_, "", static_cast<std::uint32_t>(tf_queue_size), *nh_);
-      filter->setTargetFrames(targets);
-      filter->registerCallback([this, k](const nav_msgs::OccupancyGridConstPtr& m) { onGrid(k, m); });
-      filter->registerFailureCallback(
-          [this, k](const nav_msgs::OccupancyGridConstPtr& m, tf2_ros::FilterFailureReason r) { onDropped(k, m, r); });
-      filters_.push_back(std::move(filter));
+      queues_.push_back(std::make_unique<GridQueue>(
+          *tf_buffer_, targets, static_cast<std::uint32_t>(tf_queue_size), *nh_->getCallbackQueue(),
+          [this, k](const nav_msgs::OccupancyGridConstPtr& m, const NoPayload&) { onGrid(k, m); },
+          [this, k](const nav_msgs::OccupancyGridConstPtr& m, const TfDropped& d) { onDropped(k, m, d.reason); }));
     }
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -117,7 +115,8 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
   }
 
   // NodeletLazy calls these with its connection mutex held. A shutdown waits for a running
-  // callback, so they never hold mutex_ (onGrid's) while subscribing or shutting down.
+  // callback, so they never hold mutex_ (onGrid's) while subscribing, shutting down or
+  // clearing a tf queue.
   void subscribe() override {
     std::lock_guard<std::mutex> lock(subs_mutex_);
     subs_.clear();
@@ -136,29 +135,22 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
       for (ros::Subscriber& s : subs_) s.shutdown();
       subs_.clear();
     }
+    // Grids still waiting for their transforms are let go: stale grids never come back after
+    // a pause (nor one released meanwhile: a grid being fused is waited for).
+    for (auto& q : queues_) q->clear();
     std::lock_guard<std::mutex> lock(mutex_);
-    latest_.assign(inputs_.size(), nullptr);  // stale grids never come back after a pause
-    // Grids still waiting in a filter are ignored when it releases them (the filter is not
-    // cleared: that races with tf2 calling it from the listener's thread).
-    ++generation_;
+    latest_.assign(inputs_.size(), nullptr);
   }
 
   // ----------------------------------------------------------------------- the story
   /// A grid from input k: into its tf queue, which releases it (onGrid) once its transforms
-  /// are there, possibly right away (on the callback queue either way).
-  void onArrived(std::size_t k, const nav_msgs::OccupancyGridConstPtr& m) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (arrived_.size() > 64 * inputs_.size()) arrived_.clear();  // bounded, whatever happens
-      arrived_[m.get()] = generation_;
-    }
-    filters_[k]->add(m);
-  }
+  /// are there, possibly right away (in this thread).
+  void onArrived(std::size_t k, const nav_msgs::OccupancyGridConstPtr& m) { queues_[k]->add(m, NoPayload()); }
 
   /// A grid whose transforms are there (released by its input's filter).
   void onGrid(std::size_t k, const nav_msgs::OccupancyGridConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (k >= latest_.size() || !isCurrent(msg)) return;
+    if (k >= latest_.size()) return;
     latest_[k] = msg;
     const ros::Time stamp = msg->header.stamp;
     try {
@@ -184,27 +176,16 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     }
   }
 
-  /// A grid its input's filter dropped: pushed out of a full queue, or older than tf keeps.
-  void onDropped(std::size_t k, const nav_msgs::OccupancyGridConstPtr& msg, tf2_ros::FilterFailureReason reason) {
+  /// A grid its input's tf queue dropped: pushed out of a full queue, or older than tf keeps.
+  void onDropped(std::size_t k, const nav_msgs::OccupancyGridConstPtr& msg, TfDrop reason) {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!isCurrent(msg) || !throttle()) return;
-    const char* why = reason == tf2_ros::filter_failure_reasons::OutTheBack
-                          ? "its stamp is older than the transforms tf keeps"
-                      : reason == tf2_ros::filter_failure_reasons::EmptyFrameID
-                          ? "its header.frame_id is empty"
-                          : "a newer grid pushed it out of the tf queue (tf_queue_size) before its transforms came";
+    if (!throttle()) return;
+    const char* why = reason == TfDrop::QueueFull
+                          ? "a newer grid pushed it out of the tf queue (tf_queue_size) before its transforms came"
+                      : reason == TfDrop::EmptyFrameId ? "its header.frame_id is empty"
+                                                       : "its stamp is older than the transforms tf keeps";
     NODELET_WARN("grid from '%s' (frame '%s', t = %.3f) not fused: %s", inputs_[k].c_str(),
                  ros_conversion::printable(msg->header.frame_id).c_str(), msg->header.stamp.toSec(), why);
-  }
-
-  /// Whether `msg` came in since the last unsubscribe (grids from before a pause are stale);
-  /// called with mutex_ held. The subscriber's callback marks each grid it adds.
-  bool isCurrent(const nav_msgs::OccupancyGridConstPtr& msg) {
-    const auto it = arrived_.find(msg.get());
-    if (it == arrived_.end()) return false;
-    const bool current = it->second == generation_;
-    arrived_.erase(it);
-    return current;
   }
 
   /// target <- source at the given stamps (through fixed_frame when set); identity for one frame.
@@ -242,10 +223,10 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
   std::string frame_, centre_frame_, fixed_frame_;
   double max_age_ = 0.5;
   GridParams params_;
-  using TfFilter = tf2_ros::MessageFilter<nav_msgs::OccupancyGrid>;
+  using GridQueue = TfQueue<nav_msgs::OccupancyGrid>;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
-  std::vector<std::unique_ptr<TfFilter>> filters_;  // per input, made in onInit
+  std::vector<std::unique_ptr<GridQueue>> queues_;  // per input, made in onInit
 
   std::mutex subs_mutex_;  // subs_
   std::vector<ros::Subscriber> subs_;
@@ -254,8 +235,6 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
   FreeSpaceGrid fused_;
   ros::Publisher pub_;
   ros::WallTime last_warning_;
-  std::map<const nav_msgs::OccupancyGrid*, std::uint64_t> arrived_;  // grids in the filters: generation_ then
-  std::uint64_t generation_ = 0;  // unsubscribe() counts up
 };
 
 }  // namespace hfsd
