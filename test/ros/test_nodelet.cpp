@@ -425,10 +425,10 @@ void loadKeepingDetector(const std::string& name, hfsd::PublishedMessages*& publ
 
 /// Every output topic of the detector, relative to its namespace.
 const std::vector<std::string> kOutputs = {
-    "ground", "obstacles", "labels", "labels_color", "normals", "free_space_grid", "obstacle_clusters",
+    "ground", "obstacles", "drivable", "labels", "labels_color", "normals", "free_space_grid", "obstacle_clusters",
     "obstacle_clusters_cloud", "labelled", "drop_edges", "ground_indices", "obstacle_indices"};
 
-// Every output, not only the clouds: with a subscriber on each of the twelve topics, each one
+// Every output, not only the clouds: with a subscriber on each of the thirteen topics, each one
 // receives the very object the nodelet handed to publish() (a copy, e.g. publishing
 // *grid by value, hands it another object).
 TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
@@ -436,7 +436,7 @@ TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
   hfsd::PublishedMessages* published = nullptr;
   ASSERT_NO_FATAL_FAILURE(loadKeepingDetector("/t_zca/hfsd", published));
   // Typed catchers: the subscriber's message type decides what roscpp hands over in-process.
-  Catcher<PointCloud2> ground("/t_zca/ground"), obstacles("/t_zca/obstacles"),
+  Catcher<PointCloud2> ground("/t_zca/ground"), obstacles("/t_zca/obstacles"), drivable("/t_zca/drivable"),
       clusters_cloud("/t_zca/obstacle_clusters_cloud"), labelled("/t_zca/labelled"), edges("/t_zca/drop_edges");
   Catcher<sensor_msgs::Image> labels("/t_zca/labels"), color("/t_zca/labels_color"), normals("/t_zca/normals");
   Catcher<nav_msgs::OccupancyGrid> grid("/t_zca/free_space_grid");
@@ -459,6 +459,7 @@ TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
   std::map<std::string, const void*> got;
   got["ground"] = ground.waitFor(stamp).get();
   got["obstacles"] = obstacles.waitFor(stamp).get();
+  got["drivable"] = drivable.waitFor(stamp).get();
   got["obstacle_clusters_cloud"] = clusters_cloud.waitFor(stamp).get();
   got["labelled"] = labelled.waitFor(stamp).get();
   got["drop_edges"] = edges.waitFor(stamp).get();
