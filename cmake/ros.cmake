@@ -13,7 +13,7 @@
 include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
 add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid_conversion.cpp
             src/ros/nodelet_settings.cpp src/ros/nodelet_config.cpp src/ros/nodelet_outputs.cpp
-            src/ros/nodelet_cloud.cpp src/ros/nodelet_diagnostics.cpp)
+            src/ros/output_publishers.cpp src/ros/nodelet_cloud.cpp src/ros/nodelet_diagnostics.cpp)
 add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_config: hfsd/HFSDConfig.h
 target_include_directories(hfsd_ros_conversion PUBLIC ${PROJECT_SOURCE_DIR}/src)  # "ros/..." (private headers)
 target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES})

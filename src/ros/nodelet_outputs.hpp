@@ -69,7 +69,7 @@ void forEachOutput(F&& f) {
   f(12, "obstacle_indices", &Outputs::obstacle_indices, &WantedOutputs::obstacle_indices);
 }
 
-/// The detector's output topics: one publisher each. The messages are published as shared
+/// The detector's output topics: one publisher each (output_publishers.cpp). The messages are published as shared
 /// pointers, so an in-process subscriber receives the very object (zero-copy). For tests in
 /// the same process it can keep the newest message of each output (PublishedMessages).
 class OutputPublishers {
