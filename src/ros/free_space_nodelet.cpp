@@ -1,15 +1,13 @@
 // hfsd/FreeSpaceNodelet, the pipeline: receive a cloud -> view it (zero-copy, checked with its
 // header) -> wait for sensor -> target_frame in the tf queue (tf_queue.hpp: bounded, no thread
 // held while waiting; the view waits with its message) -> detect -> publish the outputs
-// somebody listens to.
-// Settings (the parameter table behind dynamic_reconfigure) live in nodelet_settings.* and
-// nodelet_config.*, the per-cloud checks and detection in nodelet_cloud.* (fuzzed on
-// deserialized messages), the output messages and their publishers in nodelet_outputs.*, the
-// diagnostics and log throttling in nodelet_diagnostics.*; the algorithm lives in the core.
+// somebody listens to. Settings (the parameter table behind dynamic_reconfigure) live in
+// nodelet_settings.* and nodelet_config.*, the per-cloud checks and detection in nodelet_cloud.*
+// (fuzzed on deserialized messages), the output messages and their publishers in
+// nodelet_outputs.*, diagnostics and log throttling in nodelet_diagnostics.*; the algorithm in the core.
 #include <atomic>
 #include <chrono>
 #include <cstdint>
-#include <cstdio>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -17,14 +15,12 @@
 #include <string>
 #include <vector>
 
-#include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
 #include <message_filters/subscriber.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
-#include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
@@ -44,15 +40,14 @@ namespace hfsd {
 class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public PublishedMessages {
  public:
   ~FreeSpaceNodelet() override {
-    // Stop the callers first: reconfigure server, timer, subscriber, the tf listener's thread
-    // (it releases waiting clouds), then the tf queue (and its releases not yet processed).
+    // Callers first: reconfigure server, timer, subscriber, tf listener (it releases clouds); then the queue.
     server_.reset();
-    diag_timer_.stop();
+    diagnostics_updater_.stop();
     sub_.reset();
     tf_listener_.reset();
     tf_queue_.reset();
   }
-  void keepPublished(bool keep) override { outputs_.keepPublished(keep); }
+  void keepPublished(bool keep) override { outputs_.keepPublished(keep); }  // PublishedMessages: for tests
   std::map<std::string, boost::shared_ptr<const void>> lastPublished() const override {
     return outputs_.lastPublished();
   }
@@ -78,8 +73,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
 
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
-    // Released clouds are processed in cloudCallback's thread when their transform is there,
-    // else on our callback queue once it comes; drops are counted and warned (onDropped).
+    // Released: in cloudCallback's thread if the transform is there, else on our callback queue.
     tf_queue_ = std::make_unique<CloudQueue>(
         *tf_buffer_, std::vector<std::string>{settings().target_frame}, static_cast<std::uint32_t>(tf_queue_size_),
         *nh_->getCallbackQueue(), [this](const CloudPtr& m, const CloudView& view) { process(m, view); },
@@ -95,28 +89,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
           [this](auto type, const char* topic) { return advertise<typename decltype(type)::type>(*nh_, topic, 1); });
     }
 
-    updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
-    // A jump back before the timer's first tick must be seen as one too (the updater's due
-    // time is from now).
-    last_diag_time_ = ros::Time::now();
-    updater_->setHardwareID(nh_->resolveName("points"));
-    updater_->add("clouds", [this](diagnostic_updater::DiagnosticStatusWrapper& stat) { diagnostics_.report(stat, subscribed_); });
-    diag_timer_ = nh_->createTimer(ros::Duration(0.5), [this](const ros::TimerEvent&) {
-      try {
-        // Updater::update() waits until ros::Time reaches its next due time: after a jump
-        // back (a looping rosbag with use_sim_time) that is one bag length of silence.
-        const ros::Time now = ros::Time::now();
-        const bool jumped = now < last_diag_time_;
-        last_diag_time_ = now;
-        if (jumped) {
-          updater_->force_update();
-        } else {
-          updater_->update();
-        }
-      } catch (const std::exception& e) {
-        NODELET_ERROR_THROTTLE(10.0, "diagnostics update failed: %s", e.what());
-      }
-    });
+    diagnostics_updater_.start(*nh_, *pnh_, getName(), nh_->resolveName("points"), "clouds",
+                               [this](auto& status) { diagnostics_.report(status, subscribed_); });
 
     // The first callback (inside setCallback) applies the parameter server's values.
     config_ = HFSDConfig::__getDefault__();
@@ -162,7 +136,12 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     guarded(msg, [&] {
       if (diagnostics_.isRepeatedDelivery(msg)) return;  // the same object again: skipped
       diagnostics_.received();
-      noticeTimeJump();
+      // ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per jump;
+      // tf2_ros's TransformListener clears the tf buffer itself ("Detected jump back in time").
+      if (const double back = diagnostics_.timeJumpBack(ros::Time::now()); back > 0.0) {
+        NODELET_WARN("ros::Time jumped back by %.3f s (a looping rosbag?): transforms from before the jump are "
+                     "discarded, clouds are processed again once tf arrives for the new time", back);
+      }
       const CloudView view = checkArriving(*msg);  // layout (zero-copy view) and header; throws with the reason
       tf_queue_->add(msg, view);  // -> process: here when its transform is there, else once it comes
     });
@@ -171,59 +150,57 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   /// A cloud the tf queue drops: pushed out of the full queue, older than the tf cache (tf2's
   /// 10 s) can ever answer, not transformable within tf_timeout or across a jump back of ros::Time.
   void onDropped(const CloudPtr& msg, const TfDropped& d) {
-    const std::string source = stripSlash(msg->header.frame_id);
-    if (d.reason == TfDrop::QueueFull) {
-      const std::string why = "the tf queue is full (tf_queue_size " + std::to_string(tf_queue_size_) +
-                              " clouds wait for their transforms): the oldest one is dropped";
-      diagnostics_.dropped(Drop::TfQueueFull, why);
-      if (throttle("tf queue " + source + ": " + why)) {
-        NODELET_WARN("dropped cloud from '%s' at t = %.3f: %s", shownName(source).c_str(), msg->header.stamp.toSec(),
-                     why.c_str());
-      }
-      return;
+    const std::string source = stripSlash(msg->header.frame_id), why = tfDropText(d, tf_queue_size_);
+    if (d.reason != TfDrop::QueueFull) return droppedTf(source, settings().target_frame, msg->header.stamp, why);
+    diagnostics_.dropped(Drop::TfQueueFull, why);
+    if (throttle("tf queue " + source + ": " + why)) {
+      NODELET_WARN("dropped cloud from '%s' at t = %.3f: %s", shown(source).c_str(), msg->header.stamp.toSec(),
+                   why.c_str());
     }
-    std::string why = "its stamp is older than the transforms tf keeps";
-    if (d.reason == TfDrop::TimeJumpedBack) why = "ros::Time jumped back while the cloud waited for it";
-    if (d.reason == TfDrop::Timeout) {
-      char waited[64];
-      std::snprintf(waited, sizeof waited, "not there within tf_timeout %g s", d.timeout);
-      why = std::string(waited) + (d.tf_error.empty() ? "" : " (" + d.tf_error + ")");
-    }
-    const std::string target = settings().target_frame, shown = shownText(why);
-    diagnostics_.dropped(Drop::Tf, shown);
+  }
+
+  /// A cloud dropped without its transform from `source` to `target`: counted, warned (throttled).
+  void droppedTf(const std::string& source, const std::string& target, const ros::Time& stamp, const std::string& why) {
+    const std::string text = shown(why, 512);
+    diagnostics_.dropped(Drop::Tf, text);
     if (throttle("tf " + source + " -> " + target + ": " + why)) {
-      NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
-                   target.c_str(), msg->header.stamp.toSec(), shown.c_str());
+      NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shown(source).c_str(),
+                   target.c_str(), stamp.toSec(), text.c_str());
     }
   }
 
   /// Runs `f`; a problem drops the cloud with a counted, throttled reason, never throws.
   template <typename F>
   void guarded(const CloudPtr& msg, F&& f) {
-    // The frame id comes from the wire: escaped for the log (ros_conversion::printable).
-    const auto from = [&] { return ros_conversion::printable(msg->header.frame_id); };
     try {
       f();
     } catch (const InvalidInput& e) {
-      diagnostics_.dropped(Drop::Malformed, e.what());
-      if (throttle(e.what())) {
-        NODELET_ERROR("dropped cloud from '%s' (%u x %u): %s", from().c_str(), msg->width, msg->height, e.what());
-      }
+      refused(*msg, Drop::Malformed, e.what());
     } catch (const std::exception& e) {
-      diagnostics_.dropped(Drop::Exception, e.what());
-      if (throttle(e.what())) NODELET_ERROR("dropped cloud from '%s': %s", from().c_str(), e.what());
+      refused(*msg, Drop::Exception, e.what());
     } catch (...) {
-      diagnostics_.dropped(Drop::Exception, "unknown exception");
-      if (throttle("unknown exception")) NODELET_ERROR("dropped cloud from '%s': unknown exception", from().c_str());
+      refused(*msg, Drop::Exception, "unknown exception");
     }
+  }
+  void refused(const sensor_msgs::PointCloud2& m, Drop why, const std::string& problem) {
+    diagnostics_.dropped(why, problem);
+    if (!throttle(problem)) return;
+    const std::string size = " (" + std::to_string(m.width) + " x " + std::to_string(m.height) + ")";
+    NODELET_ERROR("dropped cloud from '%s'%s: %s", shown(m.header.frame_id).c_str(),  // from the wire: escaped
+                  why == Drop::Malformed ? size.c_str() : "", problem.c_str());
   }
 
   /// detect -> publish: a cloud viewed on arrival (`view`, over `msg`) whose transform is there.
   void process(const CloudPtr& msg, const CloudView& view) {
     guarded(msg, [&] {
       const Settings s = settings();
+      const std::string source = stripSlash(msg->header.frame_id);
       Eigen::Isometry3d sensor_to_target;
-      if (!lookupSensorToTarget(msg->header, s, sensor_to_target)) return;
+      try {  // without waiting: the tf queue waited
+        sensor_to_target = transformAt(*tf_buffer_, s.target_frame, source, msg->header.stamp);
+      } catch (const tf2::TransformException& e) {
+        return droppedTf(source, s.target_frame, msg->header.stamp, e.what());
+      }
       // Looked up before the detector is locked; a miss costs the grid only.
       const WantedOutputs want = outputs_.wanted();
       const std::optional<Eigen::Isometry3d> target_to_grid =
@@ -236,7 +213,6 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       // Processing time: detection and building the messages.
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       outputs_.publish(out);  // outside the timing: roscpp serializes for remote subscribers in it
-
       diagnostics_.processed(ms, result.n_ground + result.n_obstacle == 0);
       if (result.n_ground + result.n_obstacle == 0 && throttle("no valid return")) {
         // Published anyway (empty outputs): "no free space seen" is the truth for this cloud.
@@ -244,76 +220,31 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
                      "outside [min_range, max_range]",
                      ros_conversion::printable(msg->header.frame_id).c_str(), msg->width, msg->height);
       }
-      if (s.log_clouds) logCloud(*msg, result, ms);
+      if (s.log_clouds) NODELET_INFO("%s", cloudLine(*msg, result, ms).c_str());
     });
   }
 
   bool throttle(const std::string& problem) { return diagnostics_.shouldLog(problem); }
 
   /// A frame id from the wire, and a text quoting one (tf2's errors name the frames), fit for
-  /// a log line and the diagnostics: no terminal escapes or line breaks (ros_conversion::printable).
-  static std::string shownName(const std::string& frame) { return ros_conversion::printable(frame); }
-  static std::string shownText(const std::string& text) { return ros_conversion::printable(text, 512); }
-
-  /// ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per
-  /// jump. tf2_ros's TransformListener clears the tf buffer itself when the first tf message
-  /// after the jump arrives ("Detected jump back in time ... Clearing TF buffer"), and a
-  /// cloud waiting in the tf queue meanwhile sees the fresh transforms; clearing here as well
-  /// could drop those again. A cloud that waited across the jump is dropped (the tf queue). The detector keeps no state across clouds; diagnostics: see diag_timer_.
-  void noticeTimeJump() {
-    const double back = diagnostics_.timeJumpBack(ros::Time::now());
-    if (back > 0.0) {
-      NODELET_WARN("ros::Time jumped back by %.3f s (a looping rosbag?): transforms from before the jump are "
-                   "discarded, clouds are processed again once tf arrives for the new time",
-                   back);
-    }
-  }
-
-  /// sensor -> target_frame at the cloud's stamp, without waiting (the tf queue waited);
-  /// identity when the frames are equal.
-  bool lookupSensorToTarget(const std_msgs::Header& header, const Settings& s, Eigen::Isometry3d& out) {
-    const std::string source = stripSlash(header.frame_id);
-    if (source == s.target_frame) {
-      out = Eigen::Isometry3d::Identity();
-      return true;
-    }
-    try {
-      out = tf2::transformToEigen(tf_buffer_->lookupTransform(s.target_frame, source, header.stamp));
-      return true;
-    } catch (const tf2::TransformException& e) {
-      const std::string shown = shownText(e.what());
-      diagnostics_.dropped(Drop::Tf, shown);
-      if (throttle("tf " + source + " -> " + s.target_frame + ": " + e.what())) {
-        NODELET_WARN("dropped cloud: no transform from '%s' to '%s' at t = %.3f: %s", shownName(source).c_str(),
-                     s.target_frame.c_str(), header.stamp.toSec(), shown.c_str());
-      }
-      return false;
-    }
-  }
+  /// a log line and the diagnostics: no terminal escapes or line breaks.
+  static std::string shown(const std::string& s, std::size_t max = 64) { return ros_conversion::printable(s, max); }
 
   /// target_frame -> grid_frame at the cloud's stamp (identity without grid_frame): the grid is
   /// centred on the vehicle, the target_frame origin. Not waited for: without the transform
   /// only the grid is skipped (counted, warned).
   std::optional<Eigen::Isometry3d> lookupTargetToGrid(const std_msgs::Header& header, const Settings& s) {
-    if (s.grid_frame.empty() || s.grid_frame == s.target_frame) return Eigen::Isometry3d::Identity();
     try {
-      return tf2::transformToEigen(tf_buffer_->lookupTransform(s.grid_frame, s.target_frame, header.stamp));
+      const std::string& grid = s.grid_frame.empty() ? s.target_frame : s.grid_frame;
+      return transformAt(*tf_buffer_, grid, s.target_frame, header.stamp);
     } catch (const tf2::TransformException& e) {
       diagnostics_.gridSkippedTf();
       if (throttle("grid tf " + s.target_frame + " -> " + s.grid_frame + ": " + e.what())) {
         NODELET_WARN("no free_space_grid: no transform from '%s' to grid_frame '%s' at t = %.3f: %s",
-                     s.target_frame.c_str(), s.grid_frame.c_str(), header.stamp.toSec(), shownText(e.what()).c_str());
+                     s.target_frame.c_str(), s.grid_frame.c_str(), header.stamp.toSec(), shown(e.what(), 512).c_str());
       }
       return std::nullopt;
     }
-  }
-
-  void logCloud(const sensor_msgs::PointCloud2& in, const Result& r, double ms) {
-    const std::size_t valid = r.n_ground + r.n_obstacle;
-    NODELET_INFO("cloud %.3f '%s': %zu points, %zu valid, ground %zu (%.1f %% of valid), obstacles %zu, %.1f ms",
-                 in.header.stamp.toSec(), in.header.frame_id.c_str(), r.n_points, valid, r.n_ground,
-                 valid ? 100.0 * static_cast<double>(r.n_ground) / static_cast<double>(valid) : 0.0,
-                 r.n_obstacle, ms);
   }
 
   // ----------------------------------------------------------------------- parameters
@@ -358,9 +289,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   std::atomic<bool> subscribed_{false};
 
   NodeletDiagnostics diagnostics_;  // thread-safe on its own
-  ros::Time last_diag_time_;  // only the diagnostics timer touches it
-  std::unique_ptr<diagnostic_updater::Updater> updater_;
-  ros::Timer diag_timer_;
+  DiagnosticsUpdater diagnostics_updater_;
 
   std::unique_ptr<dynamic_reconfigure::Server<HFSDConfig>> server_;
 };

@@ -1,5 +1,7 @@
 #include "ros/nodelet_cloud.hpp"
 
+#include <algorithm>
+#include <cstdio>
 #include <string>
 
 #include "ros/cloud_conversion.hpp"
@@ -28,6 +30,19 @@ const Result& detectAndBuild(FreeSpaceDetector& detector, const sensor_msgs::Poi
   const Result& result = detector.detect(view, sensor_to_target.cast<float>());
   out = buildOutputs(in, view, result, s, sensor_to_target, target_to_grid, want, builders);
   return result;
+}
+
+std::string cloudLine(const sensor_msgs::PointCloud2& in, const Result& r, double ms) {
+  const std::size_t valid = r.n_ground + r.n_obstacle;
+  const double ground_pct = valid ? 100.0 * static_cast<double>(r.n_ground) / static_cast<double>(valid) : 0.0;
+  const char* format = "cloud %.3f '%s': %zu points, %zu valid, ground %zu (%.1f %% of valid), obstacles %zu, %.1f ms";
+  const auto print = [&](char* out, std::size_t size) {
+    return std::snprintf(out, size, format, in.header.stamp.toSec(), in.header.frame_id.c_str(), r.n_points, valid,
+                         r.n_ground, ground_pct, r.n_obstacle, ms);
+  };
+  std::string line(static_cast<std::size_t>(std::max(print(nullptr, 0), 0)), '\0');
+  print(line.data(), line.size() + 1);  // the terminating NUL goes into std::string's own
+  return line;
 }
 
 }  // namespace hfsd

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 
 #include <Eigen/Geometry>
 #include <sensor_msgs/PointCloud2.h>
@@ -29,5 +30,8 @@ const Result& detectAndBuild(FreeSpaceDetector& detector, const sensor_msgs::Poi
                              const Settings& s, const Eigen::Isometry3d& sensor_to_target,
                              const std::optional<Eigen::Isometry3d>& target_to_grid, const WantedOutputs& want,
                              OutputBuilders& builders, Outputs& out);
+
+/// The log line of a processed cloud (~log_clouds): stamp, frame, points, valid, ground, obstacles, time.
+std::string cloudLine(const sensor_msgs::PointCloud2& in, const Result& r, double ms);
 
 }  // namespace hfsd

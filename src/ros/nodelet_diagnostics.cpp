@@ -1,8 +1,31 @@
 #include "ros/nodelet_diagnostics.hpp"
 
 #include <algorithm>
+#include <cstdio>
+
+#include <ros/console.h>
 
 namespace hfsd {
+
+std::string tfDropText(const TfDropped& d, int tf_queue_size) {
+  switch (d.reason) {
+    case TfDrop::QueueFull:
+      return "the tf queue is full (tf_queue_size " + std::to_string(tf_queue_size) +
+             " clouds wait for their transforms): the oldest one is dropped";
+    case TfDrop::TimeJumpedBack:
+      return "ros::Time jumped back while the cloud waited for it";
+    case TfDrop::Timeout: {
+      char waited[64];
+      std::snprintf(waited, sizeof waited, "not there within tf_timeout %g s", d.timeout);
+      return std::string(waited) + (d.tf_error.empty() ? "" : " (" + d.tf_error + ")");
+    }
+    case TfDrop::EmptyFrameId:
+      return "its header.frame_id is empty";
+    case TfDrop::OlderThanTf:
+      break;
+  }
+  return "its stamp is older than the transforms tf keeps";
+}
 
 std::string causeOf(const std::string& problem) { return problem.substr(0, problem.find_first_of("0123456789")); }
 
@@ -108,6 +131,30 @@ void NodeletDiagnostics::report(diagnostic_updater::DiagnosticStatusWrapper& sta
   window_received_ = window_dropped_ = window_processed_ = 0;
   window_ms_sum_ = window_ms_max_ = 0.0;
   window_start_ = now;
+}
+
+void DiagnosticsUpdater::start(ros::NodeHandle& nh, ros::NodeHandle& pnh, const std::string& node_name,
+                               const std::string& hardware_id, const std::string& name, Task task) {
+  updater_ = std::make_unique<diagnostic_updater::Updater>(nh, pnh, node_name);
+  // A jump back before the timer's first tick must be seen as one too (the updater's due
+  // time is from now).
+  last_ = ros::Time::now();
+  updater_->setHardwareID(hardware_id);
+  updater_->add(name, std::move(task));
+  timer_ = nh.createTimer(ros::Duration(0.5), [this, node_name](const ros::TimerEvent&) {
+    try {
+      const ros::Time now = ros::Time::now();
+      const bool jumped = now < last_;
+      last_ = now;
+      if (jumped) {
+        updater_->force_update();
+      } else {
+        updater_->update();
+      }
+    } catch (const std::exception& e) {
+      ROS_ERROR_THROTTLE(10.0, "%s: diagnostics update failed: %s", node_name.c_str(), e.what());
+    }
+  });
 }
 
 }  // namespace hfsd

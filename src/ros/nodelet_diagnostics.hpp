@@ -1,23 +1,35 @@
 // The detector nodelet's bookkeeping: counters for /diagnostics, per-cause log throttling,
 // time jumps and repeated in-process deliveries. Thread-safe (one mutex); no logging itself.
+// DiagnosticsUpdater publishes them: diagnostic_updater's Updater on a timer.
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 
 #include <boost/shared_ptr.hpp>
 #include <boost/weak_ptr.hpp>
 #include <diagnostic_updater/DiagnosticStatusWrapper.h>
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/node_handle.h>
+#include <ros/timer.h>
 #include <ros/time.h>
 #include <sensor_msgs/PointCloud2.h>
+
+#include "ros/tf_queue.hpp"
 
 namespace hfsd {
 
 /// Why a cloud was not processed: no transform (within tf_timeout, or older than tf keeps),
 /// pushed out of the full tf queue, refused as malformed, an exception.
 enum class Drop { Tf, TfQueueFull, Malformed, Exception };
+
+/// Why a cloud left the tf queue, for the log and the diagnostics ("the tf queue is full
+/// (tf_queue_size 3 clouds wait ...", "its stamp is older than the transforms tf keeps", ...).
+std::string tfDropText(const TfDropped& d, int tf_queue_size);
 
 /// The part of a problem's text before its first digit: "data holds 96 bytes < ..." and
 /// "data holds 120 bytes < ..." are one cause for throttling, "field 'z' missing" another.
@@ -66,6 +78,24 @@ class NodeletDiagnostics {
   std::map<std::string, ros::WallTime> last_logged_;  // by causeOf(problem)
   ros::Time last_cloud_time_;
   boost::weak_ptr<const sensor_msgs::PointCloud2> last_msg_;
+};
+
+/// /diagnostics of one nodelet: a diagnostic_updater::Updater (on `nh`, reading its settings
+/// from `pnh`) with one task, `name`, updated on a 0.5 s timer of `nh`. Updater::update() waits
+/// until ros::Time reaches its next due time: after a jump back (a looping rosbag with
+/// use_sim_time) that would be one bag length of silence, so a jump back forces an update.
+class DiagnosticsUpdater {
+ public:
+  using Task = std::function<void(diagnostic_updater::DiagnosticStatusWrapper&)>;
+  void start(ros::NodeHandle& nh, ros::NodeHandle& pnh, const std::string& node_name,
+             const std::string& hardware_id, const std::string& name, Task task);
+  /// Stops the timer (waits for an update running).
+  void stop() { timer_.stop(); }
+
+ private:
+  std::unique_ptr<diagnostic_updater::Updater> updater_;
+  ros::Timer timer_;
+  ros::Time last_;  // only the timer touches it
 };
 
 }  // namespace hfsd

@@ -27,10 +27,12 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <boost/make_shared.hpp>
 #include <ros/callback_queue_interface.h>
 #include <ros/message_traits.h>
 #include <ros/ros.h>
+#include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/message_filter.h>
 
@@ -51,6 +53,16 @@ struct TfDropped {
   std::string tf_error;  ///< Timeout: tf2's reason why the transform is missing ("" if none)
   double timeout = 0.0;  ///< Timeout: the timeout it waited, s
 };
+
+/// target <- source at `stamp`, looked up without waiting (a released message's transforms
+/// are there); identity when the frames are equal (a leading '/' ignored). Throws
+/// tf2::TransformException.
+inline Eigen::Isometry3d transformAt(const tf2_ros::Buffer& buffer, const std::string& target,
+                                     const std::string& source, const ros::Time& stamp) {
+  const auto strip = [](const std::string& f) { return !f.empty() && f[0] == '/' ? f.substr(1) : f; };
+  if (strip(target) == strip(source)) return Eigen::Isometry3d::Identity();
+  return tf2::transformToEigen(buffer.lookupTransform(strip(target), strip(source), stamp));
+}
 
 /// The payload of a queue whose messages need none.
 struct NoPayload {};
@@ -73,7 +85,8 @@ class TfQueue {
     filter_ = std::make_unique<Filter>(buffer, "", size, static_cast<ros::CallbackQueueInterface*>(nullptr));
     setTargetFrames(std::move(targets));
     filter_->registerCallback([this](const MsgPtr& m) { onFilterReleased(m); });
-    filter_->registerFailureCallback([this](const MsgPtr& m, tf2_ros::FilterFailureReason r) { onFilterDropped(m, r); });
+    filter_->registerFailureCallback(
+        [this](const MsgPtr& m, tf2_ros::FilterFailureReason r) { onFilterDropped(m, r); });
   }
 
   /// Stop the tf listener feeding `buffer` first: its thread calls the filter.
