@@ -17,8 +17,9 @@
 //   tf_queue_size   grids (2) of one input waiting for their transforms at most
 //
 // A grid whose transforms are not there yet waits in its input's tf queue (tf_queue.hpp, as
-// the detector's clouds do), holding no thread; it is fused once they come. A newer grid pushes the oldest waiting one out of a full queue (warned), and one
-// older than tf keeps is dropped at once (warned).
+// the detector's clouds do), holding no thread; it is fused once they come. A newer grid
+// pushes the oldest waiting one out of a full queue (warned), and one older than tf keeps is
+// dropped (warned).
 #include <algorithm>
 #include <cstdint>
 #include <map>
@@ -147,7 +148,7 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
   /// are there, possibly right away (in this thread).
   void onArrived(std::size_t k, const nav_msgs::OccupancyGridConstPtr& m) { queues_[k]->add(m, NoPayload()); }
 
-  /// A grid whose transforms are there (released by its input's filter).
+  /// A grid whose transforms are there (released by its input's tf queue).
   void onGrid(std::size_t k, const nav_msgs::OccupancyGridConstPtr& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (k >= latest_.size()) return;
