@@ -67,6 +67,8 @@ inline Eigen::Isometry3d transformAt(const tf2_ros::Buffer& buffer, const std::s
 /// The payload of a queue whose messages need none.
 struct NoPayload {};
 
+/// The queue of one input: messages `M` (with a header), each with a `Payload` (copyable,
+/// default-constructible), waiting for the transforms to every target frame. Thread-safe.
 template <class M, class Payload = NoPayload>
 class TfQueue {
  public:
