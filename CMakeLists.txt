@@ -30,6 +30,7 @@ endif()
 #catkin_lint: ignore_once missing_required
 find_package(catkin QUIET)
 option(HFSD_WITH_ROS "Build the ROS nodelets, hfsd_replay and the rostests (needs catkin)" ${catkin_FOUND})
+option(HFSD_WITH_PYTHON "Build the Python module hfsd (pybind11; cmake/python.cmake)" ON)
 set(HFSD_ROS_COMPONENTS roscpp nodelet nodelet_topic_tools pluginlib std_msgs geometry_msgs sensor_msgs nav_msgs
                         visualization_msgs pcl_msgs tf2 tf2_ros tf2_eigen message_filters pcl_conversions dynamic_reconfigure diagnostic_updater)
 
@@ -42,6 +43,11 @@ find_package(Eigen3 REQUIRED)
 find_package(PCL REQUIRED COMPONENTS common io sample_consensus segmentation)
 
 if(HFSD_WITH_ROS)
+  if(HFSD_WITH_PYTHON)
+    # setup.py: the Python package hfsd (python/hfsd) in the devel space, where
+    # dynamic_reconfigure puts hfsd.cfg; before generate_dynamic_reconfigure_options().
+    catkin_python_setup()
+  endif()
   # dynamic_reconfigure must generate before catkin_package() (cfg/HFSD.cfg -> hfsd/HFSDConfig.h).
   generate_dynamic_reconfigure_options(cfg/HFSD.cfg)
   catkin_package(
@@ -106,6 +112,9 @@ set_target_properties(hfsd_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
 include(cmake/sim.cmake)
 include(cmake/tools.cmake)
 include(cmake/pcl.cmake)
+if(HFSD_WITH_PYTHON)
+  include(cmake/python.cmake)
+endif()
 if(HFSD_WITH_ROS)
   include(cmake/ros.cmake)
 endif()

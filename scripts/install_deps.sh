@@ -19,6 +19,7 @@ PKGS=(
   python3-nav-msgs python3-pcl-msgs python3-visualization-msgs python3-diagnostic-msgs python3-rostopic
   libgtest-dev libgmock-dev python3-nose libbenchmark-dev
   catkin-lint
+  pybind11-dev python3-pybind11 python3-dev python3-numpy python3-pytest python3-matplotlib
 )
 for opt in "$@"; do
   case "$opt" in

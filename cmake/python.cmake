@@ -1,0 +1,65 @@
+# hfsd._hfsd: the Python binding (pybind11) over the ROS-free core and hfsd_io, in the Python
+# package hfsd (python/hfsd). With catkin it is built into the devel space's package directory,
+# next to dynamic_reconfigure's generated hfsd.cfg (catkin_python_setup() relays the sources in
+# python/hfsd), so `source devel/setup.bash` makes `import hfsd` work; without ROS the package
+# is assembled in <build>/python (PYTHONPATH=<build>/python).
+# The interpreter the rest of the build uses (scripts/build.sh: /usr/bin/python3), with its
+# headers (python3-dev); pybind11 then builds with CMake's FindPython3.
+if(PYTHON_EXECUTABLE AND NOT Python3_EXECUTABLE)
+  set(Python3_EXECUTABLE ${PYTHON_EXECUTABLE})
+endif()
+find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG REQUIRED)  # Debian: pybind11-dev
+if(HFSD_WITH_ROS)
+  set(HFSD_PYTHON_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+  set(HFSD_INSTALL_PYTHON ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+else()
+  set(HFSD_PYTHON_DIR ${PROJECT_BINARY_DIR}/python/hfsd)
+  set(HFSD_INSTALL_PYTHON ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages/hfsd)
+  file(GLOB _hfsd_py_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/hfsd/*.py)
+  foreach(_src ${_hfsd_py_sources})
+    get_filename_component(_name ${_src} NAME)
+    configure_file(${_src} ${HFSD_PYTHON_DIR}/${_name} COPYONLY)
+  endforeach()
+  install(FILES ${_hfsd_py_sources} DESTINATION ${HFSD_INSTALL_PYTHON})
+endif()
+
+# NO_EXTRAS: no link-time optimisation (the core is not built for it) and no stripping.
+pybind11_add_module(hfsd_python MODULE NO_EXTRAS src/python/hfsd_module.cpp src/python/alloc_count.cpp)
+target_include_directories(hfsd_python PRIVATE ${PROJECT_SOURCE_DIR}/src)  # "python/...", "io/..."
+target_link_libraries(hfsd_python PRIVATE hfsd_io hfsd_core)
+# Hidden visibility: the module's counting operator new (alloc_count.cpp) binds its own code only.
+set_target_properties(hfsd_python PROPERTIES OUTPUT_NAME _hfsd LIBRARY_OUTPUT_DIRECTORY ${HFSD_PYTHON_DIR}
+                                             CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+install(TARGETS hfsd_python LIBRARY DESTINATION ${HFSD_INSTALL_PYTHON})
+
+# ---------------------------------------------------------------- tests (pytest, test/python)
+if((HFSD_WITH_ROS AND CATKIN_ENABLE_TESTING) OR (NOT HFSD_WITH_ROS AND HFSD_BUILD_TESTS))
+  # The C++ detector's labels of one scan, which the tests compare with the binding's.
+  add_executable(hfsd_label_dump test/python/label_dump.cpp)
+  target_include_directories(hfsd_label_dump PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(hfsd_label_dump PRIVATE hfsd_io hfsd_core)
+  set_target_properties(hfsd_label_dump PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python_test)
+  set(_hfsd_pytest_env
+    HFSD_LABEL_DUMP=$<TARGET_FILE:hfsd_label_dump>
+    HFSD_SEGMENT_PCD=$<TARGET_FILE:hfsd_segment_pcd>
+    HFSD_SIM=$<TARGET_FILE:hfsd_sim_tool>
+    HFSD_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+    HFSD_WITH_ROS=$<BOOL:${HFSD_WITH_ROS}>
+    MPLBACKEND=Agg)
+  set(_hfsd_pytest_args -m pytest ${PROJECT_SOURCE_DIR}/test/python -p no:cacheprovider -rs)
+  if(HFSD_WITH_ROS)
+    # catkin's wrapper runs it with the devel space's environment (PYTHONPATH) and checks
+    # that the JUnit file was written; scripts/test.sh counts its test cases.
+    set(_xml ${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/pytest-python.xml)
+    catkin_run_tests_target(pytest python pytest-python.xml
+      COMMAND ${CMAKE_COMMAND} -E env ${_hfsd_pytest_env} ${Python3_EXECUTABLE} ${_hfsd_pytest_args} --junitxml=${_xml}
+      WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+      DEPENDENCIES hfsd_python hfsd_label_dump hfsd_segment_pcd hfsd_sim_tool)
+  else()
+    add_test(NAME python_hfsd
+      COMMAND ${CMAKE_COMMAND} -E env ${_hfsd_pytest_env} PYTHONPATH=${PROJECT_BINARY_DIR}/python
+              ${Python3_EXECUTABLE} ${_hfsd_pytest_args} --junitxml=${PROJECT_BINARY_DIR}/test_results/hfsd/pytest-python.xml
+      WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  endif()
+endif()

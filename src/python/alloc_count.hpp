@@ -1,0 +1,13 @@
+// C++ heap allocations made by this module's code on the calling thread (alloc_count.cpp).
+#pragma once
+
+#include <cstddef>
+
+namespace hfsd {
+namespace python {
+
+/// Calls of operator new (any form) on this thread so far.
+std::size_t allocationCount();
+
+}  // namespace python
+}  // namespace hfsd
