@@ -32,11 +32,17 @@
   <depend>libpcl-all-dev</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
+  <!-- the Python module hfsd (cmake/python.cmake) -->
+  <build_depend>pybind11-dev</build_depend>
+  <build_depend>python3-dev</build_depend>
+  <depend>python3-numpy</depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>roslaunch</test_depend>
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-matplotlib</test_depend>
 
   <!-- launch/demo.launch starts rviz; launch/pcl_chain.launch loads pcl/VoxelGrid -->
   <exec_depend>rviz</exec_depend>

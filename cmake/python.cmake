@@ -14,6 +14,8 @@ if(HFSD_WITH_ROS)
   set(HFSD_PYTHON_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
   set(HFSD_INSTALL_PYTHON ${CATKIN_PACKAGE_PYTHON_DESTINATION})
 else()
+  #catkin_lint: skip
+  # (the plain CMake build: catkin_lint reads both branches in turn)
   set(HFSD_PYTHON_DIR ${PROJECT_BINARY_DIR}/python/hfsd)
   set(HFSD_INSTALL_PYTHON ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages/hfsd)
   file(GLOB _hfsd_py_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/hfsd/*.py)
@@ -31,17 +33,24 @@ target_link_libraries(hfsd_python PRIVATE hfsd_io hfsd_core)
 # Hidden visibility: the module's counting operator new (alloc_count.cpp) binds its own code only.
 set_target_properties(hfsd_python PROPERTIES OUTPUT_NAME _hfsd LIBRARY_OUTPUT_DIRECTORY ${HFSD_PYTHON_DIR}
                                              CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+#catkin_lint: ignore_once undefined_target (pybind11_add_module defines it; catkin_lint does not know that command)
 install(TARGETS hfsd_python LIBRARY DESTINATION ${HFSD_INSTALL_PYTHON})
 
 # ---------------------------------------------------------------- tests (pytest, test/python)
 if((HFSD_WITH_ROS AND CATKIN_ENABLE_TESTING) OR (NOT HFSD_WITH_ROS AND HFSD_BUILD_TESTS))
   # The C++ detector's labels of one scan, which the tests compare with the binding's.
-  add_executable(hfsd_label_dump test/python/label_dump.cpp)
-  target_include_directories(hfsd_label_dump PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(hfsd_label_dump PRIVATE hfsd_io hfsd_core)
-  set_target_properties(hfsd_label_dump PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python_test)
+  # With catkin built by the `tests` target, as the gtests; not installed.
+  if(TARGET tests)
+    add_executable(hfsd_test_label_dump EXCLUDE_FROM_ALL test/python/label_dump.cpp)
+    add_dependencies(tests hfsd_test_label_dump)
+  else()
+    add_executable(hfsd_test_label_dump test/python/label_dump.cpp)
+  endif()
+  target_include_directories(hfsd_test_label_dump PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(hfsd_test_label_dump PRIVATE hfsd_io hfsd_core)
+  set_target_properties(hfsd_test_label_dump PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python_test)
   set(_hfsd_pytest_env
-    HFSD_LABEL_DUMP=$<TARGET_FILE:hfsd_label_dump>
+    HFSD_LABEL_DUMP=$<TARGET_FILE:hfsd_test_label_dump>
     HFSD_SEGMENT_PCD=$<TARGET_FILE:hfsd_segment_pcd>
     HFSD_SIM=$<TARGET_FILE:hfsd_sim_tool>
     HFSD_SOURCE_DIR=${PROJECT_SOURCE_DIR}
@@ -52,10 +61,13 @@ if((HFSD_WITH_ROS AND CATKIN_ENABLE_TESTING) OR (NOT HFSD_WITH_ROS AND HFSD_BUIL
     # catkin's wrapper runs it with the devel space's environment (PYTHONPATH) and checks
     # that the JUnit file was written; scripts/test.sh counts its test cases.
     set(_xml ${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/pytest-python.xml)
+    # (one string, as catkin_add_nosetests passes it: the wrapper's own options end there)
+    string(JOIN " " _cmd ${CMAKE_COMMAND} -E env ${_hfsd_pytest_env} ${Python3_EXECUTABLE} ${_hfsd_pytest_args}
+           --junitxml=${_xml})
     catkin_run_tests_target(pytest python pytest-python.xml
-      COMMAND ${CMAKE_COMMAND} -E env ${_hfsd_pytest_env} ${Python3_EXECUTABLE} ${_hfsd_pytest_args} --junitxml=${_xml}
+      COMMAND "${_cmd}"
       WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
-      DEPENDENCIES hfsd_python hfsd_label_dump hfsd_segment_pcd hfsd_sim_tool)
+      DEPENDENCIES hfsd_python hfsd_test_label_dump hfsd_segment_pcd hfsd_sim_tool)
   else()
     add_test(NAME python_hfsd
       COMMAND ${CMAKE_COMMAND} -E env ${_hfsd_pytest_env} PYTHONPATH=${PROJECT_BINARY_DIR}/python

@@ -216,8 +216,15 @@ bool inPlaceView(const Input& in, CloudView& v) {
   v.y = {off(1), t, true};
   v.z = {off(2), t, true};
   if (in.channels == 4) v.intensity = {off(3), t, true};
-  // fields that overlap one another would not be x, y, z
-  if (static_cast<std::size_t>(in.s_field) < v.x.size()) return false;
+  // Fields that overlap one another would not be x, y, z. The layouts checkCloud refuses are
+  // sorted out first: its message would be built (allocated) for nothing.
+  const std::uint64_t item = v.x.size();
+  if (static_cast<std::uint64_t>(in.s_field) < item ||
+      static_cast<std::uint64_t>(in.s_field) * (in.channels - 1) + item > v.point_step ||
+      static_cast<std::uint64_t>(v.row_step) < static_cast<std::uint64_t>(v.width) * v.point_step ||
+      static_cast<std::uint64_t>(v.row_step) * v.height > in.available) {
+    return false;
+  }
   return checkCloud(v).empty();
 }
 
