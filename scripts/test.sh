@@ -38,12 +38,14 @@ export ROS_MASTER_URI="http://localhost:$((20000 + RANDOM % 20000))"
 export ROS_HOME="$PWD/$BUILD_DIR/ros_home"
 rm -rf "$BUILD_DIR/test_results" "$ROS_HOME/log"
 # -j1: tests measure nothing about time, but rostests start masters and must not overlap.
-# Show results, failures and every skip with its reason (the line after gtest's "Skipped").
+# Show results, failures and every skip with its reason (the line after gtest's "Skipped";
+# pytest's summary and its "SKIPPED [n] ...: reason" lines).
 # A failing test does not fail make (catkin's run_tests.py writes its JUnit file and returns
 # 0); make itself failing means the run stopped early (a hung or killed test, a broken
 # target) and the tests after it wrote no results, so it counts as a failure.
 make -C "$BUILD_DIR" run_tests -j1 2>&1 | tee "$BUILD_DIR/run_tests.log" |
   awk '/^\[( +OK|  FAILED|  SKIPPED|  PASSED|==========)/ || /FAIL|Failure|error:/ {print; next}
+       /^=+ .*(passed|failed|skipped).* in [0-9.]+s/ || /^SKIPPED \[/ {print; next}
        /: Skipped$/ {print; getline; print "    skip reason: " $0}'
 make_rc=${PIPESTATUS[0]}
 

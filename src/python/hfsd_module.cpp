@@ -33,9 +33,12 @@ namespace hfsd {
 namespace python {
 namespace {
 
-// The table's rows a Python user sets: the ROS wrapper's own settings (frames, queues, tf) do
-// not apply here.
-bool usable(const ParamSpec& s) { return std::string(s.group) != "wrapper"; }
+// The table's rows a Python user sets: the detector's and the grid's. The ROS wrapper's own
+// settings (frames, queues, tf) and the obstacle clusters (not computed here) do not apply.
+bool usable(const ParamSpec& s) {
+  const std::string g = s.group;
+  return g == "detector" || g == "grid";
+}
 
 std::vector<std::string> usableNames() {
   std::vector<std::string> names;
@@ -57,7 +60,7 @@ const char* typeName(ParamType t) {
 
 // A parameter's value as the table's text, refusing a Python value of the wrong type.
 std::string valueText(const ParamSpec& s, const py::handle& v) {
-  const bool is_bool = py::isinstance<py::bool_>(v) || py::str(py::type::of(v).attr("__name__")).cast<std::string>() == "bool_";
+  const bool is_bool = py::isinstance<py::bool_>(v) || py::isinstance(v, py::module_::import("numpy").attr("bool_"));
   const auto wrong = [&] {
     return py::type_error(std::string(s.name) + ": expected " + typeName(s.type) + ", got " +
                           py::str(py::type::of(v).attr("__name__")).cast<std::string>() + " (" +
@@ -177,6 +180,10 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
     throw py::value_error("points: expected shape (N, 3|4) or (H, W, 3|4), got " + shapeText(a));
   }
   if (a.size() == 0) throw py::value_error("points: empty array " + shapeText(a));
+  if (static_cast<std::uint64_t>(in.height) * in.width > static_cast<std::uint64_t>(std::numeric_limits<std::int32_t>::max()) ||
+      a.shape(0) > std::numeric_limits<std::int32_t>::max() || (a.ndim() == 3 && a.shape(1) > std::numeric_limits<std::int32_t>::max())) {
+    throw py::value_error("points: " + shapeText(a) + " holds more points than a range image can index");
+  }
 
   in.data = static_cast<const std::uint8_t*>(a.data());
   // Bytes readable from `data`: the array's own extent, or up to the end of the contiguous
@@ -441,7 +448,9 @@ class Detector {
   static void apply(ParamSet& set, const std::string& name, const py::handle& value) {
     const ParamSpec* s = findParam(name);
     if (s && !usable(*s)) {
-      throw py::type_error("'" + name + "' is a setting of the ROS nodelet (frames, queues, tf), not of the detector");
+      throw py::type_error("'" + name + "' is a setting of the ROS nodelet's " +
+                           (std::string(s->group) == "clusters" ? "obstacle clusters, which the Python module does not compute"
+                                                                : "own (frames, queues, tf), not of the detector"));
     }
     if (!s) {
       const std::vector<std::string> names = usableNames();
@@ -603,8 +612,9 @@ PYBIND11_MODULE(_hfsd, m) {
         }
         return l;
       },
-      "The detector's parameters (the package's parameter table without the ROS nodelet's own\n"
-      "settings): one dict per parameter with name, type, default, unit, min/max or choices, meaning.");
+      "The detector's and the grid's parameters (the package's parameter table without the ROS\n"
+      "nodelet's own settings and its obstacle clusters): one dict per parameter with name, type,\n"
+      "default, unit, min/max or choices, meaning.");
 
   py::class_<PyGrid>(m, "Grid", "Free-space occupancy grid in the base frame (nav_msgs/OccupancyGrid values).")
       .def_readonly("data", &PyGrid::data,

@@ -267,8 +267,8 @@ def test_parameters_are_the_tables():
     specs = {p["name"]: p for p in hfsd.parameters()}
     defaults = hfsd.Detector().params
     assert set(specs) == set(defaults)
-    assert {"method", "sensor", "normal_z_min", "grid_resolution", "cluster_tolerance", "terrain_class"} <= set(specs)
-    assert not {"target_frame", "queue_size", "tf_timeout"} & set(specs)  # the nodelet's own
+    assert {"method", "sensor", "normal_z_min", "grid_resolution", "grid_terrain", "terrain_class"} <= set(specs)
+    assert not {"target_frame", "queue_size", "tf_timeout", "cluster_tolerance"} & set(specs)  # the nodelet's own
     for name, spec in specs.items():
         assert defaults[name] == spec["default"], name
     assert specs["normal_z_min"]["min"] == 0 and specs["normal_z_min"]["max"] == 1
@@ -298,7 +298,8 @@ def test_parameters_are_set_and_take_effect(scan):
         ({"normal_z_mim": 0.9}, TypeError, "unknown parameter 'normal_z_mim'; did you mean 'normal_z_min'"),
         ({"grid_resolutoin": 0.2}, TypeError, "did you mean 'grid_resolution'"),
         ({"zzzz": 1}, TypeError, r"unknown parameter 'zzzz' \(hfsd.parameters\(\) lists them\)"),
-        ({"target_frame": "odom"}, TypeError, "target_frame.*ROS nodelet"),
+        ({"target_frame": "odom"}, TypeError, "target_frame.*ROS nodelet's own"),
+        ({"cluster_min_points": 5}, TypeError, "cluster_min_points.*obstacle clusters"),
         ({"normal_z_min": 1.5}, ValueError, r"normal_z_min: 1.5 is outside \[0, 1\]"),
         ({"normal_z_min": float("nan")}, ValueError, "normal_z_min: 'nan' is not a finite number"),
         ({"threads": 0}, ValueError, "threads: 0 is outside"),
