@@ -30,9 +30,15 @@ endif()
 pybind11_add_module(hfsd_python MODULE NO_EXTRAS src/python/hfsd_module.cpp src/python/alloc_count.cpp)
 target_include_directories(hfsd_python PRIVATE ${PROJECT_SOURCE_DIR}/src)  # "python/...", "io/..."
 target_link_libraries(hfsd_python PRIVATE hfsd_io hfsd_core)
-# Hidden visibility: the module's counting operator new (alloc_count.cpp) binds its own code only.
+# Only PyInit__hfsd exported (src/python/exports.map): the module's counting operator new
+# (alloc_count.cpp) binds its own code only.
 set_target_properties(hfsd_python PROPERTIES OUTPUT_NAME _hfsd LIBRARY_OUTPUT_DIRECTORY ${HFSD_PYTHON_DIR}
-                                             CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+                                             CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                                             LINK_DEPENDS ${PROJECT_SOURCE_DIR}/src/python/exports.map)
+target_link_options(hfsd_python PRIVATE -Wl,--version-script=${PROJECT_SOURCE_DIR}/src/python/exports.map)
+if(HFSD_SANITIZE)
+  target_compile_definitions(hfsd_python PRIVATE HFSD_PYTHON_NO_ALLOC_COUNT)  # ASan's operator new stays
+endif()
 #catkin_lint: ignore_once undefined_target (pybind11_add_module defines it; catkin_lint does not know that command)
 install(TARGETS hfsd_python LIBRARY DESTINATION ${HFSD_INSTALL_PYTHON})
 
@@ -56,6 +62,20 @@ if((HFSD_WITH_ROS AND CATKIN_ENABLE_TESTING) OR (NOT HFSD_WITH_ROS AND HFSD_BUIL
     HFSD_SOURCE_DIR=${PROJECT_SOURCE_DIR}
     HFSD_WITH_ROS=$<BOOL:${HFSD_WITH_ROS}>
     MPLBACKEND=Agg)
+  if(HFSD_SANITIZE)
+    # The interpreter is not built with ASan: the runtime must come first to load the
+    # ASan-built module, and libstdc++ with it (the interpreter does not link it; ASan's
+    # __cxa_throw interceptor needs it at start). The interpreter's own allocations at exit are
+    # no leak of ours.
+    foreach(_lib asan stdc++)
+      execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=lib${_lib}.so OUTPUT_VARIABLE _path
+                      OUTPUT_STRIP_TRAILING_WHITESPACE)
+      get_filename_component(_path ${_path} REALPATH)
+      list(APPEND _preload ${_path})
+    endforeach()
+    string(JOIN ":" _preload ${_preload})
+    list(APPEND _hfsd_pytest_env LD_PRELOAD=${_preload} ASAN_OPTIONS=detect_leaks=0)
+  endif()
   set(_hfsd_pytest_args -m pytest ${PROJECT_SOURCE_DIR}/test/python -p no:cacheprovider -rs)
   if(HFSD_WITH_ROS)
     # catkin's wrapper runs it with the devel space's environment (PYTHONPATH) and checks

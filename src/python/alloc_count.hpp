@@ -9,5 +9,8 @@ namespace python {
 /// Calls of operator new (any form) on this thread so far.
 std::size_t allocationCount();
 
+/// False in sanitizer builds, where operator new is the runtime's and nothing is counted.
+bool countsAllocations();
+
 }  // namespace python
 }  // namespace hfsd

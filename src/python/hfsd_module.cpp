@@ -574,6 +574,7 @@ PYBIND11_MODULE(_hfsd, m) {
     }
   });
 
+  m.attr("_COUNTS_ALLOCATIONS") = countsAllocations();  // Detector._last_call_stats()["allocations"] (tests)
   m.attr("INVALID") = static_cast<int>(kInvalid);
   m.attr("GROUND") = static_cast<int>(kGround);
   m.attr("OBSTACLE") = static_cast<int>(kObstacle);

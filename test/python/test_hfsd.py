@@ -330,6 +330,8 @@ def test_numpy_scalars_are_parameters():
 
 @pytest.mark.parametrize("layout", ["in-place", "copied", "organized"])
 def test_reused_detector_allocates_nothing_per_cloud(scan, sim_pcd, layout):
+    if not hfsd._hfsd._COUNTS_ALLOCATIONS:
+        pytest.skip("C++ allocations are not counted in a sanitizer build (the runtime's operator new serves them)")
     if layout == "organized":
         cloud, sensor = hfsd.read_pcd(str(sim_pcd)), "os0-128"
     else:
