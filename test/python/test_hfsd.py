@@ -209,6 +209,16 @@ def test_grid(scan):
     assert set(np.unique(g.data)) <= {-1, 0, 100} and (g.data == 0).any() and (g.data == 100).any()
     # the vehicle's own cell sees floor all around it
     assert g.data[50, 50] == 0
+    # data[iy, ix]: obstacle points in the grid's height band fall in occupied cells, paved
+    # ground points in free ones (a transposed or shifted layout would not)
+    ix = np.floor((scan[:, 0] - g.origin[0]) / g.resolution).astype(int)
+    iy = np.floor((scan[:, 1] - g.origin[1]) / g.resolution).astype(int)
+    inside = (ix >= 0) & (ix < g.width) & (iy >= 0) & (iy < g.height)
+    band = r.obstacle & inside & (r.height > 0.05) & (r.height < 2.5)
+    paved = r.drivable & inside
+    assert band.sum() > 100 and paved.sum() > 1000
+    assert np.mean(g.data[iy[band], ix[band]] == 100) > 0.9
+    assert np.mean(g.data[iy[paved], ix[paved]] == 0) > 0.8
     assert det.detect(scan, grid=False).grid is None
 
 
