@@ -43,7 +43,7 @@ SimScore scoreSim(const sim::Scene& scene, const sim::SimCloud& cloud, const Res
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
     const sim::SimPoint& p = cloud.points[i];
     if (p.range_mm == 0 || p.label <= sim::kOutlier) continue;
-    const bool truth = sim::isGroundLabel(p.label);
+    const bool truth = sim::isBenchmarkGround(p.label);
     const bool ground = hfsd::isGround(res.point_labels[i]);
     s.tp += truth && ground;
     s.fp += !truth && ground;
@@ -81,6 +81,38 @@ TEST(LocalSim, HallAndYardAboveNinetySevenPercentNothingHighIsGround) {
       EXPECT_GE(s.iou(), 0.97) << scene << " " << sensor;
       EXPECT_LE(s.max_ground_height, 0.25F) << scene << " " << sensor;
     }
+  }
+}
+
+// The yard's lawns (grass: +-5 cm bumps, brighter than the asphalt) are terrain, the asphalt
+// and the sidewalks stay paved. Measured 2026-12-24: lawn 91.1 / 99.3 % terrain, paved ground
+// 0.01 / 0.19 % terrain (os0-128 / hdl64).
+TEST(LocalSim, YardLawnsAreTerrainThePavementIsNot) {
+  const sim::Scene scene = sim::makeScene("yard", 1);
+  for (const char* sensor : {"os0-128", "hdl64"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+    const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+    std::size_t lawn = 0, lawn_terrain = 0, paved = 0, paved_terrain = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& p = cloud.points[i];
+      if (p.range_mm == 0) continue;
+      const bool terrain = res.point_labels[i] == hfsd::kTerrain;
+      if (p.label == sim::kTerrain) {
+        ++lawn;
+        lawn_terrain += terrain;
+      } else if (sim::isGroundLabel(p.label)) {
+        ++paved;
+        paved_terrain += terrain;
+      }
+    }
+    std::printf("[ INFO     ] yard %s: lawn %zu points, %.1f %% terrain; paved ground %.2f %% terrain\n", sensor, lawn,
+                100.0 * lawn_terrain / std::max<std::size_t>(lawn, 1), 100.0 * paved_terrain / std::max<std::size_t>(paved, 1));
+    ASSERT_GT(lawn, 1000U) << sensor;
+    EXPECT_GE(static_cast<double>(lawn_terrain), 0.90 * static_cast<double>(lawn)) << sensor;
+    EXPECT_LT(static_cast<double>(paved_terrain), 0.02 * static_cast<double>(paved)) << sensor;
   }
 }
 

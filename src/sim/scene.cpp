@@ -11,6 +11,26 @@ namespace sim {
 
 namespace {
 
+// A fixed pattern of bumps in [-1, 1]: value noise on a 5 cm lattice (a hash of the lattice
+// point), bilinearly interpolated, so neighbouring returns see related heights.
+float latticeValue(std::int32_t i, std::int32_t j) {
+  std::uint32_t h = static_cast<std::uint32_t>(i) * 0x8DA6B343U ^ static_cast<std::uint32_t>(j) * 0xD8163841U;
+  h ^= h >> 13;
+  h *= 0x5BD1E995U;
+  h ^= h >> 15;
+  return static_cast<float>(h & 0xFFFFU) / 32767.5F - 1.0F;
+}
+
+float bumps(float x, float y) {
+  constexpr float kCell = 0.05F;
+  const float u = x / kCell, v = y / kCell;
+  const float fu = std::floor(u), fv = std::floor(v);
+  const std::int32_t i = static_cast<std::int32_t>(fu), j = static_cast<std::int32_t>(fv);
+  const float a = u - fu, b = v - fv;
+  return (1.0F - a) * ((1.0F - b) * latticeValue(i, j) + b * latticeValue(i, j + 1)) +
+         a * ((1.0F - b) * latticeValue(i + 1, j) + b * latticeValue(i + 1, j + 1));
+}
+
 constexpr float kEps = 1e-4F;        // minimum hit distance (no self-hits at t = 0)
 constexpr float kParallel = 1e-9F;   // |denominator| below this: ray parallel to a surface
 constexpr float kStepEps = 1e-3F;    // probe distance across a patch border
@@ -268,9 +288,15 @@ bool Scene::castGround(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float
       if (t > kEps && t < best) {
         const Eigen::Vector3f p = o + t * d;
         if (patchAt(p.x(), p.y()) == static_cast<int>(i)) {
-          best = t;
-          setHit(hit, t, Eigen::Vector3f(-g.slope, 0.0F, 1.0F).normalized(), d, g.label, true);
-          found = true;
+          // A rough patch: the surface moved by its bumps' height, along the ray.
+          const float dt = g.roughness > 0.0F
+                               ? std::clamp(g.roughness * bumps(p.x(), p.y()) / denom, -0.5F, 0.5F)
+                               : 0.0F;
+          if (t + dt > kEps && t + dt < best) {
+            best = t + dt;
+            setHit(hit, best, Eigen::Vector3f(-g.slope, 0.0F, 1.0F).normalized(), d, g.label, true);
+            found = true;
+          }
         }
       }
     }

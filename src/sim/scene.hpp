@@ -19,6 +19,7 @@ enum SemanticLabel : std::uint32_t {
   kPerson = 30,
   kRoad = 40,            ///< floor, asphalt
   kSidewalk = 48,        ///< curb tops
+  kTerrain = 72,         ///< grass, soil (ground, not free space on the hfsd protocol)
   kOtherGround = 49,     ///< ramps, loading-dock platforms
   kBuilding = 50,        ///< walls, racks, ceiling, low walls
   kOtherStructure = 52,  ///< curb sides, retaining walls of raised ground
@@ -27,6 +28,9 @@ enum SemanticLabel : std::uint32_t {
 
 /// True for the free-space classes of the `hfsd` protocol {40, 44, 48, 49, 60}.
 bool isGroundLabel(std::uint32_t label);
+
+/// True for the ground of the benchmark protocol: those and terrain (72).
+inline bool isBenchmarkGround(std::uint32_t label) { return isGroundLabel(label) || (label & 0xFFFFU) == kTerrain; }
 
 // ------------------------------------------------------------------------------ primitives
 
@@ -68,6 +72,9 @@ struct GroundPatch {
   float slope = 0.0F;  ///< dz/dx (0.12 = 12 %)
   std::uint32_t label = kRoad;
   std::uint32_t side_label = kOtherStructure;
+  /// m; > 0: the surface is rough (grass, soil): its height varies by up to +-roughness in a
+  /// fixed pattern of bumps about 10 cm across (step faces and the height field ignore it)
+  float roughness = 0.0F;
 
   bool contains(float x, float y) const { return x >= x0 && x < x1 && y >= y0 && y < y1; }
   float heightAt(float x) const { return z0 + slope * (x - x0); }

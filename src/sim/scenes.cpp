@@ -186,6 +186,14 @@ Scene makeYard(std::uint32_t seed) {
   // Sidewalks behind 0.15 m curbs.
   s.add(patch(-20.0F, 10.0F, -8.0F, -6.0F, 0.15F, 0.0F, kSidewalk, kOtherStructure));
   s.add(patch(-20.0F, 10.0F, 6.0F, 8.0F, 0.15F, 0.0F, kSidewalk, kOtherStructure));
+  // Lawns beside the sidewalks (grass, +-3 cm bumps, brighter than the asphalt) up to the low
+  // wall, and one level with the yard behind the vehicle.
+  GroundPatch lawn = patch(-20.0F, 10.0F, -11.8F, -8.0F, 0.15F, 0.0F, kTerrain, kOtherStructure);
+  lawn.roughness = 0.05F;
+  s.add(lawn);
+  lawn = patch(-28.0F, -16.0F, -6.0F, 6.0F, 0.0F, 0.0F, kTerrain, kOtherStructure);
+  lawn.roughness = 0.05F;
+  s.add(lawn);
   // 20 % loading ramp up to a dock platform in front of a building.
   s.add(patch(-15.0F, -8.0F, 10.0F, 14.0F, 0.0F, 0.20F, kOtherGround, kOtherStructure));
   s.add(patch(-8.0F, -3.0F, 10.0F, 14.0F, 1.4F, 0.0F, kOtherGround, kOtherStructure));

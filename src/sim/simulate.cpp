@@ -27,6 +27,7 @@ float reflectivity(std::uint32_t label) {
   switch (label) {
     case kRoad: return 0.25F;
     case kSidewalk: return 0.35F;
+    case kTerrain: return 0.45F;  // grass returns more than asphalt (KITTI: about twice)
     case kOtherGround: return 0.30F;
     case kBuilding: return 0.50F;
     case kOtherStructure: return 0.45F;
