@@ -472,6 +472,14 @@ TEST(BirdsEye, ColoursAndPlacement) {
   EXPECT_EQ(img.at<cv::Vec3b>(400 - 50, 400), colours::kTruePositive);  // ahead = up
   EXPECT_EQ(img.at<cv::Vec3b>(400, 400 - 50), colours::kFalsePositive);  // left = left
   EXPECT_THROW(renderBirdsEye(v, T, {hfsd::kGround}, {40, 50}, Protocol::Hfsd), EvalError);
+  // Predicted terrain: its own colour where right (grass: ground in benchmark, not free in
+  // hfsd), the error colours where wrong (a building called terrain is ground predicted).
+  const cv::Mat t1 = renderBirdsEye(v, T, {hfsd::kTerrain, hfsd::kTerrain}, {72, 50}, Protocol::Benchmark);
+  EXPECT_EQ(t1.at<cv::Vec3b>(400 - 50, 400), colours::kTerrainRight);
+  EXPECT_EQ(t1.at<cv::Vec3b>(400, 400 - 50), colours::kFalsePositive);
+  const cv::Mat t2 = renderBirdsEye(v, T, {hfsd::kTerrain, hfsd::kTerrain}, {72, 40}, Protocol::Hfsd);
+  EXPECT_EQ(t2.at<cv::Vec3b>(400 - 50, 400), colours::kTerrainRight);  // grass not called free
+  EXPECT_EQ(t2.at<cv::Vec3b>(400, 400 - 50), colours::kFalseNegative);  // road called terrain: missed
 }
 
 TEST(SimFrame, LabelsMatchPointsWhenSimulatorBuilt) {

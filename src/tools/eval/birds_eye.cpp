@@ -14,19 +14,21 @@ namespace eval {
 namespace {
 
 // Drawing priority: a pixel shows the most important category of the points on it.
-enum Category : std::uint8_t { kNone = 0, kUnscoredCat, kTn, kTp, kFn, kFp, kCategories };
+enum Category : std::uint8_t { kNone = 0, kUnscoredCat, kTn, kTerrainOk, kTp, kFn, kFp, kCategories };
 
 const cv::Vec3b& colourOf(std::uint8_t c) {
   static const cv::Vec3b table[kCategories] = {colours::kBackground,    colours::kUnscored,
-                                               colours::kTrueNegative,  colours::kTruePositive,
-                                               colours::kFalseNegative, colours::kFalsePositive};
+                                               colours::kTrueNegative,  colours::kTerrainRight,
+                                               colours::kTruePositive,  colours::kFalseNegative,
+                                               colours::kFalsePositive};
   return table[c];
 }
 
 }  // namespace
 
 const char* birdsEyeLegend() {
-  return "green = ground predicted ground (TP), magenta = non-ground predicted ground (FP), "
+  return "green = ground predicted ground (TP), olive = predicted terrain (label 3) and right (TP in "
+         "benchmark, TN in hfsd), magenta = non-ground predicted ground (FP), "
          "blue = ground missed (FN), light grey = non-ground predicted non-ground (TN), "
          "dark grey = not scored, black = no point; errors are drawn over correct points; "
          "x forward = up, y left = left, white cross = sensor";
@@ -64,6 +66,8 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
         case Truth::Ground: k = pred_ground ? kTp : kFn; break;
         case Truth::NonGround: k = pred_ground ? kFp : kTn; break;
       }
+      // terrain predicted and right (TP in benchmark, TN in hfsd): its own colour
+      if (predicted[i] == hfsd::kTerrain && (k == kTp || k == kTn)) k = kTerrainOk;
       std::uint8_t& cell = cat.at<std::uint8_t>(row, col);
       if (k > cell) cell = k;
     }
@@ -83,7 +87,8 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
   const struct {
     const char* text;
     cv::Vec3b colour;
-  } legend[] = {{"TP ground", colours::kTruePositive},    {"FP (pred. ground)", colours::kFalsePositive},
+  } legend[] = {{"TP ground", colours::kTruePositive},    {"terrain (label 3), right", colours::kTerrainRight},
+                {"FP (pred. ground)", colours::kFalsePositive},
                 {"FN (missed ground)", colours::kFalseNegative}, {"TN", colours::kTrueNegative},
                 {"not scored", colours::kUnscored}};
   int y = 14;

@@ -24,7 +24,9 @@ namespace colours {
 const cv::Vec3b kBackground(0, 0, 0);       ///< black: no point
 const cv::Vec3b kUnscored(70, 70, 70);      ///< dark grey: label 0/1 (and 70 in benchmark)
 const cv::Vec3b kTrueNegative(170, 170, 170);  ///< light grey: non-ground, predicted non-ground
-const cv::Vec3b kTruePositive(0, 200, 0);   ///< green: ground, predicted ground
+const cv::Vec3b kTruePositive(0, 200, 0);   ///< green: ground, predicted ground (paved)
+/// olive: predicted terrain (label 3) and right: ground in benchmark, not free space in hfsd
+const cv::Vec3b kTerrainRight(40, 140, 170);
 const cv::Vec3b kFalseNegative(255, 128, 0);  ///< blue: ground, predicted non-ground (missed)
 const cv::Vec3b kFalsePositive(255, 0, 255);  ///< magenta: non-ground, predicted ground
 }  // namespace colours
