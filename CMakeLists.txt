@@ -82,6 +82,7 @@ add_library(hfsd_core
   src/core/occupancy_grid.cpp
   src/core/grid_rays.cpp
   src/core/obstacle_clusters.cpp
+  src/core/stage_times.cpp
 )
 # OpenCV's include directories come with its imported targets (${OpenCV_LIBS}).
 target_include_directories(hfsd_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

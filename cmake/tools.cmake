@@ -6,7 +6,6 @@ add_library(hfsd_eval_lib STATIC
   src/tools/eval/sim_frame.cpp
   src/tools/eval/ransac_baseline.cpp
   src/tools/eval/birds_eye.cpp
-  src/tools/eval/stage_timer.cpp
   src/tools/eval/tool_params.cpp
   src/tools/eval/cli.cpp
   src/tools/eval/breakdown.cpp

@@ -12,6 +12,7 @@
 #include "hfsd/cloud_view.hpp"
 #include "hfsd/params.hpp"
 #include "hfsd/range_image.hpp"
+#include "hfsd/stage_times.hpp"
 
 namespace hfsd {
 
@@ -49,14 +50,12 @@ struct Result {
   float reference_intensity = 0.0F;
 
   /// Wall time of each stage of the last detect() (steady_clock, ms): for diagnostics and
-  /// hfsd_bench, never for decisions.
-  struct StageTimes {
-    double range_image = 0.0;   ///< buildRangeImage: projection or organized copy
-    double normals = 0.0;       ///< the fused normals kernel (heights, distances)
-    double classify = 0.0;      ///< method paper or local on the image (ground height included)
-    double point_labels = 0.0;  ///< pixel labels back to the input points, counts
-    double surface = 0.0;       ///< local: ground split into paved and terrain
-  } stage_ms;
+  /// hfsd_bench, never for decisions. Stages: "range_image" (buildRangeImage: projection or
+  /// organized copy), "normals" (the fused normals kernel: heights, distances), "classify"
+  /// (method paper or local on the image, ground height included), "point_labels" (pixel
+  /// labels back to the input points, counts), "surface" (local: ground split into paved and
+  /// terrain).
+  StageTimes stage_ms;
 };
 
 class FreeSpaceDetector {

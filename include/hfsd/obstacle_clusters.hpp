@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/stage_times.hpp"
 
 namespace hfsd {
 
@@ -75,13 +76,9 @@ class ObstacleClusterer {
   const ClusterResult& result() const { return out_; }
 
   /// Wall time of each stage of the last cluster() (steady_clock, ms), for diagnostics and
-  /// hfsd_bench.
-  struct StageTimes {
-    double members = 0.0;   ///< obstacle pixels within the height band
-    double labels = 0.0;    ///< links and labels, scanning the image
-    double geometry = 0.0;  ///< groups, ids, pixel ids and the clusters' boxes and centroids
-    double points = 0.0;    ///< ids of the input points
-  };
+  /// hfsd_bench: "members" (obstacle pixels within the height band), "labels" (links and
+  /// labels, scanning the image), "geometry" (groups, ids, pixel ids and the clusters' boxes
+  /// and centroids), "points" (ids of the input points).
   const StageTimes& stageMs() const { return stage_ms_; }
 
  private:

@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/stage_times.hpp"
 
 namespace hfsd {
 
@@ -122,13 +123,9 @@ class OccupancyGridBuilder {
   const std::vector<DropEdge>& dropEdges() const { return edges_; }
 
   /// Wall time of each stage of the last build() (steady_clock, ms), for diagnostics and
-  /// hfsd_bench.
-  struct StageTimes {
-    double clear = 0.0;  ///< grid geometry, marks cleared, per-column state
-    double walk = 0.0;   ///< the column walk, row by row (ray casting excluded)
-    double rays = 0.0;   ///< the ray casting (cells freed along segments)
-    double cells = 0.0;  ///< cell values from the marks
-  };
+  /// hfsd_bench: "clear" (grid geometry, marks cleared, per-column state), "walk" (the column
+  /// walk, row by row, ray casting excluded), "rays" (the ray casting: cells freed along
+  /// segments), "cells" (cell values from the marks).
   const StageTimes& stageMs() const { return stage_ms_; }
 
  private:

@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -27,13 +26,9 @@ void FreeSpaceDetector::setParams(const Params& params) {
 const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
   if (!sensor_to_target.matrix().allFinite()) throw InvalidInput("sensor-to-target transform is not finite");
   Result& res = result_;
-  using Clock = std::chrono::steady_clock;
-  const auto ms = [](Clock::time_point a, Clock::time_point b) {
-    return std::chrono::duration<double, std::milli>(b - a).count();
-  };
-  const Clock::time_point t0 = Clock::now();
+  StageTimer timer(res.stage_ms);
   buildRangeImage(cloud, params_, res.image);
-  const Clock::time_point t1 = Clock::now();
+  timer.lap("range_image");
   // Eq. 2-6: normals and heights in the target frame, one fused sweep (for the local method
   // with the distances and the ground height histogram too).
   const bool local = params_.method == Method::Local;
@@ -49,7 +44,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
                                  local ? params_.stencil_range_ratio : 0.0F, local ? &dist_ : nullptr,
                                  params_.threads, histogram ? &hist : nullptr);
   if (!params_.keep_normals) res.normals.release();
-  const Clock::time_point t2 = Clock::now();
+  timer.lap("normals");
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);
   res.n_vertical = 0;
   res.mu_v = res.sigma_v = 0.0;
@@ -57,16 +52,16 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
     case Method::Paper: classifyPaper(); break;
     case Method::Local: classifyLocal(); break;
   }
-  const Clock::time_point t3 = Clock::now();
+  timer.lap("classify");
   labelPoints(sensor_to_target);
-  const Clock::time_point t4 = Clock::now();
+  timer.lap("point_labels");
   if (local) {
     classifySurface(cloud);
   } else {
     res.n_terrain = 0;
     res.reference_intensity = 0.0F;
   }
-  res.stage_ms = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4), ms(t4, Clock::now())};
+  timer.lap("surface");
   return res;
 }
 

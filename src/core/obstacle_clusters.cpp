@@ -1,7 +1,6 @@
 #include "hfsd/obstacle_clusters.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -192,12 +191,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
   const RangeImage& img = res.image;
   const int rows = img.rows(), cols = img.cols();
   const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
-  using Clock = std::chrono::steady_clock;
-  const auto ms = [](Clock::time_point a, Clock::time_point b) {
-    return std::chrono::duration<double, std::milli>(b - a).count();
-  };
-  const Clock::time_point t0 = Clock::now();
-  stage_ms_ = StageTimes();
+  StageTimer timer(stage_ms_);
   out_.clusters.clear();
   out_.groups = 0;
   out_.pixel_cluster.create(rows, cols, CV_32S);
@@ -232,7 +226,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
               params_.max_height, band);
   }
 
-  const Clock::time_point t1 = Clock::now();
+  timer.lap("members");
   // Scan in image order. Links: the right neighbour (seam wrapping) and the one below of the
   // rule, seen from the other pixel: each member pixel's left partner (c - 1, or c - 2 when
   // c - 1 is no member) and upper one, when close. A pixel takes its left partner's label,
@@ -356,7 +350,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     }
   }
 
-  const Clock::time_point t2 = Clock::now();
+  timer.lap("labels");
   // Flatten: parents precede children, so one forward pass leaves every label pointing at
   // its root; the groups' sizes at the roots.
   for (std::int32_t l = 0; l < n_labels; ++l) parent[l] = parent[parent[l]];
@@ -415,7 +409,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     cl.centroid = (sums[k] / static_cast<double>(cl.pixels)).cast<float>();
   }
 
-  const Clock::time_point t3 = Clock::now();
+  timer.lap("geometry");
   const auto& pix = img.point_pixel;
   out_.point_cluster.resize(pix.size());
   std::int32_t* const point_cluster = out_.point_cluster.data();
@@ -445,7 +439,7 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
           static_cast<std::size_t>(cnt[k + 1]) + cnt[bins + k + 1] + cnt[2 * bins + k + 1] + cnt[3 * bins + k + 1];
     }
   }
-  stage_ms_ = {ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, Clock::now())};
+  timer.lap("points");
   return out_;
 }
 

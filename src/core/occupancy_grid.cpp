@@ -3,7 +3,6 @@
 #include "simd.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -413,12 +412,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
                                                  const Eigen::Vector2f& centre) {
   if (!sensor_to_grid.matrix().allFinite()) throw InvalidInput("sensor-to-grid transform is not finite");
   if (!centre.allFinite()) throw InvalidInput("grid centre is not finite");
-  using Clock = std::chrono::steady_clock;
-  const auto ms = [](Clock::time_point a, Clock::time_point b) {
-    return std::chrono::duration<double, std::milli>(b - a).count();
-  };
-  const Clock::time_point t0 = Clock::now();
-  stage_ms_ = StageTimes();
+  StageTimer timer(stage_ms_);
   resetGrid(params_, centre, grid_);
 
   const RangeImage& img = res.image;
@@ -524,7 +518,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     terrain_rays.reset(grid_.width, grid_.height, terr_mark_.data());
     row_terr_seg_.resize(nc);
   }
-  const Clock::time_point t1 = Clock::now();
+  timer.lap("clear");
 
   // The ground of column c ended in a drop before the point (x, y, z): the cells from the
   // column's last ground return to where the point's beam passed its height are occupied.
@@ -629,7 +623,8 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   }
   rays.finish();
   if (split) terrain_rays.finish();
-  const Clock::time_point t2 = Clock::now();
+  timer.lap("walk", rays.ms());
+  stage_ms_.add("rays", rays.ms());
   cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
   if (split) {
     const std::int8_t value = params_.terrain == GridParams::Terrain::Cost ? static_cast<std::int8_t>(params_.terrain_cost)
@@ -638,7 +633,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     const std::uint8_t* t = terr_mark_.data();
     for (std::size_t i = 0; i < n_cells; ++i) d[i] = (t[i] != 0) & (d[i] != kCellOccupied) ? value : d[i];
   }
-  stage_ms_ = {ms(t0, t1), ms(t1, t2) - rays.ms(), rays.ms(), ms(t2, Clock::now())};
+  timer.lap("cells");
   return grid_;
 }
 

@@ -321,11 +321,11 @@ int run(const Options& o) {
         for (int i = 0; i < o.warmup + o.repeat; ++i) {
           const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
           if (i < o.warmup) continue;
-          const hfsd::Result::StageTimes& st = detector.result().stage_ms;  // the same call's stages
-          times.add(kRangeImage, st.range_image);
-          times.add(kNormals, st.normals);
-          times.add(kClassify, st.classify);
-          times.add(kPointLabels, st.point_labels);
+          const hfsd::StageTimes& st = detector.result().stage_ms;  // the same call's stages
+          times.add(kRangeImage, st.ms("range_image"));
+          times.add(kNormals, st.ms("normals"));
+          times.add(kClassify, st.ms("classify"));
+          times.add(kPointLabels, st.ms("point_labels"));
           times.add(kDetect, t_detect);
           cloud_detect.push_back(t_detect);
         }
@@ -339,17 +339,17 @@ int run(const Options& o) {
           if (i < o.warmup) continue;
           times.add(kDetectBetween, t_detect);
           times.add(kGrid, t_grid);
-          const hfsd::OccupancyGridBuilder::StageTimes& gs = grid.stageMs();
-          times.add(kGridClear, gs.clear);
-          times.add(kGridWalk, gs.walk);
-          times.add(kGridRays, gs.rays);
-          times.add(kGridCells, gs.cells);
+          const hfsd::StageTimes& gs = grid.stageMs();
+          times.add(kGridClear, gs.ms("clear"));
+          times.add(kGridWalk, gs.ms("walk"));
+          times.add(kGridRays, gs.ms("rays"));
+          times.add(kGridCells, gs.ms("cells"));
           times.add(kClusters, t_clusters);
-          const hfsd::ObstacleClusterer::StageTimes& cs = clusterer.stageMs();
-          times.add(kClMembers, cs.members);
-          times.add(kClLabels, cs.labels);
-          times.add(kClGeometry, cs.geometry);
-          times.add(kClPoints, cs.points);
+          const hfsd::StageTimes& cs = clusterer.stageMs();
+          times.add(kClMembers, cs.ms("members"));
+          times.add(kClLabels, cs.ms("labels"));
+          times.add(kClGeometry, cs.ms("geometry"));
+          times.add(kClPoints, cs.ms("points"));
         }
 #ifdef HFSD_HAVE_ROS_CONVERSION
         sensor_msgs::PointCloud2 msg;  // as the driver would send it: not timed
@@ -363,8 +363,8 @@ int run(const Options& o) {
               timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
           if (i < o.warmup) continue;
           times.add(kNodeletPath, t);
-          const hfsd::Result::StageTimes& st = path_detector.result().stage_ms;
-          const double in_detect = st.range_image + st.normals + st.classify + st.point_labels;
+          const hfsd::StageTimes& st = path_detector.result().stage_ms;
+          const double in_detect = st.ms("range_image") + st.ms("normals") + st.ms("classify") + st.ms("point_labels");
           times.add(kNodeletDetect, in_detect);
           times.add(kNodeletOutputs, t - in_detect);
         }

@@ -1,11 +1,10 @@
-#include "tools/eval/stage_timer.hpp"
+#include "hfsd/stage_times.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
 namespace hfsd {
-namespace eval {
 
 TimingStats summarize(std::vector<double> s) {
   TimingStats t;
@@ -23,32 +22,40 @@ TimingStats summarize(std::vector<double> s) {
   return t;
 }
 
-StageTimes::Stage& StageTimes::get(const std::string& name) {
+StageTimes::Stage& StageTimes::get(std::string_view name) {
   for (Stage& s : stages_) {
     if (s.name == name) return s;
   }
-  stages_.push_back(Stage{name, "", {}});
+  stages_.push_back(Stage{std::string(name), "", {}});
   return stages_.back();
 }
 
-void StageTimes::declare(const std::string& name, const std::string& note) {
+void StageTimes::declare(std::string_view name, std::string_view note) {
   Stage& s = get(name);
-  if (!note.empty()) s.note = note;
+  if (!note.empty()) s.note = std::string(note);
 }
 
-void StageTimes::add(const std::string& name, double ms) { get(name).samples_ms.push_back(ms); }
+void StageTimes::add(std::string_view name, double ms) { get(name).samples_ms.push_back(ms); }
 
-const StageTimes::Stage* StageTimes::find(const std::string& name) const {
+double StageTimes::ms(std::string_view name) const {
+  const Stage* s = find(name);
+  return s ? std::accumulate(s->samples_ms.begin(), s->samples_ms.end(), 0.0) : 0.0;
+}
+
+const StageTimes::Stage* StageTimes::find(std::string_view name) const {
   for (const Stage& s : stages_) {
     if (s.name == name) return &s;
   }
   return nullptr;
 }
 
-TimingStats StageTimes::stats(const std::string& name) const {
+TimingStats StageTimes::stats(std::string_view name) const {
   const Stage* s = find(name);
   return s ? summarize(s->samples_ms) : TimingStats();
 }
 
-}  // namespace eval
+void StageTimes::clearSamples() {
+  for (Stage& s : stages_) s.samples_ms.clear();
+}
+
 }  // namespace hfsd
