@@ -82,6 +82,12 @@ class ObstacleClusterer {
   const StageTimes& stageMs() const { return stage_ms_; }
 
  private:
+  // cluster()'s stages: members, labels (returns how many), geometry, points.
+  void findMembers(const Result& result);
+  std::int32_t labelMembers(const Result& result, bool wrap_columns);
+  void clusterGeometry(const Result& result, const Eigen::Isometry3f& sensor_to_target, std::int32_t n_labels);
+  void clusterPoints(const Result& result);
+
   ClusterParams params_;
   ClusterResult out_;
   std::vector<std::uint8_t> member_;    // per pixel: 1 an obstacle pixel that takes part

@@ -204,14 +204,24 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     return out_;
   }
 
-  // All images are continuous (created whole), so pixel i is row i / cols, column i % cols.
-  const float* X = img.x.ptr<float>();
-  const float* Y = img.y.ptr<float>();
-  const float* Z = img.z.ptr<float>();
-  const float* Rg = img.range.ptr<float>();
+  findMembers(res);
+  timer.lap("members");
+  const std::int32_t n_labels = labelMembers(res, wrap_columns);
+  timer.lap("labels");
+  clusterGeometry(res, T, n_labels);
+  timer.lap("geometry");
+  clusterPoints(res);
+  timer.lap("points");
+  return out_;
+}
+
+// cluster()'s stages, in order.
+void ObstacleClusterer::findMembers(const Result& res) {
+  const RangeImage& img = res.image;
+  const int rows = img.rows(), cols = img.cols();
+  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
   const std::uint8_t* L = res.labels.ptr<std::uint8_t>();
   const std::size_t nc = static_cast<std::size_t>(cols);
-
   // Members: obstacle pixels, within the band above the local ground when it is one (walk
   // each column up from the bottom row, as the grid). A row of zeros after them stands for
   // the rows above the first.
@@ -225,8 +235,20 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     memberRow(cols, L + row0, res.z_target.ptr<float>(r), col_ground_z_.data(), member + row0, params_.min_height,
               params_.max_height, band);
   }
+}
 
-  timer.lap("members");
+// Links and labels, one scan of the image; returns how many labels it made.
+std::int32_t ObstacleClusterer::labelMembers(const Result& res, bool wrap_columns) {
+  const RangeImage& img = res.image;
+  const int rows = img.rows(), cols = img.cols();
+  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  // All images are continuous (created whole), so pixel i is row i / cols, column i % cols.
+  const float* X = img.x.ptr<float>();
+  const float* Y = img.y.ptr<float>();
+  const float* Z = img.z.ptr<float>();
+  const float* Rg = img.range.ptr<float>();
+  const std::size_t nc = static_cast<std::size_t>(cols);
+  const std::uint8_t* const member = member_.data();
   // Scan in image order. Links: the right neighbour (seam wrapping) and the one below of the
   // rule, seen from the other pixel: each member pixel's left partner (c - 1, or c - 2 when
   // c - 1 is no member) and upper one, when close. A pixel takes its left partner's label,
@@ -349,8 +371,20 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
       if (seam[c] >= 0) unite(parent, lbl[c], lbl[seam[c]]);
     }
   }
+  return n_labels;
+}
 
-  timer.lap("labels");
+// Groups, ids, pixel ids and the clusters' boxes and centroids.
+void ObstacleClusterer::clusterGeometry(const Result& res, const Eigen::Isometry3f& T, std::int32_t n_labels) {
+  const RangeImage& img = res.image;
+  const std::size_t n = static_cast<std::size_t>(img.rows()) * static_cast<std::size_t>(img.cols());
+  const float* X = img.x.ptr<float>();
+  const float* Y = img.y.ptr<float>();
+  const float* Z = img.z.ptr<float>();
+  const std::uint8_t* const member = member_.data();
+  std::int32_t* const parent = parent_.data();
+  std::int32_t* const count = count_.data();
+  std::int32_t* const lbl0 = out_.pixel_cluster.ptr<std::int32_t>();
   // Flatten: parents precede children, so one forward pass leaves every label pointing at
   // its root; the groups' sizes at the roots.
   for (std::int32_t l = 0; l < n_labels; ++l) parent[l] = parent[parent[l]];
@@ -408,8 +442,13 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
     ObstacleCluster& cl = out_.clusters[k];
     cl.centroid = (sums[k] / static_cast<double>(cl.pixels)).cast<float>();
   }
+}
 
-  timer.lap("geometry");
+// Ids of the input points, and the clusters' point counts.
+void ObstacleClusterer::clusterPoints(const Result& res) {
+  const RangeImage& img = res.image;
+  const std::size_t n = static_cast<std::size_t>(img.rows()) * static_cast<std::size_t>(img.cols());
+  const std::int32_t* const pc = out_.pixel_cluster.ptr<std::int32_t>();
   const auto& pix = img.point_pixel;
   out_.point_cluster.resize(pix.size());
   std::int32_t* const point_cluster = out_.point_cluster.data();
@@ -439,8 +478,6 @@ const ClusterResult& ObstacleClusterer::cluster(const Result& res, const Eigen::
           static_cast<std::size_t>(cnt[k + 1]) + cnt[bins + k + 1] + cnt[2 * bins + k + 1] + cnt[3 * bins + k + 1];
     }
   }
-  timer.lap("points");
-  return out_;
 }
 
 }  // namespace hfsd
