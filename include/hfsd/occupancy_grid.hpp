@@ -139,6 +139,14 @@ class OccupancyGridBuilder {
     std::unique_ptr<detail::RayCaster> terrain;  // segments ending on terrain (GridParams::terrain)
   };
 
+  // build()'s stages: clear (returns whether freed cells are split by surface), walk (with
+  // the rays), cells.
+  bool clearStage(const Result& result, const Eigen::Isometry3f& sensor_to_grid);
+  void walkStage(const Result& result, const Eigen::Isometry3f& sensor_to_grid, bool split);
+  void cellStage(bool split);
+  // The walk: column c's ground ended in a drop before (x, y, z); (sx, sy) the sensor's cell.
+  void markDrop(int c, float x, float y, float z, float sx, float sy);
+
   GridParams params_;
   FreeSpaceGrid grid_;
   // per cell: 1 where free (the first width x height bytes), then 1 where occupied (the next

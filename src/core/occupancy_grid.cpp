@@ -421,6 +421,21 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   if (res.labels.rows != rows || res.labels.cols != cols || res.z_target.rows != rows || res.z_target.cols != cols) {
     throw InvalidInput("result images do not match the range image");
   }
+  const bool split = clearStage(res, sensor_to_grid);
+  timer.lap("clear");
+  walkStage(res, sensor_to_grid, split);
+  const double rays_ms = rays_.caster->ms();
+  timer.lap("walk", rays_ms);
+  stage_ms_.add("rays", rays_ms);
+  cellStage(split);
+  timer.lap("cells");
+  return grid_;
+}
+
+// build()'s stages, in order. Clear: the walk's labels (kTerrain as kGround), the marks,
+// the column and row state; returns whether freed cells are split by their surface.
+bool OccupancyGridBuilder::clearStage(const Result& res, const Eigen::Isometry3f& sensor_to_grid) {
+  const int rows = res.image.rows(), cols = res.image.cols();
   // The walk sees both ground labels as kGround; the surface only decides what a freed cell
   // becomes (GridParams::terrain).
   bool any_terrain = false;
@@ -440,20 +455,11 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   marks_.assign(2 * n_cells + 2, 0);
   if (split) terr_mark_.assign(n_cells + 1, 0);
   std::uint8_t* const free_mark = marks_.data();
-  std::uint8_t* const occ_mark = marks_.data() + n_cells + 1;
-
-  const Eigen::Matrix3f& R = sensor_to_grid.linear();
   const Eigen::Vector3f& t = sensor_to_grid.translation();
   const float sx = t.x(), sy = t.y();  // the sensor's cell: where every column's beams start
-  const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
-  const float lo = params_.min_height, hi = params_.max_height;
-  const bool see_over = params_.see_over_obstacles;
-  const float drop = params_.drop_height;
-  const bool drops = drop > 0.0F;
+  const bool drops = params_.drop_height > 0.0F;
   const float inf = std::numeric_limits<float>::infinity();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
-
   const std::size_t nc = static_cast<std::size_t>(cols);
   col_ground_z_.assign(nc, res.ground_height);
   col_block_.assign(nc, inf);
@@ -478,6 +484,53 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   }
   edges_.clear();
   if (drops && edges_.capacity() < 2 * nc) edges_.reserve(2 * nc);
+  rays_.caster->reset(grid_.width, grid_.height, free_mark);
+  if (split) {
+    rays_.terrain->reset(grid_.width, grid_.height, terr_mark_.data());
+    row_terr_seg_.resize(nc);
+  }
+  return split;
+}
+
+// The ground of column c ended in a drop before the point (x, y, z): the cells from the
+// column's last ground return to where the point's beam passed its height are occupied.
+// (sx, sy): the sensor's cell.
+void OccupancyGridBuilder::markDrop(int c, float x, float y, float z, float sx, float sy) {
+  float* const px = col_px_.data();
+  float* const py = col_py_.data();
+  float* const pz = col_pz_.data();
+  const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
+  std::uint8_t* const occ_mark = marks_.data() + grid_.data.size() + 1;
+  const Step st = judgeStep(px[c], py[c], pz[c], x, y, z, col_cross_[c], sx, sy, params_.drop_height);
+  col_edge_[c] = 1;
+  const float f = st.gap > 0.0F ? st.band / st.gap : 0.0F;
+  const float x0 = px[c], y0 = py[c], x1 = px[c] + f * (x - px[c]), y1 = py[c] + f * (y - py[c]);
+  if (std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1)) {
+    detail::traceSegment((x0 - ox) * inv, (y0 - oy) * inv, (x1 - ox) * inv, (y1 - oy) * inv, grid_.width,
+                         grid_.height, occ_mark);
+  }
+  DropEdge e;
+  e.row = col_row_[c];
+  e.col = c;
+  e.point = Eigen::Vector3f(px[c], py[c], pz[c]);
+  e.depth = pz[c] - z;
+  edges_.push_back(e);
+}
+
+// The column walk, row by row, with the ray casting.
+void OccupancyGridBuilder::walkStage(const Result& res, const Eigen::Isometry3f& sensor_to_grid, bool split) {
+  const RangeImage& img = res.image;
+  const int rows = img.rows(), cols = img.cols();
+  const std::size_t n_cells = grid_.data.size();
+  const Eigen::Matrix3f& R = sensor_to_grid.linear();
+  const Eigen::Vector3f& t = sensor_to_grid.translation();
+  const float sx = t.x(), sy = t.y();  // the sensor's cell: where every column's beams start
+  const float ox = grid_.origin.x(), oy = grid_.origin.y(), inv = 1.0F / grid_.resolution;
+  const float lo = params_.min_height, hi = params_.max_height;
+  const bool see_over = params_.see_over_obstacles;
+  const float drop = params_.drop_height;
+  const bool drops = drop > 0.0F;
+  const float W = static_cast<float>(grid_.width), H = static_cast<float>(grid_.height);
   float* const ground_z = col_ground_z_.data();
   float* const block = col_block_.data();
   float* const px = col_px_.data();
@@ -512,32 +565,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   const DecideConst k{grid_.width, static_cast<std::int32_t>(n_cells), drop, drops, see_over};
   const PixelConst pk{res.ground_height, lo, hi, drop, drops};
   detail::RayCaster& rays = *rays_.caster;
-  rays.reset(grid_.width, grid_.height, free_mark);
   detail::RayCaster& terrain_rays = *rays_.terrain;
-  if (split) {
-    terrain_rays.reset(grid_.width, grid_.height, terr_mark_.data());
-    row_terr_seg_.resize(nc);
-  }
-  timer.lap("clear");
-
-  // The ground of column c ended in a drop before the point (x, y, z): the cells from the
-  // column's last ground return to where the point's beam passed its height are occupied.
-  const auto markDrop = [&](int c, float x, float y, float z) {
-    const Step st = judgeStep(px[c], py[c], pz[c], x, y, z, cross[c], sx, sy, drop);
-    edge_done[c] = 1;
-    const float f = st.gap > 0.0F ? st.band / st.gap : 0.0F;
-    const float x0 = px[c], y0 = py[c], x1 = px[c] + f * (x - px[c]), y1 = py[c] + f * (y - py[c]);
-    if (std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1)) {
-      detail::traceSegment((x0 - ox) * inv, (y0 - oy) * inv, (x1 - ox) * inv, (y1 - oy) * inv, grid_.width,
-                           grid_.height, occ_mark);
-    }
-    DropEdge e;
-    e.row = last_row[c];
-    e.col = c;
-    e.point = Eigen::Vector3f(px[c], py[c], pz[c]);
-    e.depth = pz[c] - z;
-    edges_.push_back(e);
-  };
 
   // Row by row from the bottom (nearest the vehicle) up, every column at once: the walk's
   // rules per pixel (see the header) as vector loops over the row, in the order the columns'
@@ -589,7 +617,7 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
                                 last_iv + a, last_row + a, edge_done + a, seg + a, mark + a, special + a);
       if (any) {
         for (int c = a; c < b; ++c) {
-          if (special[c]) markDrop(c, GX[c], GY[c], GZ[c]);
+          if (special[c]) markDrop(c, GX[c], GY[c], GZ[c], sx, sy);
         }
       }
       if (split) {  // segments ending on terrain go to the terrain marks, with the pixel's own cell
@@ -623,8 +651,13 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
   }
   rays.finish();
   if (split) terrain_rays.finish();
-  timer.lap("walk", rays.ms());
-  stage_ms_.add("rays", rays.ms());
+}
+
+// Cell values from the marks (freed cells on terrain as GridParams::terrain says).
+void OccupancyGridBuilder::cellStage(bool split) {
+  const std::size_t n_cells = grid_.data.size();
+  const std::uint8_t* const free_mark = marks_.data();
+  const std::uint8_t* const occ_mark = marks_.data() + n_cells + 1;
   cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
   if (split) {
     const std::int8_t value = params_.terrain == GridParams::Terrain::Cost ? static_cast<std::int8_t>(params_.terrain_cost)
@@ -633,8 +666,6 @@ const FreeSpaceGrid& OccupancyGridBuilder::build(const Result& res, const Eigen:
     const std::uint8_t* t = terr_mark_.data();
     for (std::size_t i = 0; i < n_cells; ++i) d[i] = (t[i] != 0) & (d[i] != kCellOccupied) ? value : d[i];
   }
-  timer.lap("cells");
-  return grid_;
 }
 
 void fuseGrid(const FreeSpaceGrid& src, const Eigen::Isometry3f& src_to_dst, FreeSpaceGrid& dst) {
