@@ -232,6 +232,98 @@ void printStatsRow(const std::string& name, const TimingStats& t, const std::str
               t.mean_ms, t.max_ms, t.hz(), note.c_str());
 }
 
+// The table's stages, in its order, with how each is measured.
+void declareStages(StageTimes& times, const Options& o, bool ransac_result) {
+  if (!ransac_result) {
+    times.declare(kRangeImage, "in detect: hfsd::buildRangeImage (projection / organized copy)");
+    times.declare(kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)");
+    times.declare(kClassify, "in detect: method paper / local on the image");
+    times.declare(kPointLabels, "in detect: labels back to the input points");
+    times.declare(kDetect, "hfsd::FreeSpaceDetector::detect, back to back");
+    times.declare(kDetectBetween, "detect with grid + clusters between (partly out of cache)");
+    char grid_note[96];
+    std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m, drop %g m",
+                  o.grid.size, o.grid.resolution, o.grid.drop_height);
+    times.declare(kGrid, grid_note);
+    times.declare(kGridClear, "in grid: geometry, marks cleared, column state");
+    times.declare(kGridWalk, "in grid: the column walk, row by row (rays excluded)");
+    times.declare(kGridRays, "in grid: ray casting (cells freed along segments)");
+    times.declare(kGridCells, "in grid: cell values from the marks");
+    times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
+    times.declare(kClMembers, "in clusters: obstacle pixels in the height band");
+    times.declare(kClLabels, "in clusters: links and labels, one scan of the image");
+    times.declare(kClGeometry, "in clusters: groups, ids, boxes and centroids");
+    times.declare(kClPoints, "in clusters: ids of the input points");
+#ifdef HFSD_HAVE_ROS_CONVERSION
+    times.declare(kNodeletPath, "PointCloud2 in -> detectAndBuild -> ground + obstacles + labels, recycled messages");
+    times.declare(kNodeletDetect, "in the nodelet path: detect's stages (Result::stage_ms summed)");
+    times.declare(kNodeletOutputs, "in the nodelet path: the rest (cloud checks, the three output messages)");
+#endif
+  }
+  if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
+}
+
+// detect() back to back, then with grid and clusters between two calls; the stages of each.
+void timeDetect(const Frame& f, const Options& o, hfsd::FreeSpaceDetector& detector, hfsd::OccupancyGridBuilder& grid,
+                hfsd::ObstacleClusterer& clusterer, StageTimes& times, std::vector<double>& cloud_detect) {
+  // detect back to back, as the RANSAC and nodelet-path rows run theirs ...
+  for (int i = 0; i < o.warmup + o.repeat; ++i) {
+    const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
+    if (i < o.warmup) continue;
+    const hfsd::StageTimes& st = detector.result().stage_ms;  // the same call's stages
+    times.add(kRangeImage, st.ms("range_image"));
+    times.add(kNormals, st.ms("normals"));
+    times.add(kClassify, st.ms("classify"));
+    times.add(kPointLabels, st.ms("point_labels"));
+    times.add(kDetect, t_detect);
+    cloud_detect.push_back(t_detect);
+  }
+  // ... and as the nodelet does with grid and clusters subscribed: their work between
+  // two clouds pushes the cloud and the buffers partly out of cache.
+  for (int i = 0; i < o.warmup + o.repeat; ++i) {
+    const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
+    const double t_grid =
+        timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
+    const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
+    if (i < o.warmup) continue;
+    times.add(kDetectBetween, t_detect);
+    times.add(kGrid, t_grid);
+    const hfsd::StageTimes& gs = grid.stageMs();
+    times.add(kGridClear, gs.ms("clear"));
+    times.add(kGridWalk, gs.ms("walk"));
+    times.add(kGridRays, gs.ms("rays"));
+    times.add(kGridCells, gs.ms("cells"));
+    times.add(kClusters, t_clusters);
+    const hfsd::StageTimes& cs = clusterer.stageMs();
+    times.add(kClMembers, cs.ms("members"));
+    times.add(kClLabels, cs.ms("labels"));
+    times.add(kClGeometry, cs.ms("geometry"));
+    times.add(kClPoints, cs.ms("points"));
+  }
+}
+
+#ifdef HFSD_HAVE_ROS_CONVERSION
+// The nodelet's per-cloud function on the cloud as a PointCloud2, with a detector of its own.
+void timeNodeletPath(const Frame& f, const Options& o, const hfsd::Params& d, StageTimes& times) {
+  sensor_msgs::PointCloud2 msg;  // as the driver would send it: not timed
+  hfsd::ros_conversion::toCloudMsg(*f.points, msg);
+  msg.header.frame_id = "sensor";
+  hfsd::FreeSpaceDetector path_detector(d);
+  hfsd::OutputBuilders path_builders;
+  hfsd::Outputs path_out;
+  for (int i = 0; i < o.warmup + o.repeat; ++i) {
+    const double t =
+        timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
+    if (i < o.warmup) continue;
+    times.add(kNodeletPath, t);
+    const hfsd::StageTimes& st = path_detector.result().stage_ms;
+    const double in_detect = st.ms("range_image") + st.ms("normals") + st.ms("classify") + st.ms("point_labels");
+    times.add(kNodeletDetect, in_detect);
+    times.add(kNodeletOutputs, t - in_detect);
+  }
+}
+#endif
+
 int run(const Options& o) {
   ToolParams params;
   for (const std::string& a : o.params) applyParamOverride(params, a);  // unknown names: exit 2, before I/O
@@ -268,33 +360,7 @@ int run(const Options& o) {
   RansacBaseline ransac(params.ransac);
 
   StageTimes times;
-  if (!ransac_result) {
-    times.declare(kRangeImage, "in detect: hfsd::buildRangeImage (projection / organized copy)");
-    times.declare(kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)");
-    times.declare(kClassify, "in detect: method paper / local on the image");
-    times.declare(kPointLabels, "in detect: labels back to the input points");
-    times.declare(kDetect, "hfsd::FreeSpaceDetector::detect, back to back");
-    times.declare(kDetectBetween, "detect with grid + clusters between (partly out of cache)");
-    char grid_note[96];
-    std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m, drop %g m",
-                  o.grid.size, o.grid.resolution, o.grid.drop_height);
-    times.declare(kGrid, grid_note);
-    times.declare(kGridClear, "in grid: geometry, marks cleared, column state");
-    times.declare(kGridWalk, "in grid: the column walk, row by row (rays excluded)");
-    times.declare(kGridRays, "in grid: ray casting (cells freed along segments)");
-    times.declare(kGridCells, "in grid: cell values from the marks");
-    times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
-    times.declare(kClMembers, "in clusters: obstacle pixels in the height band");
-    times.declare(kClLabels, "in clusters: links and labels, one scan of the image");
-    times.declare(kClGeometry, "in clusters: groups, ids, boxes and centroids");
-    times.declare(kClPoints, "in clusters: ids of the input points");
-#ifdef HFSD_HAVE_ROS_CONVERSION
-    times.declare(kNodeletPath, "PointCloud2 in -> detectAndBuild -> ground + obstacles + labels, recycled messages");
-    times.declare(kNodeletDetect, "in the nodelet path: detect's stages (Result::stage_ms summed)");
-    times.declare(kNodeletOutputs, "in the nodelet path: the rest (cloud checks, the three output messages)");
-#endif
-  }
-  if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
+  declareStages(times, o, ransac_result);
 
   const hfsd::Params& d = params.detector;
   // With OpenCV's TBB backend getNumThreads() reports the TBB default after setNumThreads(0),
@@ -317,57 +383,9 @@ int run(const Options& o) {
     std::vector<double> cloud_detect, cloud_ransac;
     try {
       if (!ransac_result) {
-        // detect back to back, as the RANSAC and nodelet-path rows run theirs ...
-        for (int i = 0; i < o.warmup + o.repeat; ++i) {
-          const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
-          if (i < o.warmup) continue;
-          const hfsd::StageTimes& st = detector.result().stage_ms;  // the same call's stages
-          times.add(kRangeImage, st.ms("range_image"));
-          times.add(kNormals, st.ms("normals"));
-          times.add(kClassify, st.ms("classify"));
-          times.add(kPointLabels, st.ms("point_labels"));
-          times.add(kDetect, t_detect);
-          cloud_detect.push_back(t_detect);
-        }
-        // ... and as the nodelet does with grid and clusters subscribed: their work between
-        // two clouds pushes the cloud and the buffers partly out of cache.
-        for (int i = 0; i < o.warmup + o.repeat; ++i) {
-          const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
-          const double t_grid =
-              timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
-          const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
-          if (i < o.warmup) continue;
-          times.add(kDetectBetween, t_detect);
-          times.add(kGrid, t_grid);
-          const hfsd::StageTimes& gs = grid.stageMs();
-          times.add(kGridClear, gs.ms("clear"));
-          times.add(kGridWalk, gs.ms("walk"));
-          times.add(kGridRays, gs.ms("rays"));
-          times.add(kGridCells, gs.ms("cells"));
-          times.add(kClusters, t_clusters);
-          const hfsd::StageTimes& cs = clusterer.stageMs();
-          times.add(kClMembers, cs.ms("members"));
-          times.add(kClLabels, cs.ms("labels"));
-          times.add(kClGeometry, cs.ms("geometry"));
-          times.add(kClPoints, cs.ms("points"));
-        }
+        timeDetect(f, o, detector, grid, clusterer, times, cloud_detect);
 #ifdef HFSD_HAVE_ROS_CONVERSION
-        sensor_msgs::PointCloud2 msg;  // as the driver would send it: not timed
-        hfsd::ros_conversion::toCloudMsg(*f.points, msg);
-        msg.header.frame_id = "sensor";
-        hfsd::FreeSpaceDetector path_detector(d);
-        hfsd::OutputBuilders path_builders;
-        hfsd::Outputs path_out;
-        for (int i = 0; i < o.warmup + o.repeat; ++i) {
-          const double t =
-              timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
-          if (i < o.warmup) continue;
-          times.add(kNodeletPath, t);
-          const hfsd::StageTimes& st = path_detector.result().stage_ms;
-          const double in_detect = st.ms("range_image") + st.ms("normals") + st.ms("classify") + st.ms("point_labels");
-          times.add(kNodeletDetect, in_detect);
-          times.add(kNodeletOutputs, t - in_detect);
-        }
+        timeNodeletPath(f, o, d, times);
 #endif
       }
       if (o.ransac) {
