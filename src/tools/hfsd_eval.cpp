@@ -296,6 +296,43 @@ void printRow(const std::string& name, std::uint64_t points, std::uint64_t inval
               pct(m.miou).c_str(), ms);
 }
 
+// What the run scores and how: input, protocol, parameters, transform (the first scan's).
+void printPreamble(const Options& o, const std::string& input, const ToolParams& params, const Frame& f) {
+  const hfsd::Params& d = params.detector;
+  std::printf("hfsd_eval: input %s, method %s, protocol %s\n", input.c_str(), o.method.c_str(),
+              toString(o.protocol));
+  std::printf("protocol  %s\n", describe(o.protocol));
+  std::printf("scoring   predicted ground = kGround; kObstacle and kInvalid (no return / out of range) are "
+              "predicted non-ground\n");
+  std::printf("totals    summed over all scored points of all scans; hz = scans / time of %s alone\n",
+              o.method == "ransac" ? "the RANSAC fit" : "detect()");
+  if (o.method == "ransac") {
+    std::printf("params    ransac_distance=%g ransac_iterations=%d min_range=%g max_range=%g\n",
+                params.ransac.distance_threshold, params.ransac.max_iterations, params.ransac.min_range,
+                params.ransac.max_range);
+  } else {
+    std::printf("params    method=%s normal_z_min=%g sigma_factor=%g min_range=%g max_range=%g projection=%s "
+                "row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g\n",
+                hfsd::toString(d.method), d.normal_z_min, d.sigma_factor, d.min_range, d.max_range,
+                hfsd::toString(d.projection), hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg,
+                d.sensor.fov_down_deg);
+  }
+  const Eigen::Vector3f t = f.sensor_to_target.translation();
+  std::printf("transform sensor_to_target translation (%g, %g, %g)%s\n\n", t.x(), t.y(), t.z(),
+              f.sensor_to_target.linear().isIdentity(1e-6F) ? ", no rotation" : ", with rotation");
+}
+
+// One --csv row of a scan.
+void writeCsvRow(std::ofstream& csv, const Options& o, const std::string& name, const Frame& f, const Confusion& c,
+                 std::uint64_t n_ground, std::uint64_t n_obstacle, std::uint64_t n_invalid, double ms) {
+  const Metrics m = computeMetrics(c);
+  csv << name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ','
+      << n_obstacle << ',' << n_invalid << ',' << c.tp << ',' << c.fp << ',' << c.fn << ',' << c.tn << ','
+      << pct(m.iou) << ',' << pct(m.precision) << ',' << pct(m.recall) << ',' << pct(m.f1) << ','
+      << pct(m.iou_nonground) << ',' << pct(m.miou) << ',' << ms << '\n';
+  if (!csv) throw EvalError("--csv '" + o.csv + "': write failed");
+}
+
 int run(const Options& o) {
   // Catch unknown --param names and bad values before any I/O (exit 2).
   {
@@ -348,28 +385,7 @@ int run(const Options& o) {
     if (!f.hasLabels()) throw EvalError("scan '" + l.name + "': no labels");
     if (scans == 0) {
       params = finalParams(o, f);
-      const hfsd::Params& d = params.detector;
-      std::printf("hfsd_eval: input %s, method %s, protocol %s\n", input.c_str(), o.method.c_str(),
-                  toString(o.protocol));
-      std::printf("protocol  %s\n", describe(o.protocol));
-      std::printf("scoring   predicted ground = kGround; kObstacle and kInvalid (no return / out of range) are "
-                  "predicted non-ground\n");
-      std::printf("totals    summed over all scored points of all scans; hz = scans / time of %s alone\n",
-                  o.method == "ransac" ? "the RANSAC fit" : "detect()");
-      if (o.method == "ransac") {
-        std::printf("params    ransac_distance=%g ransac_iterations=%d min_range=%g max_range=%g\n",
-                    params.ransac.distance_threshold, params.ransac.max_iterations, params.ransac.min_range,
-                    params.ransac.max_range);
-      } else {
-        std::printf("params    method=%s normal_z_min=%g sigma_factor=%g min_range=%g max_range=%g projection=%s "
-                    "row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g\n",
-                    hfsd::toString(d.method), d.normal_z_min, d.sigma_factor, d.min_range, d.max_range,
-                    hfsd::toString(d.projection), hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg,
-                    d.sensor.fov_down_deg);
-      }
-      const Eigen::Vector3f t = f.sensor_to_target.translation();
-      std::printf("transform sensor_to_target translation (%g, %g, %g)%s\n\n", t.x(), t.y(), t.z(),
-                  f.sensor_to_target.linear().isIdentity(1e-6F) ? ", no rotation" : ", with rotation");
+      printPreamble(o, input, params, f);
       printRowHeader();
       if (o.method == "ransac") {
         ransac = std::make_unique<RansacBaseline>(params.ransac);
@@ -427,14 +443,7 @@ int run(const Options& o) {
     total_ms += ms;
     ++scans;
 
-    if (csv.is_open()) {
-      const Metrics m = computeMetrics(c);
-      csv << l.name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ','
-          << n_obstacle << ',' << n_invalid << ',' << c.tp << ',' << c.fp << ',' << c.fn << ',' << c.tn << ','
-          << pct(m.iou) << ',' << pct(m.precision) << ',' << pct(m.recall) << ',' << pct(m.f1) << ','
-          << pct(m.iou_nonground) << ',' << pct(m.miou) << ',' << ms << '\n';
-      if (!csv) throw EvalError("--csv '" + o.csv + "': write failed");
-    }
+    if (csv.is_open()) writeCsvRow(csv, o, l.name, f, c, n_ground, n_obstacle, n_invalid, ms);
     if (!o.png_dir.empty()) {
       std::string file = l.name;
       for (char& ch : file) {
