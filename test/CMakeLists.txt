@@ -39,6 +39,7 @@ hfsd_gtest(test_grid hfsd_core hfsd_sim)
 hfsd_gtest(test_drops hfsd_core hfsd_sim hfsd_io)   # drop edges in the grid: dock, pit, stairs, ramp; road cells of real scans
 hfsd_gtest(test_sim hfsd_sim)
 hfsd_gtest(test_eval hfsd_eval_lib hfsd_core)
+hfsd_gtest(test_sources)  # no function in src/ or include/ over 150 lines (scripts/long_functions.py)
 # The file readers on bad files (test/bad_files.hpp, the fuzz seeds): one-line refusals, no
 # allocation of the declared size. Its own executable: it replaces the global operator new.
 hfsd_gtest(test_io hfsd_io hfsd_pcl ${PCL_IO_LIBRARIES})
