@@ -76,7 +76,11 @@ add_library(hfsd_core
   src/core/param_table.cpp
   src/core/range_image.cpp
   src/core/surface_normals.cpp
-  src/core/free_space_detector.cpp
+  src/core/detector.cpp
+  src/core/paper_method.cpp
+  src/core/local_method.cpp
+  src/core/consensus.cpp
+  src/core/shared_points.cpp
   src/core/local_walk.cpp
   src/core/surface_class.cpp
   src/core/occupancy_grid.cpp

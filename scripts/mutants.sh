@@ -61,7 +61,7 @@ MUTANTS = [
            "static_cast<__mmask16>(normal_ok & b_in)")],
          "test_local", "LocalSim.ThinPole*"),
     core("consensus_removed", "the consensus stage not run",
-         [("src/core/free_space_detector.cpp", "    consensusGround();\n", "")], "test_local", "LocalSim.Consensus*"),
+         [("src/core/local_method.cpp", "    consensusGround();\n", "")], "test_local", "LocalSim.Consensus*"),
     core("reflection_rule_removed",
          "no point is taken for a reflection below the ground (portable and AVX-512 paths)",
          [("src/core/local_walk.cpp", "const float deep = dz < -(q.refl + grow) ? q.refl_on : 0.0F;",
