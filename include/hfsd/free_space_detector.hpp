@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -62,6 +63,11 @@ class FreeSpaceDetector {
  public:
   /// Throws InvalidInput when the parameters are unusable.
   explicit FreeSpaceDetector(const Params& params = Params());
+  ~FreeSpaceDetector();
+  /// A copy has the parameters, the last result (its cv::Mat images shared with the
+  /// original's: cv::Mat copies are shallow) and scratch buffers of its own.
+  FreeSpaceDetector(const FreeSpaceDetector& other);
+  FreeSpaceDetector& operator=(const FreeSpaceDetector& other);
 
   /// Replaces the parameters; throws InvalidInput (and keeps the old ones) when unusable.
   void setParams(const Params& params);
@@ -76,6 +82,8 @@ class FreeSpaceDetector {
   const Result& result() const { return result_; }
 
  private:
+  struct Workspace;  // the stages' scratch buffers (src/core/detector_workspace.hpp)
+
   void classifyPaper();
   void classifyLocal();
   // columns [c_begin, c_end); `obstacle`: the label of pixels on a run decided an obstacle
@@ -92,27 +100,7 @@ class FreeSpaceDetector {
 
   Params params_;
   Result result_;
-  std::vector<float> col_z_, col_d_, col_run_, col_base_, col_g_, col_flat_;  // per-column state of the local method
-  std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
-  std::vector<std::uint8_t> col_open_;     // step runs: a run is open / its decision
-  std::vector<float> col_lo_, col_hi_;     // step runs: extent of the open run
-  std::vector<std::int32_t> blk_sum_, blk_cnt_, blk_hsum_, blk_hcnt_, blk_zero_;  // neighbourhood: ground height sums (mm) per row and block
-  std::vector<float> blk_ref_;             // neighbourhood: 3 x 3 mean ground height per row and block
-  std::vector<std::int32_t> blk_mm_, blk_flag_;  // neighbourhood: a row's ground heights (mm), flags, per band
-  std::vector<float> ref_c_;
-  std::vector<int> row_has_ref_;           // neighbourhood: blocks of the row with a mean               // neighbourhood: the row's block heights per column
-  std::vector<float> edge_d_;              // neighbourhood: a row of -1 (no return) beyond the image's edge
-  std::vector<std::uint8_t> edge_lab_;     // and its labels (kInvalid)
-  cv::Mat ground_z_;  // local: height of each ground pixel, NaN elsewhere, with margins across the seam
-  std::vector<float> nan_row_;  // local: a row of ground_z_ beyond the image's edge
-  std::vector<std::uint8_t> ground_group_;  // local: per row, 1 where a group of 8 columns has a ground pixel
-  cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
-  std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
-  // surface class: per row and group of columns, sums of roughness, roughness samples,
-  // intensity and ground pixels; per group, whether it is terrain; one row's roughness
-  std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_, sg_ground_;
-  std::vector<std::uint8_t> sg_terrain_;
-  std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_;
+  std::unique_ptr<Workspace> ws_;  // never null
 };
 
 }  // namespace hfsd

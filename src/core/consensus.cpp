@@ -2,6 +2,7 @@
 // pixel, the padded ground heights it and the shared points read, the groups of columns
 // with ground.
 #include "hfsd/free_space_detector.hpp"
+#include "detector_workspace.hpp"
 #include "simd.hpp"
 #include "bands.hpp"
 #include "ground_groups.hpp"
@@ -75,12 +76,12 @@ HFSD_SIMD_CLONES void consensusRow(int n, float tol, float up_to, const float* _
 void FreeSpaceDetector::groundHeightsPadded() {
   Result& res = result_;
   const int rows = res.image.rows(), cols = res.image.cols(), m = kWindowCols;
-  ground_z_.create(rows, cols + 2 * m, CV_32F);
+  ws_->ground_z_.create(rows, cols + 2 * m, CV_32F);
   const bool wraps = seamWraps(cols);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   forBands(rows, params_.threads, [&](int r0, int r1) {
     for (int r = r0; r < r1; ++r) {
-      float* g = ground_z_.ptr<float>(r) + m;
+      float* g = ws_->ground_z_.ptr<float>(r) + m;
       groundHeightsRow(cols, res.labels.ptr<std::uint8_t>(r), res.z_target.ptr<float>(r), g);
       for (int j = 1; j <= m; ++j) {
         g[-j] = wraps ? g[cols - j] : nan;
@@ -110,19 +111,19 @@ void FreeSpaceDetector::consensusGround() {
   const int rows = res.image.rows(), cols = res.image.cols();
   groundHeightsPadded();
   // Which groups of columns hold ground (the labels before the stage, as ground_z_).
-  ground_group_.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(detail::groundGroupCount(cols)));
-  detail::groundGroups(res.labels.ptr<std::uint8_t>(), res.labels.step, rows, cols, ground_group_.data());
+  ws_->ground_group_.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(detail::groundGroupCount(cols)));
+  detail::groundGroups(res.labels.ptr<std::uint8_t>(), res.labels.step, rows, cols, ws_->ground_group_.data());
   const bool wraps = seamWraps(cols);
-  if (nan_row_.size() != static_cast<std::size_t>(cols + 2 * kWindowCols)) {
-    nan_row_.assign(static_cast<std::size_t>(cols + 2 * kWindowCols), std::numeric_limits<float>::quiet_NaN());
+  if (ws_->nan_row_.size() != static_cast<std::size_t>(cols + 2 * kWindowCols)) {
+    ws_->nan_row_.assign(static_cast<std::size_t>(cols + 2 * kWindowCols), std::numeric_limits<float>::quiet_NaN());
   }
   const float tol = params_.tight_tolerance, up_to = kConsensusAbove;
   const int nb = (cols + kBlockCols - 1) / kBlockCols;
   forBands(nb, params_.threads, [&](int b0, int b1) {  // whole blocks: ref_c_ holds a band's columns
     const int c0 = b0 * kBlockCols, c1 = std::min(b1 * kBlockCols, cols), n = c1 - c0;
-    float* ref_c = ref_c_.data() + c0;
+    float* ref_c = ws_->ref_c_.data() + c0;
     for (int r = rows - 1; r >= 0; --r) {
-      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
+      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, ws_->blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
                    ref_c);
       const bool up = r > 0, down = r + 1 < rows;
       std::uint8_t* const lab = res.labels.ptr<std::uint8_t>(r) + c0;
@@ -134,13 +135,13 @@ void FreeSpaceDetector::consensusGround() {
         // Without a ground pixel in the window of any of the stretch's columns (columns
         // [o - kWindowCols, o + m + kWindowCols) of rows r - 1 to r + 1, across the seam)
         // nothing is promoted.
-        if (!detail::windowHasGround(ground_group_.data(), rows, cols, wraps, kWindowCols, r, o, m)) continue;
-        consensusRow(m, tol, up_to, ref_c + k, res.z_target.ptr<float>(r) + o, dist_.ptr<float>(r) + o,
-                     res.normal_z.ptr<float>(r) + o, up ? res.z_target.ptr<float>(r - 1) + o : edge_d_.data() + o,
-                     up ? dist_.ptr<float>(r - 1) + o : edge_d_.data() + o,
-                     up ? res.labels.ptr<std::uint8_t>(r - 1) + o : edge_lab_.data() + o,
-                     (up ? ground_z_.ptr<float>(r - 1) : nan_row_.data()) + o, ground_z_.ptr<float>(r) + o,
-                     (down ? ground_z_.ptr<float>(r + 1) : nan_row_.data()) + o, lab + k);
+        if (!detail::windowHasGround(ws_->ground_group_.data(), rows, cols, wraps, kWindowCols, r, o, m)) continue;
+        consensusRow(m, tol, up_to, ref_c + k, res.z_target.ptr<float>(r) + o, ws_->dist_.ptr<float>(r) + o,
+                     res.normal_z.ptr<float>(r) + o, up ? res.z_target.ptr<float>(r - 1) + o : ws_->edge_d_.data() + o,
+                     up ? ws_->dist_.ptr<float>(r - 1) + o : ws_->edge_d_.data() + o,
+                     up ? res.labels.ptr<std::uint8_t>(r - 1) + o : ws_->edge_lab_.data() + o,
+                     (up ? ws_->ground_z_.ptr<float>(r - 1) : ws_->nan_row_.data()) + o, ws_->ground_z_.ptr<float>(r) + o,
+                     (down ? ws_->ground_z_.ptr<float>(r + 1) : ws_->nan_row_.data()) + o, lab + k);
       }
     }
   });

@@ -3,17 +3,30 @@
 // local_method.cpp (walk, step runs, neighbourhood), consensus.cpp, shared_points.cpp,
 // surface_class.cpp.
 #include "hfsd/free_space_detector.hpp"
+#include "detector_workspace.hpp"
 #include "simd.hpp"
 #include "bands.hpp"
 #include "height_histogram.hpp"
 #include "normals_in_target.hpp"
 
 #include <atomic>
+#include <memory>
 #include <cstring>
 
 namespace hfsd {
 
-FreeSpaceDetector::FreeSpaceDetector(const Params& params) { setParams(params); }
+FreeSpaceDetector::FreeSpaceDetector(const Params& params) : ws_(std::make_unique<Workspace>()) { setParams(params); }
+
+FreeSpaceDetector::~FreeSpaceDetector() = default;
+
+FreeSpaceDetector::FreeSpaceDetector(const FreeSpaceDetector& other)
+    : params_(other.params_), result_(other.result_), ws_(std::make_unique<Workspace>()) {}
+
+FreeSpaceDetector& FreeSpaceDetector::operator=(const FreeSpaceDetector& other) {
+  params_ = other.params_;
+  result_ = other.result_;
+  return *this;
+}
 
 void FreeSpaceDetector::setParams(const Params& params) {
   validateParams(params);
@@ -33,12 +46,12 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   detail::HeightHistogram hist = detail::histogramFor(params_);
   if (histogram) {
     const std::size_t bands = static_cast<std::size_t>(params_.threads);
-    hist_.assign(bands * detail::kHistogramCopies * hist.stride(), 0);
-    hist.counts = hist_.data();
+    ws_->hist_.assign(bands * detail::kHistogramCopies * hist.stride(), 0);
+    hist.counts = ws_->hist_.data();
   }
   detail::computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
                                  params_.keep_normals ? &res.normals : nullptr,
-                                 local ? params_.stencil_range_ratio : 0.0F, local ? &dist_ : nullptr,
+                                 local ? params_.stencil_range_ratio : 0.0F, local ? &ws_->dist_ : nullptr,
                                  params_.threads, histogram ? &hist : nullptr);
   if (!params_.keep_normals) res.normals.release();
   timer.lap("normals");

@@ -1,6 +1,7 @@
 // Method local: the column walk with its step runs (local_walk.cpp), the ground height at
 // the vehicle, the neighbourhood's ground; then consensus.cpp and shared_points.cpp.
 #include "hfsd/free_space_detector.hpp"
+#include "detector_workspace.hpp"
 #include "simd.hpp"
 #include "bands.hpp"
 #include "height_histogram.hpp"
@@ -204,16 +205,16 @@ void FreeSpaceDetector::classifyLocal() {
   const Params& p = params_;
   const int rows = res.image.rows(), cols = res.image.cols();
   res.ground_height = p.ground_search > 0.0F ? estimateGroundHeight() : p.ground_height;
-  col_z_.assign(cols, res.ground_height);
-  col_d_.assign(cols, 0.0F);
-  col_g_.assign(cols, 0.0F);
-  col_run_.assign(cols, 0.0F);
-  col_has_run_.assign(cols, 0);
-  col_base_.assign(cols, res.ground_height);
-  col_open_.resize(cols);
-  col_lo_.resize(cols);
-  col_hi_.resize(cols);
-  col_flat_.resize(cols);
+  ws_->col_z_.assign(cols, res.ground_height);
+  ws_->col_d_.assign(cols, 0.0F);
+  ws_->col_g_.assign(cols, 0.0F);
+  ws_->col_run_.assign(cols, 0.0F);
+  ws_->col_has_run_.assign(cols, 0);
+  ws_->col_base_.assign(cols, res.ground_height);
+  ws_->col_open_.resize(cols);
+  ws_->col_lo_.resize(cols);
+  ws_->col_hi_.resize(cols);
+  ws_->col_flat_.resize(cols);
   const detail::LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
                             p.step_height,     p.step_normal_z_min, p.reflection_depth,
                             p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient,
@@ -226,22 +227,22 @@ void FreeSpaceDetector::classifyLocal() {
   const int nb = (cols + kBlockCols - 1) / kBlockCols;
   if (neighbourhood) {
     const std::size_t cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(nb);
-    blk_sum_.resize(cells);
-    blk_cnt_.resize(cells);
-    blk_mm_.resize(static_cast<std::size_t>(cols));
-    blk_flag_.resize(static_cast<std::size_t>(cols));
+    ws_->blk_sum_.resize(cells);
+    ws_->blk_cnt_.resize(cells);
+    ws_->blk_mm_.resize(static_cast<std::size_t>(cols));
+    ws_->blk_flag_.resize(static_cast<std::size_t>(cols));
   }
   forBands(nb, p.threads, [&](int b0, int b1) {
     const int c0 = b0 * kBlockCols, c1 = std::min(b1 * kBlockCols, cols), n = c1 - c0;
     const int tail = n - (b1 - b0 - 1) * kBlockCols;
-    if (runs) std::fill(col_open_.begin() + c0, col_open_.begin() + c1, 0);
-    const detail::ColumnState state{col_z_.data() + c0,       col_d_.data() + c0,    col_run_.data() + c0,
-                                    col_base_.data() + c0,    col_has_run_.data() + c0, col_open_.data() + c0,
-                                    col_lo_.data() + c0,      col_hi_.data() + c0,      col_g_.data() + c0,
-                                    col_flat_.data() + c0};
+    if (runs) std::fill(ws_->col_open_.begin() + c0, ws_->col_open_.begin() + c1, 0);
+    const detail::ColumnState state{ws_->col_z_.data() + c0,       ws_->col_d_.data() + c0,    ws_->col_run_.data() + c0,
+                                    ws_->col_base_.data() + c0,    ws_->col_has_run_.data() + c0, ws_->col_open_.data() + c0,
+                                    ws_->col_lo_.data() + c0,      ws_->col_hi_.data() + c0,      ws_->col_g_.data() + c0,
+                                    ws_->col_flat_.data() + c0};
     for (int r = rows - 1; r >= 0; --r) {
       // The row's labels, and (with runs) the upward sweep of the step runs on them.
-      detail::walkRow(q, n, dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
+      detail::walkRow(q, n, ws_->dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
                       c0 > 0, c1 < cols, state, p.min_step_surface, res.labels.ptr<std::uint8_t>(r) + c0);
     }
     // With the neighbourhood, obstacles decided by a step run (a pallet top) keep a mark of
@@ -250,10 +251,10 @@ void FreeSpaceDetector::classifyLocal() {
     if (neighbourhood) {  // the band's block sums of the final labels (step runs decided)
       for (int r = 0; r < rows; ++r) {
         const std::size_t o = static_cast<std::size_t>(r) * nb + static_cast<std::size_t>(b0);
-        groundMmRow(n, res.labels.ptr<std::uint8_t>(r) + c0, res.z_target.ptr<float>(r) + c0, blk_mm_.data() + c0,
-                    blk_flag_.data() + c0);
-        blockSumsRow(b1 - b0, tail, blk_mm_.data() + c0, blk_flag_.data() + c0, blk_sum_.data() + o,
-                     blk_cnt_.data() + o);
+        groundMmRow(n, res.labels.ptr<std::uint8_t>(r) + c0, res.z_target.ptr<float>(r) + c0, ws_->blk_mm_.data() + c0,
+                    ws_->blk_flag_.data() + c0);
+        blockSumsRow(b1 - b0, tail, ws_->blk_mm_.data() + c0, ws_->blk_flag_.data() + c0, ws_->blk_sum_.data() + o,
+                     ws_->blk_cnt_.data() + o);
       }
     }
   });
@@ -273,38 +274,38 @@ void FreeSpaceDetector::neighbourhoodGround() {
   const int rows = res.image.rows(), cols = res.image.cols();
   const int nb = (cols + kBlockCols - 1) / kBlockCols;
   const std::size_t cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(nb);
-  blk_ref_.resize(cells);
-  ref_c_.resize(static_cast<std::size_t>(cols));
-  if (edge_d_.size() != static_cast<std::size_t>(cols)) {  // an edge row: no return, labels kInvalid
-    edge_d_.assign(static_cast<std::size_t>(cols), -1.0F);  // (never written: set when the size changes)
-    edge_lab_.assign(static_cast<std::size_t>(cols), static_cast<std::uint8_t>(kInvalid));
+  ws_->blk_ref_.resize(cells);
+  ws_->ref_c_.resize(static_cast<std::size_t>(cols));
+  if (ws_->edge_d_.size() != static_cast<std::size_t>(cols)) {  // an edge row: no return, labels kInvalid
+    ws_->edge_d_.assign(static_cast<std::size_t>(cols), -1.0F);  // (never written: set when the size changes)
+    ws_->edge_lab_.assign(static_cast<std::size_t>(cols), static_cast<std::uint8_t>(kInvalid));
   }
   // 3 x 3 means (rows x blocks cells): horizontal sums of three blocks (the seam wraps; with
   // fewer than three blocks every block of the row once), then three rows (where they exist).
-  blk_hsum_.resize(cells);
-  blk_hcnt_.resize(cells);
-  blk_zero_.assign(static_cast<std::size_t>(nb), 0);
-  row_has_ref_.resize(static_cast<std::size_t>(rows));
+  ws_->blk_hsum_.resize(cells);
+  ws_->blk_hcnt_.resize(cells);
+  ws_->blk_zero_.assign(static_cast<std::size_t>(nb), 0);
+  ws_->row_has_ref_.resize(static_cast<std::size_t>(rows));
   for (int r = 0; r < rows; ++r) {
     const std::size_t o = static_cast<std::size_t>(r) * nb;
-    threeBlocks(nb, blk_sum_.data() + o, blk_hsum_.data() + o);
-    threeBlocks(nb, blk_cnt_.data() + o, blk_hcnt_.data() + o);
+    threeBlocks(nb, ws_->blk_sum_.data() + o, ws_->blk_hsum_.data() + o);
+    threeBlocks(nb, ws_->blk_cnt_.data() + o, ws_->blk_hcnt_.data() + o);
   }
   for (int r = 0; r < rows; ++r) {
     const std::size_t o = static_cast<std::size_t>(r) * nb;
-    const std::int32_t* zero = blk_zero_.data();
+    const std::int32_t* zero = ws_->blk_zero_.data();
     const bool above = r > 0, below = r + 1 < rows;
-    row_has_ref_[static_cast<std::size_t>(r)] = blockMeans(nb, above ? blk_hsum_.data() + o - nb : zero, blk_hsum_.data() + o,
-               below ? blk_hsum_.data() + o + nb : zero, above ? blk_hcnt_.data() + o - nb : zero,
-               blk_hcnt_.data() + o, below ? blk_hcnt_.data() + o + nb : zero, blk_ref_.data() + o);
+    ws_->row_has_ref_[static_cast<std::size_t>(r)] = blockMeans(nb, above ? ws_->blk_hsum_.data() + o - nb : zero, ws_->blk_hsum_.data() + o,
+               below ? ws_->blk_hsum_.data() + o + nb : zero, above ? ws_->blk_hcnt_.data() + o - nb : zero,
+               ws_->blk_hcnt_.data() + o, below ? ws_->blk_hcnt_.data() + o + nb : zero, ws_->blk_ref_.data() + o);
   }
   // Relabel, bands of columns (whole blocks), each from the top row down.
   forBands(nb, p.threads, [&](int b0, int b1) {
     const int c0 = b0 * kBlockCols, c1 = std::min(b1 * kBlockCols, cols), n = c1 - c0;
-    const float* edge_d = edge_d_.data() + c0;
-    float* ref_c = ref_c_.data() + c0;  // this band's columns
+    const float* edge_d = ws_->edge_d_.data() + c0;
+    float* ref_c = ws_->ref_c_.data() + c0;  // this band's columns
     for (int r = 0; r < rows; ++r) {
-      if (row_has_ref_[static_cast<std::size_t>(r)] == 0) {  // no block of the row has a mean: nothing changes
+      if (ws_->row_has_ref_[static_cast<std::size_t>(r)] == 0) {  // no block of the row has a mean: nothing changes
         runObstaclesRow(n, res.labels.ptr<std::uint8_t>(r) + c0);
         continue;
       }
@@ -313,14 +314,14 @@ void FreeSpaceDetector::neighbourhoodGround() {
                                p.height_noise,
                                p.max_gradient,
                                res.z_target.ptr<float>(r) + c0,
-                               dist_.ptr<float>(r) + c0,
+                               ws_->dist_.ptr<float>(r) + c0,
                                below ? res.z_target.ptr<float>(r + 1) + c0 : edge_d,
-                               below ? dist_.ptr<float>(r + 1) + c0 : edge_d,
+                               below ? ws_->dist_.ptr<float>(r + 1) + c0 : edge_d,
                                above ? res.z_target.ptr<float>(r - 1) + c0 : edge_d,
-                               above ? dist_.ptr<float>(r - 1) + c0 : edge_d,
-                               above ? res.labels.ptr<std::uint8_t>(r - 1) + c0 : edge_lab_.data() + c0,
+                               above ? ws_->dist_.ptr<float>(r - 1) + c0 : edge_d,
+                               above ? res.labels.ptr<std::uint8_t>(r - 1) + c0 : ws_->edge_lab_.data() + c0,
                                res.labels.ptr<std::uint8_t>(r) + c0};
-      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
+      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, ws_->blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
                    ref_c);
       neighbourhoodRow(q, n, ref_c);
     }
@@ -337,8 +338,8 @@ float FreeSpaceDetector::estimateGroundHeight() {
   const detail::HeightHistogram shape = detail::histogramFor(p);  // as detect() counted it
   const int bins = shape.bins;
   const std::size_t stride = shape.stride();
-  std::uint32_t* hist = hist_.data();
-  const std::size_t copies = hist_.size() / stride;  // bands x kHistogramCopies
+  std::uint32_t* hist = ws_->hist_.data();
+  const std::size_t copies = ws_->hist_.size() / stride;  // bands x kHistogramCopies
   for (std::size_t k = 1; k < copies; ++k) {
     for (int b = 0; b < bins; ++b) hist[b] += hist[stride * k + static_cast<std::size_t>(b)];
   }
@@ -351,12 +352,12 @@ float FreeSpaceDetector::estimateGroundHeight() {
 void FreeSpaceDetector::closeStepRuns(float min_length, int c_begin, int c_end, std::uint8_t obstacle) {
   Result& res = result_;
   const int rows = res.labels.rows, n = c_end - c_begin;
-  if (std::none_of(col_has_run_.begin() + c_begin, col_has_run_.begin() + c_end, [](std::uint8_t h) { return h; })) {
+  if (std::none_of(ws_->col_has_run_.begin() + c_begin, ws_->col_has_run_.begin() + c_end, [](std::uint8_t h) { return h; })) {
     return;  // no column of this band stepped up: nothing tentative, nothing closing a run
   }
-  std::uint8_t* open = col_open_.data() + c_begin;
-  const float* lo = col_lo_.data() + c_begin;
-  const float* hi = col_hi_.data() + c_begin;
+  std::uint8_t* open = ws_->col_open_.data() + c_begin;
+  const float* lo = ws_->col_lo_.data() + c_begin;
+  const float* hi = ws_->col_hi_.data() + c_begin;
   // Runs still open at the top end there (no step back down: never an object by that rule).
   std::uint8_t* to = open;  // reused: the decision each column starts the downward sweep with
   for (int c = 0; c < n; ++c) {

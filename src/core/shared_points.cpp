@@ -1,6 +1,7 @@
 // Method local, projected clouds: the shared points' window test (shared_points.hpp) and
 // FreeSpaceDetector::promoteSharedPoints.
 #include "hfsd/free_space_detector.hpp"
+#include "detector_workspace.hpp"
 #include "simd.hpp"
 #include "local_stages.hpp"
 #include "shared_points.hpp"
@@ -120,8 +121,8 @@ std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sens
   const Eigen::Matrix<float, 1, 4> zrow = sensor_to_target.matrix().row(2);
   const detail::SharedWindow w{res.image.shared.data(),
                                res.image.point_pixel.data(),
-                               ground_z_.ptr<float>(0),
-                               ground_z_.step1(),
+                               ws_->ground_z_.ptr<float>(0),
+                               ws_->ground_z_.step1(),
                                res.image.rows(),
                                res.image.cols(),
                                {zrow(0), zrow(1), zrow(2), zrow(3)},

@@ -3,6 +3,7 @@
 // ground's surface"). Runs on the final labels and changes nothing but kGround -> kTerrain,
 // so the ground / obstacle split is the same with or without it.
 #include "hfsd/free_space_detector.hpp"
+#include "detector_workspace.hpp"
 #include "simd.hpp"
 
 #include <algorithm>
@@ -118,6 +119,12 @@ const std::uint8_t* organizedPoint(const CloudView& cloud, bool transposed, int 
 }  // namespace
 
 void FreeSpaceDetector::classifySurface(const CloudView& cloud) {
+  // The workspace's buffers of this stage, by their names.
+  auto &sg_rough_ = ws_->sg_rough_, &sg_nrough_ = ws_->sg_nrough_, &sg_int_ = ws_->sg_int_, &sg_nint_ = ws_->sg_nint_;
+  auto &sg_ground_ = ws_->sg_ground_, &s_row_v_ = ws_->s_row_v_, &s_row_w_ = ws_->s_row_w_, &s_row_i_ = ws_->s_row_i_;
+  auto &s_row_g_ = ws_->s_row_g_;
+  auto& sg_terrain_ = ws_->sg_terrain_;
+  const cv::Mat& dist_ = ws_->dist_;
   Result& res = result_;
   res.n_terrain = 0;
   res.reference_intensity = 0.0F;
