@@ -69,6 +69,25 @@ else()
   set(HFSD_INSTALL_CMAKE ${CMAKE_INSTALL_LIBDIR}/cmake/hfsd)
 endif()
 
+# Only include/hfsd is public. Each library below builds one part of src/ and sees its own
+# headers only; its users in the package see that part's headers ("io/...", "sim/...") and
+# nothing else of src/: hfsd_part_headers(target part) gives `target` a folder in the build
+# tree that holds src/<part> alone (a link), as its include directory.
+function(hfsd_part_headers target part)
+  set(dir ${PROJECT_BINARY_DIR}/part_include/${target})
+  get_filename_component(parent ${dir}/${part} DIRECTORY)
+  file(MAKE_DIRECTORY ${parent})
+  if(NOT EXISTS ${dir}/${part})
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/src/${part} ${dir}/${part} SYMBOLIC)
+  endif()
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL INTERFACE_LIBRARY)
+    target_include_directories(${target} INTERFACE $<BUILD_INTERFACE:${dir}>)
+  else()
+    target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${dir}>)
+  endif()
+endfunction()
+
 # ---------------------------------------------------------------- core (no ROS)
 add_library(hfsd_core
   src/core/cloud_view.cpp
@@ -90,6 +109,8 @@ add_library(hfsd_core
 )
 # OpenCV's include directories come with its imported targets (${OpenCV_LIBS}).
 target_include_directories(hfsd_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+# Its internal headers sit next to its sources (src/core/*.hpp, included as "simd.hpp"): no
+# include directory of src/ at all.
 target_include_directories(hfsd_core SYSTEM PUBLIC ${EIGEN3_INCLUDE_DIR})
 target_link_libraries(hfsd_core PUBLIC ${OpenCV_LIBS})
 set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -99,9 +120,15 @@ set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # and the paper mode stay bit-exact.
 target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)
 
+# The core's SIMD helpers (src/core/simd.hpp: target_clones, AVX2 / AVX-512 paths) for the
+# parts that need them: "core/simd.hpp" and no other header of the core.
+add_library(hfsd_simd INTERFACE)
+hfsd_part_headers(hfsd_simd core/simd.hpp)
+target_link_libraries(hfsd_core PRIVATE $<BUILD_INTERFACE:hfsd_simd>)
+
 # ROS-free reading and writing (KITTI .bin/.label, PCD, packed points), private headers src/io/*.hpp.
 add_library(hfsd_io STATIC src/io/points.cpp src/io/kitti.cpp src/io/pcd.cpp)
-target_include_directories(hfsd_io PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "io/..."
+hfsd_part_headers(hfsd_io io)  # "io/..."
 target_include_directories(hfsd_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(hfsd_io PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(hfsd_io PUBLIC hfsd_core PRIVATE hfsd_pcl ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES})

@@ -15,8 +15,8 @@ add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid
             src/ros/nodelet_settings.cpp src/ros/nodelet_config.cpp src/ros/nodelet_outputs.cpp
             src/ros/nodelet_cloud.cpp src/ros/nodelet_diagnostics.cpp)
 add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_config: hfsd/HFSDConfig.h
-target_include_directories(hfsd_ros_conversion PUBLIC ${PROJECT_SOURCE_DIR}/src)  # "ros/..." (private headers)
-target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES})
+hfsd_part_headers(hfsd_ros_conversion ros)  # "ros/..." (private headers)
+target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES} PRIVATE hfsd_simd)  # AVX2 map
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(TARGET hfsd_bench)
   # hfsd_bench times the nodelet's per-cloud path through the same functions.

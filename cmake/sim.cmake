@@ -7,7 +7,7 @@ add_library(hfsd_sim STATIC
   src/sim/pack.cpp
 )
 target_link_libraries(hfsd_sim PUBLIC hfsd_core hfsd_io)
-target_include_directories(hfsd_sim PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "sim/..."
+hfsd_part_headers(hfsd_sim sim)  # "sim/..."
 set_target_properties(hfsd_sim PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The executable's target name cannot be `hfsd_sim` (the library has it); the file is.

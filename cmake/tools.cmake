@@ -10,14 +10,14 @@ add_library(hfsd_eval_lib STATIC
   src/tools/eval/cli.cpp
   src/tools/eval/breakdown.cpp
 )
-target_include_directories(hfsd_eval_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "tools/eval/..."
+hfsd_part_headers(hfsd_eval_lib tools/eval)  # "tools/eval/..."
 target_include_directories(hfsd_eval_lib SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(hfsd_eval_lib PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(hfsd_eval_lib PUBLIC hfsd_core hfsd_io ${OpenCV_LIBS} PRIVATE
   ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} ${PCL_SAMPLE_CONSENSUS_LIBRARIES} ${PCL_SEGMENTATION_LIBRARIES})
 set_target_properties(hfsd_eval_lib PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Simulated inputs (--sim) for both tools.
-target_link_libraries(hfsd_eval_lib PRIVATE hfsd_sim)
+target_link_libraries(hfsd_eval_lib PUBLIC hfsd_sim)  # tools/eval/frame.hpp names sim/defaults.hpp
 
 foreach(tool hfsd_eval hfsd_bench)
   add_executable(${tool} src/tools/${tool}.cpp)
