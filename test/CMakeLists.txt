@@ -24,6 +24,7 @@ endfunction()
 
 # ---------------------------------------------------------------- core, simulator, tools
 hfsd_gtest(test_core hfsd_core)
+target_include_directories(test_core PRIVATE ${PROJECT_SOURCE_DIR}/src)  # the fused normals kernel ("core/...")
 hfsd_gtest(test_params hfsd_core)        # the parameter table against cfg, yaml, README, core checks
 hfsd_gtest(test_robustness hfsd_core)    # bad input the core must survive (no valid return, huge clouds)
 hfsd_gtest(test_memory hfsd_core)        # its own executable: peak RSS while a hostile cloud is refused

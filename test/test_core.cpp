@@ -9,6 +9,7 @@
 
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/surface_normals.hpp"
+#include "core/normals_in_target.hpp"  // the fused kernel (internal)
 
 namespace {
 
@@ -434,9 +435,9 @@ void expectFusedKernelMatchesReference(int rows, int cols) {
   cv::Mat ref_n, ref_has;
   hfsd::computeSurfaceNormals(img, ref_n, ref_has);
   cv::Mat nz, has, zt, n3;
-  hfsd::computeNormalsInTarget(img, T, nz, has, zt, &n3);
+  hfsd::detail::computeNormalsInTarget(img, T, {}, {nz, has, zt, &n3});
   cv::Mat nz2, has2, zt2, dist;  // the variant the local method runs: distances, no normals
-  hfsd::computeNormalsInTarget(img, T, nz2, has2, zt2, nullptr, 0.0F, &dist);
+  hfsd::detail::computeNormalsInTarget(img, T, {}, {nz2, has2, zt2, nullptr, &dist});
   int with_normal = 0;
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {

@@ -49,10 +49,13 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
     ws_->hist_.assign(bands * detail::kHistogramCopies * hist.stride(), 0);
     hist.counts = ws_->hist_.data();
   }
-  detail::computeNormalsInTarget(res.image, sensor_to_target, res.normal_z, res.has_normal, res.z_target,
-                                 params_.keep_normals ? &res.normals : nullptr,
-                                 local ? params_.stencil_range_ratio : 0.0F, local ? &ws_->dist_ : nullptr,
-                                 params_.threads, histogram ? &hist : nullptr);
+  detail::NormalsOptions options;
+  options.max_range_ratio = local ? params_.stencil_range_ratio : 0.0F;
+  options.threads = params_.threads;
+  const detail::NormalsOutputs outputs{res.normal_z, res.has_normal, res.z_target,
+                                       params_.keep_normals ? &res.normals : nullptr, local ? &ws_->dist_ : nullptr,
+                                       histogram ? &hist : nullptr};
+  detail::computeNormalsInTarget(res.image, sensor_to_target, options, outputs);
   if (!params_.keep_normals) res.normals.release();
   timer.lap("normals");
   res.labels.create(res.image.rows(), res.image.cols(), CV_8U);

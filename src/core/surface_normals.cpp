@@ -176,9 +176,16 @@ HFSD_SIMD_CLONES void histogramBins(const float* __restrict d, const float* __re
 
 namespace detail {
 
-void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance, int threads, const HeightHistogram* histogram) {
+void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target,
+                            const NormalsOptions& options, const NormalsOutputs& out) {
+  cv::Mat& normal_z = out.normal_z;
+  cv::Mat& has_normal = out.has_normal;
+  cv::Mat& z_target = out.z_target;
+  cv::Mat* const normals = out.normals;
+  cv::Mat* const horizontal_distance = out.horizontal_distance;
+  const HeightHistogram* const histogram = out.histogram;
+  const float max_range_ratio = options.max_range_ratio;
+  const int threads = options.threads;
   const int rows = image.rows(), cols = image.cols();
   for (const cv::Mat* m : {&image.y, &image.z, &image.range, &image.valid}) {
     if (m->rows != rows || m->cols != cols || !m->isContinuous()) {
@@ -242,12 +249,5 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
 }
 
 }  // namespace detail
-
-void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& sensor_to_target, cv::Mat& normal_z,
-                            cv::Mat& has_normal, cv::Mat& z_target, cv::Mat* normals, float max_range_ratio,
-                            cv::Mat* horizontal_distance, int threads) {
-  detail::computeNormalsInTarget(image, sensor_to_target, normal_z, has_normal, z_target, normals, max_range_ratio,
-                                 horizontal_distance, threads, nullptr);
-}
 
 }  // namespace hfsd
