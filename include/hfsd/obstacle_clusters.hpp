@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/stage_times.hpp"
 
 namespace hfsd {
 
@@ -75,16 +76,18 @@ class ObstacleClusterer {
   const ClusterResult& result() const { return out_; }
 
   /// Wall time of each stage of the last cluster() (steady_clock, ms), for diagnostics and
-  /// hfsd_bench.
-  struct StageTimes {
-    double members = 0.0;   ///< obstacle pixels within the height band
-    double labels = 0.0;    ///< links and labels, scanning the image
-    double geometry = 0.0;  ///< groups, ids, pixel ids and the clusters' boxes and centroids
-    double points = 0.0;    ///< ids of the input points
-  };
+  /// hfsd_bench: "members" (obstacle pixels within the height band), "labels" (links and
+  /// labels, scanning the image), "geometry" (groups, ids, pixel ids and the clusters' boxes
+  /// and centroids), "points" (ids of the input points).
   const StageTimes& stageMs() const { return stage_ms_; }
 
  private:
+  // cluster()'s stages: members, labels (returns how many), geometry, points.
+  void findMembers(const Result& result);
+  std::int32_t labelMembers(const Result& result, bool wrap_columns);
+  void clusterGeometry(const Result& result, const Eigen::Isometry3f& sensor_to_target, std::int32_t n_labels);
+  void clusterPoints(const Result& result);
+
   ClusterParams params_;
   ClusterResult out_;
   std::vector<std::uint8_t> member_;    // per pixel: 1 an obstacle pixel that takes part

@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/stage_times.hpp"
 
 namespace hfsd {
 
@@ -122,13 +123,9 @@ class OccupancyGridBuilder {
   const std::vector<DropEdge>& dropEdges() const { return edges_; }
 
   /// Wall time of each stage of the last build() (steady_clock, ms), for diagnostics and
-  /// hfsd_bench.
-  struct StageTimes {
-    double clear = 0.0;  ///< grid geometry, marks cleared, per-column state
-    double walk = 0.0;   ///< the column walk, row by row (ray casting excluded)
-    double rays = 0.0;   ///< the ray casting (cells freed along segments)
-    double cells = 0.0;  ///< cell values from the marks
-  };
+  /// hfsd_bench: "clear" (grid geometry, marks cleared, per-column state), "walk" (the column
+  /// walk, row by row, ray casting excluded), "rays" (the ray casting: cells freed along
+  /// segments), "cells" (cell values from the marks).
   const StageTimes& stageMs() const { return stage_ms_; }
 
  private:
@@ -141,6 +138,14 @@ class OccupancyGridBuilder {
     std::unique_ptr<detail::RayCaster> caster;
     std::unique_ptr<detail::RayCaster> terrain;  // segments ending on terrain (GridParams::terrain)
   };
+
+  // build()'s stages: clear (returns whether freed cells are split by surface), walk (with
+  // the rays), cells.
+  bool clearStage(const Result& result, const Eigen::Isometry3f& sensor_to_grid);
+  void walkStage(const Result& result, const Eigen::Isometry3f& sensor_to_grid, bool split);
+  void cellStage(bool split);
+  // The walk: column c's ground ended in a drop before (x, y, z); (sx, sy) the sensor's cell.
+  void markDrop(int c, float x, float y, float z, float sx, float sy);
 
   GridParams params_;
   FreeSpaceGrid grid_;

@@ -1,8 +1,9 @@
 // The ground's surface class (method local, the last stage): ground pixels become kTerrain
 // where the ground is rough or brighter than the surface under the vehicle (Params, "the
-// ground's surface"). Runs on the final labels and changes nothing but kGround -> kTerrain,
-// so the ground / obstacle split is the same with or without it.
+// ground's surface"), and low, rough, gently sloped obstacle pixels become kTerrain too
+// (rough ground the column walk rejected). Nothing becomes kGround (paved).
 #include "hfsd/free_space_detector.hpp"
+#include "detector_workspace.hpp"
 #include "simd.hpp"
 
 #include <algorithm>
@@ -249,45 +250,104 @@ const std::uint8_t* organizedPoint(const CloudView& cloud, bool transposed, int 
 
 }  // namespace
 
-void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
-  Result& res = result_;
-  res.n_terrain = 0;
-  res.reference_intensity = 0.0F;
-  const int rows = res.image.rows(), cols = res.image.cols();
-  if (!params_.terrain_class || rows == 0 || cols == 0) return;
-  const int gc = groupCols(cols), k = std::max(1, gc / 2);
-  const int groups = (cols + gc - 1) / gc;
-  const std::size_t n_cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(groups);
-  const float thr = params_.terrain_roughness, cap = kRoughCap * thr;
-  const bool use_intensity = cloud.intensity.present && params_.terrain_intensity_power > 0;
-  const float ref_range = params_.terrain_reference_range;
-  const bool projected = res.image.projected;
-  const bool transposed = !projected && !res.image.identity;
-  const std::int32_t* pixel_point = projected ? res.image.pixel_point.ptr<std::int32_t>() : nullptr;
-  const bool single_row = cloud.height == 1;
+// classifySurface's state and stages: the cues per row, the decisions per group, rough
+// ground kept as terrain, the labels.
+struct FreeSpaceDetector::SurfacePass {
+  SurfacePass(FreeSpaceDetector& d, const CloudView& c, const Eigen::Isometry3f& t);
+  void cues();
+  void decide();
+  void keepRoughGround();
+  void label();
 
+  Result& res;
+  const Params& params_;
+  const CloudView& cloud;
+  const Eigen::Isometry3f& sensor_to_target;
+  const cv::Mat& dist_;
+  // the workspace's buffers of this stage, by their names
+  std::vector<float>&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_, &s_row_v_, &s_row_w_, &s_row_i_,
+      &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &sg_gz_, &sg_mz_, &s_row_gz_;
+  std::vector<std::uint8_t>&sg_terrain_, &s_flat_mask_;
+  // the image and the parameters
+  int rows, cols, gc, k, groups;
+  std::size_t n_cells, nc;
+  float thr, cap, ref_range, nz_min;
+  bool use_intensity, projected, transposed, single_row, lenient, by_pixel;
+  const std::int32_t* pixel_point;
+  float *V, *W, *I, *G, *GR, *NI, *NN, *GZ;  // one row's buffers
+  std::uint8_t* out;                          // the point labels
+  std::size_t n;
+  // from the cues: the intensity relative to the reference, its power
+  bool relative = false;
+  float inv_ref = 0.0F;
+  int power = 0;
+  std::size_t n_lenient = 0;  // obstacle points kept as terrain
+};
+
+FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudView& c, const Eigen::Isometry3f& t)
+    : res(d.result_),
+      params_(d.params_),
+      cloud(c),
+      sensor_to_target(t),
+      dist_(d.ws_->dist_),
+      sg_rough_(d.ws_->sg_rough_),
+      sg_nrough_(d.ws_->sg_nrough_),
+      sg_int_(d.ws_->sg_int_),
+      sg_nint_(d.ws_->sg_nint_),
+      sg_ground_(d.ws_->sg_ground_),
+      s_row_v_(d.ws_->s_row_v_),
+      s_row_w_(d.ws_->s_row_w_),
+      s_row_i_(d.ws_->s_row_i_),
+      s_row_g_(d.ws_->s_row_g_),
+      s_row_gr_(d.ws_->s_row_gr_),
+      s_row_ni_(d.ws_->s_row_ni_),
+      s_row_nn_(d.ws_->s_row_nn_),
+      sg_gz_(d.ws_->sg_gz_),
+      sg_mz_(d.ws_->sg_mz_),
+      s_row_gz_(d.ws_->s_row_gz_),
+      sg_terrain_(d.ws_->sg_terrain_),
+      s_flat_mask_(d.ws_->s_flat_mask_) {
+  rows = res.image.rows();
+  cols = res.image.cols();
+  gc = groupCols(cols);
+  k = std::max(1, gc / 2);
+  groups = (cols + gc - 1) / gc;
+  n_cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(groups);
+  nc = static_cast<std::size_t>(cols);
+  thr = params_.terrain_roughness;
+  cap = kRoughCap * thr;
+  ref_range = params_.terrain_reference_range;
+  nz_min = params_.normal_z_min;
+  use_intensity = cloud.intensity.present && params_.terrain_intensity_power > 0;
+  projected = res.image.projected;
+  transposed = !projected && !res.image.identity;
+  single_row = cloud.height == 1;
+  lenient = kLenientHeight > 0.0F;
+  by_pixel = projected || res.image.identity;
+  pixel_point = projected ? res.image.pixel_point.ptr<std::int32_t>() : nullptr;
   // Every cell is written below (group sums, then decisions): no clearing.
   for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->resize(n_cells);
   sg_terrain_.resize(n_cells);
-  const std::size_t nc = static_cast<std::size_t>(cols);
-  for (std::vector<float>* s : {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_}) {
+  for (std::vector<float>* s : {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &s_row_gz_}) {
     s->resize(nc);
   }
-  float* const V = s_row_v_.data();
-  float* const W = s_row_w_.data();
-  float* const I = s_row_i_.data();
-  float* const G = s_row_g_.data();
-  float* const GR = s_row_gr_.data();
-  float* const NI = s_row_ni_.data();
-  float* const NN = s_row_nn_.data();
-  s_row_gz_.resize(nc);
-  float* const GZ = s_row_gz_.data();
-  const bool lenient = kLenientHeight > 0.0F;
-  const float nz_min = params_.normal_z_min;
+  V = s_row_v_.data();
+  W = s_row_w_.data();
+  I = s_row_i_.data();
+  G = s_row_g_.data();
+  GR = s_row_gr_.data();
+  NI = s_row_ni_.data();
+  NN = s_row_nn_.data();
+  GZ = s_row_gz_.data();
   if (lenient) {
     for (std::vector<float>* s : {&sg_gz_, &sg_mz_}) s->resize(n_cells);
   }
+  out = res.point_labels.data();
+  n = res.point_labels.size();
+}
 
+// Stage 1: the cues of each row, summed per group, and the reference intensity.
+void FreeSpaceDetector::SurfacePass::cues() {
   // Where the intensities are: a projected image has them in its intensity plane
   // (buildRangeImage, wantsIntensity); an organized cloud's float32 field at aligned offsets is
   // read as floats (the loops vectorise); any other layout point by point.
@@ -360,12 +420,16 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Iso
     near_sum += near_lanes[e];
   }
   const std::size_t ref_n = static_cast<std::size_t>(near_sum);
-  const bool relative = use_intensity && ref_n > 0 && ref_sum > 0.0;
+  relative = use_intensity && ref_n > 0 && ref_sum > 0.0;
   const float ref = relative ? static_cast<float>(ref_sum / static_cast<double>(ref_n)) : 0.0F;
   res.reference_intensity = ref;
-  const float inv_ref = relative ? 1.0F / ref : 0.0F;
-  const int power = relative ? params_.terrain_intensity_power : 0;
+  inv_ref = relative ? 1.0F / ref : 0.0F;
+  power = relative ? params_.terrain_intensity_power : 0;
 
+}
+
+// Stage 2: the decisions per group; the window's mean ground height, the raised flat obstacles.
+void FreeSpaceDetector::SurfacePass::decide() {
   // 2. Per group: the window's cues (3 rows, then 5 groups, wrapping across the seam when the
   // row is wide enough) and the decision.
   const bool wraps = groups >= 2 * kWindowGroups + 1;
@@ -416,17 +480,16 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Iso
     }
   }
 
-  std::uint8_t* out = res.point_labels.data();
-  const std::size_t n = res.point_labels.size();
-  const bool by_pixel = projected || res.image.identity;
+}
 
+// Stage 2b: low, rough obstacle pixels back to the ground, as terrain.
+void FreeSpaceDetector::SurfacePass::keepRoughGround() {
   // 2b. Rough ground kept as ground: an obstacle pixel within kLenientHeight of its window's
   // mean ground height, rough along its ring, not flat, on a surface no steeper than
   // kLenientSlope towards its nearer neighbour and its two farther ones in the column (a wall,
   // a trunk or a car's side rises steeply from its foot) becomes terrain (lenientRow), and its
   // own point with it (projected: the pixel's; organized: the point itself); a point sharing
   // the pixel where its own height is within kLenientHeight too.
-  std::size_t n_lenient = 0;
   if (lenient) {
     std::fill(NI, NI + cols, -1.0F);  // a row of no returns beyond the image's edge
     std::fill(NN, NN + cols, 0.0F);
@@ -490,6 +553,10 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Iso
     res.n_obstacle -= n_lenient;
   }
 
+}
+
+// Stage 3: the pixels' and the points' labels.
+void FreeSpaceDetector::SurfacePass::label() {
   // 3. Labels: the pixels, and with them the points labelled kGround on a terrain pixel. A
   // projected pixel's own point took its label; the points sharing it are visited after.
   std::size_t n_terrain = 0;
@@ -533,6 +600,17 @@ void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Iso
     n_terrain = terrainPoints(n, res.image.point_pixel.data(), res.labels.ptr<std::uint8_t>(), out);
   }
   res.n_terrain = n_terrain + n_lenient;
+}
+
+void FreeSpaceDetector::classifySurface(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target) {
+  result_.n_terrain = 0;
+  result_.reference_intensity = 0.0F;
+  if (!params_.terrain_class || result_.image.rows() == 0 || result_.image.cols() == 0) return;
+  SurfacePass pass(*this, cloud, sensor_to_target);
+  pass.cues();
+  pass.decide();
+  pass.keepRoughGround();
+  pass.label();
 }
 
 }  // namespace hfsd
