@@ -94,6 +94,14 @@ set_target_properties(hfsd_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # and the paper mode stay bit-exact.
 target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)
 
+# The ROS layer's parameter rows (src/ros/nodelet_params.*: the wrapper's, the fusion
+# nodelet's), plain C++: the nodelets, hfsd_node, the generator of the derived files and the
+# tests use them, with or without catkin.
+add_library(hfsd_nodelet_params STATIC src/ros/nodelet_params.cpp)
+target_include_directories(hfsd_nodelet_params PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "ros/..."
+target_link_libraries(hfsd_nodelet_params PUBLIC hfsd_core)
+set_target_properties(hfsd_nodelet_params PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
 # ROS-free reading and writing (KITTI .bin/.label, PCD, packed points), private headers src/io/*.hpp.
 add_library(hfsd_io STATIC src/io/points.cpp src/io/kitti.cpp src/io/pcd.cpp)
 target_include_directories(hfsd_io PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "io/..."

@@ -16,7 +16,7 @@ add_library(hfsd_ros_conversion STATIC src/ros/cloud_conversion.cpp src/ros/grid
             src/ros/nodelet_cloud.cpp src/ros/nodelet_diagnostics.cpp)
 add_dependencies(hfsd_ros_conversion ${PROJECT_NAME}_gencfg)  # nodelet_config: hfsd/HFSDConfig.h
 target_include_directories(hfsd_ros_conversion PUBLIC ${PROJECT_SOURCE_DIR}/src)  # "ros/..." (private headers)
-target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_core hfsd_io ${catkin_LIBRARIES})
+target_link_libraries(hfsd_ros_conversion PUBLIC hfsd_nodelet_params hfsd_core hfsd_io ${catkin_LIBRARIES})
 set_target_properties(hfsd_ros_conversion PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(TARGET hfsd_bench)
   # hfsd_bench times the nodelet's per-cloud path through the same functions.
@@ -34,7 +34,7 @@ add_dependencies(hfsd_nodelet ${PROJECT_NAME}_gencfg)
 # hfsd_node: the detector nodelet loaded in-process by nodelet::Loader, for users without a
 # manager (found through pluginlib like any nodelet, so it needs hfsd_nodelet built).
 add_executable(hfsd_node src/ros/hfsd_node.cpp)
-target_link_libraries(hfsd_node PRIVATE hfsd_core ${catkin_LIBRARIES})  # hfsd_core: --help lists the table
+target_link_libraries(hfsd_node PRIVATE hfsd_nodelet_params hfsd_core ${catkin_LIBRARIES})  # --help lists the table
 add_dependencies(hfsd_node hfsd_nodelet)
 
 # hfsd_manager_check: hfsd.launch reports a manager:= that does not exist.

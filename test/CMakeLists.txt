@@ -24,7 +24,7 @@ endfunction()
 
 # ---------------------------------------------------------------- core, simulator, tools
 hfsd_gtest(test_core hfsd_core)
-hfsd_gtest(test_params hfsd_core)        # the parameter table against cfg, yaml, README, core checks
+hfsd_gtest(test_params hfsd_param_files hfsd_nodelet_params hfsd_core)  # the tables against cfg, yaml, README, core checks
 hfsd_gtest(test_robustness hfsd_core)    # bad input the core must survive (no valid return, huge clouds)
 hfsd_gtest(test_memory hfsd_core)        # its own executable: peak RSS while a hostile cloud is refused
 hfsd_gtest(test_simd hfsd_core)          # hand-written AVX-512 paths against the portable loops

@@ -207,7 +207,7 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
       for (const bool in_sensor_frame : {false, true}) {
         SCOPED_TRACE(std::string(sensor) + (organized ? " organized" : " dense") +
                      (in_sensor_frame ? " sensor frame" : " target frame"));
-        hfsd::Settings s = hfsd::settingsFrom(hfsd::ParamSet());
+        hfsd::Settings s = hfsd::settingsFrom(hfsd::NodeletParams());
         s.target_frame = "vehicle/base_link_of_the_test_robot";
         s.organized_output = organized;
         s.output_in_sensor_frame = in_sensor_frame;
@@ -262,7 +262,7 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
 
 TEST(OutputPool, HeldMessagesAreNeverWrittenAgain) {
   const Clouds c = makeClouds("os0-128", "os_sensor");
-  hfsd::Settings s = hfsd::settingsFrom(hfsd::ParamSet());
+  hfsd::Settings s = hfsd::settingsFrom(hfsd::NodeletParams());
   hfsd::Params p = s.params;
   p.sensor = sim::sensorSpec("os0-128").model;
   Path path(p);
@@ -300,7 +300,7 @@ TEST(OutputPool, IndexOutputsNameTheGroundAndObstaclePoints) {
     spec.layout = organized_input ? sim::Layout::Organized : sim::Layout::Unorganized;
     PointCloud2 in = toMsg(sim::pack(sim::simulate(sim::makeScene("hall", 1), spec, sim::SimOptions()),
                                      sim::PointLayout::OusterRos48), "/os_sensor");
-    hfsd::Settings s = hfsd::settingsFrom(hfsd::ParamSet());
+    hfsd::Settings s = hfsd::settingsFrom(hfsd::NodeletParams());
     s.output_in_sensor_frame = true;  // the outputs' bytes are the input's
     hfsd::Params p = s.params;
     p.sensor = spec.model;

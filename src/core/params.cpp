@@ -2,10 +2,10 @@
 
 #include <cmath>
 #include <map>
-#include <utility>
 #include <sstream>
 
 #include "hfsd/cloud_view.hpp"
+#include "hfsd/param_table.hpp"
 
 namespace hfsd {
 namespace {
@@ -46,6 +46,9 @@ SensorModel sensorPreset(const std::string& name) {
 std::string checkParams(const Params& p) {
   std::ostringstream s;
   const auto finite = [](float v) { return std::isfinite(v); };
+  // The resolved sensor geometry (the table's rows, cols, fov_up, fov_down are overrides of a
+  // preset, 0 = the preset's), then every detector row's range or choices (the table's,
+  // hfsd/param_table.hpp), then what one row's range cannot say.
   if (p.sensor.rows <= 0 || p.sensor.rows > 4096) {
     s << "rows " << p.sensor.rows << " must be in [1, 4096]";
   } else if (p.sensor.cols < 3 || p.sensor.cols > 65536) {
@@ -60,46 +63,13 @@ std::string checkParams(const Params& p) {
       << " must be finite and within [-90, 90] degrees";
   } else if (p.sensor.fov_up_deg <= p.sensor.fov_down_deg) {
     s << "fov_up " << p.sensor.fov_up_deg << " must be greater than fov_down " << p.sensor.fov_down_deg;
-  } else if (!finite(p.min_range) || p.min_range < 0.0F) {
-    s << "min_range " << p.min_range << " must be >= 0";
-  } else if (!(p.max_range > p.min_range) || std::isnan(p.max_range)) {
-    s << "max_range " << p.max_range << " must be greater than min_range " << p.min_range;
-  } else if (!finite(p.normal_z_min) || p.normal_z_min < 0.0F || p.normal_z_min > 1.0F) {
-    s << "normal_z_min " << p.normal_z_min << " must be in [0, 1]";
-  } else if (!finite(p.sigma_factor) || p.sigma_factor <= 0.0F) {
-    s << "sigma_factor " << p.sigma_factor << " must be > 0";
-  } else if (!finite(p.ground_height) || std::abs(p.ground_height) > 100.0F) {
-    s << "ground_height " << p.ground_height << " must be finite, |value| <= 100 m";
-  } else if (!finite(p.local_normal_z_min) || p.local_normal_z_min < 0.0F || p.local_normal_z_min > 1.0F) {
-    s << "local_normal_z_min " << p.local_normal_z_min << " must be in [0, 1]";
-  } else if (!finite(p.step_normal_z_min) || p.step_normal_z_min < 0.0F || p.step_normal_z_min > 1.0F) {
-    s << "step_normal_z_min " << p.step_normal_z_min << " must be in [0, 1]";
-  } else if (p.max_points < 1) {
-    s << "max_points " << p.max_points << " must be >= 1";
-  } else if (p.threads < 1 || p.threads > kMaxThreads) {
-    s << "threads " << p.threads << " must be in [1, " << kMaxThreads << "]";
-  } else if (!finite(p.terrain_roughness) || p.terrain_roughness <= 0.0F || p.terrain_roughness > 1.0F) {
-    s << "terrain_roughness " << p.terrain_roughness << " must be in (0, 1] m";
-  } else if (p.terrain_intensity_power < 0 || p.terrain_intensity_power > 4) {
-    s << "terrain_intensity_power " << p.terrain_intensity_power << " must be in [0, 4]";
-  } else if (!finite(p.terrain_reference_range) || p.terrain_reference_range <= 0.0F ||
-             p.terrain_reference_range > 1000.0F) {
-    s << "terrain_reference_range " << p.terrain_reference_range << " must be in (0, 1000] m";
   } else {
-    const std::pair<const char*, float> non_negative[] = {
-        {"tight_tolerance", p.tight_tolerance}, {"height_tolerance", p.height_tolerance},
-        {"tolerance_slope", p.tolerance_slope}, {"step_height", p.step_height},
-        {"reflection_depth", p.reflection_depth}, {"ground_search", p.ground_search},
-        {"min_step_surface", p.min_step_surface}, {"max_gradient", p.max_gradient},
-        {"height_noise", p.height_noise}, {"stencil_range_ratio", p.stencil_range_ratio},
-        {"down_slope", p.down_slope}, {"neighbour_band", p.neighbour_band}};
-    for (const auto& [name, v] : non_negative) {
-      if (!finite(v) || v < 0.0F || v > 100.0F) {
-        s << name << " " << v << " must be in [0, 100]";
-        break;
-      }
-    }
-    if (s.tellp() == 0 && p.stencil_range_ratio != 0.0F && p.stencil_range_ratio < 1.0F) {
+    const std::string range = checkDetectorRanges(p);
+    if (!range.empty()) {
+      s << range;
+    } else if (!(p.max_range > p.min_range)) {
+      s << "max_range " << p.max_range << " must be greater than min_range " << p.min_range;
+    } else if (p.stencil_range_ratio != 0.0F && p.stencil_range_ratio < 1.0F) {
       s << "stencil_range_ratio " << p.stencil_range_ratio << " must be 0 (off) or >= 1";
     }
   }

@@ -68,9 +68,10 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
     // reconfigure server the rest): a refused one is replaced by its default on the server.
     // Also known: what NodeletLazy, diagnostic_updater and hfsd_node's loader read.
     ros::NodeHandle pnh = getPrivateNodeHandle();
-    const ParamSet once = checkPrivateParams(
-        pnh, {"use_multithread_callback", "verbose_connection", "duration_to_warn_no_connection", "diagnostic_period",
-              "num_worker_threads"},
+    const NodeletParams once = checkPrivateParams<NodeletParams>(
+        pnh, nodeletParamTable(), checkNodeletParams,
+        {"use_multithread_callback", "verbose_connection", "duration_to_warn_no_connection", "diagnostic_period",
+         "num_worker_threads"},
         [this](const std::string& e) { NODELET_ERROR("%s", e.c_str()); },
         [this](const std::string& w) { NODELET_WARN("%s", w.c_str()); });
     NodeletLazy::onInit();  // nh_, pnh_ (multi-threaded queue unless ~use_multithread_callback false)
@@ -538,8 +539,8 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
   };
   static thread_local Adding t_adding_;
 
-  int queue_size_ = ParamSet().wrapper.queue_size;
-  int tf_queue_size_ = ParamSet().wrapper.tf_queue_size;
+  int queue_size_ = WrapperParams().queue_size;
+  int tf_queue_size_ = WrapperParams().tf_queue_size;
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   std::unique_ptr<TfFilter> tf_filter_;

@@ -4,17 +4,10 @@
 // (hfsd::fuseGrid), in one frame, centred on the vehicle. Lazy: subscribes to the inputs only
 // while someone subscribes to its own free_space_grid, so the detectors build no grid either.
 //
-// Private parameters (read once at load):
-//   inputs          list of grid topics (required), e.g. [front/free_space_grid, rear/free_space_grid]
-//   frame           output frame, z up (base_link)
-//   centre_frame    the grid is centred on this frame's origin (default: frame; with frame odom:
-//                   base_link)
-//   grid_resolution m (0.1), grid_size m (40)
-//   max_age         s (0.5): an input older than this relative to the newest is left out
-//   fixed_frame     "" (default): each input is transformed into `frame` at its own stamp;
-//                   e.g. odom: moved from its stamp to the output's through odom (a moving
-//                   vehicle whose sensors fire at different times)
-//   tf_queue_size   grids (2) of one input waiting for their transforms at most
+// Private parameters (read once at load): `inputs`, the list of grid topics (required, e.g.
+// [front/free_space_grid, rear/free_space_grid]), and the rows of fusionParamTable()
+// (ros/nodelet_params.*; README "Grid fusion"): frame, centre_frame, fixed_frame,
+// grid_resolution, grid_size, max_age, tf_queue_size.
 //
 // A grid whose transforms are not there yet waits in its input's tf queue
 // (tf2_ros::MessageFilter, as the detector's clouds do), holding no thread; it is fused once
@@ -40,6 +33,7 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "ros/grid_conversion.hpp"
+#include "ros/nodelet_config.hpp"
 
 namespace hfsd {
 
@@ -58,34 +52,30 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
 
  private:
   void onInit() override {
+    // Every private parameter checked (type, range, unknown names) before anything reads it;
+    // a refused one is replaced by its default. Also known: `inputs` (a list, read below),
+    // `tf_timeout` (no longer used, warned below) and what NodeletLazy reads.
+    ros::NodeHandle pnh = getPrivateNodeHandle();
+    const FusionParams p = checkPrivateParams<FusionParams>(
+        pnh, fusionParamTable(), checkFusionParams,
+        {"inputs", "tf_timeout", "use_multithread_callback", "verbose_connection", "duration_to_warn_no_connection"},
+        [this](const std::string& e) { NODELET_ERROR("%s", e.c_str()); },
+        [this](const std::string& w) { NODELET_WARN("%s", w.c_str()); });
     NodeletLazy::onInit();
     if (!pnh_->getParam("inputs", inputs_) || inputs_.empty()) {
       NODELET_FATAL("~inputs (a list of nav_msgs/OccupancyGrid topics) is missing or empty: nothing to fuse");
     }
-    pnh_->param<std::string>("frame", frame_, "base_link");
-    pnh_->param<std::string>("centre_frame", centre_frame_, frame_);
-    pnh_->param<std::string>("fixed_frame", fixed_frame_, "");
-    double resolution = 0.1, size = 40.0;
-    pnh_->param("grid_resolution", resolution, resolution);
-    pnh_->param("grid_size", size, size);
-    pnh_->param("max_age", max_age_, 0.5);
-    int tf_queue_size = 2;
-    pnh_->param("tf_queue_size", tf_queue_size, tf_queue_size);
-    if (tf_queue_size < 1) {
-      NODELET_ERROR("tf_queue_size %d must be >= 1; using 2", tf_queue_size);
-      tf_queue_size = 2;
-    }
+    frame_ = p.frame;
+    centre_frame_ = p.centre_frame.empty() ? p.frame : p.centre_frame;
+    fixed_frame_ = p.fixed_frame;
+    max_age_ = p.max_age;
+    const int tf_queue_size = p.tf_queue_size;
     if (pnh_->hasParam("tf_timeout")) {
       NODELET_WARN("~tf_timeout is not used: a grid waits in its input's tf queue (tf_queue_size) until its "
                    "transforms come");
     }
-    params_.resolution = static_cast<float>(resolution);
-    params_.size = static_cast<float>(size);
-    const std::string problem = checkGridParams(params_);
-    if (!problem.empty()) {
-      NODELET_ERROR("%s; using grid_resolution 0.1, grid_size 40", problem.c_str());
-      params_ = GridParams();
-    }
+    params_.resolution = p.grid.resolution;
+    params_.size = p.grid.size;
     tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
     tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
     // Per input: the output frame, the centre frame (at the grid's stamp: the output's stamp

@@ -15,7 +15,7 @@
 #include <nodelet/loader.h>
 #include <ros/ros.h>
 
-#include "hfsd/param_table.hpp"
+#include "ros/nodelet_params.hpp"
 
 namespace {
 
@@ -26,7 +26,7 @@ void usage(std::FILE* out) {
       "parameters and remappings are the nodelet's. _num_worker_threads:=N sets the loader's threads.\n"
       "Private parameters (defaults; README \"Parameters\"):\n",
       out);
-  for (const hfsd::ParamSpec& s : hfsd::paramTable()) {
+  for (const hfsd::ParamSpec& s : hfsd::nodeletParamTable().specs()) {
     std::fprintf(out, "  _%s:=%s%s%s\n", s.name, *s.default_text ? s.default_text : "''", *s.unit ? "  " : "", s.unit);
   }
   std::fputs("Exit: 0 after a shutdown, 1 the nodelet cannot be loaded, 2 an unknown option or argument.\n", out);

@@ -26,16 +26,17 @@ std::string textOf(const boost::any& v) {
 
 }  // namespace
 
-ParamSet paramSetFrom(const HFSDConfig& config) {
-  ParamSet set;
+NodeletParams paramSetFrom(const HFSDConfig& config) {
+  const ParamTable<NodeletParams>& table = nodeletParamTable();
+  NodeletParams set;
   for (const HFSDConfig::AbstractParamDescriptionConstPtr& d : HFSDConfig::__getParamDescriptions__()) {
     boost::any v;
     d->getValue(config, v);
-    setParam(set, d->name, textOf(v));
+    table.set(set, d->name, textOf(v));
   }
   set.wrapper.target_frame = stripSlash(set.wrapper.target_frame);
   set.wrapper.grid_frame = stripSlash(set.wrapper.grid_frame);
-  const std::string problem = checkParamSet(set);
+  const std::string problem = checkNodeletParams(set);
   if (!problem.empty()) throw InvalidInput(problem);
   return set;
 }
@@ -100,9 +101,16 @@ std::string serverText(const XmlRpc::XmlRpcValue& v, const ParamSpec& s, std::st
   return {};
 }
 
-// Writes `set`'s value of row `s` to the parameter server with the row's type.
-void writeBack(ros::NodeHandle& pnh, const ParamSpec& s, const ParamSet& set) {
-  const std::string text = getParam(set, s.name);
+}  // namespace
+
+bool privateParamText(ros::NodeHandle& pnh, const ParamSpec& s, std::string& text, std::string& why) {
+  XmlRpc::XmlRpcValue v;
+  if (!pnh.getParam(s.name, v)) return false;
+  text = serverText(v, s, why);
+  return true;
+}
+
+void writePrivateParam(ros::NodeHandle& pnh, const ParamSpec& s, const std::string& text) {
   switch (s.type) {
     case ParamType::Double: pnh.setParam(s.name, std::strtod(text.c_str(), nullptr)); break;
     case ParamType::Int: pnh.setParam(s.name, std::stoi(text)); break;
@@ -111,57 +119,9 @@ void writeBack(ros::NodeHandle& pnh, const ParamSpec& s, const ParamSet& set) {
   }
 }
 
-}  // namespace
-
-ParamSet checkPrivateParams(ros::NodeHandle& pnh, const std::vector<std::string>& also_known,
-                            const std::function<void(const std::string&)>& error,
-                            const std::function<void(const std::string&)>& warning) {
-  const ParamSet defaults;
-  ParamSet set;
-  std::vector<const ParamSpec*> present;  // table order
-  for (const ParamSpec& s : paramTable()) {
-    XmlRpc::XmlRpcValue v;
-    if (!pnh.getParam(s.name, v)) continue;
-    present.push_back(&s);
-    std::string why;
-    const std::string text = serverText(v, s, why);
-    if (why.empty()) {
-      try {
-        setParam(set, s.name, text);
-      } catch (const InvalidInput& e) {
-        why = e.what();
-      }
-    }
-    if (!why.empty()) {
-      error("refused parameter ~" + why + "; using the default " + getParam(defaults, s.name));
-    }
-  }
-  // Together: revert the first value (in table order) whose default makes the set usable, until it is.
-  for (std::string problem = checkParamSet(set); !problem.empty(); problem = checkParamSet(set)) {
-    const ParamSpec* culprit = nullptr;
-    for (const ParamSpec* s : present) {
-      if (getParam(set, s->name) == getParam(defaults, s->name)) continue;
-      ParamSet trial = set;
-      setParam(trial, s->name, getParam(defaults, s->name));
-      if (checkParamSet(trial) != problem) {
-        culprit = s;
-        break;
-      }
-    }
-    if (!culprit) {  // nothing the user set is to blame (cannot happen with the table's defaults)
-      error("unusable parameters: " + problem + "; using the defaults");
-      set = defaults;
-      break;
-    }
-    error("refused parameter ~" + std::string(culprit->name) + ": " + getParam(set, culprit->name) + " (" + problem +
-          "); using the default " + getParam(defaults, culprit->name));
-    setParam(set, culprit->name, getParam(defaults, culprit->name));
-  }
-  for (const ParamSpec* s : present) writeBack(pnh, *s, set);
-
+void warnUnknownParams(ros::NodeHandle& pnh, const std::vector<std::string>& known,
+                       const std::function<void(const std::string&)>& warning) {
   // Unknown names (the first component below the private namespace).
-  std::vector<std::string> known(also_known);
-  for (const ParamSpec& s : paramTable()) known.emplace_back(s.name);
   std::vector<std::string> all;
   ros::param::getParamNames(all);
   const std::string prefix = pnh.getNamespace() + "/";
@@ -173,7 +133,6 @@ ParamSet checkPrivateParams(ros::NodeHandle& pnh, const std::vector<std::string>
     if (std::find(known.begin(), known.end(), child) != known.end()) continue;
     warning("unknown parameter ~" + child + " is ignored (did you mean " + closestName(child, known) + "?)");
   }
-  return set;
 }
 
 void rangesOf(HFSDConfig& min, HFSDConfig& max) {
@@ -181,7 +140,7 @@ void rangesOf(HFSDConfig& min, HFSDConfig& max) {
   max = HFSDConfig::__getMax__();
   dynamic_reconfigure::Config lo, hi;
   for (const HFSDConfig::AbstractParamDescriptionConstPtr& d : HFSDConfig::__getParamDescriptions__()) {
-    const ParamSpec* s = findParam(d->name);
+    const ParamSpec* s = nodeletParamTable().find(d->name);
     if (!s) continue;
     if (s->type == ParamType::Double) {
       lo.doubles.emplace_back();

@@ -6,7 +6,7 @@ std::string stripSlash(const std::string& frame) {
   return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
 }
 
-Settings settingsFrom(const ParamSet& set) {
+Settings settingsFrom(const NodeletParams& set) {
   Settings s;
   s.params = resolveSensor(set);
   s.params.keep_normals = false;  // switched on per cloud while someone subscribes to `normals`

@@ -7,7 +7,7 @@
 
 #include <std_msgs/Header.h>
 
-#include "hfsd/param_table.hpp"
+#include "ros/nodelet_params.hpp"
 
 namespace hfsd {
 
@@ -28,7 +28,7 @@ struct Settings {
 };
 
 /// Settings of a checked parameter set.
-Settings settingsFrom(const ParamSet& set);
+Settings settingsFrom(const NodeletParams& set);
 
 /// What is wrong with a header the detector could otherwise use; "" when nothing.
 std::string checkHeader(const std_msgs::Header& h);

@@ -67,7 +67,7 @@ const char* const kNodeletOutputs = " nodelet: outputs";
 // messages once a run ends, as with a subscriber that is done with them by the next cloud.
 void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det,
                  hfsd::OutputBuilders& builders, hfsd::Outputs& out) {
-  static const hfsd::Settings settings = hfsd::settingsFrom(hfsd::ParamSet());
+  static const hfsd::Settings settings = hfsd::settingsFrom(hfsd::NodeletParams());
   hfsd::WantedOutputs want;
   want.ground = want.obstacles = want.labels = true;
   const hfsd::CloudView view = hfsd::ros_conversion::viewOf(msg);

@@ -30,7 +30,7 @@ else()
 endif()
 
 # The nodelet's functions without a node (no dynamic_reconfigure, no catkin build needed).
-set(HFSD_ROS_SOURCES cloud_conversion.cpp grid_conversion.cpp nodelet_settings.cpp nodelet_outputs.cpp
+set(HFSD_ROS_SOURCES cloud_conversion.cpp grid_conversion.cpp nodelet_settings.cpp nodelet_params.cpp nodelet_outputs.cpp
                      nodelet_cloud.cpp)
 list(TRANSFORM HFSD_ROS_SOURCES PREPEND ${HFSD_ROOT}/src/ros/)
 add_library(hfsd_core_fuzz STATIC ${HFSD_CORE_SOURCES} ${HFSD_ROS_SOURCES})

@@ -99,17 +99,18 @@ constexpr std::uint32_t kPaper = 1U << 8, kOrganized = 1U << 9, kSensorFrame = 1
 constexpr int kSettingBits = 5;  // kPaper .. kGridFrame, kSpherical: which of the settings below
 
 hfsd::Settings settingsOf(int variant) {
-  hfsd::ParamSet set;
-  hfsd::setParam(set, "rows", "16");
-  hfsd::setParam(set, "cols", "128");
-  hfsd::setParam(set, "fov_up", "15");
-  hfsd::setParam(set, "fov_down", "-15");
-  hfsd::setParam(set, "grid_size", "10");
-  if (variant & 1) hfsd::setParam(set, "method", "paper");
-  if (variant & 2) hfsd::setParam(set, "organized_output", "true");
-  if (variant & 4) hfsd::setParam(set, "output_frame", "sensor");
-  if (variant & 8) hfsd::setParam(set, "grid_frame", "odom");
-  if (variant & 16) hfsd::setParam(set, "projection", "spherical");
+  const hfsd::ParamTable<hfsd::NodeletParams>& table = hfsd::nodeletParamTable();
+  hfsd::NodeletParams set;
+  table.set(set, "rows", "16");
+  table.set(set, "cols", "128");
+  table.set(set, "fov_up", "15");
+  table.set(set, "fov_down", "-15");
+  table.set(set, "grid_size", "10");
+  if (variant & 1) table.set(set, "method", "paper");
+  if (variant & 2) table.set(set, "organized_output", "true");
+  if (variant & 4) table.set(set, "output_frame", "sensor");
+  if (variant & 8) table.set(set, "grid_frame", "odom");
+  if (variant & 16) table.set(set, "projection", "spherical");
   return hfsd::settingsFrom(set);
 }
 
