@@ -45,7 +45,7 @@ hfsd_gtest(test_io hfsd_io hfsd_pcl ${PCL_IO_LIBRARIES})
 
 # The tools' flags agree (frame spacing default, --sensor, hfsd_eval's --method error), run as
 # child processes.
-hfsd_gtest(test_tool_flags hfsd_sim)
+hfsd_gtest(test_tool_flags hfsd_sim hfsd_core)
 add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_segment_pcd)
 target_compile_definitions(test_tool_flags PRIVATE HFSD_SIM_TOOL="$<TARGET_FILE:hfsd_sim_tool>"
                            HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>")

@@ -1,7 +1,8 @@
 // The command-line tools agree: the simulated frames' spacing has one default everywhere
 // (hfsd::sim::kDefaultFrameStep: hfsd_sim --step, hfsd_eval --sim --step; hfsd_replay's
 // ~sim_step is checked in test_executables), they name the sensor --sensor, and hfsd_eval's
-// error for a bad --method lists every method it takes. The tools run as child processes.
+// error for a bad --method lists every method it takes, and --list-params prints the detector's
+// rows of the parameter table. The tools run as child processes.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -9,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "hfsd/param_table.hpp"
 #include "sim/defaults.hpp"
 
 namespace {
@@ -100,6 +102,32 @@ TEST(ToolFlags, SegmentPcdTakesSensor) {
   // The value is checked like any sensor name (test_pcl runs both names on a scan).
   const Outcome bad = run(kSegmentPcd + " /nonexistent.pcd --sensor os9");
   EXPECT_NE(bad.code, 0) << bad.out;
+}
+
+// --list-params (hfsd_eval, hfsd_segment_pcd; hfsd_bench shares hfsd_eval's) prints every
+// detector row of the table with its default and range, from the table; segment_pcd's
+// --param goes through the table too.
+TEST(ToolFlags, ListParamsIsTheTable) {
+  for (const std::string& tool : {kEval, kSegmentPcd}) {
+    const Outcome r = run(tool + " --list-params");
+    EXPECT_EQ(r.code, 0) << tool << ": " << r.out;
+    int rows = 0;
+    for (const hfsd::ParamSpec& p : hfsd::paramTable()) {
+      if (std::string(p.group) != "detector") continue;
+      ++rows;
+      std::string line = "  " + std::string(p.name) + " = " + p.default_text;
+      EXPECT_NE(r.out.find(line), std::string::npos) << tool << " lists no '" << line << "'";
+      if (p.type == hfsd::ParamType::Double || p.type == hfsd::ParamType::Int) {
+        EXPECT_NE(r.out.find(hfsd::paramRangeText(p)), std::string::npos) << tool << ": " << p.name << "'s range";
+      }
+    }
+    EXPECT_GT(rows, 30);
+    EXPECT_EQ(r.out.find("grid_size"), std::string::npos) << tool << ": --param takes detector rows only";
+  }
+  EXPECT_NE(run(kEval + " --list-params").out.find("ransac_iterations = 100"), std::string::npos);
+  const Outcome bad = run(kSegmentPcd + " /nonexistent.pcd --param normal_z_min=1.5");
+  EXPECT_EQ(bad.code, 2) << bad.out;
+  EXPECT_NE(bad.out.find("normal_z_min: 1.5 is outside [0, 1]"), std::string::npos) << bad.out;
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
+#include "hfsd/param_table.hpp"
 #include "hfsd/pcl/free_space_segmentation.h"
 #include "hfsd/pcl/pcd_check.h"
 
@@ -33,12 +34,14 @@ struct Options {
   std::string method = hfsd::toString(hfsd::Params().method);  // the nodelet's default
   std::string projection = "auto";
   std::string out_dir = ".";
+  std::vector<std::string> params;  ///< --param name=value, in order
 };
 
 void usage(std::ostream& os) {
   os << "usage: segment_pcd INPUT.pcd [--sensor-height M (1.73)] [--sensor NAME (kitti)]\n"
         "                   [--method local|paper (local)] [--projection auto|organized|spherical (auto)]\n"
-        "                   [--out-dir DIR (.)]\n"
+        "                   [--out-dir DIR (.)] [--param name=value ...] [--list-params]\n"
+        "--param: any detector parameter (--list-params: names, defaults, units, ranges, meanings)\n"
         "(--preset NAME: the old name of --sensor, deprecated)\n"
         "sensors:";
   for (const std::string& n : hfsd::sensorPresetNames()) os << ' ' << n;
@@ -69,6 +72,11 @@ int parse(int argc, char** argv, Options& o) {
       o.projection = value("--projection");
     } else if (a == "--out-dir") {
       o.out_dir = value("--out-dir");
+    } else if (a == "--param") {
+      o.params.push_back(value("--param"));
+    } else if (a == "--list-params") {
+      std::cout << "--param name=value, the detector's parameters:\n" << hfsd::paramHelp(hfsd::paramTable(), "detector");
+      return -1;
     } else if (!a.empty() && a[0] == '-') {
       throw std::invalid_argument("unknown option '" + a + "'");
     } else if (o.input.empty()) {
@@ -131,9 +139,12 @@ int main(int argc, char** argv) {
   hfsd::Params params;
   try {
     if (const int rc = parse(argc, argv, o)) return rc < 0 ? 0 : rc;
-    params.method = hfsd::parseMethod(o.method);
-    params.projection = hfsd::parseProjection(o.projection);
-    params.sensor = hfsd::sensorPreset(o.preset);
+    hfsd::ParamSet set;  // the options, then the --param overrides (refused: exit 2)
+    set.sensor = o.preset;
+    set.detector.method = hfsd::parseMethod(o.method);
+    set.detector.projection = hfsd::parseProjection(o.projection);
+    for (const std::string& a : o.params) hfsd::applyAssignment(set, a);
+    params = hfsd::resolveSensor(set);
     params.keep_normals = false;
     hfsd::validateParams(params);
   } catch (const std::exception& e) {

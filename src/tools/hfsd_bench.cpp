@@ -98,8 +98,9 @@ Options:
   --method NAME       detector method: local (default, as the nodelet's), paper, or
                       "ransac" to make the RANSAC row the RESULT
   --param name=value  repeatable, as in hfsd_eval: any detector parameter of the
-                      nodelet (README's table), ransac_distance, ransac_iterations;
-                      unknown name or refused value: exit 2
+                      nodelet, ransac_distance, ransac_iterations; unknown name or
+                      refused value: exit 2
+  --list-params       every --param name with its default, unit, range and meaning
   --sensor NAME       sensor preset (default kitti for KITTI input)
   --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
   --threads N         detector `threads` (bands per stage) and OpenCV threads (default 1:

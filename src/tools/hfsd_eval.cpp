@@ -64,11 +64,12 @@ Options:
         ransac: PCL SACSegmentation<PointXYZ>, SACMODEL_PLANE + SAC_RANSAC, one plane for
                 the whole cloud, inliers = ground; distance 0.2 m, 100 iterations,
                 coefficient refinement on, PCL's fixed seed (12345) so runs repeat exactly
-  --param name=value          repeatable: any detector parameter of the nodelet (the
-                              README's table: method, rows, cols, fov_up, fov_down,
-                              projection, row_source, normal_z_min, ..., the local
-                              method's tolerances), ransac_distance (m), ransac_iterations.
-                              Unknown name, bad or out-of-range value: exit 2.
+  --param name=value          repeatable: any detector parameter of the nodelet (method,
+                              rows, cols, fov_up, fov_down, projection, row_source,
+                              normal_z_min, ..., the local method's tolerances),
+                              ransac_distance (m), ransac_iterations. Unknown name, bad or
+                              out-of-range value: exit 2.
+  --list-params               every --param name with its default, unit, range and meaning
   --sensor NAME               sensor preset for the projection (kitti, hdl64, os0-128, ...)
   --sensor-height H           KITTI / PCD: sensor H m above the target frame's origin,
                               sensor_to_target = translation (0, 0, H); default 1.73

@@ -10,6 +10,7 @@
 
 #include "hfsd/cloud_view.hpp"
 #include "tools/eval/errors.hpp"
+#include "tools/eval/tool_params.hpp"
 
 namespace hfsd {
 namespace eval {
@@ -67,13 +68,19 @@ std::vector<std::string> splitSequences(const std::string& list);
 /// "--root/--sequence, --pcd or --sim"), --root comes with --sequence and first <= last.
 void checkInputOptions(const InputOptions& o, const std::string& inputs);
 
-/// The tools' main(): the options from `parse(argc, argv, help)`, the usage text on --help,
-/// else `run(options)`'s exit code. A usage error or a refused value (UsageError,
+/// The tools' main(): the parameter list on --list-params (paramListText), the options from
+/// `parse(argc, argv, help)`, the usage text on --help, else `run(options)`'s exit code. A usage error or a refused value (UsageError,
 /// InvalidInput: a bad --param, method or sensor) prints "<tool>: <what>" and exits 2; any
 /// other failure (a data error, ...) "<tool>: error: <what>" and exits 1.
 template <class Parse, class Usage, class Run>
 int toolMain(const char* tool, int argc, char** argv, Parse parse, Usage usage, Run run) {
   try {
+    for (int i = 1; i < argc; ++i) {
+      if (std::string(argv[i]) == "--list-params") {
+        std::cout << paramListText();
+        return 0;
+      }
+    }
     bool help = false;
     const auto o = parse(argc, argv, help);
     if (help) {

@@ -23,6 +23,10 @@ struct ToolParams {
 /// Names accepted by applyParamOverride.
 std::vector<std::string> paramOverrideNames();
 
+/// What --list-params prints: every name applyParamOverride accepts with its default, unit,
+/// range or choices and meaning (the detector's rows of the parameter table, then RANSAC's).
+std::string paramListText();
+
 /// Applies "name=value": any detector parameter of hfsd::paramTable() (parsed and range
 /// checked there; rows, cols, fov_up, fov_down and sensor change the beam model the tool
 /// started from), ransac_distance (m), ransac_iterations. Throws UsageError for an unknown
