@@ -48,12 +48,14 @@ TEST(Memory, FiftyMegabyteCloudIsRefusedBeforeAllocating) {
   }
   const long cloud_kib = static_cast<long>(xyz.size() * sizeof(float) / 1024);
   ASSERT_GE(cloud_kib, 50L * 1024);
+  ASSERT_GT(n, static_cast<std::size_t>(hfsd::Params().max_points)) << "the cloud must exceed the default max_points";
   hfsd::FreeSpaceDetector d;
   try {
     d.detect(organizedXyz(xyz, width, height));
     FAIL() << "a cloud of " << n << " points was accepted with max_points " << hfsd::Params().max_points;
   } catch (const hfsd::InvalidInput& e) {
-    EXPECT_EQ(std::string(e.what()), "cloud of 68267 x 64 = 4369088 points exceeds max_points 4194304");
+    EXPECT_EQ(std::string(e.what()), "cloud of 68267 x 64 = 4369088 points exceeds max_points " +
+                                         std::to_string(hfsd::Params().max_points));
   }
   const long grown = peakRssKiB() - start;
   EXPECT_LT(grown, cloud_kib + 20L * 1024) << "peak RSS grew by " << grown << " KiB for a " << cloud_kib
