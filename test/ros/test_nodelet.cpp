@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
+#include <dynamic_reconfigure/ConfigDescription.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <gtest/gtest.h>
@@ -41,6 +42,7 @@
 #include "hfsd/occupancy_grid.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "ros/grid_conversion.hpp"
+#include "ros/nodelet_params.hpp"
 #include "ros/published_messages.hpp"
 #include "ros_test_util.hpp"
 #include "sim/simulator.hpp"
@@ -1583,6 +1585,57 @@ TEST(FreeSpaceNodelet, OutOfRangeValuesAreRefusedNotClamped) {
   auto g1 = ground.waitFor(feed.publish(cloud));
   ASSERT_TRUE(g1);
   EXPECT_EQ(g1->width, expected) << "a refused live change altered the detector";
+
+  // The limits rqt_reconfigure and dynparam show: the parameter description carries the
+  // table's range of every number.
+  std::mutex m;
+  dynamic_reconfigure::ConfigDescriptionConstPtr description;
+  ros::NodeHandle nh;
+  ros::Subscriber sub = nh.subscribe<dynamic_reconfigure::ConfigDescription>(
+      "/t_refuse/hfsd/parameter_descriptions", 1, [&](const dynamic_reconfigure::ConfigDescriptionConstPtr& d) {
+        std::lock_guard<std::mutex> lock(m);
+        description = d;
+      });
+  ASSERT_TRUE(waitFor([&] {
+    std::lock_guard<std::mutex> lock(m);
+    return description != nullptr;
+  }, kHung)) << "no parameter description";
+  std::lock_guard<std::mutex> lock(m);
+  std::size_t numbers = 0;
+  for (const auto& d : description->min.doubles) {
+    const hfsd::ParamSpec* p = hfsd::nodeletParamTable().find(d.name);
+    ASSERT_NE(p, nullptr) << d.name;
+    EXPECT_EQ(d.value, p->min) << d.name;
+    ++numbers;
+  }
+  for (const auto& d : description->max.doubles) EXPECT_EQ(d.value, hfsd::nodeletParamTable().find(d.name)->max) << d.name;
+  for (const auto& i : description->max.ints) {
+    EXPECT_EQ(i.value, static_cast<int>(hfsd::nodeletParamTable().find(i.name)->max)) << i.name;
+    ++numbers;
+  }
+  EXPECT_GT(numbers, 30U);
+}
+
+// hfsd/GridFusionNodelet's parameters go through its table at start-up, as the detector's: a
+// value outside its range is refused (the default used and written back), an unknown name
+// gets a did-you-mean warning.
+TEST(GridFusionNodelet, StartUpParametersAreChecked) {
+  LogCatcher log;
+  flushLog(log);
+  ros::param::set("/t_fuse_check/fusion/inputs", std::vector<std::string>{"/t_fuse_check/a/free_space_grid"});
+  ros::param::set("/t_fuse_check/fusion/tf_queue_size", 0);
+  ros::param::set("/t_fuse_check/fusion/max_age", std::string("long"));
+  ros::param::set("/t_fuse_check/fusion/grid_sise", 20.0);
+  ASSERT_TRUE(g_process->loader->load("/t_fuse_check/fusion", "hfsd/GridFusionNodelet", {}, {}));
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR,
+                          "refused parameter ~tf_queue_size: 0 is outside [1, 1000]; using the default 2"));
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, "refused parameter ~max_age: 'long' is not a number"));
+  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN,
+                          "unknown parameter ~grid_sise is ignored (did you mean grid_size?)"));
+  int written = 0;
+  EXPECT_TRUE(ros::param::get("/t_fuse_check/fusion/tf_queue_size", written));
+  EXPECT_EQ(written, 2) << "the default in use is not on the parameter server";
+  EXPECT_TRUE(g_process->loader->unload("/t_fuse_check/fusion"));
 }
 
 int main(int argc, char** argv) {
