@@ -70,6 +70,8 @@ struct ParamRow {
   std::function<void(Set&, const std::string&)> set;  ///< refuses what checkParamValue refuses
   /// Stores `value` unchecked (a number outside the range too): for tests of the checks.
   std::function<void(Set&, const std::string&)> store;
+  /// A number's (or bool's) value, without formatting it; empty for strings.
+  std::function<double(const Set&)> number;
 };
 
 namespace param_detail {
@@ -78,6 +80,9 @@ inline std::string text(double v) { return formatParamNumber(v); }
 inline std::string text(int v) { return std::to_string(v); }
 inline std::string text(bool v) { return v ? "true" : "false"; }
 inline std::string text(const std::string& v) { return v; }
+template <class T>
+double number(const T& v) { return static_cast<double>(v); }
+inline double number(const std::string&) { return 0.0; }
 inline void assign(float& f, const std::string&, double v) { f = static_cast<float>(v); }
 inline void assign(double& f, const std::string&, double v) { f = v; }
 inline void assign(int& f, const std::string&, double v) { f = static_cast<int>(v); }
@@ -105,6 +110,7 @@ ParamRow<Set> paramRow(const char* name, const char* unit, double min, double ma
     param_detail::assign(field(s), v, checkParamValue(spec, v));
   };
   r.store = [field](Set& s, const std::string& v) { param_detail::assign(field(s), v, std::strtod(v.c_str(), nullptr)); };
+  if (!std::is_same<T, std::string>::value) r.number = [field](const Set& s) { return param_detail::number(field(const_cast<Set&>(s))); };
   return r;
 }
 
@@ -134,6 +140,7 @@ std::vector<ParamRow<Outer>> liftRows(const std::vector<ParamRow<Inner>>& inner,
     o.get = [get = r.get, part](const Outer& s) { return get(part(const_cast<Outer&>(s))); };
     o.set = [set = r.set, part](Outer& s, const std::string& v) { set(part(s), v); };
     o.store = [store = r.store, part](Outer& s, const std::string& v) { store(part(s), v); };
+    if (r.number) o.number = [number = r.number, part](const Outer& s) { return number(part(const_cast<Outer&>(s))); };
     out.push_back(std::move(o));
   }
   return out;
@@ -237,5 +244,8 @@ std::string checkParamSet(const ParamSet& set);
 /// What checkParams finds wrong with a value of a detector row (outside its range, not one
 /// of its choices), in the table's order: "normal_z_min 1.5 must be in [0, 1]"; "" if nothing.
 std::string checkDetectorRanges(const Params& p);
+/// The same for the grid's rows (checkGridParams) and the clusters' (checkClusterParams).
+std::string checkGridRanges(const GridParams& p);
+std::string checkClusterRanges(const ClusterParams& p);
 
 }  // namespace hfsd

@@ -1,4 +1,5 @@
 #include "hfsd/obstacle_clusters.hpp"
+#include "hfsd/param_table.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -165,10 +166,9 @@ HFSD_SIMD_CLONES void pointIds(std::size_t n, const std::int32_t* __restrict pix
 }  // namespace
 
 std::string checkClusterParams(const ClusterParams& p) {
-  if (!(p.tolerance > 0.0F) || !std::isfinite(p.tolerance)) {
-    return "cluster_tolerance " + std::to_string(p.tolerance) + " must be > 0";
-  }
-  if (p.min_points < 1) return "cluster_min_points " + std::to_string(p.min_points) + " must be >= 1";
+  // Each row's range is the parameter table's; here what one row's range cannot say.
+  const std::string range = checkClusterRanges(p);
+  if (!range.empty()) return range;
   if (std::isnan(p.min_height) || std::isnan(p.max_height) || !(p.min_height < p.max_height)) {
     return "cluster height band [" + std::to_string(p.min_height) + ", " + std::to_string(p.max_height) +
            "] is empty";

@@ -1,4 +1,5 @@
 #include "hfsd/occupancy_grid.hpp"
+#include "hfsd/param_table.hpp"
 #include "grid_rays.hpp"
 #include "simd.hpp"
 
@@ -62,23 +63,16 @@ inline Step judgeStep(float px, float py, float pz, float cx, float cy, float cz
 }  // namespace
 
 std::string checkGridParams(const GridParams& p) {
-  if (!(p.resolution > 0.0F) || !std::isfinite(p.resolution)) {
-    return "grid_resolution " + std::to_string(p.resolution) + " must be > 0";
-  }
-  if (!(p.size > 0.0F) || !std::isfinite(p.size)) return "grid_size " + std::to_string(p.size) + " must be > 0";
+  // Each row's range is the parameter table's; here what one row's range cannot say.
+  const std::string range = checkGridRanges(p);
+  if (!range.empty()) return range;
   if (p.size / p.resolution > static_cast<float>(kMaxCellsPerSide)) {
     return "grid_size / grid_resolution = " + std::to_string(p.size / p.resolution) + " cells per side > " +
            std::to_string(kMaxCellsPerSide);
   }
-  if (!std::isfinite(p.min_height) || !std::isfinite(p.max_height) || !(p.min_height < p.max_height)) {
+  if (!(p.min_height < p.max_height)) {
     return "grid_min_height " + std::to_string(p.min_height) + " must be < grid_max_height " +
            std::to_string(p.max_height);
-  }
-  if (!(p.drop_height >= 0.0F) || !std::isfinite(p.drop_height)) {
-    return "grid_drop_height " + std::to_string(p.drop_height) + " must be >= 0 (0 = off)";
-  }
-  if (p.terrain_cost < 1 || p.terrain_cost > 99) {
-    return "grid_terrain_cost " + std::to_string(p.terrain_cost) + " must be in [1, 99]";
   }
   return "";
 }

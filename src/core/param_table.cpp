@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
 
 #include "hfsd/cloud_view.hpp"
@@ -193,16 +194,14 @@ std::string choicesText(const std::string& choices) {
   return out;
 }
 
-bool inChoices(const std::string& value, const std::string& choices) {
-  std::size_t start = 0;
-  while (start <= choices.size()) {
-    const std::size_t end = choices.find('|', start);
-    const std::string item = choices.substr(start, end == std::string::npos ? std::string::npos : end - start);
-    if (item == value) return true;
-    if (end == std::string::npos) break;
-    start = end + 1;
+bool inChoices(const std::string& value, const char* choices) {
+  for (const char* item = choices;;) {
+    const char* end = std::strchr(item, '|');
+    const std::size_t n = end ? static_cast<std::size_t>(end - item) : std::strlen(item);
+    if (value.size() == n && value.compare(0, n, item, n) == 0) return true;
+    if (!end) return false;
+    item = end + 1;
   }
-  return false;
 }
 
 }  // namespace
@@ -317,23 +316,53 @@ Params resolveSensor(const ParamSet& set) {
   return p;
 }
 
-std::string checkDetectorRanges(const Params& p) {
-  ParamSet set;
-  set.detector = p;
+namespace {
+
+// The first row of `group` whose value in `set` its range or choices refuse, as checkParams
+// words it ("normal_z_min 1.5 must be in [0, 1]"); "" when none. No allocation while all is
+// well (the grid checks its parameters per cloud).
+std::string checkRanges(const ParamSet& set, const char* group) {
   for (const Row& r : coreParamTable().rows()) {
-    if (std::string(r.spec.group) != "detector") continue;
-    const std::string value = r.get(set);
-    try {
-      checkParamValue(r.spec, value);
-    } catch (const InvalidInput&) {
-      if (r.spec.type == ParamType::String) {
-        return std::string(r.spec.name) + " '" + value + "' is not one of " + choicesText(r.spec.choices);
+    if (std::strcmp(r.spec.group, group) != 0) continue;
+    const ParamSpec& s = r.spec;
+    if (s.type == ParamType::Double || s.type == ParamType::Int) {
+      // The core's numbers are floats: compared in float, as a value setParam accepted is stored.
+      const double v = r.number(set);
+      const bool ok = s.type == ParamType::Int
+                          ? v >= s.min && v <= s.max
+                          : std::isfinite(v) && static_cast<float>(v) >= static_cast<float>(s.min) &&
+                                static_cast<float>(v) <= static_cast<float>(s.max);
+      if (ok) continue;
+      return std::string(s.name) + " " + r.get(set) + " must be in " + paramRangeText(s);
+    }
+    if (s.type == ParamType::String && *s.choices) {
+      const std::string value = r.get(set);
+      if (!inChoices(value, s.choices)) {
+        return std::string(s.name) + " '" + value + "' is not one of " + choicesText(s.choices);
       }
-      if (r.spec.type == ParamType::Bool) return std::string(r.spec.name) + " " + value + " is not true or false";
-      return std::string(r.spec.name) + " " + value + " must be in " + paramRangeText(r.spec);
     }
   }
   return {};
+}
+
+}  // namespace
+
+std::string checkDetectorRanges(const Params& p) {
+  ParamSet set;
+  set.detector = p;
+  return checkRanges(set, "detector");
+}
+
+std::string checkGridRanges(const GridParams& p) {
+  ParamSet set;
+  set.grid = p;
+  return checkRanges(set, "grid");
+}
+
+std::string checkClusterRanges(const ClusterParams& p) {
+  ParamSet set;
+  set.clusters = p;
+  return checkRanges(set, "clusters");
 }
 
 std::string checkParamSet(const ParamSet& set) {
