@@ -28,12 +28,14 @@ foreach(tool hfsd_eval hfsd_bench)
 endforeach()
 
 # The files derived from the parameter tables (cfg/HFSD.cfg, config/hfsd.yaml, README.md's
-# tables): hfsd_gen_params writes them into the source tree (target gen_params,
+# tables): hfsd_gen_params writes them into a source tree or checks them (target gen_params,
 # ./scripts/gen_params.sh); test_params fails while a checked-in one differs.
 add_library(hfsd_param_files STATIC src/tools/param_files.cpp)
 target_include_directories(hfsd_param_files PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>)  # "tools/..."
 target_link_libraries(hfsd_param_files PUBLIC hfsd_nodelet_params hfsd_core)
 add_executable(hfsd_gen_params src/tools/hfsd_gen_params.cpp)
 target_link_libraries(hfsd_gen_params PRIVATE hfsd_param_files)
+set_target_properties(hfsd_gen_params PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HFSD_BIN_DIR})
+install(TARGETS hfsd_gen_params RUNTIME DESTINATION ${HFSD_INSTALL_BIN})
 add_custom_target(gen_params COMMAND hfsd_gen_params --write ${PROJECT_SOURCE_DIR}
                   COMMENT "cfg/HFSD.cfg, config/hfsd.yaml and README.md's parameter tables from the tables" VERBATIM)
