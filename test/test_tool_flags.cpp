@@ -46,7 +46,9 @@ std::string simRows(const std::string& output) {
     if (line.rfind("RESULT", 0) == 0) {
       rows += line + "\n";
     } else if (!line.empty() && line[0] >= '0' && line[0] <= '9') {
-      rows += line.substr(0, line.find_last_of(' ')) + "\n";
+      std::string row = line.substr(0, line.find_last_of(' '));  // the timing column off
+      row.erase(row.find_last_not_of(' ') + 1);                   // and its padding (its width varies)
+      rows += row + "\n";
     }
   }
   return rows;
