@@ -131,6 +131,13 @@ target_compile_options(hfsd_core PRIVATE -fno-math-errno -fno-trapping-math -ffp
 add_library(hfsd_simd INTERFACE)
 hfsd_part_headers(hfsd_simd core/simd.hpp)
 target_link_libraries(hfsd_core PRIVATE $<BUILD_INTERFACE:hfsd_simd>)
+# The ROS layer's parameter rows (src/ros/nodelet_params.*: the wrapper's, the fusion
+# nodelet's), plain C++: the nodelets, hfsd_node, the generator of the derived files and the
+# tests use them, with or without catkin.
+add_library(hfsd_nodelet_params STATIC src/ros/nodelet_params.cpp)
+hfsd_part_headers(hfsd_nodelet_params ros)  # "ros/..."
+target_link_libraries(hfsd_nodelet_params PUBLIC hfsd_core)
+set_target_properties(hfsd_nodelet_params PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ROS-free reading and writing (KITTI .bin/.label, PCD, packed points), private headers src/io/*.hpp.
 add_library(hfsd_io STATIC src/io/points.cpp src/io/kitti.cpp src/io/pcd.cpp)

@@ -9,7 +9,8 @@ preprocessor lines are blanked first; a brace opened at namespace or class scope
 before it (since the last ';', '{' or '}') holds a parameter list is a function body, and
 everything until its matching brace (lambdas, local classes) belongs to it. Brace
 initialisers (`= {`) and namespace / class / enum bodies are not functions; the lines of a
-brace initialiser inside a function (a data table) do not count towards its length.
+brace initialiser inside a function (a data table, assigned or returned) do not count towards
+its length.
 """
 import argparse
 import pathlib
@@ -117,7 +118,9 @@ def functions(text):
             else:
                 before = text[:i].rstrip()
                 in_data = any(e[0] == "data" for e in stack)
-                kind = "data" if before.endswith("=") and not in_data and stack[-1][0] != "other" else "inner"
+                # a table: a brace initialiser assigned (`= {`) or returned (`return {`)
+                is_table = before.endswith("=") or re.search(r"\breturn$", before) is not None
+                kind = "data" if is_table and not in_data and stack[-1][0] != "other" else "inner"
                 stack.append([kind, line, "", 0])
             start = i + 1
             header_line = line

@@ -25,7 +25,7 @@ endfunction()
 # ---------------------------------------------------------------- core, simulator, tools
 hfsd_gtest(test_core hfsd_core)
 target_include_directories(test_core PRIVATE ${PROJECT_SOURCE_DIR}/src)  # the fused normals kernel ("core/...")
-hfsd_gtest(test_params hfsd_core)        # the parameter table against cfg, yaml, README, core checks
+hfsd_gtest(test_params hfsd_param_files hfsd_nodelet_params hfsd_core)  # the tables against cfg, yaml, README, core checks
 hfsd_gtest(test_robustness hfsd_core)    # bad input the core must survive (no valid return, huge clouds)
 hfsd_gtest(test_memory hfsd_core)        # its own executable: peak RSS while a hostile cloud is refused
 hfsd_gtest(test_simd hfsd_core)          # hand-written AVX-512 paths against the portable loops
@@ -47,7 +47,7 @@ hfsd_gtest(test_io hfsd_io hfsd_pcl ${PCL_IO_LIBRARIES})
 
 # The tools' flags agree (frame spacing default, --sensor, hfsd_eval's --method error), run as
 # child processes.
-hfsd_gtest(test_tool_flags hfsd_sim)
+hfsd_gtest(test_tool_flags hfsd_sim hfsd_core)
 add_dependencies(test_tool_flags hfsd_sim_tool hfsd_eval hfsd_bench hfsd_segment_pcd)
 target_compile_definitions(test_tool_flags PRIVATE HFSD_SIM_TOOL="$<TARGET_FILE:hfsd_sim_tool>"
                            HFSD_EVAL="$<TARGET_FILE:hfsd_eval>" HFSD_BENCH="$<TARGET_FILE:hfsd_bench>"

@@ -68,7 +68,7 @@ const char* const kNodeletOutputs = " nodelet: outputs";
 // messages once a run ends, as with a subscriber that is done with them by the next cloud.
 void nodeletPath(const sensor_msgs::PointCloud2& msg, const Eigen::Isometry3f& tf, hfsd::FreeSpaceDetector& det,
                  hfsd::OutputBuilders& builders, hfsd::Outputs& out) {
-  static const hfsd::Settings settings = hfsd::settingsFrom(hfsd::ParamSet());
+  static const hfsd::Settings settings = hfsd::settingsFrom(hfsd::NodeletParams());
   hfsd::WantedOutputs want;
   want.ground = want.obstacles = want.labels = true;
   const hfsd::CloudView view = hfsd::ros_conversion::viewOf(msg);
@@ -99,8 +99,9 @@ Options:
   --method NAME       detector method: local (default, as the nodelet's), paper, or
                       "ransac" to make the RANSAC row the RESULT
   --param name=value  repeatable, as in hfsd_eval: any detector parameter of the
-                      nodelet (README's table), ransac_distance, ransac_iterations;
-                      unknown name or refused value: exit 2
+                      nodelet, ransac_distance, ransac_iterations; unknown name or
+                      refused value: exit 2
+  --list-params       every --param name with its default, unit, range and meaning
   --sensor NAME       sensor preset (default kitti for KITTI input)
   --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
   --threads N         detector `threads` (bands per stage) and OpenCV threads (default 1:
