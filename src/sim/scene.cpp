@@ -66,6 +66,9 @@ bool slab(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vec
 
 Eigen::Vector3f facing(const Eigen::Vector3f& n, const Eigen::Vector3f& d) { return n.dot(d) > 0.0F ? -n : n; }
 
+// Standing water (a patch labelled kUnlabeled) sends the beam away: no return.
+bool absorbed(const Hit& hit) { return hit.ground && hit.label == kUnlabeled; }
+
 void setHit(Hit& hit, float t, const Eigen::Vector3f& n, const Eigen::Vector3f& d, std::uint32_t label, bool ground) {
   hit.t = t;
   hit.normal = facing(n, d);
@@ -431,7 +434,7 @@ bool Scene::raycast(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, f
     found = true;
   }
 
-  if (nodes_.empty()) return found;
+  if (nodes_.empty()) return found && !absorbed(hit);
   const Eigen::Vector3f inv = safeInverse(dir);
   std::int32_t stack[64];
   int sp = 0;
@@ -452,7 +455,7 @@ bool Scene::raycast(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, f
     stack[sp++] = node.right;
     stack[sp++] = node.left;
   }
-  return found;
+  return found && !absorbed(hit);
 }
 
 }  // namespace sim

@@ -23,7 +23,9 @@ enum SemanticLabel : std::uint32_t {
   kOtherGround = 49,     ///< ramps, loading-dock platforms
   kBuilding = 50,        ///< walls, racks, ceiling, low walls
   kOtherStructure = 52,  ///< curb sides, retaining walls of raised ground
-  kOtherObject = 99,     ///< pallets
+  kVegetation = 70,      ///< canopies, bushes, leaf litter (not scored by the benchmark protocol)
+  kTrunk = 71,           ///< tree trunks, roots, low branches, fallen logs
+  kOtherObject = 99,     ///< pallets, undergrowth
 };
 
 /// True for the free-space classes of the `hfsd` protocol {40, 44, 48, 49, 60}.
@@ -65,7 +67,9 @@ struct Cylinder {
 /// A patch of the ground height field over x in [x0, x1), y in [y0, y1):
 /// z = z0 + slope * (x - x0). slope 0 with z0 > 0 makes raised ground (sidewalk behind a
 /// curb). Wherever the ground height jumps across the patch border, a vertical step face
-/// labelled `side_label` is rendered (curb side, retaining wall).
+/// labelled `side_label` is rendered (curb side, retaining wall). A patch labelled kUnlabeled
+/// returns nothing (standing water: the beam reflects away): a ray whose nearest hit is its
+/// surface gives no return.
 struct GroundPatch {
   float x0 = 0.0F, x1 = 1.0F, y0 = 0.0F, y1 = 1.0F;
   float z0 = 0.0F;
