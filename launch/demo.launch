@@ -3,7 +3,7 @@
        optionally rviz. Without data:= it replays a simulated scene (hfsd_sim), with data:= a
        KITTI .bin / PCD file or a directory of them. -->
   <arg name="bond" default="true" doc="false: load the nodelets with --no-bond (the manager keeps them if their loader process dies)"/>
-  <arg name="scene" default="hall" doc="simulated scene: hall | yard | flat | dock | hall_pit"/>
+  <arg name="scene" default="hall" doc="simulated scene: hall | yard | flat | dock | hall_pit | trail"/>
   <arg name="sim_sensor" default="os0-128" doc="simulated sensor: os0-128 | os1-128 | os0-64 | hdl64 | vlp16"/>
   <arg name="sim_frames" default="3" doc="distinct simulated clouds, 1 m apart along x (hfsd_replay sim_step)"/>
   <arg name="data" default="sim" doc="file or directory of .bin / .pcd clouds; sim: the simulated scene"/>

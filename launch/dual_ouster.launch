@@ -4,7 +4,7 @@
        base_link, and one hfsd/GridFusionNodelet fusing their free_space_grid into
        /free_space_grid (occupied over free over unknown). Without front_data/rear_data each
        sensor replays the simulated scene. -->
-  <arg name="scene" default="yard" doc="simulated scene: hall | yard | flat | dock | hall_pit"/>
+  <arg name="scene" default="yard" doc="simulated scene: hall | yard | flat | dock | hall_pit | trail"/>
   <arg name="front_data" default="sim" doc="PCD/.bin file or directory for the front sensor; sim: the simulated scene"/>
   <arg name="rear_data" default="sim" doc="same for the rear sensor"/>
   <arg name="rate" default="5" doc="clouds per second per sensor"/>

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -617,4 +618,211 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   EXPECT_GE(r1, 0.970);
 }
 
+
+// ------------------------------------------------------------------------------ trail
+
+// The off-road trail over the frames hfsd_eval --sim trail --frames 5 scores (1 m apart).
+struct TrailScore {
+  std::size_t tp = 0, fp = 0, fn = 0;
+  std::size_t slope = 0, slope_ground = 0;        // benchmark ground on the 20 / 24 deg patches
+  std::size_t rise = 0, rise_ground = 0;          // of which on the 20 deg rise ahead
+  std::size_t trunk_high = 0, trunk_high_ground = 0;  // 71 more than 0.3 m above the ground
+  std::size_t trunk_low = 0, trunk_low_ground = 0;    // 71 up to 0.3 m (roots, the log's base)
+  std::size_t log = 0, log_ground = 0;            // the fallen log
+  std::size_t branch = 0, branch_ground = 0;      // the low branches
+  std::size_t stem_high = 0, stem_high_ground = 0;  // the trunks themselves more than 0.3 m up
+  float stem_ground_max = 0.0F;                     // m, the highest of those taken as ground
+  std::size_t shrub = 0, shrub_ground = 0;        // undergrowth (99)
+  float trunk_ground_max = 0.0F;                  // m above the ground, highest trunk point taken as ground
+  std::map<std::string, std::size_t> fn_at, fp_of;  // where the ground was missed, what was taken for it
+  double iou() const { return static_cast<double>(tp) / static_cast<double>(std::max<std::size_t>(tp + fp + fn, 1)); }
+  double precision() const { return static_cast<double>(tp) / static_cast<double>(std::max<std::size_t>(tp + fp, 1)); }
+  static double share(std::size_t k, std::size_t n) { return static_cast<double>(k) / std::max<std::size_t>(n, 1); }
+};
+
+// True when w lies on box b (within 1 cm).
+bool onBox(const sim::Box& b, const Eigen::Vector3f& w) {
+  const Eigen::Vector3f c = w - b.centre;
+  const float yaw = b.yaw_deg * static_cast<float>(M_PI) / 180.0F;
+  const float lx = std::cos(yaw) * c.x() + std::sin(yaw) * c.y();
+  const float ly = -std::sin(yaw) * c.x() + std::cos(yaw) * c.y();
+  return std::fabs(lx) <= 0.5F * b.size.x() + 0.01F && std::fabs(ly) <= 0.5F * b.size.y() + 0.01F &&
+         std::fabs(c.z()) <= 0.5F * b.size.z() + 0.01F;
+}
+
+// True when w lies on one of the trail's low branches (thin boxes 1.2 m up or more).
+bool onBranch(const sim::Scene& scene, const Eigen::Vector3f& w) {
+  for (const sim::Box& b : scene.boxes())
+    if (b.label == sim::kTrunk && b.size.z() < 0.1F && b.centre.z() > 1.0F && onBox(b, w)) return true;
+  return false;
+}
+
+TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
+  const sim::Scene scene = sim::makeScene("trail", 1);
+  const sim::Box* log = nullptr;
+  for (const sim::Box& b : scene.boxes())
+    if (b.label == sim::kTrunk && b.size.x() > 2.5F) log = &b;
+  EXPECT_NE(log, nullptr);
+  FreeSpaceDetector det(paramsFor(spec, hfsd::Method::Local));
+  TrailScore s;
+  for (int k = 0; k < frames; ++k) {
+    sim::SimOptions opt;
+    opt.seed = 1U + static_cast<std::uint32_t>(k);
+    opt.base_to_world.translation() = Eigen::Vector3f(static_cast<float>(k) * sim::kDefaultFrameStep, 0.0F, 0.0F);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    const Result& res = det.detect(packed.view(), cloud.sensor_to_base);
+    const Eigen::Isometry3f to_world = cloud.base_to_world * cloud.sensor_to_base;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& p = cloud.points[i];
+      if (p.range_mm == 0 || p.label <= sim::kOutlier) continue;
+      const bool ground = hfsd::isGround(res.point_labels[i]);
+      const Eigen::Vector3f w = to_world * Eigen::Vector3f(p.x, p.y, p.z);
+      const float above = w.z() - scene.groundHeight(w.x(), w.y());
+      if (p.label != sim::kVegetation) {  // unscored by the benchmark protocol
+        const bool truth = sim::isBenchmarkGround(p.label);
+        s.tp += truth && ground;
+        s.fp += !truth && ground;
+        s.fn += truth && !ground;
+        const int patch = scene.patchAt(w.x(), w.y());
+        const float slope = patch < 0 ? 0.0F : scene.patches()[static_cast<std::size_t>(patch)].slope;
+        if (truth && !ground)
+          ++s.fn_at[slope != 0.0F ? "slopes" : w.z() < -0.2F ? "ditch" 
+                    : w.x() > 19.0F                                    ? "plateau"
+                    : w.y() < -2.5F && w.x() > -8.0F && w.x() < 10.0F ? "grass beyond the ditch"
+                    : p.label == sim::kTerrain                         ? "other level grass"
+                                                                       : "level track"];
+        if (!truth && ground)
+          ++s.fp_of[p.label == sim::kTrunk ? (onBox(*log, w) ? "log" : above > 0.3F ? (onBranch(scene, w) ? "branch" : "trunk>0.3") : "trunk<=0.3")
+                    : p.label == sim::kOtherObject ? "undergrowth" : p.label == sim::kPerson ? "person"
+                    : "ditch wall"];
+        if (truth && patch >= 0 && std::fabs(scene.patches()[static_cast<std::size_t>(patch)].slope) > 0.3F) {
+          ++s.slope;
+          s.slope_ground += ground;
+          if (scene.patches()[static_cast<std::size_t>(patch)].slope > 0.0F) {
+            ++s.rise;
+            s.rise_ground += ground;
+          }
+        }
+      }
+      if (p.label == sim::kTrunk) {
+        (above > 0.3F ? s.trunk_high : s.trunk_low) += 1;
+        (above > 0.3F ? s.trunk_high_ground : s.trunk_low_ground) += ground;
+        if (ground) s.trunk_ground_max = std::max(s.trunk_ground_max, above);
+        if (onBox(*log, w)) {
+          ++s.log;
+          s.log_ground += ground;
+        } else if (above > 0.5F && onBranch(scene, w)) {
+          ++s.branch;
+          s.branch_ground += ground;
+        } else if (above > 0.3F) {
+          ++s.stem_high;
+          s.stem_high_ground += ground;
+          if (ground) s.stem_ground_max = std::max(s.stem_ground_max, above);
+        }
+      }
+      if (p.label == sim::kOtherObject) {
+        ++s.shrub;
+        s.shrub_ground += ground;
+      }
+    }
+  }
+  std::printf("[ INFO     ] trail %s x %d: IoU %.2f %%, precision %.2f %%, slope kept %.1f %% of %zu (20 deg rise %.1f %%, 24 deg bank %.1f %%), 71 > 0.3 m "
+              "ground %zu of %zu, 71 <= 0.3 m ground %.1f %% of %zu, log ground %zu of %zu, undergrowth ground "
+              "%.1f %% of %zu\n",
+              spec.name.c_str(), frames, 100.0 * s.iou(), 100.0 * s.precision(), 100.0 * TrailScore::share(s.slope_ground, s.slope),
+              s.slope, 100.0 * TrailScore::share(s.rise_ground, s.rise),
+              100.0 * TrailScore::share(s.slope_ground - s.rise_ground, s.slope - s.rise), s.trunk_high_ground, s.trunk_high, 100.0 * TrailScore::share(s.trunk_low_ground, s.trunk_low),
+              s.trunk_low, s.log_ground, s.log, 100.0 * TrailScore::share(s.shrub_ground, s.shrub), s.shrub);
+  std::string fn, fp;
+  for (const auto& kv : s.fn_at) fn += " " + kv.first + " " + std::to_string(kv.second);
+  for (const auto& kv : s.fp_of) fp += " " + kv.first + " " + std::to_string(kv.second);
+  std::printf("[ INFO     ]   missed ground:%s; taken for ground:%s; highest 71 point taken %.2f m; trunks "
+              "(cylinders) > 0.3 m ground %zu of %zu (highest %.2f m), branches ground %zu of %zu\n",
+              fn.c_str(), fp.c_str(), s.trunk_ground_max, s.stem_high_ground, s.stem_high, s.stem_ground_max, s.branch_ground, s.branch);
+  return s;
+}
+
+// The trail is built as documented: track, grass, ditch, slopes, trunks, undergrowth, the log,
+// the person and a puddle that returns nothing; and it is the same for the same seed.
+TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
+  const sim::Scene scene = sim::makeScene("trail", 1);
+  EXPECT_EQ(scene.labels(), (std::vector<std::uint32_t>{sim::kUnlabeled, sim::kPerson, sim::kOtherGround,
+                                                        sim::kOtherStructure, sim::kVegetation, sim::kTrunk,
+                                                        sim::kTerrain, sim::kOtherObject}));
+  EXPECT_EQ(scene.boxes().size(), sim::makeScene("trail", 1).boxes().size());
+  EXPECT_NE(scene.cylinders()[0].base, sim::makeScene("trail", 2).cylinders()[0].base);
+  const sim::SimCloud cloud = sim::simulate(scene, sim::sensorSpec("os0-128"), sim::SimOptions());
+  const sim::GroundPatch& puddle = scene.patches().front();
+  ASSERT_EQ(puddle.label, sim::kUnlabeled);
+  std::map<std::uint32_t, std::size_t> count;
+  std::size_t puddle_returns = 0;
+  for (const sim::SimPoint& p : cloud.points) {
+    if (p.range_mm == 0) continue;
+    ++count[p.label];
+    // Inside the puddle by more than the track's bumps can move a return along its ray.
+    const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+    puddle_returns += puddle.x0 + 0.05F < w.x() && w.x() < puddle.x1 - 0.05F && puddle.y0 + 0.05F < w.y() &&
+                      w.y() < puddle.y1 - 0.05F && std::fabs(w.z()) < 0.05F;
+  }
+  std::printf("[ INFO     ] trail os0-128: track %zu, grass %zu, trunk %zu, undergrowth %zu, vegetation %zu, "
+              "ditch walls %zu, person %zu points\n",
+              count[sim::kOtherGround], count[sim::kTerrain], count[sim::kTrunk], count[sim::kOtherObject],
+              count[sim::kVegetation], count[sim::kOtherStructure], count[sim::kPerson]);
+  EXPECT_GT(count[sim::kOtherGround], 10000U);
+  EXPECT_GT(count[sim::kTerrain], 50000U);
+  EXPECT_GT(count[sim::kTrunk], 2000U);
+  EXPECT_GT(count[sim::kOtherObject], 200U);
+  EXPECT_GT(count[sim::kVegetation], 1000U);
+  EXPECT_GT(count[sim::kOtherStructure], 50U);
+  EXPECT_GT(count[sim::kPerson], 100U);
+  EXPECT_EQ(count[sim::kUnlabeled], 0U);
+  EXPECT_EQ(puddle_returns, 0U);  // the puddle gives no return
+  // The slopes: 20 deg up ahead and a 24 deg bank behind.
+  EXPECT_NEAR(scene.groundHeight(20.0F, 0.0F) - scene.groundHeight(12.0F, 0.0F), 2.88F, 1e-3F);
+  EXPECT_NEAR(scene.groundHeight(-24.0F, 5.0F) - scene.groundHeight(-14.0F, 5.0F), 4.5F, 1e-3F);
+  EXPECT_NEAR(scene.groundHeight(0.0F, -2.0F), -0.4F, 1e-6F);  // the ditch
+}
+
+// The detector on the trail, default parameters, the 5 frames of hfsd_eval --sim trail
+// --frames 5. Measured 2026-12-24, os0-128 / hdl64 / os0-64 / 64 beams over +-16.6 deg x 1024
+// (an OS1-64 of the first generation):
+//   benchmark IoU 81.70 / 91.00 / 76.73 / 79.13 %, precision 98.92 / 99.15 / 98.63 / 98.95 %;
+//   slope points (20 and 24 deg) ground 40.9 / 72.5 / 11.2 / 55.0 % (the 20 deg rise 71.4 /
+//   96.9 / 15.9 / 93.5 %, the 24 deg bank 4.8 / 35.0 / 5.5 / 9.3 %: max_gradient is 0.35);
+//   trunk points (label 71) more than 0.3 m up taken as ground 40 / 22 / 0 / 80, of which on
+//   the trunks themselves 2 / 0 / 0 / 1 (highest 0.36 / - / - / 0.49 m), the rest on the low
+//   branches 1.2-2.5 m up; the log 1.0 / 2.7 / 1.1 / 1.0 % ground; label 71 up to 0.3 m
+//   (roots) 12.0 / 15.8 / 12.4 / 35.3 % and undergrowth 17.5 / 14.8 / 35.3 / 14.9 % ground.
+// The assertions are floors against regressions (measured - 1 point; ceilings: measured), not
+// the goals (IoU and precision >= 97 %, >= 95 % of the slope points ground, no trunk point
+// more than 0.3 m up ground), which only the precision meets.
+TEST(LocalSim, TrailFloors) {
+  struct Case {
+    sim::SensorSpec spec;
+    double iou, precision, slope, log_ground;
+    std::size_t stem_ground;  // trunk (cylinder) points more than 0.3 m up taken as ground
+  };
+  sim::SensorSpec os1_64 = sim::customSensor(64, 1024, 16.6F, -16.6F, sim::Layout::Organized);
+  os1_64.name = "os1-64 (64 x 1024, +-16.6 deg)";
+  const Case cases[] = {
+      {sim::sensorSpec("os0-128"), 0.807, 0.979, 0.399, 0.020, 2},
+      {sim::sensorSpec("hdl64"), 0.900, 0.981, 0.715, 0.037, 0},
+      {sim::sensorSpec("os0-64"), 0.757, 0.976, 0.102, 0.021, 0},
+      {os1_64, 0.781, 0.979, 0.540, 0.020, 1},
+  };
+  for (const Case& c : cases) {
+    const TrailScore s = runTrail(c.spec, 5);
+    ASSERT_GT(s.slope, 10000U) << c.spec.name;
+    ASSERT_GT(s.stem_high, 10000U) << c.spec.name;
+    ASSERT_GT(s.log, 1000U) << c.spec.name;
+    EXPECT_GE(s.iou(), c.iou) << c.spec.name;
+    EXPECT_GE(s.precision(), c.precision) << c.spec.name;
+    EXPECT_GE(TrailScore::share(s.slope_ground, s.slope), c.slope) << c.spec.name;
+    // The fallen log (0.45 m high) is an obstacle: only points at its foot, in the grass's
+    // bumps, are ground.
+    EXPECT_LE(TrailScore::share(s.log_ground, s.log), c.log_ground) << c.spec.name;
+    EXPECT_LE(s.stem_high_ground, c.stem_ground) << c.spec.name;
+  }
+}
 }  // namespace

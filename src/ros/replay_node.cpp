@@ -5,7 +5,7 @@
 //
 // Private parameters:
 //   path        "" (simulate) | a .bin / .pcd file | a directory searched recursively for them
-//   scene       hall | yard | flat | dock | hall_pit (simulation; default hall)
+//   scene       hall | yard | flat | dock | hall_pit | trail (simulation; default hall)
 //   seed        scene and noise seed            (default 1)
 //   sim_sensor  hdl64 | os0-128 | os1-128 | os0-64 | vlp16   (default os0-128)
 //   sim_layout  xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz (default ouster_ros48)
@@ -183,7 +183,7 @@ std::string usage() {
     "Publishes clouds on `points` at a fixed rate plus the static base_frame -> frame_id transform.\n"
     "Private parameters:\n"
     "  _path:=''        a .bin / .pcd file or a directory of them; empty: simulate a scene\n"
-    "  _scene:=hall     hall | yard | flat | dock | hall_pit (simulation)\n"
+    "  _scene:=hall     hall | yard | flat | dock | hall_pit | trail (simulation)\n"
     "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16\n"
     "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
     "  _sim_frames:=1 _sim_step:=") + step + " _sim_noise:=0.01 _seed:=1\n"

@@ -1,4 +1,5 @@
 // The named scenes (layouts documented at makeScene in the header).
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -256,9 +257,120 @@ Scene makeDock(std::uint32_t seed) {
   return s;
 }
 
+
+// An off-road trail: a dirt track through rough grass over a level stretch, a 20 deg rise
+// and a plateau, a 24 deg grass bank behind, a ditch, trees with roots, branches, undergrowth
+// and leaf litter, bushes, a fallen log, a puddle and a person.
+Scene makeTrail(std::uint32_t seed) {
+  Rng rng(seed);
+  Scene s;
+  s.setFloor(true, 0.0F, kTerrain);
+  constexpr float kHalfTrack = 1.5F, kWide = 60.0F;
+  constexpr float kRiseX0 = 12.0F, kRiseX1 = 20.0F, kRise = 0.36F;  // 19.8 deg
+  constexpr float kBankX0 = -24.0F, kBankX1 = -14.0F, kBank = 0.45F;  // 24.2 deg, up behind
+  constexpr float kTop = kRise * (kRiseX1 - kRiseX0);                 // 2.88 m
+  constexpr float kBankTop = kBank * (kBankX1 - kBankX0);             // 4.5 m
+  constexpr float kGrass = 0.05F, kDirt = 0.015F;
+  auto rough = [](GroundPatch g, float r) {
+    g.roughness = r;
+    return g;
+  };
+  // Patches in priority order (the first containing a point owns it).
+  // A puddle on the track: no return.
+  const float puddle_x = rng.uniform(5.5F, 6.5F);
+  s.add(patch(puddle_x, puddle_x + rng.uniform(1.2F, 1.8F), -1.0F, rng.uniform(0.3F, 0.8F), 0.0F, 0.0F, kUnlabeled,
+              kOtherStructure));
+  // A ditch 1 m wide and 0.4 m deep right of the track on the level stretch.
+  s.add(rough(patch(-8.0F, 10.0F, -kHalfTrack - 1.0F, -kHalfTrack, -0.4F, 0.0F, kTerrain, kOtherStructure), 0.03F));
+  // The dirt track: level, the rise, the plateau.
+  s.add(rough(patch(kBankX1, kRiseX0, -kHalfTrack, kHalfTrack, 0.0F, 0.0F, kOtherGround, kOtherStructure), kDirt));
+  s.add(rough(patch(kRiseX0, kRiseX1, -kHalfTrack, kHalfTrack, 0.0F, kRise, kOtherGround, kOtherStructure), kDirt));
+  s.add(rough(patch(kRiseX1, 100.0F, -kHalfTrack, kHalfTrack, kTop, 0.0F, kOtherGround, kOtherStructure), kDirt));
+  // Grass on the same profile, and the bank behind the track's end up to a level field.
+  s.add(rough(patch(kBankX1, kRiseX0, -kWide, kWide, 0.0F, 0.0F, kTerrain, kOtherStructure), kGrass));
+  s.add(rough(patch(kRiseX0, kRiseX1, -kWide, kWide, 0.0F, kRise, kTerrain, kOtherStructure), kGrass));
+  s.add(rough(patch(kRiseX1, 100.0F, -kWide, kWide, kTop, 0.0F, kTerrain, kOtherStructure), kGrass));
+  s.add(rough(patch(kBankX0, kBankX1, -kWide, kWide, kBankTop, -kBank, kTerrain, kOtherStructure), kGrass));
+  s.add(rough(patch(-60.0F, kBankX0, -kWide, kWide, kBankTop, 0.0F, kTerrain, kOtherStructure), kGrass));
+
+  Placer placer(3.5F);
+  // A fallen log in the grass beside the level stretch.
+  const Eigen::Vector2f lg = placer.place(rng, 2.5F, 4.0F, 9.0F, 4.0F, 6.0F);
+  s.add(standing(lg.x(), lg.y(), -0.05F, Vector3f(rng.uniform(3.0F, 4.5F), 0.45F, 0.45F), kTrunk,
+                 rng.uniform(-20.0F, 20.0F)));
+  // A person on the track ahead, beyond the puddle.
+  s.add(person(rng.uniform(8.5F, 10.5F), rng.uniform(-0.5F, 0.5F)));
+
+  // Trees on the level ground either side (clear of the track and the ditch).
+  for (int i = 0; i < 16; ++i) {
+    const bool far = i >= 11;
+    const Eigen::Vector2f p = far ? placer.place(rng, 1.5F, kRiseX1 + 1.0F, 40.0F, 3.0F, 14.0F)
+                                  : placer.place(rng, 1.5F, -12.0F, kRiseX0 - 1.0F, 3.0F, 14.0F);
+    const float g = s.groundHeight(p.x(), p.y());
+    const float r = rng.uniform(0.12F, 0.35F);
+    Cylinder trunk;
+    trunk.base = Vector3f(p.x(), p.y(), g - 0.3F);
+    trunk.radius = r;
+    trunk.height = 0.3F + rng.uniform(6.0F, 12.0F);
+    trunk.label = kTrunk;
+    s.add(trunk);
+    Cylinder crown;  // the canopy
+    crown.radius = rng.uniform(1.5F, 3.0F);
+    crown.base = Vector3f(p.x(), p.y(), g + std::min(rng.uniform(3.5F, 5.0F), trunk.height - 1.0F));
+    crown.height = rng.uniform(2.0F, 4.0F);
+    crown.label = kVegetation;
+    s.add(crown);
+    const float deg = static_cast<float>(M_PI) / 180.0F;
+    // Roots: low ridges radiating from the foot, 8-15 cm high.
+    const int roots = 3 + (rng.chance(0.5F) ? 1 : 0);
+    const float a0 = rng.uniform(0.0F, 360.0F);
+    for (int k = 0; k < roots; ++k) {
+      const float a = a0 + 360.0F * static_cast<float>(k) / static_cast<float>(roots) + rng.uniform(-20.0F, 20.0F);
+      const float len = rng.uniform(0.4F, 0.8F);
+      const float d = r + 0.5F * len - 0.05F;
+      s.add(standing(p.x() + d * std::cos(a * deg), p.y() + d * std::sin(a * deg), g - 0.02F,
+                     Vector3f(len, 0.12F, rng.uniform(0.10F, 0.17F)), kTrunk, a));
+    }
+    // Low branches, 1.2-2.5 m up.
+    const int branches = 1 + (rng.chance(0.5F) ? 1 : 0);
+    for (int k = 0; k < branches; ++k) {
+      const float a = rng.uniform(0.0F, 360.0F);
+      const float len = rng.uniform(0.8F, 1.8F);
+      const float d = r + 0.5F * len;
+      s.add(box(Vector3f(p.x() + d * std::cos(a * deg), p.y() + d * std::sin(a * deg), g + rng.uniform(1.2F, 2.5F)),
+                Vector3f(len, 0.08F, 0.08F), kTrunk, a));
+    }
+    // Undergrowth at the foot, 0.1-0.45 m above the grass (obstacles: other object).
+    const int shrubs = 1 + static_cast<int>(rng.uniform(0.0F, 2.99F));
+    for (int k = 0; k < shrubs; ++k) {
+      const float a = rng.uniform(0.0F, 360.0F) * deg;
+      const float d = r + rng.uniform(0.3F, 1.0F);
+      Cylinder shrub;
+      shrub.base = Vector3f(p.x() + d * std::cos(a), p.y() + d * std::sin(a), g - 0.05F);
+      shrub.radius = rng.uniform(0.15F, 0.35F);
+      shrub.height = rng.uniform(0.15F, 0.5F);
+      shrub.label = kOtherObject;
+      s.add(shrub);
+    }
+    // Leaf litter: a thin mat about the foot (vegetation, 3 cm above the grass's mean).
+    s.add(standing(p.x(), p.y(), g - 0.01F, Vector3f(rng.uniform(1.0F, 1.6F), rng.uniform(1.0F, 1.6F), 0.04F),
+                   kVegetation, rng.uniform(0.0F, 90.0F)));
+  }
+  // Bushes in the grass.
+  for (int i = 0; i < 6; ++i) {
+    const Eigen::Vector2f p = placer.place(rng, 1.3F, -12.0F, kRiseX0 - 1.0F, 3.0F, 14.0F);
+    Cylinder bush;
+    bush.base = Vector3f(p.x(), p.y(), s.groundHeight(p.x(), p.y()) - 0.05F);
+    bush.radius = rng.uniform(0.5F, 1.2F);
+    bush.height = rng.uniform(0.6F, 1.5F);
+    bush.label = kVegetation;
+    s.add(bush);
+  }
+  return s;
+}
 }  // namespace
 
-std::vector<std::string> sceneNames() { return {"flat", "hall", "yard", "dock", "hall_pit"}; }
+std::vector<std::string> sceneNames() { return {"flat", "hall", "yard", "dock", "hall_pit", "trail"}; }
 
 Scene makeScene(const std::string& name, std::uint32_t seed) {
   if (name == "flat") return makeFlat();
@@ -266,6 +378,7 @@ Scene makeScene(const std::string& name, std::uint32_t seed) {
   if (name == "yard") return makeYard(seed);
   if (name == "dock") return makeDock(seed);
   if (name == "hall_pit") return makeHallPit(seed);
+  if (name == "trail") return makeTrail(seed);
   std::string known;
   for (const auto& n : sceneNames()) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown scene '" + name + "' (known: " + known + ")");

@@ -1,4 +1,4 @@
-// The named scenes of the simulator (flat, hall, yard, dock, hall_pit).
+// The named scenes of the simulator (flat, hall, yard, dock, hall_pit, trail).
 #pragma once
 
 #include <cstdint>
@@ -10,7 +10,7 @@
 namespace hfsd {
 namespace sim {
 
-/// Names accepted by makeScene(): flat, hall, yard, dock, hall_pit.
+/// Names accepted by makeScene(): flat, hall, yard, dock, hall_pit, trail.
 std::vector<std::string> sceneNames();
 
 /// Builds a named scene; `seed` jitters object placement (same seed, same scene).
@@ -49,6 +49,20 @@ std::vector<std::string> sceneNames();
 ///   52), |y| < 0.6: its top edge 4.5-6 m behind the origin, 10 steps of 0.18 m rise and
 ///   0.28 m tread going away from the origin, then a landing 1.8 m down. Separate from
 ///   "hall" so the hall's figures stay as they are.
+///
+/// "trail": off-road. A dirt track (49, +-1.5 cm bumps) |y| < 1.5 through grass (72, +-5 cm
+///   bumps) out to |y| = 60, both on one profile along x: level for x in [-14, 12), rising
+///   20 deg (dz/dx 0.36) to 2.88 m at x = 20, level beyond to x = 100. Behind the track's
+///   end a grass bank rises 24 deg (0.45) from x = -14 to 4.5 m at x = -24, then a level
+///   field. A ditch (72, walls 52) 1 m wide, 0.4 m deep right of the track, x in [-8, 10).
+///   A puddle on the track near x = 6 (a patch labelled 0: no return). 16 trees on the level
+///   ground at |y| in [3, 14] (x in [-12, 11] and [21, 40]): trunks (cylinders r 0.12-0.35 m,
+///   6-12 m; 71) with 3-4 roots (boxes 8-15 cm high, 71) and 1-2 low branches 1.2-2.5 m up
+///   (71), 1-3 undergrowth shrubs at the foot 0.1-0.45 m above the grass (99), a leaf-litter
+///   mat (70) and a canopy (cylinder from 3.5-5 m, 70). 6 bushes (70), a fallen log (box
+///   3-4.5 m x 0.45 x 0.45, 71) in the grass near x = 4-9, a person (30) on the track at
+///   x in [8.5, 10.5]. Nothing but grass is within 3.5 m of the origin, and the sensor can
+///   drive along x over the level stretch.
 Scene makeScene(const std::string& name, std::uint32_t seed = 1);
 
 }  // namespace sim

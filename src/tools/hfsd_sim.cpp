@@ -36,7 +36,7 @@ struct Args {
 void usage(std::ostream& os) {
   os << "usage: hfsd_sim [options]\n"
         "Simulates labelled LiDAR scans of a synthetic scene and writes them.\n"
-        "  --scene NAME        flat | hall | yard | dock | hall_pit     (default hall)\n"
+        "  --scene NAME        flat | hall | yard | dock | hall_pit | trail (default hall)\n"
         "  --sensor NAME       hdl64 | kitti | os0-128 | os1-128 | os0-64 | vlp16 (default os0-128)\n"
         "  --seed N            scene layout and noise seed               (default 1)\n"
         "  --noise M           range noise sigma, metres                 (default 0)\n"

@@ -94,7 +94,7 @@ TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
   const struct {
     std::string args, line;
   } cases[] = {
-      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit)"},
+      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"},
       {"_sim_sensor:=os9 __name:=replay_os9",
        "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, kitti)"},
       {"_path:=/nonexistent/hfsd_clouds __name:=replay_missing",
@@ -176,7 +176,7 @@ TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
   const Outcome r = run("roslaunch hfsd demo.launch bond:=false scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
   const std::string all = r.out + r.err;
   ASSERT_NE(r.code, 124) << "demo.launch did not stop after the replay died:\n" << all;
-  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit)"), std::string::npos) << all;
+  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"), std::string::npos) << all;
   EXPECT_NE(all.find("REQUIRED process [replay"), std::string::npos) << all;
 }
 
