@@ -39,6 +39,7 @@ terrain_class: true           # local: split the ground into paved (label 1, dri
 terrain_roughness: 0.008      # m; [1e-06, 1]; local: ground is terrain where its roughness along the rings (mean |z(c-k) - 2z(c) + z(c+k)|/2 over 3 rows x ~3.5 deg) times its intensity relative to the ground under the vehicle, to the power terrain_intensity_power, exceeds this
 terrain_intensity_power: 2    # [0, 4]; local: exponent of the relative intensity; 0: roughness alone (also what a cloud without an intensity field gets)
 terrain_reference_range: 10.0  # m; [0.01, 1000]; local: the ground within this horizontal distance is the surface the intensity is relative to
+terrain_rough_height: 0.12    # m; [0, 1]; local: an obstacle pixel this close to the ground around it, rough and gently sloped (not a wall's foot, not a box's rim), is terrain (label 3); 0: off
 
 # --- grid
 grid_resolution: 0.1          # m; [1e-06, 1000]; cell size of free_space_grid

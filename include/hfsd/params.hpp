@@ -126,6 +126,10 @@ struct Params {
   float terrain_roughness = 0.008F;       ///< m; see above
   int terrain_intensity_power = 2;        ///< exponent of the relative intensity (0: not used)
   float terrain_reference_range = 10.0F;  ///< m; horizontal distance of the ground the intensity is relative to
+  /// m; rough ground the column walk rejected: an obstacle pixel within this height of its
+  /// window's mean ground height, rough along its ring, not beside a raised flat obstacle and
+  /// on a surface no steeper than 45 degrees along its column becomes kTerrain (0: off).
+  float terrain_rough_height = 0.12F;
 
   /// Keep the unit normals in the target frame as an image (Result::normals, for display;
   /// costs about a third of the normal stage).

@@ -144,6 +144,10 @@ std::vector<Row> coreRows() {
       number("terrain_reference_range", "m", 0.01, 1000, "detector",
              "local: the ground within this horizontal distance is the surface the intensity is relative to",
              HFSD_FIELD(detector.terrain_reference_range)),
+      number("terrain_rough_height", "m", 0, 1, "detector",
+             "local: an obstacle pixel this close to the ground around it, rough and gently sloped (not a wall's "
+             "foot, not a box's rim), is terrain (label 3); 0: off",
+             HFSD_FIELD(detector.terrain_rough_height)),
       // --- grid
       number("grid_resolution", "m", 1e-6, 1000, "grid", "cell size of `free_space_grid`", HFSD_FIELD(grid.resolution)),
       number("grid_size", "m", 1e-6, 100000, "grid",

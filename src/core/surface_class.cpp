@@ -116,7 +116,6 @@ HFSD_SIMD_CLONES void raisedFlat(int cols, float nz_min, float step, const std::
 }
 
 constexpr std::uint8_t kLenient = 200;  // a pixel about to become kTerrain from kObstacle
-constexpr float kLenientHeight = 0.12F;     // m from the window's mean ground height
 constexpr float kLenientSlope = 1.0F;      // dz / horizontal distance (45 degrees)
 constexpr float kLenientMargin = 0.01F;    // m of height change allowed on top of the slope
 constexpr float kLenientMinGround = 6.0F;  // ground pixels a window needs for its mean height
@@ -322,7 +321,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   projected = res.image.projected;
   transposed = !projected && !res.image.identity;
   single_row = cloud.height == 1;
-  lenient = kLenientHeight > 0.0F;
+  lenient = params_.terrain_rough_height > 0.0F;
   by_pixel = projected || res.image.identity;
   pixel_point = projected ? res.image.pixel_point.ptr<std::int32_t>() : nullptr;
   // Every cell is written below (group sums, then decisions): no clearing.
@@ -484,12 +483,12 @@ void FreeSpaceDetector::SurfacePass::decide() {
 
 // Stage 2b: low, rough obstacle pixels back to the ground, as terrain.
 void FreeSpaceDetector::SurfacePass::keepRoughGround() {
-  // 2b. Rough ground kept as ground: an obstacle pixel within kLenientHeight of its window's
+  // 2b. Rough ground kept as ground: an obstacle pixel within terrain_rough_height of its window's
   // mean ground height, rough along its ring, not flat, on a surface no steeper than
   // kLenientSlope towards its nearer neighbour and its two farther ones in the column (a wall,
   // a trunk or a car's side rises steeply from its foot) becomes terrain (lenientRow), and its
   // own point with it (projected: the pixel's; organized: the point itself); a point sharing
-  // the pixel where its own height is within kLenientHeight too.
+  // the pixel where its own height is within terrain_rough_height too.
   if (lenient) {
     std::fill(NI, NI + cols, -1.0F);  // a row of no returns beyond the image's edge
     std::fill(NN, NN + cols, 0.0F);
@@ -505,7 +504,8 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
       const float* mz = sg_mz_.data() + own;
       for (int c = 0; c < cols; ++c) GZ[c] = mz[c / gc];
       const std::size_t changed =
-          lenientRow(cols, kLenientHeight, kLenientSlope, kLenientMargin, k, kLenientRingRoughness, frow(r),
+          lenientRow(cols, params_.terrain_rough_height, kLenientSlope, kLenientMargin, k, kLenientRingRoughness,
+                     frow(r),
                      frow(r + 1), frow(r - 1), GZ, zrow(r), drow(r), zrow(r + 1),
                      drow(r + 1), zrow(r - 1), drow(r - 1), zrow(r - 2), drow(r - 2), lab);
       if (changed == 0 || !by_pixel) continue;
@@ -533,7 +533,7 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
         const float zt = zr(0) * sp.x + zr(1) * sp.y + zr(2) * sp.z + zr(3);
         const float mz = sg_mz_[static_cast<std::size_t>(p / cols) * static_cast<std::size_t>(groups) +
                                 static_cast<std::size_t>((p % cols) / gc)];
-        if (std::abs(zt - mz) < kLenientHeight) {
+        if (std::abs(zt - mz) < params_.terrain_rough_height) {
           out[i] = kTerrain;
           ++n_lenient;
         }
