@@ -132,6 +132,19 @@ target_compile_definitions(test_ros_executables PRIVATE HFSD_REPLAY="$<TARGET_FI
                            HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>" HFSD_NODE="$<TARGET_FILE:hfsd_node>"
                            HFSD_LABEL_VIEW="$<TARGET_FILE:hfsd_label_view>"
                            HFSD_MANAGER_CHECK="$<TARGET_FILE:hfsd_manager_check>" HFSD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# `rosrun hfsd <exe> --help` through the real rosrun (Debian's /usr/bin/rosrun) for every
+# executable, in the environment of `source devel/setup.bash`: exit 0, the usage, this build's file.
+catkin_add_gtest(test_rosrun ros/test_rosrun.cpp)
+add_dependencies(test_rosrun hfsd_node hfsd_replay hfsd_sim_tool hfsd_eval hfsd_bench hfsd_segment_pcd
+                 hfsd_label_view hfsd_manager_check hfsd_demo_monitor)
+target_compile_definitions(test_rosrun PRIVATE HFSD_NODE="$<TARGET_FILE:hfsd_node>"
+  HFSD_REPLAY="$<TARGET_FILE:hfsd_replay>" HFSD_SIM="$<TARGET_FILE:hfsd_sim_tool>" HFSD_EVAL="$<TARGET_FILE:hfsd_eval>"
+  HFSD_BENCH="$<TARGET_FILE:hfsd_bench>" HFSD_SEGMENT_PCD="$<TARGET_FILE:hfsd_segment_pcd>"
+  HFSD_LABEL_VIEW="$<TARGET_FILE:hfsd_label_view>" HFSD_MANAGER_CHECK="$<TARGET_FILE:hfsd_manager_check>"
+  HFSD_DEMO_MONITOR="$<TARGET_FILE:hfsd_demo_monitor>")
+if(HFSD_SANITIZE)
+  target_compile_definitions(test_rosrun PRIVATE HFSD_SANITIZE_BUILD)
+endif()
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
 # hfsd_node (the nodelet in its own process, no manager): private parameters and remappings
