@@ -145,6 +145,9 @@ target_compile_definitions(test_rosrun PRIVATE HFSD_NODE="$<TARGET_FILE:hfsd_nod
 if(HFSD_SANITIZE)
   target_compile_definitions(test_rosrun PRIVATE HFSD_SANITIZE_BUILD)
 endif()
+# `rostopic echo -n1` (the real rostopic, a child process) of every output of the nodelet and
+# of /diagnostics: demo.launch's replay of the simulated dock, the nodelet in its own manager.
+hfsd_rostest(test_ros_echo echo.test SOURCES ros/test_echo.cpp NEEDS hfsd_nodelet hfsd_replay)
 # Through launch files: a manager process with two instances fed by hfsd_replay.
 hfsd_rostest(test_ros_outputs manager.test SOURCES ros/test_outputs.cpp NEEDS hfsd_nodelet hfsd_replay)
 # hfsd_node (the nodelet in its own process, no manager): private parameters and remappings
