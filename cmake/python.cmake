@@ -29,7 +29,7 @@ endif()
 # NO_EXTRAS: no link-time optimisation (the core is not built for it) and no stripping.
 pybind11_add_module(hfsd_python MODULE NO_EXTRAS src/python/hfsd_module.cpp src/python/alloc_count.cpp)
 target_include_directories(hfsd_python PRIVATE ${PROJECT_SOURCE_DIR}/src)  # "python/...", "io/..."
-target_link_libraries(hfsd_python PRIVATE hfsd_io hfsd_core)
+target_link_libraries(hfsd_python PRIVATE hfsd_io hfsd_nodelet_params hfsd_core)  # the ROS rows: to name them as such
 # Only PyInit__hfsd exported (src/python/exports.map): the module's counting operator new
 # (alloc_count.cpp) binds its own code only.
 set_target_properties(hfsd_python PROPERTIES OUTPUT_NAME _hfsd LIBRARY_OUTPUT_DIRECTORY ${HFSD_PYTHON_DIR}

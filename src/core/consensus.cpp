@@ -16,13 +16,7 @@
 
 namespace hfsd {
 
-using detail::expandBlocks;
-using detail::kBlockCols;
-using detail::kFootRise;
-using detail::kFootRun;
-using detail::kWindowCols;
-using detail::kWindowRows;
-using detail::seamWraps;
+using namespace detail;  // the local stages' shared constants and helpers (local_stages.hpp)
 
 namespace {
 

@@ -32,9 +32,6 @@ using detail::expandBlocks;
 using detail::kBlockCols;
 using detail::kFootRise;
 using detail::kFootRun;
-using detail::kWindowCols;
-using detail::kWindowRows;
-using detail::seamWraps;
 
 // Tentative runs (ground on a surface reached by a step up) become ground when they extend
 // at least `min_length` m horizontally, else obstacles (a pallet, a box, a fork tine).

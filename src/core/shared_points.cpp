@@ -12,13 +12,8 @@
 
 namespace hfsd {
 
-using detail::expandBlocks;
-using detail::kBlockCols;
-using detail::kFootRise;
-using detail::kFootRun;
 using detail::kWindowCols;
 using detail::kWindowRows;
-using detail::seamWraps;
 
 // Spherical projection puts several points on some pixels, and the pixel keeps its nearest
 // (Methods A): the others take its label. Where that label is obstacle, a point behind the

@@ -23,6 +23,7 @@
 #include "hfsd/free_space_detector.hpp"
 #include "hfsd/occupancy_grid.hpp"
 #include "hfsd/param_table.hpp"
+#include "ros/nodelet_params.hpp"
 #include "io/kitti.hpp"
 #include "io/pcd.hpp"
 #include "python/alloc_count.hpp"
@@ -447,6 +448,9 @@ class Detector {
  private:
   static void apply(ParamSet& set, const std::string& name, const py::handle& value) {
     const ParamSpec* s = findParam(name);
+    if (!s && (nodeletParamTable().find(name) != nullptr || fusionParamTable().find(name) != nullptr)) {
+      throw py::type_error("'" + name + "' is a setting of the ROS nodelet's own (frames, queues, tf), not of the detector");
+    }
     if (s && !usable(*s)) {
       throw py::type_error("'" + name + "' is a setting of the ROS nodelet's " +
                            (std::string(s->group) == "clusters" ? "obstacle clusters, which the Python module does not compute"

@@ -7,6 +7,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
@@ -238,31 +239,35 @@ void printStatsRow(const std::string& name, const TimingStats& t, const std::str
 // The table's stages, in its order, with how each is measured.
 void declareStages(StageTimes& times, const Options& o, bool ransac_result) {
   if (!ransac_result) {
-    times.declare(kRangeImage, "in detect: hfsd::buildRangeImage (projection / organized copy)");
-    times.declare(kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)");
-    times.declare(kClassify, "in detect: method paper / local on the image");
-    times.declare(kPointLabels, "in detect: labels back to the input points");
-    times.declare(kSurface, "in detect: local, the ground split into paved and terrain");
-    times.declare(kDetect, "hfsd::FreeSpaceDetector::detect, back to back");
-    times.declare(kDetectBetween, "detect with grid + clusters between (partly out of cache)");
     char grid_note[96];
     std::snprintf(grid_note, sizeof grid_note, "hfsd::OccupancyGridBuilder::build, %g m at %g m, drop %g m",
                   o.grid.size, o.grid.resolution, o.grid.drop_height);
-    times.declare(kGrid, grid_note);
-    times.declare(kGridClear, "in grid: geometry, marks cleared, column state");
-    times.declare(kGridWalk, "in grid: the column walk, row by row (rays excluded)");
-    times.declare(kGridRays, "in grid: ray casting (cells freed along segments)");
-    times.declare(kGridCells, "in grid: cell values from the marks");
-    times.declare(kClusters, "hfsd::ObstacleClusterer::cluster");
-    times.declare(kClMembers, "in clusters: obstacle pixels in the height band");
-    times.declare(kClLabels, "in clusters: links and labels, one scan of the image");
-    times.declare(kClGeometry, "in clusters: groups, ids, boxes and centroids");
-    times.declare(kClPoints, "in clusters: ids of the input points");
+    // name, how it is timed: in the order the table prints them
+    const std::pair<const char*, const char*> stages[] = {
+        {kRangeImage, "in detect: hfsd::buildRangeImage (projection / organized copy)"},
+        {kNormals, "in detect: the fused normals kernel (computeNormalsInTarget)"},
+        {kClassify, "in detect: method paper / local on the image"},
+        {kPointLabels, "in detect: labels back to the input points"},
+        {kSurface, "in detect: local, the ground split into paved and terrain"},
+        {kDetect, "hfsd::FreeSpaceDetector::detect, back to back"},
+        {kDetectBetween, "detect with grid + clusters between (partly out of cache)"},
+        {kGrid, grid_note},
+        {kGridClear, "in grid: geometry, marks cleared, column state"},
+        {kGridWalk, "in grid: the column walk, row by row (rays excluded)"},
+        {kGridRays, "in grid: ray casting (cells freed along segments)"},
+        {kGridCells, "in grid: cell values from the marks"},
+        {kClusters, "hfsd::ObstacleClusterer::cluster"},
+        {kClMembers, "in clusters: obstacle pixels in the height band"},
+        {kClLabels, "in clusters: links and labels, one scan of the image"},
+        {kClGeometry, "in clusters: groups, ids, boxes and centroids"},
+        {kClPoints, "in clusters: ids of the input points"},
 #ifdef HFSD_HAVE_ROS_CONVERSION
-    times.declare(kNodeletPath, "PointCloud2 in -> detectAndBuild -> ground + obstacles + labels, recycled messages");
-    times.declare(kNodeletDetect, "in the nodelet path: detect's stages (Result::stage_ms summed)");
-    times.declare(kNodeletOutputs, "in the nodelet path: the rest (cloud checks, the three output messages)");
+        {kNodeletPath, "PointCloud2 in -> detectAndBuild -> ground + obstacles + labels, recycled messages"},
+        {kNodeletDetect, "in the nodelet path: detect's stages (Result::stage_ms summed)"},
+        {kNodeletOutputs, "in the nodelet path: the rest (cloud checks, the three output messages)"},
 #endif
+    };
+    for (const auto& [name, how] : stages) times.declare(name, how);
   }
   if (o.ransac) times.declare(kRansac, "PCL SACSegmentation, conversion excluded");
 }
