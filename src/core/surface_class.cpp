@@ -12,6 +12,7 @@
 #include <cstring>
 #include <limits>
 #include <initializer_list>
+#include <type_traits>
 #include <utility>
 
 namespace hfsd {
@@ -134,32 +135,79 @@ inline bool gentle(float z_near, float d_near, float z_far, float d_far, float s
 // a pallet's top, is the column walk's to decide), whose column is gentle towards the nearer
 // neighbour (zn, dn) and the two farther ones (zf, df; zf2, df2) where those are returns
 // become kLenient. Returns how many.
-HFSD_SIMD_CLONES std::size_t lenientRow(int cols, float h, float slope, float margin, int k, float rough_min,
-                                        const std::uint8_t* __restrict flat, const std::uint8_t* __restrict flat_n,
-                                        const std::uint8_t* __restrict flat_f, const float* __restrict mz,
-                                        const float* __restrict z, const float* __restrict d,
-                                        const float* __restrict zn, const float* __restrict dn,
-                                        const float* __restrict zf, const float* __restrict df,
-                                        const float* __restrict zf2, const float* __restrict df2,
-                                        std::uint8_t* __restrict lab) {
+struct LenientRow {
+  float h, slope, margin, rough_min;
+  const std::uint8_t* rim;  // 1 beside a raised flat obstacle (dilated, with the rows next to it)
+  const float* mz;
+  const float *z, *d, *zn, *dn, *zf, *df, *zf2, *df2;
+  std::uint8_t* lab;
+};
+
+// Columns [c0, c1) of a row, their ring neighbours k columns away (Clamp: held inside the
+// row, at its ends), on restrict-qualified locals so the loop vectorises. Returns how many
+// became kLenient.
+template <bool Clamp>
+HFSD_SIMD_CLONES std::uint32_t lenientSpan(int c0, int c1, int k, int cols, float h, float slope, float margin,
+                                           float rough_min, const std::uint8_t* __restrict rim,
+                                           const float* __restrict mz, const float* __restrict z,
+                                           const float* __restrict d, const float* __restrict zn,
+                                           const float* __restrict dn, const float* __restrict zf,
+                                           const float* __restrict df, const float* __restrict zf2,
+                                           const float* __restrict df2, std::uint8_t* __restrict lab) {
   std::uint32_t count = 0;
-  for (int c = 0; c < cols; ++c) {
-    // rough along the ring: the second difference over k columns, both neighbours returns
-    const int a = c - k < 0 ? c : c - k, b = c + k >= cols ? c : c + k;
+  for (int c = c0; c < c1; ++c) {
+    const int a = Clamp && c - k < 0 ? c : c - k, b = Clamp && c + k >= cols ? c : c + k;
     const float rough = std::abs(z[a] - 2.0F * z[c] + z[b]) * 0.5F;
     const bool ring_ok = (d[a] > 0.0F) & (d[b] > 0.0F) & (rough > rough_min);
     const bool near_ok = !(dn[c] > 0.0F) | gentle(zn[c], dn[c], z[c], d[c], slope, margin);
     const bool far_ok = !(df[c] > 0.0F) | gentle(z[c], d[c], zf[c], df[c], slope, margin);
     const bool far2_ok = !(df2[c] > 0.0F) | gentle(z[c], d[c], zf2[c], df2[c], slope, margin);
     const bool low = std::abs(z[c] - mz[c]) < h;  // false for NaN
-    // beside a raised flat obstacle: its rim
-    const int l = c < 2 ? 0 : c - 2, rr = c + 2 >= cols ? cols - 1 : c + 2;
-    const bool rim = (flat[l] | flat[(l + c) / 2] | flat[c] | flat[(c + rr + 1) / 2] | flat[rr] | flat_n[c] | flat_f[c]) != 0;
-    const bool t = (lab[c] == kObstacle) & low & !rim & ring_ok & near_ok & far_ok & far2_ok;
+    const bool t = (lab[c] == kObstacle) & low & (rim[c] == 0) & ring_ok & near_ok & far_ok & far2_ok;
     lab[c] = t ? kLenient : lab[c];
     count += t ? 1U : 0U;
   }
   return count;
+}
+
+// One row's rough ground: kObstacle pixels within h of the window's mean ground height mz
+// (NaN: no mean), rough along the ring (second difference over k columns above rough_min, the
+// neighbour clamped to the pixel at the row's ends: the side of a box or a wall's foot is a
+// straight line there), not beside a raised flat obstacle (a pallet's top: its rim would pass
+// the rest), whose column is gentle towards the nearer neighbour (zn, dn) and the two farther
+// ones (zf, df; zf2, df2) where those are returns become kLenient. Returns how many.
+std::size_t lenientRow(const LenientRow& q, int cols, int k) {
+  const int lo = std::min(k, cols), hi = std::max(cols - k, lo);
+  const auto span = [&](auto clamp, int c0, int c1) {
+    return lenientSpan<decltype(clamp)::value>(c0, c1, k, cols, q.h, q.slope, q.margin, q.rough_min, q.rim, q.mz, q.z,
+                                               q.d, q.zn, q.dn, q.zf, q.df, q.zf2, q.df2, q.lab);
+  };
+  return span(std::true_type(), 0, lo) + span(std::false_type(), lo, hi) + span(std::true_type(), hi, cols);
+}
+
+// rim[c] = 1 where flat (the row, padded by 2 zeros each side) holds a 1 within 2 columns, or
+// the rows next to it (flat_n, flat_f, also padded) at c.
+HFSD_SIMD_CLONES void rimRow(int cols, const std::uint8_t* __restrict flat, const std::uint8_t* __restrict flat_n,
+                             const std::uint8_t* __restrict flat_f, std::uint8_t* __restrict rim) {
+  for (int c = 0; c < cols; ++c) {
+    rim[c] = flat[c] | flat[c + 1] | flat[c + 2] | flat[c + 3] | flat[c + 4] | flat_n[c + 2] | flat_f[c + 2];
+  }
+}
+
+// out[c] = in[c / gc]: a row of group values per column (GC > 0: gc as a constant).
+template <int GC>
+HFSD_SIMD_CLONES void expandFixed(int cols, int gc, const float* __restrict in, float* __restrict out) {
+  const int width = GC > 0 ? GC : gc;
+  for (int c = 0; c < cols; ++c) out[c] = in[c / width];
+}
+
+void expandGroups(int cols, int gc, const float* in, float* out) {
+  switch (gc) {
+    case 4: expandFixed<4>(cols, gc, in, out); break;
+    case 2: expandFixed<2>(cols, gc, in, out); break;
+    case 1: expandFixed<1>(cols, gc, in, out); break;
+    default: expandFixed<0>(cols, gc, in, out); break;
+  }
 }
 
 // Points labelled kGround on a kTerrain pixel become kTerrain; returns how many.
@@ -470,12 +518,16 @@ void FreeSpaceDetector::SurfacePass::decide() {
   if (lenient) {
     // Flat obstacles raised above the window's ground (the top of a box, a pallet): their
     // neighbours keep their obstacles.
-    s_flat_mask_.resize(static_cast<std::size_t>(rows) * nc);
+    // rows of cols + 4 (2 zeros each side, so the rim's window needs no clamping)
+    const std::size_t stride = nc + 4;
+    s_flat_mask_.resize(static_cast<std::size_t>(rows) * stride + nc);  // + a row for the rim
     for (int r = 0; r < rows; ++r) {
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
-      for (int c = 0; c < cols; ++c) GZ[c] = sg_mz_[own + static_cast<std::size_t>(c / gc)];
+      expandGroups(cols, gc, sg_mz_.data() + own, GZ);
+      std::uint8_t* f = s_flat_mask_.data() + static_cast<std::size_t>(r) * stride;
+      f[0] = f[1] = f[nc + 2] = f[nc + 3] = 0;
       raisedFlat(cols, nz_min, kLenientFlatStep, res.labels.ptr<std::uint8_t>(r), res.z_target.ptr<float>(r),
-                 res.normal_z.ptr<float>(r), GZ, s_flat_mask_.data() + static_cast<std::size_t>(r) * nc);
+                 res.normal_z.ptr<float>(r), GZ, f + 2);
     }
   }
 
@@ -495,22 +547,32 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
     for (int r = 0; r < rows; ++r) {
       const auto zrow = [&](int rr) { return rr >= 0 && rr < rows ? res.z_target.ptr<float>(rr) : NN; };
       const auto drow = [&](int rr) { return rr >= 0 && rr < rows ? dist_.ptr<float>(rr) : NI; };
+      const std::size_t stride = nc + 4;
       const auto frow = [&](int rr) {
-        return s_flat_mask_.data() + static_cast<std::size_t>(std::min(std::max(rr, 0), rows - 1)) * nc;
+        return s_flat_mask_.data() + static_cast<std::size_t>(std::min(std::max(rr, 0), rows - 1)) * stride;
       };
       std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
-      // the window's mean ground height per column
-      const float* mz = sg_mz_.data() + own;
-      for (int c = 0; c < cols; ++c) GZ[c] = mz[c / gc];
-      const std::size_t changed =
-          lenientRow(cols, params_.terrain_rough_height, kLenientSlope, kLenientMargin, k, kLenientRingRoughness,
-                     frow(r),
-                     frow(r + 1), frow(r - 1), GZ, zrow(r), drow(r), zrow(r + 1),
-                     drow(r + 1), zrow(r - 1), drow(r - 1), zrow(r - 2), drow(r - 2), lab);
+      // the window's mean ground height per column; the rim of the raised flat obstacles
+      expandGroups(cols, gc, sg_mz_.data() + own, GZ);
+      std::uint8_t* rim = s_flat_mask_.data() + static_cast<std::size_t>(rows) * stride;
+      rimRow(cols, frow(r), frow(r + 1), frow(r - 1), rim);
+      const LenientRow q{params_.terrain_rough_height, kLenientSlope, kLenientMargin, kLenientRingRoughness, rim, GZ,
+                         zrow(r), drow(r), zrow(r + 1), drow(r + 1), zrow(r - 1), drow(r - 1), zrow(r - 2), drow(r - 2),
+                         lab};
+      const std::size_t changed = lenientRow(q, cols, k);
       if (changed == 0 || !by_pixel) continue;
       const std::size_t row0 = static_cast<std::size_t>(r) * nc;
       for (int c = 0; c < cols; ++c) {
+        if (c + 8 <= cols) {  // eight labels a word: most hold no kLenient
+          std::uint64_t w;
+          std::memcpy(&w, lab + c, sizeof w);
+          const std::uint64_t x = w ^ (0x0101010101010101ULL * kLenient);
+          if (((x - 0x0101010101010101ULL) & ~x & 0x8080808080808080ULL) == 0) {
+            c += 7;
+            continue;
+          }
+        }
         if (lab[c] != kLenient) continue;
         const std::size_t i = projected ? static_cast<std::size_t>(pixel_point[row0 + c]) : row0 + c;
         if (out[i] == kObstacle) {
