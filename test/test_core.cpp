@@ -5,9 +5,11 @@
 #include <cstring>
 #include <limits>
 #include <random>
+#include <set>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/param_table.hpp"
 #include "hfsd/surface_normals.hpp"
 
 namespace {
@@ -163,10 +165,10 @@ TEST(Params, SensorPresets) {
   EXPECT_EQ(hfsd::sensorPreset("os1-32").rows, 32);
   EXPECT_EQ(hfsd::sensorPreset("os2-64").rows, 64);
   try {
-    hfsd::sensorPreset("hdl32");
+    hfsd::sensorPreset("vls128");
     FAIL();
   } catch (const hfsd::InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("unknown sensor preset 'hdl32'"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("unknown sensor preset 'vls128'"), std::string::npos);
   }
   EXPECT_EQ(hfsd::parseMethod("paper"), hfsd::Method::Paper);
   EXPECT_THROW(hfsd::parseMethod("magic"), hfsd::InvalidInput);
@@ -370,7 +372,7 @@ TEST(SphericalProjection, FastPathGivesTheExactPixels) {
 // Rows from the firing order: a ring starts where the sweep crosses +x from right to left.
 TEST(RangeImage, RowsFromFiringOrder) {
   hfsd::Params p;
-  p.sensor = {4, 360, 10.0F, -30.0F};
+  p.sensor = {4, 360, 10.0F, -30.0F, {}};
   p.row_source = hfsd::RowSource::FiringOrder;
   std::vector<Xyz> pts;
   for (int ring = 0; ring < 4; ++ring) {
@@ -490,6 +492,300 @@ TEST(Params, LocalMethodParametersValidated) {
   EXPECT_STREQ(hfsd::toString(hfsd::Method::Local), "local");
   EXPECT_EQ(hfsd::parseRowSource("firing_order"), hfsd::RowSource::FiringOrder);
   EXPECT_THROW(hfsd::parseRowSource("rings"), hfsd::InvalidInput);
+}
+
+
+// ---------------------------------------------------------------- uneven beams, ring field
+
+constexpr float kDegree = 3.14159265358979F / 180.0F;
+
+// Points at 20 m, `per_beam` azimuths per beam, each beam's inclination within +-0.02 degrees
+// of its table value (a tenth of the Pandar64's closest spacing); beams in table order.
+std::vector<Xyz> beamCloud(const std::vector<float>& beams_deg, int per_beam) {
+  std::vector<Xyz> pts;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> jitter(-0.02F, 0.02F);
+  for (float e : beams_deg) {
+    for (int k = 0; k < per_beam; ++k) {
+      const float phi = (static_cast<float>(k) + 0.5F) * 2.0F * 3.14159265F / static_cast<float>(per_beam);
+      const float theta = (e + jitter(rng)) * kDegree;
+      pts.push_back({20.0F * std::cos(theta) * std::cos(phi), 20.0F * std::cos(theta) * std::sin(phi),
+                     20.0F * std::sin(theta)});
+    }
+  }
+  return pts;
+}
+
+// The rows of a projected cloud's points (-1: invalid).
+std::vector<int> rowsOf(const hfsd::RangeImage& img) {
+  std::vector<int> rows;
+  for (const std::int32_t p : img.point_pixel) rows.push_back(p < 0 ? -1 : p / img.cols());
+  return rows;
+}
+
+// A preset with a beam table: each beam lands on its own row (row i = the i-th highest beam),
+// no two beams share a row and no row stays empty; the paper's uniform rows over the same
+// field of view and row count put several of the Pandar64's dense beams in one row.
+TEST(BeamTable, EachBeamOnItsOwnRow) {
+  for (const char* name : {"pandar64", "pandar40p", "vlp32c", "hdl32"}) {
+    SCOPED_TRACE(name);
+    hfsd::Params p;
+    p.sensor = hfsd::sensorPreset(name);
+    p.row_source = hfsd::RowSource::Inclination;
+    const std::vector<float>& beams = p.sensor.beam_elevation_deg;
+    ASSERT_EQ(static_cast<int>(beams.size()), p.sensor.rows);
+    ASSERT_EQ(hfsd::checkParams(p), "");
+    const int per_beam = 360;
+    const std::vector<Xyz> pts = beamCloud(beams, per_beam);
+    const auto buf = packPoints(pts, 12, 0, 4, 8);
+    hfsd::RangeImage img;
+    hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+    const std::vector<int> rows = rowsOf(img);
+    std::vector<int> per_row(static_cast<std::size_t>(p.sensor.rows), 0);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const int beam = static_cast<int>(i) / per_beam;
+      ASSERT_EQ(rows[i], beam) << "point " << i << " of beam " << beam << " (" << beams[static_cast<std::size_t>(beam)]
+                               << " deg)";
+      ++per_row[static_cast<std::size_t>(rows[i])];
+    }
+    for (int r = 0; r < p.sensor.rows; ++r) EXPECT_EQ(per_row[static_cast<std::size_t>(r)], per_beam) << "row " << r;
+    // The row's angle is its beam's.
+    const hfsd::SphericalProjection proj(p.sensor);
+    for (int r = 0; r < p.sensor.rows; ++r) {
+      float phi, theta;
+      proj.pixelToAngles(r, 0, phi, theta);
+      EXPECT_NEAR(theta / kDegree, beams[static_cast<std::size_t>(r)], 1e-4F);
+    }
+  }
+  // Without the table (uniform rows, the same 64 rows and field of view) beams share rows.
+  hfsd::Params p;
+  p.sensor = hfsd::sensorPreset("pandar64");
+  p.row_source = hfsd::RowSource::Inclination;
+  const std::vector<Xyz> pts = beamCloud(p.sensor.beam_elevation_deg, 90);
+  p.sensor.beam_elevation_deg.clear();
+  const auto buf = packPoints(pts, 12, 0, 4, 8);
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+  std::vector<std::set<int>> beams_of_row(64);
+  for (std::size_t i = 0; i < pts.size(); ++i) beams_of_row[static_cast<std::size_t>(rowsOf(img)[i])].insert(static_cast<int>(i) / 90);
+  std::size_t shared = 0, empty = 0;
+  for (const auto& b : beams_of_row) {
+    shared += b.size() > 1;
+    empty += b.empty();
+  }
+  std::printf("[ INFO     ] pandar64 beams on uniform rows: %zu rows hold several beams, %zu rows none\n", shared, empty);
+  EXPECT_GT(shared, 5U);
+  EXPECT_GT(empty, 5U);
+}
+
+// The vectorised projection with a beam table gives the pixel SphericalProjection::project
+// gives, also for inclinations right at the borders between beams and outside the table.
+TEST(BeamTable, FastPathAgreesWithProject) {
+  hfsd::Params p;
+  p.sensor = hfsd::sensorPreset("pandar64");
+  p.row_source = hfsd::RowSource::Inclination;
+  const hfsd::SphericalProjection proj(p.sensor);
+  std::vector<float> thetas;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> any(-40.0F * kDegree, 30.0F * kDegree);
+  for (int k = 0; k < 20000; ++k) thetas.push_back(any(rng));
+  for (float b : proj.rowBorders()) {
+    for (float d : {-2e-6F, -5e-7F, 0.0F, 5e-7F, 2e-6F}) thetas.push_back(b + d);
+  }
+  std::vector<Xyz> pts;
+  for (std::size_t i = 0; i < thetas.size(); ++i) {
+    const float phi = static_cast<float>(i) * 0.618F;
+    const float r = 5.0F + static_cast<float>(i % 50);
+    pts.push_back({r * std::cos(thetas[i]) * std::cos(phi), r * std::cos(thetas[i]) * std::sin(phi),
+                   r * std::sin(thetas[i])});
+  }
+  const auto buf = packPoints(pts, 12, 0, 4, 8);
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    int r, c;
+    ASSERT_TRUE(proj.project(pts[i].x, pts[i].y, pts[i].z, r, c));
+    ASSERT_EQ(img.point_pixel[i], r * p.sensor.cols + c) << "point " << i;
+  }
+  // The rows are the nearest beams.
+  const std::vector<float>& beams = p.sensor.beam_elevation_deg;
+  for (float t : {15.5F, 14.0F, 1.87F, 1.85F, -0.01F, -18.0F, -22.0F, -30.0F}) {
+    std::size_t best = 0;
+    for (std::size_t b = 0; b < beams.size(); ++b) {
+      if (std::abs(beams[b] - t) < std::abs(beams[best] - t)) best = b;
+    }
+    EXPECT_EQ(proj.rowOfInclination(t * kDegree), static_cast<int>(best)) << t << " deg";
+  }
+}
+
+TEST(BeamTable, ChecksAndOverrides) {
+  hfsd::Params p;
+  p.sensor = hfsd::sensorPreset("vlp32c");
+  EXPECT_EQ(p.sensor.rows, 32);
+  EXPECT_FLOAT_EQ(p.sensor.beam_elevation_deg.front(), 15.0F);
+  EXPECT_FLOAT_EQ(p.sensor.beam_elevation_deg.back(), -25.0F);
+  EXPECT_GT(p.sensor.fov_up_deg, 15.0F);
+  EXPECT_LT(p.sensor.fov_down_deg, -25.0F);
+  std::swap(p.sensor.beam_elevation_deg[3], p.sensor.beam_elevation_deg[4]);
+  EXPECT_NE(hfsd::checkParams(p).find("must fall from row 0 down"), std::string::npos) << hfsd::checkParams(p);
+  p.sensor = hfsd::sensorPreset("vlp32c");
+  p.sensor.beam_elevation_deg.pop_back();
+  EXPECT_NE(hfsd::checkParams(p).find("beam table has 31 elevations, rows is 32"), std::string::npos);
+  p.sensor = hfsd::sensorPreset("vlp32c");
+  p.sensor.beam_elevation_deg[0] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(hfsd::checkParams(p).find("finite"), std::string::npos);
+  // Other row counts drop the table (the uniform rows); the preset's own count keeps it.
+  hfsd::ParamSet set;
+  set.sensor = "pandar64";
+  set.rows = 240;
+  EXPECT_TRUE(hfsd::resolveSensor(set).sensor.beam_elevation_deg.empty());
+  set.rows = 64;
+  EXPECT_EQ(hfsd::resolveSensor(set).sensor.beam_elevation_deg.size(), 64U);
+  EXPECT_EQ(hfsd::parseRowSource("ring"), hfsd::RowSource::Ring);
+  EXPECT_STREQ(hfsd::toString(hfsd::RowSource::Ring), "ring");
+}
+
+// Points with x, y, z and a ring field of the given type at offset 12 (16-byte points).
+template <typename T>
+std::vector<std::uint8_t> packWithRing(const std::vector<Xyz>& pts, const std::vector<T>& rings) {
+  std::vector<std::uint8_t> buf = packPoints(pts, 16, 0, 4, 8);
+  for (std::size_t i = 0; i < pts.size(); ++i) std::memcpy(&buf[i * 16 + 12], &rings[i], sizeof(T));
+  return buf;
+}
+
+// 16 beams packed within 3 degrees (the K matrix's 16 rows over 30 degrees put them in one or
+// two rows), azimuths interleaved so the point order gives no rings either. `ouster`: ring 0
+// is the highest beam, else (velodyne_pointcloud) the lowest.
+std::vector<Xyz> ringCloud(bool ouster, std::vector<int>& ring_of_point, std::vector<int>& row_of_point) {
+  std::vector<Xyz> pts;
+  for (int k = 0; k < 200; ++k) {
+    for (int beam = 0; beam < 16; ++beam) {  // beam 0 the highest
+      const float phi = static_cast<float>((k * 37 + beam * 11) % 200) * 2.0F * 3.14159265F / 200.0F;
+      const float theta = (-1.0F - 0.2F * static_cast<float>(beam)) * kDegree;
+      pts.push_back({10.0F * std::cos(theta) * std::cos(phi), 10.0F * std::cos(theta) * std::sin(phi),
+                     10.0F * std::sin(theta)});
+      ring_of_point.push_back(ouster ? beam : 15 - beam);
+      row_of_point.push_back(beam);
+    }
+  }
+  return pts;
+}
+
+template <typename T>
+void expectRowsFromRing(bool ouster, FieldType type, hfsd::RowSource source) {
+  SCOPED_TRACE(std::string(ouster ? "ouster order, " : "velodyne order, ") + "type " +
+               std::to_string(static_cast<int>(type)) + ", row_source " + hfsd::toString(source));
+  hfsd::Params p;
+  p.sensor = {16, 200, 15.0F, -15.0F, {}};
+  p.row_source = source;
+  std::vector<int> ring, row;
+  const std::vector<Xyz> pts = ringCloud(ouster, ring, row);
+  std::vector<T> values(ring.begin(), ring.end());
+  const auto buf = packWithRing(pts, values);
+  CloudView v = viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 16);
+  v.ring = {12, type, true};
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(v, p, img);
+  EXPECT_TRUE(img.rows_from_ring);
+  EXPECT_EQ(img.bad_rings, 0U);
+  const std::vector<int> rows = rowsOf(img);
+  for (std::size_t i = 0; i < pts.size(); ++i) ASSERT_EQ(rows[i], row[i]) << "point " << i << " ring " << ring[i];
+}
+
+// A ring field gives the rows (ring order, the highest beam in row 0), whichever way the
+// driver counts and whatever its type; auto takes it too.
+TEST(RingField, RowsFollowTheRings) {
+  for (bool ouster : {false, true}) {
+    for (hfsd::RowSource s : {hfsd::RowSource::Ring, hfsd::RowSource::Auto}) {
+      expectRowsFromRing<std::uint16_t>(ouster, FieldType::UInt16, s);
+      expectRowsFromRing<std::uint8_t>(ouster, FieldType::UInt8, s);
+      expectRowsFromRing<float>(ouster, FieldType::Float32, s);
+      expectRowsFromRing<std::int32_t>(ouster, FieldType::Int32, s);
+    }
+  }
+  // Without the ring field the same cloud's inclination rows crowd into a few rows.
+  hfsd::Params p;
+  p.sensor = {16, 200, 15.0F, -15.0F, {}};
+  std::vector<int> ring, row;
+  const std::vector<Xyz> pts = ringCloud(false, ring, row);
+  const auto buf = packPoints(pts, 16, 0, 4, 8);
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 16), p, img);
+  EXPECT_FALSE(img.rows_from_ring);
+  std::set<int> used;
+  for (int r : rowsOf(img)) used.insert(r);
+  EXPECT_LE(used.size(), 3U);
+  // row_source ring without a ring field: an error naming it.
+  p.row_source = hfsd::RowSource::Ring;
+  try {
+    hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 16), p, img);
+    FAIL() << "expected InvalidInput";
+  } catch (const hfsd::InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("no ring field"), std::string::npos) << e.what();
+  }
+}
+
+// Ring values that are no row (>= rows, negative, fractional, NaN, infinite, huge) make their
+// points invalid and are counted; nothing is written out of the image, the detector labels
+// them kInvalid; auto does not use such a ring field.
+TEST(RingField, BadRingsAreInvalidPoints) {
+  hfsd::Params p;
+  p.sensor = {16, 200, 15.0F, -15.0F, {}};
+  p.row_source = hfsd::RowSource::Ring;
+  std::vector<int> ring, row;
+  const std::vector<Xyz> pts = ringCloud(false, ring, row);
+  std::vector<float> values(ring.begin(), ring.end());
+  const float bad[] = {16.0F, 17.0F, 65535.0F, -1.0F, -0.5F, 2.5F, std::numeric_limits<float>::quiet_NaN(),
+                       std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(), 3.0e38F,
+                       -3.0e38F, 2147483648.0F};
+  std::vector<bool> is_bad(pts.size(), false);
+  for (std::size_t k = 0; k < sizeof bad / sizeof bad[0]; ++k) {
+    const std::size_t i = 97 * k + 5;
+    values[i] = bad[k];
+    is_bad[i] = true;
+  }
+  const auto buf = packWithRing(pts, values);
+  CloudView v = viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 16);
+  v.ring = {12, FieldType::Float32, true};
+  hfsd::RangeImage img;
+  hfsd::buildRangeImage(v, p, img);
+  EXPECT_TRUE(img.rows_from_ring);
+  EXPECT_EQ(img.bad_rings, sizeof bad / sizeof bad[0]);
+  const std::vector<int> rows = rowsOf(img);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (is_bad[i]) {
+      EXPECT_EQ(img.point_pixel[i], -1) << "point " << i << " ring " << values[i];
+    } else {
+      ASSERT_EQ(rows[i], row[i]) << "point " << i;
+    }
+  }
+  hfsd::FreeSpaceDetector det(p);
+  const hfsd::Result& res = det.detect(v, Eigen::Isometry3f::Identity());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (is_bad[i]) {
+      EXPECT_EQ(res.point_labels[i], hfsd::kInvalid) << "point " << i;
+    }
+  }
+  // uint16 rings past the rows (65535: a driver's "no ring") the same way.
+  std::vector<std::uint16_t> u16(ring.begin(), ring.end());
+  u16[3] = 65535;
+  u16[4] = 16;
+  const auto buf16 = packWithRing(pts, u16);
+  CloudView v16 = viewOf(buf16, static_cast<std::uint32_t>(pts.size()), 1, 16);
+  v16.ring = {12, FieldType::UInt16, true};
+  hfsd::buildRangeImage(v16, p, img);
+  EXPECT_EQ(img.bad_rings, 2U);
+  EXPECT_EQ(img.point_pixel[3], -1);
+  EXPECT_EQ(img.point_pixel[4], -1);
+  // auto: a ring field with values that are no row is not used (the inclination rows are).
+  p.row_source = hfsd::RowSource::Auto;
+  hfsd::buildRangeImage(v16, p, img);
+  EXPECT_FALSE(img.rows_from_ring);
+  EXPECT_EQ(img.bad_rings, 0U);
+  EXPECT_GE(img.point_pixel[3], 0);
+  // A ring field that does not fit in the point is a cloud error.
+  v16.ring = {15, FieldType::UInt16, true};
+  EXPECT_NE(hfsd::checkCloud(v16).find("field 'ring'"), std::string::npos) << hfsd::checkCloud(v16);
 }
 
 }  // namespace

@@ -47,7 +47,7 @@ TEST(Robustness, CloudsWithNoValidReturnAreAllInvalid) {
 // x86 the point went to row 0, the top, although it lies straight below the sensor).
 TEST(Robustness, TinyPointStraightDownLandsInTheLastRow) {
   hfsd::Params p;
-  p.sensor = {8, 16, 15.0F, -15.0F};
+  p.sensor = {8, 16, 15.0F, -15.0F, {}};
   p.row_source = hfsd::RowSource::Inclination;
   p.projection = hfsd::ProjectionMode::Spherical;
   std::vector<float> xyz;

@@ -19,7 +19,11 @@ enum class RowSource {
   FiringOrder,  ///< the ring index recovered from the point order (KITTI: laser by laser,
                 ///< each ring one azimuth sweep starting straight ahead); error if the ring
                 ///< count differs from `rows`
-  Auto,         ///< firing order when the recovered ring count equals `rows`, else inclination
+  Auto,         ///< the ring field when the cloud has one and every ring is a row, else firing
+                ///< order when the recovered ring count equals `rows`, else inclination
+  Ring,         ///< the cloud's `ring` field (error if it has none): ring 0 is the lowest beam
+                ///< (velodyne_pointcloud) or the highest (Hesai, Ouster), whichever the data show;
+                ///< points whose ring is no row (>= rows, negative, NaN) are invalid
 };
 
 /// Detector configuration (the value of the `method` parameter). `paper` with
@@ -35,10 +39,15 @@ struct SensorModel {
   int cols = 2048;            ///< image width w (azimuth increments)
   float fov_up_deg = 2.0F;    ///< inclination of the top edge of row 0, degrees above the xy-plane
   float fov_down_deg = -24.9F;  ///< inclination of the bottom edge of the last row
+  /// Unevenly spaced beams: the elevation of each row's beam in degrees, row 0 the highest
+  /// (strictly falling, `rows` of them). A projected point goes to the row of the nearest
+  /// beam instead of the uniform K-matrix row. Empty: the K matrix's uniform rows.
+  std::vector<float> beam_elevation_deg;
 };
 
 /// Names accepted by sensorPreset(): kitti (HDL-64E), hdl64, vlp16, os0-32, os0-64, os0-128,
-/// os1-32, os1-64, os1-128, os2-32, os2-64, os2-128.
+/// os1-32, os1-64, os1-128, os2-32, os2-64, os2-128, and with beam tables pandar64,
+/// pandar40p (Hesai), vlp32c, hdl32 (Velodyne).
 std::vector<std::string> sensorPresetNames();
 
 /// The sensor model of a preset; throws InvalidInput naming the unknown preset.
@@ -156,7 +165,7 @@ Method parseMethod(const std::string& s);
 /// Parse "auto" / "organized" / "spherical"; throws InvalidInput.
 ProjectionMode parseProjection(const std::string& s);
 const char* toString(RowSource s);
-/// Parse "inclination" / "firing_order" / "auto"; throws InvalidInput.
+/// Parse "inclination" / "firing_order" / "auto" / "ring"; throws InvalidInput.
 RowSource parseRowSource(const std::string& s);
 
 }  // namespace hfsd

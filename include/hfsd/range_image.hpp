@@ -35,11 +35,20 @@ class SphericalProjection {
     u = phi / delta_phi_ + c_phi_;
     v = theta / delta_theta_ + c_theta_;
   }
-  /// Angles of the centre of pixel (row, col).
+  /// Angles of the centre of pixel (row, col); with a beam table theta is the row's beam.
   void pixelToAngles(int row, int col, float& phi, float& theta) const {
     phi = (static_cast<float>(col) + 0.5F - c_phi_) * delta_phi_;
-    theta = (static_cast<float>(row) + 0.5F - c_theta_) * delta_theta_;
+    theta = beams_.empty() ? (static_cast<float>(row) + 0.5F - c_theta_) * delta_theta_
+                           : beams_[static_cast<std::size_t>(row)];
   }
+  /// Whether the rows are the beams of SensorModel::beam_elevation_deg (it has `rows` entries).
+  bool beamTable() const { return !beams_.empty(); }
+  /// The row of an inclination (radians): the K matrix's row clamped to the image, or with a
+  /// beam table the row of the nearest beam (binary search over the borders between beams).
+  int rowOfInclination(float theta) const;
+  /// With a beam table: the inclinations (radians) halfway between neighbouring beams, falling
+  /// (rows - 1 of them); empty otherwise.
+  const std::vector<float>& rowBorders() const { return borders_; }
   /// Pixel of a point; rows outside the field of view are clamped to the first/last
   /// row, the azimuth wraps. Returns false for a point at the origin or a non-finite one.
   bool project(float x, float y, float z, int& row, int& col) const;
@@ -47,6 +56,7 @@ class SphericalProjection {
  private:
   int rows_, cols_;
   float delta_phi_, delta_theta_, c_phi_, c_theta_;
+  std::vector<float> beams_, borders_;  ///< radians, falling; empty without a beam table
 };
 
 /// A point of a projected cloud that is not the one its pixel holds.
@@ -80,6 +90,10 @@ struct RangeImage {
   cv::Mat intensity;
   bool projected = false;        ///< true when built by spherical projection
   bool rows_from_order = false;  ///< true when the rows came from the firing order
+  bool rows_from_ring = false;   ///< true when the rows came from the cloud's ring field
+  /// Projections with rows from the ring field: valid returns whose ring is no image row
+  /// (>= rows, negative, not a whole number, NaN); they are invalid (point_pixel -1).
+  std::size_t bad_rings = 0;
   /// Organized and not transposed: point i is pixel i (point_pixel[i] is i, or -1 where the
   /// point is invalid), so per-pixel results are the per-point ones as they are.
   bool identity = false;

@@ -38,8 +38,16 @@ std::string checkCloud(const CloudView& c) {
     std::string e = checkField(name, f, c.point_step);
     if (!e.empty()) return e;
   }
+  for (const auto& [name, f] : {std::pair<const char*, const FieldLayout&>{"x", c.x}, {"y", c.y}, {"z", c.z},
+                                 {"intensity", c.intensity}}) {
+    if (f.present && !f.isFloat()) return std::string("field '") + name + "' must be FLOAT32 or FLOAT64";
+  }
   if (c.intensity.present) {
     std::string e = checkField("intensity", c.intensity, c.point_step);
+    if (!e.empty()) return e;
+  }
+  if (c.ring.present) {
+    std::string e = checkField("ring", c.ring, c.point_step);
     if (!e.empty()) return e;
   }
   if (c.width == 0 || c.height == 0) {

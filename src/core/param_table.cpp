@@ -53,8 +53,8 @@ const std::vector<Row>& rows() {
         "local: height continuity walked outward along each image column; paper: the paper's H-FSD (eq. 7, 8)", true},
        enumeration([](const ParamSet& s) -> std::string { return toString(s.detector.method); },
                    [](ParamSet& s, const std::string& v) { s.detector.method = parseMethod(v); })},
-      {{"sensor", S, "kitti", "", 0, 0, "kitti|hdl64|vlp16|os0-32|os0-64|os0-128|os1-32|os1-64|os1-128|os2-32|os2-64|os2-128",
-        "detector", "projection preset (beams, columns, vertical field of view)", true},
+      {{"sensor", S, "kitti", "", 0, 0, "kitti|hdl64|vlp16|os0-32|os0-64|os0-128|os1-32|os1-64|os1-128|os2-32|os2-64|os2-128|pandar64|pandar40p|vlp32c|hdl32",
+        "detector", "projection preset (beams, columns, vertical field of view; beam tables: pandar64, pandar40p, vlp32c, hdl32)", true},
        text([](ParamSet& s) -> std::string& { return s.sensor; })},
       {{"projection", S, "auto", "", 0, 0, "auto|organized|spherical", "detector",
         "auto: organized clouds (height > 1) are the image, unorganized ones are projected", true},
@@ -69,8 +69,9 @@ const std::vector<Row>& rows() {
        f32([](ParamSet& s) -> float& { return s.fov_up; })},
       {{"fov_down", D, "0.0", "deg", -90, 90, "", "detector", "inclination of the image's bottom edge", true},
        f32([](ParamSet& s) -> float& { return s.fov_down; })},
-      {{"row_source", S, "auto", "", 0, 0, "inclination|firing_order|auto", "detector",
-        "rows of projected points: the K matrix, the ring index from the point order (KITTI), or firing order when it "
+      {{"row_source", S, "auto", "", 0, 0, "inclination|firing_order|auto|ring", "detector",
+        "rows of projected points: the K matrix (or the preset's beam table), the ring index from the point order "
+        "(KITTI), the cloud's ring field, or auto: the ring field when every ring is a row, else firing order when it "
         "yields exactly `rows` rings",
         true},
        enumeration([](const ParamSet& s) -> std::string { return toString(s.detector.row_source); },
@@ -362,7 +363,10 @@ void applyAssignment(ParamSet& set, const std::string& assignment) {
 
 SensorModel applySensorOverrides(const SensorModel& base, const ParamSet& set) {
   SensorModel m = base;
-  if (set.rows > 0) m.rows = set.rows;
+  if (set.rows > 0 && set.rows != m.rows) {
+    m.rows = set.rows;
+    m.beam_elevation_deg.clear();  // another row count: the uniform K-matrix rows
+  }
   if (set.cols > 0) m.cols = set.cols;
   if (set.fov_up != 0.0F || set.fov_down != 0.0F) {
     m.fov_up_deg = set.fov_up;

@@ -17,6 +17,11 @@ constexpr float kDeg = kPi / 180.0F;
 // (r is computed from rounded squares): that is +-90 degrees, not NaN.
 inline float inclination(float z, float r) { return std::asin(std::min(1.0F, std::max(-1.0F, z / r))); }
 
+// The sensor's rows are the beams of its table.
+inline bool hasBeamTable(const SensorModel& m) {
+  return !m.beam_elevation_deg.empty() && static_cast<int>(m.beam_elevation_deg.size()) == m.rows;
+}
+
 // floor(v) clamped to the rows [0, rows - 1], without converting a float that an int cannot
 // hold (undefined behaviour; NaN goes to row 0).
 inline int clampedRow(float v, int rows) {
@@ -33,17 +38,32 @@ SphericalProjection::SphericalProjection(const SensorModel& m) : rows_(m.rows), 
   c_phi_ = 0.5F * static_cast<float>(cols_);
   delta_theta_ = -fov / static_cast<float>(rows_);
   c_theta_ = fov_up / fov * static_cast<float>(rows_);
+  // A beam table (one elevation per row, descending: checkParams) replaces the uniform rows.
+  if (!m.beam_elevation_deg.empty() && static_cast<int>(m.beam_elevation_deg.size()) == rows_) {
+    beams_.reserve(m.beam_elevation_deg.size());
+    for (float e : m.beam_elevation_deg) beams_.push_back(e * kDeg);
+    borders_.reserve(beams_.size() - 1);
+    for (std::size_t i = 0; i + 1 < beams_.size(); ++i) borders_.push_back(0.5F * (beams_[i] + beams_[i + 1]));
+  }
+}
+
+int SphericalProjection::rowOfInclination(float theta) const {
+  if (beams_.empty()) return clampedRow(theta / delta_theta_ + c_theta_, rows_);
+  // The nearest beam: the number of borders above theta (descending; NaN gives row 0).
+  const auto it = std::lower_bound(borders_.begin(), borders_.end(), theta, [](float b, float t) { return b > t; });
+  return static_cast<int>(it - borders_.begin());
 }
 
 bool SphericalProjection::project(float x, float y, float z, int& row, int& col) const {
   const float r = std::sqrt(x * x + y * y + z * z);
   if (!(r > 0.0F) || !std::isfinite(r)) return false;
   float u, v;
-  anglesToImage(std::atan2(y, x), inclination(z, r), u, v);
+  const float theta = inclination(z, r);
+  anglesToImage(std::atan2(y, x), theta, u, v);
   col = static_cast<int>(std::floor(u));
   if (col >= cols_) col -= cols_;  // phi == -pi lands on column w: wrap
   if (col < 0) col += cols_;
-  row = clampedRow(v, rows_);
+  row = beams_.empty() ? clampedRow(v, rows_) : rowOfInclination(theta);
   return true;
 }
 
@@ -210,13 +230,14 @@ void Reader::intensities(const std::uint8_t* pt, int n, float* in) const {
 // but with the exact functions evaluated only near pixel borders.
 struct FastProjector {
   const SphericalProjection& p;
-  float inv_dphi, inv_dtheta, guard_u, guard_v;
+  float inv_dphi, inv_dtheta, guard_u, guard_v, guard_theta;
   explicit FastProjector(const SphericalProjection& proj)
       : p(proj),
         inv_dphi(1.0F / proj.deltaPhi()),
         inv_dtheta(1.0F / proj.deltaTheta()),
         guard_u(4.0F * kFastAtanMaxErr * std::abs(inv_dphi) + 5e-4F),
-        guard_v(4.0F * kFastAtanMaxErr * std::abs(inv_dtheta) + 5e-4F) {}
+        guard_v(4.0F * kFastAtanMaxErr * std::abs(inv_dtheta) + 5e-4F),
+        guard_theta(4.0F * kFastAtanMaxErr + 1e-6F) {}
 
   // The exact formulas of SphericalProjection::project, for points near a pixel border.
   int colExact(float x, float y) const {
@@ -227,6 +248,7 @@ struct FastProjector {
     return c;
   }
   int rowExact(float z, float r) const {
+    if (p.beamTable()) return p.rowOfInclination(inclination(z, r));
     return clampedRow(inclination(z, r) / p.deltaTheta() + p.cTheta(), p.rows());
   }
 };
@@ -315,12 +337,52 @@ HFSD_SIMD_CLONES void blockPixels(const Block& b, int n, std::int32_t cols, std:
   }
 }
 
-// Spherical projection of every point; rows from the firing order when `kUseOrder`; with
-// `kIntensity` the stored point's intensity goes to out.intensity.
+// The row of each of n consecutive points of one cloud row (the first at `pt`) from its ring
+// field, -1 where the ring is no row: not finite, negative, not a whole number or >= rows.
+// `up`: ring 0 is the lowest beam (velodyne_pointcloud), so row = rows - 1 - ring; else ring 0
+// is the highest (Hesai's channel 1, Ouster), row = ring.
+void ringRows(const CloudView& c, const std::uint8_t* pt, int n, int rows, bool up, std::int32_t* row) {
+  for (int k = 0; k < n; ++k, pt += c.point_step) {
+    const double v = readFieldDouble(pt, c.ring);
+    const bool ok = v >= 0.0 && v < static_cast<double>(rows) && v == std::floor(v);  // NaN fails v >= 0
+    const int r = ok ? static_cast<int>(v) : -1;
+    row[k] = !ok ? -1 : up ? rows - 1 - r : r;
+  }
+}
+
+// Rows of a block from the beam table: the nearest beam of the fast inclination, with the
+// exact formula deciding near a border between two beams (b.exact_v).
+void tableRows(Block& b, int n, const SphericalProjection& proj, float guard) {
+  const std::vector<float>& borders = proj.rowBorders();
+  const int last = proj.rows() - 1;
+  for (int i = 0; i < n; ++i) {
+    const float x = b.ok[i] ? b.x[i] : 1.0F, y = b.ok[i] ? b.y[i] : 0.0F, z = b.ok[i] ? b.z[i] : 0.0F;
+    const float theta = fastAtan2(z, std::sqrt(x * x + y * y));
+    const int r = proj.rowOfInclination(theta);
+    b.row[i] = r;
+    const bool near_up = r > 0 && borders[static_cast<std::size_t>(r - 1)] - theta < guard;
+    const bool near_down = r < last && theta - borders[static_cast<std::size_t>(r)] < guard;
+    b.exact_v[i] = (near_up || near_down) ? 1 : 0;
+  }
+}
+
+// Where the rows of a projection come from.
+enum class Rows {
+  Uniform,  ///< the K matrix's inclination rows
+  Table,    ///< the nearest beam of the sensor's beam table
+  Order,    ///< the ring index recovered from the point order
+  Ring,     ///< the cloud's ring field (RingOrder says which way it counts)
+};
+
+// Spherical projection of every point, rows as `kRows` says; with `kIntensity` the stored
+// point's intensity goes to out.intensity. `ring_up`: with Rows::Ring, ring 0 is the lowest
+// beam (the last row); points whose ring is no row are invalid (counted in out.bad_rings).
 // Returns false (image incomplete) when the firing order gives more rings than rows.
 // The range plane holds squared ranges (kEmpty where no point is) until finishProjection().
-template <bool kUseOrder, bool kIntensity>
-bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out) {
+template <Rows kRows, bool kIntensity>
+bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out, bool ring_up = false) {
+  constexpr bool kUseOrder = kRows == Rows::Order;
+  constexpr bool kExactRows = kRows == Rows::Uniform || kRows == Rows::Table;
   const SphericalProjection proj(params.sensor);
   const FastProjector fast(proj);
   const Reader read(cloud);
@@ -348,6 +410,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
                       rows};
 
   Block b;
+  std::size_t bad_rings = 0;
   int ring = 0;
   bool have_prev = false;
   // The previous valid point; y = 1 makes the first point no ring start.
@@ -365,6 +428,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       const int m = static_cast<int>(std::min<std::uint32_t>(static_cast<std::uint32_t>(n - k), cloud.width - col_in_row));
       read.run(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, b.x + k, b.y + k, b.z + k,
                kIntensity ? b.in + k : nullptr);
+      if (kRows == Rows::Ring) ringRows(cloud, row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, rows, ring_up, b.row + k);
       k += m;
       col_in_row += static_cast<std::uint32_t>(m);
       if (col_in_row == cloud.width) {
@@ -372,7 +436,15 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
         row_base += cloud.row_step;
       }
     }
-    blockMaths<!kUseOrder>(b, n, q);
+    blockMaths<kRows == Rows::Uniform>(b, n, q);
+    if (kRows == Rows::Table) tableRows(b, n, proj, fast.guard_theta);
+    if (kRows == Rows::Ring) {
+      for (int k = 0; k < n; ++k) {  // a point without a usable ring is invalid
+        const bool bad = b.ok[k] != 0 && b.row[k] < 0;
+        bad_rings += bad ? 1 : 0;
+        b.ok[k] = bad ? 0 : b.ok[k];
+      }
+    }
     if (kUseOrder && allValid(b, n)) {
       // A new ring starts where the sweep crosses straight ahead (+x) from right to left,
       // between two valid points: here every point's predecessor is valid, so the starts are
@@ -400,14 +472,14 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       if (ring >= rows) return false;  // before any of these points is written
     }
     std::int32_t* const pix = pixel + first;
-    blockPixels<!kUseOrder>(b, n, cols, pix);
+    blockPixels<kExactRows>(b, n, cols, pix);
     for (int k = 0; k < n; ++k) {
       std::int32_t p = pix[k];
       if (p < 0) {  // rare: invalid, or the exact formulas are needed
         if (p == -1) continue;
         // Too close to a pixel border for the fast formulas.
         const int col = b.exact_u[k] ? fast.colExact(b.x[k], b.y[k]) : b.col[k];
-        const int row = !kUseOrder && b.exact_v[k] ? fast.rowExact(b.z[k], std::sqrt(b.r2[k])) : b.row[k];
+        const int row = kExactRows && b.exact_v[k] ? fast.rowExact(b.z[k], std::sqrt(b.r2[k])) : b.row[k];
         p = row * cols + col;
         pix[k] = p;
       }
@@ -433,6 +505,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   }
   rings = have_prev ? ring + 1 : 0;
   out.n_shared = n_shared;
+  out.bad_rings = bad_rings;
   return true;
 }
 
@@ -527,6 +600,50 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
   }
 }
 
+// The ring values of a cloud: how many valid returns have a ring that is no image row, and
+// which way the rings count: `up` when the mean inclination of the lowest ring is below that
+// of the highest (velodyne_pointcloud: ring 0 is the lowest beam); Hesai and Ouster count from
+// the top. One ring only (or none): up.
+struct RingSurvey {
+  std::size_t bad = 0;
+  bool up = true;
+};
+
+RingSurvey surveyRings(const CloudView& c, const Params& params) {
+  RingSurvey s;
+  const int rows = params.sensor.rows;
+  std::vector<double> sum(static_cast<std::size_t>(rows), 0.0);
+  std::vector<std::size_t> count(static_cast<std::size_t>(rows), 0);
+  const Reader read(c);
+  for (std::uint32_t r = 0; r < c.height; ++r) {
+    const std::uint8_t* pt = c.point(r, 0);
+    for (std::uint32_t k = 0; k < c.width; ++k, pt += c.point_step) {
+      float x, y, z, range;
+      read(pt, x, y, z);
+      if (!isValidReturn(x, y, z, params.min_range, params.max_range, range)) continue;
+      const double v = readFieldDouble(pt, c.ring);
+      if (!(v >= 0.0 && v < static_cast<double>(rows) && v == std::floor(v))) {
+        ++s.bad;
+        continue;
+      }
+      const auto ring = static_cast<std::size_t>(v);
+      sum[ring] += static_cast<double>(z / range);
+      ++count[ring];
+    }
+  }
+  int lo = -1, hi = -1;
+  for (int i = 0; i < rows; ++i) {
+    if (count[static_cast<std::size_t>(i)] == 0) continue;
+    if (lo < 0) lo = i;
+    hi = i;
+  }
+  if (lo >= 0 && lo != hi) {
+    const auto mean = [&](int i) { return sum[static_cast<std::size_t>(i)] / static_cast<double>(count[static_cast<std::size_t>(i)]); };
+    s.up = mean(lo) < mean(hi);
+  }
+  return s;
+}
+
 }  // namespace
 
 bool wantsIntensity(const CloudView& cloud, const Params& params) {
@@ -557,6 +674,8 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   out.n_shared = 0;
   out.projected = spherical;
   out.rows_from_order = false;
+  out.rows_from_ring = false;
+  out.bad_rings = 0;
   out.identity = !spherical && !params.organized_transposed;
 
   if (!spherical) {
@@ -578,15 +697,39 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   } else {
     out.intensity.release();
   }
-  const auto run = [&](bool use_order, int& rings) {
-    if (use_order) {
-      return intensity ? project<true, true>(cloud, params, rings, out) : project<true, false>(cloud, params, rings, out);
+  const auto run = [&](Rows mode, int& rings, bool up) {
+    switch (mode) {
+      case Rows::Order:
+        return intensity ? project<Rows::Order, true>(cloud, params, rings, out)
+                         : project<Rows::Order, false>(cloud, params, rings, out);
+      case Rows::Ring:
+        return intensity ? project<Rows::Ring, true>(cloud, params, rings, out, up)
+                         : project<Rows::Ring, false>(cloud, params, rings, out, up);
+      case Rows::Table:
+        return intensity ? project<Rows::Table, true>(cloud, params, rings, out)
+                         : project<Rows::Table, false>(cloud, params, rings, out);
+      case Rows::Uniform: break;
     }
-    return intensity ? project<false, true>(cloud, params, rings, out) : project<false, false>(cloud, params, rings, out);
+    return intensity ? project<Rows::Uniform, true>(cloud, params, rings, out)
+                     : project<Rows::Uniform, false>(cloud, params, rings, out);
   };
-  if (params.row_source != RowSource::Inclination) {
+  // The ring field: used by row_source ring, and by auto when every point's ring is a row.
+  if (params.row_source == RowSource::Ring || (params.row_source == RowSource::Auto && cloud.ring.present)) {
+    if (!cloud.ring.present) {
+      throw InvalidInput("row_source 'ring': the cloud has no ring field");
+    }
+    const RingSurvey survey = surveyRings(cloud, params);
+    if (params.row_source == RowSource::Ring || survey.bad == 0) {
+      int rings = 0;
+      run(Rows::Ring, rings, survey.up);
+      out.rows_from_ring = true;
+      finishProjection(out, params.threads);
+      return;
+    }
+  }
+  if (params.row_source == RowSource::FiringOrder || params.row_source == RowSource::Auto) {
     int rings = 0;
-    const bool fits = run(true, rings);
+    const bool fits = run(Rows::Order, rings, false);
     if (fits && rings == params.sensor.rows) {
       out.rows_from_order = true;
       finishProjection(out, params.threads);
@@ -600,7 +743,8 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
     allocate(out, params.sensor.rows, params.sensor.cols, true);  // not in firing order: start again
   }
   int rings = 0;
-  run(false, rings);
+  run(hasBeamTable(params.sensor) ? Rows::Table : Rows::Uniform, rings, false);
+  out.bad_rings = 0;
   finishProjection(out, params.threads);
 }
 

@@ -26,6 +26,16 @@ hfsd::FieldLayout intensity(const PackedPoints& cloud) {
   return {};
 }
 
+// The beam index: a "ring" field of any integer or float datatype.
+hfsd::FieldLayout ring(const PackedPoints& cloud) {
+  hfsd::FieldLayout f;
+  const PackedPoints::Field* field = cloud.field("ring");
+  if (field == nullptr || field->count != 1 || !hfsd::fieldTypeOfDatatype(field->datatype, f.type)) return {};
+  f.offset = field->offset;
+  f.present = true;
+  return f;
+}
+
 }  // namespace
 
 const PackedPoints::Field* PackedPoints::field(const std::string& name) const {
@@ -47,6 +57,7 @@ hfsd::CloudView PackedPoints::view() const {
   v.y = coordinate(*this, "y");
   v.z = coordinate(*this, "z");
   v.intensity = intensity(*this);
+  v.ring = ring(*this);
   v.is_bigendian = is_bigendian;
   return v;
 }

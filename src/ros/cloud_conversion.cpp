@@ -93,6 +93,12 @@ std::string parseFields(const sensor_msgs::PointCloud2& msg, CloudView& view) {
         << " bytes) does not fit in point_step " << msg.point_step;
       return s.str();
     }
+    // The beam index (velodyne_pointcloud, Hesai, Ouster drivers): the first "ring" field.
+    if (f.name == "ring" && f.count == 1 && !view.ring.present &&
+        fieldTypeOfDatatype(f.datatype, view.ring.type)) {
+      view.ring.offset = f.offset;
+      view.ring.present = true;
+    }
     for (int k = 0; k < 3; ++k) {
       if (f.name != names[k]) continue;
       if (layouts[k]->present) {

@@ -71,7 +71,7 @@ void checkOptions(const SensorSpec& sensor, const SimOptions& o) {
 
 }  // namespace
 
-std::vector<std::string> sensorSpecNames() { return {"hdl64", "os0-128", "os1-128", "os0-64", "vlp16"}; }
+std::vector<std::string> sensorSpecNames() { return {"hdl64", "os0-128", "os1-128", "os0-64", "vlp16", "pandar64"}; }
 
 SensorSpec sensorSpec(const std::string& name) {
   if (name == "hdl64" || name == "kitti") return spec("hdl64", 64, 2048, 2.0F, -24.9F, Layout::Unorganized);
@@ -79,6 +79,13 @@ SensorSpec sensorSpec(const std::string& name) {
   if (name == "os1-128") return spec(name, 128, 2048, 22.5F, -22.5F, Layout::Organized);
   if (name == "os0-64") return spec(name, 64, 2048, 45.0F, -45.0F, Layout::Organized);
   if (name == "vlp16") return spec(name, 16, 1800, 15.0F, -15.0F, Layout::Unorganized);
+  if (name == "pandar64") {  // uneven beams: the detector preset's beam table, one ray row per beam
+    SensorSpec s;
+    s.name = name;
+    s.model = hfsd::sensorPreset(name);
+    s.layout = Layout::Unorganized;
+    return s;
+  }
   std::string known;
   for (const auto& n : sensorSpecNames()) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown sensor '" + name + "' (known: " + known + ", kitti)");

@@ -27,7 +27,8 @@ struct SensorSpec {
   Layout layout = Layout::Organized;
 };
 
-/// Names accepted by sensorSpec(): hdl64 (alias kitti), os0-128, os1-128, os0-64, vlp16.
+/// Names accepted by sensorSpec(): hdl64 (alias kitti), os0-128, os1-128, os0-64, vlp16, and
+/// pandar64 (Hesai, unevenly spaced beams: the rays follow the preset's beam table).
 std::vector<std::string> sensorSpecNames();
 /// A named sensor; throws std::invalid_argument listing the names.
 SensorSpec sensorSpec(const std::string& name);

@@ -69,7 +69,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   hfsd::Params p;
   p.method = (h.flags & 4) ? hfsd::Method::Local : hfsd::Method::Paper;
   p.projection = (h.flags & 8) ? hfsd::ProjectionMode::Spherical : hfsd::ProjectionMode::Auto;
-  p.sensor = {16, 128, 15.0F, -15.0F};
+  p.sensor = {16, 128, 15.0F, -15.0F, {}};
   hfsd::FreeSpaceDetector detector(p);
   const hfsd::Result& result = detector.detect(view);  // a valid view: must not throw
   HFSD_FUZZ_REQUIRE(result.point_labels.size() == view.size());
