@@ -617,4 +617,38 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   EXPECT_GE(r1, 0.970);
 }
 
+
+// An uneven-beam sensor (the Pandar64: beams dense near the horizon, sparse below) on the
+// yard, packed without a ring field and with rows from the inclination, so the beam table is
+// what puts each beam in its own row: the ground IoU is within 1 point of an even-beam sensor
+// with the same 64 rows and field of view on the same scene, and the uniform rows over that
+// field of view (several beams in one row, empty rows between) do no better. The HDL-64E
+// (its 64 beams within +2 .. -24.9 degrees, more of them on the ground) is printed alongside.
+// Measured 2026-12-24: even 95.97 %, table 96.38 %, uniform rows 94.81 %, hdl64 97.52 %.
+TEST(LocalSim, UnevenBeamsWithTheirTableMatchAnEvenBeamSensor) {
+  const sim::Scene scene = sim::makeScene("yard", 1);
+  const auto score = [&](const sim::SensorSpec& spec, const hfsd::SensorModel& model) {
+    const sim::SimCloud cloud = sim::simulate(scene, spec);
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
+    Params p = paramsFor(spec, hfsd::Method::Local);
+    p.sensor = model;
+    p.row_source = hfsd::RowSource::Inclination;
+    FreeSpaceDetector det(p);
+    return scoreSim(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base)).iou();
+  };
+  const sim::SensorSpec pandar = sim::sensorSpec("pandar64"), hdl64 = sim::sensorSpec("hdl64");
+  ASSERT_EQ(pandar.model.beam_elevation_deg.size(), 64U);
+  const sim::SensorSpec even = sim::customSensor(64, pandar.model.cols, pandar.model.fov_up_deg,
+                                                 pandar.model.fov_down_deg, sim::Layout::Unorganized);
+  hfsd::SensorModel uniform = pandar.model;
+  uniform.beam_elevation_deg.clear();
+  const double iou_even = score(even, even.model), iou_table = score(pandar, pandar.model);
+  const double iou_uniform = score(pandar, uniform), iou_hdl64 = score(hdl64, hdl64.model);
+  std::printf("[ INFO     ] yard ground IoU: even 64 beams %.2f %%, pandar64 with its beam table %.2f %%, "
+              "pandar64 on uniform rows %.2f %%, hdl64 %.2f %%\n",
+              100 * iou_even, 100 * iou_table, 100 * iou_uniform, 100 * iou_hdl64);
+  EXPECT_NEAR(iou_table, iou_even, 0.01);
+  EXPECT_LE(iou_uniform, iou_table);
+}
+
 }  // namespace
