@@ -179,4 +179,38 @@ TEST(SplitByLabel, GroundHoldsBothSurfacesDrivableThePavedOne) {
   }
 }
 
+
+// A "ring" field of any integer or float datatype reaches the view (row_source ring / auto);
+// one with count != 1 or an unknown datatype is not used, and a message without one has none.
+TEST(ViewOf, RingFieldOfAnyNumericTypeIsPickedUp) {
+  std::mt19937 rng(3);
+  for (const std::uint8_t type : {PointField::UINT8, PointField::UINT16, PointField::INT32, PointField::FLOAT32,
+                                  PointField::FLOAT64}) {
+    PointCloud2 c = patternCloud(10, 1, 32, 0, rng);
+    EXPECT_FALSE(hfsd::ros_conversion::viewOf(c).ring.present);
+    PointField f;
+    f.name = "ring";
+    f.offset = 16;
+    f.datatype = type;
+    f.count = 1;
+    c.fields.push_back(f);
+    const std::uint16_t ring = 7;
+    const float fring = 7.0F;
+    const double dring = 7.0;
+    for (std::uint32_t i = 0; i < c.width; ++i) {
+      std::uint8_t* pt = c.data.data() + i * c.point_step + 16;
+      std::memset(pt, 0, 8);
+      if (type == PointField::FLOAT32) std::memcpy(pt, &fring, 4);
+      else if (type == PointField::FLOAT64) std::memcpy(pt, &dring, 8);
+      else std::memcpy(pt, &ring, type == PointField::UINT8 ? 1 : 2);
+    }
+    const hfsd::CloudView v = hfsd::ros_conversion::viewOf(c);
+    ASSERT_TRUE(v.ring.present) << int(type);
+    EXPECT_EQ(v.ring.offset, 16U);
+    EXPECT_EQ(hfsd::readFieldDouble(v.point(0, 3), v.ring), 7.0) << int(type);
+    c.fields.back().count = 2;
+    EXPECT_FALSE(hfsd::ros_conversion::viewOf(c).ring.present);
+  }
+}
+
 }  // namespace

@@ -73,7 +73,7 @@ TEST(Robustness, TinyPointStraightDownLandsInTheLastRow) {
 // row 0, or, on the fast path with an odd column count, to a negative pixel index).
 TEST(Robustness, NarrowFieldOfViewClampsRowsWithoutOverflow) {
   hfsd::Params p;
-  p.sensor = {3, 5, 1e-8F, 0.0F};
+  p.sensor = {3, 5, 1e-8F, 0.0F, {}};
   p.row_source = hfsd::RowSource::Inclination;
   ASSERT_EQ(hfsd::checkParams(p), "");
   const float c30 = std::cos(0.5236F), s30 = std::sin(0.5236F);

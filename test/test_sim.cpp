@@ -230,6 +230,12 @@ TEST(SimPack, EveryLayoutReadsBackThroughCloudView) {
             std::memcpy(&l, pt + label->offset, 4);
             ASSERT_EQ(l, p.label);
           }
+          // The ring field (Ouster layouts) reaches the view: the row_source ring / auto input.
+          ASSERT_EQ(v.ring.present, packed.field("ring") != nullptr);
+          if (v.ring.present) {
+            ASSERT_EQ(v.ring.type, hfsd::FieldType::UInt16);
+            ASSERT_EQ(hfsd::readFieldDouble(pt, v.ring), static_cast<double>(p.ring));
+          }
           if (const PackedCloud::Field* range = packed.field("range")) {
             std::uint32_t mm;
             std::memcpy(&mm, pt + range->offset, 4);

@@ -220,6 +220,13 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
                      "outside [min_range, max_range]",
                      ros_conversion::printable(msg->header.frame_id).c_str(), msg->width, msg->height);
       }
+      if (result.image.bad_rings > 0 && throttle("ring values outside the image rows")) {
+        NODELET_WARN("cloud from '%s': %zu points have a ring that is no image row (rows %d: negative, too "
+                     "large, fractional or NaN); they are invalid. Check the sensor preset / rows or set "
+                     "row_source to inclination",
+                     ros_conversion::printable(msg->header.frame_id).c_str(), result.image.bad_rings,
+                     s.params.sensor.rows);
+      }
       if (s.log_clouds) NODELET_INFO("%s", cloudLine(*msg, result, ms).c_str());
     });
   }
