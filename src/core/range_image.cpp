@@ -612,8 +612,10 @@ struct RingSurvey {
 RingSurvey surveyRings(const CloudView& c, const Params& params) {
   RingSurvey s;
   const int rows = params.sensor.rows;
-  std::vector<double> sum(static_cast<std::size_t>(rows), 0.0);
-  std::vector<std::size_t> count(static_cast<std::size_t>(rows), 0);
+  // The lowest and the highest ring seen so far, with their inclination sums (no allocation).
+  int lo = rows, hi = -1;
+  double sum_lo = 0.0, sum_hi = 0.0;
+  std::size_t n_lo = 0, n_hi = 0;
   const Reader read(c);
   for (std::uint32_t r = 0; r < c.height; ++r) {
     const std::uint8_t* pt = c.point(r, 0);
@@ -626,21 +628,29 @@ RingSurvey surveyRings(const CloudView& c, const Params& params) {
         ++s.bad;
         continue;
       }
-      const auto ring = static_cast<std::size_t>(v);
-      sum[ring] += static_cast<double>(z / range);
-      ++count[ring];
+      const int ring = static_cast<int>(v);
+      const double incl = static_cast<double>(z / range);
+      if (ring < lo) {
+        lo = ring;
+        sum_lo = 0.0;
+        n_lo = 0;
+      }
+      if (ring > hi) {
+        hi = ring;
+        sum_hi = 0.0;
+        n_hi = 0;
+      }
+      if (ring == lo) {
+        sum_lo += incl;
+        ++n_lo;
+      }
+      if (ring == hi) {
+        sum_hi += incl;
+        ++n_hi;
+      }
     }
   }
-  int lo = -1, hi = -1;
-  for (int i = 0; i < rows; ++i) {
-    if (count[static_cast<std::size_t>(i)] == 0) continue;
-    if (lo < 0) lo = i;
-    hi = i;
-  }
-  if (lo >= 0 && lo != hi) {
-    const auto mean = [&](int i) { return sum[static_cast<std::size_t>(i)] / static_cast<double>(count[static_cast<std::size_t>(i)]); };
-    s.up = mean(lo) < mean(hi);
-  }
+  if (n_lo > 0 && n_hi > 0 && lo != hi) s.up = sum_lo / static_cast<double>(n_lo) < sum_hi / static_cast<double>(n_hi);
   return s;
 }
 

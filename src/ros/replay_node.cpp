@@ -7,7 +7,7 @@
 //   path        "" (simulate) | a .bin / .pcd file | a directory searched recursively for them
 //   scene       hall | yard | flat | dock | hall_pit (simulation; default hall)
 //   seed        scene and noise seed            (default 1)
-//   sim_sensor  hdl64 | os0-128 | os1-128 | os0-64 | vlp16   (default os0-128)
+//   sim_sensor  hdl64 | os0-128 | os1-128 | os0-64 | vlp16 | pandar64   (default os0-128)
 //   sim_layout  xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz (default ouster_ros48)
 //   sim_frames  distinct simulated clouds, the vehicle moving sim_step m along x between them (1)
 //   sim_step    m (default 1, as hfsd_sim --step); sim_noise: range noise sigma, m (default 0.01)
@@ -184,7 +184,7 @@ std::string usage() {
     "Private parameters:\n"
     "  _path:=''        a .bin / .pcd file or a directory of them; empty: simulate a scene\n"
     "  _scene:=hall     hall | yard | flat | dock | hall_pit (simulation)\n"
-    "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16\n"
+    "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16 | pandar64\n"
     "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
     "  _sim_frames:=1 _sim_step:=") + step + " _sim_noise:=0.01 _seed:=1\n"
     "                   simulated clouds carry their ground truth (SemanticKITTI class, uint32)\n"

@@ -314,7 +314,7 @@ def test_parameters_are_set_and_take_effect(scan):
         ({"normal_z_min": float("nan")}, ValueError, "normal_z_min: 'nan' is not a finite number"),
         ({"threads": 0}, ValueError, "threads: 0 is outside"),
         ({"method": "fast"}, ValueError, "method: 'fast' is not one of paper, local"),
-        ({"sensor": "hdl32"}, ValueError, "sensor: 'hdl32' is not one of"),
+        ({"sensor": "vls128"}, ValueError, "sensor: 'vls128' is not one of"),
         ({"threads": 2.0}, TypeError, "threads: expected int, got float"),
         ({"threads": "2"}, TypeError, "threads: expected int, got str"),
         ({"terrain_class": 1}, TypeError, "terrain_class: expected bool, got int"),
