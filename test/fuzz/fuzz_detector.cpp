@@ -1,7 +1,7 @@
 // libFuzzer harness over the whole core pipeline: FreeSpaceDetector::detect on arbitrary
 // point bytes with an arbitrary CloudView layout (width, height, point_step, row_step, x/y/z
-// offsets and types, endianness), arbitrary Params (both methods, all projections and row
-// sources, raw floats) and an arbitrary sensor-to-target transform. The point buffer is the
+// offsets and types, endianness, a ring field of any type), arbitrary Params (both methods,
+// all projections and row sources, a beam table, raw floats) and an arbitrary sensor-to-target transform. The point buffer is the
 // fuzz input itself, so ASan sees every read past its end.
 //
 // Besides "no crash, no sanitizer report", it checks the contract: detect succeeds exactly
@@ -27,10 +27,11 @@ hfsd::Params paramsOf(const hfsd_fuzz::DetectorHeader& h) {
   hfsd::Params p;
   p.method = (h.method & 1) ? hfsd::Method::Local : hfsd::Method::Paper;
   p.projection = static_cast<hfsd::ProjectionMode>(h.projection % 3);
-  p.row_source = static_cast<hfsd::RowSource>(h.row_source % 3);
+  p.row_source = static_cast<hfsd::RowSource>(h.row_source % 4);
   p.organized_transposed = (h.flags & 1) != 0;
   p.keep_normals = (h.flags & 2) != 0;
-  p.sensor = {h.rows, h.cols, h.fov_up, h.fov_down};
+  p.sensor = {h.rows, h.cols, h.fov_up, h.fov_down, {}};
+  if (h.flags & 32) p.sensor = hfsd::sensorPreset("pandar64");  // a beam table
   p.min_range = h.min_range;
   p.max_range = h.max_range;
   p.normal_z_min = h.normal_z_min;
@@ -86,6 +87,11 @@ hfsd::CloudView viewOf(const hfsd_fuzz::DetectorHeader& h, const std::uint8_t* d
     fields[k]->type = (h.types >> k) & 1 ? hfsd::FieldType::Float64 : hfsd::FieldType::Float32;
     fields[k]->present = true;
   }
+  if (h.flags & 16) {  // a ring field right after z, of any type (bits 3-5 of types)
+    v.ring.offset = h.z_off + ((h.types >> 2) & 1 ? 8U : 4U);
+    v.ring.type = static_cast<hfsd::FieldType>((h.types >> 3) % 8);
+    v.ring.present = true;
+  }
   return v;
 }
 
@@ -140,7 +146,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   hfsd_fuzz::DetectorHeader h;
   h.visit(in);
   const hfsd::Params params = paramsOf(h);
-  if (static_cast<long>(h.rows) * static_cast<long>(h.cols) > kMaxFuzzPixels && h.rows > 0 && h.cols > 0) return 0;
+  if (static_cast<long>(params.sensor.rows) * static_cast<long>(params.sensor.cols) > kMaxFuzzPixels &&
+      params.sensor.rows > 0 && params.sensor.cols > 0) {
+    return 0;
+  }
 
   const std::string param_error = hfsd::checkParams(params);
   if (!param_error.empty()) {
@@ -159,14 +168,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const Eigen::Isometry3f T = transformOf(h);
   const std::string cloud_error = hfsd::checkCloud(view);
   // Refusals that depend on more than the layout: the cloud cannot be the image it was told
-  // to be, or the point order gives another ring count than the image has rows.
+  // to be, the point order gives another ring count than the image has rows, or row_source
+  // ring finds no ring field.
   const bool may_refuse = !T.matrix().allFinite() ||
                           (params.projection == hfsd::ProjectionMode::Organized && view.height <= 1) ||
-                          params.row_source == hfsd::RowSource::FiringOrder;
+                          params.row_source == hfsd::RowSource::FiringOrder ||
+                          (params.row_source == hfsd::RowSource::Ring && !view.ring.present);
   try {
     const hfsd::Result& r = detector.detect(view, T);
     HFSD_FUZZ_REQUIRE(cloud_error.empty());
     checkResult(r, view, params);
+    HFSD_FUZZ_REQUIRE(r.image.bad_rings <= view.size());
+    HFSD_FUZZ_REQUIRE(!r.image.rows_from_ring || view.ring.present);
     if (h.flags & 8) {  // the same cloud again through the reused buffers: the same answer
       const std::vector<std::uint8_t> first = r.point_labels;
       const cv::Mat first_labels = r.labels.clone();

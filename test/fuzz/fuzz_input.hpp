@@ -47,8 +47,9 @@ class Writer {
 struct DetectorHeader {
   std::uint8_t method = 0;      // bit 0: local
   std::uint8_t projection = 0;  // % 3: auto, organized, spherical
-  std::uint8_t row_source = 0;  // % 3: inclination, firing_order, auto
-  std::uint8_t flags = 0;       // bit 0 organized_transposed, 1 keep_normals, 2 big-endian, 3 run twice
+  std::uint8_t row_source = 0;  // % 4: inclination, firing_order, auto, ring
+  std::uint8_t flags = 0;       // bit 0 organized_transposed, 1 keep_normals, 2 big-endian, 3 run twice,
+                                // 4 a ring field after z, 5 the pandar64 preset (beam table)
   std::int32_t rows = 16, cols = 64;
   float fov_up = 15.0F, fov_down = -15.0F, min_range = 0.0F, max_range = 300.0F;
   float normal_z_min = 0.9F, sigma_factor = 1.0F;
@@ -59,7 +60,7 @@ struct DetectorHeader {
   std::uint8_t transform_mode = 0;  // % 3: identity, roll/pitch/yaw + translation, raw 3x3 + translation
   float tf[12] = {};
   std::uint32_t width = 0, height = 0, point_step = 0, row_step = 0, x_off = 0, y_off = 4, z_off = 8;
-  std::uint8_t types = 0;  // bit k: coordinate k is FLOAT64
+  std::uint8_t types = 0;  // bit k: coordinate k is FLOAT64; bits 3-5: the ring field's FieldType
 
   template <class IO>
   void visit(IO& io) {
