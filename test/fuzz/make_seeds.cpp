@@ -132,6 +132,16 @@ int main(int argc, char** argv) {
   add("all_nan", 8, 32, packed, 1, [](H& h) { h.method = 1; });
   add("all_zero", 8, 32, packed, 2, [](H& h) { h.method = 0; });
   add("inf_points", 8, 32, packed, 3, [](H& h) { h.method = 1; h.transform_mode = 2; h.tf[0] = h.tf[4] = h.tf[8] = 1; });
+  // The intensity after z read as a float ring field (row_source ring: mostly no row), a uint16
+  // one under auto, and the pandar64 beam table.
+  add("unorganized_ring_float", 1, 600, kitti, 0, [](H& h) { h.method = 1; h.row_source = 3; h.flags = 16; });
+  add("unorganized_ring_uint16_auto", 1, 600, kitti, 0, [](H& h) {
+    h.method = 1;
+    h.row_source = 2;
+    h.flags = 16;
+    h.types = 5 << 3;  // FieldType::UInt16
+  });
+  add("unorganized_beam_table", 1, 600, kitti, 0, [](H& h) { h.method = 1; h.row_source = 0; h.flags = 32; });
   for (DetectorSeed& s : seeds) {
     std::uint32_t row_step = 0;
     const std::vector<std::uint8_t> pts =
@@ -143,7 +153,7 @@ int main(int argc, char** argv) {
     s.h.x_off = s.layout.x;
     s.h.y_off = s.layout.y;
     s.h.z_off = s.layout.z;
-    s.h.types = s.layout.f64 ? 7 : 0;
+    s.h.types = static_cast<std::uint8_t>((s.h.types & ~7) | (s.layout.f64 ? 7 : 0));
     hfsd_fuzz::Writer w;
     s.h.visit(w);
     w.bytes.insert(w.bytes.end(), pts.begin(), pts.end());
