@@ -46,7 +46,7 @@ long allocationsDuring(hfsd::FreeSpaceDetector& det, const hfsd::CloudView& view
 
 TEST(Allocations, NoneOncePerCloudBuffersAreSized) {
   namespace sim = hfsd::sim;
-  for (const char* sensor : {"os0-128", "hdl64"}) {
+  for (const char* sensor : {"os0-128", "hdl64", "pandar64"}) {
     for (hfsd::Method method : {hfsd::Method::Local, hfsd::Method::Paper}) {
       const sim::SensorSpec spec = sim::sensorSpec(sensor);
       const sim::Scene scene = sim::makeScene("hall", 1);
@@ -60,6 +60,8 @@ TEST(Allocations, NoneOncePerCloudBuffersAreSized) {
       hfsd::Params p;
       p.method = method;
       p.sensor = spec.model;
+      // The beam table's rows (the packed ring field would give them otherwise).
+      if (!spec.model.beam_elevation_deg.empty()) p.row_source = hfsd::RowSource::Inclination;
       hfsd::FreeSpaceDetector det(p);
       // The first two clouds size the buffers (an unorganized cloud's point count varies:
       // the larger one sets the capacity); after that, no cloud allocates.

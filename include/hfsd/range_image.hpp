@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -22,6 +23,12 @@ namespace hfsd {
 class SphericalProjection {
  public:
   explicit SphericalProjection(const SensorModel& model);
+
+  /// Whether this projection is the one of `model` (same rows, columns, field of view, table).
+  bool sameModel(const SensorModel& m) const {
+    return m.rows == model_.rows && m.cols == model_.cols && m.fov_up_deg == model_.fov_up_deg &&
+           m.fov_down_deg == model_.fov_down_deg && m.beam_elevation_deg == model_.beam_elevation_deg;
+  }
 
   int rows() const { return rows_; }
   int cols() const { return cols_; }
@@ -44,7 +51,8 @@ class SphericalProjection {
   /// Whether the rows are the beams of SensorModel::beam_elevation_deg (it has `rows` entries).
   bool beamTable() const { return !beams_.empty(); }
   /// The row of an inclination (radians): the K matrix's row clamped to the image, or with a
-  /// beam table the row of the nearest beam (binary search over the borders between beams).
+  /// beam table the row of the nearest beam (a lookup table over the inclination, built once,
+  /// corrected against the borders between beams: exact).
   int rowOfInclination(float theta) const;
   /// With a beam table: the inclinations (radians) halfway between neighbouring beams, falling
   /// (rows - 1 of them); empty otherwise.
@@ -54,9 +62,12 @@ class SphericalProjection {
   bool project(float x, float y, float z, int& row, int& col) const;
 
  private:
+  SensorModel model_;
   int rows_, cols_;
   float delta_phi_, delta_theta_, c_phi_, c_theta_;
   std::vector<float> beams_, borders_;  ///< radians, falling; empty without a beam table
+  std::vector<std::uint16_t> lut_;     ///< row at the top of each inclination bin (beam table only)
+  float lut_lo_ = 0.0F, lut_inv_w_ = 0.0F;
 };
 
 /// A point of a projected cloud that is not the one its pixel holds.
@@ -88,6 +99,9 @@ struct RangeImage {
   /// (wantsIntensity): CV_32F, the intensity of the point stored at each pixel (defined where
   /// a point is stored). Empty otherwise.
   cv::Mat intensity;
+  /// The projection of the last projected cloud, kept while the sensor model stays the same (a
+  /// beam table's lookup is built once, not per cloud).
+  std::optional<SphericalProjection> projection;
   bool projected = false;        ///< true when built by spherical projection
   bool rows_from_order = false;  ///< true when the rows came from the firing order
   bool rows_from_ring = false;   ///< true when the rows came from the cloud's ring field

@@ -31,7 +31,7 @@ inline int clampedRow(float v, int rows) {
 }
 }  // namespace
 
-SphericalProjection::SphericalProjection(const SensorModel& m) : rows_(m.rows), cols_(m.cols) {
+SphericalProjection::SphericalProjection(const SensorModel& m) : model_(m), rows_(m.rows), cols_(m.cols) {
   const float fov_up = m.fov_up_deg * kDeg;
   const float fov = (m.fov_up_deg - m.fov_down_deg) * kDeg;
   delta_phi_ = -2.0F * kPi / static_cast<float>(cols_);
@@ -44,14 +44,43 @@ SphericalProjection::SphericalProjection(const SensorModel& m) : rows_(m.rows), 
     for (float e : m.beam_elevation_deg) beams_.push_back(e * kDeg);
     borders_.reserve(beams_.size() - 1);
     for (std::size_t i = 0; i + 1 < beams_.size(); ++i) borders_.push_back(0.5F * (beams_[i] + beams_[i + 1]));
+    // A lookup table over the inclination: bins of half the smallest gap between borders (at
+    // most 65536 bins), each holding the row at its top; rowOfInclination corrects the guess.
+    if (!borders_.empty()) {
+      const float hi = borders_.front(), lo = borders_.back();
+      float gap = hi - lo;
+      for (std::size_t i = 0; i + 1 < borders_.size(); ++i) gap = std::min(gap, borders_[i] - borders_[i + 1]);
+      float w = 0.5F * gap;
+      const float span = hi - lo + 2.0F * w;
+      if (!(w > 0.0F) || span / w > 65535.0F) w = span / 65535.0F;
+      if (!(w > 0.0F)) w = 1.0F;  // one border: any width
+      lut_lo_ = lo - w;
+      lut_inv_w_ = 1.0F / w;
+      const auto bins = static_cast<std::size_t>(std::ceil(span / w)) + 1;
+      lut_.resize(bins);
+      for (std::size_t k = 0; k < bins; ++k) {
+        const float top = lut_lo_ + static_cast<float>(k + 1) * w;
+        lut_[k] = static_cast<std::uint16_t>(
+            std::lower_bound(borders_.begin(), borders_.end(), top, [](float b, float t) { return b > t; }) -
+            borders_.begin());
+      }
+    }
   }
 }
 
 int SphericalProjection::rowOfInclination(float theta) const {
   if (beams_.empty()) return clampedRow(theta / delta_theta_ + c_theta_, rows_);
-  // The nearest beam: the number of borders above theta (descending; NaN gives row 0).
-  const auto it = std::lower_bound(borders_.begin(), borders_.end(), theta, [](float b, float t) { return b > t; });
-  return static_cast<int>(it - borders_.begin());
+  // The nearest beam: the number of borders above theta (they fall). The bin's row is a guess
+  // that the two loops make exact (a step or none: a bin holds at most one border).
+  if (std::isnan(theta) || borders_.empty()) return 0;
+  const float u = (theta - lut_lo_) * lut_inv_w_;
+  const std::size_t last = lut_.size() - 1;
+  const std::size_t k = !(u >= 0.0F) ? 0 : u >= static_cast<float>(last) ? last : static_cast<std::size_t>(u);
+  int r = lut_[k];
+  const int n = static_cast<int>(borders_.size());
+  while (r > 0 && !(borders_[static_cast<std::size_t>(r - 1)] > theta)) --r;
+  while (r < n && borders_[static_cast<std::size_t>(r)] > theta) ++r;
+  return r;
 }
 
 bool SphericalProjection::project(float x, float y, float z, int& row, int& col) const {
@@ -273,7 +302,7 @@ void allocate(RangeImage& out, int rows, int cols, bool projecting) {
 constexpr int kBlock = 256;
 
 struct Block {
-  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], in[kBlock];
+  float x[kBlock], y[kBlock], z[kBlock], r2[kBlock], in[kBlock], theta[kBlock];
   std::int32_t ok[kBlock], col[kBlock], row[kBlock], exact_u[kBlock], exact_v[kBlock];
 };
 
@@ -350,14 +379,24 @@ void ringRows(const CloudView& c, const std::uint8_t* pt, int n, int rows, bool 
   }
 }
 
+// The fast inclination of each point of a block (vectorised; invalid points: 0).
+HFSD_SIMD_CLONES void inclinations(const Block& b, int n, float* __restrict theta) {
+  for (int i = 0; i < n; ++i) {
+    const bool ok = b.ok[i] != 0;
+    const float x = ok ? b.x[i] : 1.0F, y = ok ? b.y[i] : 0.0F, z = ok ? b.z[i] : 0.0F;
+    theta[i] = fastAtan2(z, std::sqrt(x * x + y * y));
+  }
+}
+
 // Rows of a block from the beam table: the nearest beam of the fast inclination, with the
 // exact formula deciding near a border between two beams (b.exact_v).
 void tableRows(Block& b, int n, const SphericalProjection& proj, float guard) {
   const std::vector<float>& borders = proj.rowBorders();
   const int last = proj.rows() - 1;
+  float* const theta_of = b.theta;
+  inclinations(b, n, theta_of);
   for (int i = 0; i < n; ++i) {
-    const float x = b.ok[i] ? b.x[i] : 1.0F, y = b.ok[i] ? b.y[i] : 0.0F, z = b.ok[i] ? b.z[i] : 0.0F;
-    const float theta = fastAtan2(z, std::sqrt(x * x + y * y));
+    const float theta = theta_of[i];
     const int r = proj.rowOfInclination(theta);
     b.row[i] = r;
     const bool near_up = r > 0 && borders[static_cast<std::size_t>(r - 1)] - theta < guard;
@@ -383,7 +422,7 @@ template <Rows kRows, bool kIntensity>
 bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out, bool ring_up = false) {
   constexpr bool kUseOrder = kRows == Rows::Order;
   constexpr bool kExactRows = kRows == Rows::Uniform || kRows == Rows::Table;
-  const SphericalProjection proj(params.sensor);
+  const SphericalProjection& proj = *out.projection;  // set by buildRangeImage
   const FastProjector fast(proj);
   const Reader read(cloud);
   const int rows = proj.rows(), cols = proj.cols();
@@ -699,6 +738,7 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   }
 
   allocate(out, params.sensor.rows, params.sensor.cols, true);
+  if (!out.projection || !out.projection->sameModel(params.sensor)) out.projection.emplace(params.sensor);
   // The surface class's intensity cue reads the stored points' intensities: taken here, where
   // each point is read anyway, instead of gathered from the cloud later.
   const bool intensity = wantsIntensity(cloud, params);
