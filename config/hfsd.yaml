@@ -6,13 +6,13 @@
 
 # --- detector
 method: local                 # {paper local}; local: local height continuity walked outward along each image column; paper: the paper's H-FSD (eq. 7, 8)
-sensor: kitti                 # {kitti hdl64 vlp16 os0-32 os0-64 os0-128 os1-32 os1-64 os1-128 os2-32 os2-64 os2-128}; projection preset: kitti/hdl64 (64 x 2048, +2.0/-24.9 deg), vlp16 (16 x 1800, +-15 deg), os0-32/64/128 (+-45 deg), os1-32/64/128 (+-22.5 deg), os2-32/64/128 (+-11.25 deg); Ouster presets have 2048 columns
+sensor: kitti                 # {kitti hdl64 vlp16 os0-32 os0-64 os0-128 os1-32 os1-64 os1-128 os2-32 os2-64 os2-128 pandar64 pandar40p vlp32c hdl32}; projection preset: kitti/hdl64 (64 x 2048, +2.0/-24.9 deg), vlp16 (16 x 1800, +-15 deg), os0-32/64/128 (+-45 deg), os1-32/64/128 (+-22.5 deg), os2-32/64/128 (+-11.25 deg); Ouster presets have 2048 columns; pandar64, pandar40p, vlp32c, hdl32 carry their beam tables (each beam its own row)
 projection: auto              # {auto organized spherical}; auto: organized clouds (height > 1) are the image, unorganized ones are projected; organized: the cloud is the image; spherical: always projected with the K matrix
 rows: 0                       # px; [0, 4096]; image height h of the K matrix; 0: from sensor
 cols: 0                       # px; [0, 65536]; image width w of the K matrix; 0: from sensor
 fov_up: 0.0                   # deg; [-90, 90]; inclination of the image's top edge; fov_up = fov_down = 0: from sensor
 fov_down: 0.0                 # deg; [-90, 90]; inclination of the image's bottom edge
-row_source: auto              # {inclination firing_order auto}; rows of projected points: inclination (the K matrix, theta = asin(z/r)), firing_order (ring index from the point order, KITTI), auto (firing order when it yields exactly rows rings)
+row_source: auto              # {inclination firing_order auto ring}; rows of projected points: inclination (the K matrix, theta = asin(z/r), or the preset's beam table), firing_order (ring index from the point order, KITTI), ring (the cloud's ring field), auto (the ring field when every ring is a row, else firing order when it yields exactly rows rings)
 organized_transposed: false   # organized input whose rows are firings and columns lasers (velodyne_pointcloud)
 normal_z_min: 0.9             # [0, 1]; paper: lower bound of cos(gamma) for V (eq. 7)
 sigma_factor: 1.0             # [1e-06, 100]; paper: k in |z - mu_V| < k sigma_V (eq. 8)

@@ -43,11 +43,13 @@ std::vector<Row> coreRows() {
           "(eq. 7, 8)",
           [](const ParamSet& s) -> std::string { return toString(s.detector.method); },
           [](ParamSet& s, const std::string& v) { s.detector.method = parseMethod(v); }),
-      text("sensor", "kitti|hdl64|vlp16|os0-32|os0-64|os0-128|os1-32|os1-64|os1-128|os2-32|os2-64|os2-128",
+      text("sensor",
+           "kitti|hdl64|vlp16|os0-32|os0-64|os0-128|os1-32|os1-64|os1-128|os2-32|os2-64|os2-128|pandar64|pandar40p|"
+           "vlp32c|hdl32",
            "detector",
            "projection preset: `kitti`/`hdl64` (64 × 2048, +2.0/−24.9°), `vlp16` (16 × 1800, ±15°), "
            "`os0-32/64/128` (±45°), `os1-32/64/128` (±22.5°), `os2-32/64/128` (±11.25°); Ouster presets have 2048 "
-           "columns",
+           "columns; `pandar64`, `pandar40p`, `vlp32c`, `hdl32` carry their beam tables (each beam its own row)",
            HFSD_FIELD(sensor)),
       enumRow<ParamSet>(
           "projection", "auto|organized|spherical", "detector", true,
@@ -61,9 +63,10 @@ std::vector<Row> coreRows() {
              "inclination of the image's top edge; `fov_up` = `fov_down` = 0: from `sensor`", HFSD_FIELD(fov_up)),
       number("fov_down", "deg", -90, 90, "detector", "inclination of the image's bottom edge", HFSD_FIELD(fov_down)),
       enumRow<ParamSet>(
-          "row_source", "inclination|firing_order|auto", "detector", true,
-          "rows of projected points: `inclination` (the K matrix, θ = asin(z/r)), `firing_order` (ring index from "
-          "the point order, KITTI), `auto` (firing order when it yields exactly `rows` rings)",
+          "row_source", "inclination|firing_order|auto|ring", "detector", true,
+          "rows of projected points: `inclination` (the K matrix, θ = asin(z/r), or the preset's beam table), "
+          "`firing_order` (ring index from the point order, KITTI), `ring` (the cloud's ring field), `auto` (the "
+          "ring field when every ring is a row, else firing order when it yields exactly `rows` rings)",
           [](const ParamSet& s) -> std::string { return toString(s.detector.row_source); },
           [](ParamSet& s, const std::string& v) { s.detector.row_source = parseRowSource(v); }),
       flag("organized_transposed", "detector",
@@ -305,7 +308,10 @@ std::string paramHelp(const std::vector<ParamSpec>& specs, const std::string& gr
 
 SensorModel applySensorOverrides(const SensorModel& base, const ParamSet& set) {
   SensorModel m = base;
-  if (set.rows > 0) m.rows = set.rows;
+  if (set.rows > 0 && set.rows != m.rows) {
+    m.rows = set.rows;
+    m.beam_elevation_deg.clear();  // another row count: the uniform K-matrix rows
+  }
   if (set.cols > 0) m.cols = set.cols;
   if (set.fov_up != 0.0F || set.fov_down != 0.0F) {
     m.fov_up_deg = set.fov_up;
