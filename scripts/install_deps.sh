@@ -20,6 +20,7 @@ PKGS=(
   libgtest-dev libgmock-dev python3-nose libbenchmark-dev
   catkin-lint
   pybind11-dev python3-pybind11 python3-dev python3-numpy python3-pytest python3-matplotlib
+  clang-format-14
 )
 for opt in "$@"; do
   case "$opt" in
