@@ -21,7 +21,7 @@
 namespace hfsd_test {
 
 struct BadFile {
-  std::string kind;     ///< what is wrong, for the test's trace
+  std::string kind;  ///< what is wrong, for the test's trace
   std::string path;
   std::string problem;  ///< words the refusal must contain
 };

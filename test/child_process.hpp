@@ -30,8 +30,10 @@ inline std::string slurp(const std::string& path) {
 /// assertion depends on how long it takes).
 inline Outcome runCommand(const std::string& command, int timeout_s) {
   static int n = 0;
-  const std::string base = ::testing::TempDir() + "hfsd_child_" + std::to_string(::getpid()) + "_" + std::to_string(++n);
-  const std::string full = "timeout " + std::to_string(timeout_s) + " " + command + " >" + base + ".out 2>" + base + ".err";
+  const std::string base =
+      ::testing::TempDir() + "hfsd_child_" + std::to_string(::getpid()) + "_" + std::to_string(++n);
+  const std::string full =
+      "timeout " + std::to_string(timeout_s) + " " + command + " >" + base + ".out 2>" + base + ".err";
   const int status = std::system(full.c_str());
   Outcome r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

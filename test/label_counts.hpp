@@ -22,20 +22,22 @@ inline ::testing::AssertionResult countsMatchLabels(const hfsd::Result& r, std::
   for (std::size_t i = 0; i < n; ++i) {
     switch (r.point_labels[i]) {
       case hfsd::kGround: ++ground; break;
-      case hfsd::kTerrain: ++ground; ++terrain; break;
+      case hfsd::kTerrain:
+        ++ground;
+        ++terrain;
+        break;
       case hfsd::kObstacle: ++obstacle; break;
       case hfsd::kInvalid: ++invalid; break;
-      default:
-        return ::testing::AssertionFailure() << "point " << i << " has label " << int(r.point_labels[i]);
+      default: return ::testing::AssertionFailure() << "point " << i << " has label " << int(r.point_labels[i]);
     }
   }
   if (terrain != r.n_terrain) {
     return ::testing::AssertionFailure() << "labels: " << terrain << " terrain; count: " << r.n_terrain;
   }
   if (ground != r.n_ground || obstacle != r.n_obstacle || invalid != r.n_invalid) {
-    return ::testing::AssertionFailure() << "labels: " << ground << " ground, " << obstacle << " obstacle, "
-                                         << invalid << " invalid; counts: " << r.n_ground << ", " << r.n_obstacle
-                                         << ", " << r.n_invalid;
+    return ::testing::AssertionFailure() << "labels: " << ground << " ground, " << obstacle << " obstacle, " << invalid
+                                         << " invalid; counts: " << r.n_ground << ", " << r.n_obstacle << ", "
+                                         << r.n_invalid;
   }
   return ::testing::AssertionSuccess();
 }

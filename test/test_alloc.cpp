@@ -69,8 +69,8 @@ TEST(Allocations, NoneOncePerCloudBuffersAreSized) {
                           allocationsDuring(det, second.view(), second_cloud.sensor_to_base);
       EXPECT_GT(sizing, 0) << "the counter counts";
       for (const sim::PackedCloud* c : {&first, &second, &first}) {
-        EXPECT_EQ(allocationsDuring(det, c->view(), second_cloud.sensor_to_base), 0) << sensor << " "
-                                                                                     << hfsd::toString(method);
+        EXPECT_EQ(allocationsDuring(det, c->view(), second_cloud.sensor_to_base), 0)
+            << sensor << " " << hfsd::toString(method);
       }
       EXPECT_GT(det.result().n_ground, 1000U);
     }
@@ -110,7 +110,6 @@ TEST(Allocations, GridNoneOnceSized) {
   }
 }
 
-
 // The clusters too: the hall (many clusters) and a dock, two clouds each, in the nodelet's band.
 TEST(Allocations, ClustersNoneOnceSized) {
   namespace sim = hfsd::sim;
@@ -118,7 +117,8 @@ TEST(Allocations, ClustersNoneOnceSized) {
     const sim::SensorSpec spec = sim::sensorSpec(sensor);
     const sim::SimCloud a = sim::simulate(sim::makeScene("hall", 1), spec, sim::SimOptions());
     const sim::SimCloud b = sim::simulate(sim::makeScene("dock", 1), spec, sim::SimOptions());
-    const sim::PackedCloud pa = sim::pack(a, sim::PointLayout::OusterRos48), pb = sim::pack(b, sim::PointLayout::OusterRos48);
+    const sim::PackedCloud pa = sim::pack(a, sim::PointLayout::OusterRos48),
+                           pb = sim::pack(b, sim::PointLayout::OusterRos48);
     hfsd::Params p;
     p.sensor = spec.model;
     hfsd::FreeSpaceDetector d1(p), d2(p);

@@ -87,8 +87,8 @@ TEST(SplitByLabel, DenseOutputsAreTheMembersMappedByTheFloatMap) {
       PointCloud2 ground, obstacles;
       hfsd::ros_conversion::splitByLabel(in, view, labels, o, &ground, &obstacles);
       EXPECT_EQ(ground.header.frame_id, "base_link");
-      for (const auto& [cls, out] : {std::pair<std::uint8_t, const PointCloud2*>{hfsd::kGround, &ground},
-                                     {hfsd::kObstacle, &obstacles}}) {
+      for (const auto& [cls, out] :
+           {std::pair<std::uint8_t, const PointCloud2*>{hfsd::kGround, &ground}, {hfsd::kObstacle, &obstacles}}) {
         std::size_t k = 0;  // the next output point
         for (std::size_t i = 0; i < labels.size(); ++i) {
           if (labels[i] != cls) continue;
@@ -160,9 +160,9 @@ TEST(SplitByLabel, GroundHoldsBothSurfacesDrivableThePavedOne) {
   o.sensor_to_output = Eigen::Isometry3d::Identity();
   o.sensor_to_output.translation() = Eigen::Vector3d(0.0, 0.0, 2.0);
   hfsd::ros_conversion::splitByLabel(in, view, labels, o, &out[0], &out[1], &out[2]);
-  bool (*const in_output[3])(std::uint8_t) = {
-      [](std::uint8_t l) { return hfsd::isGround(l); }, [](std::uint8_t l) { return l == hfsd::kObstacle; },
-      [](std::uint8_t l) { return l == hfsd::kGround; }};
+  bool (*const in_output[3])(std::uint8_t) = {[](std::uint8_t l) { return hfsd::isGround(l); },
+                                              [](std::uint8_t l) { return l == hfsd::kObstacle; },
+                                              [](std::uint8_t l) { return l == hfsd::kGround; }};
   for (int k = 0; k < 3; ++k) {
     SCOPED_TRACE("organized output " + std::to_string(k));
     ASSERT_EQ(out[k].width * out[k].height, labels.size());
@@ -179,13 +179,12 @@ TEST(SplitByLabel, GroundHoldsBothSurfacesDrivableThePavedOne) {
   }
 }
 
-
 // A "ring" field of any integer or float datatype reaches the view (row_source ring / auto);
 // one with count != 1 or an unknown datatype is not used, and a message without one has none.
 TEST(ViewOf, RingFieldOfAnyNumericTypeIsPickedUp) {
   std::mt19937 rng(3);
-  for (const std::uint8_t type : {PointField::UINT8, PointField::UINT16, PointField::INT32, PointField::FLOAT32,
-                                  PointField::FLOAT64}) {
+  for (const std::uint8_t type :
+       {PointField::UINT8, PointField::UINT16, PointField::INT32, PointField::FLOAT32, PointField::FLOAT64}) {
     PointCloud2 c = patternCloud(10, 1, 32, 0, rng);
     EXPECT_FALSE(hfsd::ros_conversion::viewOf(c).ring.present);
     PointField f;
@@ -200,9 +199,12 @@ TEST(ViewOf, RingFieldOfAnyNumericTypeIsPickedUp) {
     for (std::uint32_t i = 0; i < c.width; ++i) {
       std::uint8_t* pt = c.data.data() + i * c.point_step + 16;
       std::memset(pt, 0, 8);
-      if (type == PointField::FLOAT32) std::memcpy(pt, &fring, 4);
-      else if (type == PointField::FLOAT64) std::memcpy(pt, &dring, 8);
-      else std::memcpy(pt, &ring, type == PointField::UINT8 ? 1 : 2);
+      if (type == PointField::FLOAT32)
+        std::memcpy(pt, &fring, 4);
+      else if (type == PointField::FLOAT64)
+        std::memcpy(pt, &dring, 8);
+      else
+        std::memcpy(pt, &ring, type == PointField::UINT8 ? 1 : 2);
     }
     const hfsd::CloudView v = hfsd::ros_conversion::viewOf(c);
     ASSERT_TRUE(v.ring.present) << int(type);

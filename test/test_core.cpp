@@ -282,7 +282,8 @@ TEST(RangeImage, EveryPointSizeAndOffsetReadExactly) {
     std::size_t wrong = 0;
     for (int i = 0; i < w * h; ++i) {
       const int r = i / w, c = i % w;
-      wrong += std::memcmp(&img.x.at<float>(r, c), &pts[i].x, 4) != 0 || std::memcmp(&img.y.at<float>(r, c), &pts[i].y, 4) != 0 ||
+      wrong += std::memcmp(&img.x.at<float>(r, c), &pts[i].x, 4) != 0 ||
+               std::memcmp(&img.y.at<float>(r, c), &pts[i].y, 4) != 0 ||
                std::memcmp(&img.z.at<float>(r, c), &pts[i].z, 4) != 0 || img.point_pixel[i] != i;
     }
     EXPECT_EQ(wrong, 0U);
@@ -474,11 +475,11 @@ void expectFusedKernelMatchesReference(int rows, int cols) {
 
 TEST(SurfaceNormals, FusedKernelMatchesOpenCvReference) {
   expectFusedKernelMatchesReference(24, 96);
-  expectFusedKernelMatchesReference(9, 600);   // three column chunks, the last partial
-  expectFusedKernelMatchesReference(5, 512);   // exactly two chunks
-  expectFusedKernelMatchesReference(2, 257);   // a chunk of one column at the seam
-  expectFusedKernelMatchesReference(1, 300);   // one row: replicated above and below
-  expectFusedKernelMatchesReference(6, 1);     // one column: its own neighbour
+  expectFusedKernelMatchesReference(9, 600);  // three column chunks, the last partial
+  expectFusedKernelMatchesReference(5, 512);  // exactly two chunks
+  expectFusedKernelMatchesReference(2, 257);  // a chunk of one column at the seam
+  expectFusedKernelMatchesReference(1, 300);  // one row: replicated above and below
+  expectFusedKernelMatchesReference(6, 1);    // one column: its own neighbour
 }
 
 TEST(Params, LocalMethodParametersValidated) {
@@ -495,7 +496,6 @@ TEST(Params, LocalMethodParametersValidated) {
   EXPECT_THROW(hfsd::parseRowSource("rings"), hfsd::InvalidInput);
 }
 
-
 // ---------------------------------------------------------------- uneven beams, ring field
 
 constexpr float kDegree = 3.14159265358979F / 180.0F;
@@ -510,8 +510,8 @@ std::vector<Xyz> beamCloud(const std::vector<float>& beams_deg, int per_beam) {
     for (int k = 0; k < per_beam; ++k) {
       const float phi = (static_cast<float>(k) + 0.5F) * 2.0F * 3.14159265F / static_cast<float>(per_beam);
       const float theta = (e + jitter(rng)) * kDegree;
-      pts.push_back({20.0F * std::cos(theta) * std::cos(phi), 20.0F * std::cos(theta) * std::sin(phi),
-                     20.0F * std::sin(theta)});
+      pts.push_back(
+          {20.0F * std::cos(theta) * std::cos(phi), 20.0F * std::cos(theta) * std::sin(phi), 20.0F * std::sin(theta)});
     }
   }
   return pts;
@@ -568,13 +568,15 @@ TEST(BeamTable, EachBeamOnItsOwnRow) {
   hfsd::RangeImage img;
   hfsd::buildRangeImage(viewOf(buf, static_cast<std::uint32_t>(pts.size()), 1, 12), p, img);
   std::vector<std::set<int>> beams_of_row(64);
-  for (std::size_t i = 0; i < pts.size(); ++i) beams_of_row[static_cast<std::size_t>(rowsOf(img)[i])].insert(static_cast<int>(i) / 90);
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    beams_of_row[static_cast<std::size_t>(rowsOf(img)[i])].insert(static_cast<int>(i) / 90);
   std::size_t shared = 0, empty = 0;
   for (const auto& b : beams_of_row) {
     shared += b.size() > 1;
     empty += b.empty();
   }
-  std::printf("[ INFO     ] pandar64 beams on uniform rows: %zu rows hold several beams, %zu rows none\n", shared, empty);
+  std::printf("[ INFO     ] pandar64 beams on uniform rows: %zu rows hold several beams, %zu rows none\n", shared,
+              empty);
   EXPECT_GT(shared, 5U);
   EXPECT_GT(empty, 5U);
 }
@@ -597,8 +599,8 @@ TEST(BeamTable, FastPathAgreesWithProject) {
   for (std::size_t i = 0; i < thetas.size(); ++i) {
     const float phi = static_cast<float>(i) * 0.618F;
     const float r = 5.0F + static_cast<float>(i % 50);
-    pts.push_back({r * std::cos(thetas[i]) * std::cos(phi), r * std::cos(thetas[i]) * std::sin(phi),
-                   r * std::sin(thetas[i])});
+    pts.push_back(
+        {r * std::cos(thetas[i]) * std::cos(phi), r * std::cos(thetas[i]) * std::sin(phi), r * std::sin(thetas[i])});
   }
   const auto buf = packPoints(pts, 12, 0, 4, 8);
   hfsd::RangeImage img;
@@ -663,8 +665,8 @@ std::vector<Xyz> ringCloud(bool ouster, std::vector<int>& ring_of_point, std::ve
     for (int beam = 0; beam < 16; ++beam) {  // beam 0 the highest
       const float phi = static_cast<float>((k * 37 + beam * 11) % 200) * 2.0F * 3.14159265F / 200.0F;
       const float theta = (-1.0F - 0.2F * static_cast<float>(beam)) * kDegree;
-      pts.push_back({10.0F * std::cos(theta) * std::cos(phi), 10.0F * std::cos(theta) * std::sin(phi),
-                     10.0F * std::sin(theta)});
+      pts.push_back(
+          {10.0F * std::cos(theta) * std::cos(phi), 10.0F * std::cos(theta) * std::sin(phi), 10.0F * std::sin(theta)});
       ring_of_point.push_back(ouster ? beam : 15 - beam);
       row_of_point.push_back(beam);
     }
@@ -736,9 +738,18 @@ TEST(RingField, BadRingsAreInvalidPoints) {
   std::vector<int> ring, row;
   const std::vector<Xyz> pts = ringCloud(false, ring, row);
   std::vector<float> values(ring.begin(), ring.end());
-  const float bad[] = {16.0F, 17.0F, 65535.0F, -1.0F, -0.5F, 2.5F, std::numeric_limits<float>::quiet_NaN(),
-                       std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(), 3.0e38F,
-                       -3.0e38F, 2147483648.0F};
+  const float bad[] = {16.0F,
+                       17.0F,
+                       65535.0F,
+                       -1.0F,
+                       -0.5F,
+                       2.5F,
+                       std::numeric_limits<float>::quiet_NaN(),
+                       std::numeric_limits<float>::infinity(),
+                       -std::numeric_limits<float>::infinity(),
+                       3.0e38F,
+                       -3.0e38F,
+                       2147483648.0F};
   std::vector<bool> is_bad(pts.size(), false);
   for (std::size_t k = 0; k < sizeof bad / sizeof bad[0]; ++k) {
     const std::size_t i = 97 * k + 5;

@@ -35,7 +35,8 @@ struct DropRun {
   hfsd::FreeSpaceDetector detector;
   hfsd::OccupancyGridBuilder grid;
 
-  DropRun(const std::string& scene_name, std::uint32_t seed, const std::string& sensor, const GridParams& gp = GridParams())
+  DropRun(const std::string& scene_name, std::uint32_t seed, const std::string& sensor,
+          const GridParams& gp = GridParams())
       : scene(sim::makeScene(scene_name, seed)),
         cloud(sim::simulate(scene, sim::sensorSpec(sensor), sim::SimOptions())),
         packed(sim::pack(cloud, cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16)),
@@ -88,7 +89,8 @@ std::vector<sim::Scene::DropPoint> seenEdges(const sim::Scene& scene, const hfsd
   std::vector<sim::Scene::DropPoint> out;
   for (const sim::Scene::DropPoint& e : scene.dropEdges(kDrop)) {
     if (std::abs(e.point.x()) > kHalf || std::abs(e.point.y()) > kHalf || !keep(e)) continue;
-    const float elevation = std::atan2(e.point.z() - kMount, e.point.head<2>().norm()) * 180.0F / static_cast<float>(M_PI);
+    const float elevation =
+        std::atan2(e.point.z() - kMount, e.point.head<2>().norm()) * 180.0F / static_cast<float>(M_PI);
     if (elevation < model.fov_down_deg + 0.5F) continue;
     const Eigen::Vector2f to = e.point.head<2>();  // from the sensor (the origin) to the edge
     if (to.dot(e.down) <= 0.0F) continue;
@@ -156,8 +158,9 @@ Figures judge(const DropRun& run, bool (*keep)(const sim::Scene::DropPoint&), fl
       const float cx = g.origin.x() + (static_cast<float>(ix) + 0.5F) * g.resolution;
       if (cx < x0 || cx > x1 || !overDrop(run.scene, cx, cy, g.resolution, upper_z)) continue;
       ++f.drop_cells;
-      f.drop_free += g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) +
-                            static_cast<std::size_t>(ix)] == hfsd::kCellFree;
+      f.drop_free +=
+          g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(ix)] ==
+          hfsd::kCellFree;
     }
   }
   return f;
@@ -209,11 +212,11 @@ TEST(DropsDock, EdgeOccupiedNothingFreeOverTheDropRampFree) {
           ramp_free += g.at(x, y) == hfsd::kCellFree;
         }
       }
-      std::printf("[ INFO     ] dock %s seed %u: edge %zu of %zu seen points occupied (%.1f %%), %zu of %zu cells "
-                  "over the drop free, ramp %zu of %zu seen cells free (%.1f %%), %zu drop edges listed\n",
-                  sensor, seed, f.edge_occupied, f.edge_points, 100 * share(f.edge_occupied, f.edge_points),
-                  f.drop_free, f.drop_cells, ramp_free, ramp_cells, 100 * share(ramp_free, ramp_cells),
-                  run.grid.dropEdges().size());
+      std::printf(
+          "[ INFO     ] dock %s seed %u: edge %zu of %zu seen points occupied (%.1f %%), %zu of %zu cells "
+          "over the drop free, ramp %zu of %zu seen cells free (%.1f %%), %zu drop edges listed\n",
+          sensor, seed, f.edge_occupied, f.edge_points, 100 * share(f.edge_occupied, f.edge_points), f.drop_free,
+          f.drop_cells, ramp_free, ramp_cells, 100 * share(ramp_free, ramp_cells), run.grid.dropEdges().size());
       EXPECT_GE(f.edge_points, 200U) << "hardly an edge in view: the checks below would pass on nothing";
       EXPECT_GE(f.drop_cells, 200U);
       EXPECT_GE(ramp_cells, 500U);
@@ -231,8 +234,8 @@ TEST(DropsDock, WithoutDropHeightTheAirIsFree) {
   gp.drop_height = 0.0F;
   const DropRun run("dock", 1, "os0-128", gp);
   const Figures f = judge(
-      run, [](const sim::Scene::DropPoint& e) { return e.depth > 1.0F && e.point.z() > -0.01F; }, -kHalf, kHalf,
-      -kHalf, kHalf, 0.0F);
+      run, [](const sim::Scene::DropPoint& e) { return e.depth > 1.0F && e.point.z() > -0.01F; }, -kHalf, kHalf, -kHalf,
+      kHalf, 0.0F);
   std::printf("[ INFO     ] dock os0-128 seed 1, drop_height 0: %zu of %zu cells over the drop free\n", f.drop_free,
               f.drop_cells);
   EXPECT_GT(f.drop_free, f.drop_cells / 2);
@@ -286,12 +289,13 @@ TEST(DropsHallPit, PitRimAndTopStepOccupiedNothingFreeOverTheDrop) {
       const DropRun run("hall_pit", seed, sensor);
       const Figures pit = judge(run, pitEdge, 0.0F, kHalf, -0.5F, 0.5F, 0.0F);
       const Figures stairs = judge(run, topStep, -kHalf, 0.0F, -0.6F, 0.6F, 0.0F);
-      std::printf("[ INFO     ] hall_pit %s seed %u: pit rim %zu of %zu seen points occupied (%.1f %%), %zu of %zu "
-                  "cells over the pit free; top step %zu of %zu occupied (%.1f %%), %zu of %zu cells over the "
-                  "steps free\n",
-                  sensor, seed, pit.edge_occupied, pit.edge_points, 100 * share(pit.edge_occupied, pit.edge_points),
-                  pit.drop_free, pit.drop_cells, stairs.edge_occupied, stairs.edge_points,
-                  100 * share(stairs.edge_occupied, stairs.edge_points), stairs.drop_free, stairs.drop_cells);
+      std::printf(
+          "[ INFO     ] hall_pit %s seed %u: pit rim %zu of %zu seen points occupied (%.1f %%), %zu of %zu "
+          "cells over the pit free; top step %zu of %zu occupied (%.1f %%), %zu of %zu cells over the "
+          "steps free\n",
+          sensor, seed, pit.edge_occupied, pit.edge_points, 100 * share(pit.edge_occupied, pit.edge_points),
+          pit.drop_free, pit.drop_cells, stairs.edge_occupied, stairs.edge_points,
+          100 * share(stairs.edge_occupied, stairs.edge_points), stairs.drop_free, stairs.drop_cells);
       EXPECT_GE(pit.edge_points, 15U);
       EXPECT_GE(stairs.edge_points, 15U);
       EXPECT_GE(pit.drop_cells, 5U);
@@ -361,13 +365,15 @@ TEST(DropsNone, LevelFloorSlopesAndCurbsUpKeepTheirFreeCells) {
           free_before += in && gb.data[i] == hfsd::kCellFree;
         }
         const bool yard = std::string(scene_name) == "yard";
-        const GridDiff d = yard ? diff(before.grid(), after.grid(),
-                                       [](float x, float y) { return x < 10.0F ? std::abs(y) < 6.0F : std::abs(y) < 5.0F; })
-                                : diff(before.grid(), after.grid(), [](float, float) { return true; });
-        std::printf("[ INFO     ] %s %s%s: %zu free cells, %zu of them no longer free (%.3f %%), %zu became occupied, "
-                    "%zu drop edges\n",
-                    scene_name, sensor, noisy ? " noisy" : "", free_before, d.free_lost,
-                    100 * share(d.free_lost, free_before), d.occupied_gained, after.dropEdges().size());
+        const GridDiff d =
+            yard ? diff(before.grid(), after.grid(),
+                        [](float x, float y) { return x < 10.0F ? std::abs(y) < 6.0F : std::abs(y) < 5.0F; })
+                 : diff(before.grid(), after.grid(), [](float, float) { return true; });
+        std::printf(
+            "[ INFO     ] %s %s%s: %zu free cells, %zu of them no longer free (%.3f %%), %zu became occupied, "
+            "%zu drop edges\n",
+            scene_name, sensor, noisy ? " noisy" : "", free_before, d.free_lost, 100 * share(d.free_lost, free_before),
+            d.occupied_gained, after.dropEdges().size());
         EXPECT_EQ(d.other, 0U) << "unknown or occupied cells became free";
         EXPECT_LE(share(d.free_lost, free_before), 0.005);
         EXPECT_LE(d.occupied_gained, free_before / 1000);
@@ -420,8 +426,10 @@ TEST(DropsDock, EdgesListTheLastGroundReturnBeforeTheDrop) {
     ++judged;
     near_true_edge += best < 0.1F + 0.1F * range;  // within a beam spacing or so
   }
-  std::printf("[ INFO     ] dock os0-128 seed 1: %zu of %zu listed edges within 15 m lie within 0.1 m + 10 %% of their range "
-              "of the true edge\n", near_true_edge, judged);
+  std::printf(
+      "[ INFO     ] dock os0-128 seed 1: %zu of %zu listed edges within 15 m lie within 0.1 m + 10 %% of their range "
+      "of the true edge\n",
+      near_true_edge, judged);
   EXPECT_GE(judged, 300U);
   EXPECT_GE(static_cast<double>(near_true_edge), 0.95 * static_cast<double>(judged));
 }
@@ -497,16 +505,17 @@ TEST(DropsRealScans, RoadCellsStayFree) {
     }
   }
   if (scans == 0) GTEST_SKIP() << "no SemanticKITTI dev set at " << root << " (../shared/data is absent in this clone)";
-  std::printf("[ INFO     ] dev set, %zu scans: %zu road cells, %zu free without drop handling, %zu of them no longer "
-              "free (%.3f %%; %zu occupied)\n",
-              scans, road_cells, road_free_before, road_lost, 100 * share(road_lost, road_free_before), road_occupied);
+  std::printf(
+      "[ INFO     ] dev set, %zu scans: %zu road cells, %zu free without drop handling, %zu of them no longer "
+      "free (%.3f %%; %zu occupied)\n",
+      scans, road_cells, road_free_before, road_lost, 100 * share(road_lost, road_free_before), road_occupied);
   EXPECT_GE(scans, 26U);
   EXPECT_LE(share(road_lost, road_free_before), 0.005);
 
   // The Ouster scans: no labels, so the cells holding ground points of the detector.
   std::size_t ground_free_before = 0, ground_lost = 0, ouster = 0;
-  for (const char* file : {"os0-128_1024_outdoor.pcd", "os2-128_1024_outdoor.pcd", "os1-32_1024.pcd",
-                           "os0-128_1024_closerange.pcd"}) {
+  for (const char* file :
+       {"os0-128_1024_outdoor.pcd", "os2-128_1024_outdoor.pcd", "os1-32_1024.pcd", "os0-128_1024_closerange.pcd"}) {
     const std::string path = hfsd_test::sharedData() + "/ouster/" + file;
     std::vector<char> probe;
     if (!hfsd_test::readFile(path, probe)) continue;
@@ -530,15 +539,17 @@ TEST(DropsRealScans, RoadCellsStayFree) {
       ++fb;
       fl += ga.data[i] != hfsd::kCellFree;
     }
-    std::printf("[ INFO     ] %s: %zu cells holding ground points free without drop handling, %zu of them no longer "
-                "free (%.3f %%), %zu drop edges\n",
-                file, fb, fl, fb ? 100 * share(fl, fb) : 0.0, after_over.dropEdges().size());
+    std::printf(
+        "[ INFO     ] %s: %zu cells holding ground points free without drop handling, %zu of them no longer "
+        "free (%.3f %%), %zu drop edges\n",
+        file, fb, fl, fb ? 100 * share(fl, fb) : 0.0, after_over.dropEdges().size());
     ground_free_before += fb;
     ground_lost += fl;
     ++ouster;
   }
   if (ouster == 0) {
-    std::printf("[ INFO     ] no Ouster scans at %s/ouster: only the dev set measured\n", hfsd_test::sharedData().c_str());
+    std::printf("[ INFO     ] no Ouster scans at %s/ouster: only the dev set measured\n",
+                hfsd_test::sharedData().c_str());
     return;
   }
   EXPECT_LE(share(ground_lost, ground_free_before), 0.005);

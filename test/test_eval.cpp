@@ -34,8 +34,8 @@ class TempDir {
  public:
   TempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() / ("hfsd_test_eval_" + std::string(info->name()) + "_" +
-                                         std::to_string(::getpid()));
+    path_ =
+        fs::temp_directory_path() / ("hfsd_test_eval_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
     fs::create_directories(path_);
   }
   ~TempDir() {
@@ -108,7 +108,7 @@ TEST(Protocols, ClassMapping) {
     EXPECT_EQ(groundTruth(p, 0), Truth::Unscored);
     EXPECT_EQ(groundTruth(p, 1), Truth::Unscored);
     EXPECT_EQ(groundTruth(p, 1 | (5U << 16)), Truth::Unscored);
-    EXPECT_EQ(groundTruth(p, 50), Truth::NonGround);  // building
+    EXPECT_EQ(groundTruth(p, 50), Truth::NonGround);   // building
     EXPECT_EQ(groundTruth(p, 252), Truth::NonGround);  // moving car
     EXPECT_EQ(groundTruth(p, 40 | (9U << 16)), Truth::Ground);
   }
@@ -188,8 +188,9 @@ TEST(PcdFrame, HonoursFieldOffsetsAndReadsLabels) {
 
   // hfsd_sim's ground-truth field is gt_label; it wins over a field named label.
   const std::string gt = dir.file("gt.pcd");
-  std::ofstream(gt) << "VERSION 0.7\nFIELDS x y z label gt_label\nSIZE 4 4 4 1 2\nTYPE F F F U U\nCOUNT 1 1 1 1 1\n"
-                       "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n5 0 -1.7 2 48\n6 1 -1.7 1 72\n";
+  std::ofstream(gt)
+      << "VERSION 0.7\nFIELDS x y z label gt_label\nSIZE 4 4 4 1 2\nTYPE F F F U U\nCOUNT 1 1 1 1 1\n"
+         "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n5 0 -1.7 2 48\n6 1 -1.7 1 72\n";
   EXPECT_EQ(loadPcdFrame(gt, true, 0.0F).labels, (std::vector<std::uint32_t>{48, 72}));
 
   // Without a label field: an error when labels are required, fine otherwise.
@@ -247,10 +248,11 @@ InputOptions readInputs(std::vector<std::string> args, bool accept_kitti, std::v
 
 TEST(Cli, SharedInputOptions) {
   std::vector<std::string> other;
-  const InputOptions o = readInputs({"--root", "/d", "--sequence", "00", "--first", "2", "--last", "5", "--repeat",
-                                     "--sensor-height", "1.5", "--param", "rows=64", "--param", "cols=512", "--method",
-                                     "paper", "--sensor", "hdl64", "--seed", "7", "--frames", "3"},
-                                    false, &other);
+  const InputOptions o = readInputs(
+      {"--root",          "/d",     "--sequence", "00",       "--first", "2",        "--last",   "5",     "--repeat",
+       "--sensor-height", "1.5",    "--param",    "rows=64",  "--param", "cols=512", "--method", "paper", "--sensor",
+       "hdl64",           "--seed", "7",          "--frames", "3"},
+      false, &other);
   EXPECT_EQ(o.root, "/d");
   EXPECT_EQ(o.sequence, "00");
   EXPECT_EQ(o.first, 2);
@@ -296,8 +298,9 @@ TEST(Cli, SharedInputOptions) {
   EXPECT_NE(check({"--sequence", "00"}).find("--sequence needs --root"), std::string::npos);
   EXPECT_NE(check({"--root", "/d", "--sequence", "00", "--first", "-1"}).find("--first must be >= 0"),
             std::string::npos);
-  EXPECT_NE(check({"--root", "/d", "--sequence", "00", "--first", "4", "--last", "3"}).find("--last must be >= --first"),
-            std::string::npos);
+  EXPECT_NE(
+      check({"--root", "/d", "--sequence", "00", "--first", "4", "--last", "3"}).find("--last must be >= --first"),
+      std::string::npos);
   EXPECT_EQ(check({"--root", "/d", "--sequence", "00", "--first", "3", "--last", "3"}), "no error");
   EXPECT_EQ(check({"--sim", "yard"}), "no error");
 }
@@ -354,11 +357,11 @@ TEST(Breakdown, CountsPerClassRangeAndHeight) {
     std::uint8_t pred;
   };
   const std::vector<P> pts = {
-      {5.0F, 0.0F, 0.00F, road, hfsd::kGround},     {5.5F, 0.5F, 0.04F, road, hfsd::kGround},
-      {4.6F, -0.4F, -0.02F, road, hfsd::kGround},   {5.2F, 0.2F, 0.40F, car, hfsd::kGround},   // FP 0.4 m up
-      {5.1F, -0.3F, 0.05F, car, hfsd::kGround},     // FP at the ground (~0.05 above the median 0)
-      {5.3F, 0.1F, 1.20F, car, hfsd::kObstacle},    // TN
-      {25.0F, 3.0F, 1.00F, pole, hfsd::kGround},    // FP, no labelled ground within 1.5 m
+      {5.0F, 0.0F, 0.00F, road, hfsd::kGround},        {5.5F, 0.5F, 0.04F, road, hfsd::kGround},
+      {4.6F, -0.4F, -0.02F, road, hfsd::kGround},      {5.2F, 0.2F, 0.40F, car, hfsd::kGround},  // FP 0.4 m up
+      {5.1F, -0.3F, 0.05F, car, hfsd::kGround},         // FP at the ground (~0.05 above the median 0)
+      {5.3F, 0.1F, 1.20F, car, hfsd::kObstacle},        // TN
+      {25.0F, 3.0F, 1.00F, pole, hfsd::kGround},        // FP, no labelled ground within 1.5 m
       {15.0F, 0.0F, 0.10F, sidewalk, hfsd::kObstacle},  // FN at 15 m
       {45.0F, 0.0F, 0.30F, terrain, hfsd::kInvalid},    // FN at 45 m (invalid counts as non-ground)
       {6.0F, 0.0F, 0.50F, veg, hfsd::kGround},          // vegetation: not scored (benchmark)
@@ -469,7 +472,7 @@ TEST(BirdsEye, ColoursAndPlacement) {
   T.translation().z() = 1.73F;
   const cv::Mat img = renderBirdsEye(v, T, {hfsd::kGround, hfsd::kGround}, {40, 50}, Protocol::Hfsd);
   ASSERT_EQ(img.rows, 800);
-  EXPECT_EQ(img.at<cv::Vec3b>(400 - 50, 400), colours::kTruePositive);  // ahead = up
+  EXPECT_EQ(img.at<cv::Vec3b>(400 - 50, 400), colours::kTruePositive);   // ahead = up
   EXPECT_EQ(img.at<cv::Vec3b>(400, 400 - 50), colours::kFalsePositive);  // left = left
   EXPECT_THROW(renderBirdsEye(v, T, {hfsd::kGround}, {40, 50}, Protocol::Hfsd), EvalError);
   // Predicted terrain: its own colour where right (grass: ground in benchmark, not free in
@@ -478,7 +481,7 @@ TEST(BirdsEye, ColoursAndPlacement) {
   EXPECT_EQ(t1.at<cv::Vec3b>(400 - 50, 400), colours::kTerrainRight);
   EXPECT_EQ(t1.at<cv::Vec3b>(400, 400 - 50), colours::kFalsePositive);
   const cv::Mat t2 = renderBirdsEye(v, T, {hfsd::kTerrain, hfsd::kTerrain}, {72, 40}, Protocol::Hfsd);
-  EXPECT_EQ(t2.at<cv::Vec3b>(400 - 50, 400), colours::kTerrainRight);  // grass not called free
+  EXPECT_EQ(t2.at<cv::Vec3b>(400 - 50, 400), colours::kTerrainRight);   // grass not called free
   EXPECT_EQ(t2.at<cv::Vec3b>(400, 400 - 50), colours::kFalseNegative);  // road called terrain: missed
 }
 
@@ -524,8 +527,8 @@ TEST(RealData, PaperOnKittiFrame0) {
   // Every KITTI point is a real return, so each gets ground or obstacle.
   for (const std::uint8_t l : res.point_labels) ASSERT_TRUE(l == hfsd::kGround || l == hfsd::kObstacle);
   const Metrics m = computeMetrics(score(Protocol::Benchmark, res.point_labels, f.labels));
-  std::printf("[ RealData ] frame 000000 benchmark ground IoU %.2f %% (precision %.2f, recall %.2f)\n",
-              100 * m.iou, 100 * m.precision, 100 * m.recall);
+  std::printf("[ RealData ] frame 000000 benchmark ground IoU %.2f %% (precision %.2f, recall %.2f)\n", 100 * m.iou,
+              100 * m.precision, 100 * m.recall);
   EXPECT_GT(m.iou, 0.30);
   EXPECT_LT(m.iou, 0.95);
 }

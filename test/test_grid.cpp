@@ -49,7 +49,8 @@ struct SmallScene {
   sim::PackedCloud packed;
   hfsd::FreeSpaceDetector detector;
 
-  SmallScene(const std::vector<sim::Box>& boxes, const std::string& sensor = "os0-128") : scene(sim::makeScene("flat")) {
+  SmallScene(const std::vector<sim::Box>& boxes, const std::string& sensor = "os0-128")
+      : scene(sim::makeScene("flat")) {
     for (const sim::Box& b : boxes) scene.add(b);
     cloud = sim::simulate(scene, sim::sensorSpec(sensor), sim::SimOptions());
     packed = sim::pack(cloud, cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16);
@@ -124,7 +125,8 @@ TEST(OccupancyGrid, EmptyResultIsAllUnknown) {
 
 // A 1 m cube 6 m ahead, a beam 3.0-3.2 m above the floor 6 m to the right.
 TEST(OccupancyGrid, FreeOccupiedUnknownAndTheHeightBand) {
-  const SmallScene s({box(6.0F, 0.0F, 0.5F, 1.0F, 1.0F, 1.0F), box(0.0F, -6.0F, 3.1F, 4.0F, 0.3F, 0.2F, sim::kBuilding)});
+  const SmallScene s(
+      {box(6.0F, 0.0F, 0.5F, 1.0F, 1.0F, 1.0F), box(0.0F, -6.0F, 3.1F, 4.0F, 0.3F, 0.2F, sim::kBuilding)});
   hfsd::OccupancyGridBuilder b;
   const FreeSpaceGrid& g = b.build(s.result(), s.cloud.sensor_to_base, Eigen::Vector2f::Zero());
   EXPECT_EQ(g.at(5.55F, 0.0F), hfsd::kCellOccupied);  // the cube's front face
@@ -471,10 +473,11 @@ std::pair<std::size_t, std::size_t> checkHallClusters(const hfsd::ClusterParams&
         const std::size_t total = band ? clustered : run.seen[k].size();
         const std::size_t in_cluster = best_id >= 0 ? cluster_points[best_id] : 0;
         const float gap = nearestOther(run.seen, k);
-        std::printf("[ INFO     ] %s seed %u %-8s at (%5.1f, %4.1f): %4zu obstacle points, %4zu in cluster %d of %4zu "
-                    "points; nearest other object %.2f m\n",
-                    sensor, seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(),
-                    total, best, best_id, in_cluster, gap);
+        std::printf(
+            "[ INFO     ] %s seed %u %-8s at (%5.1f, %4.1f): %4zu obstacle points, %4zu in cluster %d of %4zu "
+            "points; nearest other object %.2f m\n",
+            sensor, seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(), total,
+            best, best_id, in_cluster, gap);
         if (run.seen[k].size() < kVisible) continue;
         if (band) {
           EXPECT_GE(2 * clustered, run.seen[k].size()) << run.objects[k].kind << " mostly outside the band";
@@ -583,9 +586,10 @@ TEST(OccupancyGridHall, RacksAreOccupied) {
           ++slices;
           slices_occupied += countCells(g, x - 0.05F, x + 0.05F, yc - 0.6F, yc + 0.6F).occupied > 0;
         }
-        std::printf("[ INFO     ] %s seed %u rack row y = %.1f: %zu of %zu front uprights occupied, %zu of %zu "
-                    "0.1 m slices within |x| < 12 m\n",
-                    sensor, seed, yc, posts_occupied, posts, slices_occupied, slices);
+        std::printf(
+            "[ INFO     ] %s seed %u rack row y = %.1f: %zu of %zu front uprights occupied, %zu of %zu "
+            "0.1 m slices within |x| < 12 m\n",
+            sensor, seed, yc, posts_occupied, posts, slices_occupied, slices);
         EXPECT_GE(posts, 5U) << "hardly a front upright in view: the check below would pass on (almost) nothing";
         EXPECT_EQ(posts_occupied, posts);
         EXPECT_GE(static_cast<double>(slices_occupied), 0.75 * static_cast<double>(slices));
@@ -621,7 +625,8 @@ TEST(OccupancyGridHall, BehindObstaclesIsUnknown) {
         CellCount c;
         for (int iy = 0; iy < g.height; ++iy) {
           for (int ix = 0; ix < g.width; ++ix) {
-            const Eigen::Vector2f p = g.origin + (Eigen::Vector2f(ix, iy) + Eigen::Vector2f::Constant(0.5F)) * g.resolution;
+            const Eigen::Vector2f p =
+                g.origin + (Eigen::Vector2f(ix, iy) + Eigen::Vector2f::Constant(0.5F)) * g.resolution;
             const float r = p.norm();
             if (r < near || r > far + 2.0F || std::abs(p.y()) > 4.8F) continue;  // near it, in the aisle
             const float a = std::remainder(std::atan2(p.y(), p.x()) - a0, 2.0F * static_cast<float>(M_PI));
@@ -637,15 +642,16 @@ TEST(OccupancyGridHall, BehindObstaclesIsUnknown) {
                        objectOf(run.objects, hit.label, origin + hit.t * dir) == static_cast<int>(k);
             }
             if (!behind) continue;
-            c.add(g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(ix)]);
+            c.add(g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) +
+                         static_cast<std::size_t>(ix)]);
           }
         }
         if (c.all() == 0) continue;
         ++judged_objects;
         judged_cells += c.all();
-        std::printf("[ INFO     ] %s seed %u behind %-8s at (%5.1f, %4.1f): %4zu cells, %zu free, %zu occupied\n", sensor,
-                    seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(), c.all(),
-                    c.free, c.occupied);
+        std::printf("[ INFO     ] %s seed %u behind %-8s at (%5.1f, %4.1f): %4zu cells, %zu free, %zu occupied\n",
+                    sensor, seed, run.objects[k].kind.c_str(), run.objects[k].centre.x(), run.objects[k].centre.y(),
+                    c.all(), c.free, c.occupied);
         EXPECT_LE(static_cast<double>(c.free), 0.02 * static_cast<double>(c.all())) << run.objects[k].kind;
       }
     }
@@ -688,7 +694,9 @@ TEST(OccupancyGridHall, SeeOverObstaclesKeepsTheirShadowsUnknown) {
               hidden = run.scene.raycast(sensor_at, dir, (target - sensor_at).norm() - 0.02F, hit) &&
                        objectOf(run.objects, hit.label, sensor_at + hit.t * dir) == static_cast<int>(k);
             }
-            if (hidden) c.add(g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(ix)]);
+            if (hidden)
+              c.add(g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) +
+                           static_cast<std::size_t>(ix)]);
           }
         }
         if (c.all() == 0) continue;
@@ -700,7 +708,6 @@ TEST(OccupancyGridHall, SeeOverObstaclesKeepsTheirShadowsUnknown) {
   }
   EXPECT_GE(judged_objects, 40U);
 }
-
 
 // ------------------------------------------------------------------------ against plain references
 
@@ -901,8 +908,9 @@ TEST(ObstacleClusters, EqualAPlainReferenceOnRandomImages) {
     // stretches of a row hold no member (the clusterer skips those) beside ones that do.
     const bool wide = seed > 40;
     const int rows = wide ? 4 + static_cast<int>(seed % 5) * 5 : 1 + static_cast<int>(seed % 7) * 6;
-    const int cols = wide ? 200 + 97 * static_cast<int>(seed % 7)
-                          : seed % 5 == 0 ? 1 + static_cast<int>(seed % 4) : 16 + 24 * static_cast<int>(seed % 4);
+    const int cols = wide            ? 200 + 97 * static_cast<int>(seed % 7)
+                     : seed % 5 == 0 ? 1 + static_cast<int>(seed % 4)
+                                     : 16 + 24 * static_cast<int>(seed % 4);
     const Result res = randomImage(seed, rows, cols, seed % 2 == 0, wide);
     hfsd::ClusterParams p;
     p.min_points = 1 + static_cast<int>(seed % 3) * 4;

@@ -135,9 +135,10 @@ TEST(Io, BadKittiScansAreRefusedNamingFileAndProblem) {
 
 TEST(Io, BadKittiLabelsAreRefusedNamingFileAndProblem) {
   const std::string dir = hfsd_test::freshDir("io_labels");
-  std::vector<BadFile> files = {{"one label short", dir + "/short.label", "holds 99 labels but the scan has 100 points"},
-                                {"not 4 bytes per label", dir + "/odd.label", "size 401 bytes is not a multiple of 4"},
-                                {"empty", dir + "/empty.label", "holds 0 labels but the scan has 100 points"}};
+  std::vector<BadFile> files = {
+      {"one label short", dir + "/short.label", "holds 99 labels but the scan has 100 points"},
+      {"not 4 bytes per label", dir + "/odd.label", "size 401 bytes is not a multiple of 4"},
+      {"empty", dir + "/empty.label", "holds 0 labels but the scan has 100 points"}};
   hfsd_test::writeBytes(files[0].path, std::vector<std::uint8_t>(396, 0));
   hfsd_test::writeBytes(files[1].path, std::vector<std::uint8_t>(401, 0));
   hfsd_test::writeBytes(files[2].path, {});
@@ -161,11 +162,14 @@ std::string refusalWithoutPrivileges(const std::string& path, bool pcd) {
   if (pid == 0) {
     ::close(fds[0]);
     std::string what = "no DataError";
-    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) what = "setuid failed";
+    if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0))
+      what = "setuid failed";
     else {
       try {
-        if (pcd) hfsd::io::readPcd(path);
-        else hfsd::io::readKittiBin(path);
+        if (pcd)
+          hfsd::io::readPcd(path);
+        else
+          hfsd::io::readKittiBin(path);
       } catch (const DataError& e) {
         what = e.what();
       }
@@ -249,8 +253,10 @@ TEST(Io, RealPcdReadsAsPclReadsIt) {
       EXPECT_EQ(p.fields[i].offset, pcl_cloud.fields[i].offset);
       EXPECT_EQ(p.fields[i].datatype, pcl_cloud.fields[i].datatype);
     }
-    if (path != dir + "/a.pcd") EXPECT_EQ(p.bytes, pcl_cloud.data);  // ascii rounds the floats
-    else EXPECT_EQ(p.bytes.size(), pcl_cloud.data.size());
+    if (path != dir + "/a.pcd")
+      EXPECT_EQ(p.bytes, pcl_cloud.data);  // ascii rounds the floats
+    else
+      EXPECT_EQ(p.bytes.size(), pcl_cloud.data.size());
   }
 }
 

@@ -110,7 +110,8 @@ TEST(LocalSim, YardLawnsAreTerrainThePavementIsNot) {
       }
     }
     std::printf("[ INFO     ] yard %s: lawn %zu points, %.1f %% terrain; paved ground %.2f %% terrain\n", sensor, lawn,
-                100.0 * lawn_terrain / std::max<std::size_t>(lawn, 1), 100.0 * paved_terrain / std::max<std::size_t>(paved, 1));
+                100.0 * lawn_terrain / std::max<std::size_t>(lawn, 1),
+                100.0 * paved_terrain / std::max<std::size_t>(paved, 1));
     ASSERT_GT(lawn, 1000U) << sensor;
     EXPECT_GE(static_cast<double>(lawn_terrain), 0.90 * static_cast<double>(lawn)) << sensor;
     EXPECT_LT(static_cast<double>(paved_terrain), 0.02 * static_cast<double>(paved)) << sensor;
@@ -279,8 +280,8 @@ TEST(LocalSim, DownhillRoadIsGround) {
   p.neighbour_band = 0.0F;
   det.setParams(p);
   const double kept_symmetric = groundKept(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base), 0);
-  std::printf("[ INFO     ] downhill road points labelled ground: %.1f %% (symmetric rule (b): %.1f %%)\n",
-              100 * kept, 100 * kept_symmetric);
+  std::printf("[ INFO     ] downhill road points labelled ground: %.1f %% (symmetric rule (b): %.1f %%)\n", 100 * kept,
+              100 * kept_symmetric);
   EXPECT_GE(kept, 0.97);
   // Measured: 98.3 % vs 95.8 % (98.1 % vs 92.9 % before the walk followed its column's
   // slope, which keeps part of the falling road by itself).
@@ -344,8 +345,9 @@ TEST(LocalSim, PoleAndCarBesideTheRoadAreNotClimbed) {
       climbed += hfsd::isGround(res.point_labels[i]);
     }
     const SimScore s = scoreSim(scene, cloud, res);
-    std::printf("[ INFO     ] %s pole + car: %zu of %zu object points above 0.25 m labelled ground; ground IoU %.2f %%\n",
-                sensor, climbed, object_pts, 100.0 * s.iou());
+    std::printf(
+        "[ INFO     ] %s pole + car: %zu of %zu object points above 0.25 m labelled ground; ground IoU %.2f %%\n",
+        sensor, climbed, object_pts, 100.0 * s.iou());
     ASSERT_GT(object_pts, 200U) << sensor;
     EXPECT_EQ(climbed, 0U) << sensor;
     EXPECT_LE(s.max_ground_height, 0.25F) << sensor;
@@ -386,8 +388,8 @@ TEST(LocalSim, ThinPoleWithoutNormalsIsNotClimbed) {
       without_normal += px >= 0 && std::isnan(res.normal_z.ptr<float>()[px]);
       climbed += hfsd::isGround(res.point_labels[i]);
     }
-    std::printf("[ INFO     ] %s thin poles: %zu of %zu points above 0.25 m labelled ground, %zu without a normal\n", sensor,
-                climbed, pole_pts, without_normal);
+    std::printf("[ INFO     ] %s thin poles: %zu of %zu points above 0.25 m labelled ground, %zu without a normal\n",
+                sensor, climbed, pole_pts, without_normal);
     ASSERT_GT(pole_pts, 100U) << sensor;
     EXPECT_GT(without_normal, pole_pts / 2) << sensor << ": the poles are meant to have no trusted normal";
     EXPECT_EQ(climbed, 0U) << sensor;
@@ -416,9 +418,10 @@ TEST(LocalSim, NeighbourhoodRecoversRoughFloor) {
   p.neighbour_band = 0.0F;
   det.setParams(p);
   const SimScore without = scoreSim(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base));
-  std::printf("[ INFO     ] hall, 3 cm range noise: ground IoU %.2f %% (without the neighbourhood %.2f %%), FN %zu vs %zu,"
-              " highest ground point %.3f m\n",
-              100 * with.iou(), 100 * without.iou(), with.fn, without.fn, with.max_ground_height);
+  std::printf(
+      "[ INFO     ] hall, 3 cm range noise: ground IoU %.2f %% (without the neighbourhood %.2f %%), FN %zu vs %zu,"
+      " highest ground point %.3f m\n",
+      100 * with.iou(), 100 * without.iou(), with.fn, without.fn, with.max_ground_height);
   EXPECT_LT(with.fn, without.fn * 8 / 10);
   EXPECT_GT(with.iou(), without.iou());
   EXPECT_LE(with.max_ground_height, 0.25F);
@@ -499,9 +502,10 @@ TEST(LocalSim, GroundSharingAPixelWithANearerObstacleIsGround) {
       raised_ground += ground;
     }
   }
-  std::printf("[ INFO     ] hdl64, post at 12 m: %zu of %zu ground points behind it on its pixels labelled ground, %zu of %zu"
-              " points 0.3 m up\n",
-              ground_hidden, n_hidden, raised_ground, raised);
+  std::printf(
+      "[ INFO     ] hdl64, post at 12 m: %zu of %zu ground points behind it on its pixels labelled ground, %zu of %zu"
+      " points 0.3 m up\n",
+      ground_hidden, n_hidden, raised_ground, raised);
   ASSERT_GT(n_hidden, 20U);
   ASSERT_GT(raised, 20U);
   EXPECT_GE(ground_hidden, n_hidden * 95 / 100);
@@ -530,7 +534,8 @@ bool scoreKitti(FreeSpaceDetector& det, const std::string& sequence, int frames,
   for (int frame = 0; frame < frames; ++frame) {
     const std::string name = hfsd_test::kittiName(frame);
     std::vector<char> bin, lab;
-    if (!readFile(dir + "/velodyne/" + name + ".bin", bin) || !readFile(dir + "/labels/" + name + ".label", lab)) continue;
+    if (!readFile(dir + "/velodyne/" + name + ".bin", bin) || !readFile(dir + "/labels/" + name + ".label", lab))
+      continue;
     const std::size_t n = bin.size() / 16;
     EXPECT_EQ(lab.size() / 4, n);
     if (lab.size() / 4 != n) continue;
@@ -558,7 +563,8 @@ bool scoreKitti(FreeSpaceDetector& det, const std::string& sequence, int frames,
 }
 
 // Frames 0-2 of sequence 00, summed over points: benchmark ground IoU >= 98 %, hfsd protocol
-// >= 90 % (paved ground alone: label 1), precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29 / 99.03.
+// >= 90 % (paved ground alone: label 1), precision >= 97 %, recall >= 99 %. Measured 2026-12-12: 98.34 / 91.62 / 99.29
+// / 99.03.
 TEST(LocalKitti, FramesZeroToTwoMeetTheGoal) {
   FreeSpaceDetector det;  // the defaults: method local, KITTI preset, rows from the firing order
   KittiScore s;
@@ -590,8 +596,8 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
     KittiScore s;
     if (!scoreKitti(det, sequence, 6, s)) continue;
     ++present;
-    std::printf("[ INFO     ] dev set %s: benchmark IoU %.2f %% (Patchwork++ %.2f %%), hfsd IoU %.2f %%\n", sequence.c_str(),
-                100 * s.iou(0), patchwork, 100 * s.iou(1));
+    std::printf("[ INFO     ] dev set %s: benchmark IoU %.2f %% (Patchwork++ %.2f %%), hfsd IoU %.2f %%\n",
+                sequence.c_str(), 100 * s.iou(0), patchwork, 100 * s.iou(1));
     EXPECT_GE(100 * s.iou(0), patchwork - 0.1) << "sequence " << sequence;
     for (int k = 0; k < 2; ++k) {
       total.tp[k] += s.tp[k];
@@ -600,9 +606,10 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
     }
     total.scans += s.scans;
   }
-  if (present == 0) GTEST_SKIP() << "no KITTI dev set under " << hfsd_test::sharedData() << "/semantickitti (absent in this clone)";
-  std::printf("[ INFO     ] dev set, %zu scans: benchmark IoU %.2f %% (P %.2f, R %.2f), hfsd IoU %.2f %%\n", total.scans,
-              100 * total.iou(0), 100 * total.precision(), 100 * total.recall(), 100 * total.iou(1));
+  if (present == 0)
+    GTEST_SKIP() << "no KITTI dev set under " << hfsd_test::sharedData() << "/semantickitti (absent in this clone)";
+  std::printf("[ INFO     ] dev set, %zu scans: benchmark IoU %.2f %% (P %.2f, R %.2f), hfsd IoU %.2f %%\n",
+              total.scans, 100 * total.iou(0), 100 * total.precision(), 100 * total.recall(), 100 * total.iou(1));
   ASSERT_EQ(present, sequences.size()) << "part of the dev set is missing";
   EXPECT_EQ(total.scans, 26U);
   EXPECT_GE(total.iou(0), 0.977);
@@ -618,23 +625,22 @@ TEST(LocalKitti, DevSetAheadOfPatchworkPlusPlus) {
   EXPECT_GE(r1, 0.970);
 }
 
-
 // ------------------------------------------------------------------------------ trail
 
 // The off-road trail over the frames hfsd_eval --sim trail --frames 5 scores (1 m apart).
 struct TrailScore {
   std::size_t tp = 0, fp = 0, fn = 0;
-  std::size_t slope = 0, slope_ground = 0;        // benchmark ground on the 20 / 24 deg patches
-  std::size_t rise = 0, rise_ground = 0;          // of which on the 20 deg rise ahead
+  std::size_t slope = 0, slope_ground = 0;            // benchmark ground on the 20 / 24 deg patches
+  std::size_t rise = 0, rise_ground = 0;              // of which on the 20 deg rise ahead
   std::size_t trunk_high = 0, trunk_high_ground = 0;  // 71 more than 0.3 m above the ground
   std::size_t trunk_low = 0, trunk_low_ground = 0;    // 71 up to 0.3 m (roots, the log's base)
-  std::size_t log = 0, log_ground = 0;            // the fallen log
-  std::size_t branch = 0, branch_ground = 0;      // the low branches
-  std::size_t stem_high = 0, stem_high_ground = 0;  // the trunks themselves more than 0.3 m up
-  float stem_ground_max = 0.0F;                     // m, the highest of those taken as ground
-  std::size_t shrub = 0, shrub_ground = 0;        // undergrowth (99)
-  float trunk_ground_max = 0.0F;                  // m above the ground, highest trunk point taken as ground
-  std::map<std::string, std::size_t> fn_at, fp_of;  // where the ground was missed, what was taken for it
+  std::size_t log = 0, log_ground = 0;                // the fallen log
+  std::size_t branch = 0, branch_ground = 0;          // the low branches
+  std::size_t stem_high = 0, stem_high_ground = 0;    // the trunks themselves more than 0.3 m up
+  float stem_ground_max = 0.0F;                       // m, the highest of those taken as ground
+  std::size_t shrub = 0, shrub_ground = 0;            // undergrowth (99)
+  float trunk_ground_max = 0.0F;                      // m above the ground, highest trunk point taken as ground
+  std::map<std::string, std::size_t> fn_at, fp_of;    // where the ground was missed, what was taken for it
   double iou() const { return static_cast<double>(tp) / static_cast<double>(std::max<std::size_t>(tp + fp + fn, 1)); }
   double precision() const { return static_cast<double>(tp) / static_cast<double>(std::max<std::size_t>(tp + fp, 1)); }
   static double share(std::size_t k, std::size_t n) { return static_cast<double>(k) / std::max<std::size_t>(n, 1); }
@@ -687,15 +693,19 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
         const int patch = scene.patchAt(w.x(), w.y());
         const float slope = patch < 0 ? 0.0F : scene.patches()[static_cast<std::size_t>(patch)].slope;
         if (truth && !ground)
-          ++s.fn_at[slope != 0.0F ? "slopes" : w.z() < -0.2F ? "ditch" 
-                    : w.x() > 19.0F                                    ? "plateau"
+          ++s.fn_at[slope != 0.0F                                     ? "slopes"
+                    : w.z() < -0.2F                                   ? "ditch"
+                    : w.x() > 19.0F                                   ? "plateau"
                     : w.y() < -2.5F && w.x() > -8.0F && w.x() < 10.0F ? "grass beyond the ditch"
-                    : p.label == sim::kTerrain                         ? "other level grass"
-                                                                       : "level track"];
+                    : p.label == sim::kTerrain                        ? "other level grass"
+                                                                      : "level track"];
         if (!truth && ground)
-          ++s.fp_of[p.label == sim::kTrunk ? (onBox(*log, w) ? "log" : above > 0.3F ? (onBranch(scene, w) ? "branch" : "trunk>0.3") : "trunk<=0.3")
-                    : p.label == sim::kOtherObject ? "undergrowth" : p.label == sim::kPerson ? "person"
-                    : "ditch wall"];
+          ++s.fp_of[p.label == sim::kTrunk         ? (onBox(*log, w) ? "log"
+                                                      : above > 0.3F ? (onBranch(scene, w) ? "branch" : "trunk>0.3")
+                                                                     : "trunk<=0.3")
+                    : p.label == sim::kOtherObject ? "undergrowth"
+                    : p.label == sim::kPerson      ? "person"
+                                                   : "ditch wall"];
         if (truth && patch >= 0 && std::fabs(scene.patches()[static_cast<std::size_t>(patch)].slope) > 0.3F) {
           ++s.slope;
           s.slope_ground += ground;
@@ -727,19 +737,24 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
       }
     }
   }
-  std::printf("[ INFO     ] trail %s x %d: IoU %.2f %%, precision %.2f %%, slope kept %.1f %% of %zu (20 deg rise %.1f %%, 24 deg bank %.1f %%), 71 > 0.3 m "
-              "ground %zu of %zu, 71 <= 0.3 m ground %.1f %% of %zu, log ground %zu of %zu, undergrowth ground "
-              "%.1f %% of %zu\n",
-              spec.name.c_str(), frames, 100.0 * s.iou(), 100.0 * s.precision(), 100.0 * TrailScore::share(s.slope_ground, s.slope),
-              s.slope, 100.0 * TrailScore::share(s.rise_ground, s.rise),
-              100.0 * TrailScore::share(s.slope_ground - s.rise_ground, s.slope - s.rise), s.trunk_high_ground, s.trunk_high, 100.0 * TrailScore::share(s.trunk_low_ground, s.trunk_low),
-              s.trunk_low, s.log_ground, s.log, 100.0 * TrailScore::share(s.shrub_ground, s.shrub), s.shrub);
+  std::printf(
+      "[ INFO     ] trail %s x %d: IoU %.2f %%, precision %.2f %%, slope kept %.1f %% of %zu (20 deg rise %.1f %%, 24 "
+      "deg bank %.1f %%), 71 > 0.3 m "
+      "ground %zu of %zu, 71 <= 0.3 m ground %.1f %% of %zu, log ground %zu of %zu, undergrowth ground "
+      "%.1f %% of %zu\n",
+      spec.name.c_str(), frames, 100.0 * s.iou(), 100.0 * s.precision(),
+      100.0 * TrailScore::share(s.slope_ground, s.slope), s.slope, 100.0 * TrailScore::share(s.rise_ground, s.rise),
+      100.0 * TrailScore::share(s.slope_ground - s.rise_ground, s.slope - s.rise), s.trunk_high_ground, s.trunk_high,
+      100.0 * TrailScore::share(s.trunk_low_ground, s.trunk_low), s.trunk_low, s.log_ground, s.log,
+      100.0 * TrailScore::share(s.shrub_ground, s.shrub), s.shrub);
   std::string fn, fp;
   for (const auto& kv : s.fn_at) fn += " " + kv.first + " " + std::to_string(kv.second);
   for (const auto& kv : s.fp_of) fp += " " + kv.first + " " + std::to_string(kv.second);
-  std::printf("[ INFO     ]   missed ground:%s; taken for ground:%s; highest 71 point taken %.2f m; trunks "
-              "(cylinders) > 0.3 m ground %zu of %zu (highest %.2f m), branches ground %zu of %zu\n",
-              fn.c_str(), fp.c_str(), s.trunk_ground_max, s.stem_high_ground, s.stem_high, s.stem_ground_max, s.branch_ground, s.branch);
+  std::printf(
+      "[ INFO     ]   missed ground:%s; taken for ground:%s; highest 71 point taken %.2f m; trunks "
+      "(cylinders) > 0.3 m ground %zu of %zu (highest %.2f m), branches ground %zu of %zu\n",
+      fn.c_str(), fp.c_str(), s.trunk_ground_max, s.stem_high_ground, s.stem_high, s.stem_ground_max, s.branch_ground,
+      s.branch);
   return s;
 }
 
@@ -747,9 +762,9 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
 // the person and a puddle that returns nothing; and it is the same for the same seed.
 TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
   const sim::Scene scene = sim::makeScene("trail", 1);
-  EXPECT_EQ(scene.labels(), (std::vector<std::uint32_t>{sim::kUnlabeled, sim::kPerson, sim::kOtherGround,
-                                                        sim::kOtherStructure, sim::kVegetation, sim::kTrunk,
-                                                        sim::kTerrain, sim::kOtherObject}));
+  EXPECT_EQ(scene.labels(),
+            (std::vector<std::uint32_t>{sim::kUnlabeled, sim::kPerson, sim::kOtherGround, sim::kOtherStructure,
+                                        sim::kVegetation, sim::kTrunk, sim::kTerrain, sim::kOtherObject}));
   EXPECT_EQ(scene.boxes().size(), sim::makeScene("trail", 1).boxes().size());
   EXPECT_NE(scene.cylinders()[0].base, sim::makeScene("trail", 2).cylinders()[0].base);
   const sim::SimCloud cloud = sim::simulate(scene, sim::sensorSpec("os0-128"), sim::SimOptions());
@@ -765,10 +780,11 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
     puddle_returns += puddle.x0 + 0.05F < w.x() && w.x() < puddle.x1 - 0.05F && puddle.y0 + 0.05F < w.y() &&
                       w.y() < puddle.y1 - 0.05F && std::fabs(w.z()) < 0.05F;
   }
-  std::printf("[ INFO     ] trail os0-128: track %zu, grass %zu, trunk %zu, undergrowth %zu, vegetation %zu, "
-              "ditch walls %zu, person %zu points\n",
-              count[sim::kOtherGround], count[sim::kTerrain], count[sim::kTrunk], count[sim::kOtherObject],
-              count[sim::kVegetation], count[sim::kOtherStructure], count[sim::kPerson]);
+  std::printf(
+      "[ INFO     ] trail os0-128: track %zu, grass %zu, trunk %zu, undergrowth %zu, vegetation %zu, "
+      "ditch walls %zu, person %zu points\n",
+      count[sim::kOtherGround], count[sim::kTerrain], count[sim::kTrunk], count[sim::kOtherObject],
+      count[sim::kVegetation], count[sim::kOtherStructure], count[sim::kPerson]);
   EXPECT_GT(count[sim::kOtherGround], 10000U);
   EXPECT_GT(count[sim::kTerrain], 50000U);
   EXPECT_GT(count[sim::kTrunk], 2000U);
@@ -852,9 +868,10 @@ TEST(LocalSim, UnevenBeamsWithTheirTableMatchAnEvenBeamSensor) {
   uniform.beam_elevation_deg.clear();
   const double iou_even = score(even, even.model), iou_table = score(pandar, pandar.model);
   const double iou_uniform = score(pandar, uniform), iou_hdl64 = score(hdl64, hdl64.model);
-  std::printf("[ INFO     ] yard ground IoU: even 64 beams %.2f %%, pandar64 with its beam table %.2f %%, "
-              "pandar64 on uniform rows %.2f %%, hdl64 %.2f %%\n",
-              100 * iou_even, 100 * iou_table, 100 * iou_uniform, 100 * iou_hdl64);
+  std::printf(
+      "[ INFO     ] yard ground IoU: even 64 beams %.2f %%, pandar64 with its beam table %.2f %%, "
+      "pandar64 on uniform rows %.2f %%, hdl64 %.2f %%\n",
+      100 * iou_even, 100 * iou_table, 100 * iou_uniform, 100 * iou_hdl64);
   EXPECT_NEAR(iou_table, iou_even, 0.01);
   EXPECT_LE(iou_uniform, iou_table);
 }

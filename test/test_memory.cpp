@@ -54,12 +54,12 @@ TEST(Memory, FiftyMegabyteCloudIsRefusedBeforeAllocating) {
     d.detect(organizedXyz(xyz, width, height));
     FAIL() << "a cloud of " << n << " points was accepted with max_points " << hfsd::Params().max_points;
   } catch (const hfsd::InvalidInput& e) {
-    EXPECT_EQ(std::string(e.what()), "cloud of 68267 x 64 = 4369088 points exceeds max_points " +
-                                         std::to_string(hfsd::Params().max_points));
+    EXPECT_EQ(std::string(e.what()),
+              "cloud of 68267 x 64 = 4369088 points exceeds max_points " + std::to_string(hfsd::Params().max_points));
   }
   const long grown = peakRssKiB() - start;
-  EXPECT_LT(grown, cloud_kib + 20L * 1024) << "peak RSS grew by " << grown << " KiB for a " << cloud_kib
-                                           << " KiB cloud";
+  EXPECT_LT(grown, cloud_kib + 20L * 1024)
+      << "peak RSS grew by " << grown << " KiB for a " << cloud_kib << " KiB cloud";
   // The same cloud with max_points raised is processed (the limit is what refused it).
   hfsd::Params p;
   p.max_points = static_cast<int>(n);

@@ -217,7 +217,8 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
         const hfsd::WantedOutputs want = allButMarkers();
         // The first two clouds size the buffers and the pools' messages (a dense output's
         // size varies: the larger cloud sets the capacity).
-        const long sizing = path.run(c.first, s, c.sensor_to_base, want) + path.run(c.second, s, c.sensor_to_base, want);
+        const long sizing =
+            path.run(c.first, s, c.sensor_to_base, want) + path.run(c.second, s, c.sensor_to_base, want);
         EXPECT_GT(sizing, 0) << "the counter counts";
         for (const PointCloud2* m : {&c.first, &c.second, &c.first, &c.second}) {
           EXPECT_EQ(path.run(*m, s, c.sensor_to_base, want), 0) << "cloud at " << m->header.stamp;
@@ -231,10 +232,10 @@ TEST(OutputPool, NoAllocationPerCloudOnceSizedWhileNobodyHoldsTheOutputs) {
         }
         // Each output's pool made one message and recycled it ever since.
         const hfsd::OutputPools& pools = path.builders.pools;
-        for (const std::size_t made : {pools.ground.made(), pools.obstacles.made(), pools.labels.made(),
-                                       pools.labels_color.made(), pools.normals.made(), pools.grid.made(),
-                                       pools.drop_edges.made(), pools.labelled.made(), pools.clusters_cloud.made(),
-                                       pools.ground_indices.made(), pools.obstacle_indices.made()}) {
+        for (const std::size_t made :
+             {pools.ground.made(), pools.obstacles.made(), pools.labels.made(), pools.labels_color.made(),
+              pools.normals.made(), pools.grid.made(), pools.drop_edges.made(), pools.labelled.made(),
+              pools.clusters_cloud.made(), pools.ground_indices.made(), pools.obstacle_indices.made()}) {
           EXPECT_EQ(made, 1U);
         }
         EXPECT_EQ(pools.ground.reused(), 5U);
@@ -298,8 +299,9 @@ TEST(OutputPool, IndexOutputsNameTheGroundAndObstaclePoints) {
   for (const bool organized_input : {true, false}) {
     sim::SensorSpec spec = sim::sensorSpec("os0-128");
     spec.layout = organized_input ? sim::Layout::Organized : sim::Layout::Unorganized;
-    PointCloud2 in = toMsg(sim::pack(sim::simulate(sim::makeScene("hall", 1), spec, sim::SimOptions()),
-                                     sim::PointLayout::OusterRos48), "/os_sensor");
+    PointCloud2 in = toMsg(
+        sim::pack(sim::simulate(sim::makeScene("hall", 1), spec, sim::SimOptions()), sim::PointLayout::OusterRos48),
+        "/os_sensor");
     hfsd::Settings s = hfsd::settingsFrom(hfsd::NodeletParams());
     s.output_in_sensor_frame = true;  // the outputs' bytes are the input's
     hfsd::Params p = s.params;
@@ -315,9 +317,8 @@ TEST(OutputPool, IndexOutputsNameTheGroundAndObstaclePoints) {
     EXPECT_EQ(o.ground_indices->header.stamp, in.header.stamp);
     EXPECT_EQ(o.obstacle_indices->header.seq, in.header.seq);
     const std::vector<std::uint8_t>& labels = path.detector.result().point_labels;
-    for (const auto& [msg, cloud, label] :
-         {std::tuple{o.ground_indices.get(), o.ground.get(), hfsd::kGround},
-          std::tuple{o.obstacle_indices.get(), o.obstacles.get(), hfsd::kObstacle}}) {
+    for (const auto& [msg, cloud, label] : {std::tuple{o.ground_indices.get(), o.ground.get(), hfsd::kGround},
+                                            std::tuple{o.obstacle_indices.get(), o.obstacles.get(), hfsd::kObstacle}}) {
       ASSERT_EQ(msg->indices.size(), cloud->width);
       ASSERT_GT(msg->indices.size(), 1000U);
       std::size_t k = 0;

@@ -34,7 +34,8 @@ std::string readFile(const std::string& rel) {
 // Compares two defaults as the table writes them: numbers by value, the rest as text.
 bool sameValue(const hfsd::ParamSpec& p, std::string a, std::string b) {
   const auto unquote = [](std::string& v) {
-    if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front()) v = v.substr(1, v.size() - 2);
+    if (v.size() >= 2 && (v.front() == '"' || v.front() == '\'') && v.back() == v.front())
+      v = v.substr(1, v.size() - 2);
   };
   unquote(a);
   unquote(b);
@@ -331,7 +332,8 @@ TEST(ParamTable, FilesHoldEveryRow) {
   for (const hfsd::ParamSpec& p : hfsd::fusionParamTable().specs()) all.push_back(p);
   for (const hfsd::ParamSpec& p : all) {
     if (p.live) EXPECT_EQ(in_cfg.count(p.name), 1U) << p.name << " is missing from HFSD.cfg";
-    if (std::string(p.group) != "fusion") EXPECT_EQ(in_yaml.count(p.name), 1U) << p.name << " is missing from hfsd.yaml";
+    if (std::string(p.group) != "fusion")
+      EXPECT_EQ(in_yaml.count(p.name), 1U) << p.name << " is missing from hfsd.yaml";
     const auto it = in_readme.find(p.name);
     if (it == in_readme.end()) {
       ADD_FAILURE() << p.name << " has no row in the README's parameter tables";

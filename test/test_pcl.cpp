@@ -120,8 +120,8 @@ std::vector<std::uint8_t> coreLabels(const Scan& s, const std::vector<float>& xy
 std::vector<std::uint8_t> toLabels(std::size_t n, const pcl::PointIndices& ground, const pcl::PointIndices& obstacles) {
   std::vector<std::uint8_t> labels(n, hfsd::kInvalid);
   std::size_t clashes = 0;
-  for (const auto& [indices, label] : {std::pair<const pcl::PointIndices&, std::uint8_t>{ground, hfsd::kGround},
-                                       {obstacles, hfsd::kObstacle}}) {
+  for (const auto& [indices, label] :
+       {std::pair<const pcl::PointIndices&, std::uint8_t>{ground, hfsd::kGround}, {obstacles, hfsd::kObstacle}}) {
     for (const pcl::index_t i : indices.indices) {
       EXPECT_GE(i, 0);
       EXPECT_LT(static_cast<std::size_t>(i), n);
@@ -170,10 +170,15 @@ TEST(PclPointOuster, LayoutOfOusterRos) {
   EXPECT_EQ(sizeof(hfsd::PointOuster), 48U);
   const sim::PackedCloud packed = sim::pack(ousterScan().cloud, sim::PointLayout::OusterRos48);
   const hfsd::PointOuster p{};
-  for (const auto& [name, member] :
-       {std::pair<const char*, const void*>{"x", &p.x}, {"y", &p.y}, {"z", &p.z}, {"intensity", &p.intensity},
-        {"t", &p.t}, {"reflectivity", &p.reflectivity}, {"ring", &p.ring}, {"ambient", &p.ambient},
-        {"range", &p.range}}) {
+  for (const auto& [name, member] : {std::pair<const char*, const void*>{"x", &p.x},
+                                     {"y", &p.y},
+                                     {"z", &p.z},
+                                     {"intensity", &p.intensity},
+                                     {"t", &p.t},
+                                     {"reflectivity", &p.reflectivity},
+                                     {"ring", &p.ring},
+                                     {"ambient", &p.ambient},
+                                     {"range", &p.range}}) {
     const sim::PackedCloud::Field* f = packed.field(name);
     ASSERT_NE(f, nullptr) << name;
     EXPECT_EQ(static_cast<const std::uint8_t*>(member) - reinterpret_cast<const std::uint8_t*>(&p),
@@ -181,7 +186,8 @@ TEST(PclPointOuster, LayoutOfOusterRos) {
         << name;
   }
   // Registered with PCL: all nine fields are known by name (PCD I/O, copyPointCloud, ...).
-  EXPECT_EQ(pcl::getFieldsList(pcl::PointCloud<hfsd::PointOuster>()), "x y z intensity t reflectivity ring ambient range");
+  EXPECT_EQ(pcl::getFieldsList(pcl::PointCloud<hfsd::PointOuster>()),
+            "x y z intensity t reflectivity ring ambient range");
 }
 
 TEST(PclSameLabelsAsCore, OrganizedOusterBothMethods) {
@@ -377,7 +383,8 @@ TEST(PclErrors, ClearMessagesAndEmptyOutputs) {
   Eigen::Affine3f scaled = Eigen::Affine3f::Identity();
   scaled.scale(2.0F);
   EXPECT_THROW(seg.setSensorTransform(scaled), hfsd::InvalidInput);
-  const Eigen::Affine3f rigid(Eigen::Translation3f(0.1F, 0.0F, 1.8F) * Eigen::AngleAxisf(0.3F, Eigen::Vector3f::UnitZ()));
+  const Eigen::Affine3f rigid(Eigen::Translation3f(0.1F, 0.0F, 1.8F) *
+                              Eigen::AngleAxisf(0.3F, Eigen::Vector3f::UnitZ()));
   seg.setSensorTransform(rigid);
   EXPECT_TRUE(seg.getSensorTransform().matrix().isApprox(rigid.matrix()));
 }

@@ -247,7 +247,8 @@ TEST(PaperScenes, SeamHasNoHoleInNormals) {
   sim::SimCloud rolled = cloud;
   for (int r = 0; r < h; ++r) {
     for (int c = 0; c < w; ++c) {
-      rolled.points[static_cast<std::size_t>(r * w + (c + half) % w)] = cloud.points[static_cast<std::size_t>(r * w + c)];
+      rolled.points[static_cast<std::size_t>(r * w + (c + half) % w)] =
+          cloud.points[static_cast<std::size_t>(r * w + c)];
     }
   }
   const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
@@ -278,14 +279,15 @@ TEST(PaperScenes, SeamHasNoHoleInNormals) {
       // computeSurfaceNormals: the same with the wrap, another normal without it.
       ASSERT_TRUE(has_wrap.at<std::uint8_t>(r, c)) << "row " << r << " col " << c;
       EXPECT_FALSE(differ(n_wrap.at<cv::Vec3f>(r, c), n_roll.at<cv::Vec3f>(r, rc), 1e-5F)) << "row " << r;
-      open_differs += !has_open.at<std::uint8_t>(r, c) ||
-                      differ(n_open.at<cv::Vec3f>(r, c), n_roll.at<cv::Vec3f>(r, rc), 1e-3F);
+      open_differs +=
+          !has_open.at<std::uint8_t>(r, c) || differ(n_open.at<cv::Vec3f>(r, c), n_roll.at<cv::Vec3f>(r, rc), 1e-3F);
       up += std::abs(res.normals.at<cv::Vec3f>(r, c)[2]) > 0.9F;
     }
   }
   EXPECT_GT(checked, 60);
   EXPECT_GT(up, checked * 3 / 4) << "the floor's normals at the seam are not up (noise tilts a few)";
-  EXPECT_GT(open_differs, checked / 2) << "the seam's normals without wrapping are those with it: the test cannot see the wrap";
+  EXPECT_GT(open_differs, checked / 2)
+      << "the seam's normals without wrapping are those with it: the test cannot see the wrap";
 }
 
 // The same scene organized and flattened into an unorganized cloud (KITTI order) projects
@@ -330,8 +332,8 @@ TEST(PaperScenes, PointLayoutsGiveEqualLabels) {
         reference = res.point_labels;
         ASSERT_GT(res.n_ground, 1000U);
       } else {
-        EXPECT_EQ(res.point_labels, reference) << sim::toString(layout) << " label=" << with_label
-                                               << " point_step " << packed.point_step;
+        EXPECT_EQ(res.point_labels, reference)
+            << sim::toString(layout) << " label=" << with_label << " point_step " << packed.point_step;
       }
     }
   }
@@ -373,8 +375,10 @@ TEST(PaperKitti, LabelsEveryPointOfFrame0) {
     fn += truth && !pred;
   }
   const double iou = 100.0 * tp / static_cast<double>(tp + fp + fn);
-  std::printf("[ INFO     ] paper mode, KITTI 00/000000, benchmark protocol: ground IoU %.2f %% "
-              "(TP %zu FP %zu FN %zu)\n", iou, tp, fp, fn);
+  std::printf(
+      "[ INFO     ] paper mode, KITTI 00/000000, benchmark protocol: ground IoU %.2f %% "
+      "(TP %zu FP %zu FN %zu)\n",
+      iou, tp, fp, fn);
   EXPECT_GT(iou, 30.0);  // the paper's method finds a good part of the road, not all of it
 }
 

@@ -297,13 +297,21 @@ TEST(SimScene, DropEdgesOfARaisedPatchAPitAndTheDock) {
   EXPECT_TRUE(makeScene("flat").dropEdges(0.15F).empty());
   Scene s;
   GroundPatch raised;
-  raised.x0 = 0.0F; raised.x1 = 2.0F; raised.y0 = 0.0F; raised.y1 = 1.0F; raised.z0 = 0.5F;
+  raised.x0 = 0.0F;
+  raised.x1 = 2.0F;
+  raised.y0 = 0.0F;
+  raised.y1 = 1.0F;
+  raised.z0 = 0.5F;
   s.add(raised);
   GroundPatch pit = raised;
-  pit.x0 = 10.0F; pit.x1 = 11.0F; pit.z0 = -0.3F;
+  pit.x0 = 10.0F;
+  pit.x1 = 11.0F;
+  pit.z0 = -0.3F;
   s.add(pit);
   GroundPatch curb = raised;
-  curb.x0 = 20.0F; curb.x1 = 21.0F; curb.z0 = 0.1F;  // shallower than 0.15: no drop
+  curb.x0 = 20.0F;
+  curb.x1 = 21.0F;
+  curb.z0 = 0.1F;  // shallower than 0.15: no drop
   s.add(curb);
   const std::vector<Scene::DropPoint> e = s.dropEdges(0.15F, 0.1F);
   std::size_t on_raised = 0, on_pit = 0;

@@ -34,26 +34,34 @@ struct Walk {
   std::vector<float> z, d, run, base, lo, hi, g, flat;
   std::vector<std::uint8_t> has_run, open;
   explicit Walk(int n, float ground)
-      : z(n, ground), d(n, 0.0F), run(n, 0.0F), base(n, ground), lo(n, 0.0F), hi(n, 0.0F), g(n, 0.0F), flat(n, 0.0F),
-        has_run(n, 0), open(n, 0) {}
+      : z(n, ground),
+        d(n, 0.0F),
+        run(n, 0.0F),
+        base(n, ground),
+        lo(n, 0.0F),
+        hi(n, 0.0F),
+        g(n, 0.0F),
+        flat(n, 0.0F),
+        has_run(n, 0),
+        open(n, 0) {}
   ColumnState state() {
-    return {z.data(), d.data(), run.data(), base.data(), has_run.data(), open.data(), lo.data(), hi.data(), g.data(),
-            flat.data()};
+    return {z.data(),    d.data(),  run.data(), base.data(), has_run.data(),
+            open.data(), lo.data(), hi.data(),  g.data(),    flat.data()};
   }
   template <class T>
   static bool same(const std::vector<T>& a, const std::vector<T>& b) {
     return std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
   }
   bool operator==(const Walk& o) const {
-    return same(z, o.z) && same(d, o.d) && same(run, o.run) && same(base, o.base) && same(lo, o.lo) &&
-           same(hi, o.hi) && same(g, o.g) && same(has_run, o.has_run) && same(open, o.open);
+    return same(z, o.z) && same(d, o.d) && same(run, o.run) && same(base, o.base) && same(lo, o.lo) && same(hi, o.hi) &&
+           same(g, o.g) && same(has_run, o.has_run) && same(open, o.open);
   }
 };
 
 LocalRule ruleOf(const hfsd::Params& p) {
-  return {p.tight_tolerance,   p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
-          p.step_height,       p.step_normal_z_min, p.reflection_depth, p.reflection_depth > 0.0F ? 1.0F : 0.0F,
-          p.height_noise,      p.max_gradient,      p.down_slope};
+  return {p.tight_tolerance, p.height_tolerance,  p.tolerance_slope,  p.local_normal_z_min,
+          p.step_height,     p.step_normal_z_min, p.reflection_depth, p.reflection_depth > 0.0F ? 1.0F : 0.0F,
+          p.height_noise,    p.max_gradient,      p.down_slope};
 }
 
 TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
@@ -149,7 +157,6 @@ TEST(Avx512, WalkRowMatchesThePortableLoopBitForBit) {
   EXPECT_GT(lower_ground, 0U) << "the inputs never reached the lower-level test";
 }
 
-
 // The grid's ray casting: sixteen cell walks side by side (lanes refilled from a queue, the
 // clip and step lengths set up sixteen at a time) against one segment at a time, on segments
 // inside, across and outside a grid, zero-length, axis-parallel, through cell corners (45
@@ -172,7 +179,7 @@ TEST(Avx512, RayCastingMarksTheCellsOfTheSegmentWalk) {
     one.reset(w, h, portable.data(), SimdPath::Portable);
     const float W = static_cast<float>(w), H = static_cast<float>(h);
     for (int row = 0; row <= trial % 3; ++row) {  // up to 900 segments: more than one queue block;
-                                                 // odd rows through addRowMetric
+                                                  // odd rows through addRowMetric
       const int n = 1 + static_cast<int>(u(rng) * 300.0F);
       std::vector<float> u0(n), v0(n), u1(n), v1(n);
       std::vector<std::int32_t> take(n);
@@ -190,7 +197,7 @@ TEST(Avx512, RayCastingMarksTheCellsOfTheSegmentWalk) {
         } else if (kind < 0.1F) {
           ey = sy;  // along u
         } else if (kind < 0.15F) {
-          ex = sx;  // along v
+          ex = sx;                  // along v
         } else if (kind < 0.25F) {  // from a cell corner at 45 degrees
           const float x0 = std::floor(sx), y0 = std::floor(sy), d = std::floor(u(rng) * 20.0F) - 10.0F;
           u0[c] = x0;
@@ -356,10 +363,8 @@ TEST(Avx512, SharedPointsWindowMatchesAPlainReference) {
   // The comparisons mean something: many points promoted, many obstacle points kept.
   EXPECT_GT(promoted_total, points_total / 10);
   EXPECT_GT(kept_obstacle, points_total / 10);
-  if (!hfsd::detail::fastestIsAvx512())
-    std::printf("[ note ] no AVX-512 here: the fastest path is the portable one\n");
+  if (!hfsd::detail::fastestIsAvx512()) std::printf("[ note ] no AVX-512 here: the fastest path is the portable one\n");
 }
-
 
 // The consensus leaves out a stretch when windowHasGround says its windows hold no ground
 // pixel: that must never be said of a window that holds one (it would change labels), and
@@ -378,10 +383,13 @@ TEST(ConsensusWindow, GroundGroupsFindEveryWindowWithGround) {
         for (int r = 0; r < rows; ++r) {
           for (int c = 0; c < cols; ++c) {
             const double x = u(rng);
-            lab[static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c)] =
-                x < density ? hfsd::kGround : x < 0.5 ? hfsd::kObstacle : x < 0.75 ? hfsd::kInvalid : 5;
+            lab[static_cast<std::size_t>(r) * step + static_cast<std::size_t>(c)] = x < density ? hfsd::kGround
+                                                                                    : x < 0.5   ? hfsd::kObstacle
+                                                                                    : x < 0.75  ? hfsd::kInvalid
+                                                                                                : 5;
           }
-          for (std::size_t c = static_cast<std::size_t>(cols); c < step; ++c) lab[static_cast<std::size_t>(r) * step + c] = hfsd::kGround;  // padding: never read
+          for (std::size_t c = static_cast<std::size_t>(cols); c < step; ++c)
+            lab[static_cast<std::size_t>(r) * step + c] = hfsd::kGround;  // padding: never read
         }
         const int groups = hfsd::detail::groundGroupCount(cols);
         std::vector<std::uint8_t> flags(static_cast<std::size_t>(rows) * static_cast<std::size_t>(groups), 7);
@@ -409,8 +417,8 @@ TEST(ConsensusWindow, GroundGroupsFindEveryWindowWithGround) {
                 }
               }
               const bool said = hfsd::detail::windowHasGround(flags.data(), rows, cols, wraps, kHalf, r, o, m);
-              ASSERT_TRUE(!in_window || said) << "cols " << cols << " rows " << rows << " row " << r << " stretch "
-                                              << o << "+" << m << ": a window with ground was left out";
+              ASSERT_TRUE(!in_window || said) << "cols " << cols << " rows " << rows << " row " << r << " stretch " << o
+                                              << "+" << m << ": a window with ground was left out";
               ASSERT_EQ(said, in_groups) << "cols " << cols << " rows " << rows << " row " << r << " stretch " << o
                                          << "+" << m;
               ++checked;

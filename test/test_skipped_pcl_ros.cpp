@@ -7,7 +7,9 @@
 #define HFSD_SKIP_REASON "pcl_ros is missing"
 #endif
 
-TEST(PclRos, PclChainVoxelGridInTheDetectorsManager) { GTEST_SKIP() << HFSD_SKIP_REASON << ": pcl_chain.test not built"; }
+TEST(PclRos, PclChainVoxelGridInTheDetectorsManager) {
+  GTEST_SKIP() << HFSD_SKIP_REASON << ": pcl_chain.test not built";
+}
 
 TEST(PclRos, ExtractIndicesGivesTheGroundCloud) {
   GTEST_SKIP() << HFSD_SKIP_REASON << ": extract_indices.test not built";

@@ -48,7 +48,8 @@ struct Floor {
     for (int r = 0; r < kRows; ++r) {
       const float elev = (-3.0F - 27.0F * static_cast<float>(r) / (kRows - 1)) * static_cast<float>(M_PI) / 180.0F;
       for (int c = 0; c < kCols; ++c) {
-        const float az = static_cast<float>(M_PI) - 2.0F * static_cast<float>(M_PI) * (static_cast<float>(c) + 0.5F) / kCols;
+        const float az =
+            static_cast<float>(M_PI) - 2.0F * static_cast<float>(M_PI) * (static_cast<float>(c) + 0.5F) / kCols;
         const float dx = std::cos(elev) * std::cos(az), dy = std::cos(elev) * std::sin(az), dz = std::sin(elev);
         float t = kHeight / -dz;  // the level floor
         float x = t * dx, y = t * dy;
@@ -92,7 +93,9 @@ Eigen::Isometry3f sensorToBase() {
 }
 
 // The scan as the detector's view: x y z intensity.
-hfsd::CloudView floorView(const std::vector<float>& pts) { return hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows); }
+hfsd::CloudView floorView(const std::vector<float>& pts) {
+  return hfsd::packedFloatView(pts.data(), pts.size() / 4, 4, kRows);
+}
 
 // A lawn (kLawn, +-4 cm) in a smooth floor of one intensity.
 Floor lawn() {
@@ -104,7 +107,9 @@ Floor lawn() {
 
 struct Split {
   std::size_t paved_in = 0, terrain_in = 0, paved_out = 0, terrain_out = 0;
-  double terrainShareIn() const { return static_cast<double>(terrain_in) / std::max<std::size_t>(paved_in + terrain_in, 1); }
+  double terrainShareIn() const {
+    return static_cast<double>(terrain_in) / std::max<std::size_t>(paved_in + terrain_in, 1);
+  }
   double terrainShareOut() const {
     return static_cast<double>(terrain_out) / std::max<std::size_t>(paved_out + terrain_out, 1);
   }
@@ -199,9 +204,10 @@ TEST(Surface, BumpyGrassStaysGroundAWallDoesNot) {
     // what the walk calls ground stays ground
     if (hfsd::isGround(b.point_labels[i])) EXPECT_TRUE(hfsd::isGround(a.point_labels[i])) << i;
   }
-  std::printf("[ INFO     ] bumpy lawn: %.1f %% ground with the surface class, %.1f %% without; wall %zu points, "
-              "%zu ground (%zu without)\n",
-              100.0 * ground_a / lawn_pts, 100.0 * ground_b / lawn_pts, wall, wall_ground, wall_ground_b);
+  std::printf(
+      "[ INFO     ] bumpy lawn: %.1f %% ground with the surface class, %.1f %% without; wall %zu points, "
+      "%zu ground (%zu without)\n",
+      100.0 * ground_a / lawn_pts, 100.0 * ground_b / lawn_pts, wall, wall_ground, wall_ground_b);
   ASSERT_GT(lawn_pts, 500U);
   ASSERT_GT(wall, 500U);
   EXPECT_GT(ground_a, ground_b + lawn_pts / 200) << "at least 0.5 % more of the lawn kept as ground";
@@ -236,9 +242,7 @@ TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
   Params p;
   p.terrain_intensity_power = 0;
   FreeSpaceDetector det3(p);
-  EXPECT_LE(split(det3.detect(floorView(pts), sensorToBase()), pts, kLawn)
-                .terrainShareIn(),
-            0.30);
+  EXPECT_LE(split(det3.detect(floorView(pts), sensorToBase()), pts, kLawn).terrainShareIn(), 0.30);
 }
 
 // A step up to a smooth sidewalk (0.12 m, a curb) leaves both surfaces paved: the curb's edge
@@ -251,7 +255,8 @@ TEST(Surface, StepToASidewalkStaysPaved) {
   FreeSpaceDetector det;
   const Result& res = det.detect(floorView(pts), sensorToBase());
   std::size_t beyond = 0;
-  for (std::size_t i = 0; i < res.point_labels.size(); ++i) beyond += hfsd::isGround(res.point_labels[i]) && pts[i * 4] > 6.5F;
+  for (std::size_t i = 0; i < res.point_labels.size(); ++i)
+    beyond += hfsd::isGround(res.point_labels[i]) && pts[i * 4] > 6.5F;
   ASSERT_GT(beyond, 1000U) << "the sidewalk is ground";
   EXPECT_LE(static_cast<double>(res.n_terrain), 0.01 * static_cast<double>(res.n_ground));
 }

@@ -38,13 +38,14 @@ void expectSameWithThreads(const hfsd::CloudView& view, Params p, const Eigen::I
   hfsd::FreeSpaceDetector many(p);
   const hfsd::Result& b = many.detect(view, T);
   // The image and the normals' planes, bit for bit.
-  for (const auto& [name, pa, pb] : {std::tuple<const char*, const cv::Mat*, const cv::Mat*>{"x", &a.image.x, &b.image.x},
-                                     {"y", &a.image.y, &b.image.y},
-                                     {"z", &a.image.z, &b.image.z},
-                                     {"valid", &a.image.valid, &b.image.valid},
-                                     {"normal_z", &a.normal_z, &b.normal_z},
-                                     {"has_normal", &a.has_normal, &b.has_normal},
-                                     {"z_target", &a.z_target, &b.z_target}}) {
+  for (const auto& [name, pa, pb] :
+       {std::tuple<const char*, const cv::Mat*, const cv::Mat*>{"x", &a.image.x, &b.image.x},
+        {"y", &a.image.y, &b.image.y},
+        {"z", &a.image.z, &b.image.z},
+        {"valid", &a.image.valid, &b.image.valid},
+        {"normal_z", &a.normal_z, &b.normal_z},
+        {"has_normal", &a.has_normal, &b.has_normal},
+        {"z_target", &a.z_target, &b.z_target}}) {
     EXPECT_TRUE(sameBytes(*pa, *pb)) << what << ": plane " << name;
   }
   ASSERT_EQ(a.point_labels.size(), b.point_labels.size()) << what;
@@ -82,9 +83,9 @@ TEST_F(Threads, SameResultsOnSimulatedScenes) {
         p.sensor = hfsd::sim::sensorSpec(sensor).model;
         p.method = m;
         for (const int threads : {2, 3, 7}) {  // even and uneven bands
-          expectSameWithThreads(scan.packed.view(), p, scan.cloud.sensor_to_base, threads,
-                                std::string(scene_name) + " " + sensor + " " + hfsd::toString(m) + " threads " +
-                                    std::to_string(threads));
+          expectSameWithThreads(
+              scan.packed.view(), p, scan.cloud.sensor_to_base, threads,
+              std::string(scene_name) + " " + sensor + " " + hfsd::toString(m) + " threads " + std::to_string(threads));
         }
       }
     }

@@ -79,7 +79,8 @@ TEST(ToolFiles, BadKittiLabelsAreOneLineExit1) {
   } cases[] = {{396, "holds 99 labels but the scan has 100 points"}, {401, "size 401 bytes is not a multiple of 4"}};
   for (const auto& c : cases) {
     hfsd_test::writeKittiFrame(root, c.bytes);
-    expectOneLineRefusal(kEval + " --root " + root + " --sequence 00 --first 0 --last 0", "hfsd_eval: error: label file ",
+    expectOneLineRefusal(kEval + " --root " + root + " --sequence 00 --first 0 --last 0",
+                         "hfsd_eval: error: label file ",
                          BadFile{std::to_string(c.bytes) + " bytes of labels", label, c.problem});
   }
   hfsd_test::writeKittiFrame(root, 400);  // the frame itself is fine
@@ -91,11 +92,15 @@ TEST(ToolFiles, AFileThatMayNotBeOpenedIsOneLineExit1) {
   const std::string dir = hfsd_test::freshDir("tools_perm");
   const std::string pcd = hfsd_test::unreadableFile(dir, "locked.pcd");
   const std::string bin = hfsd_test::unreadableFile(dir, "locked.bin");
-  if (hfsd_test::asUnprivileged("true").empty()) GTEST_SKIP() << "running as root without setpriv: cannot drop the privilege to open any file";
+  if (hfsd_test::asUnprivileged("true").empty())
+    GTEST_SKIP() << "running as root without setpriv: cannot drop the privilege to open any file";
   const std::string problem = "cannot open: Permission denied";
-  expectOneLineRefusal(hfsd_test::asUnprivileged(kEval + " --pcd " + pcd), "hfsd_eval: error: PCD ", {"no permission", pcd, problem});
-  expectOneLineRefusal(hfsd_test::asUnprivileged(kBench + " --pcd " + pcd), "hfsd_bench: error: PCD ", {"no permission", pcd, problem});
-  expectOneLineRefusal(hfsd_test::asUnprivileged(kSegmentPcd + " " + pcd), "segment_pcd: ", {"no permission", pcd, problem});
+  expectOneLineRefusal(hfsd_test::asUnprivileged(kEval + " --pcd " + pcd), "hfsd_eval: error: PCD ",
+                       {"no permission", pcd, problem});
+  expectOneLineRefusal(hfsd_test::asUnprivileged(kBench + " --pcd " + pcd), "hfsd_bench: error: PCD ",
+                       {"no permission", pcd, problem});
+  expectOneLineRefusal(hfsd_test::asUnprivileged(kSegmentPcd + " " + pcd),
+                       "segment_pcd: ", {"no permission", pcd, problem});
   expectOneLineRefusal(hfsd_test::asUnprivileged(kBench + " --kitti " + bin), "hfsd_bench: error: KITTI scan ",
                        {"no permission", bin, problem});
 }

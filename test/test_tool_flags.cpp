@@ -48,7 +48,7 @@ std::string simRows(const std::string& output) {
       rows += line + "\n";
     } else if (!line.empty() && line[0] >= '0' && line[0] <= '9') {
       std::string row = line.substr(0, line.find_last_of(' '));  // the timing column off
-      row.erase(row.find_last_not_of(' ') + 1);                   // and its padding (its width varies)
+      row.erase(row.find_last_not_of(' ') + 1);                  // and its padding (its width varies)
       rows += row + "\n";
     }
   }

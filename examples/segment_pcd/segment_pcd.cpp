@@ -75,7 +75,8 @@ int parse(int argc, char** argv, Options& o) {
     } else if (a == "--param") {
       o.params.push_back(value("--param"));
     } else if (a == "--list-params") {
-      std::cout << "--param name=value, the detector's parameters:\n" << hfsd::paramHelp(hfsd::paramTable(), "detector");
+      std::cout << "--param name=value, the detector's parameters:\n"
+                << hfsd::paramHelp(hfsd::paramTable(), "detector");
       return -1;
     } else if (!a.empty() && a[0] == '-') {
       throw std::invalid_argument("unknown option '" + a + "'");
@@ -97,8 +98,9 @@ int run(const Options& o, const hfsd::Params& params, const char* type_name, boo
   const int read = pcl::io::loadPCDFile<PointT>(o.input, *cloud);
   pcl::console::setVerbosityLevel(level);
   if (read != 0) {
-    std::cerr << "segment_pcd: '" << o.input << "': "
-              << (compressed ? "corrupt LZF data (PCL cannot decompress it)" : "PCL cannot read the data") << '\n';
+    std::cerr << "segment_pcd: '" << o.input
+              << "': " << (compressed ? "corrupt LZF data (PCL cannot decompress it)" : "PCL cannot read the data")
+              << '\n';
     return 1;
   }
 

@@ -72,8 +72,7 @@ struct CloudView {
 
   /// Pointer to the first byte of point (row, col); no bounds check.
   const std::uint8_t* point(std::uint32_t row, std::uint32_t col) const {
-    return data + static_cast<std::size_t>(row) * row_step +
-           static_cast<std::size_t>(col) * point_step;
+    return data + static_cast<std::size_t>(row) * row_step + static_cast<std::size_t>(col) * point_step;
   }
 };
 
@@ -103,7 +102,9 @@ inline double readFieldDouble(const std::uint8_t* pt, const FieldLayout& f) {
 }
 
 /// Reads a coordinate field of one point (unaligned-safe).
-inline float readField(const std::uint8_t* pt, const FieldLayout& f) { return static_cast<float>(readFieldDouble(pt, f)); }
+inline float readField(const std::uint8_t* pt, const FieldLayout& f) {
+  return static_cast<float>(readFieldDouble(pt, f));
+}
 
 /// Checks a view. Returns an empty string when it is usable, otherwise a message
 /// naming the problem ("field 'z' missing", "point_step 8 < 12 bytes needed", ...).

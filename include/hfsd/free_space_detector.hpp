@@ -27,25 +27,25 @@ constexpr bool isGround(std::uint8_t label) { return label == kGround || label =
 
 /// Everything the detector made for one cloud. Buffers are reused across clouds.
 struct Result {
-  RangeImage image;     ///< I_xyz (sensor frame), validity, point -> pixel
-  cv::Mat normals;      ///< CV_32FC3, unit normals in the target frame (zeros where none);
-                        ///< only filled when Params::keep_normals
-  cv::Mat normal_z;     ///< CV_32F, z of the unit normal in the target frame = cos(gamma), NaN where none
-  cv::Mat has_normal;   ///< CV_8U 255/0
-  cv::Mat z_target;     ///< CV_32F, z of each valid pixel in the target frame
-  cv::Mat labels;       ///< CV_8U per pixel: kInvalid / kGround / kObstacle / kTerrain
+  RangeImage image;    ///< I_xyz (sensor frame), validity, point -> pixel
+  cv::Mat normals;     ///< CV_32FC3, unit normals in the target frame (zeros where none);
+                       ///< only filled when Params::keep_normals
+  cv::Mat normal_z;    ///< CV_32F, z of the unit normal in the target frame = cos(gamma), NaN where none
+  cv::Mat has_normal;  ///< CV_8U 255/0
+  cv::Mat z_target;    ///< CV_32F, z of each valid pixel in the target frame
+  cv::Mat labels;      ///< CV_8U per pixel: kInvalid / kGround / kObstacle / kTerrain
   std::vector<std::uint8_t> point_labels;  ///< per input point (cloud order)
 
   // statistics of the last cloud
-  std::size_t n_points = 0;     ///< input points
-  std::size_t n_ground = 0;     ///< input points labelled ground (kGround or kTerrain)
-  std::size_t n_terrain = 0;    ///< of those, the points labelled kTerrain
-  std::size_t n_obstacle = 0;   ///< input points labelled obstacle
-  std::size_t n_invalid = 0;    ///< input points labelled invalid
-  std::size_t n_vertical = 0;   ///< pixels in V (|n_z| >= normal_z_min)
-  double mu_v = 0.0;            ///< mean target-frame z over V
-  double sigma_v = 0.0;         ///< standard deviation of target-frame z over V
-  float ground_height = 0.0F;   ///< local: ground height at the vehicle the column walks start from
+  std::size_t n_points = 0;    ///< input points
+  std::size_t n_ground = 0;    ///< input points labelled ground (kGround or kTerrain)
+  std::size_t n_terrain = 0;   ///< of those, the points labelled kTerrain
+  std::size_t n_obstacle = 0;  ///< input points labelled obstacle
+  std::size_t n_invalid = 0;   ///< input points labelled invalid
+  std::size_t n_vertical = 0;  ///< pixels in V (|n_z| >= normal_z_min)
+  double mu_v = 0.0;           ///< mean target-frame z over V
+  double sigma_v = 0.0;        ///< standard deviation of target-frame z over V
+  float ground_height = 0.0F;  ///< local: ground height at the vehicle the column walks start from
   /// local: mean intensity of the ground within Params::terrain_reference_range (the surface
   /// under the vehicle) the terrain cue compares with; 0 when the cloud has no intensity
   float reference_intensity = 0.0F;

@@ -38,10 +38,10 @@ std::string checkClusterParams(const ClusterParams& p);
 
 /// One object. Geometry in the target frame of the detector (base_link).
 struct ObstacleCluster {
-  std::uint32_t id = 0;        ///< index in ClusterResult::clusters
-  std::size_t pixels = 0;      ///< range-image points (what min/max_points count)
-  std::size_t points = 0;      ///< input points labelled with this cluster (>= pixels when a
-                               ///< projected image kept one of several points per pixel)
+  std::uint32_t id = 0;                                ///< index in ClusterResult::clusters
+  std::size_t pixels = 0;                              ///< range-image points (what min/max_points count)
+  std::size_t points = 0;                              ///< input points labelled with this cluster (>= pixels when a
+                                                       ///< projected image kept one of several points per pixel)
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  ///< mean of the pixels' points
   Eigen::Vector3f min = Eigen::Vector3f::Zero();       ///< axis-aligned box, target frame
   Eigen::Vector3f max = Eigen::Vector3f::Zero();
@@ -49,9 +49,9 @@ struct ObstacleCluster {
 
 struct ClusterResult {
   std::vector<ObstacleCluster> clusters;
-  cv::Mat pixel_cluster;                  ///< CV_32S per pixel: cluster id, -1 none
+  cv::Mat pixel_cluster;                    ///< CV_32S per pixel: cluster id, -1 none
   std::vector<std::int32_t> point_cluster;  ///< per input point (cloud order): cluster id, -1 none
-  std::size_t groups = 0;                 ///< connected groups before the min/max filter
+  std::size_t groups = 0;                   ///< connected groups before the min/max filter
 };
 
 /// Union-find over obstacle pixels: each pixel is joined with its right neighbour (the 360
@@ -90,17 +90,17 @@ class ObstacleClusterer {
 
   ClusterParams params_;
   ClusterResult out_;
-  std::vector<std::uint8_t> member_;    // per pixel: 1 an obstacle pixel that takes part
-  std::vector<std::int32_t> links_;     // one row: which partners (left, up) a pixel joins
-  std::vector<std::int32_t> wide_;      // three rows of member flags as ints, a row of zeros
-  std::vector<std::int32_t> index_;     // one row: the columns of its members
-  std::vector<float> dir_;              // three rows of unit ray directions (x, y, z planes)
-  std::vector<std::int32_t> parent_;    // union-find forest over labels (a parent <= its child)
-  std::vector<std::int32_t> count_;     // per label: pixels, then per root the group size
-  std::vector<std::int32_t> label_id_;  // per label: cluster id (-1 rejected)
-  std::vector<Eigen::Vector3d> sums_;   // per cluster
+  std::vector<std::uint8_t> member_;       // per pixel: 1 an obstacle pixel that takes part
+  std::vector<std::int32_t> links_;        // one row: which partners (left, up) a pixel joins
+  std::vector<std::int32_t> wide_;         // three rows of member flags as ints, a row of zeros
+  std::vector<std::int32_t> index_;        // one row: the columns of its members
+  std::vector<float> dir_;                 // three rows of unit ray directions (x, y, z planes)
+  std::vector<std::int32_t> parent_;       // union-find forest over labels (a parent <= its child)
+  std::vector<std::int32_t> count_;        // per label: pixels, then per root the group size
+  std::vector<std::int32_t> label_id_;     // per label: cluster id (-1 rejected)
+  std::vector<Eigen::Vector3d> sums_;      // per cluster
   std::vector<std::int32_t> point_count_;  // four interleaved point counts per cluster (+1: none)
-  std::vector<float> col_ground_z_;     // per column: last ground height walking up the image
+  std::vector<float> col_ground_z_;        // per column: last ground height walking up the image
   StageTimes stage_ms_;
 };
 

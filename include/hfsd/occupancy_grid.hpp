@@ -57,9 +57,9 @@ GridParams::Terrain parseGridTerrain(const std::string& s);
 /// A drop edge found by the grid: the last ground return of a column before a drop (the edge
 /// lies at most one beam spacing beyond it).
 struct DropEdge {
-  int row = 0, col = 0;                            ///< its pixel in Result::image
+  int row = 0, col = 0;                             ///< its pixel in Result::image
   Eigen::Vector3f point = Eigen::Vector3f::Zero();  ///< grid frame, m
-  float depth = 0.0F;                              ///< m, how far the ground seen beyond lies below it
+  float depth = 0.0F;                               ///< m, how far the ground seen beyond lies below it
 };
 
 /// Returns an empty string when the grid parameters are usable, else what is wrong.
@@ -91,8 +91,8 @@ struct FreeSpaceGrid {
 ///  - with GridParams::drop_height > 0, the segment between two consecutive ground returns of
 ///    a column is freed only when it fits continuous ground: the height change within
 ///    0.05 m + 0.12 m per m down and drop_height + 0.35 m per m up (the local walk's
-///    tight_tolerance, down_slope and max_gradient defaults), and the gap no longer than 3 times the spacing the next beam would leave on level
-///    ground at the previous return's height (the nearest point where a beam of the column
+///    tight_tolerance, down_slope and max_gradient defaults), and the gap no longer than 3 times the spacing the next
+///    beam would leave on level ground at the previous return's height (the nearest point where a beam of the column
 ///    after it, whatever it returned, passed that height), + 0.3 m. Otherwise only the return's own
 ///    cell is freed and the gap stays unknown (nothing saw floor there). When the return (or an
 ///    obstacle pixel) beyond the gap lies more than drop_height below the previous one, the

@@ -81,7 +81,9 @@ inline std::string text(int v) { return std::to_string(v); }
 inline std::string text(bool v) { return v ? "true" : "false"; }
 inline std::string text(const std::string& v) { return v; }
 template <class T>
-double number(const T& v) { return static_cast<double>(v); }
+double number(const T& v) {
+  return static_cast<double>(v);
+}
 inline double number(const std::string&) { return 0.0; }
 inline void assign(float& f, const std::string&, double v) { f = static_cast<float>(v); }
 inline void assign(double& f, const std::string&, double v) { f = v; }
@@ -109,8 +111,11 @@ ParamRow<Set> paramRow(const char* name, const char* unit, double min, double ma
   r.set = [field, spec = r.spec](Set& s, const std::string& v) {
     param_detail::assign(field(s), v, checkParamValue(spec, v));
   };
-  r.store = [field](Set& s, const std::string& v) { param_detail::assign(field(s), v, std::strtod(v.c_str(), nullptr)); };
-  if (!std::is_same<T, std::string>::value) r.number = [field](const Set& s) { return param_detail::number(field(const_cast<Set&>(s))); };
+  r.store = [field](Set& s, const std::string& v) {
+    param_detail::assign(field(s), v, std::strtod(v.c_str(), nullptr));
+  };
+  if (!std::is_same<T, std::string>::value)
+    r.number = [field](const Set& s) { return param_detail::number(field(const_cast<Set&>(s))); };
   return r;
 }
 

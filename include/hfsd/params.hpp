@@ -35,9 +35,9 @@ enum class Method {
 
 /// Vertical/horizontal geometry of a spinning LiDAR, used to build the K matrix.
 struct SensorModel {
-  int rows = 64;              ///< image height h (number of beams)
-  int cols = 2048;            ///< image width w (azimuth increments)
-  float fov_up_deg = 2.0F;    ///< inclination of the top edge of row 0, degrees above the xy-plane
+  int rows = 64;                ///< image height h (number of beams)
+  int cols = 2048;              ///< image width w (azimuth increments)
+  float fov_up_deg = 2.0F;      ///< inclination of the top edge of row 0, degrees above the xy-plane
   float fov_down_deg = -24.9F;  ///< inclination of the bottom edge of the last row
   /// Unevenly spaced beams: the elevation of each row's beam in degrees, row 0 the highest
   /// (strictly falling, `rows` of them). A projected point goes to the row of the nearest
@@ -61,10 +61,10 @@ struct Params {
   /// Organized input whose rows are firings and columns are lasers (velodyne_pointcloud's
   /// organized output): the image is the transpose of the cloud.
   bool organized_transposed = false;
-  SensorModel sensor;  ///< used for spherical projection; default KITTI HDL-64E
+  SensorModel sensor;                      ///< used for spherical projection; default KITTI HDL-64E
   RowSource row_source = RowSource::Auto;  ///< rows of projected points
-  float min_range = 0.0F;    ///< m; returns closer than this are invalid (no return)
-  float max_range = 300.0F;  ///< m; returns farther than this are invalid
+  float min_range = 0.0F;                  ///< m; returns closer than this are invalid (no return)
+  float max_range = 300.0F;                ///< m; returns farther than this are invalid
   /// Largest cloud (width x height points) detect() accepts; a larger one is refused with its
   /// claimed size before anything is allocated (the buffers take about 30 bytes per point).
   int max_points = 1 << 22;

@@ -66,7 +66,7 @@ class SphericalProjection {
   int rows_, cols_;
   float delta_phi_, delta_theta_, c_phi_, c_theta_;
   std::vector<float> beams_, borders_;  ///< radians, falling; empty without a beam table
-  std::vector<std::uint16_t> lut_;     ///< row at the top of each inclination bin (beam table only)
+  std::vector<std::uint16_t> lut_;      ///< row at the top of each inclination bin (beam table only)
   float lut_lo_ = 0.0F, lut_inv_w_ = 0.0F;
 };
 

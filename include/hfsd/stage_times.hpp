@@ -17,7 +17,7 @@ namespace hfsd {
 struct TimingStats {
   std::size_t count = 0;
   double median_ms = 0.0;
-  double p95_ms = 0.0;   ///< nearest-rank 95th percentile
+  double p95_ms = 0.0;  ///< nearest-rank 95th percentile
   double mean_ms = 0.0;
   double min_ms = 0.0;
   double max_ms = 0.0;

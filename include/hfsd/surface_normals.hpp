@@ -16,7 +16,6 @@ namespace hfsd {
 /// A pixel whose 3x3 stencil touches an invalid pixel gets no normal.
 /// `normals` is CV_32FC3 in the sensor frame (zeros where none), `has_normal` CV_8U (255/0).
 /// `wrap_columns` false: columns 0 and w-1 are image borders (a non-360-degree image).
-void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& has_normal,
-                           bool wrap_columns = true);
+void computeSurfaceNormals(const RangeImage& image, cv::Mat& normals, cv::Mat& has_normal, bool wrap_columns = true);
 
 }  // namespace hfsd

@@ -22,7 +22,8 @@ void forBandsIndexed(int n, int bands, const F& f) {
       cv::Range(0, bands),
       [&](const cv::Range& r) {
         for (int b = r.start; b < r.end; ++b) {
-          f(b, static_cast<int>(static_cast<long>(n) * b / bands), static_cast<int>(static_cast<long>(n) * (b + 1) / bands));
+          f(b, static_cast<int>(static_cast<long>(n) * b / bands),
+            static_cast<int>(static_cast<long>(n) * (b + 1) / bands));
         }
       },
       bands);

@@ -10,8 +10,8 @@ std::string checkField(const char* name, const FieldLayout& f, std::uint32_t poi
   if (!f.present) return std::string("field '") + name + "' missing";
   if (static_cast<std::uint64_t>(f.offset) + f.size() > point_step) {
     std::ostringstream s;
-    s << "field '" << name << "' at offset " << f.offset << " (" << f.size()
-      << " bytes) does not fit in point_step " << point_step;
+    s << "field '" << name << "' at offset " << f.offset << " (" << f.size() << " bytes) does not fit in point_step "
+      << point_step;
     return s.str();
   }
   return {};
@@ -38,8 +38,8 @@ std::string checkCloud(const CloudView& c) {
     std::string e = checkField(name, f, c.point_step);
     if (!e.empty()) return e;
   }
-  for (const auto& [name, f] : {std::pair<const char*, const FieldLayout&>{"x", c.x}, {"y", c.y}, {"z", c.z},
-                                 {"intensity", c.intensity}}) {
+  for (const auto& [name, f] :
+       {std::pair<const char*, const FieldLayout&>{"x", c.x}, {"y", c.y}, {"z", c.z}, {"intensity", c.intensity}}) {
     if (f.present && !f.isFloat()) return std::string("field '") + name + "' must be FLOAT32 or FLOAT64";
   }
   if (c.intensity.present) {
@@ -65,8 +65,8 @@ std::string checkCloud(const CloudView& c) {
   if (c.data == nullptr) return "point data pointer is null";
   if (c.data_size < needed_bytes) {
     std::ostringstream s;
-    s << "data holds " << c.data_size << " bytes < row_step " << c.row_step << " * height "
-      << c.height << " = " << needed_bytes;
+    s << "data holds " << c.data_size << " bytes < row_step " << c.row_step << " * height " << c.height << " = "
+      << needed_bytes;
     return s.str();
   }
   if (c.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max())) {

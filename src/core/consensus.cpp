@@ -20,12 +20,12 @@ using namespace detail;  // the local stages' shared constants and helpers (loca
 
 namespace {
 
-constexpr int kConsensusChunk = 128;  // columns the consensus skips at once where none is an obstacle
-                                      // or its window holds no ground (ground_groups.hpp)
-constexpr int kConsensus = 3;   // ground pixels at its height that make an obstacle pixel ground
+constexpr int kConsensusChunk = 128;      // columns the consensus skips at once where none is an obstacle
+                                          // or its window holds no ground (ground_groups.hpp)
+constexpr int kConsensus = 3;             // ground pixels at its height that make an obstacle pixel ground
 constexpr float kConsensusAbove = 0.10F;  // m above the neighbourhood's mean ground: higher is an object's
                                           // deck (a EUR pallet's is 0.144 m), never made ground by consensus
-constexpr float kWallNormal = 0.5F;  // |n_z| below: a face (a curb's side), never made ground by the consensus
+constexpr float kWallNormal = 0.5F;       // |n_z| below: a face (a curb's side), never made ground by the consensus
 
 // Height of each ground pixel, NaN elsewhere.
 HFSD_SIMD_CLONES void groundHeightsRow(int cols, const std::uint8_t* __restrict lab, const float* __restrict z,
@@ -45,7 +45,8 @@ HFSD_SIMD_CLONES void consensusRow(int n, float tol, float up_to, const float* _
                                    const float* __restrict z, const float* __restrict d, const float* __restrict nz,
                                    const float* __restrict z_up, const float* __restrict d_up,
                                    const std::uint8_t* __restrict lab_up, const float* __restrict g0,
-                                   const float* __restrict g1, const float* __restrict g2, std::uint8_t* __restrict lab) {
+                                   const float* __restrict g1, const float* __restrict g2,
+                                   std::uint8_t* __restrict lab) {
   for (int c = 0; c < n; ++c) {
     const float h = z[c];
     std::int32_t k = 0;
@@ -117,8 +118,8 @@ void FreeSpaceDetector::consensusGround() {
     const int c0 = b0 * kBlockCols, c1 = std::min(b1 * kBlockCols, cols), n = c1 - c0;
     float* ref_c = ws_->ref_c_.data() + c0;
     for (int r = rows - 1; r >= 0; --r) {
-      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, ws_->blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
-                   ref_c);
+      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols,
+                   ws_->blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0, ref_c);
       const bool up = r > 0, down = r + 1 < rows;
       std::uint8_t* const lab = res.labels.ptr<std::uint8_t>(r) + c0;
       // Every column is decided on its own: stretches of the row without an obstacle pixel
@@ -134,7 +135,8 @@ void FreeSpaceDetector::consensusGround() {
                      res.normal_z.ptr<float>(r) + o, up ? res.z_target.ptr<float>(r - 1) + o : ws_->edge_d_.data() + o,
                      up ? ws_->dist_.ptr<float>(r - 1) + o : ws_->edge_d_.data() + o,
                      up ? res.labels.ptr<std::uint8_t>(r - 1) + o : ws_->edge_lab_.data() + o,
-                     (up ? ws_->ground_z_.ptr<float>(r - 1) : ws_->nan_row_.data()) + o, ws_->ground_z_.ptr<float>(r) + o,
+                     (up ? ws_->ground_z_.ptr<float>(r - 1) : ws_->nan_row_.data()) + o,
+                     ws_->ground_z_.ptr<float>(r) + o,
                      (down ? ws_->ground_z_.ptr<float>(r + 1) : ws_->nan_row_.data()) + o, lab + k);
       }
     }

@@ -52,8 +52,11 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   detail::NormalsOptions options;
   options.max_range_ratio = local ? params_.stencil_range_ratio : 0.0F;
   options.threads = params_.threads;
-  const detail::NormalsOutputs outputs{res.normal_z, res.has_normal, res.z_target,
-                                       params_.keep_normals ? &res.normals : nullptr, local ? &ws_->dist_ : nullptr,
+  const detail::NormalsOutputs outputs{res.normal_z,
+                                       res.has_normal,
+                                       res.z_target,
+                                       params_.keep_normals ? &res.normals : nullptr,
+                                       local ? &ws_->dist_ : nullptr,
                                        histogram ? &hist : nullptr};
   detail::computeNormalsInTarget(res.image, sensor_to_target, options, outputs);
   if (!params_.keep_normals) res.normals.release();

@@ -15,17 +15,18 @@ namespace hfsd {
 
 struct FreeSpaceDetector::Workspace {
   std::vector<float> col_z_, col_d_, col_run_, col_base_, col_g_, col_flat_;  // per-column state of the local method
-  std::vector<std::uint8_t> col_has_run_;  // columns with a tentative run to resolve
-  std::vector<std::uint8_t> col_open_;     // step runs: a run is open / its decision
-  std::vector<float> col_lo_, col_hi_;     // step runs: extent of the open run
-  std::vector<std::int32_t> blk_sum_, blk_cnt_, blk_hsum_, blk_hcnt_, blk_zero_;  // neighbourhood: ground height sums (mm) per row and block
-  std::vector<float> blk_ref_;             // neighbourhood: 3 x 3 mean ground height per row and block
+  std::vector<std::uint8_t> col_has_run_;                                     // columns with a tentative run to resolve
+  std::vector<std::uint8_t> col_open_;                                        // step runs: a run is open / its decision
+  std::vector<float> col_lo_, col_hi_;                                        // step runs: extent of the open run
+  std::vector<std::int32_t> blk_sum_, blk_cnt_, blk_hsum_, blk_hcnt_,
+      blk_zero_;                                 // neighbourhood: ground height sums (mm) per row and block
+  std::vector<float> blk_ref_;                   // neighbourhood: 3 x 3 mean ground height per row and block
   std::vector<std::int32_t> blk_mm_, blk_flag_;  // neighbourhood: a row's ground heights (mm), flags, per band
-  std::vector<float> ref_c_;               // neighbourhood: the row's block heights per column
-  std::vector<int> row_has_ref_;           // neighbourhood: blocks of the row with a mean
-  std::vector<float> edge_d_;              // neighbourhood: a row of -1 (no return) beyond the image's edge
-  std::vector<std::uint8_t> edge_lab_;     // and its labels (kInvalid)
-  cv::Mat ground_z_;  // local: height of each ground pixel, NaN elsewhere, with margins across the seam
+  std::vector<float> ref_c_;                     // neighbourhood: the row's block heights per column
+  std::vector<int> row_has_ref_;                 // neighbourhood: blocks of the row with a mean
+  std::vector<float> edge_d_;                    // neighbourhood: a row of -1 (no return) beyond the image's edge
+  std::vector<std::uint8_t> edge_lab_;           // and its labels (kInvalid)
+  cv::Mat ground_z_;            // local: height of each ground pixel, NaN elsewhere, with margins across the seam
   std::vector<float> nan_row_;  // local: a row of ground_z_ beyond the image's edge
   std::vector<std::uint8_t> ground_group_;  // local: per row, 1 where a group of 8 columns has a ground pixel
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)

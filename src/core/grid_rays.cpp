@@ -54,8 +54,10 @@ void traceSegment(float u0, float v0, float u1, float v1, int width, int height,
   const float inf = std::numeric_limits<float>::infinity();
   const float adu = std::abs(du), adv = std::abs(dv);
   const float delta_u = adu > 0.0F ? 1.0F / adu : inf, delta_v = adv > 0.0F ? 1.0F / adv : inf;
-  float next_u = adu > 0.0F ? (step_u > 0 ? (static_cast<float>(iu) + 1.0F - su) : (su - static_cast<float>(iu))) / adu : inf;
-  float next_v = adv > 0.0F ? (step_v > 0 ? (static_cast<float>(iv) + 1.0F - sv) : (sv - static_cast<float>(iv))) / adv : inf;
+  float next_u =
+      adu > 0.0F ? (step_u > 0 ? (static_cast<float>(iu) + 1.0F - su) : (su - static_cast<float>(iu))) / adu : inf;
+  float next_v =
+      adv > 0.0F ? (step_v > 0 ? (static_cast<float>(iv) + 1.0F - sv) : (sv - static_cast<float>(iv))) / adv : inf;
   int left_u = std::abs(ju - iu), left_v = std::abs(jv - iv);
   while (left_u + left_v > 0) {
     if (left_v == 0 || (left_u > 0 && next_u < next_v)) {
@@ -121,8 +123,8 @@ HFSD_AVX512_TARGET inline __m512 cells16(__m512 x, float o, float inv) {
 
 template <bool kMetric>
 HFSD_AVX512_TARGET std::size_t compressRow(int n, const std::int32_t* take, const float* u0, const float* v0,
-                                           const float* u1, const float* v1, const ToCells& tc, float* qu0,
-                                           float* qv0, float* qu1, float* qv1, std::size_t at, std::size_t cap,
+                                           const float* u1, const float* v1, const ToCells& tc, float* qu0, float* qv0,
+                                           float* qu1, float* qv1, std::size_t at, std::size_t cap,
                                            std::size_t* next_col) {
   int c = static_cast<int>(*next_col);
   for (; c < n; c += 16) {

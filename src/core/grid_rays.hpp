@@ -30,8 +30,8 @@ class RayCaster {
   void addRow(int n, const std::int32_t* take, const float* u0, const float* v0, const float* u1, const float* v1);
   /// The same for segments given in metres, (x0[c], y0[c])-(x1[c], y1[c]): each end goes to
   /// cell units as ((x - ox) * inv, (y - oy) * inv), the operations of the grid's own cells.
-  void addRowMetric(int n, const std::int32_t* take, const float* x0, const float* y0, const float* x1,
-                    const float* y1, float ox, float oy, float inv);
+  void addRowMetric(int n, const std::int32_t* take, const float* x0, const float* y0, const float* x1, const float* y1,
+                    float ox, float oy, float inv);
   /// Traces every segment queued (before the marks are read).
   void finish();
   /// Wall time spent tracing since reset(), ms (the queueing excluded).
@@ -51,7 +51,7 @@ class RayCaster {
   std::uint8_t* mark_ = nullptr;
   bool vector_ = false;
   double ms_ = 0.0;
-  std::size_t queued_ = 0;                     // raw segments in q_*
+  std::size_t queued_ = 0;                    // raw segments in q_*
   std::vector<float> qu0_, qv0_, qu1_, qv1_;  // raw segments (cell units)
   // walks set up, not yet started (structure of arrays, 16 spare entries for full loads)
   std::size_t ready_ = 0;

@@ -12,17 +12,17 @@
 namespace hfsd {
 namespace detail {
 
-constexpr float kHistogramBin = 0.02F;    // m
-constexpr float kHistogramNear = 15.0F;   // m: only pixels this near the vehicle count
+constexpr float kHistogramBin = 0.02F;     // m
+constexpr float kHistogramNear = 15.0F;    // m: only pixels this near the vehicle count
 constexpr int kHistogramColumnStride = 4;  // a quarter of the columns is plenty
 // Interleaved copies of the counters, summed at the end: neighbouring pixels mostly share a
 // bin, and one counter incremented back to back waits for its own previous store every time.
 constexpr int kHistogramCopies = 4;
 
 struct HeightHistogram {
-  float lo = 0.0F;      // height of bin 0's lower edge, m
-  float nz_min = 0.0F;  // |n_z| at least this (NaN, no normal, never counts)
-  int bins = 0;         // counters [0, bins); counter `bins` takes the pixels that do not count
+  float lo = 0.0F;                  // height of bin 0's lower edge, m
+  float nz_min = 0.0F;              // |n_z| at least this (NaN, no normal, never counts)
+  int bins = 0;                     // counters [0, bins); counter `bins` takes the pixels that do not count
   std::uint32_t* counts = nullptr;  // bands x kHistogramCopies x (bins + 1), zeroed by the caller
 
   std::size_t stride() const { return static_cast<std::size_t>(bins) + 1; }

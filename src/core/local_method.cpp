@@ -48,9 +48,7 @@ HFSD_SIMD_CLONES void runsDownRow(int n, std::uint8_t obstacle, std::uint8_t* __
   for (int c = 0; c < n; ++c) {
     const std::uint8_t l = lab[c];
     const bool mark_ground = l == detail::kCloseToGround, mark_obstacle = l == detail::kCloseToObstacle;
-    const std::uint8_t t = mark_ground ? static_cast<std::uint8_t>(kGround)
-                           : mark_obstacle ? obstacle
-                                           : to[c];
+    const std::uint8_t t = mark_ground ? static_cast<std::uint8_t>(kGround) : mark_obstacle ? obstacle : to[c];
     to[c] = t;
     lab[c] = (mark_ground | mark_obstacle) ? static_cast<std::uint8_t>(kGround) : l == detail::kTentative ? t : l;
   }
@@ -61,13 +59,13 @@ HFSD_SIMD_CLONES void runsDownRow(int n, std::uint8_t obstacle, std::uint8_t* __
 namespace {
 
 constexpr std::int32_t kBlockMinGround = 8;  // ground pixels the 3 x 3 blocks need for a mean
-constexpr float kHeightScale = 1000.0F;    // block sums in integer mm: exact, in any order
-constexpr float kHeightClamp = 1000.0F;    // m; |z| beyond (an absurd transform) is clamped first, so
-                                           // 3 x 3 blocks of 16 sum within int32
-constexpr float kFootAbove = 0.01F;        // m; a wall foot is at least this far above the neighbourhood's
-                                           // ground (a floor pixel in front of a box is not)
-constexpr float kUpFraction = 0.5F;        // a pixel is made ground up to this fraction of neighbour_band
-                                           // above the neighbourhood's ground (and the whole band below)
+constexpr float kHeightScale = 1000.0F;      // block sums in integer mm: exact, in any order
+constexpr float kHeightClamp = 1000.0F;      // m; |z| beyond (an absurd transform) is clamped first, so
+                                             // 3 x 3 blocks of 16 sum within int32
+constexpr float kFootAbove = 0.01F;          // m; a wall foot is at least this far above the neighbourhood's
+                                             // ground (a floor pixel in front of a box is not)
+constexpr float kUpFraction = 0.5F;          // a pixel is made ground up to this fraction of neighbour_band
+                                             // above the neighbourhood's ground (and the whole band below)
 
 // One row's ground heights in integer mm (0 where not ground) and ground flags (0/1): the
 // block sums below then add int32 lanes only (exact in any order, and vectorised).
@@ -174,8 +172,7 @@ HFSD_SIMD_CLONES void neighbourhoodRow(const NeighbourhoodRow& q, int n, const f
     const float flat_a = (dac >= 0.0F ? 1.0F : 0.0F) * (dac > dc ? 1.0F : 0.0F) *
                          (std::abs(zc - zac) <= noise + gradient * (dac - dc) ? 1.0F : 0.0F);
     const float promote = (l == kObstacle ? 1.0F : 0.0F) * (zc - ref[j] >= -band ? 1.0F : 0.0F) *
-                          (zc - ref[j] <= kUpFraction * band ? 1.0F : 0.0F) *
-                          std::max(flat_b, flat_a);
+                          (zc - ref[j] <= kUpFraction * band ? 1.0F : 0.0F) * std::max(flat_b, flat_a);
     const float ground = std::max(l == kGround ? 1.0F : 0.0F, promote);
     // The foot of a vertical face: the pixel above is an obstacle at the same distance, higher,
     // and the pixel itself is not below the neighbourhood's ground (NaN: no mean, no foot).
@@ -212,10 +209,10 @@ void FreeSpaceDetector::classifyLocal() {
   ws_->col_lo_.resize(cols);
   ws_->col_hi_.resize(cols);
   ws_->col_flat_.resize(cols);
-  const detail::LocalRule q{p.tight_tolerance, p.height_tolerance, p.tolerance_slope, p.local_normal_z_min,
-                            p.step_height,     p.step_normal_z_min, p.reflection_depth,
-                            p.reflection_depth > 0.0F ? 1.0F : 0.0F, p.height_noise,    p.max_gradient,
-                            p.down_slope};
+  const detail::LocalRule q{
+      p.tight_tolerance, p.height_tolerance,  p.tolerance_slope,  p.local_normal_z_min,
+      p.step_height,     p.step_normal_z_min, p.reflection_depth, p.reflection_depth > 0.0F ? 1.0F : 0.0F,
+      p.height_noise,    p.max_gradient,      p.down_slope};
   const bool runs = p.min_step_surface > 0.0F;
   // Every column walks on its own: bands of columns are independent.
   // Bands of whole blocks of 16 columns: with neighbour_band, each band then sums its blocks
@@ -233,18 +230,22 @@ void FreeSpaceDetector::classifyLocal() {
     const int c0 = b0 * kBlockCols, c1 = std::min(b1 * kBlockCols, cols), n = c1 - c0;
     const int tail = n - (b1 - b0 - 1) * kBlockCols;
     if (runs) std::fill(ws_->col_open_.begin() + c0, ws_->col_open_.begin() + c1, 0);
-    const detail::ColumnState state{ws_->col_z_.data() + c0,       ws_->col_d_.data() + c0,    ws_->col_run_.data() + c0,
-                                    ws_->col_base_.data() + c0,    ws_->col_has_run_.data() + c0, ws_->col_open_.data() + c0,
-                                    ws_->col_lo_.data() + c0,      ws_->col_hi_.data() + c0,      ws_->col_g_.data() + c0,
-                                    ws_->col_flat_.data() + c0};
+    const detail::ColumnState state{ws_->col_z_.data() + c0,       ws_->col_d_.data() + c0,
+                                    ws_->col_run_.data() + c0,     ws_->col_base_.data() + c0,
+                                    ws_->col_has_run_.data() + c0, ws_->col_open_.data() + c0,
+                                    ws_->col_lo_.data() + c0,      ws_->col_hi_.data() + c0,
+                                    ws_->col_g_.data() + c0,       ws_->col_flat_.data() + c0};
     for (int r = rows - 1; r >= 0; --r) {
       // The row's labels, and (with runs) the upward sweep of the step runs on them.
-      detail::walkRow(q, n, ws_->dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0,
-                      c0 > 0, c1 < cols, state, p.min_step_surface, res.labels.ptr<std::uint8_t>(r) + c0);
+      detail::walkRow(q, n, ws_->dist_.ptr<float>(r) + c0, res.z_target.ptr<float>(r) + c0,
+                      res.normal_z.ptr<float>(r) + c0, c0 > 0, c1 < cols, state, p.min_step_surface,
+                      res.labels.ptr<std::uint8_t>(r) + c0);
     }
     // With the neighbourhood, obstacles decided by a step run (a pallet top) keep a mark of
     // their own until it has run: it never makes them ground.
-    if (runs) closeStepRuns(p.min_step_surface, c0, c1, neighbourhood ? detail::kRunObstacle : static_cast<std::uint8_t>(kObstacle));
+    if (runs)
+      closeStepRuns(p.min_step_surface, c0, c1,
+                    neighbourhood ? detail::kRunObstacle : static_cast<std::uint8_t>(kObstacle));
     if (neighbourhood) {  // the band's block sums of the final labels (step runs decided)
       for (int r = 0; r < rows; ++r) {
         const std::size_t o = static_cast<std::size_t>(r) * nb + static_cast<std::size_t>(b0);
@@ -273,7 +274,7 @@ void FreeSpaceDetector::neighbourhoodGround() {
   const std::size_t cells = static_cast<std::size_t>(rows) * static_cast<std::size_t>(nb);
   ws_->blk_ref_.resize(cells);
   ws_->ref_c_.resize(static_cast<std::size_t>(cols));
-  if (ws_->edge_d_.size() != static_cast<std::size_t>(cols)) {  // an edge row: no return, labels kInvalid
+  if (ws_->edge_d_.size() != static_cast<std::size_t>(cols)) {   // an edge row: no return, labels kInvalid
     ws_->edge_d_.assign(static_cast<std::size_t>(cols), -1.0F);  // (never written: set when the size changes)
     ws_->edge_lab_.assign(static_cast<std::size_t>(cols), static_cast<std::uint8_t>(kInvalid));
   }
@@ -292,9 +293,10 @@ void FreeSpaceDetector::neighbourhoodGround() {
     const std::size_t o = static_cast<std::size_t>(r) * nb;
     const std::int32_t* zero = ws_->blk_zero_.data();
     const bool above = r > 0, below = r + 1 < rows;
-    ws_->row_has_ref_[static_cast<std::size_t>(r)] = blockMeans(nb, above ? ws_->blk_hsum_.data() + o - nb : zero, ws_->blk_hsum_.data() + o,
-               below ? ws_->blk_hsum_.data() + o + nb : zero, above ? ws_->blk_hcnt_.data() + o - nb : zero,
-               ws_->blk_hcnt_.data() + o, below ? ws_->blk_hcnt_.data() + o + nb : zero, ws_->blk_ref_.data() + o);
+    ws_->row_has_ref_[static_cast<std::size_t>(r)] =
+        blockMeans(nb, above ? ws_->blk_hsum_.data() + o - nb : zero, ws_->blk_hsum_.data() + o,
+                   below ? ws_->blk_hsum_.data() + o + nb : zero, above ? ws_->blk_hcnt_.data() + o - nb : zero,
+                   ws_->blk_hcnt_.data() + o, below ? ws_->blk_hcnt_.data() + o + nb : zero, ws_->blk_ref_.data() + o);
   }
   // Relabel, bands of columns (whole blocks), each from the top row down.
   forBands(nb, p.threads, [&](int b0, int b1) {
@@ -318,8 +320,8 @@ void FreeSpaceDetector::neighbourhoodGround() {
                                above ? ws_->dist_.ptr<float>(r - 1) + c0 : edge_d,
                                above ? res.labels.ptr<std::uint8_t>(r - 1) + c0 : ws_->edge_lab_.data() + c0,
                                res.labels.ptr<std::uint8_t>(r) + c0};
-      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols, ws_->blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0,
-                   ref_c);
+      expandBlocks(b1 - b0, n - (b1 - b0 - 1) * kBlockCols,
+                   ws_->blk_ref_.data() + static_cast<std::size_t>(r) * nb + b0, ref_c);
       neighbourhoodRow(q, n, ref_c);
     }
   });
@@ -349,7 +351,8 @@ float FreeSpaceDetector::estimateGroundHeight() {
 void FreeSpaceDetector::closeStepRuns(float min_length, int c_begin, int c_end, std::uint8_t obstacle) {
   Result& res = result_;
   const int rows = res.labels.rows, n = c_end - c_begin;
-  if (std::none_of(ws_->col_has_run_.begin() + c_begin, ws_->col_has_run_.begin() + c_end, [](std::uint8_t h) { return h; })) {
+  if (std::none_of(ws_->col_has_run_.begin() + c_begin, ws_->col_has_run_.begin() + c_end,
+                   [](std::uint8_t h) { return h; })) {
     return;  // no column of this band stepped up: nothing tentative, nothing closing a run
   }
   std::uint8_t* open = ws_->col_open_.data() + c_begin;

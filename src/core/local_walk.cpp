@@ -37,10 +37,10 @@ void rowFlat(int n, const float* dist, const float* zt, float tol, bool has_left
 
 // The portable row: conditions are 0/1 floats combined with max (or) and * (and): selects,
 // not branches. `has_run` collects the columns with a tentative run.
-HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist,
-                               const float* __restrict zt, const float* __restrict nz, float* __restrict cz,
-                               float* __restrict cd, float* __restrict crun, float* __restrict cbase,
-                               float* __restrict cg, const float* __restrict flat, std::uint8_t* __restrict lab,
+HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __restrict dist, const float* __restrict zt,
+                               const float* __restrict nz, float* __restrict cz, float* __restrict cd,
+                               float* __restrict crun, float* __restrict cbase, float* __restrict cg,
+                               const float* __restrict flat, std::uint8_t* __restrict lab,
                                std::uint8_t* __restrict has_run) {
   for (int c = 0; c < cols; ++c) {
     const float d = dist[c];
@@ -51,7 +51,7 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     const float g = cg[c];
     const float dz = z - (z_last + g * std::min(dd, kSlopeReach));
     const float adz = std::abs(dz);
-    const float n = std::abs(nz[c]);                      // NaN: no normal
+    const float n = std::abs(nz[c]);  // NaN: no normal
     const float normal_ok = std::max(n >= q.lnz ? 1.0F : 0.0F, n != n ? 1.0F : 0.0F);
     const float grow = q.slope * dd;
     // Continuity also needs a plausible gradient from the last ground pixel: a wall climbed
@@ -64,7 +64,8 @@ HFSD_SIMD_CLONES void localRow(const LocalRule& q, int cols, const float* __rest
     // Rule (b) is asymmetric: ground falls away (downhill, a lower road beyond an occlusion)
     // more often than it rises, and what rises is what obstacles do.
     const float sink = q.down * dd;
-    const float b = (dz <= q.tol + grow ? 1.0F : 0.0F) * (dz >= -(q.tol + sink) ? 1.0F : 0.0F) * normal_ok * gradient_ok;
+    const float b =
+        (dz <= q.tol + grow ? 1.0F : 0.0F) * (dz >= -(q.tol + sink) ? 1.0F : 0.0F) * normal_ok * gradient_ok;
     const float st = (adz <= q.step + grow ? 1.0F : 0.0F) * (n >= q.snz ? 1.0F : 0.0F);
     // Far below the column's ground: a reflection (invalid), unless the pixel lies on a surface
     // facing up, level with its row neighbours: a lower level, such as the yard beyond a
@@ -199,11 +200,11 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
     const __mmask16 a = _mm512_mask_cmp_ps_mask(gradient_ok, adz, tight_tol, _CMP_LE_OQ);
     const __m512 sink = _mm512_mul_ps(down, dd);
     const __m512 b_low = _mm512_xor_ps(_mm512_add_ps(tol, sink), sign_bit);  // -(tol + sink)
-    const __mmask16 b_in = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(dz, _mm512_add_ps(tol, grow), _CMP_LE_OQ), dz,
-                                                   b_low, _CMP_GE_OQ);
+    const __mmask16 b_in =
+        _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(dz, _mm512_add_ps(tol, grow), _CMP_LE_OQ), dz, b_low, _CMP_GE_OQ);
     const __mmask16 b = static_cast<__mmask16>(normal_ok & gradient_ok & b_in);
-    const __mmask16 st = _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz,
-                                                 _mm512_add_ps(step, grow), _CMP_LE_OQ);
+    const __mmask16 st =
+        _mm512_mask_cmp_ps_mask(_mm512_cmp_ps_mask(nabs, snz, _CMP_GE_OQ), adz, _mm512_add_ps(step, grow), _CMP_LE_OQ);
     const __m512 below_at = _mm512_xor_ps(_mm512_add_ps(refl, grow), sign_bit);  // -(refl + grow)
     const __mmask16 deep = _mm512_mask_cmp_ps_mask(refl_on, dz, below_at, _CMP_LT_OQ);
     // rowFlat's test, here only where a pixel lies deep and faces up (seldom): a side the row
@@ -217,8 +218,8 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
       const __m512 none = _mm512_set1_ps(-1.0F);
       const __m512 dl = _mm512_mask_loadu_ps(none, lm, dist + c - 1), dr = _mm512_mask_loadu_ps(none, rm, dist + c + 1);
       const __m512 zl = _mm512_maskz_loadu_ps(lm, zt + c - 1), zr = _mm512_maskz_loadu_ps(rm, zt + c + 1);
-      const __mmask16 sides = static_cast<__mmask16>(_mm512_cmp_ps_mask(dl, zero, _CMP_GE_OQ) &
-                                                     _mm512_cmp_ps_mask(dr, zero, _CMP_GE_OQ));
+      const __mmask16 sides =
+          static_cast<__mmask16>(_mm512_cmp_ps_mask(dl, zero, _CMP_GE_OQ) & _mm512_cmp_ps_mask(dr, zero, _CMP_GE_OQ));
       const __mmask16 level_l = _mm512_cmp_ps_mask(_mm512_and_ps(_mm512_sub_ps(z, zl), abs_bits), tol, _CMP_LE_OQ);
       const __mmask16 level_r = _mm512_cmp_ps_mask(_mm512_and_ps(_mm512_sub_ps(z, zr), abs_bits), tol, _CMP_LE_OQ);
       lower = static_cast<__mmask16>(deep_up & sides & level_l & level_r);
@@ -259,7 +260,7 @@ HFSD_AVX512_TARGET void walkRowAvx512(const LocalRule& q, int n, const float* __
     const __mmask16 is_tentative = _mm_cmpeq_epi8_mask(l, b3), is_back = _mm_cmpeq_epi8_mask(l, b4);
     const __mmask16 open = runs ? _mm_test_epi8_mask(_mm_maskz_loadu_epi8(m, s_open + c), _mm_set1_epi8(-1)) : 0;
     if (runs && (open | is_tentative | is_back) != 0) {  // runsUpRow; without open runs or
-                                                          // tentative pixels it changes nothing
+                                                         // tentative pixels it changes nothing
       const __mmask16 closing = static_cast<__mmask16>((_mm_cmpeq_epi8_mask(l, b1) | is_back) & open);
       const __m512 lo = _mm512_maskz_loadu_ps(m, s_lo + c), hi = _mm512_maskz_loadu_ps(m, s_hi + c);
       const __m512 extent = _mm512_sub_ps(hi, lo);

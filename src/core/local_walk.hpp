@@ -21,10 +21,10 @@ constexpr float kWallNormalZ = 0.5F;  // |n_z| below this is a wall-like (not up
 // its next pixel against the height that slope predicts, extrapolated over at most
 // kSlopeReach: a ramp or a road going up or down a hill keeps its tolerances ring after ring,
 // and a long gap (an occlusion) is not bridged by a long extrapolation.
-constexpr float kSlopeCap = 0.15F;    // m/m; the steepest slope followed (a 15 % ramp)
-constexpr float kSlopeMinRun = 0.3F;  // m; the shortest horizontal step that updates it
-constexpr float kSlopeKeep = 0.5F;    // weight of the slope before in the update
-constexpr float kSlopeReach = 1.5F;   // m; the longest extrapolation of the slope
+constexpr float kSlopeCap = 0.15F;        // m/m; the steepest slope followed (a 15 % ramp)
+constexpr float kSlopeMinRun = 0.3F;      // m; the shortest horizontal step that updates it
+constexpr float kSlopeKeep = 0.5F;        // weight of the slope before in the update
+constexpr float kSlopeReach = 1.5F;       // m; the longest extrapolation of the slope
 constexpr float kObjectMaxLength = 1.6F;  // m; longest thing on the floor called an object (a
                                           // EUR pallet's diagonal is 1.44 m)
 // Labels of the walk besides kInvalid, kGround and kObstacle:
@@ -43,17 +43,17 @@ struct LocalRule {
 
 /// Per-column state of the walk, each pointer at the row's first column.
 struct ColumnState {
-  float* z;                // height of the column's last ground pixel
-  float* d;                // its horizontal distance
-  float* run;              // 1 while a tentative run is open (the walk's own rule), else 0
-  float* base;             // height the open run started from
-  std::uint8_t* has_run;   // set to 1 once the column had a tentative pixel
-  std::uint8_t* open;      // step runs: a run is open (0/1)
-  float* lo;               // step runs: extent of the open run
+  float* z;               // height of the column's last ground pixel
+  float* d;               // its horizontal distance
+  float* run;             // 1 while a tentative run is open (the walk's own rule), else 0
+  float* base;            // height the open run started from
+  std::uint8_t* has_run;  // set to 1 once the column had a tentative pixel
+  std::uint8_t* open;     // step runs: a run is open (0/1)
+  float* lo;              // step runs: extent of the open run
   float* hi;
-  float* g;                // the column's ground slope (kSlopeCap), m/m
-  float* flat;             // scratch of the portable row: 1 where the pixel is level with both row
-                           // neighbours (the AVX-512 row tests them in place)
+  float* g;     // the column's ground slope (kSlopeCap), m/m
+  float* flat;  // scratch of the portable row: 1 where the pixel is level with both row
+                // neighbours (the AVX-512 row tests them in place)
 };
 
 /// Labels n pixels of one row and advances the columns' state. `dist`: horizontal distance

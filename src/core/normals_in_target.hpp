@@ -23,9 +23,9 @@ struct NormalsOptions {
 
 /// What it writes, each image created (or reused) at the range image's size.
 struct NormalsOutputs {
-  cv::Mat& normal_z;    ///< CV_32F, z of the unit normal in the target frame, NaN where none
-  cv::Mat& has_normal;  ///< CV_8U 255/0 (a pixel is valid where its range is > 0)
-  cv::Mat& z_target;    ///< CV_32F, target-frame height of each valid pixel
+  cv::Mat& normal_z;           ///< CV_32F, z of the unit normal in the target frame, NaN where none
+  cv::Mat& has_normal;         ///< CV_8U 255/0 (a pixel is valid where its range is > 0)
+  cv::Mat& z_target;           ///< CV_32F, target-frame height of each valid pixel
   cv::Mat* normals = nullptr;  ///< not null: CV_32FC3 unit normals in the target frame
   /// not null: CV_32F, sqrt(x^2 + y^2) of each valid pixel in the target frame, -1 where invalid
   cv::Mat* horizontal_distance = nullptr;

@@ -119,8 +119,8 @@ HFSD_SIMD_CLONES void upRow(int n, const std::int32_t* __restrict m, const std::
                             const float* __restrict dy1, const float* __restrict dz1, float tol,
                             std::int32_t* __restrict links) {
   for (int c = 0; c < n; ++c) {
-    const bool close =
-        closePixels(x[c], y[c], z[c], r[c], dx[c], dy[c], dz[c], x1[c], y1[c], z1[c], r1[c], dx1[c], dy1[c], dz1[c], tol);
+    const bool close = closePixels(x[c], y[c], z[c], r[c], dx[c], dy[c], dz[c], x1[c], y1[c], z1[c], r1[c], dx1[c],
+                                   dy1[c], dz1[c], tol);
     links[c] |= (m[c] & m1[c] & (close ? 1 : 0)) * kUp;
   }
 }
@@ -169,8 +169,7 @@ std::string checkClusterParams(const ClusterParams& p) {
   const std::string range = checkClusterRanges(p);
   if (!range.empty()) return range;
   if (std::isnan(p.min_height) || std::isnan(p.max_height) || !(p.min_height < p.max_height)) {
-    return "cluster height band [" + std::to_string(p.min_height) + ", " + std::to_string(p.max_height) +
-           "] is empty";
+    return "cluster height band [" + std::to_string(p.min_height) + ", " + std::to_string(p.max_height) + "] is empty";
   }
   if (p.max_points < p.min_points) {
     return "cluster_max_points " + std::to_string(p.max_points) + " must be >= cluster_min_points " +

@@ -52,7 +52,7 @@ inline Step judgeStep(float px, float py, float pz, float cx, float cy, float cz
   const float dz = cz - pz;
   const bool slope_ok = dz <= drop_height + kUpSlope * st.gap && dz >= -(kDownNoise + kDownSlope * st.gap);
   const float pd = std::sqrt((px - sx) * (px - sx) + (py - sy) * (py - sy));
-  const float level = std::max(cross - pd, 0.0F);  // the level-ground gap of the next beam
+  const float level = std::max(cross - pd, 0.0F);                   // the level-ground gap of the next beam
   const bool gap_ok = !(st.gap > kGapFactor * level + kGapMargin);  // infinite level: no bound
   st.band = std::min(level, st.gap);
   st.continuous = slope_ok && gap_ok;
@@ -114,7 +114,8 @@ void resetGrid(const GridParams& params, const Eigen::Vector2f& centre, FreeSpac
   const int n = std::max(1, static_cast<int>(std::ceil(params.size / res - 1e-3F)));
   const float half = 0.5F * static_cast<float>(n) * res;
   // Cell borders on multiples of the resolution: a world-fixed grid keeps its cells.
-  grid.origin = Eigen::Vector2f(std::round((centre.x() - half) / res) * res, std::round((centre.y() - half) / res) * res);
+  grid.origin =
+      Eigen::Vector2f(std::round((centre.x() - half) / res) * res, std::round((centre.y() - half) / res) * res);
   grid.width = grid.height = n;
   grid.resolution = res;
   grid.data.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(n), kCellUnknown);
@@ -169,10 +170,10 @@ struct PixelConst {
   float ground_height, lo, hi, drop;
   bool drops;
 };
-HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* __restrict X,
-                                   const float* __restrict Y, const float* __restrict Z, float* __restrict gx,
-                                   float* __restrict gy, float* __restrict gz, float* __restrict d2,
-                                   float* __restrict sq, std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
+HFSD_SIMD_CLONES void transformRow(const PlaneTransform& q, int n, const float* __restrict X, const float* __restrict Y,
+                                   const float* __restrict Z, float* __restrict gx, float* __restrict gy,
+                                   float* __restrict gz, float* __restrict d2, float* __restrict sq,
+                                   std::int32_t* __restrict IV, std::int32_t* __restrict cell) {
   const float r00 = q.r00, r01 = q.r01, r02 = q.r02, r10 = q.r10, r11 = q.r11, r12 = q.r12;
   const float r20 = q.r20, r21 = q.r21, r22 = q.r22, tx = q.tx, ty = q.ty, tz = q.tz, sx = q.sx, sy = q.sy;
   const float ox = q.ox, oy = q.oy, inv = q.inv, W = q.W, H = q.H;
@@ -261,8 +262,8 @@ HFSD_SIMD_CLONES void blockInner(int n, const float* __restrict m, const std::ui
 
 // The same for one column by the rule itself (the first and last column, any row length):
 // what it sees (blockSeen), then the block of the next row (blockNext, from the same block).
-void blockSeen(int c, int n, const float* m, const std::uint8_t* lab, const float* d2, const float* block,
-               float* seen, std::int32_t* behind) {
+void blockSeen(int c, int n, const float* m, const std::uint8_t* lab, const float* d2, const float* block, float* seen,
+               std::int32_t* behind) {
   const int a1 = (c + n - 1) % n, a2 = (c + 1) % n;
   float e = block[c];
   for (const int a : {a1, a2}) {
@@ -289,11 +290,11 @@ void blockNext(int c, int n, const float* m, const std::int32_t* behind, float* 
 // that height (kBelow), nearer than the block it sees (kNearer).
 constexpr std::int32_t kStepOk = 1, kStepFirstOk = 2, kJudged = 4, kFinite = 8, kBelow = 16, kNearer = 32;
 constexpr std::int32_t kNeedFirst = 64;  // kStepFirstOk waits for the first return's own step (scalar)
-HFSD_SIMD_CLONES int testRow(int n, const float* __restrict px, const float* __restrict py,
-                             const float* __restrict pz, const float* __restrict pd, const float* __restrict gx,
-                             const float* __restrict gy, const float* __restrict gz, const float* __restrict cross,
-                             const float* __restrict fz, const float* __restrict d2, const float* __restrict seen,
-                             std::int32_t* __restrict tests, float drop, bool drops) {
+HFSD_SIMD_CLONES int testRow(int n, const float* __restrict px, const float* __restrict py, const float* __restrict pz,
+                             const float* __restrict pd, const float* __restrict gx, const float* __restrict gy,
+                             const float* __restrict gz, const float* __restrict cross, const float* __restrict fz,
+                             const float* __restrict d2, const float* __restrict seen, std::int32_t* __restrict tests,
+                             float drop, bool drops) {
   int any = 0;
   for (int c = 0; c < n; ++c) {
     const float p = pz[c];
@@ -368,9 +369,9 @@ HFSD_SIMD_CLONES int decideRow(int n, const DecideConst& k, const std::uint8_t* 
 // The columns whose ground pixel the walk took: it is their last ground return now.
 HFSD_SIMD_CLONES void updateRow(int n, std::int32_t r, const std::uint8_t* __restrict lab,
                                 const std::int32_t* __restrict behind, bool see_over, const float* __restrict gx,
-                                const float* __restrict gy, const float* __restrict gz, const std::int32_t* __restrict cell,
-                                const std::int32_t* __restrict iv, float* __restrict px, float* __restrict py,
-                                float* __restrict pz,
+                                const float* __restrict gy, const float* __restrict gz,
+                                const std::int32_t* __restrict cell, const std::int32_t* __restrict iv,
+                                float* __restrict px, float* __restrict py, float* __restrict pz,
                                 std::int32_t* __restrict last_cell, std::int32_t* __restrict last_iv,
                                 std::int32_t* __restrict last_row, std::int32_t* __restrict edge_done,
                                 float* __restrict cross, float* __restrict fz, const float* __restrict sq,
@@ -459,7 +460,7 @@ bool OccupancyGridBuilder::clearStage(const Result& res, const Eigen::Isometry3f
   col_block_.assign(nc, inf);
   col_px_.assign(nc, sx);
   col_py_.assign(nc, sy);
-  col_pz_.assign(nc, nan);  // no ground return yet
+  col_pz_.assign(nc, nan);   // no ground return yet
   col_cell_.assign(nc, -2);  // no cell freed yet (-1: outside)
   col_iv_.assign(nc, -1);
   col_row_.assign(nc, -1);
@@ -500,8 +501,8 @@ void OccupancyGridBuilder::markDrop(int c, float x, float y, float z, float sx, 
   const float f = st.gap > 0.0F ? st.band / st.gap : 0.0F;
   const float x0 = px[c], y0 = py[c], x1 = px[c] + f * (x - px[c]), y1 = py[c] + f * (y - py[c]);
   if (std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1)) {
-    detail::traceSegment((x0 - ox) * inv, (y0 - oy) * inv, (x1 - ox) * inv, (y1 - oy) * inv, grid_.width,
-                         grid_.height, occ_mark);
+    detail::traceSegment((x0 - ox) * inv, (y0 - oy) * inv, (x1 - ox) * inv, (y1 - oy) * inv, grid_.width, grid_.height,
+                         occ_mark);
   }
   DropEdge e;
   e.row = col_row_[c];
@@ -554,8 +555,8 @@ void OccupancyGridBuilder::walkStage(const Result& res, const Eigen::Isometry3f&
   std::int32_t* const seg = row_seg_.data();
   std::int32_t* const special = row_special_.data();
   std::int32_t* const behind = row_behind_.data();
-  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1),
-                         R(2, 2), t.x(), t.y(), t.z(), sx, sy, ox, oy, inv, W, H, grid_.width};
+  const PlaneTransform q{R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2), t.x(),
+                         t.y(),   t.z(),   sx,      sy,      ox,      oy,      inv,     W,       H,       grid_.width};
   const DecideConst k{grid_.width, static_cast<std::int32_t>(n_cells), drop, drops, see_over};
   const PixelConst pk{res.ground_height, lo, hi, drop, drops};
   detail::RayCaster& rays = *rays_.caster;
@@ -630,9 +631,8 @@ void OccupancyGridBuilder::walkStage(const Result& res, const Eigen::Isometry3f&
       }
       rays.addRowMetric(m, seg + a, px + a, py + a, GX + a, GY + a, ox, oy, inv);  // from the last free point
       for (int c = a; c < b; ++c) marks[mark[c]] = 1;
-      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, CELL + a, IV + a, px + a,
-                py + a, pz + a, last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a,
-                first_z + a, SQ + a, pd + a);
+      updateRow(m, r, lab + a, behind + a, see_over, GX + a, GY + a, GZ + a, CELL + a, IV + a, px + a, py + a, pz + a,
+                last_cell + a, last_iv + a, last_row + a, edge_done + a, cross + a, first_z + a, SQ + a, pd + a);
     };
     bool work = pixels(0, std::min(kChunk, cols));
     for (int a = 0; a < cols; a += kChunk) {
@@ -654,8 +654,9 @@ void OccupancyGridBuilder::cellStage(bool split) {
   const std::uint8_t* const occ_mark = marks_.data() + n_cells + 1;
   cellsFromMarks(n_cells, free_mark, occ_mark, grid_.data.data());
   if (split) {
-    const std::int8_t value = params_.terrain == GridParams::Terrain::Cost ? static_cast<std::int8_t>(params_.terrain_cost)
-                                                                           : static_cast<std::int8_t>(kCellOccupied);
+    const std::int8_t value = params_.terrain == GridParams::Terrain::Cost
+                                  ? static_cast<std::int8_t>(params_.terrain_cost)
+                                  : static_cast<std::int8_t>(kCellOccupied);
     std::int8_t* d = grid_.data.data();
     const std::uint8_t* t = terr_mark_.data();
     for (std::size_t i = 0; i < n_cells; ++i) d[i] = (t[i] != 0) & (d[i] != kCellOccupied) ? value : d[i];
@@ -682,9 +683,10 @@ void fuseGrid(const FreeSpaceGrid& src, const Eigen::Isometry3f& src_to_dst, Fre
       const float x = dst.origin.x() + (static_cast<float>(ix) + 0.5F) * dst.resolution;
       const float u = (a * x + b * y + tx - src.origin.x()) * sinv;
       const float v = (c * x + d * y + ty - src.origin.y()) * sinv;
-      if (!(u >= 0.0F && v >= 0.0F && u < static_cast<float>(src.width) && v < static_cast<float>(src.height))) continue;
-      const std::int8_t s = src.data[static_cast<std::size_t>(v) * static_cast<std::size_t>(src.width) +
-                                     static_cast<std::size_t>(u)];
+      if (!(u >= 0.0F && v >= 0.0F && u < static_cast<float>(src.width) && v < static_cast<float>(src.height)))
+        continue;
+      const std::int8_t s =
+          src.data[static_cast<std::size_t>(v) * static_cast<std::size_t>(src.width) + static_cast<std::size_t>(u)];
       const int rs = rank(s);
       if (rs > rank(row[ix])) row[ix] = kByRank[rs];
     }

@@ -18,7 +18,8 @@ HFSD_SIMD_CLONES void paperVRow(const std::uint8_t* __restrict ok, const std::ui
   for (int c = 0; c < cols; ++c) {
     const bool in_v = (hn[c] != 0) & (std::abs(nz[c]) >= thr);
     lab[c] = !ok[c] ? static_cast<std::uint8_t>(kInvalid)
-                    : in_v ? static_cast<std::uint8_t>(kGround) : static_cast<std::uint8_t>(kObstacle);
+             : in_v ? static_cast<std::uint8_t>(kGround)
+                    : static_cast<std::uint8_t>(kObstacle);
   }
 }
 
@@ -68,7 +69,8 @@ void FreeSpaceDetector::classifyPaper() {
   // Eq. 8: G = {p in V : |z - mu| < k sigma}. With sigma == 0 (a perfectly flat V) the
   // strict inequality would empty G; points exactly at mu are kept then.
   const double band = params_.sigma_factor * res.sigma_v;
-  for (int r = 0; r < rows; ++r) paperGRow(res.z_target.ptr<float>(r), res.mu_v, band, cols, res.labels.ptr<std::uint8_t>(r));
+  for (int r = 0; r < rows; ++r)
+    paperGRow(res.z_target.ptr<float>(r), res.mu_v, band, cols, res.labels.ptr<std::uint8_t>(r));
 }
 
 }  // namespace hfsd

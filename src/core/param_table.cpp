@@ -15,7 +15,8 @@ namespace {
 using Row = ParamRow<ParamSet>;
 
 // Where a row's value lives in a ParamSet.
-#define HFSD_FIELD(member) [](ParamSet& s) -> auto& { return s.member; }
+#define HFSD_FIELD(member) \
+  [](ParamSet & s) -> auto& { return s.member; }
 
 template <class F>
 Row number(const char* name, const char* unit, double min, double max, const char* group, const char* meaning, F f) {
@@ -186,8 +187,8 @@ std::vector<Row> coreRows() {
       number("cluster_tolerance", "m", 1e-6, 1000, "clusters",
              "neighbouring obstacle pixels closer than this + 2 beam spacings are one object",
              HFSD_FIELD(clusters.tolerance)),
-      number("cluster_min_points", "points", 1, 1e9, "clusters",
-             "smaller groups (range-image points) are no cluster", HFSD_FIELD(clusters.min_points)),
+      number("cluster_min_points", "points", 1, 1e9, "clusters", "smaller groups (range-image points) are no cluster",
+             HFSD_FIELD(clusters.min_points)),
       number("cluster_max_points", "points", 1, 1e9, "clusters", "larger groups are no cluster (walls, racks)",
              HFSD_FIELD(clusters.max_points)),
   };

@@ -14,25 +14,26 @@ namespace {
 // Beam elevations in degrees, in the makers' laser order (the presets sort them).
 // Hesai Pandar64 and Pandar40P: the nominal angle-correction tables of Hesai's drivers.
 const std::vector<float> kPandar64 = {
-    14.882F, 11.032F, 8.059F,  5.057F,  3.04F,   2.028F,  1.86F,    1.688F,   1.522F,   1.351F,  1.184F,   1.013F,  0.846F,
-    0.675F,  0.508F,  0.337F,  0.169F,  0.0F,    -0.169F, -0.337F,  -0.508F,  -0.675F,  -0.845F, -1.013F,  -1.184F, -1.351F,
-    -1.522F, -1.688F, -1.86F,  -2.028F, -2.198F, -2.365F, -2.536F,  -2.7F,    -2.873F,  -3.04F,  -3.21F,   -3.375F, -3.548F,
-    -3.712F, -3.884F, -4.05F,  -4.221F, -4.385F, -4.558F, -4.72F,   -4.892F,  -5.057F,  -5.229F, -5.391F,  -5.565F, -5.726F,
-    -5.898F, -6.061F, -7.063F, -8.059F, -9.06F,  -9.885F, -11.032F, -12.006F, -12.974F, -13.93F, -18.889F, -24.897F};
-const std::vector<float> kPandar40P = {
-    15.0F,  11.0F,  8.0F,   5.0F,   3.0F,   2.0F,   1.67F,  1.33F,  1.0F,   0.67F,  0.33F,   0.0F,    -0.33F,  -0.67F,
-    -1.0F,  -1.33F, -1.66F, -2.0F,  -2.33F, -2.67F, -3.0F,  -3.33F, -3.67F, -4.0F,  -4.33F,  -4.67F,  -5.0F,   -5.33F,
-    -5.67F, -6.0F,  -7.0F,  -8.0F,  -9.0F,  -10.0F, -11.0F, -12.0F, -13.0F, -14.0F, -19.0F,  -25.0F};
+    14.882F, 11.032F, 8.059F,  5.057F,   3.04F,    2.028F,   1.86F,   1.688F,   1.522F,  1.351F,  1.184F,
+    1.013F,  0.846F,  0.675F,  0.508F,   0.337F,   0.169F,   0.0F,    -0.169F,  -0.337F, -0.508F, -0.675F,
+    -0.845F, -1.013F, -1.184F, -1.351F,  -1.522F,  -1.688F,  -1.86F,  -2.028F,  -2.198F, -2.365F, -2.536F,
+    -2.7F,   -2.873F, -3.04F,  -3.21F,   -3.375F,  -3.548F,  -3.712F, -3.884F,  -4.05F,  -4.221F, -4.385F,
+    -4.558F, -4.72F,  -4.892F, -5.057F,  -5.229F,  -5.391F,  -5.565F, -5.726F,  -5.898F, -6.061F, -7.063F,
+    -8.059F, -9.06F,  -9.885F, -11.032F, -12.006F, -12.974F, -13.93F, -18.889F, -24.897F};
+const std::vector<float> kPandar40P = {15.0F, 11.0F,  8.0F,   5.0F,   3.0F,   2.0F,   1.67F,  1.33F,  1.0F,   0.67F,
+                                       0.33F, 0.0F,   -0.33F, -0.67F, -1.0F,  -1.33F, -1.66F, -2.0F,  -2.33F, -2.67F,
+                                       -3.0F, -3.33F, -3.67F, -4.0F,  -4.33F, -4.67F, -5.0F,  -5.33F, -5.67F, -6.0F,
+                                       -7.0F, -8.0F,  -9.0F,  -10.0F, -11.0F, -12.0F, -13.0F, -14.0F, -19.0F, -25.0F};
 // Velodyne VLP-32C (user manual's laser table, laser ids 0..31).
-const std::vector<float> kVlp32c = {-25.0F,  -1.0F,   -1.667F, -15.639F, -11.31F, 0.0F,   -0.667F, -8.843F,
-                                    -7.254F, 0.333F,  -0.333F, -6.148F,  -5.333F, 1.333F, 0.667F,  -4.0F,
-                                    -4.667F, 1.667F,  1.0F,    -3.667F,  -3.333F, 3.333F, 2.333F,  -2.667F,
-                                    -3.0F,   7.0F,    4.667F,  -2.333F,  -2.0F,   15.0F,  10.333F, -1.333F};
+const std::vector<float> kVlp32c = {-25.0F,  -1.0F,  -1.667F, -15.639F, -11.31F, 0.0F,   -0.667F, -8.843F,
+                                    -7.254F, 0.333F, -0.333F, -6.148F,  -5.333F, 1.333F, 0.667F,  -4.0F,
+                                    -4.667F, 1.667F, 1.0F,    -3.667F,  -3.333F, 3.333F, 2.333F,  -2.667F,
+                                    -3.0F,   7.0F,   4.667F,  -2.333F,  -2.0F,   15.0F,  10.333F, -1.333F};
 // Velodyne HDL-32E (velodyne_pointcloud's 32db.yaml, vert_correction in degrees, lasers 0..31).
-const std::vector<float> kHdl32 = {-30.67F, -9.33F, -29.33F, -8.0F,   -28.0F,  -6.67F,  -26.67F, -5.33F,
-                                   -25.33F, -4.0F,  -24.0F,  -2.67F,  -22.67F, -1.33F,  -21.33F, 0.0F,
-                                   -20.0F,  1.33F,  -18.67F, 2.67F,   -17.33F, 4.0F,    -16.0F,  5.33F,
-                                   -14.67F, 6.67F,  -13.33F, 8.0F,    -12.0F,  9.33F,   -10.67F, 10.67F};
+const std::vector<float> kHdl32 = {-30.67F, -9.33F, -29.33F, -8.0F,  -28.0F,  -6.67F, -26.67F, -5.33F,
+                                   -25.33F, -4.0F,  -24.0F,  -2.67F, -22.67F, -1.33F, -21.33F, 0.0F,
+                                   -20.0F,  1.33F,  -18.67F, 2.67F,  -17.33F, 4.0F,   -16.0F,  5.33F,
+                                   -14.67F, 6.67F,  -13.33F, 8.0F,   -12.0F,  9.33F,  -10.67F, 10.67F};
 
 // A preset whose rows are the beams of a table: sorted from the highest beam (row 0) down; the
 // field of view reaches half a beam gap beyond the outermost beams (the uniform K matrix's
@@ -51,15 +52,23 @@ SensorModel beamPreset(std::vector<float> beams, int cols) {
 const std::map<std::string, SensorModel>& presets() {
   // Vertical fields of view from the data sheets; columns = azimuth increments.
   static const std::map<std::string, SensorModel> p = {
-      {"kitti", {64, 2048, 2.0F, -24.9F, {}}},    {"hdl64", {64, 2048, 2.0F, -24.9F, {}}},
-      {"vlp16", {16, 1800, 15.0F, -15.0F, {}}},   {"os0-32", {32, 2048, 45.0F, -45.0F, {}}},
-      {"os0-64", {64, 2048, 45.0F, -45.0F, {}}},  {"os0-128", {128, 2048, 45.0F, -45.0F, {}}},
-      {"os1-32", {32, 2048, 22.5F, -22.5F, {}}},  {"os1-64", {64, 2048, 22.5F, -22.5F, {}}},
-      {"os1-128", {128, 2048, 22.5F, -22.5F, {}}}, {"os2-32", {32, 2048, 11.25F, -11.25F, {}}},
-      {"os2-64", {64, 2048, 11.25F, -11.25F, {}}}, {"os2-128", {128, 2048, 11.25F, -11.25F, {}}},
+      {"kitti", {64, 2048, 2.0F, -24.9F, {}}},
+      {"hdl64", {64, 2048, 2.0F, -24.9F, {}}},
+      {"vlp16", {16, 1800, 15.0F, -15.0F, {}}},
+      {"os0-32", {32, 2048, 45.0F, -45.0F, {}}},
+      {"os0-64", {64, 2048, 45.0F, -45.0F, {}}},
+      {"os0-128", {128, 2048, 45.0F, -45.0F, {}}},
+      {"os1-32", {32, 2048, 22.5F, -22.5F, {}}},
+      {"os1-64", {64, 2048, 22.5F, -22.5F, {}}},
+      {"os1-128", {128, 2048, 22.5F, -22.5F, {}}},
+      {"os2-32", {32, 2048, 11.25F, -11.25F, {}}},
+      {"os2-64", {64, 2048, 11.25F, -11.25F, {}}},
+      {"os2-128", {128, 2048, 11.25F, -11.25F, {}}},
       // 0.2 degrees of azimuth at 10 Hz (Pandar: 1800 firings per turn; Velodyne: 1808)
-      {"pandar64", beamPreset(kPandar64, 1800)},  {"pandar40p", beamPreset(kPandar40P, 1800)},
-      {"vlp32c", beamPreset(kVlp32c, 1808)},      {"hdl32", beamPreset(kHdl32, 2048)},
+      {"pandar64", beamPreset(kPandar64, 1800)},
+      {"pandar40p", beamPreset(kPandar40P, 1800)},
+      {"vlp32c", beamPreset(kVlp32c, 1808)},
+      {"hdl32", beamPreset(kHdl32, 2048)},
   };
   return p;
 }
@@ -122,8 +131,8 @@ std::string checkParams(const Params& p) {
     s << "rows x cols = " << p.sensor.rows << " x " << p.sensor.cols << " = "
       << static_cast<long>(p.sensor.rows) * p.sensor.cols << " pixels exceeds " << kMaxImagePixels
       << " (the image buffers would take gigabytes)";
-  } else if (!finite(p.sensor.fov_up_deg) || !finite(p.sensor.fov_down_deg) ||
-             p.sensor.fov_up_deg > 90.0F || p.sensor.fov_down_deg < -90.0F) {
+  } else if (!finite(p.sensor.fov_up_deg) || !finite(p.sensor.fov_down_deg) || p.sensor.fov_up_deg > 90.0F ||
+             p.sensor.fov_down_deg < -90.0F) {
     s << "fov_up " << p.sensor.fov_up_deg << " / fov_down " << p.sensor.fov_down_deg
       << " must be finite and within [-90, 90] degrees";
   } else if (p.sensor.fov_up_deg <= p.sensor.fov_down_deg) {

@@ -117,8 +117,13 @@ inline float fastAtan2(float y, float x) {
   const float mx = std::max(ax, ay), mn = std::min(ax, ay);
   const float a = mx > 0.0F ? mn / mx : 0.0F;
   const float s = a * a;
-  float r = ((((((-0.00405456517F * s + 0.0218629554F) * s - 0.0559123329F) * s + 0.0964219876F) * s - 0.139086307F) * s +
-              0.199465661F) * s - 0.333298608F) * s * a + 0.999999336F * a;
+  float r =
+      ((((((-0.00405456517F * s + 0.0218629554F) * s - 0.0559123329F) * s + 0.0964219876F) * s - 0.139086307F) * s +
+        0.199465661F) *
+           s -
+       0.333298608F) *
+          s * a +
+      0.999999336F * a;
   if (ay > ax) r = 1.57079637F - r;
   if (x < 0.0F) r = 3.14159274F - r;
   return y < 0.0F ? -r : r;
@@ -128,8 +133,8 @@ constexpr float kFastAtanMaxErr = 1.0e-6F;  // twice the measured maximum
 // x, y, z of n consecutive points `kStep` bytes apart, float32 at byte offsets 0, 4, 8 of
 // `s`: a fixed stride lets the loads vectorise (memcpy: any alignment, no aliasing).
 template <std::uint32_t kStep>
-HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float* __restrict x,
-                                  float* __restrict y, float* __restrict z) {
+HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float* __restrict x, float* __restrict y,
+                                  float* __restrict z) {
   for (int k = 0; k < n; ++k) {
     std::memcpy(x + k, s + static_cast<std::size_t>(k) * kStep, 4);
     std::memcpy(y + k, s + static_cast<std::size_t>(k) * kStep + 4, 4);
@@ -149,8 +154,8 @@ HFSD_SIMD_CLONES void gatherFixed(const std::uint8_t* __restrict s, int n, float
 constexpr std::size_t kPrefetchAhead = 4096;
 
 template <std::uint32_t kStep>
-HFSD_AVX2_TARGET int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x,
-                                      float* __restrict y, float* __restrict z, float* __restrict w) {
+HFSD_AVX2_TARGET int gatherTransposed(const std::uint8_t* __restrict s, int n, float* __restrict x, float* __restrict y,
+                                      float* __restrict z, float* __restrict w) {
   int k = 0;
   for (; k + 8 <= n; k += 8) {
     const std::uint8_t* p = s + static_cast<std::size_t>(k) * kStep;
@@ -225,7 +230,8 @@ struct Reader {
         default: fixed = false; break;
       }
       if (fixed) {
-        if (in != nullptr && done < n) intensities(pt + static_cast<std::size_t>(done) * c.point_step, n - done, in + done);
+        if (in != nullptr && done < n)
+          intensities(pt + static_cast<std::size_t>(done) * c.point_step, n - done, in + done);
         return;
       }
     }
@@ -288,7 +294,8 @@ constexpr float kEmpty = 3.0e38F;
 // Sizes the planes. `projecting`: clear x, y, z and mark every pixel empty for the
 // nearest-range contest (memset, not Mat::setTo: setTo allocates a temporary every call).
 void allocate(RangeImage& out, int rows, int cols, bool projecting) {
-  for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid}) m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
+  for (cv::Mat* m : {&out.x, &out.y, &out.z, &out.range, &out.valid})
+    m->create(rows, cols, m == &out.valid ? CV_8U : CV_32F);
   // The winner of a pixel is written with its point (every pixel a point maps to has one).
   if (projecting) out.pixel_point.create(rows, cols, CV_32S);
   // Only the range plane: x, y, z of the pixels no point lands on are zeroed afterwards
@@ -464,10 +471,13 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
       S = out.shared.data();
     }
     for (int k = 0; k < n;) {  // gather the block, a cloud row at a time (row_step honoured)
-      const int m = static_cast<int>(std::min<std::uint32_t>(static_cast<std::uint32_t>(n - k), cloud.width - col_in_row));
+      const int m =
+          static_cast<int>(std::min<std::uint32_t>(static_cast<std::uint32_t>(n - k), cloud.width - col_in_row));
       read.run(row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, b.x + k, b.y + k, b.z + k,
                kIntensity ? b.in + k : nullptr);
-      if (kRows == Rows::Ring) ringRows(cloud, row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, rows, ring_up, b.row + k);
+      if (kRows == Rows::Ring)
+        ringRows(cloud, row_base + static_cast<std::size_t>(col_in_row) * cloud.point_step, m, rows, ring_up,
+                 b.row + k);
       k += m;
       col_in_row += static_cast<std::uint32_t>(m);
       if (col_in_row == cloud.width) {
@@ -612,7 +622,8 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
         const std::uint8_t* src = cloud.point(static_cast<std::uint32_t>(r), 0);
         for (int c0 = 0; c0 < width; c0 += kCopyChunk) {
           const int m = std::min(kCopyChunk, width - c0);
-          const std::size_t o = static_cast<std::size_t>(r) * static_cast<std::size_t>(width) + static_cast<std::size_t>(c0);
+          const std::size_t o =
+              static_cast<std::size_t>(r) * static_cast<std::size_t>(width) + static_cast<std::size_t>(c0);
           read.run(src + static_cast<std::size_t>(c0) * cloud.point_step, m, tx, ty, tz);
           finishRow(tx, ty, tz, X + o, Y + o, Z + o, range + o, valid + o, pixel + o, m, static_cast<std::int32_t>(o),
                     min2, max2);
@@ -786,9 +797,10 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
       return;
     }
     if (params.row_source == RowSource::FiringOrder) {
-      throw InvalidInput("row_source 'firing_order': the point order gives " +
-                         (fits ? std::to_string(rings) : std::string("more than ") + std::to_string(params.sensor.rows)) +
-                         " rings, the image has " + std::to_string(params.sensor.rows) + " rows");
+      throw InvalidInput(
+          "row_source 'firing_order': the point order gives " +
+          (fits ? std::to_string(rings) : std::string("more than ") + std::to_string(params.sensor.rows)) +
+          " rings, the image has " + std::to_string(params.sensor.rows) + " rows");
     }
     allocate(out, params.sensor.rows, params.sensor.cols, true);  // not in firing order: start again
   }

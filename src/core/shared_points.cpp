@@ -57,7 +57,8 @@ std::size_t promotePortable(const SharedWindow& w, std::size_t begin, std::size_
     const float h = w3.h;
     bool near = false;
     for (int j = 0; j < kWindowWidth; ++j) {
-      near |= (std::abs(h - w3.up[j]) <= q.tol) | (std::abs(h - w3.mid[j]) <= q.tol) | (std::abs(h - w3.down[j]) <= q.tol);
+      near |=
+          (std::abs(h - w3.up[j]) <= q.tol) | (std::abs(h - w3.mid[j]) <= q.tol) | (std::abs(h - w3.down[j]) <= q.tol);
     }
     if (near) {
       q.point_labels[sp.index] = kGround;

@@ -19,9 +19,9 @@ namespace hfsd {
 
 namespace {
 
-constexpr int kWindowRows = 1;    // rows either side of a group's row
-constexpr int kWindowGroups = 2;  // groups either side
-constexpr float kRoughCap = 5.0F;  // one sample counts at most this many terrain_roughness
+constexpr int kWindowRows = 1;       // rows either side of a group's row
+constexpr int kWindowGroups = 2;     // groups either side
+constexpr float kRoughCap = 5.0F;    // one sample counts at most this many terrain_roughness
 constexpr float kMinSamples = 3.0F;  // roughness samples a window needs; fewer: no roughness
 
 // Columns per group: about 0.7 degrees of azimuth (4 of a 2048-column image).
@@ -59,10 +59,11 @@ HFSD_SIMD_CLONES void verticalSums(int groups, int r0, int r1, const float* __re
 // roughness * relative intensity^Power > thr (inv_ref 0: no intensity). Power is a template
 // argument so the loop over groups vectorises.
 template <int Power>
-inline __attribute__((always_inline)) void decideRowPow(int groups, float thr, float inv_ref, const float* __restrict pv,
-                                   const float* __restrict pw, const float* __restrict pi,
-                                   const float* __restrict pg, const float* __restrict own_ground,
-                                   std::uint8_t* __restrict terrain) {
+inline __attribute__((always_inline)) void decideRowPow(int groups, float thr, float inv_ref,
+                                                        const float* __restrict pv, const float* __restrict pw,
+                                                        const float* __restrict pi, const float* __restrict pg,
+                                                        const float* __restrict own_ground,
+                                                        std::uint8_t* __restrict terrain) {
   for (int j = 0; j < groups; ++j) {
     float sv = 0.0F, sw = 0.0F, si = 0.0F, sg = 0.0F;
     for (int d = 0; d <= 2 * kWindowGroups; ++d) {
@@ -116,12 +117,12 @@ HFSD_SIMD_CLONES void raisedFlat(int cols, float nz_min, float step, const std::
   }
 }
 
-constexpr std::uint8_t kLenient = 200;  // a pixel about to become kTerrain from kObstacle
-constexpr float kLenientSlope = 1.0F;      // dz / horizontal distance (45 degrees)
-constexpr float kLenientMargin = 0.01F;    // m of height change allowed on top of the slope
-constexpr float kLenientMinGround = 6.0F;  // ground pixels a window needs for its mean height
+constexpr std::uint8_t kLenient = 200;           // a pixel about to become kTerrain from kObstacle
+constexpr float kLenientSlope = 1.0F;            // dz / horizontal distance (45 degrees)
+constexpr float kLenientMargin = 0.01F;          // m of height change allowed on top of the slope
+constexpr float kLenientMinGround = 6.0F;        // ground pixels a window needs for its mean height
 constexpr float kLenientRingRoughness = 0.001F;  // m: the ring's second difference at the pixel
-constexpr float kLenientFlatStep = 0.08F;  // m: a flat obstacle this far above the ground is a box's top
+constexpr float kLenientFlatStep = 0.08F;        // m: a flat obstacle this far above the ground is a box's top
 
 // Whether the column rises from a pixel at z, d to one at zo, do (do > 0: a return) no more
 // steeply than slope (the farther one may be higher by slope * the distance between them).
@@ -131,8 +132,8 @@ inline bool gentle(float z_near, float d_near, float z_far, float d_far, float s
 
 // One row's rough ground: kObstacle pixels within h of the window's mean ground height mz
 // (NaN: no mean), rough along the ring (second difference over k columns above rough_min: the
-// side of a box or a wall's foot is a straight line there), not flat (normal z below nz_min, or none: a flat surface reached by a step,
-// a pallet's top, is the column walk's to decide), whose column is gentle towards the nearer
+// side of a box or a wall's foot is a straight line there), not flat (normal z below nz_min, or none: a flat surface
+// reached by a step, a pallet's top, is the column walk's to decide), whose column is gentle towards the nearer
 // neighbour (zn, dn) and the two farther ones (zf, df; zf2, df2) where those are returns
 // become kLenient. Returns how many.
 struct LenientRow {
@@ -264,9 +265,8 @@ using AliasFloat = float __attribute__((may_alias));
 // reference's samples). The value of pixel c is f[c * stride].
 template <typename T>
 HFSD_SIMD_CLONES void intensityRow(int cols, const std::uint8_t* __restrict lab, const T* __restrict f,
-                                   std::size_t stride, const float* __restrict d, float ref_range,
-                                   float* __restrict I, float* __restrict G, float* __restrict NI,
-                                   float* __restrict NN) {
+                                   std::size_t stride, const float* __restrict d, float ref_range, float* __restrict I,
+                                   float* __restrict G, float* __restrict NI, float* __restrict NN) {
   for (int c = 0; c < cols; ++c) {
     const float v = f[static_cast<std::size_t>(c) * stride];
     const bool ok = (lab[c] == kGround) & (v >= 0.0F) & (v <= 3.4e38F);  // false for NaN and Inf
@@ -322,7 +322,7 @@ struct FreeSpaceDetector::SurfacePass {
   bool use_intensity, projected, transposed, single_row, lenient, by_pixel;
   const std::int32_t* pixel_point;
   float *V, *W, *I, *G, *GR, *NI, *NN, *GZ;  // one row's buffers
-  std::uint8_t* out;                          // the point labels
+  std::uint8_t* out;                         // the point labels
   std::size_t n;
   // from the cues: the intensity relative to the reference, its power
   bool relative = false;
@@ -375,7 +375,8 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   // Every cell is written below (group sums, then decisions): no clearing.
   for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->resize(n_cells);
   sg_terrain_.resize(n_cells);
-  for (std::vector<float>* s : {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &s_row_gz_}) {
+  for (std::vector<float>* s :
+       {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &s_row_gz_}) {
     s->resize(nc);
   }
   V = s_row_v_.data();
@@ -418,8 +419,8 @@ void FreeSpaceDetector::SurfacePass::cues() {
         intensityRow<float>(cols, lab, res.image.intensity.ptr<float>(r), 1, d, ref_range, I, G, NI, NN);
       } else if (as_floats) {
         // organized: pixel (r, c) is point (r, c), or (c, r) when transposed
-        const AliasFloat* row = transposed ? F + static_cast<std::size_t>(r) * point_floats
-                                           : F + static_cast<std::size_t>(r) * row_floats;
+        const AliasFloat* row =
+            transposed ? F + static_cast<std::size_t>(r) * point_floats : F + static_cast<std::size_t>(r) * row_floats;
         intensityRow<AliasFloat>(cols, lab, row, transposed ? row_floats : point_floats, d, ref_range, I, G, NI, NN);
       } else {
         for (int c = 0; c < cols; ++c) {
@@ -458,8 +459,11 @@ void FreeSpaceDetector::SurfacePass::cues() {
       groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
     }
     groupSums(cols, gc,
-              {{V, sg_rough_.data() + at}, {W, sg_nrough_.data() + at}, {g_src, sg_nint_.data() + at},
-               {I, sg_int_.data() + at}, {GR, sg_ground_.data() + at}});
+              {{V, sg_rough_.data() + at},
+               {W, sg_nrough_.data() + at},
+               {g_src, sg_nint_.data() + at},
+               {I, sg_int_.data() + at},
+               {GR, sg_ground_.data() + at}});
   }
   double ref_sum = 0.0, near_sum = 0.0;
   for (int e = 0; e < kLanes; ++e) {
@@ -472,7 +476,6 @@ void FreeSpaceDetector::SurfacePass::cues() {
   res.reference_intensity = ref;
   inv_ref = relative ? 1.0F / ref : 0.0F;
   power = relative ? params_.terrain_intensity_power : 0;
-
 }
 
 // Stage 2: the decisions per group; the window's mean ground height, the raised flat obstacles.
@@ -530,7 +533,6 @@ void FreeSpaceDetector::SurfacePass::decide() {
                  res.normal_z.ptr<float>(r), GZ, f + 2);
     }
   }
-
 }
 
 // Stage 2b: low, rough obstacle pixels back to the ground, as terrain.
@@ -557,8 +559,20 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
       expandGroups(cols, gc, sg_mz_.data() + own, GZ);
       std::uint8_t* rim = s_flat_mask_.data() + static_cast<std::size_t>(rows) * stride;
       rimRow(cols, frow(r), frow(r + 1), frow(r - 1), rim);
-      const LenientRow q{params_.terrain_rough_height, kLenientSlope, kLenientMargin, kLenientRingRoughness, rim, GZ,
-                         zrow(r), drow(r), zrow(r + 1), drow(r + 1), zrow(r - 1), drow(r - 1), zrow(r - 2), drow(r - 2),
+      const LenientRow q{params_.terrain_rough_height,
+                         kLenientSlope,
+                         kLenientMargin,
+                         kLenientRingRoughness,
+                         rim,
+                         GZ,
+                         zrow(r),
+                         drow(r),
+                         zrow(r + 1),
+                         drow(r + 1),
+                         zrow(r - 1),
+                         drow(r - 1),
+                         zrow(r - 2),
+                         drow(r - 2),
                          lab};
       const std::size_t changed = lenientRow(q, cols, k);
       if (changed == 0 || !by_pixel) continue;
@@ -614,7 +628,6 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
     res.n_ground += n_lenient;
     res.n_obstacle -= n_lenient;
   }
-
 }
 
 // Stage 3: the pixels' and the points' labels.

@@ -88,8 +88,7 @@ enum HArray { kDx, kDy, kDz, kSx, kSy, kSz, kMin, kMax, kHArrays };
 using HRow = float[kHArrays][kChunk];
 
 // Horizontal sums of image column c (neighbours l and r) into chunk slot j of h.
-inline void hOne(const float* x, const float* y, const float* z, const float* g, int c, int l, int r, HRow& h,
-                 int j) {
+inline void hOne(const float* x, const float* y, const float* z, const float* g, int c, int l, int r, HRow& h, int j) {
   h[kDx][j] = x[r] - x[l];
   h[kDy][j] = y[r] - y[l];
   h[kDz][j] = z[r] - z[l];
@@ -148,7 +147,7 @@ HFSD_SIMD_CLONES void vChunk(const HRow& __restrict h0, const HRow& __restrict h
     // A stencil across a depth jump mixes surfaces: its normal means nothing (0, "not up").
     const float trusted = gmax <= R.coherence * gmin ? nzt : 0.0F;
     nz_out[c] = ok > 0.5F ? trusted : std::numeric_limits<float>::quiet_NaN();  // NaN: no normal
-    has_out[c] = gmin > 0.0F ? 255 : 0;  // the whole 3x3 stencil is valid
+    has_out[c] = gmin > 0.0F ? 255 : 0;                                         // the whole 3x3 stencil is valid
     zt_out[c] = std::min(g1[c] * 1e30F, 1.0F) * (R.r20 * x1[c] + R.r21 * y1[c] + R.r22 * z1[c] + R.tz);
     if (kDistance) {  // horizontal distance in the target frame, -1 where invalid
       const float xt = R.r00 * x1[c] + R.r01 * y1[c] + R.r02 * z1[c] + R.tx;
@@ -199,7 +198,18 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
   if (horizontal_distance) horizontal_distance->create(rows, cols, CV_32F);
   const Eigen::Matrix3f& M = sensor_to_target.linear();
   const Eigen::Vector3f& t = sensor_to_target.translation();
-  const Rot R{M(0, 0), M(0, 1), M(0, 2), M(1, 0), M(1, 1), M(1, 2), M(2, 0), M(2, 1), M(2, 2), t.x(), t.y(), t.z(),
+  const Rot R{M(0, 0),
+              M(0, 1),
+              M(0, 2),
+              M(1, 0),
+              M(1, 1),
+              M(1, 2),
+              M(2, 0),
+              M(2, 1),
+              M(2, 2),
+              t.x(),
+              t.y(),
+              t.z(),
               max_range_ratio > 0.0F ? max_range_ratio : std::numeric_limits<float>::infinity()};
   const bool bins = histogram && horizontal_distance;
   const auto v_run = normals ? (horizontal_distance ? vChunk<true, true> : vChunk<true, false>)
@@ -215,8 +225,8 @@ void computeNormalsInTarget(const RangeImage& image, const Eigen::Isometry3f& se
     for (int c0 = 0; c0 < cols; c0 += kChunk) {
       const int m = std::min(kChunk, cols - c0);
       const auto sums = [&](int k) {
-        hChunk(image.x.ptr<float>(k), image.y.ptr<float>(k), image.z.ptr<float>(k), image.range.ptr<float>(k), cols,
-               c0, m, h[k % 3]);
+        hChunk(image.x.ptr<float>(k), image.y.ptr<float>(k), image.z.ptr<float>(k), image.range.ptr<float>(k), cols, c0,
+               m, h[k % 3]);
       };
       int next = std::max(r_begin - 1, 0);  // the next image row whose sums are still to do
       for (int r = r_begin; r < r_end; ++r) {

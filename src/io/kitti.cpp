@@ -9,7 +9,6 @@
 
 #include "hfsd/pcl/pcd_check.h"  // readFileBytes
 
-
 namespace hfsd {
 namespace io {
 namespace {
@@ -54,8 +53,7 @@ std::vector<float> readKittiBin(const std::string& path) {
 
 void writeKittiBin(const std::string& path, const std::vector<float>& xyzi) {
   if (xyzi.size() % kKittiFloatsPerPoint != 0) {
-    throw DataError("KITTI scan '" + path + "': " + std::to_string(xyzi.size()) +
-                    " floats is not a multiple of 4");
+    throw DataError("KITTI scan '" + path + "': " + std::to_string(xyzi.size()) + " floats is not a multiple of 4");
   }
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw DataError("KITTI scan '" + path + "': cannot create: " + std::strerror(errno));
@@ -70,8 +68,10 @@ PackedPoints kittiPoints(const std::vector<float>& xyzi) {
   p.height = 1;
   p.point_step = kKittiFloatsPerPoint * sizeof(float);
   p.row_step = p.width * p.point_step;
-  p.fields = {{"x", 0, PackedPoints::FLOAT32, 1}, {"y", 4, PackedPoints::FLOAT32, 1},
-              {"z", 8, PackedPoints::FLOAT32, 1}, {"intensity", 12, PackedPoints::FLOAT32, 1}};
+  p.fields = {{"x", 0, PackedPoints::FLOAT32, 1},
+              {"y", 4, PackedPoints::FLOAT32, 1},
+              {"z", 8, PackedPoints::FLOAT32, 1},
+              {"intensity", 12, PackedPoints::FLOAT32, 1}};
   p.bytes.resize(n * p.point_step);
   if (!p.bytes.empty()) std::memcpy(p.bytes.data(), xyzi.data(), p.bytes.size());
   return p;

@@ -73,7 +73,7 @@ PackedPoints parsePcd(const std::uint8_t* data, std::size_t size, const std::str
   if (rc != 0 || blob.data.size() != layout.points() * layout.point_step) {
     throw DataError("PCD '" + name + "': " +
                     (layout.data == PcdLayout::Data::BinaryCompressed ? "corrupt LZF data (PCL cannot decompress it)"
-                                                                       : "PCL cannot read the data"));
+                                                                      : "PCL cannot read the data"));
   }
   PackedPoints p;
   p.width = blob.width;

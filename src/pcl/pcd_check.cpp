@@ -79,8 +79,8 @@ bool valueFits(std::string_view t, std::uint8_t datatype) {
   const bool is_signed = datatype == 1 || datatype == 3 || datatype == 5;
   if (negative && !is_signed) return false;
   const int bits = datatype <= 2 ? 8 : datatype <= 4 ? 16 : 32;
-  const std::uint64_t max = is_signed ? (std::uint64_t{1} << (bits - 1)) - (negative ? 0 : 1)
-                                      : (std::uint64_t{1} << bits) - 1;
+  const std::uint64_t max =
+      is_signed ? (std::uint64_t{1} << (bits - 1)) - (negative ? 0 : 1) : (std::uint64_t{1} << bits) - 1;
   std::uint64_t v = 0;
   return unsignedValue(negative ? t.substr(1) : t, max, v);
 }
@@ -88,9 +88,12 @@ bool valueFits(std::string_view t, std::uint8_t datatype) {
 // PCL's code for a SIZE and TYPE (FLOAT32, INT8, ...); 0 for a pair this reader refuses.
 std::uint8_t datatypeOf(std::uint64_t size, char type) {
   switch (type) {
-    case 'F': case 'f': return size == 4 ? 7 : size == 8 ? 8 : 0;
-    case 'I': case 'i': return size == 1 ? 1 : size == 2 ? 3 : size == 4 ? 5 : 0;
-    case 'U': case 'u': return size == 1 ? 2 : size == 2 ? 4 : size == 4 ? 6 : 0;
+    case 'F':
+    case 'f': return size == 4 ? 7 : size == 8 ? 8 : 0;
+    case 'I':
+    case 'i': return size == 1 ? 1 : size == 2 ? 3 : size == 4 ? 5 : 0;
+    case 'U':
+    case 'u': return size == 1 ? 2 : size == 2 ? 4 : size == 4 ? 6 : 0;
     default: return 0;
   }
 }
@@ -99,7 +102,7 @@ std::uint8_t datatypeOf(std::uint64_t size, char type) {
 enum Keyword { kNone, kFields, kSize, kType, kCount, kWidth, kHeight, kViewpoint, kPoints, kData };
 Keyword keywordOf(std::string_view t) {
   static const std::pair<const char*, Keyword> table[] = {
-      {"FIELDS", kFields}, {"SIZE", kSize},   {"TYPE", kType},           {"COUNT", kCount}, {"WIDTH", kWidth},
+      {"FIELDS", kFields}, {"SIZE", kSize},           {"TYPE", kType},     {"COUNT", kCount}, {"WIDTH", kWidth},
       {"HEIGHT", kHeight}, {"VIEWPOINT", kViewpoint}, {"POINTS", kPoints}, {"DATA", kData}};
   for (const auto& [name, k] : table) {
     if (t == name) return k;
@@ -173,8 +176,7 @@ std::string headerLine(Keyword k, const std::vector<std::string_view>& t, std::s
         const std::uint8_t d = t[i].size() == 1 ? datatypeOf(h.sizes[i - 1], t[i][0]) : 0;
         if (d == 0) {
           return lineProblem(line, "field " + shown(l.fields[i - 1].name) + ": TYPE " + shown(t[i]) + " with SIZE " +
-                                       std::to_string(h.sizes[i - 1]) +
-                                       " is not supported (F 4, F 8, I or U 1, 2, 4)");
+                                       std::to_string(h.sizes[i - 1]) + " is not supported (F 4, F 8, I or U 1, 2, 4)");
         }
         l.fields[i - 1].datatype = d;
         l.fields[i - 1].size = static_cast<std::uint32_t>(h.sizes[i - 1]);
@@ -184,8 +186,8 @@ std::string headerLine(Keyword k, const std::vector<std::string_view>& t, std::s
       if (std::string p = perField("COUNT"); !p.empty()) return p;
       for (std::size_t i = 1; i <= n; ++i) {
         if (!unsignedValue(t[i], kPcdMaxPointStep, v) || v == 0) {
-          return lineProblem(line, "COUNT " + shown(t[i]) + " is not an integer in [1, " +
-                                       std::to_string(kPcdMaxPointStep) + "]");
+          return lineProblem(
+              line, "COUNT " + shown(t[i]) + " is not an integer in [1, " + std::to_string(kPcdMaxPointStep) + "]");
         }
         l.fields[i - 1].count = static_cast<std::uint32_t>(v);
       }
@@ -209,13 +211,16 @@ std::string headerLine(Keyword k, const std::vector<std::string_view>& t, std::s
       return ok ? "" : lineProblem(line, "VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)");
     }
     case kData:
-      if (n == 1 && t[1] == "ascii") l.data = Data::Ascii;
-      else if (n == 1 && t[1] == "binary") l.data = Data::Binary;
-      else if (n == 1 && t[1] == "binary_compressed") l.data = Data::BinaryCompressed;
-      else return lineProblem(line, "DATA must be ascii, binary or binary_compressed");
+      if (n == 1 && t[1] == "ascii")
+        l.data = Data::Ascii;
+      else if (n == 1 && t[1] == "binary")
+        l.data = Data::Binary;
+      else if (n == 1 && t[1] == "binary_compressed")
+        l.data = Data::BinaryCompressed;
+      else
+        return lineProblem(line, "DATA must be ascii, binary or binary_compressed");
       return "";
-    case kNone:
-      break;
+    case kNone: break;
   }
   return "";
 }
@@ -235,10 +240,12 @@ std::string parseHeader(Lines& lines, Header& h) {
                                  : lineProblem(lines.number(), "unknown keyword " + shown(t[0]));
     }
     if (k <= last) {
-      return lineProblem(lines.number(), std::string(t[0]) + (k == last ? " given twice" : " out of order") +
-                                             " (expected FIELDS SIZE TYPE [COUNT] [WIDTH] [HEIGHT] [VIEWPOINT] POINTS DATA)");
+      return lineProblem(lines.number(),
+                         std::string(t[0]) + (k == last ? " given twice" : " out of order") +
+                             " (expected FIELDS SIZE TYPE [COUNT] [WIDTH] [HEIGHT] [VIEWPOINT] POINTS DATA)");
     }
-    if (k > kFields && h.layout.fields.empty()) return lineProblem(lines.number(), std::string(t[0]) + " before FIELDS");
+    if (k > kFields && h.layout.fields.empty())
+      return lineProblem(lines.number(), std::string(t[0]) + " before FIELDS");
     if (k >= kType && h.sizes.empty()) return "no SIZE line before " + std::string(t[0]);
     if (k > kType && h.layout.fields[0].datatype == 0) return "no TYPE line before " + std::string(t[0]);
     if (k == kData && last != kPoints) return "no POINTS line";
@@ -264,7 +271,8 @@ std::string pclReadsOn(Lines lines) {
     const std::string_view word = line.substr(i);
     if (word.empty()) return "";
     if (word[0] == '#' || word.rfind("VERSION", 0) == 0) continue;
-    for (const char* k : {"FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"}) {
+    for (const char* k :
+         {"FIELDS", "COLUMNS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"}) {
       if (word.rfind(k, 0) == 0) return "the data after the DATA line reads as a header line to PCL";
     }
     return "";
@@ -319,9 +327,8 @@ std::string binaryBody(const std::uint8_t* data, std::size_t size, const PcdLayo
            std::to_string(left - 8);
   }
   if (uncompressed != bytes) {
-    return "binary_compressed data of " + std::to_string(uncompressed) + " bytes, but " +
-           std::to_string(l.points()) + " points of " + std::to_string(l.point_step) + " bytes are " +
-           std::to_string(bytes);
+    return "binary_compressed data of " + std::to_string(uncompressed) + " bytes, but " + std::to_string(l.points()) +
+           " points of " + std::to_string(l.point_step) + " bytes are " + std::to_string(bytes);
   }
   if (uncompressed > kLzfMaxExpansion * compressed) {
     return std::to_string(compressed) + " compressed bytes cannot hold " + std::to_string(uncompressed) +
@@ -361,8 +368,7 @@ std::string checkPcd(const std::uint8_t* data, std::size_t size, PcdLayout* layo
            std::to_string(h.points);
   }
   if (static_cast<std::uint64_t>(l.width) * l.point_step > std::numeric_limits<std::uint32_t>::max()) {
-    return "a row of " + std::to_string(l.width) + " points of " + std::to_string(l.point_step) +
-           " bytes exceeds 4 GB";
+    return "a row of " + std::to_string(l.width) + " points of " + std::to_string(l.point_step) + " bytes exceeds 4 GB";
   }
   const std::uint64_t bytes = h.points * l.point_step;
   Lines body = lines;

@@ -111,7 +111,7 @@ struct Input {
   bool f64 = false, swapped = false;
   std::uint32_t height = 1, width = 0, channels = 3;
   py::ssize_t s_row = 0, s_point = 0, s_field = 0;  // byte strides
-  std::vector<py::ssize_t> point_shape;              // shape of the per-point outputs
+  std::vector<py::ssize_t> point_shape;             // shape of the per-point outputs
 };
 
 Input analyse(const py::object& points, const py::object& organized_shape) {
@@ -152,11 +152,12 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
       try {
         hw = organized_shape.cast<std::vector<py::ssize_t>>();
       } catch (const py::cast_error&) {
-        throw py::type_error("organized_shape: expected a pair of ints (H, W), got " + py::repr(organized_shape).cast<std::string>());
+        throw py::type_error("organized_shape: expected a pair of ints (H, W), got " +
+                             py::repr(organized_shape).cast<std::string>());
       }
       if (hw.size() != 2 || hw[0] <= 0 || hw[1] <= 0 || hw[0] * hw[1] != n) {
-        throw py::value_error("organized_shape " + py::repr(organized_shape).cast<std::string>() +
-                              " does not fit " + std::to_string(n) + " points (H * W must equal N)");
+        throw py::value_error("organized_shape " + py::repr(organized_shape).cast<std::string>() + " does not fit " +
+                              std::to_string(n) + " points (H * W must equal N)");
       }
       in.height = static_cast<std::uint32_t>(hw[0]);
       in.width = static_cast<std::uint32_t>(hw[1]);
@@ -165,7 +166,8 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
   } else if (a.ndim() == 3) {
     const py::ssize_t c = a.shape(2);
     if (c != 3 && c != 4) {
-      throw py::value_error("points: expected shape (H, W, 3) or (H, W, 4) (x, y, z[, intensity]), got " + shapeText(a));
+      throw py::value_error("points: expected shape (H, W, 3) or (H, W, 4) (x, y, z[, intensity]), got " +
+                            shapeText(a));
     }
     if (!organized_shape.is_none()) {
       throw py::value_error("organized_shape is for (N, 3|4) arrays; an (H, W, 3|4) array is organized already");
@@ -181,8 +183,10 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
     throw py::value_error("points: expected shape (N, 3|4) or (H, W, 3|4), got " + shapeText(a));
   }
   if (a.size() == 0) throw py::value_error("points: empty array " + shapeText(a));
-  if (static_cast<std::uint64_t>(in.height) * in.width > static_cast<std::uint64_t>(std::numeric_limits<std::int32_t>::max()) ||
-      a.shape(0) > std::numeric_limits<std::int32_t>::max() || (a.ndim() == 3 && a.shape(1) > std::numeric_limits<std::int32_t>::max())) {
+  if (static_cast<std::uint64_t>(in.height) * in.width >
+          static_cast<std::uint64_t>(std::numeric_limits<std::int32_t>::max()) ||
+      a.shape(0) > std::numeric_limits<std::int32_t>::max() ||
+      (a.ndim() == 3 && a.shape(1) > std::numeric_limits<std::int32_t>::max())) {
     throw py::value_error("points: " + shapeText(a) + " holds more points than a range image can index");
   }
 
@@ -243,7 +247,8 @@ void copyPacked(const Input& in, std::vector<float>& buf) {
   float* dst = buf.data();
   for (std::uint32_t r = 0; r < in.height; ++r) {
     for (std::uint32_t c = 0; c < in.width; ++c) {
-      const std::uint8_t* p = in.data + static_cast<py::ssize_t>(r) * in.s_row + static_cast<py::ssize_t>(c) * in.s_point;
+      const std::uint8_t* p =
+          in.data + static_cast<py::ssize_t>(r) * in.s_row + static_cast<py::ssize_t>(c) * in.s_point;
       for (std::uint32_t k = 0; k < in.channels; ++k, ++dst) {
         std::uint8_t b[8];
         const std::size_t size = in.f64 ? 8 : 4;
@@ -303,9 +308,9 @@ double shortest(float v) {
 }
 
 struct PyGrid {
-  py::array data;  // int8 (height, width): -1 unknown, 0 free, 100 occupied, terrain cost
+  py::array data;           // int8 (height, width): -1 unknown, 0 free, 100 occupied, terrain cost
   double resolution = 0.0;  // the float32 cell size as its shortest decimal (0.1, not 0.10000000149)
-  py::tuple origin;  // (x, y) of cell (0, 0)'s corner in the base frame
+  py::tuple origin;         // (x, y) of cell (0, 0)'s corner in the base frame
   int width = 0, height = 0;
 };
 
@@ -449,12 +454,14 @@ class Detector {
   static void apply(ParamSet& set, const std::string& name, const py::handle& value) {
     const ParamSpec* s = findParam(name);
     if (!s && (nodeletParamTable().find(name) != nullptr || fusionParamTable().find(name) != nullptr)) {
-      throw py::type_error("'" + name + "' is a setting of the ROS nodelet's own (frames, queues, tf), not of the detector");
+      throw py::type_error("'" + name +
+                           "' is a setting of the ROS nodelet's own (frames, queues, tf), not of the detector");
     }
     if (s && !usable(*s)) {
       throw py::type_error("'" + name + "' is a setting of the ROS nodelet's " +
-                           (std::string(s->group) == "clusters" ? "obstacle clusters, which the Python module does not compute"
-                                                                : "own (frames, queues, tf), not of the detector"));
+                           (std::string(s->group) == "clusters"
+                                ? "obstacle clusters, which the Python module does not compute"
+                                : "own (frames, queues, tf), not of the detector"));
     }
     if (!s) {
       const std::vector<std::string> names = usableNames();
@@ -506,7 +513,8 @@ class Detector {
         }
         const std::uint8_t* p = view.point(row, c);
         const double z = zrow.dot(Eigen::Vector3d(readFieldDouble(p, view.x), readFieldDouble(p, view.y),
-                                                  readFieldDouble(p, view.z))) + tz;
+                                                  readFieldDouble(p, view.z))) +
+                         tz;
         out[i] = static_cast<float>(z - local_ground_[static_cast<std::size_t>(px)]);
       }
     }
@@ -540,19 +548,48 @@ py::array packedToArray(const io::PackedPoints& p, const std::string& path) {
   float* dst = a.mutable_data();
   const auto read = [](const std::uint8_t* q, std::uint8_t type) -> float {
     switch (type) {
-      case io::PackedPoints::INT8: { std::int8_t v; std::memcpy(&v, q, 1); return v; }
+      case io::PackedPoints::INT8: {
+        std::int8_t v;
+        std::memcpy(&v, q, 1);
+        return v;
+      }
       case io::PackedPoints::UINT8: return *q;
-      case io::PackedPoints::INT16: { std::int16_t v; std::memcpy(&v, q, 2); return v; }
-      case io::PackedPoints::UINT16: { std::uint16_t v; std::memcpy(&v, q, 2); return v; }
-      case io::PackedPoints::INT32: { std::int32_t v; std::memcpy(&v, q, 4); return static_cast<float>(v); }
-      case io::PackedPoints::UINT32: { std::uint32_t v; std::memcpy(&v, q, 4); return static_cast<float>(v); }
-      case io::PackedPoints::FLOAT64: { double v; std::memcpy(&v, q, 8); return static_cast<float>(v); }
-      default: { float v; std::memcpy(&v, q, 4); return v; }
+      case io::PackedPoints::INT16: {
+        std::int16_t v;
+        std::memcpy(&v, q, 2);
+        return v;
+      }
+      case io::PackedPoints::UINT16: {
+        std::uint16_t v;
+        std::memcpy(&v, q, 2);
+        return v;
+      }
+      case io::PackedPoints::INT32: {
+        std::int32_t v;
+        std::memcpy(&v, q, 4);
+        return static_cast<float>(v);
+      }
+      case io::PackedPoints::UINT32: {
+        std::uint32_t v;
+        std::memcpy(&v, q, 4);
+        return static_cast<float>(v);
+      }
+      case io::PackedPoints::FLOAT64: {
+        double v;
+        std::memcpy(&v, q, 8);
+        return static_cast<float>(v);
+      }
+      default: {
+        float v;
+        std::memcpy(&v, q, 4);
+        return v;
+      }
     }
   };
   for (std::uint32_t r = 0; r < p.height; ++r) {
     for (std::uint32_t c = 0; c < p.width; ++c) {
-      const std::uint8_t* q = p.bytes.data() + static_cast<std::size_t>(r) * p.row_step + static_cast<std::size_t>(c) * p.point_step;
+      const std::uint8_t* q =
+          p.bytes.data() + static_cast<std::size_t>(r) * p.row_step + static_cast<std::size_t>(c) * p.point_step;
       for (std::size_t k = 0; k < channels; ++k) *dst++ = read(q + f[k]->offset, f[k]->datatype);
     }
   }
@@ -643,8 +680,9 @@ PYBIND11_MODULE(_hfsd, m) {
       });
 
   py::class_<PyResult>(m, "Result", "What Detector.detect() found in one cloud (arrays in the input's point order).")
-      .def_readonly("labels", &PyResult::labels,
-                    "uint8 per point, shape (N,) or (H, W): 0 invalid, 1 ground (paved), 2 obstacle, 3 ground (terrain)")
+      .def_readonly(
+          "labels", &PyResult::labels,
+          "uint8 per point, shape (N,) or (H, W): 0 invalid, 1 ground (paved), 2 obstacle, 3 ground (terrain)")
       .def_readonly("ground", &PyResult::ground, "bool per point: labels 1 and 3")
       .def_readonly("obstacle", &PyResult::obstacle, "bool per point: label 2")
       .def_readonly("drivable", &PyResult::drivable, "bool per point: label 1 (ground without its terrain)")
@@ -705,8 +743,7 @@ PYBIND11_MODULE(_hfsd, m) {
       },
       py::arg("path"), "A KITTI .bin scan as a float32 (N, 4) array (x, y, z, remission). OSError on a bad file.");
   m.def(
-      "read_pcd",
-      [](const std::string& path) { return packedToArray(io::readPcd(path), path); }, py::arg("path"),
+      "read_pcd", [](const std::string& path) { return packedToArray(io::readPcd(path), path); }, py::arg("path"),
       "A PCD file as float32 (N, 3|4), or (H, W, 3|4) when organized: x, y, z[, intensity].\n"
       "OSError on a file that is missing or not a PCD PCL can read as declared.");
 }

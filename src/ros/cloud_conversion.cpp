@@ -94,8 +94,7 @@ std::string parseFields(const sensor_msgs::PointCloud2& msg, CloudView& view) {
       return s.str();
     }
     // The beam index (velodyne_pointcloud, Hesai, Ouster drivers): the first "ring" field.
-    if (f.name == "ring" && f.count == 1 && !view.ring.present &&
-        fieldTypeOfDatatype(f.datatype, view.ring.type)) {
+    if (f.name == "ring" && f.count == 1 && !view.ring.present && fieldTypeOfDatatype(f.datatype, view.ring.type)) {
       view.ring.offset = f.offset;
       view.ring.present = true;
     }
@@ -239,7 +238,11 @@ HFSD_AVX2_TARGET std::size_t mapEight(std::uint8_t* q, std::size_t count, const 
 class PointMapper {
  public:
   PointMapper(const CloudView& view, const Eigen::Isometry3d& T)
-      : view_(view), R_(T.linear()), t_(T.translation()), Rf_(R_.cast<float>()), tf_(t_.cast<float>()),
+      : view_(view),
+        R_(T.linear()),
+        t_(T.translation()),
+        Rf_(R_.cast<float>()),
+        tf_(t_.cast<float>()),
         packed_(view.x.type == FieldType::Float32 && view.y.type == FieldType::Float32 &&
                 view.z.type == FieldType::Float32 && view.y.offset == view.x.offset + 4 &&
                 view.z.offset == view.x.offset + 8) {}

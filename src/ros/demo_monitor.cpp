@@ -136,7 +136,9 @@ class Monitor {
         const std::int8_t v = grid.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(w) + ix];
         const int k = v < 0 ? 0 : v >= 50 ? 2 : 1;
         ++n[k];
-        const cv::Scalar colour = k == 0 ? cv::Scalar(45, 45, 45) : k == 1 ? cv::Scalar(200, 200, 200) : cv::Scalar(0, 0, 220);
+        const cv::Scalar colour = k == 0   ? cv::Scalar(45, 45, 45)
+                                  : k == 1 ? cv::Scalar(200, 200, 200)
+                                           : cv::Scalar(0, 0, 220);
         cv::rectangle(img, cv::Rect((h - 1 - iy) * kPx, (w - 1 - ix) * kPx, kPx, kPx), colour, cv::FILLED);
       }
     }
@@ -156,14 +158,16 @@ class Monitor {
     cv::circle(img, vehicle, 6, cv::Scalar(255, 128, 0), 2);
     cv::line(img, vehicle, vehicle - cv::Point(0, 18), cv::Scalar(255, 128, 0), 2);
     char text[240];
-    std::snprintf(text, sizeof text, "%s  free_space_grid %dx%d at %.2f m in %s: free %zu, occupied %zu, unknown %zu; %zu boxes",
+    std::snprintf(text, sizeof text,
+                  "%s  free_space_grid %dx%d at %.2f m in %s: free %zu, occupied %zu, unknown %zu; %zu boxes",
                   prefix_.c_str(), w, h, res, grid.header.frame_id.c_str(), n[1], n[2], n[0], boxes);
     cv::putText(img, text, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     const std::string file = out_dir_ + "/" + prefix_ + "_grid.png";
     if (!cv::imwrite(file, img)) throw std::runtime_error("cannot write " + file);
     if (!grid_written_) {
-      std::printf("monitor %s: free_space_grid %dx%d, %zu free, %zu occupied, %zu unknown cells, %zu cluster boxes -> %s\n",
-                  prefix_.c_str(), w, h, n[1], n[2], n[0], boxes, file.c_str());
+      std::printf(
+          "monitor %s: free_space_grid %dx%d, %zu free, %zu occupied, %zu unknown cells, %zu cluster boxes -> %s\n",
+          prefix_.c_str(), w, h, n[1], n[2], n[0], boxes, file.c_str());
       std::fflush(stdout);
       grid_written_ = true;
     }
@@ -221,7 +225,8 @@ class Monitor {
     cv::circle(img, centre, 6, cv::Scalar(255, 255, 255), 2);
     cv::line(img, centre, centre - cv::Point(0, 18), cv::Scalar(255, 255, 255), 2);
     char text[200];
-    std::snprintf(text, sizeof text, "%s  ground %zu (green)  obstacles %zu (red)  frame %s  grid 5 m  z > %.1f m not drawn",
+    std::snprintf(text, sizeof text,
+                  "%s  ground %zu (green)  obstacles %zu (red)  frame %s  grid 5 m  z > %.1f m not drawn",
                   prefix_.c_str(), n_ground, n_obstacles, ground.header.frame_id.c_str(), max_z_);
     cv::putText(img, text, {10, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
 
@@ -234,8 +239,7 @@ class Monitor {
     const double share = total ? 100.0 * static_cast<double>(n_ground) / static_cast<double>(total) : 0.0;
     ground_share_sum_ += share;
     std::printf("monitor %s #%d: ground %zu (%.1f %%), obstacles %zu, frame %s -> %s\n", prefix_.c_str(), seen_,
-                n_ground, share,
-                n_obstacles, ground.header.frame_id.c_str(), file.c_str());
+                n_ground, share, n_obstacles, ground.header.frame_id.c_str(), file.c_str());
     std::fflush(stdout);
   }
 
@@ -255,7 +259,6 @@ class Monitor {
   ros::WallTime last_;
   std::string failure_;  // guarded by mutex_
 };
-
 
 const char* const kUsage =
     "usage: hfsd_demo_monitor [_name:=value ...]   (rosrun hfsd hfsd_demo_monitor, or a launch file node)\n"
@@ -283,8 +286,10 @@ void endLaunch() {
   std::ifstream in("/proc/" + std::to_string(parent) + "/cmdline");
   std::string cmdline((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (cmdline.find("roslaunch") == std::string::npos) {
-    std::fprintf(stderr, "hfsd_demo_monitor: warning: end_launch: the parent process (%d) is not roslaunch; "
-                         "the launch goes on\n", static_cast<int>(parent));
+    std::fprintf(stderr,
+                 "hfsd_demo_monitor: warning: end_launch: the parent process (%d) is not roslaunch; "
+                 "the launch goes on\n",
+                 static_cast<int>(parent));
     return;
   }
   ::kill(parent, SIGINT);
@@ -318,7 +323,8 @@ int main(int argc, char** argv) {
         std::fputs(kUsage, stdout);
         return 0;
       }
-      std::fprintf(stderr, "hfsd_demo_monitor: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(), kUsage);
+      std::fprintf(stderr, "hfsd_demo_monitor: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument",
+                   a.c_str(), kUsage);
       return 2;
     }
     return run();

@@ -29,8 +29,8 @@ FreeSpaceGrid fromGridMsg(const nav_msgs::OccupancyGrid& msg, Eigen::Isometry3f&
   }
   const std::size_t cells = static_cast<std::size_t>(msg.info.width) * msg.info.height;
   if (msg.data.size() != cells) {
-    throw InvalidInput("grid data holds " + std::to_string(msg.data.size()) + " cells, width x height = " +
-                       std::to_string(cells));
+    throw InvalidInput("grid data holds " + std::to_string(msg.data.size()) +
+                       " cells, width x height = " + std::to_string(cells));
   }
   FreeSpaceGrid g;
   g.width = static_cast<int>(msg.info.width);
@@ -58,12 +58,30 @@ std_msgs::ColorRGBA colourOf(std::uint32_t id) {
   const float x = 1.0F - std::abs(std::fmod(h, 2.0F) - 1.0F);
   float r = 0.0F, g = 0.0F, b = 0.0F;
   switch (static_cast<int>(h)) {
-    case 0: r = 1.0F; g = x; break;
-    case 1: r = x; g = 1.0F; break;
-    case 2: g = 1.0F; b = x; break;
-    case 3: g = x; b = 1.0F; break;
-    case 4: r = x; b = 1.0F; break;
-    default: r = 1.0F; b = x; break;
+    case 0:
+      r = 1.0F;
+      g = x;
+      break;
+    case 1:
+      r = x;
+      g = 1.0F;
+      break;
+    case 2:
+      g = 1.0F;
+      b = x;
+      break;
+    case 3:
+      g = x;
+      b = 1.0F;
+      break;
+    case 4:
+      r = x;
+      b = 1.0F;
+      break;
+    default:
+      r = 1.0F;
+      b = x;
+      break;
   }
   std_msgs::ColorRGBA c;
   c.r = r;
@@ -134,9 +152,9 @@ void dropEdgeCloud(const std::vector<DropEdge>& edges, const Result& result, con
   out.data.resize(edges.size() * 16);
   for (const DropEdge& e : edges) {
     if (e.row < 0 || e.col < 0 || e.row >= img.rows() || e.col >= img.cols()) continue;
-    const Eigen::Vector3f p = sensor_to_frame * Eigen::Vector3f(img.x.at<float>(e.row, e.col),
-                                                                img.y.at<float>(e.row, e.col),
-                                                                img.z.at<float>(e.row, e.col));
+    const Eigen::Vector3f p =
+        sensor_to_frame *
+        Eigen::Vector3f(img.x.at<float>(e.row, e.col), img.y.at<float>(e.row, e.col), img.z.at<float>(e.row, e.col));
     if (!p.allFinite()) continue;
     const float v[4] = {p.x(), p.y(), p.z(), e.depth};
     std::memcpy(out.data.data() + 16 * n, v, 16);

@@ -71,8 +71,9 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     max_age_ = p.max_age;
     const int tf_queue_size = p.tf_queue_size;
     if (pnh_->hasParam("tf_timeout")) {
-      NODELET_WARN("~tf_timeout is not used: a grid waits in its input's tf queue (tf_queue_size) until its "
-                   "transforms come");
+      NODELET_WARN(
+          "~tf_timeout is not used: a grid waits in its input's tf queue (tf_queue_size) until its "
+          "transforms come");
     }
     params_.resolution = p.grid.resolution;
     params_.size = p.grid.size;
@@ -189,9 +190,8 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
     }
     try {  // no waiting: the tf queue released the grid once its transforms were there
       out = tf2::transformToEigen(
-          fixed_frame_.empty()
-              ? tf_buffer_->lookupTransform(target, src, source_stamp)
-              : tf_buffer_->lookupTransform(target, target_stamp, src, source_stamp, fixed_frame_));
+          fixed_frame_.empty() ? tf_buffer_->lookupTransform(target, src, source_stamp)
+                               : tf_buffer_->lookupTransform(target, target_stamp, src, source_stamp, fixed_frame_));
       return true;
     } catch (const tf2::TransformException& e) {
       if (throttle()) {
@@ -221,7 +221,7 @@ class GridFusionNodelet : public nodelet_topic_tools::NodeletLazy {
 
   std::mutex subs_mutex_;  // subs_
   std::vector<ros::Subscriber> subs_;
-  std::mutex mutex_;  // everything below
+  std::mutex mutex_;                                     // everything below
   std::vector<nav_msgs::OccupancyGridConstPtr> latest_;  // per input
   FreeSpaceGrid fused_;
   ros::Publisher pub_;

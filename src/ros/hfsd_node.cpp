@@ -59,8 +59,9 @@ int main(int argc, char** argv) {
   ros::removeROSArgs(argc, argv, args);
   for (std::size_t i = 1; i < args.size(); ++i) nodelet_argv.push_back(args[i]);
   if (!loader.load(ros::this_node::getName(), "hfsd/FreeSpaceNodelet", remappings, nodelet_argv)) {
-    std::fprintf(stderr, "hfsd_node: cannot load hfsd/FreeSpaceNodelet (is the package's devel or install "
-                         "space sourced?)\n");
+    std::fprintf(stderr,
+                 "hfsd_node: cannot load hfsd/FreeSpaceNodelet (is the package's devel or install "
+                 "space sourced?)\n");
     return 1;
   }
   ros::spin();

@@ -34,8 +34,9 @@ class LabelView {
       ROS_WARN("hfsd_label_view: max_aspect %g is not >= 1, using 4", max_aspect_);
       max_aspect_ = 4.0;
     }
-    pub_ = nh.advertise<sensor_msgs::Image>("image_tall", 1, [this](const ros::SingleSubscriberPublisher&) { update(); },
-                                            [this](const ros::SingleSubscriberPublisher&) { update(); });
+    pub_ = nh.advertise<sensor_msgs::Image>(
+        "image_tall", 1, [this](const ros::SingleSubscriberPublisher&) { update(); },
+        [this](const ros::SingleSubscriberPublisher&) { update(); });
   }
 
  private:
@@ -90,7 +91,8 @@ int main(int argc, char** argv) {
       std::fputs(kUsage, stdout);
       return 0;
     }
-    std::fprintf(stderr, "hfsd_label_view: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(), kUsage);
+    std::fprintf(stderr, "hfsd_label_view: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument",
+                 a.c_str(), kUsage);
     return 2;
   }
   ros::NodeHandle nh, pnh("~");

@@ -49,8 +49,9 @@ int main(int argc, char** argv) {
   const std::string service = nh.resolveName(manager) + "/load_nodelet";
   if (ros::service::waitForService(service, ros::Duration(timeout))) return 0;
   if (!ros::ok()) return 0;  // shut down while waiting: nothing to say
-  ROS_ERROR("no nodelet manager '%s': its service %s did not appear within %g s. Start the manager, or "
-            "leave manager:=own for hfsd.launch to start one; the nodelet loader keeps waiting for it.",
-            nh.resolveName(manager).c_str(), service.c_str(), timeout);
+  ROS_ERROR(
+      "no nodelet manager '%s': its service %s did not appear within %g s. Start the manager, or "
+      "leave manager:=own for hfsd.launch to start one; the nodelet loader keeps waiting for it.",
+      nh.resolveName(manager).c_str(), service.c_str(), timeout);
   return 1;
 }

@@ -85,8 +85,8 @@ Set checkPrivateParams(ros::NodeHandle& pnh, const ParamTable<Set>& table,
       set = defaults;
       break;
     }
-    error("refused parameter ~" + std::string(culprit->name) + ": " + table.get(set, culprit->name) + " (" +
-          problem + "); using the default " + table.get(defaults, culprit->name));
+    error("refused parameter ~" + std::string(culprit->name) + ": " + table.get(set, culprit->name) + " (" + problem +
+          "); using the default " + table.get(defaults, culprit->name));
     table.set(set, culprit->name, table.get(defaults, culprit->name));
   }
   for (const ParamSpec* s : present) writePrivateParam(pnh, *s, table.get(set, s->name));

@@ -12,17 +12,14 @@ std::string tfDropText(const TfDropped& d, int tf_queue_size) {
     case TfDrop::QueueFull:
       return "the tf queue is full (tf_queue_size " + std::to_string(tf_queue_size) +
              " clouds wait for their transforms): the oldest one is dropped";
-    case TfDrop::TimeJumpedBack:
-      return "ros::Time jumped back while the cloud waited for it";
+    case TfDrop::TimeJumpedBack: return "ros::Time jumped back while the cloud waited for it";
     case TfDrop::Timeout: {
       char waited[64];
       std::snprintf(waited, sizeof waited, "not there within tf_timeout %g s", d.timeout);
       return std::string(waited) + (d.tf_error.empty() ? "" : " (" + d.tf_error + ")");
     }
-    case TfDrop::EmptyFrameId:
-      return "its header.frame_id is empty";
-    case TfDrop::OlderThanTf:
-      break;
+    case TfDrop::EmptyFrameId: return "its header.frame_id is empty";
+    case TfDrop::OlderThanTf: break;
   }
   return "its stamp is older than the transforms tf keeps";
 }

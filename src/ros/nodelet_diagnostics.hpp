@@ -87,8 +87,8 @@ class NodeletDiagnostics {
 class DiagnosticsUpdater {
  public:
   using Task = std::function<void(diagnostic_updater::DiagnosticStatusWrapper&)>;
-  void start(ros::NodeHandle& nh, ros::NodeHandle& pnh, const std::string& node_name,
-             const std::string& hardware_id, const std::string& name, Task task);
+  void start(ros::NodeHandle& nh, ros::NodeHandle& pnh, const std::string& node_name, const std::string& hardware_id,
+             const std::string& name, Task task);
   /// Stops the timer (waits for an update running).
   void stop() { timer_.stop(); }
 

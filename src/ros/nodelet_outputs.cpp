@@ -86,7 +86,8 @@ void buildLabelled(const sensor_msgs::PointCloud2& in, const CloudView& view, co
 
   std::uint8_t* dst = out.data.data();
   for (std::uint32_t r = 0; r < view.height; ++r) {
-    for (std::uint32_t c = 0; c < view.width; ++c, dst += out.point_step) std::memcpy(dst, view.point(r, c), view.point_step);
+    for (std::uint32_t c = 0; c < view.width; ++c, dst += out.point_step)
+      std::memcpy(dst, view.point(r, c), view.point_step);
   }
 
   const Eigen::Vector3d zrow = sensor_to_target.linear().row(2).transpose();
@@ -105,16 +106,16 @@ void buildLabelled(const sensor_msgs::PointCloud2& in, const CloudView& view, co
       }
       const std::uint8_t* p = view.point(r, c);
       const double z = zrow.dot(Eigen::Vector3d(readFieldDouble(p, view.x), readFieldDouble(p, view.y),
-                                                readFieldDouble(p, view.z))) + tz;
+                                                readFieldDouble(p, view.z))) +
+                       tz;
       *height = static_cast<float>(z - local_ground[static_cast<std::size_t>(px)]);
     }
   }
 }
 
-Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
-                     const Settings& s, const Eigen::Isometry3d& sensor_to_target,
-                     const std::optional<Eigen::Isometry3d>& target_to_grid, const WantedOutputs& want,
-                     OutputBuilders& b) {
+Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result, const Settings& s,
+                     const Eigen::Isometry3d& sensor_to_target, const std::optional<Eigen::Isometry3d>& target_to_grid,
+                     const WantedOutputs& want, OutputBuilders& b) {
   Outputs out;
   OutputPools& pools = b.pools;
   // A message from the output's pool while wanted; the pool lets go of its messages otherwise.

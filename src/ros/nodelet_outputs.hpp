@@ -152,9 +152,8 @@ void buildLabelled(const sensor_msgs::PointCloud2& in, const CloudView& view, co
 /// edges (in target_frame) need `target_to_grid` (neither without it); ground/obstacles are in target_frame unless the
 /// settings say sensor. The messages come from `builders.pools`; an output not wanted lets its
 /// pool go. Throws hfsd::InvalidInput when the result does not match the cloud.
-Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result,
-                     const Settings& s, const Eigen::Isometry3d& sensor_to_target,
-                     const std::optional<Eigen::Isometry3d>& target_to_grid, const WantedOutputs& want,
-                     OutputBuilders& builders);
+Outputs buildOutputs(const sensor_msgs::PointCloud2& in, const CloudView& view, const Result& result, const Settings& s,
+                     const Eigen::Isometry3d& sensor_to_target, const std::optional<Eigen::Isometry3d>& target_to_grid,
+                     const WantedOutputs& want, OutputBuilders& builders);
 
 }  // namespace hfsd

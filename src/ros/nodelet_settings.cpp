@@ -2,9 +2,7 @@
 
 namespace hfsd {
 
-std::string stripSlash(const std::string& frame) {
-  return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
-}
+std::string stripSlash(const std::string& frame) { return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame; }
 
 Settings settingsFrom(const NodeletParams& set) {
   Settings s;

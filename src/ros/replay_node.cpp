@@ -69,12 +69,12 @@ std::vector<std::string> collectFiles(const std::string& path) {
   return files;
 }
 
-
 /// A KITTI velodyne .bin (float32 x, y, z, remission per point, unorganized) or a PCD file.
 bool loadFile(const std::string& path, sensor_msgs::PointCloud2& msg, std::string& error) {
   try {
     hfsd::ros_conversion::toCloudMsg(
-        hasExtension(path, ".pcd") ? hfsd::io::readPcd(path) : hfsd::io::kittiPoints(hfsd::io::readKittiBin(path)), msg);
+        hasExtension(path, ".pcd") ? hfsd::io::readPcd(path) : hfsd::io::kittiPoints(hfsd::io::readKittiBin(path)),
+        msg);
     return true;
   } catch (const hfsd::io::DataError& e) {
     error = e.what();
@@ -179,24 +179,26 @@ std::string usage() {
   char step[32];
   std::snprintf(step, sizeof step, "%g", static_cast<double>(hfsd::sim::kDefaultFrameStep));
   return std::string(
-    "usage: hfsd_replay [_name:=value ...]   (rosrun hfsd hfsd_replay, or a node in a launch file)\n"
-    "Publishes clouds on `points` at a fixed rate plus the static base_frame -> frame_id transform.\n"
-    "Private parameters:\n"
-    "  _path:=''        a .bin / .pcd file or a directory of them; empty: simulate a scene\n"
-    "  _scene:=hall     hall | yard | flat | dock | hall_pit | trail (simulation)\n"
-    "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16 | pandar64\n"
-    "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
-    "  _sim_frames:=1 _sim_step:=") + step + " _sim_noise:=0.01 _seed:=1\n"
-    "                   simulated clouds carry their ground truth (SemanticKITTI class, uint32)\n"
-    "                   in a field `gt_label`; files are published with the fields they have\n"
-    "  _rate:=10 _loop:=true _max_clouds:=0 _wait_for_subscriber:=true\n"
-    "  _frame_id:=lidar _base_frame:=base_link _publish_tf:=true\n"
-    "  _x:=0 _y:=0 _z:=1.8 _roll:=0 _pitch:=0 _yaw:=0   sensor pose in base_frame (m, rad);\n"
-    "                   _z defaults to 1.8 for simulated scenes (the simulated mount), 0 for files\n"
-    "With _wait_for_subscriber:=true it says so and waits until something subscribes to `points`.\n"
-    "Private parameters set with _name:= stay on the master after the run and apply to the next\n"
-    "one of the same node name (rosparam delete /hfsd_replay clears them).\n"
-    "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown option or argument.\n";
+             "usage: hfsd_replay [_name:=value ...]   (rosrun hfsd hfsd_replay, or a node in a launch file)\n"
+             "Publishes clouds on `points` at a fixed rate plus the static base_frame -> frame_id transform.\n"
+             "Private parameters:\n"
+             "  _path:=''        a .bin / .pcd file or a directory of them; empty: simulate a scene\n"
+             "  _scene:=hall     hall | yard | flat | dock | hall_pit | trail (simulation)\n"
+             "  _sim_sensor:=os0-128   hdl64 | os0-128 | os1-128 | os0-64 | vlp16 | pandar64\n"
+             "  _sim_layout:=ouster_ros48   xyz12 | kitti16 | ouster_pcd22 | ouster_ros48 | float64_xyz\n"
+             "  _sim_frames:=1 _sim_step:=") +
+         step +
+         " _sim_noise:=0.01 _seed:=1\n"
+         "                   simulated clouds carry their ground truth (SemanticKITTI class, uint32)\n"
+         "                   in a field `gt_label`; files are published with the fields they have\n"
+         "  _rate:=10 _loop:=true _max_clouds:=0 _wait_for_subscriber:=true\n"
+         "  _frame_id:=lidar _base_frame:=base_link _publish_tf:=true\n"
+         "  _x:=0 _y:=0 _z:=1.8 _roll:=0 _pitch:=0 _yaw:=0   sensor pose in base_frame (m, rad);\n"
+         "                   _z defaults to 1.8 for simulated scenes (the simulated mount), 0 for files\n"
+         "With _wait_for_subscriber:=true it says so and waits until something subscribes to `points`.\n"
+         "Private parameters set with _name:= stay on the master after the run and apply to the next\n"
+         "one of the same node name (rosparam delete /hfsd_replay clears them).\n"
+         "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown option or argument.\n";
 }
 
 /// A failure: one line on stderr (ROS may be shut down already, its log would not show).
@@ -265,7 +267,8 @@ int run() {
     const ros::WallTime t0 = ros::WallTime::now();
     auto sim = std::make_unique<SimSource>(scene, static_cast<std::uint32_t>(pnh.param("seed", 1)), sensor,
                                            pnh.param<std::string>("sim_layout", "ouster_ros48"), frames,
-                                           pnh.param("sim_step", static_cast<double>(hfsd::sim::kDefaultFrameStep)), pnh.param("sim_noise", 0.01), mount);
+                                           pnh.param("sim_step", static_cast<double>(hfsd::sim::kDefaultFrameStep)),
+                                           pnh.param("sim_noise", 0.01), mount);
     sensor_to_base = sim->sensorToBase().cast<double>();  // exactly the mount it simulated
     what = "simulated scene '" + scene + "' seen by " + sensor + " (" + std::to_string(sim->size()) +
            " cloud(s), made in " + std::to_string(static_cast<int>((ros::WallTime::now() - t0).toSec() * 1000)) +
@@ -279,8 +282,8 @@ int run() {
   ros::AsyncSpinner spinner(1);
   spinner.start();
 
-  ROS_INFO("hfsd_replay: %s on %s, frame '%s', %.1f Hz%s", what.c_str(), pub.getTopic().c_str(), frame_id.c_str(),
-           rate, loop ? ", looping" : "");
+  ROS_INFO("hfsd_replay: %s on %s, frame '%s', %.1f Hz%s", what.c_str(), pub.getTopic().c_str(), frame_id.c_str(), rate,
+           loop ? ", looping" : "");
   if (wait_for_subscriber && pub.getNumSubscribers() == 0) {
     ROS_INFO("hfsd_replay: waiting for a subscriber to %s before publishing (_wait_for_subscriber:=false: at once)",
              pub.getTopic().c_str());
@@ -290,8 +293,8 @@ int run() {
 
   ros::Rate r(rate);
   int published = 0;
-  std::size_t failures = 0;                              // in a row
-  std::vector<bool> reported(source->size(), false);     // files whose failure was logged
+  std::size_t failures = 0;                           // in a row
+  std::vector<bool> reported(source->size(), false);  // files whose failure was logged
   for (std::size_t i = start; ros::ok(); ++i) {
     if (i == source->size()) {
       if (!loop) break;
@@ -331,7 +334,8 @@ int main(int argc, char** argv) {
         std::fputs(usage().c_str(), stdout);
         return 0;
       }
-      std::fprintf(stderr, "hfsd_replay: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(), usage().c_str());
+      std::fprintf(stderr, "hfsd_replay: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(),
+                   usage().c_str());
       return 2;
     }
     return run();

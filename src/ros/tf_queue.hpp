@@ -301,10 +301,10 @@ class TfQueue {
   Dropped dropped_;
   mutable std::mutex targets_mutex_;
   std::vector<std::string> targets_;
-  std::mutex filter_mutex_;             // around filter_->add; taken before waiting_mutex_
-  mutable std::mutex waiting_mutex_;    // waiting_
-  std::list<Waiting> waiting_;          // the messages in the filter, oldest first
-  std::shared_mutex release_mutex_;     // shared while releasing, unique in clear()
+  std::mutex filter_mutex_;                   // around filter_->add; taken before waiting_mutex_
+  mutable std::mutex waiting_mutex_;          // waiting_
+  std::list<Waiting> waiting_;                // the messages in the filter, oldest first
+  std::shared_mutex release_mutex_;           // shared while releasing, unique in clear()
   std::atomic<std::uint64_t> generation_{0};  // clear() counts up
   std::unique_ptr<Filter> filter_;
   ros::Timer expiry_;

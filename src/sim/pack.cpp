@@ -31,20 +31,29 @@ struct LayoutSpec {
 LayoutSpec layoutSpec(PointLayout layout) {
   using P = PackedCloud;
   switch (layout) {
-    case PointLayout::Xyz12:
-      return {{{"x", 0, P::FLOAT32, 1}, {"y", 4, P::FLOAT32, 1}, {"z", 8, P::FLOAT32, 1}}, 12};
+    case PointLayout::Xyz12: return {{{"x", 0, P::FLOAT32, 1}, {"y", 4, P::FLOAT32, 1}, {"z", 8, P::FLOAT32, 1}}, 12};
     case PointLayout::Kitti16:
-      return {{{"x", 0, P::FLOAT32, 1}, {"y", 4, P::FLOAT32, 1}, {"z", 8, P::FLOAT32, 1},
-               {"intensity", 12, P::FLOAT32, 1}},
-              16};
+      return {
+          {{"x", 0, P::FLOAT32, 1}, {"y", 4, P::FLOAT32, 1}, {"z", 8, P::FLOAT32, 1}, {"intensity", 12, P::FLOAT32, 1}},
+          16};
     case PointLayout::OusterPcd22:
-      return {{{"x", 0, P::FLOAT32, 1}, {"y", 4, P::FLOAT32, 1}, {"z", 8, P::FLOAT32, 1},
-               {"intensity", 12, P::FLOAT32, 1}, {"ring", 16, P::UINT16, 1}, {"range", 18, P::UINT32, 1}},
+      return {{{"x", 0, P::FLOAT32, 1},
+               {"y", 4, P::FLOAT32, 1},
+               {"z", 8, P::FLOAT32, 1},
+               {"intensity", 12, P::FLOAT32, 1},
+               {"ring", 16, P::UINT16, 1},
+               {"range", 18, P::UINT32, 1}},
               22};
     case PointLayout::OusterRos48:
-      return {{{"x", 0, P::FLOAT32, 1}, {"y", 4, P::FLOAT32, 1}, {"z", 8, P::FLOAT32, 1},
-               {"intensity", 16, P::FLOAT32, 1}, {"t", 20, P::UINT32, 1}, {"reflectivity", 24, P::UINT16, 1},
-               {"ring", 26, P::UINT16, 1}, {"ambient", 28, P::UINT16, 1}, {"range", 32, P::UINT32, 1}},
+      return {{{"x", 0, P::FLOAT32, 1},
+               {"y", 4, P::FLOAT32, 1},
+               {"z", 8, P::FLOAT32, 1},
+               {"intensity", 16, P::FLOAT32, 1},
+               {"t", 20, P::UINT32, 1},
+               {"reflectivity", 24, P::UINT16, 1},
+               {"ring", 26, P::UINT16, 1},
+               {"ambient", 28, P::UINT16, 1},
+               {"range", 32, P::UINT32, 1}},
               48};
     case PointLayout::Float64Xyz:
       return {{{"x", 0, P::FLOAT64, 1}, {"y", 8, P::FLOAT64, 1}, {"z", 16, P::FLOAT64, 1}}, 24};

@@ -37,7 +37,8 @@ using PackedCloud = hfsd::io::PackedPoints;
 constexpr const char* kGroundTruthField = "gt_label";
 
 /// Packs a cloud. with_label_field appends a uint32 ground-truth field (kGroundTruthField,
-/// the point's SemanticKITTI class) at the end of each point (point_step + 4). No-return points have x y z intensity range = 0 (ring and t kept).
+/// the point's SemanticKITTI class) at the end of each point (point_step + 4). No-return points have x y z intensity
+/// range = 0 (ring and t kept).
 PackedCloud pack(const SimCloud& cloud, PointLayout layout, bool with_label_field = false);
 
 // ------------------------------------------------------------------------------ writers

@@ -31,10 +31,10 @@ float bumps(float x, float y) {
          a * ((1.0F - b) * latticeValue(i + 1, j) + b * latticeValue(i + 1, j + 1));
 }
 
-constexpr float kEps = 1e-4F;        // minimum hit distance (no self-hits at t = 0)
-constexpr float kParallel = 1e-9F;   // |denominator| below this: ray parallel to a surface
-constexpr float kStepEps = 1e-3F;    // probe distance across a patch border
-constexpr float kMinStep = 1e-4F;    // smaller height jumps render no step face
+constexpr float kEps = 1e-4F;       // minimum hit distance (no self-hits at t = 0)
+constexpr float kParallel = 1e-9F;  // |denominator| below this: ray parallel to a surface
+constexpr float kStepEps = 1e-3F;   // probe distance across a patch border
+constexpr float kMinStep = 1e-4F;   // smaller height jumps render no step face
 
 float inf() { return std::numeric_limits<float>::infinity(); }
 
@@ -49,8 +49,8 @@ Eigen::Vector3f safeInverse(const Eigen::Vector3f& d) {
 }
 
 // Ray vs. axis-aligned box; true when [0, tmax] overlaps the box.
-bool slab(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f& o,
-          const Eigen::Vector3f& inv, float tmax) {
+bool slab(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f& o, const Eigen::Vector3f& inv,
+          float tmax) {
   float t0 = 0.0F;
   float t1 = tmax;
   for (int a = 0; a < 3; ++a) {
@@ -103,8 +103,10 @@ void Scene::add(const Plane& plane) {
     if (!(p.half_u > 0.0F) || !(p.half_v > 0.0F)) throw std::invalid_argument("Plane: bounds must be positive");
   }
   planes_.push_back(p);
-  if (!p.bounded) infinite_planes_.push_back(static_cast<std::uint32_t>(planes_.size() - 1));
-  else rebuildBvh();
+  if (!p.bounded)
+    infinite_planes_.push_back(static_cast<std::uint32_t>(planes_.size() - 1));
+  else
+    rebuildBvh();
 }
 
 void Scene::add(const Box& box) {
@@ -292,9 +294,8 @@ bool Scene::castGround(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float
         const Eigen::Vector3f p = o + t * d;
         if (patchAt(p.x(), p.y()) == static_cast<int>(i)) {
           // A rough patch: the surface moved by its bumps' height, along the ray.
-          const float dt = g.roughness > 0.0F
-                               ? std::clamp(g.roughness * bumps(p.x(), p.y()) / denom, -0.5F, 0.5F)
-                               : 0.0F;
+          const float dt =
+              g.roughness > 0.0F ? std::clamp(g.roughness * bumps(p.x(), p.y()) / denom, -0.5F, 0.5F) : 0.0F;
           if (t + dt > kEps && t + dt < best) {
             best = t + dt;
             setHit(hit, best, Eigen::Vector3f(-g.slope, 0.0F, 1.0F).normalized(), d, g.label, true);
@@ -364,15 +365,27 @@ bool Scene::castItem(const Item& item, const Eigen::Vector3f& o, const Eigen::Ve
       float ta = (-k.half[a] - lo[a]) / ld[a];
       float tb = (k.half[a] - lo[a]) / ld[a];
       if (ta > tb) std::swap(ta, tb);
-      if (ta > t0) { t0 = ta; a0 = a; }
-      if (tb < t1) { t1 = tb; a1 = a; }
+      if (ta > t0) {
+        t0 = ta;
+        a0 = a;
+      }
+      if (tb < t1) {
+        t1 = tb;
+        a1 = a;
+      }
       if (t0 > t1) return false;
     }
     float t;
     int axis;
-    if (t0 > kEps) { t = t0; axis = a0; }
-    else if (t1 > kEps) { t = t1; axis = a1; }  // origin inside the box
-    else return false;
+    if (t0 > kEps) {
+      t = t0;
+      axis = a0;
+    } else if (t1 > kEps) {
+      t = t1;
+      axis = a1;
+    }  // origin inside the box
+    else
+      return false;
     if (t >= best || axis < 0) return false;
     Eigen::Vector3f ln = Eigen::Vector3f::Zero();
     ln[axis] = ld[axis] > 0.0F ? -1.0F : 1.0F;  // faces the origin in both cases

@@ -13,9 +13,9 @@ namespace sim {
 
 /// SemanticKITTI class ids used by the simulator.
 enum SemanticLabel : std::uint32_t {
-  kUnlabeled = 0,        ///< no return
-  kOutlier = 1,          ///< mirrored below-floor returns (wet-floor reflections)
-  kCar = 10,             ///< trucks, forklift bodies
+  kUnlabeled = 0,  ///< no return
+  kOutlier = 1,    ///< mirrored below-floor returns (wet-floor reflections)
+  kCar = 10,       ///< trucks, forklift bodies
   kPerson = 30,
   kRoad = 40,            ///< floor, asphalt
   kSidewalk = 48,        ///< curb tops
@@ -142,7 +142,7 @@ class Scene {
   struct Aabb {
     Eigen::Vector3f lo, hi;
   };
-  struct Item {  // a bounded primitive in the BVH
+  struct Item {         // a bounded primitive in the BVH
     std::uint8_t kind;  // 0 plane, 1 box, 2 cylinder
     std::uint32_t index;
     Aabb box;
@@ -153,15 +153,14 @@ class Scene {
     std::uint32_t first = 0, count = 0;  // leaf range in items_
   };
   struct BoxCache {  // box in local frame for fast intersection
-    float c, s;       // cos/sin of yaw
+    float c, s;      // cos/sin of yaw
     Eigen::Vector3f half;
   };
 
   void rebuildBvh();
   std::int32_t buildNode(std::uint32_t first, std::uint32_t count);
   bool castGround(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float& best, Hit& hit) const;
-  bool castItem(const Item& item, const Eigen::Vector3f& o, const Eigen::Vector3f& d, float& best,
-                Hit& hit) const;
+  bool castItem(const Item& item, const Eigen::Vector3f& o, const Eigen::Vector3f& d, float& best, Hit& hit) const;
 
   bool floor_enabled_ = true;
   float floor_z_ = 0.0F;

@@ -228,7 +228,8 @@ Scene makeHallPit(std::uint32_t seed) {
     s.add(patch(x1 - kTread, x1, -0.6F, 0.6F, -kRise * static_cast<float>(k + 1), 0.0F, kOtherGround, kOtherStructure));
   }
   const float foot = top - kTread * static_cast<float>(kSteps);
-  s.add(patch(foot - 1.5F, foot, -0.6F, 0.6F, -kRise * static_cast<float>(kSteps), 0.0F, kOtherGround, kOtherStructure));
+  s.add(
+      patch(foot - 1.5F, foot, -0.6F, 0.6F, -kRise * static_cast<float>(kSteps), 0.0F, kOtherGround, kOtherStructure));
   return s;
 }
 
@@ -257,7 +258,6 @@ Scene makeDock(std::uint32_t seed) {
   return s;
 }
 
-
 // An off-road trail: a dirt track through rough grass over a level stretch, a 20 deg rise
 // and a plateau, a 24 deg grass bank behind, a ditch, trees with roots, branches, undergrowth
 // and leaf litter, bushes, a fallen log, a puddle and a person.
@@ -266,7 +266,7 @@ Scene makeTrail(std::uint32_t seed) {
   Scene s;
   s.setFloor(true, 0.0F, kTerrain);
   constexpr float kHalfTrack = 1.5F, kWide = 60.0F;
-  constexpr float kRiseX0 = 12.0F, kRiseX1 = 20.0F, kRise = 0.36F;  // 19.8 deg
+  constexpr float kRiseX0 = 12.0F, kRiseX1 = 20.0F, kRise = 0.36F;    // 19.8 deg
   constexpr float kBankX0 = -24.0F, kBankX1 = -14.0F, kBank = 0.45F;  // 24.2 deg, up behind
   constexpr float kTop = kRise * (kRiseX1 - kRiseX0);                 // 2.88 m
   constexpr float kBankTop = kBank * (kBankX1 - kBankX0);             // 4.5 m

@@ -67,10 +67,10 @@ struct SimPoint {
 
 struct SimCloud {
   std::uint32_t width = 0, height = 0;
-  std::vector<SimPoint> points;  ///< row-major, width * height
+  std::vector<SimPoint> points;                                      ///< row-major, width * height
   Eigen::Isometry3f sensor_to_base = Eigen::Isometry3f::Identity();  ///< sensor -> base_link
   Eigen::Isometry3f base_to_world = Eigen::Isometry3f::Identity();   ///< as simulated
-  hfsd::SensorModel model;  ///< the beam geometry used
+  hfsd::SensorModel model;                                           ///< the beam geometry used
 
   bool organized() const { return height > 1; }
 };

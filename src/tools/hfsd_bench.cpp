@@ -187,7 +187,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--no-ransac") {
       o.ransac = false;
     } else {
-      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f + "' (see --help)");
+      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f +
+                       "' (see --help)");
     }
   }
   checkInputOptions(o, "--kitti, --root/--sequence, --pcd or --sim");
@@ -213,7 +214,8 @@ std::vector<Frame> loadFrames(const Options& o, std::string& input) {
       while (fs::exists(io::kittiScanPath(o.root, o.sequence, last + 1), ec)) ++last;
       if (last < o.first) throw EvalError("no scan at " + io::kittiScanPath(o.root, o.sequence, o.first));
     }
-    for (int i = o.first; i <= last; ++i) frames.push_back(loadKittiFrame(io::kittiScanPath(o.root, o.sequence, i), "", h));
+    for (int i = o.first; i <= last; ++i)
+      frames.push_back(loadKittiFrame(io::kittiScanPath(o.root, o.sequence, i), "", h));
   } else if (!o.pcds.empty()) {
     input = "pcd";
     for (const std::string& p : o.pcds) frames.push_back(loadPcdFrame(p, false, h));
@@ -292,8 +294,7 @@ void timeDetect(const Frame& f, const Options& o, hfsd::FreeSpaceDetector& detec
   // two clouds pushes the cloud and the buffers partly out of cache.
   for (int i = 0; i < o.warmup + o.repeat; ++i) {
     const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
-    const double t_grid =
-        timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
+    const double t_grid = timeMs([&] { grid.build(detector.result(), f.sensor_to_target, Eigen::Vector2f::Zero()); });
     const double t_clusters = timeMs([&] { clusterer.cluster(detector.result(), f.sensor_to_target); });
     if (i < o.warmup) continue;
     times.add(kDetectBetween, t_detect);
@@ -322,8 +323,7 @@ void timeNodeletPath(const Frame& f, const Options& o, const hfsd::Params& d, St
   hfsd::OutputBuilders path_builders;
   hfsd::Outputs path_out;
   for (int i = 0; i < o.warmup + o.repeat; ++i) {
-    const double t =
-        timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
+    const double t = timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
     if (i < o.warmup) continue;
     times.add(kNodeletPath, t);
     const hfsd::StageTimes& st = path_detector.result().stage_ms;
@@ -380,13 +380,14 @@ int run(const Options& o) {
                                                : std::to_string(cv::getNumThreads()) + " threads";
   std::printf("hfsd_bench: input %s, %zu clouds, repeat %d, warmup %d, OpenCV %s\n", input.c_str(), frames.size(),
               o.repeat, o.warmup, threading.c_str());
-  std::printf("params     method=%s projection=%s row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g normal_z_min=%g "
-              "sigma_factor=%g threads=%d; ransac_distance=%g ransac_iterations=%d\n\n",
-              ransac_result ? "ransac" : hfsd::toString(d.method), hfsd::toString(d.projection),
-              hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg, d.sensor.fov_down_deg,
-              d.normal_z_min, d.sigma_factor, d.threads, params.ransac.distance_threshold, params.ransac.max_iterations);
-  std::printf("%-20s %9s %7s %9s %9s %12s %12s\n", "cloud", "points", "image", "valid_px", "ground",
-              "detect_med", "ransac_med");
+  std::printf(
+      "params     method=%s projection=%s row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g normal_z_min=%g "
+      "sigma_factor=%g threads=%d; ransac_distance=%g ransac_iterations=%d\n\n",
+      ransac_result ? "ransac" : hfsd::toString(d.method), hfsd::toString(d.projection), hfsd::toString(d.row_source),
+      d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg, d.sensor.fov_down_deg, d.normal_z_min, d.sigma_factor,
+      d.threads, params.ransac.distance_threshold, params.ransac.max_iterations);
+  std::printf("%-20s %9s %7s %9s %9s %12s %12s\n", "cloud", "points", "image", "valid_px", "ground", "detect_med",
+              "ransac_med");
 
   std::uint64_t total_points = 0;
   for (const Frame& f : frames) {
@@ -426,8 +427,8 @@ int run(const Options& o) {
     std::fflush(stdout);
   }
 
-  std::printf("\n%-20s %7s %10s %10s %10s %10s %9s  %s\n", "stage", "runs", "median_ms", "p95_ms", "mean_ms",
-              "max_ms", "hz", "how");
+  std::printf("\n%-20s %7s %10s %10s %10s %10s %9s  %s\n", "stage", "runs", "median_ms", "p95_ms", "mean_ms", "max_ms",
+              "hz", "how");
   for (const StageTimes::Stage& s : times.stages()) printStatsRow(s.name, summarize(s.samples_ms), s.note);
 
   const TimingStats r = times.stats(ransac_result ? kRansac : kDetect);

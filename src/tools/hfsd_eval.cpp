@@ -53,7 +53,8 @@ INPUT (exactly one):
         offsets and point_step. Organized files are used as the range image.
   --sim hall|yard|flat|dock|hall_pit|trail [--sensor os0-128|hdl64|pandar64] [--seed N] [--frames N] [--step M]
         Labelled scenes simulated in memory (frame i moves the vehicle i*M m along +x,
-        M = )" << hfsd::sim::kDefaultFrameStep << R"( by default); sensor_to_target = the simulated sensor_to_base.
+        M = )"
+      << hfsd::sim::kDefaultFrameStep << R"( by default); sensor_to_target = the simulated sensor_to_base.
 
 Options:
   --protocol hfsd|benchmark   default benchmark
@@ -181,7 +182,8 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--breakdown") {
       o.breakdown = true;
     } else {
-      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f + "' (see --help)");
+      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f +
+                       "' (see --help)");
     }
   }
   checkInputOptions(o, "--root/--sequence, --pcd or --sim");
@@ -282,12 +284,11 @@ ToolParams finalParams(const Options& o, const Frame& first) {
 }
 
 void printRowHeader() {
-  std::printf("%-20s %8s %8s %7s %8s %8s %8s %8s %7s %7s %7s %7s %7s %7s %8s\n", "scan", "points", "scored",
-              "invalid", "TP", "FP", "FN", "TN", "IoU%", "prec%", "rec%", "F1%", "IoUng%", "mIoU%", "ms");
+  std::printf("%-20s %8s %8s %7s %8s %8s %8s %8s %7s %7s %7s %7s %7s %7s %8s\n", "scan", "points", "scored", "invalid",
+              "TP", "FP", "FN", "TN", "IoU%", "prec%", "rec%", "F1%", "IoUng%", "mIoU%", "ms");
 }
 
-void printRow(const std::string& name, std::uint64_t points, std::uint64_t invalid, const Confusion& c,
-              double ms) {
+void printRow(const std::string& name, std::uint64_t points, std::uint64_t invalid, const Confusion& c, double ms) {
   const Metrics m = computeMetrics(c);
   std::printf("%-20s %8llu %8llu %7llu %8llu %8llu %8llu %8llu %7s %7s %7s %7s %7s %7s %8.2f\n",
               name.substr(0, 20).c_str(), static_cast<unsigned long long>(points),
@@ -301,12 +302,12 @@ void printRow(const std::string& name, std::uint64_t points, std::uint64_t inval
 // What the run scores and how: input, protocol, parameters, transform (the first scan's).
 void printPreamble(const Options& o, const std::string& input, const ToolParams& params, const Frame& f) {
   const hfsd::Params& d = params.detector;
-  std::printf("hfsd_eval: input %s, method %s, protocol %s\n", input.c_str(), o.method.c_str(),
-              toString(o.protocol));
+  std::printf("hfsd_eval: input %s, method %s, protocol %s\n", input.c_str(), o.method.c_str(), toString(o.protocol));
   std::printf("protocol  %s\n", describe(o.protocol));
-  std::printf("scoring   predicted ground = %s; kObstacle and kInvalid (no return / out of range) are "
-              "predicted non-ground\n",
-              o.protocol == Protocol::Benchmark ? "kGround and kTerrain" : "kGround (paved) alone");
+  std::printf(
+      "scoring   predicted ground = %s; kObstacle and kInvalid (no return / out of range) are "
+      "predicted non-ground\n",
+      o.protocol == Protocol::Benchmark ? "kGround and kTerrain" : "kGround (paved) alone");
   std::printf("totals    summed over all scored points of all scans; hz = scans / time of %s alone\n",
               o.method == "ransac" ? "the RANSAC fit" : "detect()");
   if (o.method == "ransac") {
@@ -314,11 +315,12 @@ void printPreamble(const Options& o, const std::string& input, const ToolParams&
                 params.ransac.distance_threshold, params.ransac.max_iterations, params.ransac.min_range,
                 params.ransac.max_range);
   } else {
-    std::printf("params    method=%s normal_z_min=%g sigma_factor=%g min_range=%g max_range=%g projection=%s "
-                "row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g\n",
-                hfsd::toString(d.method), d.normal_z_min, d.sigma_factor, d.min_range, d.max_range,
-                hfsd::toString(d.projection), hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg,
-                d.sensor.fov_down_deg);
+    std::printf(
+        "params    method=%s normal_z_min=%g sigma_factor=%g min_range=%g max_range=%g projection=%s "
+        "row_source=%s rows=%d cols=%d fov_up=%g fov_down=%g\n",
+        hfsd::toString(d.method), d.normal_z_min, d.sigma_factor, d.min_range, d.max_range,
+        hfsd::toString(d.projection), hfsd::toString(d.row_source), d.sensor.rows, d.sensor.cols, d.sensor.fov_up_deg,
+        d.sensor.fov_down_deg);
   }
   const Eigen::Vector3f t = f.sensor_to_target.translation();
   std::printf("transform sensor_to_target translation (%g, %g, %g)%s\n\n", t.x(), t.y(), t.z(),
@@ -329,10 +331,10 @@ void printPreamble(const Options& o, const std::string& input, const ToolParams&
 void writeCsvRow(std::ofstream& csv, const Options& o, const std::string& name, const Frame& f, const Confusion& c,
                  std::uint64_t n_ground, std::uint64_t n_obstacle, std::uint64_t n_invalid, double ms) {
   const Metrics m = computeMetrics(c);
-  csv << name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ','
-      << n_obstacle << ',' << n_invalid << ',' << c.tp << ',' << c.fp << ',' << c.fn << ',' << c.tn << ','
-      << pct(m.iou) << ',' << pct(m.precision) << ',' << pct(m.recall) << ',' << pct(m.f1) << ','
-      << pct(m.iou_nonground) << ',' << pct(m.miou) << ',' << ms << '\n';
+  csv << name << ',' << f.view.size() << ',' << c.scored() << ',' << c.unscored << ',' << n_ground << ',' << n_obstacle
+      << ',' << n_invalid << ',' << c.tp << ',' << c.fp << ',' << c.fn << ',' << c.tn << ',' << pct(m.iou) << ','
+      << pct(m.precision) << ',' << pct(m.recall) << ',' << pct(m.f1) << ',' << pct(m.iou_nonground) << ','
+      << pct(m.miou) << ',' << ms << '\n';
   if (!csv) throw EvalError("--csv '" + o.csv + "': write failed");
 }
 
@@ -362,8 +364,9 @@ int run(const Options& o) {
   }
 
   const std::string input = !o.root.empty() ? "kitti:" + o.root + " sequence " + o.sequence
-                            : !o.pcds.empty() ? "pcd (" + std::to_string(o.pcds.size()) + " files)"
-                                              : "sim:" + o.sim_scene + " sensor " + (o.sensor.empty() ? "os0-128" : o.sensor);
+                            : !o.pcds.empty()
+                                ? "pcd (" + std::to_string(o.pcds.size()) + " files)"
+                                : "sim:" + o.sim_scene + " sensor " + (o.sensor.empty() ? "os0-128" : o.sensor);
   std::unique_ptr<hfsd::FreeSpaceDetector> detector;
   std::unique_ptr<RansacBaseline> ransac;
   ToolParams params;
@@ -473,11 +476,11 @@ int run(const Options& o) {
   }
   const Metrics m = computeMetrics(total);
   const double hz = total_ms > 0.0 ? 1000.0 * static_cast<double>(scans) / total_ms : 0.0;
-  std::printf("\nRESULT protocol=%s method=%s scans=%zu points=%llu iou=%s precision=%s recall=%s f1=%s miou=%s "
-              "hz=%.1f\n",
-              toString(o.protocol), o.method.c_str(), scans, static_cast<unsigned long long>(total_points),
-              pct(m.iou).c_str(), pct(m.precision).c_str(), pct(m.recall).c_str(), pct(m.f1).c_str(),
-              pct(m.miou).c_str(), hz);
+  std::printf(
+      "\nRESULT protocol=%s method=%s scans=%zu points=%llu iou=%s precision=%s recall=%s f1=%s miou=%s "
+      "hz=%.1f\n",
+      toString(o.protocol), o.method.c_str(), scans, static_cast<unsigned long long>(total_points), pct(m.iou).c_str(),
+      pct(m.precision).c_str(), pct(m.recall).c_str(), pct(m.f1).c_str(), pct(m.miou).c_str(), hz);
   return 0;
 }
 

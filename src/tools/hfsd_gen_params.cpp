@@ -26,11 +26,12 @@ bool readFile(const std::string& path, std::string& text) {
 
 int main(int argc, char** argv) {
   if (argc != 3 || (std::string(argv[1]) != "--write" && std::string(argv[1]) != "--check")) {
-    std::fputs("usage: hfsd_gen_params --write|--check SOURCE_DIR\n"
-               "Writes (or checks) cfg/HFSD.cfg, config/hfsd.yaml and README.md's parameter tables from the\n"
-               "parameter tables. Exit: 0 written / current, 1 a file differs (--check) or cannot be\n"
-               "read or written, 2 usage.\n",
-               stderr);
+    std::fputs(
+        "usage: hfsd_gen_params --write|--check SOURCE_DIR\n"
+        "Writes (or checks) cfg/HFSD.cfg, config/hfsd.yaml and README.md's parameter tables from the\n"
+        "parameter tables. Exit: 0 written / current, 1 a file differs (--check) or cannot be\n"
+        "read or written, 2 usage.\n",
+        stderr);
     return 2;
   }
   const bool write = std::string(argv[1]) == "--write";

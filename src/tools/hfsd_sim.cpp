@@ -11,7 +11,6 @@
 #include <stdexcept>
 #include <string>
 
-
 #include "io/pcd.hpp"
 #include "sim/defaults.hpp"
 #include "sim/simulator.hpp"
@@ -20,7 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace hfsd::sim;
-
 
 struct Args {
   std::string scene = "hall";
@@ -47,7 +45,8 @@ void usage(std::ostream& os) {
         "  --max-range M       farthest return, m                        (default 120)\n"
         "  --frames N          scans (default 1)\n"
         "  --step M            m the vehicle moves along x from one scan to the next (default "
-     << kDefaultFrameStep << ")\n"
+     << kDefaultFrameStep
+     << ")\n"
         "  --out DIR           output folder; without it nothing is written\n"
         "  --format F          kitti: DIR/sequences/00/{velodyne/NNNNNN.bin, labels/NNNNNN.label}\n"
         "                      pcd:   DIR/NNNNNN.pcd, binary, fields x y z intensity ring range gt_label\n"
@@ -92,28 +91,45 @@ Args parse(int argc, char** argv) {
       std::exit(0);
     }
     if (flag.rfind("--", 0) != 0) fail("unexpected argument '" + flag + "'");
-    static const char* const kFlags[] = {"--scene", "--sensor", "--seed", "--noise", "--dropout", "--below-floor",
-                                         "--mount-height", "--roll", "--pitch", "--yaw", "--max-range", "--frames",
-                                         "--step", "--out", "--format"};
-    if (std::find(std::begin(kFlags), std::end(kFlags), flag) == std::end(kFlags)) fail("unknown option '" + flag + "'");
+    static const char* const kFlags[] = {"--scene",       "--sensor",       "--seed", "--noise", "--dropout",
+                                         "--below-floor", "--mount-height", "--roll", "--pitch", "--yaw",
+                                         "--max-range",   "--frames",       "--step", "--out",   "--format"};
+    if (std::find(std::begin(kFlags), std::end(kFlags), flag) == std::end(kFlags))
+      fail("unknown option '" + flag + "'");
     if (i + 1 >= argc) fail(flag + " needs a value");
     const std::string v = argv[++i];
-    if (flag == "--scene") a.scene = v;
-    else if (flag == "--sensor") a.sensor = v;
-    else if (flag == "--seed") a.seed = static_cast<std::uint32_t>(integer(flag, v, 0, 4294967295L));
-    else if (flag == "--noise") a.sim.range_noise_sigma = static_cast<float>(number(flag, v));
-    else if (flag == "--dropout") a.sim.dropout_prob = static_cast<float>(number(flag, v));
-    else if (flag == "--below-floor") a.sim.n_below_floor = static_cast<int>(integer(flag, v, 0, 100000000));
-    else if (flag == "--mount-height") a.sim.mount_height = static_cast<float>(number(flag, v));
-    else if (flag == "--roll") a.sim.roll_deg = static_cast<float>(number(flag, v));
-    else if (flag == "--pitch") a.sim.pitch_deg = static_cast<float>(number(flag, v));
-    else if (flag == "--yaw") a.sim.yaw_deg = static_cast<float>(number(flag, v));
-    else if (flag == "--max-range") a.sim.max_range = static_cast<float>(number(flag, v));
-    else if (flag == "--frames") a.frames = static_cast<int>(integer(flag, v, 1, 100000));
-    else if (flag == "--step") a.step = static_cast<float>(number(flag, v));
-    else if (flag == "--out") a.out = v;
-    else if (flag == "--format") a.format = v;
-    else fail("unknown option '" + flag + "'");
+    if (flag == "--scene")
+      a.scene = v;
+    else if (flag == "--sensor")
+      a.sensor = v;
+    else if (flag == "--seed")
+      a.seed = static_cast<std::uint32_t>(integer(flag, v, 0, 4294967295L));
+    else if (flag == "--noise")
+      a.sim.range_noise_sigma = static_cast<float>(number(flag, v));
+    else if (flag == "--dropout")
+      a.sim.dropout_prob = static_cast<float>(number(flag, v));
+    else if (flag == "--below-floor")
+      a.sim.n_below_floor = static_cast<int>(integer(flag, v, 0, 100000000));
+    else if (flag == "--mount-height")
+      a.sim.mount_height = static_cast<float>(number(flag, v));
+    else if (flag == "--roll")
+      a.sim.roll_deg = static_cast<float>(number(flag, v));
+    else if (flag == "--pitch")
+      a.sim.pitch_deg = static_cast<float>(number(flag, v));
+    else if (flag == "--yaw")
+      a.sim.yaw_deg = static_cast<float>(number(flag, v));
+    else if (flag == "--max-range")
+      a.sim.max_range = static_cast<float>(number(flag, v));
+    else if (flag == "--frames")
+      a.frames = static_cast<int>(integer(flag, v, 1, 100000));
+    else if (flag == "--step")
+      a.step = static_cast<float>(number(flag, v));
+    else if (flag == "--out")
+      a.out = v;
+    else if (flag == "--format")
+      a.format = v;
+    else
+      fail("unknown option '" + flag + "'");
   }
   if (a.format != "kitti" && a.format != "pcd") fail("--format must be kitti or pcd, got '" + a.format + "'");
   if (!(a.sim.dropout_prob >= 0.0F && a.sim.dropout_prob <= 1.0F)) fail("--dropout must be in [0, 1]");
@@ -173,8 +189,8 @@ int main(int argc, char** argv) {
             << sensor.model.rows << "x" << sensor.model.cols << " fov [" << sensor.model.fov_down_deg << ", "
             << sensor.model.fov_up_deg << "] deg, "
             << (sensor.layout == Layout::Organized ? "organized" : "unorganized") << ", mount h "
-            << args.sim.mount_height << " m roll " << args.sim.roll_deg << " pitch " << args.sim.pitch_deg
-            << " yaw " << args.sim.yaw_deg << " deg\n";
+            << args.sim.mount_height << " m roll " << args.sim.roll_deg << " pitch " << args.sim.pitch_deg << " yaw "
+            << args.sim.yaw_deg << " deg\n";
   std::printf("%-6s %8s %8s %8s %8s %8s %8s\n", "frame", "points", "valid", "ground", "obstacle", "outlier", "ms");
 
   std::size_t total_points = 0, total_ground = 0;

@@ -14,8 +14,9 @@ namespace param_files {
 namespace {
 
 // The second line of a generated file's header comment.
-const char* const kGenerated = "# Generated from the parameter tables (src/core/param_table.cpp, src/ros/nodelet_params.cpp)\n"
-                               "# by ./scripts/gen_params.sh: do not edit (docs/parameters.md).\n";
+const char* const kGenerated =
+    "# Generated from the parameter tables (src/core/param_table.cpp, src/ros/nodelet_params.cpp)\n"
+    "# by ./scripts/gen_params.sh: do not edit (docs/parameters.md).\n";
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
@@ -93,9 +94,8 @@ std::string markdownRange(const ParamSpec& s) {
 
 std::string plainText(const std::string& meaning) {
   static const std::vector<std::pair<std::string, std::string>> symbols = {
-      {"γ", "gamma"}, {"θ", "theta"}, {"μ", "mu"}, {"σ", "sigma"}, {"×", "x"},   {"±", "+-"},  {"−", "-"},
-      {"→", "->"},    {"≤", "<="},    {"≥", ">="}, {"°", " deg"},  {"–", "-"},   {"—", "-"},   {"…", "..."},
-      {"`", ""},      {"\"", "'"},
+      {"γ", "gamma"}, {"θ", "theta"}, {"μ", "mu"},   {"σ", "sigma"}, {"×", "x"}, {"±", "+-"},  {"−", "-"}, {"→", "->"},
+      {"≤", "<="},    {"≥", ">="},    {"°", " deg"}, {"–", "-"},     {"—", "-"}, {"…", "..."}, {"`", ""},  {"\"", "'"},
   };
   std::string out = meaning;
   for (const auto& [from, to] : symbols) {
@@ -104,7 +104,8 @@ std::string plainText(const std::string& meaning) {
     }
   }
   for (char c : out) {
-    if (static_cast<unsigned char>(c) >= 0x80) throw std::runtime_error("no ASCII spelling for a symbol in: " + meaning);
+    if (static_cast<unsigned char>(c) >= 0x80)
+      throw std::runtime_error("no ASCII spelling for a symbol in: " + meaning);
   }
   return out;
 }
@@ -147,15 +148,15 @@ std::string dynamicReconfigure() {
       o << e << " = gen.enum([";
       bool first = true;
       for (const std::string& c : split(s.choices, '|')) {
-        o << (first ? "" : ",\n" + std::string(e.size() + 13, ' ')) << "gen.const(" << quoted(identifier(s.name) + "_" + identifier(c))
-          << ", str_t, " << quoted(c) << ", " << quoted(c) << ")";
+        o << (first ? "" : ",\n" + std::string(e.size() + 13, ' ')) << "gen.const("
+          << quoted(identifier(s.name) + "_" + identifier(c)) << ", str_t, " << quoted(c) << ", " << quoted(c) << ")";
         first = false;
       }
       o << "],\n" << std::string(e.size() + 12, ' ') << quoted(s.name) << ")\n";
       edit = ", edit_method=" + e;
     }
-    o << "gen.add(" << quoted(s.name) << ", " << types.at(s.type) << ", 0,\n        " << quoted(description) << ",\n        "
-      << def << edit << ")\n";
+    o << "gen.add(" << quoted(s.name) << ", " << types.at(s.type) << ", 0,\n        " << quoted(description)
+      << ",\n        " << def << edit << ")\n";
   }
   o << "\nexit(gen.generate(PACKAGE, \"hfsd\", \"HFSD\"))\n";
   return o.str();
@@ -164,8 +165,7 @@ std::string dynamicReconfigure() {
 std::string yaml() {
   std::ostringstream o;
   o << "# Parameters of hfsd/FreeSpaceNodelet (private namespace).\n"
-    << kGenerated
-    << "# Loaded by launch/hfsd.launch; every one can be changed live with dynamic_reconfigure\n"
+    << kGenerated << "# Loaded by launch/hfsd.launch; every one can be changed live with dynamic_reconfigure\n"
     << "# (cfg/HFSD.cfg) but those marked \"read once at load\".\n";
   std::string group;
   for (const ParamSpec& s : nodeletParamTable().specs()) {

@@ -23,8 +23,8 @@ inline bool inOutput(std::uint8_t l, std::uint8_t cls) { return cls == hfsd::kGr
 /// width x height (organized), and with `identity` (no transform applied) every member is a
 /// byte copy of its input point, in input order.
 inline void checkLabelCloud(const sensor_msgs::PointCloud2& in, const hfsd::CloudView& view,
-                            const std::vector<std::uint8_t>& labels, std::uint8_t cls, bool organized,
-                            bool identity, const sensor_msgs::PointCloud2& out) {
+                            const std::vector<std::uint8_t>& labels, std::uint8_t cls, bool organized, bool identity,
+                            const sensor_msgs::PointCloud2& out) {
   std::size_t members = 0;
   for (const std::uint8_t l : labels) members += inOutput(l, cls) ? 1 : 0;
   HFSD_FUZZ_REQUIRE(out.point_step == in.point_step && out.fields.size() == in.fields.size());

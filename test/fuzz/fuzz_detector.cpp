@@ -1,8 +1,8 @@
 // libFuzzer harness over the whole core pipeline: FreeSpaceDetector::detect on arbitrary
 // point bytes with an arbitrary CloudView layout (width, height, point_step, row_step, x/y/z
 // offsets and types, endianness, a ring field of any type), arbitrary Params (both methods,
-// all projections and row sources, a beam table, raw floats) and an arbitrary sensor-to-target transform. The point buffer is the
-// fuzz input itself, so ASan sees every read past its end.
+// all projections and row sources, a beam table, raw floats) and an arbitrary sensor-to-target transform. The point
+// buffer is the fuzz input itself, so ASan sees every read past its end.
 //
 // Besides "no crash, no sanitizer report", it checks the contract: detect succeeds exactly
 // when the parameters, the layout and the transform are usable, labels are 0/1/2 and add up,
@@ -57,10 +57,10 @@ Eigen::Isometry3f transformOf(const hfsd_fuzz::DetectorHeader& h) {
   switch (h.transform_mode % 3) {
     case 0: break;
     case 1:
-      t.linear() = (Eigen::AngleAxisf(h.tf[2], Eigen::Vector3f::UnitZ()) *
-                    Eigen::AngleAxisf(h.tf[1], Eigen::Vector3f::UnitY()) *
-                    Eigen::AngleAxisf(h.tf[0], Eigen::Vector3f::UnitX()))
-                       .toRotationMatrix();
+      t.linear() =
+          (Eigen::AngleAxisf(h.tf[2], Eigen::Vector3f::UnitZ()) * Eigen::AngleAxisf(h.tf[1], Eigen::Vector3f::UnitY()) *
+           Eigen::AngleAxisf(h.tf[0], Eigen::Vector3f::UnitX()))
+              .toRotationMatrix();
       t.translation() = Eigen::Vector3f(h.tf[3], h.tf[4], h.tf[5]);
       break;
     default:  // anything, not even a rotation: the core must not rely on it being one
@@ -128,7 +128,8 @@ void checkResult(const hfsd::Result& r, const hfsd::CloudView& view, const hfsd:
   for (std::size_t i = 0; i < r.point_labels.size(); ++i) {
     const std::int32_t pix = r.image.point_pixel[i];
     HFSD_FUZZ_REQUIRE(pix >= -1 && pix < rows * cols);
-    const std::uint8_t pixel_label = pix < 0 ? static_cast<std::uint8_t>(hfsd::kInvalid) : r.labels.ptr<std::uint8_t>()[pix];
+    const std::uint8_t pixel_label =
+        pix < 0 ? static_cast<std::uint8_t>(hfsd::kInvalid) : r.labels.ptr<std::uint8_t>()[pix];
     if (r.point_labels[i] == pixel_label) continue;
     // Only `local` on a projected image relabels a point: one that shares an obstacle pixel
     // with the nearer point the pixel holds may be ground (the shared points' stage).

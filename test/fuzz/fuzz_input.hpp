@@ -65,10 +65,10 @@ struct DetectorHeader {
   template <class IO>
   void visit(IO& io) {
     io(method), io(projection), io(row_source), io(flags), io(rows), io(cols);
-    for (float* f : {&fov_up, &fov_down, &min_range, &max_range, &normal_z_min, &sigma_factor, &ground_height,
-                     &ground_search, &tight_tolerance, &height_tolerance, &tolerance_slope, &local_normal_z_min,
-                     &step_height, &step_normal_z_min, &min_step_surface, &max_gradient, &height_noise,
-                     &stencil_range_ratio, &reflection_depth}) {
+    for (float* f :
+         {&fov_up, &fov_down, &min_range, &max_range, &normal_z_min, &sigma_factor, &ground_height, &ground_search,
+          &tight_tolerance, &height_tolerance, &tolerance_slope, &local_normal_z_min, &step_height, &step_normal_z_min,
+          &min_step_surface, &max_gradient, &height_noise, &stencil_range_ratio, &reflection_depth}) {
       io(*f);
     }
     io(transform_mode);
@@ -103,12 +103,12 @@ struct CloudMsgHeader {
 };
 
 /// A broken invariant: print and abort, which libFuzzer reports as a crash with the input.
-#define HFSD_FUZZ_REQUIRE(cond)                                                  \
-  do {                                                                           \
-    if (!(cond)) {                                                               \
+#define HFSD_FUZZ_REQUIRE(cond)                                                         \
+  do {                                                                                  \
+    if (!(cond)) {                                                                      \
       std::fprintf(stderr, "%s:%d: invariant failed: %s\n", __FILE__, __LINE__, #cond); \
-      std::abort();                                                              \
-    }                                                                            \
+      std::abort();                                                                     \
+    }                                                                                   \
   } while (0)
 
 }  // namespace hfsd_fuzz

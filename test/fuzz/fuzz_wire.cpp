@@ -94,8 +94,7 @@ Walk walkPointCloud2(const std::uint8_t* d, std::size_t n) {
 
 // Settings picked by header.seq above the eight "wanted" bits.
 constexpr std::uint32_t kPaper = 1U << 8, kOrganized = 1U << 9, kSensorFrame = 1U << 10, kGridFrame = 1U << 11,
-                        kNoGridTf = 1U << 12, kSpherical = 1U << 13, kDropEdges = 1U << 14,
-                        kIndices = 1U << 15;
+                        kNoGridTf = 1U << 12, kSpherical = 1U << 13, kDropEdges = 1U << 14, kIndices = 1U << 15;
 constexpr int kSettingBits = 5;  // kPaper .. kGridFrame, kSpherical: which of the settings below
 
 hfsd::Settings settingsOf(int variant) {
@@ -125,8 +124,8 @@ const hfsd::Settings& settingsFor(std::uint32_t seq) {
   return all[static_cast<std::size_t>(variant)];
 }
 
-void checkImage(const sensor_msgs::Image& img, const cv::Mat& of, const std::string& encoding, std::uint32_t pixel_bytes,
-                const ros::Time& stamp, const std::string& frame) {
+void checkImage(const sensor_msgs::Image& img, const cv::Mat& of, const std::string& encoding,
+                std::uint32_t pixel_bytes, const ros::Time& stamp, const std::string& frame) {
   HFSD_FUZZ_REQUIRE(img.encoding == encoding && img.header.stamp == stamp && img.header.frame_id == frame);
   HFSD_FUZZ_REQUIRE(static_cast<int>(img.height) == of.rows && static_cast<int>(img.width) == of.cols);
   HFSD_FUZZ_REQUIRE(img.step == img.width * pixel_bytes && img.data.size() == std::size_t{img.step} * img.height);
@@ -169,7 +168,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::string layout = hfsd::ros_conversion::checkCloudMsg(msg);
     // what() ends at a NUL byte, which a field name from the wire may hold.
     const std::string expected = (layout.empty() ? hfsd::checkHeader(msg.header) : layout).c_str();
-    if (why != expected) std::fprintf(stderr, "refused with '%s', the checks say '%s'\n", why.c_str(), expected.c_str());
+    if (why != expected)
+      std::fprintf(stderr, "refused with '%s', the checks say '%s'\n", why.c_str(), expected.c_str());
     HFSD_FUZZ_REQUIRE(why == expected);
     return 0;
   }
@@ -193,8 +193,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (!s.grid_frame.empty()) target_to_grid->translate(Eigen::Vector3d(12.5, -3.0, 0.0));
   }
   hfsd::WantedOutputs want;
-  bool* const wanted[] = {&want.ground, &want.obstacles, &want.labels, &want.labels_color,
-                          &want.normals, &want.grid, &want.markers, &want.clusters_cloud};
+  bool* const wanted[] = {&want.ground,  &want.obstacles, &want.labels,  &want.labels_color,
+                          &want.normals, &want.grid,      &want.markers, &want.clusters_cloud};
   for (int k = 0; k < 8; ++k) *wanted[k] = (seq >> k) & 1U;
   want.drop_edges = (seq & kDropEdges) != 0;
   want.ground_indices = want.obstacle_indices = (seq & kIndices) != 0;
@@ -249,7 +249,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   HFSD_FUZZ_REQUIRE(!out.grid == !(want.grid && target_to_grid));
   if (out.grid) {
     const auto& g = *out.grid;
-    HFSD_FUZZ_REQUIRE(g.header.stamp == stamp && g.header.frame_id == (s.grid_frame.empty() ? s.target_frame : s.grid_frame));
+    HFSD_FUZZ_REQUIRE(g.header.stamp == stamp &&
+                      g.header.frame_id == (s.grid_frame.empty() ? s.target_frame : s.grid_frame));
     HFSD_FUZZ_REQUIRE(g.info.width > 0 && g.data.size() == std::size_t{g.info.width} * g.info.height);
     for (const std::int8_t c : g.data) HFSD_FUZZ_REQUIRE(c == -1 || (c >= 0 && c <= 100));
   }
@@ -269,9 +270,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // ground_indices / obstacle_indices: the input's header, ascending indices of the points of
   // their class, as many as it has.
   HFSD_FUZZ_REQUIRE(!out.ground_indices == !want.ground_indices && !out.obstacle_indices == !want.obstacle_indices);
-  for (const auto& [indices, label, count] :
-       {std::tuple{out.ground_indices.get(), hfsd::kGround, n_ground},
-        std::tuple{out.obstacle_indices.get(), hfsd::kObstacle, n_obstacle}}) {
+  for (const auto& [indices, label, count] : {std::tuple{out.ground_indices.get(), hfsd::kGround, n_ground},
+                                              std::tuple{out.obstacle_indices.get(), hfsd::kObstacle, n_obstacle}}) {
     if (!indices) continue;
     HFSD_FUZZ_REQUIRE(indices->header.stamp == stamp && indices->header.frame_id == msg.header.frame_id &&
                       indices->header.seq == msg.header.seq);

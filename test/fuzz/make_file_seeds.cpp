@@ -56,8 +56,8 @@ pcl::PCLPointCloud2 synthetic(std::uint32_t rows, std::uint32_t cols) {
   c.width = cols;
   c.point_step = 22;
   c.row_step = cols * c.point_step;
-  c.fields = {field("x", 0, pcl::PCLPointField::FLOAT32),      field("y", 4, pcl::PCLPointField::FLOAT32),
-              field("z", 8, pcl::PCLPointField::FLOAT32),      field("intensity", 12, pcl::PCLPointField::FLOAT32),
+  c.fields = {field("x", 0, pcl::PCLPointField::FLOAT32),    field("y", 4, pcl::PCLPointField::FLOAT32),
+              field("z", 8, pcl::PCLPointField::FLOAT32),    field("intensity", 12, pcl::PCLPointField::FLOAT32),
               field("ring", 16, pcl::PCLPointField::UINT16), field("range", 18, pcl::PCLPointField::UINT32)};
   c.data.resize(static_cast<std::size_t>(c.row_step) * rows);
   for (std::uint32_t r = 0; r < rows; ++r) {
@@ -153,7 +153,8 @@ int main(int argc, char** argv) {
       {"huge_points", bytesOf(header + "WIDTH 4000000000\nHEIGHT 1\nPOINTS 4000000000\nDATA binary\n0123456789abcdef")},
       {"huge_organized",
        bytesOf(header + "WIDTH 65536\nHEIGHT 16384\nPOINTS 1073741824\nDATA binary\n0123456789abcdef")},
-      {"width_height_not_points", bytesOf(header + "WIDTH 65536\nHEIGHT 65536\nPOINTS 1\nDATA binary\n0123456789abcdef")},
+      {"width_height_not_points",
+       bytesOf(header + "WIDTH 65536\nHEIGHT 65536\nPOINTS 1\nDATA binary\n0123456789abcdef")},
       {"int64_field", bytesOf("FIELDS x y z t\nSIZE 4 4 4 8\nTYPE F F F U\nPOINTS 1\nDATA ascii\n1 2 3 4\n")},
       {"type_before_size", bytesOf("FIELDS x y z\nTYPE F F F\nSIZE 4 4 4\nPOINTS 1\nDATA ascii\n1 2 3\n")},
       {"data_kind_unknown", bytesOf(header + "POINTS 1\nDATA text\n1 2 3 4\n")},
@@ -163,8 +164,9 @@ int main(int argc, char** argv) {
   const std::size_t data_at = std::string(compressed.begin(), compressed.end()).find("DATA binary_compressed\n") + 23;
   std::uint32_t compressed_size = 0;
   std::memcpy(&compressed_size, &compressed[data_at], 4);
-  bad.push_back({"truncated_compressed",
-                 Bytes(compressed.begin(), compressed.begin() + static_cast<std::ptrdiff_t>(data_at + 8 + compressed_size / 2))});
+  bad.push_back(
+      {"truncated_compressed",
+       Bytes(compressed.begin(), compressed.begin() + static_cast<std::ptrdiff_t>(data_at + 8 + compressed_size / 2))});
   Bytes huge_compressed = compressed;
   const std::uint32_t claim = 0xFFFFFF00U;
   std::memcpy(&huge_compressed[data_at + 4], &claim, 4);
@@ -200,9 +202,9 @@ int main(int argc, char** argv) {
     const Bytes real_bin = readAll(data_dir + "/semantickitti/sequences/00/velodyne/000000.bin");
     const Bytes real_labels = readAll(data_dir + "/semantickitti/sequences/00/labels/000000.label");
     if (real_bin.size() >= 1024 * 16 && real_labels.size() >= 1024 * 4) {  // its first 1024 points
-      kitti_seeds.push_back({"real_kitti_00_000000_1024",
-                             kittiSeed(Bytes(real_bin.begin(), real_bin.begin() + 1024 * 16),
-                                       Bytes(real_labels.begin(), real_labels.begin() + 1024 * 4), 1)});
+      kitti_seeds.push_back(
+          {"real_kitti_00_000000_1024", kittiSeed(Bytes(real_bin.begin(), real_bin.begin() + 1024 * 16),
+                                                  Bytes(real_labels.begin(), real_labels.begin() + 1024 * 4), 1)});
     }
   }
   for (const auto& [name, bytes] : kitti_seeds) write(kitti + "/" + name, bytes);

@@ -47,7 +47,8 @@ std::vector<std::uint8_t> scan(int rows, int cols, const Layout& l, int kind, st
         if (kind == 2) v = 0.0;
         if (kind == 3 && (r * cols + c) % 3 == 0) v = std::numeric_limits<double>::infinity();
       }
-      std::uint8_t* pt = out.data() + static_cast<std::size_t>(r) * row_step + static_cast<std::size_t>(c) * l.point_step;
+      std::uint8_t* pt =
+          out.data() + static_cast<std::size_t>(r) * row_step + static_cast<std::size_t>(c) * l.point_step;
       const std::uint32_t off[3] = {l.x, l.y, l.z};
       for (int k = 0; k < 3; ++k) {
         if (l.f64) {
@@ -105,11 +106,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string out = argv[1];
-  Layout packed;                                    // x y z float32
-  Layout kitti{16, 0, 4, 8, false, 0};              // x y z intensity
-  Layout ouster{48, 0, 4, 8, false, 0};             // ouster-ros point
-  Layout f64{40, 0, 8, 16, true, 24};               // FLOAT64, padded rows
-  Layout odd{22, 2, 6, 10, false, 0};               // Ouster PCD, unaligned
+  Layout packed;                         // x y z float32
+  Layout kitti{16, 0, 4, 8, false, 0};   // x y z intensity
+  Layout ouster{48, 0, 4, 8, false, 0};  // ouster-ros point
+  Layout f64{40, 0, 8, 16, true, 24};    // FLOAT64, padded rows
+  Layout odd{22, 2, 6, 10, false, 0};    // Ouster PCD, unaligned
 
   std::vector<DetectorSeed> seeds;
   const auto add = [&](const std::string& name, int rows, int cols, const Layout& l, int kind,
@@ -120,32 +121,56 @@ int main(int argc, char** argv) {
   };
   using H = hfsd_fuzz::DetectorHeader;
   add("organized_paper", 16, 64, packed, 0, [](H& h) { h.method = 0; });
-  add("organized_local", 16, 64, ouster, 0, [](H& h) { h.method = 1; h.transform_mode = 1; h.tf[5] = 1.8F; });
-  add("organized_f64_transposed", 8, 32, f64, 0, [](H& h) { h.method = 1; h.flags = 1 | 2 | 8; });
-  add("unorganized_spherical_paper", 1, 600, kitti, 0, [](H& h) { h.method = 0; h.row_source = 0; });
+  add("organized_local", 16, 64, ouster, 0, [](H& h) {
+    h.method = 1;
+    h.transform_mode = 1;
+    h.tf[5] = 1.8F;
+  });
+  add("organized_f64_transposed", 8, 32, f64, 0, [](H& h) {
+    h.method = 1;
+    h.flags = 1 | 2 | 8;
+  });
+  add("unorganized_spherical_paper", 1, 600, kitti, 0, [](H& h) {
+    h.method = 0;
+    h.row_source = 0;
+  });
   add("unorganized_firing_order_local", 1, 600, kitti, 0, [](H& h) {
     h.method = 1;
     h.row_source = 2;
     h.rows = 8;
   });
-  add("organized_spherical_unaligned", 8, 48, odd, 0, [](H& h) { h.projection = 2; h.method = 1; });
+  add("organized_spherical_unaligned", 8, 48, odd, 0, [](H& h) {
+    h.projection = 2;
+    h.method = 1;
+  });
   add("all_nan", 8, 32, packed, 1, [](H& h) { h.method = 1; });
   add("all_zero", 8, 32, packed, 2, [](H& h) { h.method = 0; });
-  add("inf_points", 8, 32, packed, 3, [](H& h) { h.method = 1; h.transform_mode = 2; h.tf[0] = h.tf[4] = h.tf[8] = 1; });
+  add("inf_points", 8, 32, packed, 3, [](H& h) {
+    h.method = 1;
+    h.transform_mode = 2;
+    h.tf[0] = h.tf[4] = h.tf[8] = 1;
+  });
   // The intensity after z read as a float ring field (row_source ring: mostly no row), a uint16
   // one under auto, and the pandar64 beam table.
-  add("unorganized_ring_float", 1, 600, kitti, 0, [](H& h) { h.method = 1; h.row_source = 3; h.flags = 16; });
+  add("unorganized_ring_float", 1, 600, kitti, 0, [](H& h) {
+    h.method = 1;
+    h.row_source = 3;
+    h.flags = 16;
+  });
   add("unorganized_ring_uint16_auto", 1, 600, kitti, 0, [](H& h) {
     h.method = 1;
     h.row_source = 2;
     h.flags = 16;
     h.types = 5 << 3;  // FieldType::UInt16
   });
-  add("unorganized_beam_table", 1, 600, kitti, 0, [](H& h) { h.method = 1; h.row_source = 0; h.flags = 32; });
+  add("unorganized_beam_table", 1, 600, kitti, 0, [](H& h) {
+    h.method = 1;
+    h.row_source = 0;
+    h.flags = 32;
+  });
   for (DetectorSeed& s : seeds) {
     std::uint32_t row_step = 0;
-    const std::vector<std::uint8_t> pts =
-        scan(s.rows, s.rows == 1 ? s.cols : s.cols, s.layout, s.kind, row_step);
+    const std::vector<std::uint8_t> pts = scan(s.rows, s.rows == 1 ? s.cols : s.cols, s.layout, s.kind, row_step);
     s.h.width = static_cast<std::uint32_t>(s.cols);
     s.h.height = static_cast<std::uint32_t>(s.rows);
     s.h.point_step = s.layout.point_step;
@@ -217,9 +242,14 @@ int main(int argc, char** argv) {
   const PointField fx = field("x", 0, PointField::FLOAT32), fy = field("y", 4, PointField::FLOAT32),
                    fz = field("z", 8, PointField::FLOAT32);
   const std::vector<PointField> xyzi = {fx, fy, fz, field("intensity", 12, PointField::FLOAT32)};
-  const std::vector<PointField> os = {fx, fy, fz, field("intensity", 16, PointField::FLOAT32),
-                                      field("t", 20, PointField::UINT32), field("reflectivity", 24, PointField::UINT16),
-                                      field("ring", 26, PointField::UINT16), field("ambient", 28, PointField::UINT16),
+  const std::vector<PointField> os = {fx,
+                                      fy,
+                                      fz,
+                                      field("intensity", 16, PointField::FLOAT32),
+                                      field("t", 20, PointField::UINT32),
+                                      field("reflectivity", 24, PointField::UINT16),
+                                      field("ring", 26, PointField::UINT16),
+                                      field("ambient", 28, PointField::UINT16),
                                       field("range", 32, PointField::UINT32)};
   const std::vector<PointField> f64_fields = {field("x", 0, PointField::FLOAT64), field("y", 8, PointField::FLOAT64),
                                               field("z", 16, PointField::FLOAT64),
@@ -231,7 +261,8 @@ int main(int argc, char** argv) {
   wire.push_back({"kitti_unorganized", serialized(kitti_msg)});
   // An Ouster-layout organized scan (16 x 64, the 48-byte ouster-ros point), organized output,
   // grid in its own frame.
-  wire.push_back({"ouster_organized", serialized(cloud("os_sensor", all | (1U << 9) | (1U << 11), 16, 64, ouster, os))});
+  wire.push_back(
+      {"ouster_organized", serialized(cloud("os_sensor", all | (1U << 9) | (1U << 11), 16, 64, ouster, os))});
   wire.push_back({"xyz_identity_paper_sensor_frame",
                   serialized(cloud("/base_link", all | (1U << 8) | (1U << 10), 8, 32, packed, {fx, fy, fz}))});
   wire.push_back({"f64_padded_spherical_no_grid_tf",

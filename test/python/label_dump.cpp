@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
     sensor_to_base.translation().z() = height;
     const hfsd::Result& r = detector.detect(view, sensor_to_base);
     std::ofstream out(output, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(r.point_labels.data()), static_cast<std::streamsize>(r.point_labels.size()));
+    out.write(reinterpret_cast<const char*>(r.point_labels.data()),
+              static_cast<std::streamsize>(r.point_labels.size()));
     if (!out) {
       std::cerr << "label_dump: cannot write '" << output << "'\n";
       return 1;

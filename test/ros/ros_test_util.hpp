@@ -92,7 +92,8 @@ class DiagnosticsCatcher {
   /// Waits for `key` of status `name` to read `expected`; `value` gets the last seen value.
   bool waitEquals(const std::string& name, const std::string& key, const std::string& expected, double seconds,
                   std::string* value = nullptr) {
-    return waitValue(name, key, [&](const std::string& v) { return v == expected; }, seconds, value);
+    return waitValue(
+        name, key, [&](const std::string& v) { return v == expected; }, seconds, value);
   }
 
  private:
@@ -105,10 +106,11 @@ class DiagnosticsCatcher {
 class LogCatcher {
  public:
   LogCatcher() {
-    sub_ = ros::NodeHandle().subscribe<rosgraph_msgs::Log>("/rosout", 1000, [this](const rosgraph_msgs::LogConstPtr& m) {
-      std::lock_guard<std::mutex> l(mutex_);
-      log_.push_back(*m);
-    });
+    sub_ =
+        ros::NodeHandle().subscribe<rosgraph_msgs::Log>("/rosout", 1000, [this](const rosgraph_msgs::LogConstPtr& m) {
+          std::lock_guard<std::mutex> l(mutex_);
+          log_.push_back(*m);
+        });
   }
   /// Messages at `level` (rosgraph_msgs::Log::ERROR, WARN, ...) that contain `text`.
   std::size_t count(std::uint8_t level, const std::string& text) {

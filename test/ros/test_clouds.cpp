@@ -68,7 +68,8 @@ sensor_msgs::PointCloud2 makeScan(const ScanOptions& o) {
   const std::uint32_t intensity_off = o.float64 ? 24 : 16;
   const std::uint32_t index_off = intensity_off + 4;
   msg.fields = {pointField("x", 0, type), pointField("y", s, type), pointField("z", 2 * s, type),
-                pointField("intensity", intensity_off, PointField::FLOAT32), pointField("index", index_off, PointField::UINT32)};
+                pointField("intensity", intensity_off, PointField::FLOAT32),
+                pointField("index", index_off, PointField::UINT32)};
   msg.point_step = o.float64 ? 40 : 32;
   msg.is_bigendian = false;
 
@@ -113,7 +114,8 @@ sensor_msgs::PointCloud2 makeScan(const ScanOptions& o) {
     for (std::uint32_t c = 0; c < msg.width; ++c, ++i) {
       std::uint8_t* pt = msg.data.data() + static_cast<std::size_t>(r) * msg.row_step + c * msg.point_step;
       const P& p = kept[i];
-      const double xyz[3] = {p.valid ? p.x : (std::isnan(p.x) ? nan : 0.0), p.valid ? p.y : (std::isnan(p.y) ? nan : 0.0),
+      const double xyz[3] = {p.valid ? p.x : (std::isnan(p.x) ? nan : 0.0),
+                             p.valid ? p.y : (std::isnan(p.y) ? nan : 0.0),
                              p.valid ? p.z : (std::isnan(p.z) ? nan : 0.0)};
       for (int k = 0; k < 3; ++k) {
         if (o.float64) {

@@ -14,10 +14,10 @@ namespace hfsd_test {
 struct ScanOptions {
   int rows = 16;
   int cols = 360;
-  bool organized = true;    ///< H x W with no-returns as zeros; false: 1 x N valid points only
-  bool float64 = false;     ///< x/y/z FLOAT64 (point_step 40) instead of FLOAT32 (point_step 32)
+  bool organized = true;          ///< H x W with no-returns as zeros; false: 1 x N valid points only
+  bool float64 = false;           ///< x/y/z FLOAT64 (point_step 40) instead of FLOAT32 (point_step 32)
   std::uint32_t row_padding = 0;  ///< extra bytes at the end of each row (row_step > width * point_step)
-  bool nan_points = true;   ///< every 97th point of an organized cloud is NaN
+  bool nan_points = true;         ///< every 97th point of an organized cloud is NaN
   float sensor_height = 1.8F;
   std::string frame_id = "sensor";
 };

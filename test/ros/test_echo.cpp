@@ -72,7 +72,8 @@ TEST(Echo, EveryOutputPrintsOneMessage) {
     const Outcome r = echo(topic, e.arrays);
     ASSERT_NE(r.code, 124) << "no message on " << topic << " (ended by the timeout)\n" << r.out << r.err;
     EXPECT_EQ(r.code, 0) << r.out << r.err;
-    for (const std::string& text : e.text) EXPECT_NE(r.out.find(text), std::string::npos) << text << " in:\n" << r.out.substr(0, 4000);
+    for (const std::string& text : e.text)
+      EXPECT_NE(r.out.find(text), std::string::npos) << text << " in:\n" << r.out.substr(0, 4000);
     EXPECT_NE(r.out.find("\n---\n"), std::string::npos) << r.out.substr(0, 4000);  // the end of one message
   }
 }

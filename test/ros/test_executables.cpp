@@ -60,8 +60,8 @@ TEST(Executables, HelpPrintsTheUsageAndExits0) {
 // The nodelet's own process, the label image view and the manager check answer the same way
 // (no master needed for --help: hfsd_node starts nothing).
 TEST(Executables, EveryRosExecutableAnswersHelpAndNamesAnUnknownOption) {
-  for (const std::string& exe : {std::string(HFSD_NODE), std::string(HFSD_LABEL_VIEW), std::string(HFSD_MANAGER_CHECK),
-                                 kReplay, kMonitor}) {
+  for (const std::string& exe :
+       {std::string(HFSD_NODE), std::string(HFSD_LABEL_VIEW), std::string(HFSD_MANAGER_CHECK), kReplay, kMonitor}) {
     const std::string name = exe.substr(exe.rfind('/') + 1);
     SCOPED_TRACE(name);
     const Outcome h = run(exe + " --help");
@@ -94,7 +94,8 @@ TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
   const struct {
     std::string args, line;
   } cases[] = {
-      {"_scene:=mall __name:=replay_mall", "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"},
+      {"_scene:=mall __name:=replay_mall",
+       "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"},
       {"_sim_sensor:=os9 __name:=replay_os9",
        "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, pandar64, kitti)"},
       {"_path:=/nonexistent/hfsd_clouds __name:=replay_missing",
@@ -127,7 +128,8 @@ TEST(Executables, ReplayRefusesBadFilesAtStartUpExit1) {
     ASSERT_EQ(lines.size(), 1U) << r.err;
     const bool folder = f.problem == "is a directory" || f.problem == "no such file";
     EXPECT_NE(lines[0].find(folder ? "no .bin or .pcd file at '" + f.path + "'" : "'" + f.path + "': "),
-              std::string::npos) << lines[0];
+              std::string::npos)
+        << lines[0];
     if (!folder) EXPECT_NE(lines[0].find(f.problem), std::string::npos) << lines[0];
   }
 }
@@ -146,7 +148,8 @@ TEST(Executables, ReplayRefusesAFileItMayNotOpenExit1) {
   ASSERT_NE(r.code, 124) << "hung";
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(linesOf(r.err, "hfsd_replay:"),
-            std::vector<std::string>{"hfsd_replay: PCD '" + locked + "': cannot open: Permission denied"}) << r.err;
+            std::vector<std::string>{"hfsd_replay: PCD '" + locked + "': cannot open: Permission denied"})
+      << r.err;
 }
 
 // A bad file among good ones is skipped (logged), the good one published.
@@ -155,7 +158,8 @@ TEST(Executables, ReplaySkipsABadFileInAFolder) {
   hfsd_test::writeBytes(dir + "/a_empty.pcd", {});
   std::filesystem::copy_file(std::string(HFSD_SOURCE_DIR) + "/test/fuzz/corpus/pcd/organized_4x64_binary",
                              dir + "/b_good.pcd");
-  const Outcome r = run(kReplay + " _path:=" + dir + " _wait_for_subscriber:=false _max_clouds:=1 __name:=replay_mixed", 60);
+  const Outcome r =
+      run(kReplay + " _path:=" + dir + " _wait_for_subscriber:=false _max_clouds:=1 __name:=replay_mixed", 60);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(linesOf(r.err, "hfsd_replay:"), std::vector<std::string>{}) << r.err;
   EXPECT_NE((r.out + r.err).find("2 file(s) from " + dir), std::string::npos) << r.out << r.err;
@@ -173,10 +177,13 @@ TEST(Executables, MonitorWithoutCloudsNamesTheTimeoutExit1) {
 // with its line, instead of the monitor waiting for clouds that never come. (bond:=false: see
 // test/ros/manager.test.)
 TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
-  const Outcome r = run("roslaunch hfsd demo.launch bond:=false scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
+  const Outcome r =
+      run("roslaunch hfsd demo.launch bond:=false scene:=mall clouds:=3 out_dir:=" + ::testing::TempDir(), 300);
   const std::string all = r.out + r.err;
   ASSERT_NE(r.code, 124) << "demo.launch did not stop after the replay died:\n" << all;
-  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"), std::string::npos) << all;
+  EXPECT_NE(all.find("hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"),
+            std::string::npos)
+      << all;
   EXPECT_NE(all.find("REQUIRED process [replay"), std::string::npos) << all;
 }
 
@@ -184,9 +191,11 @@ TEST(Executables, DemoLaunchStopsWhenTheReplayDies) {
 // launch itself (end_launch), so no process "has died" and no REQUIRED banner follows; the
 // launch exits 0 by itself.
 TEST(Executables, DemoLaunchEndsCleanlyAfterItsClouds) {
-  const Outcome r = run("env ROSCONSOLE_STDOUT_LINE_BUFFERED=1 roslaunch hfsd demo.launch bond:=false clouds:=2 log_clouds:=false out_dir:=" +
-                            ::testing::TempDir(),
-                        300);
+  const Outcome r =
+      run("env ROSCONSOLE_STDOUT_LINE_BUFFERED=1 roslaunch hfsd demo.launch bond:=false clouds:=2 log_clouds:=false "
+          "out_dir:=" +
+              ::testing::TempDir(),
+          300);
   const std::string all = r.out + r.err;
   ASSERT_NE(r.code, 124) << "demo.launch did not end after the monitor's clouds:\n" << all;
   EXPECT_EQ(r.code, 0) << all;

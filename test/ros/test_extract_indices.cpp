@@ -67,8 +67,8 @@ TEST(ExtractIndices, GroundIndicesThroughPclRosGiveTheGroundCloud) {
         return pairs.size() >= 3;
       },
       240.0);
-  ASSERT_TRUE(paired) << "fewer than 3 ground_extracted clouds with the stamp of a ground cloud ("
-                      << extracted.size() << " extracted, " << ground.size() << " ground)";
+  ASSERT_TRUE(paired) << "fewer than 3 ground_extracted clouds with the stamp of a ground cloud (" << extracted.size()
+                      << " extracted, " << ground.size() << " ground)";
   for (const auto& [g, e] : pairs) {
     SCOPED_TRACE("cloud at " + std::to_string(g->header.stamp.toSec()));
     EXPECT_EQ(e->header.frame_id, g->header.frame_id) << "both in the input's frame";

@@ -54,10 +54,11 @@ TEST(LabelView, TallerCopyRowsRepeatedAndLazy) {
 
   std::mutex m;
   std::map<ros::Time, sensor_msgs::ImageConstPtr> got;
-  ros::Subscriber sub = nh.subscribe<sensor_msgs::Image>("labels_color_tall", 10, [&](const sensor_msgs::ImageConstPtr& i) {
-    std::lock_guard<std::mutex> l(m);
-    got[i->header.stamp] = i;
-  });
+  ros::Subscriber sub =
+      nh.subscribe<sensor_msgs::Image>("labels_color_tall", 10, [&](const sensor_msgs::ImageConstPtr& i) {
+        std::lock_guard<std::mutex> l(m);
+        got[i->header.stamp] = i;
+      });
   ASSERT_TRUE(waitFor([&] { return pub.getNumSubscribers() > 0; }, 60.0)) << "no subscription to labels_color";
   const auto received = [&](const ros::Time& t) {
     std::lock_guard<std::mutex> l(m);

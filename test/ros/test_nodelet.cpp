@@ -426,9 +426,11 @@ void loadKeepingDetector(const std::string& name, hfsd::PublishedMessages*& publ
 }
 
 /// Every output topic of the detector, relative to its namespace.
-const std::vector<std::string> kOutputs = {
-    "ground", "obstacles", "drivable", "labels", "labels_color", "normals", "free_space_grid", "obstacle_clusters",
-    "obstacle_clusters_cloud", "labelled", "drop_edges", "ground_indices", "obstacle_indices"};
+const std::vector<std::string> kOutputs = {"ground",          "obstacles",         "drivable",
+                                           "labels",          "labels_color",      "normals",
+                                           "free_space_grid", "obstacle_clusters", "obstacle_clusters_cloud",
+                                           "labelled",        "drop_edges",        "ground_indices",
+                                           "obstacle_indices"};
 
 // Every output, not only the clouds: with a subscriber on each of the thirteen topics, each one
 // receives the very object the nodelet handed to publish() (a copy, e.g. publishing
@@ -490,8 +492,8 @@ TEST(FreeSpaceNodelet, EveryOutputIsZeroCopy) {
     SCOPED_TRACE(topic);
     ASSERT_NE(got[topic], nullptr) << "no " << topic << " for the cloud";
     ASSERT_EQ(sent.count(topic), 1U) << "not published";
-    EXPECT_EQ(sent.at(topic).get(), got[topic]) << "the subscriber got another object than the nodelet published: "
-                                                << topic << " was copied";
+    EXPECT_EQ(sent.at(topic).get(), got[topic])
+        << "the subscriber got another object than the nodelet published: " << topic << " was copied";
   }
   published->keepPublished(false);
 }
@@ -631,7 +633,8 @@ TEST(FreeSpaceNodelet, CloudOverMaxPointsIsRefusedAndDiagnosticsShowWhatCame) {
   EXPECT_LE(numberOf(v, "clouds processed"), static_cast<double>(sent));
   EXPECT_EQ(v["last problem"], "");
   // No cloud comes: a later report's rate is zero, the totals stay.
-  ASSERT_TRUE(diag.waitStatus(status, [](const auto& s) { return numberOf(s, "input rate (Hz)") == 0.0; }, kHung, &v))
+  ASSERT_TRUE(diag.waitStatus(
+      status, [](const auto& s) { return numberOf(s, "input rate (Hz)") == 0.0; }, kHung, &v))
       << "the input rate does not follow the input: " << v["input rate (Hz)"];
   EXPECT_EQ(numberOf(v, "clouds received"), static_cast<double>(sent));
 
@@ -752,24 +755,29 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
     if (cause.rfind("header.", 0) != 0) EXPECT_EQ(hfsd::ros_conversion::checkCloudMsg(c), cause) << what;
     bad.push_back({what, c, cause});
   };
-  variant("missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); },
-          "field 'z' missing (fields: x y intensity index)");
-  variant("no fields", [](PointCloud2& c) { c.fields.clear(); }, "field 'x' missing (fields: none)");
+  variant(
+      "missing z", [](PointCloud2& c) { c.fields.erase(c.fields.begin() + 2); },
+      "field 'z' missing (fields: x y intensity index)");
+  variant(
+      "no fields", [](PointCloud2& c) { c.fields.clear(); }, "field 'x' missing (fields: none)");
   // Names from the wire reach the log escaped: no terminal escape, line break or NUL, at most
   // 64 bytes of a name and 16 names.
-  variant("control bytes in a field name",
-          [](PointCloud2& c) { c.fields[2].name = std::string("z\x1b[2J\n\0b\\", 9); },
-          "field 'z' missing (fields: x y z\\x1b[2J\\x0a\\x00b\\x5c intensity index)");
-  variant("a long field name, many fields",
-          [](PointCloud2& c) {
-            c.fields.erase(c.fields.begin());
-            c.fields[0].name = std::string(300, 'y');
-            for (int k = 0; k < 20; ++k) c.fields.push_back(c.fields.back());
-          },
-          "field 'x' missing (fields: " + std::string(64, 'y') + "...(300 bytes) z intensity index index index index "
+  variant(
+      "control bytes in a field name", [](PointCloud2& c) { c.fields[2].name = std::string("z\x1b[2J\n\0b\\", 9); },
+      "field 'z' missing (fields: x y z\\x1b[2J\\x0a\\x00b\\x5c intensity index)");
+  variant(
+      "a long field name, many fields",
+      [](PointCloud2& c) {
+        c.fields.erase(c.fields.begin());
+        c.fields[0].name = std::string(300, 'y');
+        for (int k = 0; k < 20; ++k) c.fields.push_back(c.fields.back());
+      },
+      "field 'x' missing (fields: " + std::string(64, 'y') +
+          "...(300 bytes) z intensity index index index index "
           "index index index index index index index index index ... (24 fields))");
-  variant("duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); },
-          "field 'x' appears twice (offsets 0 and 0)");
+  variant(
+      "duplicate x", [](PointCloud2& c) { c.fields.push_back(c.fields[0]); },
+      "field 'x' appears twice (offsets 0 and 0)");
   variant(
       "duplicate z at another offset",
       [](PointCloud2& c) {
@@ -777,21 +785,28 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
         c.fields.back().offset = 16;
       },
       "field 'z' appears twice (offsets 8 and 16)");
-  variant("x count 3", [](PointCloud2& c) { c.fields[0].count = 3; }, "field 'x' has count 3, 1 needed");
-  variant("x INT16", [](PointCloud2& c) { c.fields[0].datatype = sensor_msgs::PointField::INT16; },
-          "field 'x' has datatype INT16, FLOAT32 or FLOAT64 needed");
-  variant("y UINT32", [](PointCloud2& c) { c.fields[1].datatype = sensor_msgs::PointField::UINT32; },
-          "field 'y' has datatype UINT32, FLOAT32 or FLOAT64 needed");
-  variant("z unknown datatype 9", [](PointCloud2& c) { c.fields[2].datatype = 9; },
-          "field 'z' has unknown (9) datatype");
-  variant("point_step 8", [](PointCloud2& c) { c.point_step = 8; },
-          "field 'z' at offset 8 (1 x 4 bytes) does not fit in point_step 8");
-  variant("field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; },
-          "field 'index' at offset 32 (1 x 4 bytes) does not fit in point_step 32");
-  variant("row_step < width * point_step", [](PointCloud2& c) { c.row_step = c.point_step; },
-          "row_step 32 < width 360 * point_step 32");
-  variant("short buffer", [](PointCloud2& c) { c.data.resize(c.data.size() / 2); },
-          "data holds 92160 bytes < row_step 11520 * height 16 = 184320");
+  variant(
+      "x count 3", [](PointCloud2& c) { c.fields[0].count = 3; }, "field 'x' has count 3, 1 needed");
+  variant(
+      "x INT16", [](PointCloud2& c) { c.fields[0].datatype = sensor_msgs::PointField::INT16; },
+      "field 'x' has datatype INT16, FLOAT32 or FLOAT64 needed");
+  variant(
+      "y UINT32", [](PointCloud2& c) { c.fields[1].datatype = sensor_msgs::PointField::UINT32; },
+      "field 'y' has datatype UINT32, FLOAT32 or FLOAT64 needed");
+  variant(
+      "z unknown datatype 9", [](PointCloud2& c) { c.fields[2].datatype = 9; }, "field 'z' has unknown (9) datatype");
+  variant(
+      "point_step 8", [](PointCloud2& c) { c.point_step = 8; },
+      "field 'z' at offset 8 (1 x 4 bytes) does not fit in point_step 8");
+  variant(
+      "field past point_step", [](PointCloud2& c) { c.fields[4].offset = c.point_step; },
+      "field 'index' at offset 32 (1 x 4 bytes) does not fit in point_step 32");
+  variant(
+      "row_step < width * point_step", [](PointCloud2& c) { c.row_step = c.point_step; },
+      "row_step 32 < width 360 * point_step 32");
+  variant(
+      "short buffer", [](PointCloud2& c) { c.data.resize(c.data.size() / 2); },
+      "data holds 92160 bytes < row_step 11520 * height 16 = 184320");
   variant(
       "height 1, width 10 million, small buffer",
       [](PointCloud2& c) {
@@ -800,7 +815,8 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
         c.row_step = c.width * c.point_step;
       },
       "data holds 184320 bytes < row_step 320000000 * height 1 = 320000000");
-  variant("big-endian", [](PointCloud2& c) { c.is_bigendian = true; }, "big-endian point data is not supported");
+  variant(
+      "big-endian", [](PointCloud2& c) { c.is_bigendian = true; }, "big-endian point data is not supported");
   variant(
       "width * height == 0",
       [](PointCloud2& c) {
@@ -809,11 +825,14 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
         c.data.clear();
       },
       "empty cloud (width 0, height 0)");
-  variant("height 0 with data", [](PointCloud2& c) { c.height = 0; }, "empty cloud (width 360, height 0)");
-  variant("empty frame_id", [](PointCloud2& c) { c.header.frame_id.clear(); },
-          "header.frame_id is empty: no sensor frame to transform from");
-  variant("frame_id '/'", [](PointCloud2& c) { c.header.frame_id = "/"; },
-          "header.frame_id is empty: no sensor frame to transform from");
+  variant(
+      "height 0 with data", [](PointCloud2& c) { c.height = 0; }, "empty cloud (width 360, height 0)");
+  variant(
+      "empty frame_id", [](PointCloud2& c) { c.header.frame_id.clear(); },
+      "header.frame_id is empty: no sensor frame to transform from");
+  variant(
+      "frame_id '/'", [](PointCloud2& c) { c.header.frame_id = "/"; },
+      "header.frame_id is empty: no sensor frame to transform from");
 
   std::set<std::string> logged_causes;
   for (const auto& b : bad) {
@@ -860,8 +879,8 @@ TEST(FreeSpaceNodelet, BadCloudsAreDroppedAndTheNextGoodOneIsProcessed) {
 
   // Well-formed clouds without a valid return are processed: empty outputs, one warning.
   std::vector<std::pair<std::string, PointCloud2>> empty;
-  for (const auto& [what, v] : std::vector<std::pair<std::string, float>>{{"all NaN", nan}, {"all zero", 0.0F},
-                                                                          {"all +Inf", inf}, {"all -Inf", -inf}}) {
+  for (const auto& [what, v] : std::vector<std::pair<std::string, float>>{
+           {"all NaN", nan}, {"all zero", 0.0F}, {"all +Inf", inf}, {"all -Inf", -inf}}) {
     PointCloud2 c = good;
     const float value = v;
     setXyz(c, [&](std::size_t) { return value; });
@@ -1350,8 +1369,8 @@ nav_msgs::OccupancyGrid makeGrid(const std::string& frame, int n, double x0, dou
 // The rear grid comes before its transform does: it waits in the fusion's tf queue (a front
 // grid after it is fused meanwhile, the waiting one not) and is fused once the transform comes.
 TEST(GridFusionNodelet, FusesSensorsOccupiedOverFreeOverUnknownAndIsLazy) {
-  ros::param::set("/t_fuse/fusion/inputs", std::vector<std::string>{"/t_fuse/front/free_space_grid",
-                                                                     "/t_fuse/rear/free_space_grid"});
+  ros::param::set("/t_fuse/fusion/inputs",
+                  std::vector<std::string>{"/t_fuse/front/free_space_grid", "/t_fuse/rear/free_space_grid"});
   ros::param::set("/t_fuse/fusion/frame", std::string("base_fuse"));
   ros::param::set("/t_fuse/fusion/grid_size", 2.0);
   ros::param::set("/t_fuse/fusion/max_age", 10.0);
@@ -1514,7 +1533,8 @@ TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) 
     for (auto& f : cloud.fields) {
       if (f.name == "gt_label") f.name = "label";
     }
-    geometry_msgs::TransformStamped ts = tf2::eigenToTransform(Eigen::Isometry3d(simulated.sensor_to_base.cast<double>()));
+    geometry_msgs::TransformStamped ts =
+        tf2::eigenToTransform(Eigen::Isometry3d(simulated.sensor_to_base.cast<double>()));
     ts.header.stamp = ros::Time::now();
     ts.header.frame_id = "base_link";
     ts.child_frame_id = "sensor_lab_sim";
@@ -1555,9 +1575,10 @@ TEST(FreeSpaceNodelet, LabelledCloudAgreesWithGroundObstaclesAndMeasuresHeight) 
     EXPECT_EQ(ground_off, 0U) << "ground points more than 1 cm off their own local ground";
     std::sort(obstacle_heights.begin(), obstacle_heights.end());
     const float median = obstacle_heights[obstacle_heights.size() / 2];
-    std::printf("labelled (hall): %zu invalid, %zu ground, %zu obstacle; obstacles above 5 cm %.1f %%, below -0.5 m "
-                "%.2f %%, median height %.2f m\n",
-                n[0], n[1], n[2], 100.0 * obstacle_above / n[2], 100.0 * obstacle_far_below / n[2], median);
+    std::printf(
+        "labelled (hall): %zu invalid, %zu ground, %zu obstacle; obstacles above 5 cm %.1f %%, below -0.5 m "
+        "%.2f %%, median height %.2f m\n",
+        n[0], n[1], n[2], 100.0 * obstacle_above / n[2], 100.0 * obstacle_far_below / n[2], median);
     // Walls, racks and pallets stand on the floor: nearly all of their points are above it.
     EXPECT_GT(obstacle_above, n[2] * 9 / 10);
     EXPECT_LT(obstacle_far_below, n[2] / 100);
@@ -1602,10 +1623,13 @@ TEST(FreeSpaceNodelet, OutOfRangeValuesAreRefusedNotClamped) {
         std::lock_guard<std::mutex> lock(m);
         description = d;
       });
-  ASSERT_TRUE(waitFor([&] {
-    std::lock_guard<std::mutex> lock(m);
-    return description != nullptr;
-  }, kHung)) << "no parameter description";
+  ASSERT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> lock(m);
+        return description != nullptr;
+      },
+      kHung))
+      << "no parameter description";
   std::lock_guard<std::mutex> lock(m);
   std::size_t numbers = 0;
   for (const auto& d : description->min.doubles) {
@@ -1614,7 +1638,8 @@ TEST(FreeSpaceNodelet, OutOfRangeValuesAreRefusedNotClamped) {
     EXPECT_EQ(d.value, p->min) << d.name;
     ++numbers;
   }
-  for (const auto& d : description->max.doubles) EXPECT_EQ(d.value, hfsd::nodeletParamTable().find(d.name)->max) << d.name;
+  for (const auto& d : description->max.doubles)
+    EXPECT_EQ(d.value, hfsd::nodeletParamTable().find(d.name)->max) << d.name;
   for (const auto& i : description->max.ints) {
     EXPECT_EQ(i.value, static_cast<int>(hfsd::nodeletParamTable().find(i.name)->max)) << i.name;
     ++numbers;
@@ -1636,8 +1661,8 @@ TEST(GridFusionNodelet, StartUpParametersAreChecked) {
   EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR,
                           "refused parameter ~tf_queue_size: 0 is outside [1, 1000]; using the default 2"));
   EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::ERROR, "refused parameter ~max_age: 'long' is not a number"));
-  EXPECT_TRUE(log.waitFor(rosgraph_msgs::Log::WARN,
-                          "unknown parameter ~grid_sise is ignored (did you mean grid_size?)"));
+  EXPECT_TRUE(
+      log.waitFor(rosgraph_msgs::Log::WARN, "unknown parameter ~grid_sise is ignored (did you mean grid_size?)"));
   int written = 0;
   EXPECT_TRUE(ros::param::get("/t_fuse_check/fusion/tf_queue_size", written));
   EXPECT_EQ(written, 2) << "the default in use is not on the parameter server";
@@ -1658,7 +1683,8 @@ TEST(FreeSpaceNodelet, StartUpParametersAreCheckedByTypeRangeAndName) {
                       {"max_range", "5.0"},
                       {"height_tolernce", "0.2"}});  // a typo
   using rosgraph_msgs::Log;
-  EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~height_tolerance: 'abc' is not a number; using the default 0.1"));
+  EXPECT_TRUE(
+      log.waitFor(Log::ERROR, "refused parameter ~height_tolerance: 'abc' is not a number; using the default 0.1"));
   EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~threads: '2.5' is not an integer; using the default 1"));
   EXPECT_TRUE(log.waitFor(Log::ERROR, "refused parameter ~method: 'bogus' is not one of"));
   EXPECT_TRUE(log.waitFor(Log::ERROR, "; using the default local"));
@@ -1710,7 +1736,8 @@ int main(int argc, char** argv) {
     Process process;
     g_process = &process;
     process.tf = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
-    process.loader = std::make_unique<nodelet::Loader>(boost::function<boost::shared_ptr<nodelet::Nodelet>(const std::string&)>(&createInstance));
+    process.loader = std::make_unique<nodelet::Loader>(
+        boost::function<boost::shared_ptr<nodelet::Nodelet>(const std::string&)>(&createInstance));
     result = RUN_ALL_TESTS();
     process.loader->clear();
     process.loader.reset();

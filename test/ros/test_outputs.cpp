@@ -149,12 +149,14 @@ TEST(LaunchOutputs, GroundAndObstaclesMatchTheirInput) {
         std::size_t members = 0;
         for (const PointCloud2* out : {g.get(), ob->second.get()}) members += validReturns(*out);
         EXPECT_LE(members, valid) << "ground + obstacles hold more points than the input's valid ones";
-        EXPECT_LE(static_cast<double>(valid - std::min(members, valid)), max_dropped_fraction * static_cast<double>(valid))
+        EXPECT_LE(static_cast<double>(valid - std::min(members, valid)),
+                  max_dropped_fraction * static_cast<double>(valid))
             << "ground + obstacles (" << members << ") miss more valid input points (" << valid
             << ") than the reflections allowed";
         EXPECT_GE(static_cast<double>(validReturns(*g)), min_ground_fraction * static_cast<double>(valid));
         // Ground-truth field (simulated clouds): every valid input point's bytes arrive in one output.
-        auto h_in = labelHistogram(input, true), h_g = labelHistogram(*g, false), h_o = labelHistogram(*ob->second, false);
+        auto h_in = labelHistogram(input, true), h_g = labelHistogram(*g, false),
+             h_o = labelHistogram(*ob->second, false);
         for (const auto& [lab, n] : h_o) h_g[lab] += n;
         EXPECT_EQ(h_in, h_g);
         std::printf("%s: cloud %.3f, %u x %u, %zu valid: ground %zu, obstacles %zu, frame %s\n", s.ns.c_str(),

@@ -134,7 +134,8 @@ TEST(OutputPool, MessagesSubscribersHoldAreNeverWrittenAgain) {
   Keeper<sensor_msgs::Image> labels(ns + "/labels", hold);
   Keeper<pcl_msgs::PointIndices> indices(ns + "/ground_indices", hold);
   ros::Publisher feed = ros::NodeHandle().advertise<PointCloud2>(ns + "/points", 10);
-  ASSERT_TRUE(hfsd_test::waitFor([&] { return feed.getNumSubscribers() > 0; }, kHung)) << "the nodelet did not subscribe";
+  ASSERT_TRUE(hfsd_test::waitFor([&] { return feed.getNumSubscribers() > 0; }, kHung))
+      << "the nodelet did not subscribe";
   // Clouds that differ (sensor height, size): a held message written with a later cloud
   // would change.
   std::vector<PointCloud2> clouds;
@@ -196,7 +197,8 @@ TEST(PoolUnload, UnloadWhileSubscribedInTheSameProcess) {
     ASSERT_TRUE(g_loader->load(ns + "/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
     auto ground = std::make_unique<Keeper<PointCloud2>>(ns + "/ground", [](std::size_t) { return true; });
     auto labels = std::make_unique<Keeper<sensor_msgs::Image>>(ns + "/labels", [](std::size_t) { return true; });
-    ASSERT_TRUE(hfsd_test::waitFor([&] { return feed.getNumSubscribers() > 0; }, kHung)) << "the nodelet did not subscribe";
+    ASSERT_TRUE(hfsd_test::waitFor([&] { return feed.getNumSubscribers() > 0; }, kHung))
+        << "the nodelet did not subscribe";
     auto m = boost::make_shared<PointCloud2>(cloud);
     m->header.stamp = ros::Time(3000 + round, 0);
     feed.publish(m);

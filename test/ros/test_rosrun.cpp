@@ -75,7 +75,8 @@ TEST(Rosrun, RunsTheFilesOfThisBuild) {
     const Outcome r = hfsd_test::runCommand("rosrun --debug hfsd " + e.name + " --help", 60);
     EXPECT_EQ(r.code, 0) << r.out << r.err;
     EXPECT_NE(r.out.find("[rosrun] Running  " + e.file + " --help\n"), std::string::npos)
-        << "rosrun did not run " << e.file << ":\n" << r.out << r.err;
+        << "rosrun did not run " << e.file << ":\n"
+        << r.out << r.err;
   }
 }
 

@@ -162,10 +162,10 @@ TEST(Soak, CloudsInLockstepNoDropNoGrowth) {
   const long rss_end = hfsd_test::residentKiB();
   rss_max = std::max(rss_max, rss_end);
   ASSERT_TRUE(hfsd_test::waitFor([&] { return normals.count() == warmup + n && color.count() == warmup + n; }, 30.0));
-  std::printf("soak: %u clouds (%u x %u) after %u warm-up in %.1f s (%.0f clouds/s); VmRSS %ld KiB after warm-up, "
-              "%ld KiB at the end (growth %ld KiB, peak %ld KiB)\n",
-              n, cloud.height, cloud.width, warmup, seconds, n / seconds, rss_warm, rss_end, rss_end - rss_warm,
-              rss_max);
+  std::printf(
+      "soak: %u clouds (%u x %u) after %u warm-up in %.1f s (%.0f clouds/s); VmRSS %ld KiB after warm-up, "
+      "%ld KiB at the end (growth %ld KiB, peak %ld KiB)\n",
+      n, cloud.height, cloud.width, warmup, seconds, n / seconds, rss_warm, rss_end, rss_end - rss_warm, rss_max);
   std::printf("soak: VmRSS (KiB) every 2000 clouds:%s\n", trajectory.c_str());
   expectBoundedGrowth(rss_end - rss_warm, "soak");
   EXPECT_EQ(ground.count(), warmup + n);
@@ -207,9 +207,10 @@ TEST(Soak, HundredLoadUnloadCyclesInOneManager) {
     if (c == 9) rss_10 = hfsd_test::residentKiB();
   }
   const long rss_end = hfsd_test::residentKiB();
-  std::printf("cycles: %d load/unload cycles, each processing a cloud; VmRSS %ld KiB after 10, %ld KiB after %d "
-              "(growth %ld KiB)\n",
-              n, rss_10, rss_end, n, rss_end - rss_10);
+  std::printf(
+      "cycles: %d load/unload cycles, each processing a cloud; VmRSS %ld KiB after 10, %ld KiB after %d "
+      "(growth %ld KiB)\n",
+      n, rss_10, rss_end, n, rss_end - rss_10);
   expectBoundedGrowth(rss_end - rss_10, "cycles");
 }
 
@@ -262,17 +263,19 @@ TEST(Soak, FourThreadManagerTwoInstancesUnderReconfiguration) {
   std::map<ros::Time, std::uint32_t> a_width;  // a's ground width by stamp
   std::atomic<std::size_t> wrong{0}, lost{0};
   std::atomic<std::uint32_t> started_a{0}, fed_a{0}, fed_b{0};  // started: publishing began
-  ros::Subscriber check_a = ros::NodeHandle().subscribe<PointCloud2>("/mt/a/ground", 10, [&](const PointCloud2ConstPtr& g) {
-    if (g->width != a20 && g->width != a10) ++wrong;
-    {
-      std::lock_guard<std::mutex> l(m);
-      a_width[g->header.stamp] = g->width;
-    }
-    cv.notify_all();
-  });
-  ros::Subscriber check_b = ros::NodeHandle().subscribe<PointCloud2>("/mt/b/ground", 10, [&](const PointCloud2ConstPtr& g) {
-    if (g->width != b_expected) ++wrong;
-  });
+  ros::Subscriber check_a =
+      ros::NodeHandle().subscribe<PointCloud2>("/mt/a/ground", 10, [&](const PointCloud2ConstPtr& g) {
+        if (g->width != a20 && g->width != a10) ++wrong;
+        {
+          std::lock_guard<std::mutex> l(m);
+          a_width[g->header.stamp] = g->width;
+        }
+        cv.notify_all();
+      });
+  ros::Subscriber check_b =
+      ros::NodeHandle().subscribe<PointCloud2>("/mt/b/ground", 10, [&](const PointCloud2ConstPtr& g) {
+        if (g->width != b_expected) ++wrong;
+      });
   const auto feed = [&](const std::string& ns, std::atomic<std::uint32_t>* started, std::atomic<std::uint32_t>& fed) {
     Counter<PointCloud2> ground(ns + "/ground");
     ros::Publisher pub = ros::NodeHandle().advertise<PointCloud2>(ns + "/points", 1);
@@ -316,9 +319,10 @@ TEST(Soak, FourThreadManagerTwoInstancesUnderReconfiguration) {
   done = true;
   ta.join();
   tb.join();
-  std::printf("mt: %u clouds into a, %u into b, in a %d-thread manager; %d acknowledged reconfigurations of a "
-              "meanwhile, %zu + %zu of them checked on the next cloud\n",
-              fed_a.load(), fed_b.load(), threads, acknowledged, checked_at10, checked_at20);
+  std::printf(
+      "mt: %u clouds into a, %u into b, in a %d-thread manager; %d acknowledged reconfigurations of a "
+      "meanwhile, %zu + %zu of them checked on the next cloud\n",
+      fed_a.load(), fed_b.load(), threads, acknowledged, checked_at10, checked_at20);
   EXPECT_EQ(acknowledged, kReconfigurations + 1) << "reconfigurations acknowledged";
   EXPECT_EQ(checked_at10 + checked_at20, static_cast<std::size_t>(kReconfigurations));
   EXPECT_EQ(lost, 0U) << "clouds without output";

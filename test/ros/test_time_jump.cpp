@@ -102,8 +102,8 @@ TEST(TimeJump, LoopingBagWarnsOnceAndRecovers) {
   ASSERT_TRUE(loader.load("/t_time/hfsd", "hfsd/FreeSpaceNodelet", {}, {}));
   std::mutex m;
   std::vector<ros::Time> stamps;  // of the ground outputs
-  ros::Subscriber sub = ros::NodeHandle().subscribe<PointCloud2>(
-      "/t_time/ground", 100, [&](const sensor_msgs::PointCloud2ConstPtr& g) {
+  ros::Subscriber sub =
+      ros::NodeHandle().subscribe<PointCloud2>("/t_time/ground", 100, [&](const sensor_msgs::PointCloud2ConstPtr& g) {
         std::lock_guard<std::mutex> l(m);
         stamps.push_back(g->header.stamp);
       });

@@ -132,18 +132,19 @@ class FreeSpaceSegmentation : public pcl::PCLBase<PointT> {
 
   FreeSpaceDetector detector_;
   Eigen::Isometry3f sensor_to_target_ = Eigen::Isometry3f::Identity();
-  std::vector<float> xyz_;             // x y z of the indexed points (or NaN), reused
-  std::vector<std::uint8_t> taken_;    // per cloud point: already indexed (dedup), reused
-  std::vector<pcl::index_t> order_;    // the deduplicated indices, reused
+  std::vector<float> xyz_;           // x y z of the indexed points (or NaN), reused
+  std::vector<std::uint8_t> taken_;  // per cloud point: already indexed (dedup), reused
+  std::vector<pcl::index_t> order_;  // the deduplicated indices, reused
 };
 
 }  // namespace hfsd
 
 POINT_CLOUD_REGISTER_POINT_STRUCT(hfsd::PointOuster,
-                                  (float, x, x)(float, y, y)(float, z, z)(float, intensity, intensity)
-                                  (std::uint32_t, t, t)(std::uint16_t, reflectivity, reflectivity)
-                                  (std::uint16_t, ring, ring)(std::uint16_t, ambient, ambient)
-                                  (std::uint32_t, range, range))
+                                  (float, x, x)(float, y, y)(float, z, z)(float, intensity, intensity)(
+                                      std::uint32_t, t, t)(std::uint16_t, reflectivity,
+                                                           reflectivity)(std::uint16_t, ring,
+                                                                         ring)(std::uint16_t, ambient,
+                                                                               ambient)(std::uint32_t, range, range))
 
 #ifdef PCL_NO_PRECOMPILE
 #include "hfsd/pcl/impl/free_space_segmentation.hpp"

@@ -17,9 +17,8 @@ namespace {
 enum Category : std::uint8_t { kNone = 0, kUnscoredCat, kTn, kTerrainOk, kTp, kFn, kFp, kCategories };
 
 const cv::Vec3b& colourOf(std::uint8_t c) {
-  static const cv::Vec3b table[kCategories] = {colours::kBackground,    colours::kUnscored,
-                                               colours::kTrueNegative,  colours::kTerrainRight,
-                                               colours::kTruePositive,  colours::kFalseNegative,
+  static const cv::Vec3b table[kCategories] = {colours::kBackground,   colours::kUnscored,     colours::kTrueNegative,
+                                               colours::kTerrainRight, colours::kTruePositive, colours::kFalseNegative,
                                                colours::kFalsePositive};
   return table[c];
 }
@@ -39,8 +38,8 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
                        Protocol protocol, const BirdsEyeOptions& opt) {
   if (predicted.size() != cloud.size() || raw_labels.size() != cloud.size()) {
     std::ostringstream s;
-    s << "bird's-eye view: cloud has " << cloud.size() << " points, prediction " << predicted.size()
-      << ", labels " << raw_labels.size();
+    s << "bird's-eye view: cloud has " << cloud.size() << " points, prediction " << predicted.size() << ", labels "
+      << raw_labels.size();
     throw EvalError(s.str());
   }
   const int n = opt.size_px;
@@ -55,7 +54,7 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
       const std::uint8_t* pt = cloud.point(r, c);
       const Eigen::Vector3f p(hfsd::readField(pt, cloud.x), hfsd::readField(pt, cloud.y), hfsd::readField(pt, cloud.z));
       if (!p.allFinite() || p.isZero(0.0F)) continue;  // no return
-      const Eigen::Vector3f q = T * p - sensor;         // target-frame axes, sensor at the origin
+      const Eigen::Vector3f q = T * p - sensor;        // target-frame axes, sensor at the origin
       const int col = static_cast<int>(std::floor(centre - q.y() * inv_res));
       const int row = static_cast<int>(std::floor(centre - q.x() * inv_res));
       if (col < 0 || col >= n || row < 0 || row >= n) continue;
@@ -87,14 +86,17 @@ cv::Mat renderBirdsEye(const hfsd::CloudView& cloud, const Eigen::Isometry3f& T,
   const struct {
     const char* text;
     cv::Vec3b colour;
-  } legend[] = {{"TP ground", colours::kTruePositive},    {"terrain (label 3), right", colours::kTerrainRight},
+  } legend[] = {{"TP ground", colours::kTruePositive},
+                {"terrain (label 3), right", colours::kTerrainRight},
                 {"FP (pred. ground)", colours::kFalsePositive},
-                {"FN (missed ground)", colours::kFalseNegative}, {"TN", colours::kTrueNegative},
+                {"FN (missed ground)", colours::kFalseNegative},
+                {"TN", colours::kTrueNegative},
                 {"not scored", colours::kUnscored}};
   int y = 14;
   for (const auto& l : legend) {
     cv::rectangle(img, cv::Rect(8, y - 9, 10, 10), cv::Scalar(l.colour[0], l.colour[1], l.colour[2]), cv::FILLED);
-    cv::putText(img, l.text, cv::Point(24, y), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+    cv::putText(img, l.text, cv::Point(24, y), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1,
+                cv::LINE_AA);
     y += 16;
   }
   std::ostringstream s;
@@ -116,8 +118,8 @@ cv::Mat renderGrid(const hfsd::FreeSpaceGrid& grid, const std::vector<hfsd::Drop
   };
   for (int iy = 0; iy < grid.height; ++iy) {
     for (int ix = 0; ix < grid.width; ++ix) {
-      const std::int8_t c = grid.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(grid.width) +
-                                      static_cast<std::size_t>(ix)];
+      const std::int8_t c =
+          grid.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(grid.width) + static_cast<std::size_t>(ix)];
       if (c == hfsd::kCellUnknown) continue;
       const cv::Scalar colour = c >= 50 ? cv::Scalar(0, 0, 0) : cv::Scalar(215, 215, 215);
       const int u = (grid.height - 1 - iy) * k, v = (grid.width - 1 - ix) * k;

@@ -15,16 +15,16 @@ namespace hfsd {
 namespace eval {
 
 struct BirdsEyeOptions {
-  int size_px = 800;            ///< square image
-  float metres_per_px = 0.1F;   ///< 800 px * 0.1 m = 80 m x 80 m around the sensor
+  int size_px = 800;           ///< square image
+  float metres_per_px = 0.1F;  ///< 800 px * 0.1 m = 80 m x 80 m around the sensor
 };
 
 /// Colours (BGR) of the view; errors are drawn on top of correct points.
 namespace colours {
-const cv::Vec3b kBackground(0, 0, 0);       ///< black: no point
-const cv::Vec3b kUnscored(70, 70, 70);      ///< dark grey: label 0/1 (and 70 in benchmark)
+const cv::Vec3b kBackground(0, 0, 0);          ///< black: no point
+const cv::Vec3b kUnscored(70, 70, 70);         ///< dark grey: label 0/1 (and 70 in benchmark)
 const cv::Vec3b kTrueNegative(170, 170, 170);  ///< light grey: non-ground, predicted non-ground
-const cv::Vec3b kTruePositive(0, 200, 0);   ///< green: ground, predicted ground (paved)
+const cv::Vec3b kTruePositive(0, 200, 0);      ///< green: ground, predicted ground (paved)
 /// olive: predicted terrain (label 3) and right: ground in benchmark, not free space in hfsd
 const cv::Vec3b kTerrainRight(40, 140, 170);
 const cv::Vec3b kFalseNegative(255, 128, 0);  ///< blue: ground, predicted non-ground (missed)

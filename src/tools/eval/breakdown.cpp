@@ -14,10 +14,10 @@
 namespace hfsd {
 namespace eval {
 
-const std::array<float, kRangeBands + 1> kRangeBandEdges = {0.0F, 10.0F, 20.0F, 30.0F, 40.0F, 60.0F,
-                                                             std::numeric_limits<float>::infinity()};
-const std::array<float, kHeightBands - 1> kHeightBandEdges = {-0.1F, 0.1F, 0.3F, 0.5F, 1.0F, 2.0F,
-                                                               std::numeric_limits<float>::infinity()};
+const std::array<float, kRangeBands + 1> kRangeBandEdges = {
+    0.0F, 10.0F, 20.0F, 30.0F, 40.0F, 60.0F, std::numeric_limits<float>::infinity()};
+const std::array<float, kHeightBands - 1> kHeightBandEdges = {
+    -0.1F, 0.1F, 0.3F, 0.5F, 1.0F, 2.0F, std::numeric_limits<float>::infinity()};
 
 Breakdown& Breakdown::operator+=(const Breakdown& o) {
   for (const auto& [k, v] : o.per_class) {
@@ -151,7 +151,8 @@ std::vector<float> localGroundHeight(const hfsd::CloudView& cloud, const Eigen::
   for (std::size_t i = 0; i < n; ++i) {
     p[i] = targetPoint(cloud, sensor_to_target, i);
     if (!p[i].allFinite()) continue;
-    if (groundTruth(protocol, raw_labels[i]) == Truth::Ground) cells[cellKey(p[i].x(), p[i].y(), 0, 0)].push_back(p[i].z());
+    if (groundTruth(protocol, raw_labels[i]) == Truth::Ground)
+      cells[cellKey(p[i].x(), p[i].y(), 0, 0)].push_back(p[i].z());
   }
   // The median of each 3 x 3 block, computed once per cell that has a point.
   std::unordered_map<std::int64_t, float> median;

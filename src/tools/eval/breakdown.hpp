@@ -26,8 +26,8 @@ extern const std::array<float, kRangeBands + 1> kRangeBandEdges;  // last edge: 
 /// last band for points with no labelled ground within kGroundSearchRadius.
 constexpr int kHeightBands = 8;
 extern const std::array<float, kHeightBands - 1> kHeightBandEdges;  // 7 edges, the last one infinity
-constexpr float kGroundCell = 1.0F;          ///< m; grid cell of the labelled-ground heights
-constexpr float kGroundSearchRadius = 1.5F;  ///< m; cells within this (a 3 x 3 block) count
+constexpr float kGroundCell = 1.0F;                                 ///< m; grid cell of the labelled-ground heights
+constexpr float kGroundSearchRadius = 1.5F;                         ///< m; cells within this (a 3 x 3 block) count
 
 /// Counts of one scan or of many (operator+=).
 struct Breakdown {

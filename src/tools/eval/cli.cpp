@@ -60,8 +60,8 @@ std::vector<std::string> splitSequences(const std::string& list) {
 }
 
 void checkInputOptions(const InputOptions& o, const std::string& inputs) {
-  const int given = !o.kitti.empty() + (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() +
-                    !o.sim_scene.empty();
+  const int given =
+      !o.kitti.empty() + (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() + !o.sim_scene.empty();
   if (given != 1) throw UsageError("give exactly one input: " + inputs + " (see --help)");
   if (!o.root.empty() && o.sequence.empty()) throw UsageError("--root needs --sequence");
   if (o.root.empty() && !o.sequence.empty()) throw UsageError("--sequence needs --root");

@@ -47,13 +47,13 @@ struct InputOptions {
   std::string root, sequence;      ///< --root DIR --sequence SS
   int first = 0, last = -1;        ///< --first N --last M
   bool have_last = false;
-  std::vector<std::string> pcds;   ///< --pcd FILE...
-  std::string sim_scene, sensor;   ///< --sim SCENE, --sensor NAME
-  std::uint32_t seed = 1;          ///< --seed N (>= 0)
-  int frames = 1;                  ///< --frames N (>= 1)
-  float sensor_height = 1.73F;     ///< --sensor-height H
-  std::string method;              ///< --method NAME (the tool's default until given)
-  std::vector<std::string> params; ///< --param name=value, repeatable
+  std::vector<std::string> pcds;    ///< --pcd FILE...
+  std::string sim_scene, sensor;    ///< --sim SCENE, --sensor NAME
+  std::uint32_t seed = 1;           ///< --seed N (>= 0)
+  int frames = 1;                   ///< --frames N (>= 1)
+  float sensor_height = 1.73F;      ///< --sensor-height H
+  std::string method;               ///< --method NAME (the tool's default until given)
+  std::vector<std::string> params;  ///< --param name=value, repeatable
 };
 
 /// Reads `flag` and its values into `o` when it is one of InputOptions' flags (--kitti only
@@ -69,9 +69,9 @@ std::vector<std::string> splitSequences(const std::string& list);
 void checkInputOptions(const InputOptions& o, const std::string& inputs);
 
 /// The tools' main(): the parameter list on --list-params (paramListText), the options from
-/// `parse(argc, argv, help)`, the usage text on --help, else `run(options)`'s exit code. A usage error or a refused value (UsageError,
-/// InvalidInput: a bad --param, method or sensor) prints "<tool>: <what>" and exits 2; any
-/// other failure (a data error, ...) "<tool>: error: <what>" and exits 1.
+/// `parse(argc, argv, help)`, the usage text on --help, else `run(options)`'s exit code. A usage error or a refused
+/// value (UsageError, InvalidInput: a bad --param, method or sensor) prints "<tool>: <what>" and exits 2; any other
+/// failure (a data error, ...) "<tool>: error: <what>" and exits 1.
 template <class Parse, class Usage, class Run>
 int toolMain(const char* tool, int argc, char** argv, Parse parse, Usage usage, Run run) {
   try {

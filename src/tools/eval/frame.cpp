@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <sstream>
 
-
 #include "tools/eval/errors.hpp"
 #include "io/kitti.hpp"
 #include "io/pcd.hpp"
@@ -36,20 +35,47 @@ void coordinate(const io::PackedPoints& points, const std::string& name, const s
 // Reads one integer field value of any PCL integer type as uint32.
 std::uint32_t readInteger(const std::uint8_t* p, std::uint8_t datatype) {
   switch (datatype) {
-    case io::PackedPoints::INT8: { std::int8_t v; std::memcpy(&v, p, 1); return static_cast<std::uint32_t>(v); }
-    case io::PackedPoints::UINT8: { std::uint8_t v; std::memcpy(&v, p, 1); return v; }
-    case io::PackedPoints::INT16: { std::int16_t v; std::memcpy(&v, p, 2); return static_cast<std::uint32_t>(v); }
-    case io::PackedPoints::UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    case io::PackedPoints::INT32: { std::int32_t v; std::memcpy(&v, p, 4); return static_cast<std::uint32_t>(v); }
-    default: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }  // UINT32
+    case io::PackedPoints::INT8: {
+      std::int8_t v;
+      std::memcpy(&v, p, 1);
+      return static_cast<std::uint32_t>(v);
+    }
+    case io::PackedPoints::UINT8: {
+      std::uint8_t v;
+      std::memcpy(&v, p, 1);
+      return v;
+    }
+    case io::PackedPoints::INT16: {
+      std::int16_t v;
+      std::memcpy(&v, p, 2);
+      return static_cast<std::uint32_t>(v);
+    }
+    case io::PackedPoints::UINT16: {
+      std::uint16_t v;
+      std::memcpy(&v, p, 2);
+      return v;
+    }
+    case io::PackedPoints::INT32: {
+      std::int32_t v;
+      std::memcpy(&v, p, 4);
+      return static_cast<std::uint32_t>(v);
+    }
+    default: {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }  // UINT32
   }
 }
 
 std::uint32_t integerSize(std::uint8_t datatype) {
   switch (datatype) {
-    case io::PackedPoints::INT8: case io::PackedPoints::UINT8: return 1;
-    case io::PackedPoints::INT16: case io::PackedPoints::UINT16: return 2;
-    case io::PackedPoints::INT32: case io::PackedPoints::UINT32: return 4;
+    case io::PackedPoints::INT8:
+    case io::PackedPoints::UINT8: return 1;
+    case io::PackedPoints::INT16:
+    case io::PackedPoints::UINT16: return 2;
+    case io::PackedPoints::INT32:
+    case io::PackedPoints::UINT32: return 4;
     default: return 0;
   }
 }
@@ -98,7 +124,8 @@ Frame loadPcdFrame(const std::string& path, bool require_labels, float sensor_he
       }
     }
   } else if (require_labels) {
-    throw EvalError("PCD '" + path + "': no 'gt_label' or 'label' field (hfsd_eval needs SemanticKITTI labels per point)");
+    throw EvalError("PCD '" + path +
+                    "': no 'gt_label' or 'label' field (hfsd_eval needs SemanticKITTI labels per point)");
   }
   f.sensor_to_target = lifted(sensor_height);
   f.points = points;

@@ -17,11 +17,11 @@ namespace hfsd {
 namespace eval {
 
 struct Frame {
-  std::string name;                    ///< for tables and file names ("000000", "os1-32_1024", "hall_000")
-  hfsd::CloudView view;                ///< points in the sensor frame, any layout
-  std::vector<std::uint32_t> labels;   ///< raw SemanticKITTI label per point (cloud order); empty: none
+  std::string name;                   ///< for tables and file names ("000000", "os1-32_1024", "hall_000")
+  hfsd::CloudView view;               ///< points in the sensor frame, any layout
+  std::vector<std::uint32_t> labels;  ///< raw SemanticKITTI label per point (cloud order); empty: none
   Eigen::Isometry3f sensor_to_target = Eigen::Isometry3f::Identity();
-  bool has_sensor_model = false;       ///< true when `sensor_model` describes the beams (simulator)
+  bool has_sensor_model = false;  ///< true when `sensor_model` describes the beams (simulator)
   hfsd::SensorModel sensor_model;
   std::shared_ptr<const io::PackedPoints> points;  ///< owns the bytes `view` points to, with their fields
 

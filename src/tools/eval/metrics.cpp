@@ -13,8 +13,7 @@ namespace eval {
 namespace {
 
 double ratio(std::uint64_t num, std::uint64_t den) {
-  return den == 0 ? std::numeric_limits<double>::quiet_NaN()
-                  : static_cast<double>(num) / static_cast<double>(den);
+  return den == 0 ? std::numeric_limits<double>::quiet_NaN() : static_cast<double>(num) / static_cast<double>(den);
 }
 
 }  // namespace
@@ -49,7 +48,11 @@ Truth groundTruth(Protocol protocol, std::uint32_t raw_label) {
   const std::uint32_t c = io::semanticClass(raw_label);
   if (c == 0 || c == 1) return Truth::Unscored;
   switch (c) {
-    case 40: case 44: case 48: case 49: case 60: return Truth::Ground;
+    case 40:
+    case 44:
+    case 48:
+    case 49:
+    case 60: return Truth::Ground;
     default: break;
   }
   if (protocol == Protocol::Benchmark) {
@@ -106,7 +109,11 @@ SurfaceSplit surfaceSplit(const std::vector<std::uint8_t>& predicted, const std:
     if (!hfsd::isGround(p)) continue;
     const bool t = p == hfsd::kTerrain;
     switch (raw_labels[i] & 0xFFFFU) {
-      case 40: case 44: case 48: case 49: case 60: (t ? s.paved_as_terrain : s.paved_as_paved)++; break;
+      case 40:
+      case 44:
+      case 48:
+      case 49:
+      case 60: (t ? s.paved_as_terrain : s.paved_as_paved)++; break;
       case 72: (t ? s.terrain_as_terrain : s.terrain_as_paved)++; break;
       case 70: (t ? s.vegetation_as_terrain : s.vegetation_as_paved)++; break;
       default: break;

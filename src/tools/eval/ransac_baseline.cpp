@@ -40,8 +40,7 @@ void RansacBaseline::setInput(const hfsd::CloudView& cloud) {
   for (std::uint32_t r = 0; r < cloud.height; ++r) {
     for (std::uint32_t c = 0; c < cloud.width; ++c, ++i) {
       const std::uint8_t* pt = cloud.point(r, c);
-      const float x = hfsd::readField(pt, cloud.x), y = hfsd::readField(pt, cloud.y),
-                  z = hfsd::readField(pt, cloud.z);
+      const float x = hfsd::readField(pt, cloud.x), y = hfsd::readField(pt, cloud.y), z = hfsd::readField(pt, cloud.z);
       float range = 0.0F;
       if (!hfsd::isValidReturn(x, y, z, m.options.min_range, m.options.max_range, range)) continue;
       m.cloud->push_back(pcl::PointXYZ(x, y, z));

@@ -16,7 +16,7 @@ namespace eval {
 struct RansacOptions {
   double distance_threshold = 0.2;  ///< m, point-to-plane distance of an inlier
   int max_iterations = 100;
-  float min_range = 0.0F;   ///< same validity rule as the detector (isValidReturn)
+  float min_range = 0.0F;  ///< same validity rule as the detector (isValidReturn)
   float max_range = 300.0F;
 };
 

@@ -26,8 +26,7 @@ Frame simulateFrame(const SimRequest& req) {
   const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
 
   // Organized (Ouster) clouds in the ouster-ros layout, unorganized (KITTI-like) in 16 bytes.
-  const sim::PointLayout layout =
-      cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16;
+  const sim::PointLayout layout = cloud.organized() ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16;
   auto packed = std::make_shared<sim::PackedCloud>(sim::pack(cloud, layout));
 
   Frame f;
@@ -47,7 +46,6 @@ Frame simulateFrame(const SimRequest& req) {
   }
   return f;
 }
-
 
 }  // namespace eval
 }  // namespace hfsd

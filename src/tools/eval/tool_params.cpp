@@ -49,9 +49,10 @@ std::vector<std::string> paramOverrideNames() {
 std::string paramListText() {
   const RansacOptions ransac;
   return "--param name=value, the detector's parameters (README \"Parameters\"):\n" +
-         hfsd::paramHelp(hfsd::paramTable(), "detector") + "and the RANSAC baseline's:\n  ransac_distance = " +
-         hfsd::formatParamNumber(ransac.distance_threshold) + " m  (> 0)\n      plane inlier distance\n" +
-         "  ransac_iterations = " + std::to_string(ransac.max_iterations) + "  (>= 1)\n      RANSAC iterations\n";
+         hfsd::paramHelp(hfsd::paramTable(), "detector") +
+         "and the RANSAC baseline's:\n  ransac_distance = " + hfsd::formatParamNumber(ransac.distance_threshold) +
+         " m  (> 0)\n      plane inlier distance\n" + "  ransac_iterations = " + std::to_string(ransac.max_iterations) +
+         "  (>= 1)\n      RANSAC iterations\n";
 }
 
 void applyParamOverride(ToolParams& p, const std::string& assignment) {

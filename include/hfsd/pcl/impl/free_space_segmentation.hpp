@@ -121,8 +121,8 @@ bool FreeSpaceSegmentation<PointT>::segment(pcl::PointIndices& ground, pcl::Poin
   }
   ground.header = obstacles.header = input_->header;
   if (input_->empty()) {
-    PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] The input cloud is empty (width %u, height %u).\n",
-              input_->width, input_->height);
+    PCL_ERROR("[hfsd::FreeSpaceSegmentation::segment] The input cloud is empty (width %u, height %u).\n", input_->width,
+              input_->height);
     return false;
   }
   if (static_cast<std::size_t>(input_->width) * input_->height != input_->size()) {
@@ -159,8 +159,10 @@ bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointInd
     obstacles.indices.reserve(res.n_obstacle);
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint8_t l = res.point_labels[i];
-      if (isGround(l)) ground.indices.push_back(static_cast<pcl::index_t>(i));
-      else if (l == kObstacle) obstacles.indices.push_back(static_cast<pcl::index_t>(i));
+      if (isGround(l))
+        ground.indices.push_back(static_cast<pcl::index_t>(i));
+      else if (l == kObstacle)
+        obstacles.indices.push_back(static_cast<pcl::index_t>(i));
       if (drivable && l == kGround) drivable->indices.push_back(static_cast<pcl::index_t>(i));
     }
     return true;
@@ -200,8 +202,10 @@ bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointInd
   const Result& res = detector_.detect(view, sensor_to_target_);
   for (std::size_t k = 0; k < order_.size(); ++k) {
     const std::uint8_t l = res.point_labels[organized ? static_cast<std::size_t>(order_[k]) : k];
-    if (isGround(l)) ground.indices.push_back(order_[k]);
-    else if (l == kObstacle) obstacles.indices.push_back(order_[k]);
+    if (isGround(l))
+      ground.indices.push_back(order_[k]);
+    else if (l == kObstacle)
+      obstacles.indices.push_back(order_[k]);
     if (drivable && l == kGround) drivable->indices.push_back(order_[k]);
   }
   return true;
