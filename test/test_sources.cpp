@@ -1,6 +1,7 @@
 // The sources' own rules, checked on the tree: no function in src/ or include/ longer than
 // 150 lines (scripts/long_functions.py; the lines of a data table do not count), and the
-// check itself finds a long function and passes a short one and a table.
+// check itself finds a long function and passes a short one and a table; every C++ source
+// formatted by clang-format with the repository's .clang-format (scripts/format.sh --check).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -45,6 +46,28 @@ TEST(LongFunctions, FindsTheLongOneOnly) {
   EXPECT_EQ(r.out.find("justRight"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("table"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("1 functions over 150 lines"), std::string::npos) << r.out;
+}
+
+// clang-format 14 (scripts/install_deps.sh installs it) finds every source formatted; and
+// finds a file that is not.
+TEST(Format, EverySourceIsFormatted) {
+  if (hfsd_test::runCommand("sh -c 'command -v clang-format-14'", 30).code != 0) {
+    GTEST_SKIP() << "clang-format-14 is not installed (scripts/install_deps.sh installs it)";
+  }
+  const hfsd_test::Outcome r = hfsd_test::runCommand(kSource + "/scripts/format.sh --check", 300);
+  EXPECT_EQ(r.code, 0) << "not formatted (run scripts/format.sh):\n" << r.out << r.err;
+  EXPECT_NE(r.out.find("files checked"), std::string::npos) << r.out << r.err;
+  // A badly formatted file next to the style file: the same check names it.
+  const std::string dir = ::testing::TempDir() + "hfsd_format_" + std::to_string(::getpid());
+  ASSERT_EQ(hfsd_test::runCommand("mkdir -p " + dir + " && cp " + kSource + "/.clang-format " + dir, 30).code, 0);
+  {
+    std::ofstream f(dir + "/bad.cpp");
+    f << "int  f( int x ){return x;}\n";
+  }
+  const hfsd_test::Outcome bad =
+      hfsd_test::runCommand("sh -c 'cd " + dir + " && clang-format-14 --style=file --dry-run -Werror bad.cpp'", 30);
+  EXPECT_NE(bad.code, 0) << "clang-format accepted a file that is not formatted";
+  hfsd_test::runCommand("rm -rf " + dir, 30);
 }
 
 }  // namespace

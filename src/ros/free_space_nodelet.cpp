@@ -140,10 +140,7 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       // ros::Time going backwards (a looping rosbag with use_sim_time) is reported once per jump;
       // tf2_ros's TransformListener clears the tf buffer itself ("Detected jump back in time").
       if (const double back = diagnostics_.timeJumpBack(ros::Time::now()); back > 0.0) {
-        NODELET_WARN(
-            "ros::Time jumped back by %.3f s (a looping rosbag?): transforms from before the jump are "
-            "discarded, clouds are processed again once tf arrives for the new time",
-            back);
+        NODELET_WARN("%s", timeJumpText(back).c_str());
       }
       const CloudView view = checkArriving(*msg);  // layout (zero-copy view) and header; throws with the reason
       tf_queue_->add(msg, view);                   // -> process: here when its transform is there, else once it comes
@@ -219,17 +216,10 @@ class FreeSpaceNodelet : public nodelet_topic_tools::NodeletLazy, public Publish
       diagnostics_.processed(ms, result.n_ground + result.n_obstacle == 0);
       if (result.n_ground + result.n_obstacle == 0 && throttle("no valid return")) {
         // Published anyway (empty outputs): "no free space seen" is the truth for this cloud.
-        NODELET_WARN(
-            "cloud from '%s' (%u x %u) has no valid return: every point is NaN, Inf, (0, 0, 0) or "
-            "outside [min_range, max_range]",
-            ros_conversion::printable(msg->header.frame_id).c_str(), msg->width, msg->height);
+        NODELET_WARN("%s", noReturnText(*msg).c_str());
       }
       if (result.image.bad_rings > 0 && throttle("ring values outside the image rows")) {
-        NODELET_WARN(
-            "cloud from '%s': %zu points have a ring that is no image row (rows %d: negative, too "
-            "large, fractional or NaN); they are invalid. Check the sensor preset / rows or set "
-            "row_source to inclination",
-            ros_conversion::printable(msg->header.frame_id).c_str(), result.image.bad_rings, s.params.sensor.rows);
+        NODELET_WARN("%s", badRingsText(*msg, result.image.bad_rings, s.params.sensor.rows).c_str());
       }
       if (s.log_clouds) NODELET_INFO("%s", cloudLine(*msg, result, ms).c_str());
     });

@@ -45,4 +45,25 @@ std::string cloudLine(const sensor_msgs::PointCloud2& in, const Result& r, doubl
   return line;
 }
 
+std::string noReturnText(const sensor_msgs::PointCloud2& in) {
+  return "cloud from '" + ros_conversion::printable(in.header.frame_id) + "' (" + std::to_string(in.width) + " x " +
+         std::to_string(in.height) +
+         ") has no valid return: every point is NaN, Inf, (0, 0, 0) or outside [min_range, max_range]";
+}
+
+std::string badRingsText(const sensor_msgs::PointCloud2& in, std::size_t bad_rings, int rows) {
+  return "cloud from '" + ros_conversion::printable(in.header.frame_id) + "': " + std::to_string(bad_rings) +
+         " points have a ring that is no image row (rows " + std::to_string(rows) +
+         ": negative, too large, fractional or NaN); they are invalid. Check the sensor preset / rows or set "
+         "row_source to inclination";
+}
+
+std::string timeJumpText(double back) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.3f", back);
+  return std::string("ros::Time jumped back by ") + text +
+         " s (a looping rosbag?): transforms from before the jump are discarded, clouds are processed again once tf "
+         "arrives for the new time";
+}
+
 }  // namespace hfsd

@@ -34,4 +34,10 @@ const Result& detectAndBuild(FreeSpaceDetector& detector, const sensor_msgs::Poi
 /// The log line of a processed cloud (~log_clouds): stamp, frame, points, valid, ground, obstacles, time.
 std::string cloudLine(const sensor_msgs::PointCloud2& in, const Result& r, double ms);
 
+/// The warnings of a processed cloud: no valid return at all; points whose ring is no image row.
+std::string noReturnText(const sensor_msgs::PointCloud2& in);
+std::string badRingsText(const sensor_msgs::PointCloud2& in, std::size_t bad_rings, int rows);
+/// The warning of ros::Time going back by `back` s.
+std::string timeJumpText(double back);
+
 }  // namespace hfsd
