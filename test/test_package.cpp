@@ -46,6 +46,17 @@ std::string joined(const std::vector<std::string>& lines) {
   return s;
 }
 
+// launch/offroad.launch's overrides win over the parameter file hfsd.launch loads first: the
+// parameters the nodelet would read (roslaunch --dump-params needs no master).
+TEST(Package, OffroadLaunchSetsItsOverrides) {
+  const CommandResult r = run("roslaunch --dump-params '" + kSource + "/launch/offroad.launch'");
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (const char* line : {"/hfsd/grid_terrain: free", "/hfsd/height_tolerance: 0.15", "/hfsd/grid_drop_height: 0.3",
+                           "/hfsd/sensor: os1-64"}) {
+    EXPECT_EQ(linesWith(r.output, line).size(), 1u) << line << " in\n" << r.output;
+  }
+}
+
 }  // namespace
 
 // rviz configs name topics relative to rviz's namespace, so an rviz started in a sensor's
