@@ -289,7 +289,7 @@ TEST(Avx512, SharedPointsWindowMatchesAPlainReference) {
       const float zrow[4] = {variant == 1 ? 0.05F : 0.0F, variant == 1 ? -0.02F : 0.0F, 1.0F,
                              variant == 1 ? 0.01F : 0.0F};
       const std::size_t n_points = 4000;
-      std::vector<hfsd::SharedPoint> shared(n_points);
+      std::vector<hfsd::detail::SharedPoint> shared(n_points);
       std::vector<std::int32_t> pixel(n_points);
       std::vector<std::uint8_t> labels(n_points);
       const std::int32_t n_pixels = rows * cols;
@@ -327,7 +327,7 @@ TEST(Avx512, SharedPointsWindowMatchesAPlainReference) {
       std::size_t expect_promoted = 0;
       for (std::size_t i = 0; i < n_points; ++i) {
         if (expect[i] != hfsd::kObstacle) continue;
-        const hfsd::SharedPoint& sp = shared[i];
+        const hfsd::detail::SharedPoint& sp = shared[i];
         const float h = zrow[0] * sp.x + zrow[1] * sp.y + zrow[2] * sp.z + zrow[3];
         const int r = pixel[i] / cols, c = pixel[i] % cols;
         bool near = false;

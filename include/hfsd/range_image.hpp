@@ -70,12 +70,6 @@ class SphericalProjection {
   float lut_lo_ = 0.0F, lut_inv_w_ = 0.0F;
 };
 
-/// A point of a projected cloud that is not the one its pixel holds.
-struct SharedPoint {
-  std::int32_t index;  ///< in cloud order
-  float x, y, z;       ///< sensor frame
-};
-
 /// I_xyz of one cloud: the sensor-frame points as an image plus bookkeeping. The three
 /// channels are kept as planes I_x, I_y, I_z (contiguous, so the stencils vectorise).
 struct RangeImage {
@@ -90,10 +84,8 @@ struct RangeImage {
   /// nearest of those that landed there; defined where some point's point_pixel names the
   /// pixel. Not used for organized images (one point per pixel).
   cv::Mat pixel_point;
-  /// Projected images only: the first n_shared entries are the valid points that share a
-  /// pixel with a nearer one (they take its label unless the detector decides otherwise),
-  /// each once, with its sensor-frame coordinates. The vector only grows.
-  std::vector<SharedPoint> shared;
+  /// Projected images only: how many valid points share a pixel with a nearer one (they take
+  /// its label unless the detector decides otherwise; the detector keeps their list).
   std::size_t n_shared = 0;
   /// Projected images of clouds with an intensity field, when the detector uses it
   /// (wantsIntensity): CV_32F, the intensity of the point stored at each pixel (defined where
@@ -132,7 +124,8 @@ bool wantsIntensity(const CloudView& cloud, const Params& params);
 
 /// Builds the range image: organized clouds as they are (or transposed), unorganized
 /// ones through SphericalProjection with nearest range winning per pixel.
-/// `out` buffers are reused when their size fits. Throws InvalidInput on a bad cloud.
+/// `out` buffers are reused when their size fits (and, per thread, the list of the points that
+/// share a pixel). Throws InvalidInput on a bad cloud.
 void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out);
 
 }  // namespace hfsd

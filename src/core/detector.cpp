@@ -37,7 +37,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   if (!sensor_to_target.matrix().allFinite()) throw InvalidInput("sensor-to-target transform is not finite");
   Result& res = result_;
   StageTimer timer(res.stage_ms);
-  buildRangeImage(cloud, params_, res.image);
+  detail::buildRangeImage(cloud, params_, res.image, ws_->shared_);
   timer.lap("range_image");
   // Eq. 2-6: normals and heights in the target frame, one fused sweep (for the local method
   // with the distances and the ground height histogram too).

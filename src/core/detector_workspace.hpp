@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "hfsd/free_space_detector.hpp"
+#include "shared_points.hpp"
 
 namespace hfsd {
 
@@ -28,7 +29,8 @@ struct FreeSpaceDetector::Workspace {
   std::vector<std::uint8_t> edge_lab_;           // and its labels (kInvalid)
   cv::Mat ground_z_;            // local: height of each ground pixel, NaN elsewhere, with margins across the seam
   std::vector<float> nan_row_;  // local: a row of ground_z_ beyond the image's edge
-  std::vector<std::uint8_t> ground_group_;  // local: per row, 1 where a group of 8 columns has a ground pixel
+  std::vector<std::uint8_t> ground_group_;   // local: per row, 1 where a group of 8 columns has a ground pixel
+  std::vector<detail::SharedPoint> shared_;  // projected clouds: the points that share a pixel (RangeImage::n_shared)
   cv::Mat dist_;  // horizontal distance of each pixel in the target frame, -1 where invalid (local method)
   std::vector<std::uint32_t> hist_;  // ground height histogram: bands x copies x (bins + 1)
   // surface class: per row and group of columns, sums of roughness, roughness samples,

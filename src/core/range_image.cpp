@@ -1,6 +1,7 @@
 #include "hfsd/range_image.hpp"
 #include "simd.hpp"
 #include "bands.hpp"
+#include "shared_points.hpp"
 
 #include <cmath>
 #include <algorithm>
@@ -426,7 +427,8 @@ enum class Rows {
 // Returns false (image incomplete) when the firing order gives more rings than rows.
 // The range plane holds squared ranges (kEmpty where no point is) until finishProjection().
 template <Rows kRows, bool kIntensity>
-bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out, bool ring_up = false) {
+bool project(const CloudView& cloud, const Params& params, int& rings, RangeImage& out,
+             std::vector<detail::SharedPoint>& shared, bool ring_up = false) {
   constexpr bool kUseOrder = kRows == Rows::Order;
   constexpr bool kExactRows = kRows == Rows::Uniform || kRows == Rows::Table;
   const SphericalProjection& proj = *out.projection;  // set by buildRangeImage
@@ -441,7 +443,7 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   float* INT = kIntensity ? out.intensity.ptr<float>() : nullptr;
   // The shared points' list grows as needed (about a tenth of a KITTI scan; a point adds at
   // most one entry) and never shrinks.
-  SharedPoint* S = out.shared.data();
+  detail::SharedPoint* S = shared.data();
   std::size_t n_shared = 0;
   std::int32_t* pixel = out.point_pixel.data();
   const BlockParams q{params.min_range * params.min_range,
@@ -466,9 +468,9 @@ bool project(const CloudView& cloud, const Params& params, int& rings, RangeImag
   std::uint32_t col_in_row = 0;
   for (std::size_t first = 0; first < n_points; first += kBlock) {
     const int n = static_cast<int>(std::min<std::size_t>(kBlock, n_points - first));
-    if (out.shared.size() < n_shared + static_cast<std::size_t>(n)) {  // room for the whole block
-      out.shared.resize(std::max<std::size_t>(2 * out.shared.size(), n_shared + 4096));
-      S = out.shared.data();
+    if (shared.size() < n_shared + static_cast<std::size_t>(n)) {  // room for the whole block
+      shared.resize(std::max<std::size_t>(2 * shared.size(), n_shared + 4096));
+      S = shared.data();
     }
     for (int k = 0; k < n;) {  // gather the block, a cloud row at a time (row_step honoured)
       const int m =
@@ -712,6 +714,12 @@ bool wantsIntensity(const CloudView& cloud, const Params& params) {
 }
 
 void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out) {
+  thread_local std::vector<detail::SharedPoint> shared;  // kept: no allocation per cloud once grown
+  detail::buildRangeImage(cloud, params, out, shared);
+}
+
+void detail::buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out,
+                             std::vector<SharedPoint>& shared) {
   validateCloud(cloud);
   if (cloud.size() > static_cast<std::size_t>(params.max_points)) {
     throw InvalidInput("cloud of " + std::to_string(cloud.width) + " x " + std::to_string(cloud.height) + " = " +
@@ -761,18 +769,18 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   const auto run = [&](Rows mode, int& rings, bool up) {
     switch (mode) {
       case Rows::Order:
-        return intensity ? project<Rows::Order, true>(cloud, params, rings, out)
-                         : project<Rows::Order, false>(cloud, params, rings, out);
+        return intensity ? project<Rows::Order, true>(cloud, params, rings, out, shared)
+                         : project<Rows::Order, false>(cloud, params, rings, out, shared);
       case Rows::Ring:
-        return intensity ? project<Rows::Ring, true>(cloud, params, rings, out, up)
-                         : project<Rows::Ring, false>(cloud, params, rings, out, up);
+        return intensity ? project<Rows::Ring, true>(cloud, params, rings, out, shared, up)
+                         : project<Rows::Ring, false>(cloud, params, rings, out, shared, up);
       case Rows::Table:
-        return intensity ? project<Rows::Table, true>(cloud, params, rings, out)
-                         : project<Rows::Table, false>(cloud, params, rings, out);
+        return intensity ? project<Rows::Table, true>(cloud, params, rings, out, shared)
+                         : project<Rows::Table, false>(cloud, params, rings, out, shared);
       case Rows::Uniform: break;
     }
-    return intensity ? project<Rows::Uniform, true>(cloud, params, rings, out)
-                     : project<Rows::Uniform, false>(cloud, params, rings, out);
+    return intensity ? project<Rows::Uniform, true>(cloud, params, rings, out, shared)
+                     : project<Rows::Uniform, false>(cloud, params, rings, out, shared);
   };
   // The ring field: used by row_source ring, and by auto when every point's ring is a row.
   if (params.row_source == RowSource::Ring || (params.row_source == RowSource::Auto && cloud.ring.present)) {

@@ -115,7 +115,7 @@ std::size_t FreeSpaceDetector::promoteSharedPoints(const Eigen::Isometry3f& sens
                                                    std::size_t end) {
   Result& res = result_;
   const Eigen::Matrix<float, 1, 4> zrow = sensor_to_target.matrix().row(2);
-  const detail::SharedWindow w{res.image.shared.data(),
+  const detail::SharedWindow w{ws_->shared_.data(),
                                res.image.point_pixel.data(),
                                ws_->ground_z_.ptr<float>(0),
                                ws_->ground_z_.step1(),

@@ -1,15 +1,28 @@
 // The shared points' window test of FreeSpaceDetector's labels (a projected cloud, method
-// local), in its own header so that test_simd can run both paths. Internal to hfsd_core.
+// local), in its own header so that test_simd can run both paths, and the list of those points
+// that the projection writes. Internal to hfsd_core.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "hfsd/range_image.hpp"
 #include "simd.hpp"
 
 namespace hfsd {
 namespace detail {
+
+/// A point of a projected cloud that is not the one its pixel holds.
+struct SharedPoint {
+  std::int32_t index;  ///< in cloud order
+  float x, y, z;       ///< sensor frame
+};
+
+/// buildRangeImage, with the list of the points that share a pixel with a nearer one kept by
+/// the caller: its first out.n_shared entries, each such point once with its sensor-frame
+/// coordinates (projected images only). The vector only grows.
+void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& out, std::vector<SharedPoint>& shared);
 
 /// The window of FreeSpaceDetector::promoteSharedPoints. Each shared point labelled
 /// kObstacle becomes kGround when its target-frame height is within `tol` of a ground height

@@ -321,6 +321,7 @@ struct FreeSpaceDetector::SurfacePass {
   float thr, cap, ref_range, nz_min;
   bool use_intensity, projected, transposed, single_row, lenient, by_pixel;
   const std::int32_t* pixel_point;
+  const detail::SharedPoint* shared_points;  // projected: the first res.image.n_shared
   float *V, *W, *I, *G, *GR, *NI, *NN, *GZ;  // one row's buffers
   std::uint8_t* out;                         // the point labels
   std::size_t n;
@@ -372,6 +373,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   lenient = params_.terrain_rough_height > 0.0F;
   by_pixel = projected || res.image.identity;
   pixel_point = projected ? res.image.pixel_point.ptr<std::int32_t>() : nullptr;
+  shared_points = d.ws_->shared_.data();
   // Every cell is written below (group sums, then decisions): no clearing.
   for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->resize(n_cells);
   sg_terrain_.resize(n_cells);
@@ -600,9 +602,9 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
     if (projected) {
       // The points sharing such a pixel: terrain where their own height is as low.
       const Eigen::Matrix<float, 1, 4> zr = sensor_to_target.matrix().row(2);
-      const SharedPoint* shared = res.image.shared.data();
+      const detail::SharedPoint* shared = shared_points;
       for (std::size_t s = 0; s < res.image.n_shared; ++s) {
-        const SharedPoint& sp = shared[s];
+        const detail::SharedPoint& sp = shared[s];
         const std::size_t i = static_cast<std::size_t>(sp.index);
         const std::int32_t p = P[i];
         if (out[i] != kObstacle || all[p] != kLenient) continue;
@@ -662,7 +664,7 @@ void FreeSpaceDetector::SurfacePass::label() {
   if (projected) {
     const std::uint8_t* all = res.labels.ptr<std::uint8_t>();
     const std::int32_t* P = res.image.point_pixel.data();
-    const SharedPoint* shared = res.image.shared.data();
+    const detail::SharedPoint* shared = shared_points;
     std::size_t count = 0;
     for (std::size_t s = 0; s < res.image.n_shared; ++s) {  // branch-free: the outcome is a coin toss
       const std::size_t i = static_cast<std::size_t>(shared[s].index);
