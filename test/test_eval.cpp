@@ -436,6 +436,26 @@ TEST(StageTimes, MedianAndNearestRankP95) {
   EXPECT_DOUBLE_EQ(st.stats("a").median_ms, 1.0);
 }
 
+// One call's stages (two samples in "walk": their sum) become one sample each of the
+// prefixed stages over many calls; totalMs sums every stage.
+TEST(StageTimes, AddEachTakesOneCallsStagesBehindAPrefix) {
+  StageTimes call;
+  call.add("walk", 1.0);
+  call.add("walk", 0.5);
+  call.add("rays", 2.0);
+  EXPECT_DOUBLE_EQ(call.totalMs(), 3.5);
+  StageTimes runs;
+  runs.declare(" grid: rays");
+  runs.addEach(call, " grid: ");
+  runs.addEach(call, " grid: ");
+  ASSERT_EQ(runs.stages().size(), 2U);
+  EXPECT_EQ(runs.stages()[0].name, " grid: rays");
+  EXPECT_EQ(runs.stages()[1].name, " grid: walk");
+  EXPECT_EQ(runs.find(" grid: walk")->samples_ms, (std::vector<double>{1.5, 1.5}));
+  EXPECT_DOUBLE_EQ(runs.stats(" grid: rays").median_ms, 2.0);
+  EXPECT_DOUBLE_EQ(runs.totalMs(), 7.0);
+}
+
 TEST(Ransac, PlaneInliersAreGroundAndRunsRepeat) {
   // A 20 x 20 m floor grid at z = -1.7 plus a 3 m high wall of points and one no-return.
   std::vector<float> pts;

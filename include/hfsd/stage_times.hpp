@@ -40,8 +40,13 @@ class StageTimes {
   /// Declares a stage (optional: add() declares it too) so it gets a place and a note.
   void declare(std::string_view name, std::string_view note = "");
   void add(std::string_view name, double ms);
+  /// Adds each stage of `call` (one call's stages: its ms()) as a sample of the stage of the
+  /// same name behind `prefix` (" grid: " + "walk").
+  void addEach(const StageTimes& call, std::string_view prefix = "");
   /// The sum of the stage's samples; 0 when it does not exist or has none.
   double ms(std::string_view name) const;
+  /// The sum of every stage's samples.
+  double totalMs() const;
   const std::vector<Stage>& stages() const { return stages_; }
   /// nullptr when the stage does not exist.
   const Stage* find(std::string_view name) const;

@@ -37,6 +37,21 @@ void StageTimes::declare(std::string_view name, std::string_view note) {
 
 void StageTimes::add(std::string_view name, double ms) { get(name).samples_ms.push_back(ms); }
 
+void StageTimes::addEach(const StageTimes& call, std::string_view prefix) {
+  std::string name(prefix);
+  for (const Stage& s : call.stages()) {
+    name.resize(prefix.size());
+    name += s.name;
+    add(name, call.ms(s.name));
+  }
+}
+
+double StageTimes::totalMs() const {
+  double sum = 0.0;
+  for (const Stage& s : stages_) sum += std::accumulate(s.samples_ms.begin(), s.samples_ms.end(), 0.0);
+  return sum;
+}
+
 double StageTimes::ms(std::string_view name) const {
   const Stage* s = find(name);
   return s ? std::accumulate(s->samples_ms.begin(), s->samples_ms.end(), 0.0) : 0.0;

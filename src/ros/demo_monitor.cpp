@@ -36,6 +36,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include "ros/cloud_conversion.hpp"
+#include "node_main.hpp"
 
 namespace {
 
@@ -272,12 +273,8 @@ const char* const kUsage =
     "  _half_size:=30 (m) _resolution:=0.05 (m per pixel) _max_z:=3 (m)\n"
     "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown argument.\n";
 
-/// A failure: one line on stderr (ROS may be shut down already, its log would not show).
-int fail(const std::string& what) {
-  std::fprintf(stderr, "hfsd_demo_monitor: %s\n", what.c_str());
-  std::fflush(stderr);
-  return 1;
-}
+/// A failure: one line on stderr; returns 1.
+int fail(const std::string& what) { return hfsd::ros_node::fail("hfsd_demo_monitor", what); }
 
 /// Ends the launch this monitor runs in, as Ctrl-C in its terminal would: SIGINT to the
 /// parent process when that is roslaunch (a launch-prefix or a shell in between: a warning).
@@ -314,23 +311,4 @@ int run() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    ros::init(argc, argv, "hfsd_demo_monitor");  // takes the name:=value arguments out of argv
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      if (a == "--help" || a == "-h") {
-        std::fputs(kUsage, stdout);
-        return 0;
-      }
-      std::fprintf(stderr, "hfsd_demo_monitor: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument",
-                   a.c_str(), kUsage);
-      return 2;
-    }
-    return run();
-  } catch (const std::exception& e) {
-    return fail(e.what());
-  } catch (...) {
-    return fail("unknown exception");
-  }
-}
+int main(int argc, char** argv) { return hfsd::ros_node::nodeMain("hfsd_demo_monitor", argc, argv, kUsage, run); }

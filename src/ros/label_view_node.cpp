@@ -18,6 +18,7 @@
 #include <boost/make_shared.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
+#include "node_main.hpp"
 
 namespace {
 
@@ -84,19 +85,10 @@ class LabelView {
 }  // namespace
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "hfsd_label_view");
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    std::fprintf(stderr, "hfsd_label_view: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument",
-                 a.c_str(), kUsage);
-    return 2;
-  }
-  ros::NodeHandle nh, pnh("~");
-  LabelView view(nh, pnh);
-  ros::spin();
-  return 0;
+  return hfsd::ros_node::nodeMain("hfsd_label_view", argc, argv, kUsage, [] {
+    ros::NodeHandle nh, pnh("~");
+    LabelView view(nh, pnh);
+    ros::spin();
+    return 0;
+  });
 }

@@ -42,6 +42,7 @@
 #include "io/pcd.hpp"
 #include "ros/cloud_conversion.hpp"
 #include "sim/simulator.hpp"
+#include "node_main.hpp"
 
 namespace fs = std::filesystem;
 
@@ -201,12 +202,8 @@ std::string usage() {
          "Exit: 0 done, 1 a failure (named on stderr), 2 an unknown option or argument.\n";
 }
 
-/// A failure: one line on stderr (ROS may be shut down already, its log would not show).
-int fail(const std::string& what) {
-  std::fprintf(stderr, "hfsd_replay: %s\n", what.c_str());
-  std::fflush(stderr);
-  return 1;
-}
+/// A failure: one line on stderr; returns 1.
+int fail(const std::string& what) { return hfsd::ros_node::fail("hfsd_replay", what); }
 
 geometry_msgs::TransformStamped staticTransform(const std::string& parent, const std::string& child,
                                                 const Eigen::Isometry3d& child_to_parent) {
@@ -325,23 +322,4 @@ int run() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    ros::init(argc, argv, "hfsd_replay");  // takes the name:=value arguments out of argv
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      if (a == "--help" || a == "-h") {
-        std::fputs(usage().c_str(), stdout);
-        return 0;
-      }
-      std::fprintf(stderr, "hfsd_replay: unknown %s '%s'\n%s", a.rfind('-', 0) == 0 ? "option" : "argument", a.c_str(),
-                   usage().c_str());
-      return 2;
-    }
-    return run();
-  } catch (const std::exception& e) {
-    return fail(e.what());
-  } catch (...) {
-    return fail("unknown exception");
-  }
-}
+int main(int argc, char** argv) { return hfsd::ros_node::nodeMain("hfsd_replay", argc, argv, usage(), run); }

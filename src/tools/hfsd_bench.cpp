@@ -38,7 +38,8 @@ namespace fs = std::filesystem;
 using namespace hfsd::eval;
 namespace io = hfsd::io;
 
-// Stage names: one place, so a later stage (e.g. the nodelet's "output") is one more entry.
+// Stage names: one place, so a later stage (e.g. the nodelet's "output") is one more entry. The
+// detector's stages and the grid's and clusters' (behind their prefix) are the core's names (addEach).
 const char* const kRangeImage = "range_image";
 const char* const kNormals = "normals";
 const char* const kClassify = "classify";
@@ -48,11 +49,14 @@ const char* const kDetect = "detect (total)";
 const char* const kDetectBetween = "detect, interleaved";
 const char* const kGrid = "grid";
 const char* const kClusters = "clusters";
-// Their stages (OccupancyGridBuilder / ObstacleClusterer::stageMs, the same calls).
+// Their stages (OccupancyGridBuilder / ObstacleClusterer::stageMs, the same calls): the
+// stage's name behind the prefix.
+const char* const kGridPrefix = " grid: ";
 const char* const kGridClear = " grid: clear";
 const char* const kGridWalk = " grid: walk";
 const char* const kGridRays = " grid: rays";
 const char* const kGridCells = " grid: cells";
+const char* const kClustersPrefix = " clusters: ";
 const char* const kClMembers = " clusters: members";
 const char* const kClLabels = " clusters: labels";
 const char* const kClGeometry = " clusters: geometry";
@@ -159,17 +163,8 @@ struct Options : InputOptions {
 };
 
 Options parseArgs(int argc, char** argv, bool& help) {
-  Options o;
-  ArgReader a(argc, argv);
-  help = false;
-  while (!a.done()) {
-    const std::string f = a.next();
-    if (f == "--help" || f == "-h") {
-      help = true;
-      return o;
-    } else if (readInputOption(f, a, /*accept_kitti=*/true, o)) {
-      // an input option, read
-    } else if (f == "--repeat") {
+  const auto own = [](const std::string& f, ArgReader& a, Options& o) {
+    if (f == "--repeat") {
       o.repeat = parseInt(a.value(f), f);
       if (o.repeat < 1) throw UsageError("--repeat must be >= 1");
     } else if (f == "--warmup") {
@@ -187,11 +182,13 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--no-ransac") {
       o.ransac = false;
     } else {
-      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f +
-                       "' (see --help)");
+      return false;
     }
-  }
-  checkInputOptions(o, "--kitti, --root/--sequence, --pcd or --sim");
+    return true;
+  };
+  Options o = parseToolArgs<Options>(argc, argv, help, /*accept_kitti=*/true,
+                                     "--kitti, --root/--sequence, --pcd or --sim", own);
+  if (help) return o;
   if (o.method == "ransac" && !o.ransac) throw UsageError("--method ransac and --no-ransac exclude each other");
   const std::string grid_problem = hfsd::checkGridParams(o.grid);
   if (!grid_problem.empty()) throw UsageError(grid_problem);
@@ -281,12 +278,7 @@ void timeDetect(const Frame& f, const Options& o, hfsd::FreeSpaceDetector& detec
   for (int i = 0; i < o.warmup + o.repeat; ++i) {
     const double t_detect = timeMs([&] { detector.detect(f.view, f.sensor_to_target); });
     if (i < o.warmup) continue;
-    const hfsd::StageTimes& st = detector.result().stage_ms;  // the same call's stages
-    times.add(kRangeImage, st.ms("range_image"));
-    times.add(kNormals, st.ms("normals"));
-    times.add(kClassify, st.ms("classify"));
-    times.add(kPointLabels, st.ms("point_labels"));
-    times.add(kSurface, st.ms("surface"));
+    times.addEach(detector.result().stage_ms);  // the same call's stages: kRangeImage ... kSurface
     times.add(kDetect, t_detect);
     cloud_detect.push_back(t_detect);
   }
@@ -299,17 +291,9 @@ void timeDetect(const Frame& f, const Options& o, hfsd::FreeSpaceDetector& detec
     if (i < o.warmup) continue;
     times.add(kDetectBetween, t_detect);
     times.add(kGrid, t_grid);
-    const hfsd::StageTimes& gs = grid.stageMs();
-    times.add(kGridClear, gs.ms("clear"));
-    times.add(kGridWalk, gs.ms("walk"));
-    times.add(kGridRays, gs.ms("rays"));
-    times.add(kGridCells, gs.ms("cells"));
+    times.addEach(grid.stageMs(), kGridPrefix);  // kGridClear ... kGridCells
     times.add(kClusters, t_clusters);
-    const hfsd::StageTimes& cs = clusterer.stageMs();
-    times.add(kClMembers, cs.ms("members"));
-    times.add(kClLabels, cs.ms("labels"));
-    times.add(kClGeometry, cs.ms("geometry"));
-    times.add(kClPoints, cs.ms("points"));
+    times.addEach(clusterer.stageMs(), kClustersPrefix);  // kClMembers ... kClPoints
   }
 }
 
@@ -326,9 +310,7 @@ void timeNodeletPath(const Frame& f, const Options& o, const hfsd::Params& d, St
     const double t = timeMs([&] { nodeletPath(msg, f.sensor_to_target, path_detector, path_builders, path_out); });
     if (i < o.warmup) continue;
     times.add(kNodeletPath, t);
-    const hfsd::StageTimes& st = path_detector.result().stage_ms;
-    const double in_detect =
-        st.ms("range_image") + st.ms("normals") + st.ms("classify") + st.ms("point_labels") + st.ms("surface");
+    const double in_detect = path_detector.result().stage_ms.totalMs();
     times.add(kNodeletDetect, in_detect);
     times.add(kNodeletOutputs, t - in_detect);
   }

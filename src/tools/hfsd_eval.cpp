@@ -157,17 +157,8 @@ void writeGridPng(const Options& o, const std::string& scan, const hfsd::Result&
 }
 
 Options parseArgs(int argc, char** argv, bool& help) {
-  Options o;
-  ArgReader a(argc, argv);
-  help = false;
-  while (!a.done()) {
-    const std::string f = a.next();
-    if (f == "--help" || f == "-h") {
-      help = true;
-      return o;
-    } else if (readInputOption(f, a, /*accept_kitti=*/false, o)) {
-      // an input option, read
-    } else if (f == "--step") {
+  const auto own = [](const std::string& f, ArgReader& a, Options& o) {
+    if (f == "--step") {
       o.step = parseFloat(a.value(f), f);
     } else if (f == "--protocol") {
       o.protocol = parseProtocol(a.value(f));
@@ -182,12 +173,11 @@ Options parseArgs(int argc, char** argv, bool& help) {
     } else if (f == "--breakdown") {
       o.breakdown = true;
     } else {
-      throw UsageError(std::string(f.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + f +
-                       "' (see --help)");
+      return false;
     }
-  }
-  checkInputOptions(o, "--root/--sequence, --pcd or --sim");
-  return o;
+    return true;
+  };
+  return parseToolArgs<Options>(argc, argv, help, /*accept_kitti=*/false, "--root/--sequence, --pcd or --sim", own);
 }
 
 std::string pct(double v) {

@@ -59,6 +59,11 @@ std::vector<std::string> splitSequences(const std::string& list) {
   return out;
 }
 
+void unknownArgument(const std::string& arg) {
+  throw UsageError(std::string(arg.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + arg +
+                   "' (see --help)");
+}
+
 void checkInputOptions(const InputOptions& o, const std::string& inputs) {
   const int given =
       !o.kitti.empty() + (!o.root.empty() || !o.sequence.empty()) + !o.pcds.empty() + !o.sim_scene.empty();

@@ -68,6 +68,31 @@ std::vector<std::string> splitSequences(const std::string& list);
 /// "--root/--sequence, --pcd or --sim"), --root comes with --sequence and first <= last.
 void checkInputOptions(const InputOptions& o, const std::string& inputs);
 
+/// UsageError for an argument no option of the tool reads: "unknown option '--x'", or
+/// "unknown argument 'x'" when it does not start with '-'.
+[[noreturn]] void unknownArgument(const std::string& arg);
+
+/// The command line of a tool that reads InputOptions: --help or -h (help = true; nothing
+/// after it is read or checked), the input options (readInputOption), the tool's own flags
+/// (`own(flag, reader, options)` reads one and returns true, or returns false for a flag it
+/// does not know: unknownArgument), then checkInputOptions(options, inputs).
+template <class Options, class Own>
+Options parseToolArgs(int argc, char** argv, bool& help, bool accept_kitti, const std::string& inputs, Own own) {
+  Options o;
+  ArgReader a(argc, argv);
+  help = false;
+  while (!a.done()) {
+    const std::string f = a.next();
+    if (f == "--help" || f == "-h") {
+      help = true;
+      return o;
+    }
+    if (!readInputOption(f, a, accept_kitti, o) && !own(f, a, o)) unknownArgument(f);
+  }
+  checkInputOptions(o, inputs);
+  return o;
+}
+
 /// The tools' main(): the parameter list on --list-params (paramListText), the options from
 /// `parse(argc, argv, help)`, the usage text on --help, else `run(options)`'s exit code. A usage error or a refused
 /// value (UsageError, InvalidInput: a bad --param, method or sensor) prints "<tool>: <what>" and exits 2; any other
