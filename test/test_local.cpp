@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
+#include "hfsd/occupancy_grid.hpp"
 #include "label_counts.hpp"
 #include "sim/simulator.hpp"
 #include "test_inputs.hpp"
@@ -239,6 +240,47 @@ TEST(LocalSim, WrongMountHeightInTfIsTolerated) {
   Eigen::Isometry3f tf = cloud.sensor_to_base;
   tf.translation().z() += 0.5F;
   EXPECT_LT(scoreSim(scene, cloud, det.detect(packed.view(), tf)).iou(), 0.5);
+}
+
+// The sensor 1.2 to 2.6 m above the floor while tf says 1.73 m (KITTI's mount, a common
+// default): the per-cloud ground estimate finds the floor, so the labels score within half a
+// point of IoU of the run told the true height, and the free-space grid's cells differ in under
+// 1 % of its known cells. Measured 2026-12-24 (hall, yard, trail x os0-128, hdl64 x 1.2, 2.6 m):
+// largest IoU difference 0.05 points.
+TEST(LocalSim, MountHeightIsRecoveredFromAWrongOneInTf) {
+  for (const char* scene_name : {"hall", "yard", "trail"}) {
+    const sim::Scene scene = sim::makeScene(scene_name, 1);
+    for (const char* sensor : {"os0-128", "hdl64"}) {
+      const sim::SensorSpec spec = sim::sensorSpec(sensor);
+      for (float height : {1.2F, 2.6F}) {
+        sim::SimOptions opt;
+        opt.mount_height = height;
+        const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+        const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+        FreeSpaceDetector told_true(paramsFor(spec, hfsd::Method::Local)), told_default(told_true);
+        Eigen::Isometry3f wrong = cloud.sensor_to_base;
+        wrong.translation().z() = 1.73F;
+        const Result& a = told_true.detect(packed.view(), cloud.sensor_to_base);
+        const Result& b = told_default.detect(packed.view(), wrong);
+        const double iou_true = scoreSim(scene, cloud, a).iou(), iou_wrong = scoreSim(scene, cloud, b).iou();
+        std::printf("[ INFO     ] %s %s mount %.1f m: IoU %.2f %% told the truth, %.2f %% told 1.73 m\n", scene_name,
+                    sensor, height, 100.0 * iou_true, 100.0 * iou_wrong);
+        EXPECT_NEAR(iou_wrong, iou_true, 0.005) << scene_name << " " << sensor << " " << height;
+        EXPECT_NEAR(b.ground_height, a.ground_height + (1.73F - height), 0.05F) << scene_name << " " << sensor;
+        hfsd::OccupancyGridBuilder ga, gb;
+        const hfsd::FreeSpaceGrid& grid_a = ga.build(a, cloud.sensor_to_base, Eigen::Vector2f::Zero());
+        const hfsd::FreeSpaceGrid& grid_b = gb.build(b, wrong, Eigen::Vector2f::Zero());
+        std::size_t known = 0, differ = 0;
+        for (std::size_t k = 0; k < grid_a.data.size(); ++k) {
+          known += grid_a.data[k] != hfsd::kCellUnknown;
+          differ += grid_a.data[k] != grid_b.data[k];
+        }
+        ASSERT_GT(known, grid_a.data.size() / 10) << scene_name << " " << sensor;
+        EXPECT_LT(differ, known / 100) << scene_name << " " << sensor << " " << height << ": " << differ << " of "
+                                       << known << " cells differ";
+      }
+    }
+  }
 }
 
 // ---------------------------------------------------------------- ground that bends, neighbours that agree

@@ -112,6 +112,23 @@ TEST(ToolFlags, SimFramesMoveByTheDefaultStep) {
   EXPECT_NE(bad.out.find("hfsd_sim: error: --step needs a number, got 'nowhere'"), std::string::npos) << bad.out;
 }
 
+// --sim with --mount-height: the sensor simulated that high, and tf says so; --sensor-height
+// then sets what tf says (a wrong mount). --mount-height without --sim is refused.
+TEST(ToolFlags, SimMountHeightAndTheHeightTheDetectorIsTold) {
+  const Outcome raised = run(kEval + " --sim flat --mount-height 2.6");
+  EXPECT_EQ(raised.code, 0) << raised.out;
+  EXPECT_NE(raised.out.find("sensor_to_target translation (0, 0, 2.6)"), std::string::npos) << raised.out;
+  const Outcome told = run(kEval + " --sim flat --mount-height 2.6 --sensor-height 1.73");
+  EXPECT_EQ(told.code, 0) << told.out;
+  EXPECT_NE(told.out.find("sensor_to_target translation (0, 0, 1.73)"), std::string::npos) << told.out;
+  const Outcome by_default = run(kBench + " --sim flat --repeat 1 --warmup 0 --no-ransac --mount-height 2.6");
+  EXPECT_EQ(by_default.code, 0) << by_default.out;
+  const Outcome alone = run(kEval + " --pcd /nonexistent.pcd --mount-height 2.6");
+  EXPECT_EQ(alone.code, 2) << alone.out;
+  EXPECT_NE(alone.out.find("--mount-height goes with --sim"), std::string::npos) << alone.out;
+  EXPECT_EQ(run(kEval + " --sim flat --mount-height 0").code, 2);
+}
+
 TEST(ToolFlags, EvalMethodErrorListsEveryMethod) {
   const Outcome r = run(kEval + " --sim flat --method nonsense");
   EXPECT_EQ(r.code, 2) << r.out;

@@ -108,7 +108,9 @@ Options:
                       refused value: exit 2
   --list-params       every --param name with its default, unit, range and meaning
   --sensor NAME       sensor preset (default kitti for KITTI input)
-  --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD)
+  --sensor-height H   sensor_to_target = translation (0, 0, H), default 1.73 (KITTI / PCD);
+                      --sim: the height the detector is told (default: the true one)
+  --mount-height H    --sim: the simulated sensor's true height above the floor (default 1.8)
   --threads N         detector `threads` (bands per stage) and OpenCV threads (default 1:
                       cv::setNumThreads(0), i.e. no threading; N > 1: cv::setNumThreads(N))
   --grid-size S       free-space grid side, m (default 40)
@@ -217,15 +219,8 @@ std::vector<Frame> loadFrames(const Options& o, std::string& input) {
     input = "pcd";
     for (const std::string& p : o.pcds) frames.push_back(loadPcdFrame(p, false, h));
   } else {
-    SimRequest r;
-    r.scene = o.sim_scene;
-    r.sensor = o.sensor.empty() ? "os0-128" : o.sensor;
-    r.seed = o.seed;
-    input = "sim:" + r.scene + ":" + r.sensor;
-    for (int i = 0; i < o.frames; ++i) {
-      r.index = i;
-      frames.push_back(simulateFrame(r));
-    }
+    input = "sim:" + o.sim_scene + ":" + (o.sensor.empty() ? "os0-128" : o.sensor);
+    for (int i = 0; i < o.frames; ++i) frames.push_back(simulateFrame(simRequest(o, i, hfsd::sim::kDefaultFrameStep)));
   }
   return frames;
 }

@@ -74,7 +74,10 @@ Options:
   --list-params               every --param name with its default, unit, range and meaning
   --sensor NAME               sensor preset for the projection (kitti, hdl64, os0-128, ...)
   --sensor-height H           KITTI / PCD: sensor H m above the target frame's origin,
-                              sensor_to_target = translation (0, 0, H); default 1.73
+                              sensor_to_target = translation (0, 0, H); default 1.73.
+                              --sim: the height the detector is told (default: the true one)
+  --mount-height H            --sim: the simulated sensor's true height above the floor, m
+                              (default 1.8)
   --csv FILE                  per-scan rows (counts and percentages)
   --breakdown                 after the table, where the errors are (summed over all scans):
                               FP and FN per SemanticKITTI class; FP and FN per range band
@@ -233,12 +236,7 @@ std::vector<Loader> makeLoaders(const Options& o) {
     }
   } else {
     for (int i = 0; i < o.frames; ++i) {
-      SimRequest r;
-      r.scene = o.sim_scene;
-      r.sensor = o.sensor.empty() ? "os0-128" : o.sensor;
-      r.seed = o.seed;
-      r.index = i;
-      r.step_m = o.step;
+      const SimRequest r = simRequest(o, i, o.step);
       out.push_back({o.sim_scene + "#" + std::to_string(i), [r] { return simulateFrame(r); }, std::string()});
     }
   }

@@ -32,6 +32,10 @@ bool readInputOption(const std::string& f, ArgReader& a, bool accept_kitti, Inpu
     if (o.frames < 1) throw UsageError("--frames must be >= 1");
   } else if (f == "--sensor-height") {
     o.sensor_height = parseFloat(a.value(f), f);
+    o.have_sensor_height = true;
+  } else if (f == "--mount-height") {
+    o.mount_height = parseFloat(a.value(f), f);
+    if (!(o.mount_height > 0.0F)) throw UsageError("--mount-height must be > 0");
   } else if (f == "--method") {
     o.method = a.value(f);
   } else if (f == "--param") {
@@ -59,6 +63,18 @@ std::vector<std::string> splitSequences(const std::string& list) {
   return out;
 }
 
+SimRequest simRequest(const InputOptions& o, int index, float step_m) {
+  SimRequest r;
+  r.scene = o.sim_scene;
+  r.sensor = o.sensor.empty() ? "os0-128" : o.sensor;
+  r.seed = o.seed;
+  r.index = index;
+  r.step_m = step_m;
+  r.mount_height = o.mount_height;
+  if (o.have_sensor_height) r.given_height = o.sensor_height;
+  return r;
+}
+
 void unknownArgument(const std::string& arg) {
   throw UsageError(std::string(arg.rfind('-', 0) == 0 ? "unknown option '" : "unknown argument '") + arg +
                    "' (see --help)");
@@ -72,6 +88,7 @@ void checkInputOptions(const InputOptions& o, const std::string& inputs) {
   if (o.root.empty() && !o.sequence.empty()) throw UsageError("--sequence needs --root");
   if (o.first < 0) throw UsageError("--first must be >= 0");
   if (o.have_last && o.last < o.first) throw UsageError("--last must be >= --first");
+  if (o.mount_height > 0.0F && o.sim_scene.empty()) throw UsageError("--mount-height goes with --sim");
 }
 
 }  // namespace eval

@@ -10,6 +10,7 @@
 
 #include "hfsd/cloud_view.hpp"
 #include "tools/eval/errors.hpp"
+#include "tools/eval/frame.hpp"
 #include "tools/eval/tool_params.hpp"
 
 namespace hfsd {
@@ -52,6 +53,8 @@ struct InputOptions {
   std::uint32_t seed = 1;           ///< --seed N (>= 0)
   int frames = 1;                   ///< --frames N (>= 1)
   float sensor_height = 1.73F;      ///< --sensor-height H
+  bool have_sensor_height = false;  ///< --sensor-height given (--sim: the height the detector is told)
+  float mount_height = 0.0F;        ///< --mount-height H (--sim: the simulated sensor's; 0: the simulator's)
   std::string method;               ///< --method NAME (the tool's default until given)
   std::vector<std::string> params;  ///< --param name=value, repeatable
 };
@@ -63,6 +66,10 @@ bool readInputOption(const std::string& flag, ArgReader& a, bool accept_kitti, I
 /// The sequences of --sequence: comma-separated names ("00,02" -> {"00", "02"}); UsageError
 /// for an empty name or a repeated one.
 std::vector<std::string> splitSequences(const std::string& list);
+
+/// The simulated frame `index` of the --sim options (scene, sensor, seed, --mount-height; the
+/// detector is told --sensor-height when given, else the true mount), `step_m` apart.
+SimRequest simRequest(const InputOptions& o, int index, float step_m);
 
 /// UsageError unless exactly one input is given (`inputs`: their names for the message, e.g.
 /// "--root/--sequence, --pcd or --sim"), --root comes with --sequence and first <= last.

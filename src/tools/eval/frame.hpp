@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -43,13 +44,17 @@ Frame loadPcdFrame(const std::string& path, bool require_labels, float sensor_he
 /// A simulated frame (hfsd_sim): scene `scene` built with `seed`, vehicle moved `index *
 /// step_m` along +x, sensor by name. Organized sensors (Ouster) are packed in the ouster-ros
 /// 48-byte layout, unorganized ones (hdl64) as KITTI 16-byte points. sensor_to_target is the
-/// cloud's sensor_to_base, the labels are the simulator's.
+/// cloud's sensor_to_base (the sensor `mount_height` m above the floor, > 0; else the
+/// simulator's default), with its height replaced by `given_height` when that is a number (a
+/// wrong mount height in tf); the labels are the simulator's.
 struct SimRequest {
   std::string scene = "hall";
   std::string sensor = "os0-128";
   std::uint32_t seed = 1;
   int index = 0;
   float step_m = hfsd::sim::kDefaultFrameStep;
+  float mount_height = 0.0F;
+  float given_height = std::numeric_limits<float>::quiet_NaN();
 };
 /// Throws EvalError when built without hfsd_sim, UsageError for an unknown scene/sensor.
 Frame simulateFrame(const SimRequest& request);

@@ -1,4 +1,5 @@
 // Simulated frames for the tools (--sim).
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
@@ -23,6 +24,7 @@ Frame simulateFrame(const SimRequest& req) {
   opt.seed = req.seed + static_cast<std::uint32_t>(req.index);
   opt.base_to_world = Eigen::Isometry3f::Identity();
   opt.base_to_world.translation() = Eigen::Vector3f(static_cast<float>(req.index) * req.step_m, 0.0F, 0.0F);
+  if (req.mount_height > 0.0F) opt.mount_height = req.mount_height;
   const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
 
   // Organized (Ouster) clouds in the ouster-ros layout, unorganized (KITTI-like) in 16 bytes.
@@ -37,6 +39,7 @@ Frame simulateFrame(const SimRequest& req) {
   f.labels.reserve(cloud.points.size());
   for (const sim::SimPoint& p : cloud.points) f.labels.push_back(p.label);
   f.sensor_to_target = cloud.sensor_to_base;
+  if (!std::isnan(req.given_height)) f.sensor_to_target.translation().z() = req.given_height;
   f.has_sensor_model = true;
   f.sensor_model = cloud.model;
   f.points = packed;
