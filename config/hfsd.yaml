@@ -6,7 +6,7 @@
 
 # --- detector
 method: local                 # {paper local}; local: local height continuity walked outward along each image column; paper: the paper's H-FSD (eq. 7, 8)
-sensor: kitti                 # {kitti hdl64 vlp16 os0-32 os0-64 os0-128 os1-32 os1-64 os1-128 os2-32 os2-64 os2-128 pandar64 pandar40p vlp32c hdl32}; projection preset: kitti/hdl64 (64 x 2048, +2.0/-24.9 deg), vlp16 (16 x 1800, +-15 deg), os0-32/64/128 (+-45 deg), os1-32/64/128 (+-22.5 deg), os2-32/64/128 (+-11.25 deg); Ouster presets have 2048 columns; pandar64, pandar40p, vlp32c, hdl32 carry their beam tables (each beam its own row)
+sensor: kitti                 # {kitti hdl64 vlp16 os0-32 os0-64 os0-128 os1-32 os1-64 os1-128 os2-32 os2-64 os2-128 pandar64 pandar40p vlp32c hdl32 os1-32-g}; projection preset: kitti/hdl64 (64 x 2048, +2.0/-24.9 deg), vlp16 (16 x 1800, +-15 deg), os0-32/64/128 (+-45 deg), os1-32/64/128 (+-22.5 deg), os2-32/64/128 (+-11.25 deg); Ouster presets have 2048 columns; pandar64, pandar40p, vlp32c, hdl32 and os1-32-g (OS1-32 with gradient beam spacing, 1024 columns) carry their beam tables (each beam its own row)
 projection: auto              # {auto organized spherical}; auto: organized clouds (height > 1) are the image, unorganized ones are projected; organized: the cloud is the image; spherical: always projected with the K matrix
 rows: 0                       # px; [0, 4096]; image height h of the K matrix; 0: from sensor
 cols: 0                       # px; [0, 65536]; image width w of the K matrix; 0: from sensor

@@ -528,7 +528,7 @@ std::vector<int> rowsOf(const hfsd::RangeImage& img) {
 // no two beams share a row and no row stays empty; the paper's uniform rows over the same
 // field of view and row count put several of the Pandar64's dense beams in one row.
 TEST(BeamTable, EachBeamOnItsOwnRow) {
-  for (const char* name : {"pandar64", "pandar40p", "vlp32c", "hdl32"}) {
+  for (const char* name : {"pandar64", "pandar40p", "vlp32c", "hdl32", "os1-32-g"}) {
     SCOPED_TRACE(name);
     hfsd::Params p;
     p.sensor = hfsd::sensorPreset(name);

@@ -884,13 +884,16 @@ TEST(LocalSim, TrailFloors) {
   }
 }
 
-// An uneven-beam sensor (the Pandar64: beams dense near the horizon, sparse below) on the
-// yard, packed without a ring field and with rows from the inclination, so the beam table is
-// what puts each beam in its own row: the ground IoU is within 1 point of an even-beam sensor
-// with the same 64 rows and field of view on the same scene, and the uniform rows over that
-// field of view (several beams in one row, empty rows between) do no better. The HDL-64E
-// (its 64 beams within +2 .. -24.9 degrees, more of them on the ground) is printed alongside.
-// Measured 2026-12-24: even 95.97 %, table 96.38 %, uniform rows 94.81 %, hdl64 97.52 %.
+// Uneven-beam sensors (the Pandar64, Ouster's gradient OS1-32, the VLP-32C: beams dense near
+// the horizon, sparse below) on the yard, packed without a ring field and with rows from the
+// inclination, so the beam table is what puts each beam in its own row. The uniform rows over
+// the same field of view (several beams in one row, empty rows between) do worse. The Pandar64
+// and the OS1-32 score within 1 point of an even-beam sensor with the same rows and field of
+// view, or better; the VLP-32C does not (its three lowest beams, -25, -15.6 and -11.3 degrees,
+// see little of the ground near the vehicle: sidewalk beyond the curb missed), and is held to
+// 2 points. The HDL-64E (its 64 beams within +2 .. -24.9 degrees) is printed alongside.
+// Measured 2026-12-24 (even / table / uniform rows): pandar64 95.97 / 96.38 / 94.81 %,
+// os1-32-g 92.23 / 94.16 / 90.49 %, vlp32c 95.53 / 93.65 / 89.83 %; hdl64 97.52 %.
 TEST(LocalSim, UnevenBeamsWithTheirTableMatchAnEvenBeamSensor) {
   const sim::Scene scene = sim::makeScene("yard", 1);
   const auto score = [&](const sim::SensorSpec& spec, const hfsd::SensorModel& model) {
@@ -902,20 +905,25 @@ TEST(LocalSim, UnevenBeamsWithTheirTableMatchAnEvenBeamSensor) {
     FreeSpaceDetector det(p);
     return scoreSim(scene, cloud, det.detect(packed.view(), cloud.sensor_to_base)).iou();
   };
-  const sim::SensorSpec pandar = sim::sensorSpec("pandar64"), hdl64 = sim::sensorSpec("hdl64");
-  ASSERT_EQ(pandar.model.beam_elevation_deg.size(), 64U);
-  const sim::SensorSpec even = sim::customSensor(64, pandar.model.cols, pandar.model.fov_up_deg,
-                                                 pandar.model.fov_down_deg, sim::Layout::Unorganized);
-  hfsd::SensorModel uniform = pandar.model;
-  uniform.beam_elevation_deg.clear();
-  const double iou_even = score(even, even.model), iou_table = score(pandar, pandar.model);
-  const double iou_uniform = score(pandar, uniform), iou_hdl64 = score(hdl64, hdl64.model);
-  std::printf(
-      "[ INFO     ] yard ground IoU: even 64 beams %.2f %%, pandar64 with its beam table %.2f %%, "
-      "pandar64 on uniform rows %.2f %%, hdl64 %.2f %%\n",
-      100 * iou_even, 100 * iou_table, 100 * iou_uniform, 100 * iou_hdl64);
-  EXPECT_NEAR(iou_table, iou_even, 0.01);
-  EXPECT_LE(iou_uniform, iou_table);
+  const sim::SensorSpec hdl64 = sim::sensorSpec("hdl64");
+  std::printf("[ INFO     ] yard ground IoU: hdl64 %.2f %%\n", 100 * score(hdl64, hdl64.model));
+  for (const auto& [name, allowed_loss] :
+       {std::pair<const char*, double>{"pandar64", 0.01}, {"os1-32-g", 0.01}, {"vlp32c", 0.02}}) {
+    const sim::SensorSpec table = sim::sensorSpec(name);
+    ASSERT_EQ(table.model.beam_elevation_deg.size(), static_cast<std::size_t>(table.model.rows)) << name;
+    const sim::SensorSpec even = sim::customSensor(table.model.rows, table.model.cols, table.model.fov_up_deg,
+                                                   table.model.fov_down_deg, sim::Layout::Unorganized);
+    hfsd::SensorModel uniform = table.model;
+    uniform.beam_elevation_deg.clear();
+    const double iou_even = score(even, even.model), iou_table = score(table, table.model);
+    const double iou_uniform = score(table, uniform);
+    std::printf(
+        "[ INFO     ] yard ground IoU: even %d beams %.2f %%, %s with its beam table %.2f %%, on uniform rows "
+        "%.2f %%\n",
+        table.model.rows, 100 * iou_even, name, 100 * iou_table, 100 * iou_uniform);
+    EXPECT_GE(iou_table, iou_even - allowed_loss) << name;
+    EXPECT_LT(iou_uniform, iou_table) << name;
+  }
 }
 
 }  // namespace

@@ -47,7 +47,7 @@ struct SensorModel {
 
 /// Names accepted by sensorPreset(): kitti (HDL-64E), hdl64, vlp16, os0-32, os0-64, os0-128,
 /// os1-32, os1-64, os1-128, os2-32, os2-64, os2-128, and with beam tables pandar64,
-/// pandar40p (Hesai), vlp32c, hdl32 (Velodyne).
+/// pandar40p (Hesai), vlp32c, hdl32 (Velodyne), os1-32-g (Ouster OS1-32, gradient beam spacing).
 std::vector<std::string> sensorPresetNames();
 
 /// The sensor model of a preset; throws InvalidInput naming the unknown preset.

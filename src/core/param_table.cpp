@@ -44,14 +44,16 @@ std::vector<Row> coreRows() {
           "(eq. 7, 8)",
           [](const ParamSet& s) -> std::string { return toString(s.detector.method); },
           [](ParamSet& s, const std::string& v) { s.detector.method = parseMethod(v); }),
-      text("sensor",
-           "kitti|hdl64|vlp16|os0-32|os0-64|os0-128|os1-32|os1-64|os1-128|os2-32|os2-64|os2-128|pandar64|pandar40p|"
-           "vlp32c|hdl32",
-           "detector",
-           "projection preset: `kitti`/`hdl64` (64 × 2048, +2.0/−24.9°), `vlp16` (16 × 1800, ±15°), "
-           "`os0-32/64/128` (±45°), `os1-32/64/128` (±22.5°), `os2-32/64/128` (±11.25°); Ouster presets have 2048 "
-           "columns; `pandar64`, `pandar40p`, `vlp32c`, `hdl32` carry their beam tables (each beam its own row)",
-           HFSD_FIELD(sensor)),
+      text(
+          "sensor",
+          "kitti|hdl64|vlp16|os0-32|os0-64|os0-128|os1-32|os1-64|os1-128|os2-32|os2-64|os2-128|pandar64|pandar40p|"
+          "vlp32c|hdl32|os1-32-g",
+          "detector",
+          "projection preset: `kitti`/`hdl64` (64 × 2048, +2.0/−24.9°), `vlp16` (16 × 1800, ±15°), "
+          "`os0-32/64/128` (±45°), `os1-32/64/128` (±22.5°), `os2-32/64/128` (±11.25°); Ouster presets have 2048 "
+          "columns; `pandar64`, `pandar40p`, `vlp32c`, `hdl32` and `os1-32-g` (OS1-32 with gradient beam spacing, 1024 "
+          "columns) carry their beam tables (each beam its own row)",
+          HFSD_FIELD(sensor)),
       enumRow<ParamSet>(
           "projection", "auto|organized|spherical", "detector", true,
           "`auto`: organized clouds (height > 1) are the image, unorganized ones are projected; `organized`: the "

@@ -35,6 +35,14 @@ const std::vector<float> kHdl32 = {-30.67F, -9.33F, -29.33F, -8.0F,  -28.0F,  -6
                                    -20.0F,  1.33F,  -18.67F, 2.67F,  -17.33F, 4.0F,   -16.0F,  5.33F,
                                    -14.67F, 6.67F,  -13.33F, 8.0F,   -12.0F,  9.33F,  -10.67F, 10.67F};
 
+// Ouster OS1-32 with gradient beam spacing (OS-1-32-G: dense near the horizon): the
+// beam_altitude_angles of the unit in the Ouster SDK's published sample metadata (firmware
+// 2.1.1, tests/pcaps/OS-1-32-G_v2.1.1_1024x10.json), rows 0..31. Each unit's own angles differ by
+// a few hundredths of a degree.
+const std::vector<float> kOs1_32Gradient = {12.75F, 10.03F, 7.27F,  4.47F,  3.41F,   2.35F,   2.02F,   1.65F,
+                                            1.29F,  0.93F,  0.6F,   0.23F,  -0.13F,  -0.49F,  -0.83F,  -1.17F,
+                                            -1.54F, -1.88F, -2.24F, -2.6F,  -2.96F,  -3.65F,  -4.36F,  -5.06F,
+                                            -5.76F, -7.17F, -8.57F, -9.95F, -11.31F, -12.66F, -14.01F, -15.32F};
 // A preset whose rows are the beams of a table: sorted from the highest beam (row 0) down; the
 // field of view reaches half a beam gap beyond the outermost beams (the uniform K matrix's
 // edges, used only when the table is dropped).
@@ -68,6 +76,7 @@ const std::map<std::string, SensorModel>& presets() {
       {"pandar64", beamPreset(kPandar64, 1800)},
       {"pandar40p", beamPreset(kPandar40P, 1800)},
       {"vlp32c", beamPreset(kVlp32c, 1808)},
+      {"os1-32-g", beamPreset(kOs1_32Gradient, 1024)},
       {"hdl32", beamPreset(kHdl32, 2048)},
   };
   return p;

@@ -71,7 +71,9 @@ void checkOptions(const SensorSpec& sensor, const SimOptions& o) {
 
 }  // namespace
 
-std::vector<std::string> sensorSpecNames() { return {"hdl64", "os0-128", "os1-128", "os0-64", "vlp16", "pandar64"}; }
+std::vector<std::string> sensorSpecNames() {
+  return {"hdl64", "os0-128", "os1-128", "os0-64", "vlp16", "pandar64", "pandar40p", "vlp32c", "hdl32", "os1-32-g"};
+}
 
 SensorSpec sensorSpec(const std::string& name) {
   if (name == "hdl64" || name == "kitti") return spec("hdl64", 64, 2048, 2.0F, -24.9F, Layout::Unorganized);
@@ -79,7 +81,8 @@ SensorSpec sensorSpec(const std::string& name) {
   if (name == "os1-128") return spec(name, 128, 2048, 22.5F, -22.5F, Layout::Organized);
   if (name == "os0-64") return spec(name, 64, 2048, 45.0F, -45.0F, Layout::Organized);
   if (name == "vlp16") return spec(name, 16, 1800, 15.0F, -15.0F, Layout::Unorganized);
-  if (name == "pandar64") {  // uneven beams: the detector preset's beam table, one ray row per beam
+  if (name == "pandar64" || name == "pandar40p" || name == "vlp32c" || name == "hdl32" || name == "os1-32-g") {
+    // uneven beams: the detector preset's beam table, one ray row per beam, unorganized
     SensorSpec s;
     s.name = name;
     s.model = hfsd::sensorPreset(name);

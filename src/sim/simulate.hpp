@@ -28,7 +28,8 @@ struct SensorSpec {
 };
 
 /// Names accepted by sensorSpec(): hdl64 (alias kitti), os0-128, os1-128, os0-64, vlp16, and
-/// pandar64 (Hesai, unevenly spaced beams: the rays follow the preset's beam table).
+/// the presets with unevenly spaced beams pandar64, pandar40p, vlp32c, hdl32, os1-32-g (the
+/// rays follow the preset's beam table; unorganized clouds).
 std::vector<std::string> sensorSpecNames();
 /// A named sensor; throws std::invalid_argument listing the names.
 SensorSpec sensorSpec(const std::string& name);

@@ -94,7 +94,7 @@ INPUT (exactly one):
                                             DIR/sequences/SS/velodyne/NNNNNN.bin; without
                                             --last up to the last existing scan
   --pcd FILE...                             PCD files (any field layout)
-  --sim hall|yard|flat|dock|hall_pit|trail [--sensor os0-128|hdl64] [--seed N] [--frames N]
+  --sim hall|yard|flat|dock|hall_pit|trail [--sensor os0-128|hdl64|...] [--seed N] [--frames N]
                                             simulated in memory; Ouster sensors are packed
                                             in the ouster-ros 48-byte point layout
 

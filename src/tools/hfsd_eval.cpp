@@ -51,7 +51,7 @@ INPUT (exactly one):
         PCD files with x, y, z (float32/float64) and an integer ground-truth field
         "gt_label" (hfsd_sim --format pcd) or "label" (older files); any field
         offsets and point_step. Organized files are used as the range image.
-  --sim hall|yard|flat|dock|hall_pit|trail [--sensor os0-128|hdl64|pandar64] [--seed N] [--frames N] [--step M]
+  --sim hall|yard|flat|dock|hall_pit|trail [--sensor os0-128|hdl64|pandar64|...] [--seed N] [--frames N] [--step M]
         Labelled scenes simulated in memory (frame i moves the vehicle i*M m along +x,
         M = )"
       << hfsd::sim::kDefaultFrameStep << R"( by default); sensor_to_target = the simulated sensor_to_base.
