@@ -214,6 +214,47 @@ TEST(PclSameLabelsAsCore, EveryPointType) {
   expectSameAsCore<PointXYZd>(ousterScan(), "local");
 }
 
+// A point type with a `ring` member gives an unorganized cloud its image rows (row_source
+// auto), with or without indices: the HDL-64E scan with its points shuffled (no firing order
+// left to read the rows from) is labelled as the core labels the scan in firing order, and
+// the image's rows came from the rings. pcl::PointXYZ, which has no ring, gets no rows from it.
+TEST(PclRing, RingMemberGivesTheRows) {
+  const Scan& s = velodyneScan();
+  const Params p = paramsFor(s, "local");
+  const std::vector<std::uint8_t> core = coreLabels(s, s.xyz, p);
+  const auto ordered = toPcl<hfsd::PointOuster>(s);
+  const std::size_t n = ordered->size();
+  std::vector<std::size_t> perm(n);
+  for (std::size_t i = 0; i < n; ++i)
+    perm[i] = (i * 7919U) % n;  // a fixed shuffle (7919 is prime, n is not its multiple)
+  ASSERT_NE(n % 7919U, 0U);
+  pcl::PointCloud<hfsd::PointOuster>::Ptr shuffled(new pcl::PointCloud<hfsd::PointOuster>(*ordered));
+  for (std::size_t i = 0; i < n; ++i) shuffled->points[i] = ordered->points[perm[i]];
+  std::vector<std::uint8_t> core_shuffled(n);
+  for (std::size_t i = 0; i < n; ++i) core_shuffled[i] = core[perm[i]];
+  for (const bool with_indices : {false, true}) {
+    SCOPED_TRACE(with_indices ? "with indices" : "whole cloud");
+    FreeSpaceSegmentation<hfsd::PointOuster> seg(p);
+    seg.setInputCloud(shuffled);
+    if (with_indices) {
+      pcl::IndicesPtr all(new pcl::Indices(n));
+      for (std::size_t i = 0; i < n; ++i) (*all)[i] = static_cast<pcl::index_t>(i);
+      seg.setIndices(all);
+    }
+    seg.setSensorTransform(s.cloud.sensor_to_base);
+    pcl::PointIndices ground, obstacles;
+    ASSERT_TRUE(seg.segment(ground, obstacles));
+    EXPECT_TRUE(seg.getResult().image.rows_from_ring);
+    EXPECT_LT(mismatches(toLabels(n, ground, obstacles), core_shuffled), n / 1000);
+  }
+  FreeSpaceSegmentation<pcl::PointXYZ> plain(p);
+  plain.setInputCloud(toPcl<pcl::PointXYZ>(s));
+  plain.setSensorTransform(s.cloud.sensor_to_base);
+  pcl::PointIndices ground, obstacles;
+  ASSERT_TRUE(plain.segment(ground, obstacles));
+  EXPECT_FALSE(plain.getResult().image.rows_from_ring);
+}
+
 // setIndices: only the indexed points are considered; the labels are those of the core on the
 // cloud with every other point NaN (organized: the image keeps its structure; unorganized: the
 // indexed points are projected alone, which gives the same image).

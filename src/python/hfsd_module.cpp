@@ -118,7 +118,7 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
   py::module_ np = py::module_::import("numpy");
   if (!py::isinstance<py::array>(points)) {
     if (py::isinstance<py::str>(points) || py::isinstance<py::bytes>(points) || points.is_none()) {
-      throw py::type_error("points: expected a numpy array of shape (N, 3|4) or (H, W, 3|4), got " +
+      throw py::type_error("points: expected a numpy array of shape (N, 3|4|5) or (H, W, 3|4|5), got " +
                            py::str(py::type::of(points).attr("__name__")).cast<std::string>());
     }
   }
@@ -137,8 +137,9 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
 
   if (a.ndim() == 2) {
     const py::ssize_t n = a.shape(0), c = a.shape(1);
-    if (c != 3 && c != 4) {
-      throw py::value_error("points: expected shape (N, 3) or (N, 4) (x, y, z[, intensity]), got " + shapeText(a));
+    if (c < 3 || c > 5) {
+      throw py::value_error("points: expected shape (N, 3), (N, 4) or (N, 5) (x, y, z[, intensity[, ring]]), got " +
+                            shapeText(a));
     }
     in.channels = static_cast<std::uint32_t>(c);
     in.s_point = a.strides(0);
@@ -165,12 +166,11 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
     in.s_row = in.s_point * static_cast<py::ssize_t>(in.width);
   } else if (a.ndim() == 3) {
     const py::ssize_t c = a.shape(2);
-    if (c != 3 && c != 4) {
-      throw py::value_error("points: expected shape (H, W, 3) or (H, W, 4) (x, y, z[, intensity]), got " +
-                            shapeText(a));
+    if (c < 3 || c > 5) {
+      throw py::value_error("points: expected shape (H, W, 3|4|5) (x, y, z[, intensity[, ring]]), got " + shapeText(a));
     }
     if (!organized_shape.is_none()) {
-      throw py::value_error("organized_shape is for (N, 3|4) arrays; an (H, W, 3|4) array is organized already");
+      throw py::value_error("organized_shape is for (N, 3|4|5) arrays; an (H, W, 3|4|5) array is organized already");
     }
     in.channels = static_cast<std::uint32_t>(c);
     in.height = static_cast<std::uint32_t>(a.shape(0));
@@ -180,7 +180,7 @@ Input analyse(const py::object& points, const py::object& organized_shape) {
     in.s_field = a.strides(2);
     in.point_shape = {a.shape(0), a.shape(1)};
   } else {
-    throw py::value_error("points: expected shape (N, 3|4) or (H, W, 3|4), got " + shapeText(a));
+    throw py::value_error("points: expected shape (N, 3|4|5) or (H, W, 3|4|5), got " + shapeText(a));
   }
   if (a.size() == 0) throw py::value_error("points: empty array " + shapeText(a));
   if (static_cast<std::uint64_t>(in.height) * in.width >
@@ -227,7 +227,8 @@ bool inPlaceView(const Input& in, CloudView& v) {
   v.x = {off(0), t, true};
   v.y = {off(1), t, true};
   v.z = {off(2), t, true};
-  if (in.channels == 4) v.intensity = {off(3), t, true};
+  if (in.channels >= 4) v.intensity = {off(3), t, true};
+  if (in.channels == 5) v.ring = {off(4), t, true};
   // Fields that overlap one another would not be x, y, z. The layouts checkCloud refuses are
   // sorted out first: its message would be built (allocated) for nothing.
   const std::uint64_t item = v.x.size();
@@ -392,6 +393,7 @@ class Detector {
         if (out.copied) {
           copyPacked(in, copy_);
           view = packedFloatView(copy_.data(), n, in.channels, in.height);
+          if (in.channels == 5) view.ring = {16, FieldType::Float32, true};
         }
         const Result& r = detector_.detect(view, t);
         std::memcpy(lab, r.point_labels.data(), n);
@@ -716,9 +718,11 @@ PYBIND11_MODULE(_hfsd, m) {
       .def("detect", &Detector::detect, py::arg("points"), py::arg("sensor_to_base") = py::none(),
            py::arg("organized_shape") = py::none(), py::arg("grid") = true,
            "detect(points, sensor_to_base=None, organized_shape=None, grid=True) -> Result\n\n"
-           "points: float32 or float64 array, (N, 3|4) or organized (H, W, 3|4) (rows = beams,\n"
-           "  e.g. an Ouster scan), columns x, y, z[, intensity] in the sensor frame, metres.\n"
-           "  No return = NaN or (0, 0, 0). Intensity (any scale) feeds the terrain cue.\n"
+           "points: float32 or float64 array, (N, 3|4|5) or organized (H, W, 3|4|5) (rows = beams,\n"
+           "  e.g. an Ouster scan), columns x, y, z[, intensity[, ring]] in the sensor frame, metres.\n"
+           "  No return = NaN or (0, 0, 0). Intensity (any scale) feeds the terrain cue; ring (the\n"
+           "  beam index, a whole number) gives an unorganized cloud its image rows\n"
+           "  (row_source 'ring', or 'auto' when every ring is a row).\n"
            "  The array is read in place, without a copy, when it is float32 or float64 in native\n"
            "  byte order with positive strides (C-contiguous arrays, row slices such as p[::2],\n"
            "  column slices of wider arrays such as p[:, :4]); otherwise (Fortran order, negative\n"
@@ -726,7 +730,7 @@ PYBIND11_MODULE(_hfsd, m) {
            "  reuses. Result.copied tells which. Do not modify the array during the call.\n"
            "sensor_to_base: 4x4 rigid transform, sensor frame -> a base frame whose z is up;\n"
            "  default identity (then heights are relative to the sensor).\n"
-           "organized_shape: (H, W) to treat an (N, 3|4) array with N = H * W as organized.\n"
+           "organized_shape: (H, W) to treat an (N, 3|4|5) array with N = H * W as organized.\n"
            "grid: also build the free-space grid (Result.grid).\n"
            "Raises TypeError for a non-float array, ValueError for a bad shape or transform.")
       .def("_last_call_stats", &Detector::lastCallStats,

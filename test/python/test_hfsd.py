@@ -231,11 +231,11 @@ def test_grid(scan):
         (np.zeros((10, 3), np.int32), {}, TypeError, "float32 or float64, got int32"),
         (np.zeros((10, 3), np.complex64), {}, TypeError, "float32 or float64"),
         ("points.bin", {}, TypeError, "numpy array"),
-        (np.zeros((10, 2), np.float32), {}, ValueError, r"\(N, 3\) or \(N, 4\).*got \(10, 2\)"),
-        (np.zeros((10, 5), np.float32), {}, ValueError, r"got \(10, 5\)"),
+        (np.zeros((10, 2), np.float32), {}, ValueError, r"\(N, 3\), \(N, 4\) or \(N, 5\).*got \(10, 2\)"),
+        (np.zeros((10, 6), np.float32), {}, ValueError, r"got \(10, 6\)"),
         (np.zeros(12, np.float32), {}, ValueError, r"got \(12,\)"),
         (np.zeros((2, 2, 2, 3), np.float32), {}, ValueError, "shape"),
-        (np.zeros((4, 4, 2), np.float32), {}, ValueError, r"\(H, W, 3\) or \(H, W, 4\)"),
+        (np.zeros((4, 4, 2), np.float32), {}, ValueError, r"\(H, W, 3\|4\|5\)"),
         (np.zeros((0, 3), np.float32), {}, ValueError, "empty"),
         (np.ones((10, 3), np.float32), {"organized_shape": (3, 5)}, ValueError, "H \\* W must equal N"),
         (np.ones((10, 3), np.float32), {"organized_shape": "2x5"}, TypeError, "organized_shape"),
@@ -250,6 +250,24 @@ def test_grid(scan):
 def test_bad_input_is_refused(points, kw, error, message):
     with pytest.raises(error, match=message):
         hfsd.Detector().detect(points, **kw)
+
+
+def test_ring_column_gives_the_rows(sim_bin):
+    """A fifth column is the ring (the beam index): with row_source 'ring' a cloud without one is
+    refused, a ring that is no image row makes its point invalid, and the rings decide the rows."""
+    points = hfsd.read_points(sim_bin)  # an unorganized HDL-64E scan: x, y, z, remission
+    det = hfsd.Detector(sensor="hdl64", row_source="ring")
+    lift = hfsd.sensor_height_transform(SIM_HEIGHT)
+    with pytest.raises(ValueError, match="ring"):
+        det.detect(points, sensor_to_base=lift)
+    ring = np.full((len(points), 1), 10, np.float32)
+    ring[::2] = 200  # no row of a 64-row image
+    r = det.detect(np.hstack([points, ring]), sensor_to_base=lift)
+    assert (r.labels[::2] == hfsd.INVALID).all()
+    assert (r.labels[1::2] != hfsd.INVALID).sum() > len(points) // 4
+    # Every point in one row: no column has a second pixel to walk to, unlike the scan's own rows.
+    by_inclination = hfsd.Detector(sensor="hdl64").detect(points, sensor_to_base=lift)
+    assert not np.array_equal(r.labels[1::2], by_inclination.labels[1::2])
 
 
 def test_no_valid_return_gives_invalid_labels():

@@ -107,7 +107,10 @@ class FreeSpaceSegmentation : public pcl::PCLBase<PointT> {
   bool segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles);
   /// The same, and `drivable`: the ground points of the paved surface (label kGround), the
   /// ground without its terrain (kTerrain: grass, soil; Params::terrain_class). `ground`
-  /// holds both. A point type with an `intensity` field gives the terrain cue its intensity.
+  /// holds both. A point type with a float `intensity` member gives the terrain cue its
+  /// intensity; one with a `ring` member (an integer or a float: velodyne_pointcloud's, Hesai's,
+  /// ouster_ros::Point) gives an unorganized cloud its image rows (Params::row_source ring,
+  /// or auto).
   bool segment(pcl::PointIndices& ground, pcl::PointIndices& obstacles, pcl::PointIndices& drivable);
 
   /// Everything the core made in the last successful segment(): the range image, per-pixel
@@ -132,7 +135,7 @@ class FreeSpaceSegmentation : public pcl::PCLBase<PointT> {
 
   FreeSpaceDetector detector_;
   Eigen::Isometry3f sensor_to_target_ = Eigen::Isometry3f::Identity();
-  std::vector<float> xyz_;           // x y z of the indexed points (or NaN), reused
+  std::vector<float> xyz_;           // x y z (intensity, ring) of the indexed points (or NaN), reused
   std::vector<std::uint8_t> taken_;  // per cloud point: already indexed (dedup), reused
   std::vector<pcl::index_t> order_;  // the deduplicated indices, reused
 };

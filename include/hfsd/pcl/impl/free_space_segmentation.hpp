@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <type_traits>
 #include <utility>
@@ -50,6 +51,31 @@ template <typename T>
 struct HasFloatIntensity<T, std::void_t<decltype(std::declval<const T&>().intensity)>>
     : std::is_same<std::decay_t<decltype(std::declval<const T&>().intensity)>, float> {};
 
+// A point type with a member `ring` (velodyne_pointcloud's PointXYZIR, ouster_ros::Point,
+// Hesai's points): any integer type of up to 32 bits or a float; the image row with
+// row_source ring / auto.
+template <typename T>
+constexpr FieldType ringType() {
+  if constexpr (std::is_same<T, float>::value) return FieldType::Float32;
+  if constexpr (std::is_same<T, double>::value) return FieldType::Float64;
+  if constexpr (std::is_same<T, std::int8_t>::value) return FieldType::Int8;
+  if constexpr (std::is_same<T, std::uint8_t>::value) return FieldType::UInt8;
+  if constexpr (std::is_same<T, std::int16_t>::value) return FieldType::Int16;
+  if constexpr (std::is_same<T, std::uint16_t>::value) return FieldType::UInt16;
+  if constexpr (std::is_same<T, std::int32_t>::value) return FieldType::Int32;
+  return FieldType::UInt32;
+}
+template <typename T>
+using MemberT = std::remove_cv_t<std::remove_reference_t<T>>;
+template <typename T, typename = void>
+struct HasRing : std::false_type {};
+template <typename T>
+struct HasRing<T, std::void_t<decltype(std::declval<const T&>().ring)>> {
+  using R = MemberT<decltype(std::declval<const T&>().ring)>;
+  static constexpr bool value = std::is_floating_point<R>::value ||
+                                (std::is_integral<R>::value && sizeof(R) <= 4 && !std::is_same<R, bool>::value);
+};
+
 }  // namespace pcl_detail
 
 template <typename PointT>
@@ -94,6 +120,10 @@ CloudView FreeSpaceSegmentation<PointT>::inputView() const {
   v.z = FieldLayout{pcl_detail::memberOffset(p0, p0.z), type, true};
   if constexpr (pcl_detail::HasFloatIntensity<PointT>::value) {
     v.intensity = FieldLayout{pcl_detail::memberOffset(p0, p0.intensity), FieldType::Float32, true};
+  }
+  if constexpr (pcl_detail::HasRing<PointT>::value) {
+    using R = typename pcl_detail::HasRing<PointT>::R;
+    v.ring = FieldLayout{pcl_detail::memberOffset(p0, p0.ring), pcl_detail::ringType<R>(), true};
   }
   return v;
 }
@@ -189,16 +219,24 @@ bool FreeSpaceSegmentation<PointT>::run(pcl::PointIndices& ground, pcl::PointInd
   const bool organized = cloud.height > 1;
   const std::size_t m = organized ? n : order_.size();
   // Organized: the full image with non-indexed points as no-returns (NaN). Unorganized: the
-  // indexed points alone, in index order.
-  xyz_.assign(3 * m, nan);
+  // indexed points alone, in index order. x y z, then the intensity and the ring (as a float)
+  // where the point type has them.
+  constexpr bool kIntensity = pcl_detail::HasFloatIntensity<PointT>::value;
+  constexpr bool kRing = pcl_detail::HasRing<PointT>::value;
+  constexpr std::uint32_t stride = 3 + (kIntensity ? 1 : 0) + (kRing ? 1 : 0);
+  xyz_.assign(stride * m, nan);
   for (std::size_t k = 0; k < order_.size(); ++k) {
     const PointT& p = cloud.points[static_cast<std::size_t>(order_[k])];
-    float* dst = &xyz_[3 * (organized ? static_cast<std::size_t>(order_[k]) : k)];
+    float* dst = &xyz_[stride * (organized ? static_cast<std::size_t>(order_[k]) : k)];
     dst[0] = static_cast<float>(p.x);
     dst[1] = static_cast<float>(p.y);
     dst[2] = static_cast<float>(p.z);
+    if constexpr (kIntensity) dst[3] = p.intensity;
+    if constexpr (kRing) dst[stride - 1] = static_cast<float>(p.ring);
   }
-  const CloudView view = packedFloatView(xyz_.data(), m, 3, organized ? cloud.height : 1);
+  CloudView view = packedFloatView(xyz_.data(), m, stride, organized ? cloud.height : 1);
+  view.intensity = kIntensity ? FieldLayout{12, FieldType::Float32, true} : FieldLayout{};  // not the ring
+  if constexpr (kRing) view.ring = FieldLayout{4 * (stride - 1), FieldType::Float32, true};
   const Result& res = detector_.detect(view, sensor_to_target_);
   for (std::size_t k = 0; k < order_.size(); ++k) {
     const std::uint8_t l = res.point_labels[organized ? static_cast<std::size_t>(order_[k]) : k];
