@@ -50,7 +50,7 @@ TEST(ToolFiles, BadPcdFilesAreOneLineExit1) {
   for (const BadFile& f : files) {
     expectOneLineRefusal(kEval + " --pcd " + f.path, "hfsd_eval: error: PCD ", f);
     expectOneLineRefusal(kBench + " --pcd " + f.path, "hfsd_bench: error: PCD ", f);
-    expectOneLineRefusal(kSegmentPcd + " " + f.path, "segment_pcd: ", f);
+    expectOneLineRefusal(kSegmentPcd + " " + f.path, "hfsd_segment_pcd: ", f);
   }
 }
 
@@ -100,7 +100,7 @@ TEST(ToolFiles, AFileThatMayNotBeOpenedIsOneLineExit1) {
   expectOneLineRefusal(hfsd_test::asUnprivileged(kBench + " --pcd " + pcd), "hfsd_bench: error: PCD ",
                        {"no permission", pcd, problem});
   expectOneLineRefusal(hfsd_test::asUnprivileged(kSegmentPcd + " " + pcd),
-                       "segment_pcd: ", {"no permission", pcd, problem});
+                       "hfsd_segment_pcd: ", {"no permission", pcd, problem});
   expectOneLineRefusal(hfsd_test::asUnprivileged(kBench + " --kitti " + bin), "hfsd_bench: error: KITTI scan ",
                        {"no permission", bin, problem});
 }

@@ -64,7 +64,7 @@ const std::string kBench = HFSD_BENCH;
 // option is named on stderr with exit 2 (usage), nothing on stdout.
 TEST(ToolFlags, EveryToolAnswersHelpAndNamesAnUnknownOption) {
   const std::pair<std::string, std::string> tools[] = {
-      {kSim, "hfsd_sim"}, {kEval, "hfsd_eval"}, {kBench, "hfsd_bench"}, {kSegmentPcd, "segment_pcd"}};
+      {kSim, "hfsd_sim"}, {kEval, "hfsd_eval"}, {kBench, "hfsd_bench"}, {kSegmentPcd, "hfsd_segment_pcd"}};
   for (const auto& [exe, name] : tools) {
     SCOPED_TRACE(name);
     for (const char* flag : {"--help", "-h"}) {

@@ -11,6 +11,7 @@
 // The cloud is taken to be in the sensor frame of a level sensor mounted --sensor-height m above
 // the ground (base_link = sensor frame shifted down by that height).
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -37,10 +38,15 @@ struct Options {
   std::vector<std::string> params;  ///< --param name=value, in order
 };
 
+// The program's name as it was started (segment_pcd, or hfsd_segment_pcd as the package installs it).
+std::string g_prog = "segment_pcd";
+
 void usage(std::ostream& os) {
-  os << "usage: segment_pcd INPUT.pcd [--sensor-height M (1.73)] [--sensor NAME (kitti)]\n"
-        "                   [--method local|paper (local)] [--projection auto|organized|spherical (auto)]\n"
-        "                   [--out-dir DIR (.)] [--param name=value ...] [--list-params]\n"
+  const std::string pad(g_prog.size() + 8, ' ');
+  os << "usage: " << g_prog << " INPUT.pcd [--sensor-height M (1.73)] [--sensor NAME (kitti)]\n"
+     << pad << "[--method local|paper (local)] [--projection auto|organized|spherical (auto)]\n"
+     << pad
+     << "[--out-dir DIR (.)] [--param name=value ...] [--list-params]\n"
         "--param: any detector parameter (--list-params: names, defaults, units, ranges, meanings)\n"
         "(--preset NAME: the old name of --sensor, deprecated)\n"
         "sensors:";
@@ -64,7 +70,7 @@ int parse(int argc, char** argv, Options& o) {
     } else if (a == "--sensor") {
       o.preset = value("--sensor");
     } else if (a == "--preset") {  // the old name, as hfsd_eval, hfsd_bench and hfsd_sim take --sensor
-      std::cerr << "segment_pcd: warning: --preset is deprecated, use --sensor\n";
+      std::cerr << g_prog << ": warning: --preset is deprecated, use --sensor\n";
       o.preset = value("--preset");
     } else if (a == "--method") {
       o.method = value("--method");
@@ -98,7 +104,7 @@ int run(const Options& o, const hfsd::Params& params, const char* type_name, boo
   const int read = pcl::io::loadPCDFile<PointT>(o.input, *cloud);
   pcl::console::setVerbosityLevel(level);
   if (read != 0) {
-    std::cerr << "segment_pcd: '" << o.input
+    std::cerr << g_prog << ": '" << o.input
               << "': " << (compressed ? "corrupt LZF data (PCL cannot decompress it)" : "PCL cannot read the data")
               << '\n';
     return 1;
@@ -111,7 +117,7 @@ int run(const Options& o, const hfsd::Params& params, const char* type_name, boo
   seg.setInputCloud(cloud);
   pcl::PointIndices ground, obstacles;
   if (!seg.segment(ground, obstacles)) {  // the reason was printed by PCL_ERROR
-    std::cerr << "segment_pcd: segmentation failed\n";
+    std::cerr << g_prog << ": segmentation failed\n";
     return 1;
   }
 
@@ -137,6 +143,10 @@ int run(const Options& o, const hfsd::Params& params, const char* type_name, boo
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 0 && argv[0] != nullptr && *argv[0] != '\0') {
+    const char* slash = std::strrchr(argv[0], '/');
+    g_prog = slash ? slash + 1 : argv[0];
+  }
   Options o;
   hfsd::Params params;
   try {
@@ -150,7 +160,7 @@ int main(int argc, char** argv) {
     params.keep_normals = false;
     hfsd::validateParams(params);
   } catch (const std::exception& e) {
-    std::cerr << "segment_pcd: " << e.what() << '\n';
+    std::cerr << g_prog << ": " << e.what() << '\n';
     usage(std::cerr);
     return 2;
   }
@@ -158,7 +168,7 @@ int main(int argc, char** argv) {
   // A file PCL's reader could crash on or allocate too much for is refused first (empty,
   // header only, truncated, a directory, ...).
   if (const std::string problem = hfsd::checkPcdFile(o.input); !problem.empty()) {
-    std::cerr << "segment_pcd: '" << o.input << "': " << problem << '\n';
+    std::cerr << g_prog << ": '" << o.input << "': " << problem << '\n';
     return 1;
   }
 
@@ -169,7 +179,7 @@ int main(int argc, char** argv) {
   int version = 0, data_type = 0;
   unsigned int data_idx = 0;
   if (pcl::PCDReader().readHeader(o.input, header, origin, orientation, version, data_type, data_idx) != 0) {
-    std::cerr << "segment_pcd: cannot read the header of '" << o.input << "'\n";
+    std::cerr << g_prog << ": cannot read the header of '" << o.input << "'\n";
     return 1;
   }
   bool has_intensity = false;
@@ -177,7 +187,7 @@ int main(int argc, char** argv) {
     bool found = false;
     for (const pcl::PCLPointField& f : header.fields) found = found || f.name == needed;
     if (!found) {
-      std::cerr << "segment_pcd: '" << o.input << "' has no field '" << needed << "'\n";
+      std::cerr << g_prog << ": '" << o.input << "' has no field '" << needed << "'\n";
       return 1;
     }
   }
@@ -188,7 +198,7 @@ int main(int argc, char** argv) {
     return has_intensity ? run<pcl::PointXYZI>(o, params, "PointXYZI", compressed)
                          : run<pcl::PointXYZ>(o, params, "PointXYZ", compressed);
   } catch (const std::exception& e) {
-    std::cerr << "segment_pcd: " << e.what() << '\n';
+    std::cerr << g_prog << ": " << e.what() << '\n';
     return 1;
   }
 }

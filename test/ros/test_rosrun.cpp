@@ -29,8 +29,9 @@ const std::vector<Executable> kExecutables = {
     {"hfsd_sim", HFSD_SIM, "hfsd_sim"},
     {"hfsd_eval", HFSD_EVAL, "hfsd_eval"},
     {"hfsd_bench", HFSD_BENCH, "hfsd_bench"},
-    // examples/segment_pcd, also built outside the package as `segment_pcd`: its usage says so
-    {"hfsd_segment_pcd", HFSD_SEGMENT_PCD, "segment_pcd"},
+    // examples/segment_pcd, also built outside the package as `segment_pcd`: its usage names the
+    // program as it was started
+    {"hfsd_segment_pcd", HFSD_SEGMENT_PCD, "hfsd_segment_pcd"},
     {"hfsd_label_view", HFSD_LABEL_VIEW, "hfsd_label_view"},
     {"hfsd_manager_check", HFSD_MANAGER_CHECK, "hfsd_manager_check"},
     {"hfsd_demo_monitor", HFSD_DEMO_MONITOR, "hfsd_demo_monitor"},
