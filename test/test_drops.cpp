@@ -119,13 +119,17 @@ bool insideBox(const sim::Scene& scene, float x, float y, float margin = 0.0F) {
 /// margin of 6 cm around the cell: a cell touching the edge may hold a return on the rim
 /// (which frees its own cell). Nor within 0.2 m of a wall: the detector may take the foot of
 /// a wall rising from the lower level, a few cm below the upper one, for ground, and the
-/// grid frees the beam spacing before it.
-bool overDrop(const sim::Scene& scene, float cx, float cy, float res, float upper_z) {
+/// grid frees the beam spacing before it. Nor below the sensor's field of view at the upper
+/// level (an HDL-64 1.8 m up sees no floor nearer than 3.9 m: the grid frees each column from
+/// the sensor to its first ground return, and a drop nearer than that is seen by no sensor).
+bool overDrop(const sim::Scene& scene, const hfsd::SensorModel& model, float cx, float cy, float res, float upper_z) {
   const float h = 0.5F * res + 0.06F;
   for (const float sx : {-h, h}) {
     for (const float sy : {-h, h}) {
       const float x = cx + sx, y = cy + sy;
       if (insideBox(scene, x, y, 0.2F)) return false;
+      const float elevation = std::atan2(upper_z - kMount, std::hypot(x, y)) * 180.0F / static_cast<float>(M_PI);
+      if (elevation < model.fov_down_deg + 0.5F) return false;
       const float z = scene.groundHeight(x, y);
       if (!(z < upper_z - kDrop)) return false;
       sim::Hit hit;
@@ -156,7 +160,7 @@ Figures judge(const DropRun& run, bool (*keep)(const sim::Scene::DropPoint&), fl
     if (cy < y0 || cy > y1) continue;
     for (int ix = 0; ix < g.width; ++ix) {
       const float cx = g.origin.x() + (static_cast<float>(ix) + 0.5F) * g.resolution;
-      if (cx < x0 || cx > x1 || !overDrop(run.scene, cx, cy, g.resolution, upper_z)) continue;
+      if (cx < x0 || cx > x1 || !overDrop(run.scene, run.cloud.model, cx, cy, g.resolution, upper_z)) continue;
       ++f.drop_cells;
       f.drop_free +=
           g.data[static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(ix)] ==
@@ -304,6 +308,34 @@ TEST(DropsHallPit, PitRimAndTopStepOccupiedNothingFreeOverTheDrop) {
       EXPECT_GE(share(stairs.edge_occupied, stairs.edge_points), 0.95);
       EXPECT_EQ(pit.drop_free, 0U);
       EXPECT_EQ(stairs.drop_free, 0U);
+    }
+  }
+}
+
+// ---------------------------------------------------------------- the trail's ditch
+
+bool ditchEdge(const sim::Scene::DropPoint& e) {
+  return e.point.x() > -8.0F && e.point.x() < 10.0F && std::abs(e.point.y() + 1.5F) < 0.1F;
+}
+
+// Off-road: the ditch beside the trail's track (0.4 m deep, 1 m wide, rough grass; deeper than
+// drop_height 0.15 m): the track's edge over it is a drop, occupied within 0.2 m along >= 90 %
+// of its seen points, and no cell over the part of the ditch the edge hides is free.
+TEST(DropsTrail, DitchEdgeOccupiedNothingFreeOverTheDitch) {
+  for (const char* sensor : kSensors) {
+    for (std::uint32_t seed : {1U, 2U}) {
+      SCOPED_TRACE(std::string(sensor) + " seed " + std::to_string(seed));
+      const DropRun run("trail", seed, sensor);
+      const Figures ditch = judge(run, ditchEdge, -8.0F, 10.0F, -2.5F, -1.5F, 0.0F);
+      std::printf(
+          "[ INFO     ] trail %s seed %u: ditch edge %zu of %zu seen points occupied (%.1f %%), %zu of %zu cells "
+          "over the ditch free\n",
+          sensor, seed, ditch.edge_occupied, ditch.edge_points, 100 * share(ditch.edge_occupied, ditch.edge_points),
+          ditch.drop_free, ditch.drop_cells);
+      EXPECT_GE(ditch.edge_points, 15U);
+      EXPECT_GE(ditch.drop_cells, 5U);
+      EXPECT_GE(share(ditch.edge_occupied, ditch.edge_points), 0.90);
+      EXPECT_EQ(ditch.drop_free, 0U);
     }
   }
 }
