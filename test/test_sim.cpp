@@ -381,7 +381,7 @@ TEST(SimIo, WritersAndNamesAndErrors) {
   EXPECT_THROW(writeLabels("/nonexistent_dir_hfsd/x.label", c), std::runtime_error);
 
   EXPECT_THROW(makeScene("moon", 1), std::invalid_argument);
-  EXPECT_THROW(sensorSpec("hdl32"), std::invalid_argument);
+  EXPECT_THROW(sensorSpec("hdl65"), std::invalid_argument);
   for (const auto& n : sceneNames()) EXPECT_NO_THROW(makeScene(n, 1));
   for (const auto& n : sensorSpecNames()) {
     EXPECT_EQ(sensorSpec(n).name, n);
