@@ -195,11 +195,17 @@ HFSD_SIMD_CLONES void rimRow(int cols, const std::uint8_t* __restrict flat, cons
   }
 }
 
-// out[c] = in[c / gc]: a row of group values per column (GC > 0: gc as a constant).
+// out[c] = in[c / gc]: a row of group values per column (GC > 0: gc as a constant), group by
+// group (each value copied to its gc columns: the full groups vectorise, where a loop over the
+// columns with c / gc as an index does not), then the last, partial group.
 template <int GC>
 HFSD_SIMD_CLONES void expandFixed(int cols, int gc, const float* __restrict in, float* __restrict out) {
   const int width = GC > 0 ? GC : gc;
-  for (int c = 0; c < cols; ++c) out[c] = in[c / width];
+  const int full = cols / width;
+  for (int j = 0; j < full; ++j) {
+    for (int e = 0; e < width; ++e) out[j * width + e] = in[j];
+  }
+  for (int c = full * width; c < cols; ++c) out[c] = in[full];
 }
 
 void expandGroups(int cols, int gc, const float* in, float* out) {
