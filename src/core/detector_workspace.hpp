@@ -37,9 +37,11 @@ struct FreeSpaceDetector::Workspace {
   std::vector<std::uint8_t> sg_terrain_;
   std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_, s_row_gr_, s_row_ni_, s_row_nn_;
   // rough ground kept as ground: per row and group, sums of ground heights, the window's mean
-  // ground height; one row's buffer; per pixel, the raised flat obstacles
+  // ground height; one row's buffer; per pixel, the raised flat obstacles; per row, the
+  // columns [begin, end) of its groups from the first to the last with a mean
   std::vector<float> sg_gz_, sg_mz_, s_row_gz_;
   std::vector<std::uint8_t> s_flat_mask_;
+  std::vector<int> s_mean_cols_;
 };
 
 }  // namespace hfsd

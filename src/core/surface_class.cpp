@@ -106,6 +106,17 @@ HFSD_SIMD_CLONES void meanRow(int groups, float nmin, const float* __restrict pz
   }
 }
 
+// out = the columns [begin, end) from the first to the last of the row's groups with a mean
+// ground height (mz not NaN); begin >= end when none has one. Outside them no pixel is low or
+// raised (both compare with the mean).
+void meanColumns(int groups, int gc, int cols, const float* mz, int* out) {
+  int g0 = 0, g1 = groups;
+  while (g0 < groups && std::isnan(mz[g0])) ++g0;
+  while (g1 > g0 && std::isnan(mz[g1 - 1])) --g1;
+  out[0] = std::min(g0 * gc, cols);
+  out[1] = std::min(g1 * gc, cols);
+}
+
 // flat = 1 on kObstacle pixels with |normal z| of at least nz_min more than step above the
 // window's mean ground height mz (the top of a box, a pallet), 0 elsewhere.
 HFSD_SIMD_CLONES void raisedFlat(int cols, float nz_min, float step, const std::uint8_t* __restrict lab,
@@ -176,14 +187,16 @@ HFSD_SIMD_CLONES std::uint32_t lenientSpan(int c0, int c1, int k, int cols, floa
 // neighbour clamped to the pixel at the row's ends: the side of a box or a wall's foot is a
 // straight line there), not beside a raised flat obstacle (a pallet's top: its rim would pass
 // the rest), whose column is gentle towards the nearer neighbour (zn, dn) and the two farther
-// ones (zf, df; zf2, df2) where those are returns become kLenient. Returns how many.
-std::size_t lenientRow(const LenientRow& q, int cols, int k) {
+// ones (zf, df; zf2, df2) where those are returns become kLenient. Columns [c0, c1) of the
+// row; returns how many.
+std::size_t lenientRow(const LenientRow& q, int cols, int k, int c0, int c1) {
   const int lo = std::min(k, cols), hi = std::max(cols - k, lo);
   const auto span = [&](auto clamp, int c0, int c1) {
     return lenientSpan<decltype(clamp)::value>(c0, c1, k, cols, q.h, q.slope, q.margin, q.rough_min, q.rim, q.mz, q.z,
                                                q.d, q.zn, q.dn, q.zf, q.df, q.zf2, q.df2, q.lab);
   };
-  return span(std::true_type(), 0, lo) + span(std::false_type(), lo, hi) + span(std::true_type(), hi, cols);
+  return span(std::true_type(), c0, std::min(lo, c1)) + span(std::false_type(), std::max(lo, c0), std::min(hi, c1)) +
+         span(std::true_type(), std::max(hi, c0), c1);
 }
 
 // rim[c] = 1 where flat (the row, padded by 2 zeros each side) holds a 1 within 2 columns, or
@@ -321,6 +334,7 @@ struct FreeSpaceDetector::SurfacePass {
   std::vector<float>&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_, &s_row_v_, &s_row_w_, &s_row_i_,
       &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &sg_gz_, &sg_mz_, &s_row_gz_;
   std::vector<std::uint8_t>&sg_terrain_, &s_flat_mask_;
+  std::vector<int>& s_mean_cols_;
   // the image and the parameters
   int rows, cols, gc, k, groups;
   std::size_t n_cells, nc;
@@ -359,7 +373,8 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
       sg_mz_(d.ws_->sg_mz_),
       s_row_gz_(d.ws_->s_row_gz_),
       sg_terrain_(d.ws_->sg_terrain_),
-      s_flat_mask_(d.ws_->s_flat_mask_) {
+      s_flat_mask_(d.ws_->s_flat_mask_),
+      s_mean_cols_(d.ws_->s_mean_cols_) {
   rows = res.image.rows();
   cols = res.image.cols();
   gc = groupCols(cols);
@@ -395,6 +410,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   GZ = s_row_gz_.data();
   if (lenient) {
     for (std::vector<float>* s : {&sg_gz_, &sg_mz_}) s->resize(n_cells);
+    s_mean_cols_.resize(2 * static_cast<std::size_t>(rows));
   }
   out = res.point_labels.data();
   n = res.point_labels.size();
@@ -523,6 +539,7 @@ void FreeSpaceDetector::SurfacePass::decide() {
       }
     }
     meanRow(groups, kLenientMinGround, PV, PW, sg_mz_.data() + own);
+    meanColumns(groups, gc, cols, sg_mz_.data() + own, s_mean_cols_.data() + 2 * static_cast<std::size_t>(r));
   }
   if (lenient) {
     // Flat obstacles raised above the window's ground (the top of a box, a pallet): their
@@ -532,11 +549,14 @@ void FreeSpaceDetector::SurfacePass::decide() {
     s_flat_mask_.resize(static_cast<std::size_t>(rows) * stride + nc);  // + a row for the rim
     for (int r = 0; r < rows; ++r) {
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
-      expandGroups(cols, gc, sg_mz_.data() + own, GZ);
       std::uint8_t* f = s_flat_mask_.data() + static_cast<std::size_t>(r) * stride;
-      f[0] = f[1] = f[nc + 2] = f[nc + 3] = 0;
-      raisedFlat(cols, nz_min, kLenientFlatStep, res.labels.ptr<std::uint8_t>(r), res.z_target.ptr<float>(r),
-                 res.normal_z.ptr<float>(r), GZ, f + 2);
+      // outside the columns with a mean ground height nothing is raised above it
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)], c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      std::memset(f, 0, stride);
+      if (c0 >= c1) continue;
+      expandGroups(cols, gc, sg_mz_.data() + own, GZ);
+      raisedFlat(c1 - c0, nz_min, kLenientFlatStep, res.labels.ptr<std::uint8_t>(r) + c0,
+                 res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0, GZ + c0, f + 2 + c0);
     }
   }
 }
@@ -561,10 +581,13 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
       };
       std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+      // only the columns with a mean ground height can hold a low pixel
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)], c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      if (c0 >= c1) continue;
       // the window's mean ground height per column; the rim of the raised flat obstacles
       expandGroups(cols, gc, sg_mz_.data() + own, GZ);
       std::uint8_t* rim = s_flat_mask_.data() + static_cast<std::size_t>(rows) * stride;
-      rimRow(cols, frow(r), frow(r + 1), frow(r - 1), rim);
+      rimRow(c1 - c0, frow(r) + c0, frow(r + 1) + c0, frow(r - 1) + c0, rim + c0);
       const LenientRow q{params_.terrain_rough_height,
                          kLenientSlope,
                          kLenientMargin,
@@ -580,7 +603,7 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
                          zrow(r - 2),
                          drow(r - 2),
                          lab};
-      const std::size_t changed = lenientRow(q, cols, k);
+      const std::size_t changed = lenientRow(q, cols, k, c0, c1);
       if (changed == 0 || !by_pixel) continue;
       const std::size_t row0 = static_cast<std::size_t>(r) * nc;
       for (int c = 0; c < cols; ++c) {
