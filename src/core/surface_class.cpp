@@ -288,7 +288,7 @@ HFSD_SIMD_CLONES void intensityRow(int cols, const std::uint8_t* __restrict lab,
                                    float* __restrict G, float* __restrict NI, float* __restrict NN) {
   for (int c = 0; c < cols; ++c) {
     const float v = f[static_cast<std::size_t>(c) * stride];
-    const bool ok = (lab[c] == kGround) & (v >= 0.0F) & (v <= 3.4e38F);  // false for NaN and Inf
+    const bool ok = (lab[c] == kGround) & (v >= 0.0F) & (v <= std::numeric_limits<float>::max());  // not NaN, Inf
     const bool near = ok & (d[c] < ref_range);
     I[c] = ok ? v : 0.0F;
     G[c] = ok ? 1.0F : 0.0F;
