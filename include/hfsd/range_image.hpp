@@ -95,9 +95,9 @@ struct RangeImage {
   /// each once, with its sensor-frame coordinates. The vector only grows.
   std::vector<SharedPoint> shared;
   std::size_t n_shared = 0;
-  /// Projected images of clouds with an intensity field, when the detector uses it
-  /// (wantsIntensity): CV_32F, the intensity of the point stored at each pixel (defined where
-  /// a point is stored). Empty otherwise.
+  /// Projected and organized (not transposed) images of clouds with an intensity field, when
+  /// the detector uses it (wantsIntensity): CV_32F, the intensity of the point stored at each
+  /// pixel (defined where a point is stored). Empty otherwise.
   cv::Mat intensity;
   /// The projection of the last projected cloud, kept while the sensor model stays the same (a
   /// beam table's lookup is built once, not per cloud).
@@ -126,8 +126,9 @@ inline bool isValidReturn(float x, float y, float z, float min_range, float max_
   return r >= min_range && r <= max_range;
 }
 
-/// Whether buildRangeImage fills RangeImage::intensity: a projected cloud with an intensity
-/// field, method local with the surface class's intensity cue on.
+/// Whether buildRangeImage fills RangeImage::intensity: a cloud with an intensity field
+/// (projected, or organized and not transposed), method local with the surface class's
+/// intensity cue on.
 bool wantsIntensity(const CloudView& cloud, const Params& params);
 
 /// Builds the range image: organized clouds as they are (or transposed), unorganized

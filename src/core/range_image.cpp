@@ -611,6 +611,7 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
   float* range = out.range.ptr<float>();
   std::uint8_t* valid = out.valid.ptr<std::uint8_t>();
   std::int32_t* pixel = out.point_pixel.data();
+  float* INT = out.intensity.empty() ? nullptr : out.intensity.ptr<float>();
   if (!params.organized_transposed) {
     // Every cloud row is an image row: gathered and finished (one vector pass) kCopyChunk
     // points at a time through buffers that stay in L1, so every plane is written once.
@@ -624,7 +625,8 @@ void copyOrganized(const CloudView& cloud, const Params& params, RangeImage& out
           const int m = std::min(kCopyChunk, width - c0);
           const std::size_t o =
               static_cast<std::size_t>(r) * static_cast<std::size_t>(width) + static_cast<std::size_t>(c0);
-          read.run(src + static_cast<std::size_t>(c0) * cloud.point_step, m, tx, ty, tz);
+          read.run(src + static_cast<std::size_t>(c0) * cloud.point_step, m, tx, ty, tz,
+                   INT != nullptr ? INT + o : nullptr);
           finishRow(tx, ty, tz, X + o, Y + o, Z + o, range + o, valid + o, pixel + o, m, static_cast<std::int32_t>(o),
                     min2, max2);
         }
@@ -739,11 +741,16 @@ void buildRangeImage(const CloudView& cloud, const Params& params, RangeImage& o
   out.identity = !spherical && !params.organized_transposed;
 
   if (!spherical) {
-    out.intensity.release();
     const bool t = params.organized_transposed;
     // Every pixel is written: no clearing.
     allocate(out, static_cast<int>(t ? cloud.width : cloud.height), static_cast<int>(t ? cloud.height : cloud.width),
              false);
+    // The intensities as for a projection, taken with the points' x, y, z (not transposed).
+    if (!t && wantsIntensity(cloud, params)) {
+      out.intensity.create(out.rows(), out.cols(), CV_32F);
+    } else {
+      out.intensity.release();
+    }
     copyOrganized(cloud, params, out);
     return;
   }

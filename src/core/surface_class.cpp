@@ -418,11 +418,13 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
 
 // Stage 1: the cues of each row, summed per group, and the reference intensity.
 void FreeSpaceDetector::SurfacePass::cues() {
-  // Where the intensities are: a projected image has them in its intensity plane
-  // (buildRangeImage, wantsIntensity); an organized cloud's float32 field at aligned offsets is
-  // read as floats (the loops vectorise); any other layout point by point.
+  // Where the intensities are: a projected or organized (not transposed) image has them in its
+  // intensity plane (buildRangeImage, wantsIntensity: taken with the points' x, y, z, each
+  // point read once); a transposed one's float32 field at aligned offsets is read as floats
+  // (the loops vectorise); any other layout point by point.
   const FieldLayout& fi = cloud.intensity;
-  const bool plane = use_intensity && projected && res.image.intensity.rows == rows && res.image.intensity.cols == cols;
+  const bool plane = use_intensity && !res.image.intensity.empty() && res.image.intensity.rows == rows &&
+                     res.image.intensity.cols == cols;
   const bool as_floats = use_intensity && !projected && fi.type == FieldType::Float32 &&
                          reinterpret_cast<std::uintptr_t>(cloud.data + fi.offset) % alignof(float) == 0 &&
                          cloud.point_step % sizeof(float) == 0 && cloud.row_step % sizeof(float) == 0;
