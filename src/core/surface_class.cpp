@@ -27,20 +27,72 @@ constexpr float kMinSamples = 3.0F;  // roughness samples a window needs; fewer:
 // Columns per group: about 0.7 degrees of azimuth (4 of a 2048-column image).
 int groupCols(int cols) { return std::max(1, cols / 512); }
 
-// One row's roughness samples: v = min(|z(c-k) - 2 z(c) + z(c+k)| / 2, cap) and w = 1 where
-// the pixel and both ring neighbours are kGround, else 0 (columns [k, cols - k)); g = 1 on
-// every kGround pixel.
-HFSD_SIMD_CLONES void roughnessRow(int cols, int k, float cap, const std::uint8_t* __restrict lab,
-                                   const float* __restrict z, float* __restrict v, float* __restrict w,
-                                   float* __restrict g) {
-  for (int c = 0; c < cols; ++c) g[c] = lab[c] == kGround ? 1.0F : 0.0F;
-  for (int c = 0; c < std::min(k, cols); ++c) v[c] = w[c] = 0.0F;
-  for (int c = std::max(cols - k, k); c < cols; ++c) v[c] = w[c] = 0.0F;
-  for (int c = k; c < cols - k; ++c) {
-    const bool ok = (lab[c - k] == kGround) & (lab[c] == kGround) & (lab[c + k] == kGround);
-    const float d = std::min(std::abs(z[c - k] - 2.0F * z[c] + z[c + k]) * 0.5F, cap);
-    v[c] = ok ? d : 0.0F;
-    w[c] = ok ? 1.0F : 0.0F;
+// One row's cues per pixel, in one pass over the row:
+// - roughness samples: v = min(|z(c-k) - 2 z(c) + z(c+k)| / 2, cap) and w = 1 where the pixel
+//   and both ring neighbours are kGround, else 0 (0 outside columns [k, cols - k));
+// - g = 1 on every kGround pixel;
+// - Heights: gz = z on kGround pixels, else 0 (the ground's heights for the rough ground);
+// - Intensity (the row of the image's intensity plane, in): where the pixel is kGround and its
+//   value usable (finite, >= 0), I = the value and G = 1, else 0; NI / NN the same restricted
+//   to distance d < ref_range (the reference's samples).
+struct CueRow {
+  const std::uint8_t* lab;
+  const float *z, *in, *d;
+  float *v, *w, *g, *gz, *I, *G, *NI, *NN;
+};
+
+// Columns [c0, c1) of a row; Rough: inside [k, cols - k) (the ring neighbours are in the row).
+template <bool Intensity, bool Heights, bool Rough>
+HFSD_SIMD_CLONES void cueSpan(int c0, int c1, int k, float cap, float ref_range, const std::uint8_t* __restrict lab,
+                              const float* __restrict z, const float* __restrict in, const float* __restrict d,
+                              float* __restrict v, float* __restrict w, float* __restrict g, float* __restrict gz,
+                              float* __restrict I, float* __restrict G, float* __restrict NI, float* __restrict NN) {
+  for (int c = c0; c < c1; ++c) {
+    const bool ground = lab[c] == kGround;
+    g[c] = ground ? 1.0F : 0.0F;
+    if (Heights) gz[c] = ground ? z[c] : 0.0F;
+    if (Rough) {
+      const bool ok = (lab[c - k] == kGround) & ground & (lab[c + k] == kGround);
+      const float dz = std::min(std::abs(z[c - k] - 2.0F * z[c] + z[c + k]) * 0.5F, cap);
+      v[c] = ok ? dz : 0.0F;
+      w[c] = ok ? 1.0F : 0.0F;
+    } else {
+      v[c] = w[c] = 0.0F;
+    }
+    if (Intensity) {
+      const float x = in[c];
+      const bool ok = ground & (x >= 0.0F) & (x <= std::numeric_limits<float>::max());  // not NaN, Inf
+      const bool near = ok & (d[c] < ref_range);
+      I[c] = ok ? x : 0.0F;
+      G[c] = ok ? 1.0F : 0.0F;
+      NI[c] = near ? x : 0.0F;
+      NN[c] = near ? 1.0F : 0.0F;
+    }
+  }
+}
+
+template <bool Intensity, bool Heights>
+void cueRowOf(const CueRow& q, int cols, int k, float cap, float ref_range) {
+  const int lo = std::min(k, cols), hi = std::max(cols - k, lo);
+  const auto span = [&](auto rough, int c0, int c1) {
+    cueSpan<Intensity, Heights, decltype(rough)::value>(c0, c1, k, cap, ref_range, q.lab, q.z, q.in, q.d, q.v, q.w, q.g,
+                                                        q.gz, q.I, q.G, q.NI, q.NN);
+  };
+  span(std::false_type(), 0, lo);
+  span(std::true_type(), lo, hi);
+  span(std::false_type(), hi, cols);
+}
+
+void cueRow(const CueRow& q, int cols, int k, float cap, float ref_range) {
+  const bool intensity = q.in != nullptr, heights = q.gz != nullptr;
+  if (intensity && heights) {
+    cueRowOf<true, true>(q, cols, k, cap, ref_range);
+  } else if (intensity) {
+    cueRowOf<true, false>(q, cols, k, cap, ref_range);
+  } else if (heights) {
+    cueRowOf<false, true>(q, cols, k, cap, ref_range);
+  } else {
+    cueRowOf<false, false>(q, cols, k, cap, ref_range);
   }
 }
 
@@ -279,9 +331,10 @@ void groupSums(int cols, int gc, std::initializer_list<std::pair<const float*, f
 // (projected, one row of points).
 using AliasFloat = float __attribute__((may_alias));
 
-// Row intensities: where the pixel is kGround and its value usable (finite, >= 0), I = the
-// value and G = 1, else 0; NI / NN the same restricted to distance < ref_range (the
-// reference's samples). The value of pixel c is f[c * stride].
+// Row intensities read from the cloud (cueRow's from a plane): where the pixel is kGround and
+// its value usable (finite, >= 0), I = the value and G = 1, else 0; NI / NN the same
+// restricted to distance < ref_range (the reference's samples). The value of pixel c is
+// f[c * stride].
 template <typename T>
 HFSD_SIMD_CLONES void intensityRow(int cols, const std::uint8_t* __restrict lab, const T* __restrict f,
                                    std::size_t stride, const float* __restrict d, float ref_range, float* __restrict I,
@@ -435,13 +488,25 @@ void FreeSpaceDetector::SurfacePass::cues() {
   double ref_lanes[kLanes] = {}, near_lanes[kLanes] = {};
   for (int r = 0; r < rows; ++r) {
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    roughnessRow(cols, k, cap, lab, res.z_target.ptr<float>(r), V, W, GR);
-    const float* g_src = GR;  // the intensity's samples: every kGround pixel without intensity
-    if (use_intensity) {
-      const float* d = dist_.ptr<float>(r);
-      if (plane) {
-        intensityRow<float>(cols, lab, res.image.intensity.ptr<float>(r), 1, d, ref_range, I, G, NI, NN);
-      } else if (as_floats) {
+    const float* d = dist_.ptr<float>(r);
+    // the roughness samples, the ground pixels, the ground's heights (for the rough ground
+    // below) and, from the intensity plane, the intensity samples: one pass over the row
+    const CueRow q{lab,
+                   res.z_target.ptr<float>(r),
+                   plane ? res.image.intensity.ptr<float>(r) : nullptr,
+                   d,
+                   V,
+                   W,
+                   GR,
+                   lenient ? GZ : nullptr,
+                   I,
+                   G,
+                   NI,
+                   NN};
+    cueRow(q, cols, k, cap, ref_range);
+    const float* g_src = GR;        // the intensity's samples: every kGround pixel without intensity
+    if (use_intensity && !plane) {  // the intensities from the cloud
+      if (as_floats) {
         // organized: pixel (r, c) is point (r, c), or (c, r) when transposed
         const AliasFloat* row =
             transposed ? F + static_cast<std::size_t>(r) * point_floats : F + static_cast<std::size_t>(r) * row_floats;
@@ -469,6 +534,8 @@ void FreeSpaceDetector::SurfacePass::cues() {
           NN[c] = near ? 1.0F : 0.0F;
         }
       }
+    }
+    if (use_intensity) {
       accumulateLanes(cols, NI, ref_lanes);
       accumulateLanes(cols, NN, near_lanes);
       g_src = G;
@@ -476,12 +543,7 @@ void FreeSpaceDetector::SurfacePass::cues() {
       std::fill(I, I + cols, 0.0F);
     }
     const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
-    if (lenient) {
-      // the ground's heights and the flat obstacles (a box's top) for the rough ground below
-      const float* z = res.z_target.ptr<float>(r);
-      for (int c = 0; c < cols; ++c) GZ[c] = lab[c] == kGround ? z[c] : 0.0F;
-      groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
-    }
+    if (lenient) groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
     groupSums(cols, gc,
               {{V, sg_rough_.data() + at},
                {W, sg_nrough_.data() + at},
@@ -553,7 +615,8 @@ void FreeSpaceDetector::SurfacePass::decide() {
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
       std::uint8_t* f = s_flat_mask_.data() + static_cast<std::size_t>(r) * stride;
       // outside the columns with a mean ground height nothing is raised above it
-      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)], c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)],
+                c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
       std::memset(f, 0, stride);
       if (c0 >= c1) continue;
       expandGroups(cols, gc, sg_mz_.data() + own, GZ);
@@ -584,7 +647,8 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
       std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
       // only the columns with a mean ground height can hold a low pixel
-      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)], c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)],
+                c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
       if (c0 >= c1) continue;
       // the window's mean ground height per column; the rim of the raised flat obstacles
       expandGroups(cols, gc, sg_mz_.data() + own, GZ);
