@@ -251,6 +251,11 @@ std::size_t lenientRow(const LenientRow& q, int cols, int k, int c0, int c1) {
          span(std::true_type(), std::max(hi, c0), c1);
 }
 
+// Labels [0, n): kLenient becomes kTerrain (on restrict-qualified locals, so the loop vectorises).
+HFSD_SIMD_CLONES void lenientToTerrain(std::size_t n, std::uint8_t* __restrict lab) {
+  for (std::size_t q = 0; q < n; ++q) lab[q] = lab[q] == kLenient ? static_cast<std::uint8_t>(kTerrain) : lab[q];
+}
+
 // rim[c] = 1 where flat (the row, padded by 2 zeros each side) holds a 1 within 2 columns, or
 // the rows next to it (flat_n, flat_f, also padded) at c.
 HFSD_SIMD_CLONES void rimRow(int cols, const std::uint8_t* __restrict flat, const std::uint8_t* __restrict flat_n,
@@ -717,8 +722,10 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
         }
       }
     }
-    for (std::size_t q = 0; q < static_cast<std::size_t>(rows) * nc; ++q) {
-      all[q] = all[q] == kLenient ? static_cast<std::uint8_t>(kTerrain) : all[q];
+    for (int r = 0; r < rows; ++r) {  // kLenient pixels are in the columns with a mean ground height
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)],
+                c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      if (c0 < c1) lenientToTerrain(static_cast<std::size_t>(c1 - c0), res.labels.ptr<std::uint8_t>(r) + c0);
     }
     res.n_ground += n_lenient;
     res.n_obstacle -= n_lenient;
