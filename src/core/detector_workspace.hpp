@@ -35,6 +35,7 @@ struct FreeSpaceDetector::Workspace {
   // intensity and ground pixels; per group, whether it is terrain; one row's roughness
   std::vector<float> sg_rough_, sg_nrough_, sg_int_, sg_nint_, sg_ground_;
   std::vector<std::uint8_t> sg_terrain_;
+  std::vector<std::uint8_t> s_row_has_ground_;  // surface class: per row, 1 where it has a kGround pixel
   std::vector<float> s_row_v_, s_row_w_, s_row_i_, s_row_g_, s_row_gr_, s_row_ni_, s_row_nn_;
   // rough ground kept as ground: per row and group, sums of ground heights, the window's mean
   // ground height; one row's buffer; per pixel, the raised flat obstacles; per row, the

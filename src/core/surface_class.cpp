@@ -27,6 +27,13 @@ constexpr float kMinSamples = 3.0F;  // roughness samples a window needs; fewer:
 // Columns per group: about 0.7 degrees of azimuth (4 of a 2048-column image).
 int groupCols(int cols) { return std::max(1, cols / 512); }
 
+// Whether labels [0, n) hold a kGround pixel.
+HFSD_SIMD_CLONES bool anyGround(int n, const std::uint8_t* __restrict lab) {
+  unsigned any = 0;
+  for (int c = 0; c < n; ++c) any |= lab[c] == kGround ? 1U : 0U;
+  return any != 0;
+}
+
 // One row's cues per pixel, in one pass over the row:
 // - roughness samples: v = min(|z(c-k) - 2 z(c) + z(c+k)| / 2, cap) and w = 1 where the pixel
 //   and both ring neighbours are kGround, else 0 (0 outside columns [k, cols - k));
@@ -391,7 +398,7 @@ struct FreeSpaceDetector::SurfacePass {
   // the workspace's buffers of this stage, by their names
   std::vector<float>&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_, &s_row_v_, &s_row_w_, &s_row_i_,
       &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &sg_gz_, &sg_mz_, &s_row_gz_;
-  std::vector<std::uint8_t>&sg_terrain_, &s_flat_mask_;
+  std::vector<std::uint8_t>&sg_terrain_, &s_flat_mask_, &s_row_has_ground_;
   std::vector<int>& s_mean_cols_;
   // the image and the parameters
   int rows, cols, gc, k, groups;
@@ -432,6 +439,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
       s_row_gz_(d.ws_->s_row_gz_),
       sg_terrain_(d.ws_->sg_terrain_),
       s_flat_mask_(d.ws_->s_flat_mask_),
+      s_row_has_ground_(d.ws_->s_row_has_ground_),
       s_mean_cols_(d.ws_->s_mean_cols_) {
   rows = res.image.rows();
   cols = res.image.cols();
@@ -454,6 +462,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   // Every cell is written below (group sums, then decisions): no clearing.
   for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->resize(n_cells);
   sg_terrain_.resize(n_cells);
+  s_row_has_ground_.resize(static_cast<std::size_t>(rows));
   for (std::vector<float>* s :
        {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &s_row_gz_}) {
     s->resize(nc);
@@ -493,6 +502,16 @@ void FreeSpaceDetector::SurfacePass::cues() {
   double ref_lanes[kLanes] = {}, near_lanes[kLanes] = {};
   for (int r = 0; r < rows; ++r) {
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
+    const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+    // A row without ground (the sky, the upper rows of a wide sensor): every cue 0.
+    const bool has_ground = anyGround(cols, lab);
+    s_row_has_ground_[static_cast<std::size_t>(r)] = has_ground ? 1 : 0;
+    if (!has_ground) {
+      for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_nint_, &sg_int_, &sg_ground_, &sg_gz_}) {
+        if (s != &sg_gz_ || lenient) std::fill_n(s->data() + at, groups, 0.0F);
+      }
+      continue;
+    }
     const float* d = dist_.ptr<float>(r);
     // the roughness samples, the ground pixels, the ground's heights (for the rough ground
     // below) and, from the intensity plane, the intensity samples: one pass over the row
@@ -509,7 +528,6 @@ void FreeSpaceDetector::SurfacePass::cues() {
                    NI,
                    NN};
     cueRow(q, cols, k, cap, ref_range);
-    const float* g_src = GR;        // the intensity's samples: every kGround pixel without intensity
     if (use_intensity && !plane) {  // the intensities from the cloud
       if (as_floats) {
         // organized: pixel (r, c) is point (r, c), or (c, r) when transposed
@@ -543,18 +561,10 @@ void FreeSpaceDetector::SurfacePass::cues() {
     if (use_intensity) {
       accumulateLanes(cols, NI, ref_lanes);
       accumulateLanes(cols, NN, near_lanes);
-      g_src = G;
-    } else {
-      std::fill(I, I + cols, 0.0F);
-    }
-    const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+      groupSums(cols, gc, {{G, sg_nint_.data() + at}, {I, sg_int_.data() + at}});
+    }  // else no intensity: decide() reads neither sum
     if (lenient) groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
-    groupSums(cols, gc,
-              {{V, sg_rough_.data() + at},
-               {W, sg_nrough_.data() + at},
-               {g_src, sg_nint_.data() + at},
-               {I, sg_int_.data() + at},
-               {GR, sg_ground_.data() + at}});
+    groupSums(cols, gc, {{V, sg_rough_.data() + at}, {W, sg_nrough_.data() + at}, {GR, sg_ground_.data() + at}});
   }
   double ref_sum = 0.0, near_sum = 0.0;
   for (int e = 0; e < kLanes; ++e) {
@@ -582,31 +592,42 @@ void FreeSpaceDetector::SurfacePass::decide() {
   float* const PW = s_row_w_.data();
   float* const PI = s_row_i_.data();
   float* const PG = s_row_g_.data();
-  for (int r = 0; r < rows; ++r) {
-    const int r0 = std::max(r - kWindowRows, 0), r1 = std::min(r + kWindowRows, rows - 1);
-    const std::size_t own = static_cast<std::size_t>(r) * groups;
-    verticalSums(groups, r0, r1, sg_rough_.data(), PV + kWindowGroups);
-    verticalSums(groups, r0, r1, sg_nrough_.data(), PW + kWindowGroups);
-    verticalSums(groups, r0, r1, sg_int_.data(), PI + kWindowGroups);
-    verticalSums(groups, r0, r1, sg_nint_.data(), PG + kWindowGroups);
-    for (float* P : {PV, PW, PI, PG}) {
+  const auto margins = [&](std::initializer_list<float*> arrays) {
+    for (float* P : arrays) {
       for (int e = 0; e < kWindowGroups; ++e) {  // the margins: the other end of the row, or nothing
         P[e] = wraps ? P[groups + e] : 0.0F;
         P[kWindowGroups + groups + e] = wraps ? P[kWindowGroups + e] : 0.0F;
       }
     }
-    decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_ground_.data() + own,
-              sg_terrain_.data() + own);
+  };
+  for (int r = 0; r < rows; ++r) {
+    const int r0 = std::max(r - kWindowRows, 0), r1 = std::min(r + kWindowRows, rows - 1);
+    const std::size_t own = static_cast<std::size_t>(r) * groups;
+    bool window_ground = false;  // a ground pixel in rows r0..r1
+    for (int rr = r0; rr <= r1; ++rr) window_ground |= s_row_has_ground_[static_cast<std::size_t>(rr)] != 0;
+    if (s_row_has_ground_[static_cast<std::size_t>(r)] != 0) {
+      verticalSums(groups, r0, r1, sg_rough_.data(), PV + kWindowGroups);
+      verticalSums(groups, r0, r1, sg_nrough_.data(), PW + kWindowGroups);
+      if (relative) {  // else decideRow reads neither
+        verticalSums(groups, r0, r1, sg_int_.data(), PI + kWindowGroups);
+        verticalSums(groups, r0, r1, sg_nint_.data(), PG + kWindowGroups);
+      }
+      margins({PV, PW, PI, PG});
+      decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_ground_.data() + own,
+                sg_terrain_.data() + own);
+    } else {
+      std::memset(sg_terrain_.data() + own, 0, static_cast<std::size_t>(groups));  // no ground pixel: no terrain
+    }
     if (!lenient) continue;
+    if (!window_ground) {  // no mean ground height
+      std::fill_n(sg_mz_.data() + own, groups, std::numeric_limits<float>::quiet_NaN());
+      s_mean_cols_[2 * static_cast<std::size_t>(r)] = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1] = cols;
+      continue;
+    }
     // the window's mean ground height
     verticalSums(groups, r0, r1, sg_gz_.data(), PV + kWindowGroups);
     verticalSums(groups, r0, r1, sg_ground_.data(), PW + kWindowGroups);
-    for (float* P : {PV, PW}) {
-      for (int e = 0; e < kWindowGroups; ++e) {
-        P[e] = wraps ? P[groups + e] : 0.0F;
-        P[kWindowGroups + groups + e] = wraps ? P[kWindowGroups + e] : 0.0F;
-      }
-    }
+    margins({PV, PW});
     meanRow(groups, kLenientMinGround, PV, PW, sg_mz_.data() + own);
     meanColumns(groups, gc, cols, sg_mz_.data() + own, s_mean_cols_.data() + 2 * static_cast<std::size_t>(r));
   }
