@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "hfsd/free_space_detector.hpp"
@@ -243,6 +245,63 @@ TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
   p.terrain_intensity_power = 0;
   FreeSpaceDetector det3(p);
   EXPECT_LE(split(det3.detect(floorView(pts), sensorToBase()), pts, kLawn).terrainShareIn(), 0.30);
+}
+
+// The x y z intensity floats of `pts` repacked `step` bytes a point, the intensity at byte
+// `at` (22: the Ouster PCD's unaligned points; 48: ouster-ros, intensity at 16).
+struct Repacked {
+  std::vector<std::uint8_t> bytes;
+  hfsd::CloudView view;
+  Repacked(const std::vector<float>& pts, std::uint32_t step, std::uint32_t at) {
+    const std::size_t n = pts.size() / 4;
+    bytes.assign(n * step, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      std::memcpy(&bytes[i * step], &pts[i * 4], 3 * sizeof(float));
+      std::memcpy(&bytes[i * step + at], &pts[i * 4 + 3], sizeof(float));
+    }
+    view.data = bytes.data();
+    view.data_size = bytes.size();
+    view.width = kCols;
+    view.height = kRows;
+    view.point_step = step;
+    view.row_step = step * kCols;
+    view.x = {0, hfsd::FieldType::Float32, true};
+    view.y = {4, hfsd::FieldType::Float32, true};
+    view.z = {8, hfsd::FieldType::Float32, true};
+    view.intensity = {at, hfsd::FieldType::Float32, true};
+  }
+};
+
+// An organized cloud's intensities are taken into the image's plane with its x, y, z, whatever
+// the point layout (aligned or not): the plane holds each point's intensity, and the bright
+// patch's split is the same point for point.
+TEST(Surface, OrganizedIntensityPlaneIsTheSameForAnyLayout) {
+  Floor f;
+  f.rough = kLawn;
+  f.amplitude = 0.012F;
+  f.intensity = 0.15F;
+  f.patch_intensity = 0.40F;
+  const std::vector<float> pts = f.scan();
+  FreeSpaceDetector det;
+  const Result& packed = det.detect(floorView(pts), sensorToBase());
+  ASSERT_GE(split(packed, pts, kLawn).terrainShareIn(), 0.85);  // the intensity decides here
+  const std::vector<std::uint8_t> reference = packed.point_labels;
+  for (const std::uint32_t step : {22U, 48U}) {
+    SCOPED_TRACE("point_step " + std::to_string(step));
+    const Repacked cloud(pts, step, step == 48U ? 16U : 12U);
+    FreeSpaceDetector other;
+    const Result& res = other.detect(cloud.view, sensorToBase());
+    ASSERT_EQ(res.image.intensity.rows, kRows);
+    ASSERT_EQ(res.image.intensity.cols, kCols);
+    std::size_t wrong = 0;
+    for (int r = 0; r < kRows; ++r) {
+      for (int c = 0; c < kCols; ++c) {
+        wrong += res.image.intensity.at<float>(r, c) != pts[(static_cast<std::size_t>(r) * kCols + c) * 4 + 3] ? 1 : 0;
+      }
+    }
+    EXPECT_EQ(wrong, 0U) << "pixels whose intensity is not their point's";
+    EXPECT_EQ(res.point_labels, reference);
+  }
 }
 
 // A step up to a smooth sidewalk (0.12 m, a curb) leaves both surfaces paved: the curb's edge
