@@ -247,15 +247,46 @@ HFSD_SIMD_CLONES std::uint32_t lenientSpan(int c0, int c1, int k, int cols, floa
 // straight line there), not beside a raised flat obstacle (a pallet's top: its rim would pass
 // the rest), whose column is gentle towards the nearer neighbour (zn, dn) and the two farther
 // ones (zf, df; zf2, df2) where those are returns become kLenient. Columns [c0, c1) of the
-// row; returns how many.
+// row, in runs of blocks of kLenientBlock columns holding a kObstacle pixel (no other pixel can
+// change); returns how many.
+constexpr int kLenientBlock = 32;
+
+// Whether bytes [0, n) hold `value`: eight a word, then one by one.
+inline bool hasByte(const std::uint8_t* p, int n, std::uint8_t value) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, sizeof w);
+    const std::uint64_t x = w ^ (0x0101010101010101ULL * value);  // a zero byte where w holds value
+    if (((x - 0x0101010101010101ULL) & ~x & 0x8080808080808080ULL) != 0) return true;
+  }
+  for (; i < n; ++i) {
+    if (p[i] == value) return true;
+  }
+  return false;
+}
+
 std::size_t lenientRow(const LenientRow& q, int cols, int k, int c0, int c1) {
   const int lo = std::min(k, cols), hi = std::max(cols - k, lo);
-  const auto span = [&](auto clamp, int c0, int c1) {
-    return lenientSpan<decltype(clamp)::value>(c0, c1, k, cols, q.h, q.slope, q.margin, q.rough_min, q.rim, q.mz, q.z,
+  const auto span = [&](auto clamp, int a, int b) {
+    return lenientSpan<decltype(clamp)::value>(a, b, k, cols, q.h, q.slope, q.margin, q.rough_min, q.rim, q.mz, q.z,
                                                q.d, q.zn, q.dn, q.zf, q.df, q.zf2, q.df2, q.lab);
   };
-  return span(std::true_type(), c0, std::min(lo, c1)) + span(std::false_type(), std::max(lo, c0), std::min(hi, c1)) +
-         span(std::true_type(), std::max(hi, c0), c1);
+  const auto spans = [&](int a, int b) {  // columns [a, b), the ends' neighbours clamped
+    return span(std::true_type(), a, std::min(lo, b)) + span(std::false_type(), std::max(lo, a), std::min(hi, b)) +
+           span(std::true_type(), std::max(hi, a), b);
+  };
+  std::size_t count = 0;
+  int run = -1;  // the first column of the current run of blocks with an obstacle, -1: none
+  for (int b0 = c0; b0 < c1; b0 += kLenientBlock) {
+    if (hasByte(q.lab + b0, std::min(kLenientBlock, c1 - b0), kObstacle)) {
+      run = run < 0 ? b0 : run;
+    } else if (run >= 0) {
+      count += spans(run, b0);
+      run = -1;
+    }
+  }
+  return run >= 0 ? count + spans(run, c1) : count;
 }
 
 // Labels [0, n): kLenient becomes kTerrain (on restrict-qualified locals, so the loop vectorises).
