@@ -789,7 +789,13 @@ void FreeSpaceDetector::SurfacePass::label() {
   // 3. Labels: the pixels, and with them the points labelled kGround on a terrain pixel. A
   // projected pixel's own point took its label; the points sharing it are visited after.
   std::size_t n_terrain = 0;
+  // the members the loops read, as locals: the label stores could alias them
+  std::uint8_t* const o = out;
+  const std::int32_t* const pp = pixel_point;
+  const bool bp = by_pixel, proj = projected;
+  const int width = cols, g_cols = gc;
   for (int r = 0; r < rows; ++r) {
+    if (s_row_has_ground_[static_cast<std::size_t>(r)] == 0) continue;  // no terrain group
     std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
     const std::uint8_t* t = sg_terrain_.data() + static_cast<std::size_t>(r) * groups;
     const std::size_t row0 = static_cast<std::size_t>(r) * nc;
@@ -801,14 +807,14 @@ void FreeSpaceDetector::SurfacePass::label() {
         const int byte = __builtin_ctzll(w) >> 3;
         w &= ~(std::uint64_t{0xFF} << (8 * byte));
         const int j = j0 + byte;
-        for (int c = j * gc; c < std::min(j * gc + gc, cols); ++c) {
+        for (int c = j * g_cols; c < std::min(j * g_cols + g_cols, width); ++c) {
           if (lab[c] != kGround) continue;
           lab[c] = kTerrain;
-          if (!by_pixel) continue;
+          if (!bp) continue;
           // The pixel's own point took its label (kGround); the points sharing it come below.
-          const std::size_t i = projected ? static_cast<std::size_t>(pixel_point[row0 + c]) : row0 + c;
-          n_terrain += out[i] == kGround ? 1 : 0;
-          out[i] = kTerrain;
+          const std::size_t i = proj ? static_cast<std::size_t>(pp[row0 + c]) : row0 + c;
+          n_terrain += o[i] == kGround ? 1 : 0;
+          o[i] = kTerrain;
         }
       }
     }
@@ -817,11 +823,12 @@ void FreeSpaceDetector::SurfacePass::label() {
     const std::uint8_t* all = res.labels.ptr<std::uint8_t>();
     const std::int32_t* P = res.image.point_pixel.data();
     const SharedPoint* shared = res.image.shared.data();
+    const std::size_t n_shared = res.image.n_shared;
     std::size_t count = 0;
-    for (std::size_t s = 0; s < res.image.n_shared; ++s) {  // branch-free: the outcome is a coin toss
+    for (std::size_t s = 0; s < n_shared; ++s) {  // branch-free: the outcome is a coin toss
       const std::size_t i = static_cast<std::size_t>(shared[s].index);
-      const bool to_terrain = (out[i] == kGround) & (all[P[i]] == kTerrain);
-      out[i] = to_terrain ? static_cast<std::uint8_t>(kTerrain) : out[i];
+      const bool to_terrain = (o[i] == kGround) & (all[P[i]] == kTerrain);
+      o[i] = to_terrain ? static_cast<std::uint8_t>(kTerrain) : o[i];
       count += to_terrain ? 1 : 0;
     }
     n_terrain += count;
