@@ -27,20 +27,79 @@ constexpr float kMinSamples = 3.0F;  // roughness samples a window needs; fewer:
 // Columns per group: about 0.7 degrees of azimuth (4 of a 2048-column image).
 int groupCols(int cols) { return std::max(1, cols / 512); }
 
-// One row's roughness samples: v = min(|z(c-k) - 2 z(c) + z(c+k)| / 2, cap) and w = 1 where
-// the pixel and both ring neighbours are kGround, else 0 (columns [k, cols - k)); g = 1 on
-// every kGround pixel.
-HFSD_SIMD_CLONES void roughnessRow(int cols, int k, float cap, const std::uint8_t* __restrict lab,
-                                   const float* __restrict z, float* __restrict v, float* __restrict w,
-                                   float* __restrict g) {
-  for (int c = 0; c < cols; ++c) g[c] = lab[c] == kGround ? 1.0F : 0.0F;
-  for (int c = 0; c < std::min(k, cols); ++c) v[c] = w[c] = 0.0F;
-  for (int c = std::max(cols - k, k); c < cols; ++c) v[c] = w[c] = 0.0F;
-  for (int c = k; c < cols - k; ++c) {
-    const bool ok = (lab[c - k] == kGround) & (lab[c] == kGround) & (lab[c + k] == kGround);
-    const float d = std::min(std::abs(z[c - k] - 2.0F * z[c] + z[c + k]) * 0.5F, cap);
-    v[c] = ok ? d : 0.0F;
-    w[c] = ok ? 1.0F : 0.0F;
+// Whether labels [0, n) hold a kGround pixel.
+HFSD_SIMD_CLONES bool anyGround(int n, const std::uint8_t* __restrict lab) {
+  unsigned any = 0;
+  for (int c = 0; c < n; ++c) any |= lab[c] == kGround ? 1U : 0U;
+  return any != 0;
+}
+
+// One row's cues per pixel, in one pass over the row:
+// - roughness samples: v = min(|z(c-k) - 2 z(c) + z(c+k)| / 2, cap) and w = 1 where the pixel
+//   and both ring neighbours are kGround, else 0 (0 outside columns [k, cols - k));
+// - g = 1 on every kGround pixel;
+// - Heights: gz = z on kGround pixels, else 0 (the ground's heights for the rough ground);
+// - Intensity (the row of the image's intensity plane, in): where the pixel is kGround and its
+//   value usable (finite, >= 0), I = the value and G = 1, else 0; NI / NN the same restricted
+//   to distance d < ref_range (the reference's samples).
+struct CueRow {
+  const std::uint8_t* lab;
+  const float *z, *in, *d;
+  float *v, *w, *g, *gz, *I, *G, *NI, *NN;
+};
+
+// Columns [c0, c1) of a row; Rough: inside [k, cols - k) (the ring neighbours are in the row).
+template <bool Intensity, bool Heights, bool Rough>
+HFSD_SIMD_CLONES void cueSpan(int c0, int c1, int k, float cap, float ref_range, const std::uint8_t* __restrict lab,
+                              const float* __restrict z, const float* __restrict in, const float* __restrict d,
+                              float* __restrict v, float* __restrict w, float* __restrict g, float* __restrict gz,
+                              float* __restrict I, float* __restrict G, float* __restrict NI, float* __restrict NN) {
+  for (int c = c0; c < c1; ++c) {
+    const bool ground = lab[c] == kGround;
+    g[c] = ground ? 1.0F : 0.0F;
+    if (Heights) gz[c] = ground ? z[c] : 0.0F;
+    if (Rough) {
+      const bool ok = (lab[c - k] == kGround) & ground & (lab[c + k] == kGround);
+      const float dz = std::min(std::abs(z[c - k] - 2.0F * z[c] + z[c + k]) * 0.5F, cap);
+      v[c] = ok ? dz : 0.0F;
+      w[c] = ok ? 1.0F : 0.0F;
+    } else {
+      v[c] = w[c] = 0.0F;
+    }
+    if (Intensity) {
+      const float x = in[c];
+      const bool ok = ground & (x >= 0.0F) & (x <= std::numeric_limits<float>::max());  // not NaN, Inf
+      const bool near = ok & (d[c] < ref_range);
+      I[c] = ok ? x : 0.0F;
+      G[c] = ok ? 1.0F : 0.0F;
+      NI[c] = near ? x : 0.0F;
+      NN[c] = near ? 1.0F : 0.0F;
+    }
+  }
+}
+
+template <bool Intensity, bool Heights>
+void cueRowOf(const CueRow& q, int cols, int k, float cap, float ref_range) {
+  const int lo = std::min(k, cols), hi = std::max(cols - k, lo);
+  const auto span = [&](auto rough, int c0, int c1) {
+    cueSpan<Intensity, Heights, decltype(rough)::value>(c0, c1, k, cap, ref_range, q.lab, q.z, q.in, q.d, q.v, q.w, q.g,
+                                                        q.gz, q.I, q.G, q.NI, q.NN);
+  };
+  span(std::false_type(), 0, lo);
+  span(std::true_type(), lo, hi);
+  span(std::false_type(), hi, cols);
+}
+
+void cueRow(const CueRow& q, int cols, int k, float cap, float ref_range) {
+  const bool intensity = q.in != nullptr, heights = q.gz != nullptr;
+  if (intensity && heights) {
+    cueRowOf<true, true>(q, cols, k, cap, ref_range);
+  } else if (intensity) {
+    cueRowOf<true, false>(q, cols, k, cap, ref_range);
+  } else if (heights) {
+    cueRowOf<false, true>(q, cols, k, cap, ref_range);
+  } else {
+    cueRowOf<false, false>(q, cols, k, cap, ref_range);
   }
 }
 
@@ -104,6 +163,17 @@ HFSD_SIMD_CLONES void meanRow(int groups, float nmin, const float* __restrict pz
     }
     out[j] = sn >= nmin ? sz / sn : std::numeric_limits<float>::quiet_NaN();
   }
+}
+
+// out = the columns [begin, end) from the first to the last of the row's groups with a mean
+// ground height (mz not NaN); begin >= end when none has one. Outside them no pixel is low or
+// raised (both compare with the mean).
+void meanColumns(int groups, int gc, int cols, const float* mz, int* out) {
+  int g0 = 0, g1 = groups;
+  while (g0 < groups && std::isnan(mz[g0])) ++g0;
+  while (g1 > g0 && std::isnan(mz[g1 - 1])) --g1;
+  out[0] = std::min(g0 * gc, cols);
+  out[1] = std::min(g1 * gc, cols);
 }
 
 // flat = 1 on kObstacle pixels with |normal z| of at least nz_min more than step above the
@@ -176,14 +246,52 @@ HFSD_SIMD_CLONES std::uint32_t lenientSpan(int c0, int c1, int k, int cols, floa
 // neighbour clamped to the pixel at the row's ends: the side of a box or a wall's foot is a
 // straight line there), not beside a raised flat obstacle (a pallet's top: its rim would pass
 // the rest), whose column is gentle towards the nearer neighbour (zn, dn) and the two farther
-// ones (zf, df; zf2, df2) where those are returns become kLenient. Returns how many.
-std::size_t lenientRow(const LenientRow& q, int cols, int k) {
+// ones (zf, df; zf2, df2) where those are returns become kLenient. Columns [c0, c1) of the
+// row, in runs of blocks of kLenientBlock columns holding a kObstacle pixel (no other pixel can
+// change); returns how many.
+constexpr int kLenientBlock = 32;
+
+// Whether bytes [0, n) hold `value`: eight a word, then one by one.
+inline bool hasByte(const std::uint8_t* p, int n, std::uint8_t value) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p + i, sizeof w);
+    const std::uint64_t x = w ^ (0x0101010101010101ULL * value);  // a zero byte where w holds value
+    if (((x - 0x0101010101010101ULL) & ~x & 0x8080808080808080ULL) != 0) return true;
+  }
+  for (; i < n; ++i) {
+    if (p[i] == value) return true;
+  }
+  return false;
+}
+
+std::size_t lenientRow(const LenientRow& q, int cols, int k, int c0, int c1) {
   const int lo = std::min(k, cols), hi = std::max(cols - k, lo);
-  const auto span = [&](auto clamp, int c0, int c1) {
-    return lenientSpan<decltype(clamp)::value>(c0, c1, k, cols, q.h, q.slope, q.margin, q.rough_min, q.rim, q.mz, q.z,
+  const auto span = [&](auto clamp, int a, int b) {
+    return lenientSpan<decltype(clamp)::value>(a, b, k, cols, q.h, q.slope, q.margin, q.rough_min, q.rim, q.mz, q.z,
                                                q.d, q.zn, q.dn, q.zf, q.df, q.zf2, q.df2, q.lab);
   };
-  return span(std::true_type(), 0, lo) + span(std::false_type(), lo, hi) + span(std::true_type(), hi, cols);
+  const auto spans = [&](int a, int b) {  // columns [a, b), the ends' neighbours clamped
+    return span(std::true_type(), a, std::min(lo, b)) + span(std::false_type(), std::max(lo, a), std::min(hi, b)) +
+           span(std::true_type(), std::max(hi, a), b);
+  };
+  std::size_t count = 0;
+  int run = -1;  // the first column of the current run of blocks with an obstacle, -1: none
+  for (int b0 = c0; b0 < c1; b0 += kLenientBlock) {
+    if (hasByte(q.lab + b0, std::min(kLenientBlock, c1 - b0), kObstacle)) {
+      run = run < 0 ? b0 : run;
+    } else if (run >= 0) {
+      count += spans(run, b0);
+      run = -1;
+    }
+  }
+  return run >= 0 ? count + spans(run, c1) : count;
+}
+
+// Labels [0, n): kLenient becomes kTerrain (on restrict-qualified locals, so the loop vectorises).
+HFSD_SIMD_CLONES void lenientToTerrain(std::size_t n, std::uint8_t* __restrict lab) {
+  for (std::size_t q = 0; q < n; ++q) lab[q] = lab[q] == kLenient ? static_cast<std::uint8_t>(kTerrain) : lab[q];
 }
 
 // rim[c] = 1 where flat (the row, padded by 2 zeros each side) holds a 1 within 2 columns, or
@@ -195,11 +303,17 @@ HFSD_SIMD_CLONES void rimRow(int cols, const std::uint8_t* __restrict flat, cons
   }
 }
 
-// out[c] = in[c / gc]: a row of group values per column (GC > 0: gc as a constant).
+// out[c] = in[c / gc]: a row of group values per column (GC > 0: gc as a constant), group by
+// group (each value copied to its gc columns: the full groups vectorise, where a loop over the
+// columns with c / gc as an index does not), then the last, partial group.
 template <int GC>
 HFSD_SIMD_CLONES void expandFixed(int cols, int gc, const float* __restrict in, float* __restrict out) {
   const int width = GC > 0 ? GC : gc;
-  for (int c = 0; c < cols; ++c) out[c] = in[c / width];
+  const int full = cols / width;
+  for (int j = 0; j < full; ++j) {
+    for (int e = 0; e < width; ++e) out[j * width + e] = in[j];
+  }
+  for (int c = full * width; c < cols; ++c) out[c] = in[full];
 }
 
 void expandGroups(int cols, int gc, const float* in, float* out) {
@@ -260,16 +374,17 @@ void groupSums(int cols, int gc, std::initializer_list<std::pair<const float*, f
 // (projected, one row of points).
 using AliasFloat = float __attribute__((may_alias));
 
-// Row intensities: where the pixel is kGround and its value usable (finite, >= 0), I = the
-// value and G = 1, else 0; NI / NN the same restricted to distance < ref_range (the
-// reference's samples). The value of pixel c is f[c * stride].
+// Row intensities read from the cloud (cueRow's from a plane): where the pixel is kGround and
+// its value usable (finite, >= 0), I = the value and G = 1, else 0; NI / NN the same
+// restricted to distance < ref_range (the reference's samples). The value of pixel c is
+// f[c * stride].
 template <typename T>
 HFSD_SIMD_CLONES void intensityRow(int cols, const std::uint8_t* __restrict lab, const T* __restrict f,
                                    std::size_t stride, const float* __restrict d, float ref_range, float* __restrict I,
                                    float* __restrict G, float* __restrict NI, float* __restrict NN) {
   for (int c = 0; c < cols; ++c) {
     const float v = f[static_cast<std::size_t>(c) * stride];
-    const bool ok = (lab[c] == kGround) & (v >= 0.0F) & (v <= 3.4e38F);  // false for NaN and Inf
+    const bool ok = (lab[c] == kGround) & (v >= 0.0F) & (v <= std::numeric_limits<float>::max());  // not NaN, Inf
     const bool near = ok & (d[c] < ref_range);
     I[c] = ok ? v : 0.0F;
     G[c] = ok ? 1.0F : 0.0F;
@@ -314,7 +429,8 @@ struct FreeSpaceDetector::SurfacePass {
   // the workspace's buffers of this stage, by their names
   std::vector<float>&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_, &s_row_v_, &s_row_w_, &s_row_i_,
       &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &sg_gz_, &sg_mz_, &s_row_gz_;
-  std::vector<std::uint8_t>&sg_terrain_, &s_flat_mask_;
+  std::vector<std::uint8_t>&sg_terrain_, &s_flat_mask_, &s_row_has_ground_;
+  std::vector<int>& s_mean_cols_;
   // the image and the parameters
   int rows, cols, gc, k, groups;
   std::size_t n_cells, nc;
@@ -354,7 +470,9 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
       sg_mz_(d.ws_->sg_mz_),
       s_row_gz_(d.ws_->s_row_gz_),
       sg_terrain_(d.ws_->sg_terrain_),
-      s_flat_mask_(d.ws_->s_flat_mask_) {
+      s_flat_mask_(d.ws_->s_flat_mask_),
+      s_row_has_ground_(d.ws_->s_row_has_ground_),
+      s_mean_cols_(d.ws_->s_mean_cols_) {
   rows = res.image.rows();
   cols = res.image.cols();
   gc = groupCols(cols);
@@ -377,6 +495,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   // Every cell is written below (group sums, then decisions): no clearing.
   for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_int_, &sg_nint_, &sg_ground_}) s->resize(n_cells);
   sg_terrain_.resize(n_cells);
+  s_row_has_ground_.resize(static_cast<std::size_t>(rows));
   for (std::vector<float>* s :
        {&s_row_v_, &s_row_w_, &s_row_i_, &s_row_g_, &s_row_gr_, &s_row_ni_, &s_row_nn_, &s_row_gz_}) {
     s->resize(nc);
@@ -391,6 +510,7 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
   GZ = s_row_gz_.data();
   if (lenient) {
     for (std::vector<float>* s : {&sg_gz_, &sg_mz_}) s->resize(n_cells);
+    s_mean_cols_.resize(2 * static_cast<std::size_t>(rows));
   }
   out = res.point_labels.data();
   n = res.point_labels.size();
@@ -398,11 +518,13 @@ FreeSpaceDetector::SurfacePass::SurfacePass(FreeSpaceDetector& d, const CloudVie
 
 // Stage 1: the cues of each row, summed per group, and the reference intensity.
 void FreeSpaceDetector::SurfacePass::cues() {
-  // Where the intensities are: a projected image has them in its intensity plane
-  // (buildRangeImage, wantsIntensity); an organized cloud's float32 field at aligned offsets is
-  // read as floats (the loops vectorise); any other layout point by point.
+  // Where the intensities are: a projected or organized (not transposed) image has them in its
+  // intensity plane (buildRangeImage, wantsIntensity: taken with the points' x, y, z, each
+  // point read once); a transposed one's float32 field at aligned offsets is read as floats
+  // (the loops vectorise); any other layout point by point.
   const FieldLayout& fi = cloud.intensity;
-  const bool plane = use_intensity && projected && res.image.intensity.rows == rows && res.image.intensity.cols == cols;
+  const bool plane = use_intensity && !res.image.intensity.empty() && res.image.intensity.rows == rows &&
+                     res.image.intensity.cols == cols;
   const bool as_floats = use_intensity && !projected && fi.type == FieldType::Float32 &&
                          reinterpret_cast<std::uintptr_t>(cloud.data + fi.offset) % alignof(float) == 0 &&
                          cloud.point_step % sizeof(float) == 0 && cloud.row_step % sizeof(float) == 0;
@@ -413,13 +535,34 @@ void FreeSpaceDetector::SurfacePass::cues() {
   double ref_lanes[kLanes] = {}, near_lanes[kLanes] = {};
   for (int r = 0; r < rows; ++r) {
     const std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
-    roughnessRow(cols, k, cap, lab, res.z_target.ptr<float>(r), V, W, GR);
-    const float* g_src = GR;  // the intensity's samples: every kGround pixel without intensity
-    if (use_intensity) {
-      const float* d = dist_.ptr<float>(r);
-      if (plane) {
-        intensityRow<float>(cols, lab, res.image.intensity.ptr<float>(r), 1, d, ref_range, I, G, NI, NN);
-      } else if (as_floats) {
+    const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+    // A row without ground (the sky, the upper rows of a wide sensor): every cue 0.
+    const bool has_ground = anyGround(cols, lab);
+    s_row_has_ground_[static_cast<std::size_t>(r)] = has_ground ? 1 : 0;
+    if (!has_ground) {
+      for (std::vector<float>* s : {&sg_rough_, &sg_nrough_, &sg_nint_, &sg_int_, &sg_ground_, &sg_gz_}) {
+        if (s != &sg_gz_ || lenient) std::fill_n(s->data() + at, groups, 0.0F);
+      }
+      continue;
+    }
+    const float* d = dist_.ptr<float>(r);
+    // the roughness samples, the ground pixels, the ground's heights (for the rough ground
+    // below) and, from the intensity plane, the intensity samples: one pass over the row
+    const CueRow q{lab,
+                   res.z_target.ptr<float>(r),
+                   plane ? res.image.intensity.ptr<float>(r) : nullptr,
+                   d,
+                   V,
+                   W,
+                   GR,
+                   lenient ? GZ : nullptr,
+                   I,
+                   G,
+                   NI,
+                   NN};
+    cueRow(q, cols, k, cap, ref_range);
+    if (use_intensity && !plane) {  // the intensities from the cloud
+      if (as_floats) {
         // organized: pixel (r, c) is point (r, c), or (c, r) when transposed
         const AliasFloat* row =
             transposed ? F + static_cast<std::size_t>(r) * point_floats : F + static_cast<std::size_t>(r) * row_floats;
@@ -447,25 +590,14 @@ void FreeSpaceDetector::SurfacePass::cues() {
           NN[c] = near ? 1.0F : 0.0F;
         }
       }
+    }
+    if (use_intensity) {
       accumulateLanes(cols, NI, ref_lanes);
       accumulateLanes(cols, NN, near_lanes);
-      g_src = G;
-    } else {
-      std::fill(I, I + cols, 0.0F);
-    }
-    const std::size_t at = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
-    if (lenient) {
-      // the ground's heights and the flat obstacles (a box's top) for the rough ground below
-      const float* z = res.z_target.ptr<float>(r);
-      for (int c = 0; c < cols; ++c) GZ[c] = lab[c] == kGround ? z[c] : 0.0F;
-      groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
-    }
-    groupSums(cols, gc,
-              {{V, sg_rough_.data() + at},
-               {W, sg_nrough_.data() + at},
-               {g_src, sg_nint_.data() + at},
-               {I, sg_int_.data() + at},
-               {GR, sg_ground_.data() + at}});
+      groupSums(cols, gc, {{G, sg_nint_.data() + at}, {I, sg_int_.data() + at}});
+    }  // else no intensity: decide() reads neither sum
+    if (lenient) groupSums(cols, gc, {{GZ, sg_gz_.data() + at}});
+    groupSums(cols, gc, {{V, sg_rough_.data() + at}, {W, sg_nrough_.data() + at}, {GR, sg_ground_.data() + at}});
   }
   double ref_sum = 0.0, near_sum = 0.0;
   for (int e = 0; e < kLanes; ++e) {
@@ -493,32 +625,44 @@ void FreeSpaceDetector::SurfacePass::decide() {
   float* const PW = s_row_w_.data();
   float* const PI = s_row_i_.data();
   float* const PG = s_row_g_.data();
-  for (int r = 0; r < rows; ++r) {
-    const int r0 = std::max(r - kWindowRows, 0), r1 = std::min(r + kWindowRows, rows - 1);
-    const std::size_t own = static_cast<std::size_t>(r) * groups;
-    verticalSums(groups, r0, r1, sg_rough_.data(), PV + kWindowGroups);
-    verticalSums(groups, r0, r1, sg_nrough_.data(), PW + kWindowGroups);
-    verticalSums(groups, r0, r1, sg_int_.data(), PI + kWindowGroups);
-    verticalSums(groups, r0, r1, sg_nint_.data(), PG + kWindowGroups);
-    for (float* P : {PV, PW, PI, PG}) {
+  const auto margins = [&](std::initializer_list<float*> arrays) {
+    for (float* P : arrays) {
       for (int e = 0; e < kWindowGroups; ++e) {  // the margins: the other end of the row, or nothing
         P[e] = wraps ? P[groups + e] : 0.0F;
         P[kWindowGroups + groups + e] = wraps ? P[kWindowGroups + e] : 0.0F;
       }
     }
-    decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_ground_.data() + own,
-              sg_terrain_.data() + own);
+  };
+  for (int r = 0; r < rows; ++r) {
+    const int r0 = std::max(r - kWindowRows, 0), r1 = std::min(r + kWindowRows, rows - 1);
+    const std::size_t own = static_cast<std::size_t>(r) * groups;
+    bool window_ground = false;  // a ground pixel in rows r0..r1
+    for (int rr = r0; rr <= r1; ++rr) window_ground |= s_row_has_ground_[static_cast<std::size_t>(rr)] != 0;
+    if (s_row_has_ground_[static_cast<std::size_t>(r)] != 0) {
+      verticalSums(groups, r0, r1, sg_rough_.data(), PV + kWindowGroups);
+      verticalSums(groups, r0, r1, sg_nrough_.data(), PW + kWindowGroups);
+      if (relative) {  // else decideRow reads neither
+        verticalSums(groups, r0, r1, sg_int_.data(), PI + kWindowGroups);
+        verticalSums(groups, r0, r1, sg_nint_.data(), PG + kWindowGroups);
+      }
+      margins({PV, PW, PI, PG});
+      decideRow(groups, thr, relative ? inv_ref : 0.0F, power, PV, PW, PI, PG, sg_ground_.data() + own,
+                sg_terrain_.data() + own);
+    } else {
+      std::memset(sg_terrain_.data() + own, 0, static_cast<std::size_t>(groups));  // no ground pixel: no terrain
+    }
     if (!lenient) continue;
+    if (!window_ground) {  // no mean ground height
+      std::fill_n(sg_mz_.data() + own, groups, std::numeric_limits<float>::quiet_NaN());
+      s_mean_cols_[2 * static_cast<std::size_t>(r)] = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1] = cols;
+      continue;
+    }
     // the window's mean ground height
     verticalSums(groups, r0, r1, sg_gz_.data(), PV + kWindowGroups);
     verticalSums(groups, r0, r1, sg_ground_.data(), PW + kWindowGroups);
-    for (float* P : {PV, PW}) {
-      for (int e = 0; e < kWindowGroups; ++e) {
-        P[e] = wraps ? P[groups + e] : 0.0F;
-        P[kWindowGroups + groups + e] = wraps ? P[kWindowGroups + e] : 0.0F;
-      }
-    }
+    margins({PV, PW});
     meanRow(groups, kLenientMinGround, PV, PW, sg_mz_.data() + own);
+    meanColumns(groups, gc, cols, sg_mz_.data() + own, s_mean_cols_.data() + 2 * static_cast<std::size_t>(r));
   }
   if (lenient) {
     // Flat obstacles raised above the window's ground (the top of a box, a pallet): their
@@ -528,11 +672,15 @@ void FreeSpaceDetector::SurfacePass::decide() {
     s_flat_mask_.resize(static_cast<std::size_t>(rows) * stride + nc);  // + a row for the rim
     for (int r = 0; r < rows; ++r) {
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
-      expandGroups(cols, gc, sg_mz_.data() + own, GZ);
       std::uint8_t* f = s_flat_mask_.data() + static_cast<std::size_t>(r) * stride;
-      f[0] = f[1] = f[nc + 2] = f[nc + 3] = 0;
-      raisedFlat(cols, nz_min, kLenientFlatStep, res.labels.ptr<std::uint8_t>(r), res.z_target.ptr<float>(r),
-                 res.normal_z.ptr<float>(r), GZ, f + 2);
+      // outside the columns with a mean ground height nothing is raised above it
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)],
+                c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      std::memset(f, 0, stride);
+      if (c0 >= c1) continue;
+      expandGroups(cols, gc, sg_mz_.data() + own, GZ);
+      raisedFlat(c1 - c0, nz_min, kLenientFlatStep, res.labels.ptr<std::uint8_t>(r) + c0,
+                 res.z_target.ptr<float>(r) + c0, res.normal_z.ptr<float>(r) + c0, GZ + c0, f + 2 + c0);
     }
   }
 }
@@ -557,10 +705,14 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
       };
       std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
       const std::size_t own = static_cast<std::size_t>(r) * static_cast<std::size_t>(groups);
+      // only the columns with a mean ground height can hold a low pixel
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)],
+                c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      if (c0 >= c1) continue;
       // the window's mean ground height per column; the rim of the raised flat obstacles
       expandGroups(cols, gc, sg_mz_.data() + own, GZ);
       std::uint8_t* rim = s_flat_mask_.data() + static_cast<std::size_t>(rows) * stride;
-      rimRow(cols, frow(r), frow(r + 1), frow(r - 1), rim);
+      rimRow(c1 - c0, frow(r) + c0, frow(r + 1) + c0, frow(r - 1) + c0, rim + c0);
       const LenientRow q{params_.terrain_rough_height,
                          kLenientSlope,
                          kLenientMargin,
@@ -576,7 +728,7 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
                          zrow(r - 2),
                          drow(r - 2),
                          lab};
-      const std::size_t changed = lenientRow(q, cols, k);
+      const std::size_t changed = lenientRow(q, cols, k, c0, c1);
       if (changed == 0 || !by_pixel) continue;
       const std::size_t row0 = static_cast<std::size_t>(r) * nc;
       for (int c = 0; c < cols; ++c) {
@@ -624,8 +776,10 @@ void FreeSpaceDetector::SurfacePass::keepRoughGround() {
         }
       }
     }
-    for (std::size_t q = 0; q < static_cast<std::size_t>(rows) * nc; ++q) {
-      all[q] = all[q] == kLenient ? static_cast<std::uint8_t>(kTerrain) : all[q];
+    for (int r = 0; r < rows; ++r) {  // kLenient pixels are in the columns with a mean ground height
+      const int c0 = s_mean_cols_[2 * static_cast<std::size_t>(r)],
+                c1 = s_mean_cols_[2 * static_cast<std::size_t>(r) + 1];
+      if (c0 < c1) lenientToTerrain(static_cast<std::size_t>(c1 - c0), res.labels.ptr<std::uint8_t>(r) + c0);
     }
     res.n_ground += n_lenient;
     res.n_obstacle -= n_lenient;
@@ -637,7 +791,13 @@ void FreeSpaceDetector::SurfacePass::label() {
   // 3. Labels: the pixels, and with them the points labelled kGround on a terrain pixel. A
   // projected pixel's own point took its label; the points sharing it are visited after.
   std::size_t n_terrain = 0;
+  // the members the loops read, as locals: the label stores could alias them
+  std::uint8_t* const o = out;
+  const std::int32_t* const pp = pixel_point;
+  const bool bp = by_pixel, proj = projected;
+  const int width = cols, g_cols = gc;
   for (int r = 0; r < rows; ++r) {
+    if (s_row_has_ground_[static_cast<std::size_t>(r)] == 0) continue;  // no terrain group
     std::uint8_t* lab = res.labels.ptr<std::uint8_t>(r);
     const std::uint8_t* t = sg_terrain_.data() + static_cast<std::size_t>(r) * groups;
     const std::size_t row0 = static_cast<std::size_t>(r) * nc;
@@ -649,14 +809,14 @@ void FreeSpaceDetector::SurfacePass::label() {
         const int byte = __builtin_ctzll(w) >> 3;
         w &= ~(std::uint64_t{0xFF} << (8 * byte));
         const int j = j0 + byte;
-        for (int c = j * gc; c < std::min(j * gc + gc, cols); ++c) {
+        for (int c = j * g_cols; c < std::min(j * g_cols + g_cols, width); ++c) {
           if (lab[c] != kGround) continue;
           lab[c] = kTerrain;
-          if (!by_pixel) continue;
+          if (!bp) continue;
           // The pixel's own point took its label (kGround); the points sharing it come below.
-          const std::size_t i = projected ? static_cast<std::size_t>(pixel_point[row0 + c]) : row0 + c;
-          n_terrain += out[i] == kGround ? 1 : 0;
-          out[i] = kTerrain;
+          const std::size_t i = proj ? static_cast<std::size_t>(pp[row0 + c]) : row0 + c;
+          n_terrain += o[i] == kGround ? 1 : 0;
+          o[i] = kTerrain;
         }
       }
     }
@@ -665,11 +825,12 @@ void FreeSpaceDetector::SurfacePass::label() {
     const std::uint8_t* all = res.labels.ptr<std::uint8_t>();
     const std::int32_t* P = res.image.point_pixel.data();
     const detail::SharedPoint* shared = shared_points;
+    const std::size_t n_shared = res.image.n_shared;
     std::size_t count = 0;
-    for (std::size_t s = 0; s < res.image.n_shared; ++s) {  // branch-free: the outcome is a coin toss
+    for (std::size_t s = 0; s < n_shared; ++s) {  // branch-free: the outcome is a coin toss
       const std::size_t i = static_cast<std::size_t>(shared[s].index);
-      const bool to_terrain = (out[i] == kGround) & (all[P[i]] == kTerrain);
-      out[i] = to_terrain ? static_cast<std::uint8_t>(kTerrain) : out[i];
+      const bool to_terrain = (o[i] == kGround) & (all[P[i]] == kTerrain);
+      o[i] = to_terrain ? static_cast<std::uint8_t>(kTerrain) : o[i];
       count += to_terrain ? 1 : 0;
     }
     n_terrain += count;
