@@ -105,6 +105,7 @@ add_library(hfsd_core
   src/core/paper_method.cpp
   src/core/local_method.cpp
   src/core/consensus.cpp
+  src/core/slope_terrain.cpp
   src/core/shared_points.cpp
   src/core/local_walk.cpp
   src/core/surface_class.cpp

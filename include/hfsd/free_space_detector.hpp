@@ -96,6 +96,9 @@ class FreeSpaceDetector {
   // local, last: kGround -> kTerrain, rough low kObstacle -> kTerrain (surface_class.cpp)
   void classifySurface(const CloudView& cloud, const Eigen::Isometry3f& sensor_to_target);
   struct SurfacePass;  // its state and stages (surface_class.cpp)
+  // local, after the surface class: steep obstacles continuing the ground -> kTerrain
+  // (slope_terrain.cpp, Params::terrain_slope)
+  void keepSteepTerrain(const Eigen::Isometry3f& sensor_to_target);
   // local, projected clouds: shared points [begin, end) of the image's list; returns how many
   // became ground
   std::size_t promoteSharedPoints(const Eigen::Isometry3f& sensor_to_target, std::size_t begin, std::size_t end);

@@ -73,6 +73,7 @@ const Result& FreeSpaceDetector::detect(const CloudView& cloud, const Eigen::Iso
   timer.lap("point_labels");
   if (local) {
     classifySurface(cloud, sensor_to_target);
+    keepSteepTerrain(sensor_to_target);
   } else {
     res.n_terrain = 0;
     res.reference_intensity = 0.0F;

@@ -152,6 +152,11 @@ std::vector<Row> coreRows() {
              "local: an obstacle pixel this close to the ground around it, rough and gently sloped (not a wall's "
              "foot, not a box's rim), is terrain (label 3); 0: off",
              HFSD_FIELD(detector.terrain_rough_height)),
+      number("terrain_slope", "m/m", 0, 10, "detector",
+             "local: an obstacle pixel that continues its column's ground on a sloped surface facing up (a grass "
+             "bank), rising no more than its normal's tilt explains and at most this per m, is terrain (label 3); "
+             "0: off",
+             HFSD_FIELD(detector.terrain_slope)),
       // --- grid
       number("grid_resolution", "m", 1e-6, 1000, "grid", "cell size of `free_space_grid`", HFSD_FIELD(grid.resolution)),
       number("grid_size", "m", 1e-6, 100000, "grid",
