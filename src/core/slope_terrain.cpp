@@ -57,7 +57,11 @@ HFSD_SIMD_CLONES std::uint32_t steepRow(const SteepRule& q, int n, const float* 
     const float run_up = std::abs(d_up[c] - d);
     const bool foot = (lab_up[c] == kObstacle) & (d_up[c] >= 0.0F) & (run_up <= detail::kFootRun) &
                       (z_up[c] - zt[c] >= std::max(detail::kFootRise, q.noise + q.slope * run_up));
-    const bool steep = valid & (l == kObstacle) & (ok[c] != 0.0F) & up & !foot & (dd >= 0.0F) & (dd <= kSteepReach) &
+    // with no return above it nothing tells a slope from a face's foot (the image's top row,
+    // the sky): it stays as it is
+    const bool seen_above = d_up[c] >= 0.0F;
+    const bool steep = valid & (l == kObstacle) & (ok[c] != 0.0F) & up & !foot & seen_above & (dd >= 0.0F) &
+                       (dd <= kSteepReach) &
                        (rise <= q.noise + tilt * dd) & (rise >= -(q.tight + q.down * dd));
     const bool take = ground | steep;
     // an obstacle pixel without a sloped upward normal (a stencil across a bump) passes the
