@@ -40,7 +40,7 @@ terrain_roughness: 0.008      # m; [1e-06, 1]; local: ground is terrain where it
 terrain_intensity_power: 2    # [0, 4]; local: exponent of the relative intensity; 0: roughness alone (also what a cloud without an intensity field gets)
 terrain_reference_range: 10.0  # m; [0.01, 1000]; local: the ground within this horizontal distance is the surface the intensity is relative to
 terrain_rough_height: 0.12    # m; [0, 1]; local: an obstacle pixel this close to the ground around it, rough and gently sloped (not a wall's foot, not a box's rim), is terrain (label 3); 0: off
-terrain_slope: 0.8            # m/m; [0, 10]; local: an obstacle pixel that continues its column's ground on a sloped surface facing up (a grass bank), rising no more than its normal's tilt explains and at most this per m, is terrain (label 3); 0: off
+terrain_slope: 0.8            # m/m; [0, 10]; local: an obstacle pixel that continues its column's ground on a sloped surface facing up (a grass bank), rising no more than this per m, is terrain (label 3), never paved; 0: off
 
 # --- grid
 grid_resolution: 0.1          # m; [1e-06, 1000]; cell size of free_space_grid

@@ -159,6 +159,138 @@ TEST(LocalSim, SlopesAreGround) {
   EXPECT_GT(fl, fp + 0.40);
 }
 
+// Steep ground kept as terrain (terrain_slope): a grass bank of 24 degrees (0.45 m/m, +-5 cm
+// bumps) rising ahead from level grass, 8 m to 16 m out, with a level field on top. The column
+// walk loses it a few rings up (max_gradient 0.35, slopes followed up to 15 %); the rule keeps
+// it as terrain, and every point and pixel it changes goes from obstacle to terrain (label 3),
+// never to paved ground. Measured 2026-12-24: os0-128 93.9 % of the bank's points ground
+// (46.8 % with terrain_slope 0), hdl64 95.7 % (86.4 %).
+TEST(LocalSim, SteepGrassBankIsTerrainNeverPaved) {
+  sim::Scene scene = sim::makeScene("flat");
+  const auto grass = [&](float x0, float x1, float z0, float slope) {
+    sim::GroundPatch g;
+    g.x0 = x0;
+    g.x1 = x1;
+    g.y0 = -10.0F;
+    g.y1 = 10.0F;
+    g.z0 = z0;
+    g.slope = slope;
+    g.label = sim::kTerrain;
+    g.roughness = 0.05F;
+    return g;
+  };
+  const sim::GroundPatch bank = grass(8.0F, 16.0F, 0.0F, 0.45F);
+  scene.add(bank);
+  scene.add(grass(16.0F, 60.0F, 3.6F, 0.0F));
+  scene.add(grass(-60.0F, 8.0F, 0.0F, 0.0F));
+  // os0-128 organized (points through their pixels), hdl64 projected (a pixel's nearest point
+  // and the points sharing it)
+  struct Case {
+    const char* name;
+    double share, gain;  // floors: of the bank's points ground, and more than without the rule
+  };
+  for (const Case& k : {Case{"os0-128", 0.92, 0.40}, Case{"hdl64", 0.94, 0.07}}) {
+    const char* name = k.name;
+    const sim::SensorSpec spec = sim::sensorSpec(name);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(
+        cloud, spec.layout == sim::Layout::Organized ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16);
+    Params p = paramsFor(spec, hfsd::Method::Local);
+    FreeSpaceDetector on(p);
+    p.terrain_slope = 0.0F;
+    FreeSpaceDetector off(p);
+    const Result& a = on.detect(packed.view(), cloud.sensor_to_base);
+    const Result& b = off.detect(packed.view(), cloud.sensor_to_base);
+    ASSERT_TRUE(hfsd_test::countsMatchLabels(a, cloud.points.size())) << name;
+    std::size_t on_bank = 0, ground_a = 0, ground_b = 0, changed = 0, to_terrain = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& pt = cloud.points[i];
+      if (a.point_labels[i] != b.point_labels[i]) {
+        ++changed;
+        to_terrain += b.point_labels[i] == hfsd::kObstacle && a.point_labels[i] == hfsd::kTerrain;
+      }
+      if (pt.range_mm == 0) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(pt.x, pt.y, pt.z);
+      if (!bank.contains(w.x(), w.y())) continue;
+      ++on_bank;
+      ground_a += hfsd::isGround(a.point_labels[i]);
+      ground_b += hfsd::isGround(b.point_labels[i]);
+    }
+    std::size_t pixels = 0, pixels_to_terrain = 0;  // the labels image alike
+    for (int r = 0; r < a.labels.rows; ++r) {
+      for (int c = 0; c < a.labels.cols; ++c) {
+        const std::uint8_t la = a.labels.at<std::uint8_t>(r, c), lb = b.labels.at<std::uint8_t>(r, c);
+        pixels += la != lb;
+        pixels_to_terrain += la != lb && lb == hfsd::kObstacle && la == hfsd::kTerrain;
+      }
+    }
+    ASSERT_GT(on_bank, 5000U) << name;
+    const double share_a = static_cast<double>(ground_a) / on_bank, share_b = static_cast<double>(ground_b) / on_bank;
+    std::printf("[ INFO     ] %s, 24 deg grass bank: %.1f %% of %zu points ground, %.1f %% with terrain_slope 0\n",
+                name, 100 * share_a, on_bank, 100 * share_b);
+    EXPECT_GE(share_a, k.share) << name;
+    EXPECT_GE(share_a, share_b + k.gain) << name;
+    EXPECT_GT(changed, 0U) << name;
+    EXPECT_EQ(to_terrain, changed) << name << ": the rule only turns obstacle points into terrain";
+    EXPECT_GT(pixels, 0U) << name;
+    EXPECT_EQ(pixels_to_terrain, pixels) << name << ": and obstacle pixels";
+  }
+}
+
+// What terrain_slope must not take: a wall, a log-sized box (0.45 m), a pallet-sized box
+// (0.15 m) and a low block (0.3 m) on level grass, near and far. Measured 2026-12-24: of their
+// points above 5 cm, os0-128 114 of 5177 ground (112 with terrain_slope 0), hdl64 89 of 6814
+// (89): the walk's own rim and foot pixels.
+TEST(LocalSim, SteepTerrainRuleTakesNoWallBoxOrLog) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::GroundPatch grass;
+  grass.x0 = grass.y0 = -60.0F;
+  grass.x1 = grass.y1 = 60.0F;
+  grass.label = sim::kTerrain;
+  grass.roughness = 0.03F;
+  scene.add(grass);
+  const auto add = [&](float x, float y, float sx, float sy, float h, float yaw) {
+    sim::Box b;
+    b.centre = Eigen::Vector3f(x, y, 0.5F * h);
+    b.size = Eigen::Vector3f(sx, sy, h);
+    b.yaw_deg = yaw;
+    b.label = sim::kOtherObject;
+    scene.add(b);
+  };
+  add(12.0F, 0.0F, 0.3F, 8.0F, 3.0F, 0.0F);       // a wall ahead
+  add(-6.0F, 5.0F, 4.0F, 0.45F, 0.45F, 20.0F);    // a log
+  add(5.0F, -6.0F, 1.2F, 0.8F, 0.15F, 30.0F);     // a pallet
+  add(-15.0F, -10.0F, 1.0F, 1.0F, 0.3F, 45.0F);   // a block, far
+  add(25.0F, 12.0F, 3.0F, 0.45F, 0.45F, -30.0F);  // a log, far
+  for (const char* name : {"os0-128", "hdl64"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(name);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    Params p = paramsFor(spec, hfsd::Method::Local);
+    FreeSpaceDetector on(p);
+    p.terrain_slope = 0.0F;
+    FreeSpaceDetector off(p);
+    const Result& a = on.detect(packed.view(), cloud.sensor_to_base);
+    const Result& b = off.detect(packed.view(), cloud.sensor_to_base);
+    std::size_t objects = 0, ground_a = 0, ground_b = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& pt = cloud.points[i];
+      if (pt.range_mm == 0 || pt.label != sim::kOtherObject) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(pt.x, pt.y, pt.z);
+      if (w.z() < 0.05F) continue;
+      ++objects;
+      ground_a += hfsd::isGround(a.point_labels[i]);
+      ground_b += hfsd::isGround(b.point_labels[i]);
+    }
+    std::printf("[ INFO     ] %s: %zu object points above 5 cm, ground %zu (%zu with terrain_slope 0)\n", name, objects,
+                ground_a, ground_b);
+    ASSERT_GT(objects, 1000U) << name;
+    // at most 1 in 1000 more: a single pixel on a box's side between the grass in front and
+    // behind it, with a normal tilted like a bank's, reads as a bump (2 on os0-128)
+    EXPECT_LE(ground_a, ground_b + objects / 1000) << name;
+  }
+}
+
 // A pallet (0.15 m, flat top) in front of the vehicle is an obstacle, not a step onto a
 // sidewalk: its top ends in a step back down to the floor. Measured 2026-12-12: 8 % of its
 // points (the rim pixels, whose stencils reach the floor) are ground, 72 % without the check.

@@ -140,9 +140,9 @@ struct Params {
   /// on a surface no steeper than 45 degrees along its column becomes kTerrain (0: off).
   float terrain_rough_height = 0.12F;
   /// m per m; steep ground the column walk rejected (a grass bank): an obstacle pixel that
-  /// continues its column's last ground or terrain pixel on a sloped surface facing up
-  /// (|n_z| 0.8-0.98), rising from it no more than its normal's tilt explains (+0.15, at most
-  /// this), not the foot of a vertical face, becomes kTerrain, never paved (0: off).
+  /// continues its column's last ground or terrain pixel (at most 3 m before it) on a sloped
+  /// surface facing up (|n_z| 0.8-0.98), rising from it no more than this per m, not the foot
+  /// of a vertical face, becomes kTerrain, never paved (0: off; src/core/slope_terrain.cpp).
   float terrain_slope = 0.8F;
 
   /// Keep the unit normals in the target frame as an image (Result::normals, for display;

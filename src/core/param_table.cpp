@@ -154,8 +154,7 @@ std::vector<Row> coreRows() {
              HFSD_FIELD(detector.terrain_rough_height)),
       number("terrain_slope", "m/m", 0, 10, "detector",
              "local: an obstacle pixel that continues its column's ground on a sloped surface facing up (a grass "
-             "bank), rising no more than its normal's tilt explains and at most this per m, is terrain (label 3); "
-             "0: off",
+             "bank), rising no more than this per m, is terrain (label 3), never paved; 0: off",
              HFSD_FIELD(detector.terrain_slope)),
       // --- grid
       number("grid_resolution", "m", 1e-6, 1000, "grid", "cell size of `free_space_grid`", HFSD_FIELD(grid.resolution)),
