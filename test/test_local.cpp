@@ -788,6 +788,13 @@ bool onBox(const sim::Box& b, const Eigen::Vector3f& w) {
          std::fabs(c.z()) <= 0.5F * b.size.z() + 0.01F;
 }
 
+// True when w lies on a wall of the trail's ditch (1 m wide, 0.4 m deep, y from -2.5 to -1.5
+// m, x from -8 to 10 m), off its floor and its rims.
+bool onDitchWall(const Eigen::Vector3f& w) {
+  return w.x() > -8.0F && w.x() < 10.0F && (std::fabs(w.y() + 1.5F) < 0.03F || std::fabs(w.y() + 2.5F) < 0.03F) &&
+         w.z() > -0.38F && w.z() < -0.02F;
+}
+
 // True when w lies on one of the trail's low branches (thin boxes 1.2 m up or more).
 bool onBranch(const sim::Scene& scene, const Eigen::Vector3f& w) {
   for (const sim::Box& b : scene.boxes())
@@ -826,7 +833,8 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
         const float slope = patch < 0 ? 0.0F : scene.patches()[static_cast<std::size_t>(patch)].slope;
         if (truth && !ground)
           ++s.fn_at[slope != 0.0F                                     ? "slopes"
-                    : w.z() < -0.2F                                   ? "ditch"
+                    : onDitchWall(w)                                  ? "ditch walls"
+                    : w.z() < -0.2F                                   ? "ditch floor"
                     : w.x() > 19.0F                                   ? "plateau"
                     : w.y() < -2.5F && w.x() > -8.0F && w.x() < 10.0F ? "grass beyond the ditch"
                     : p.label == sim::kTerrain                        ? "other level grass"
@@ -837,7 +845,7 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
                                                                      : "trunk<=0.3")
                     : p.label == sim::kOtherObject ? "undergrowth"
                     : p.label == sim::kPerson      ? "person"
-                                                   : "ditch wall"];
+                                                   : "other"];
         if (truth && patch >= 0 && std::fabs(scene.patches()[static_cast<std::size_t>(patch)].slope) > 0.3F) {
           ++s.slope;
           s.slope_ground += ground;
@@ -903,12 +911,16 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
   const sim::GroundPatch& puddle = scene.patches().front();
   ASSERT_EQ(puddle.label, sim::kUnlabeled);
   std::map<std::uint32_t, std::size_t> count;
-  std::size_t puddle_returns = 0;
+  std::size_t puddle_returns = 0, ditch_wall = 0, ditch_wall_terrain = 0;
   for (const sim::SimPoint& p : cloud.points) {
     if (p.range_mm == 0) continue;
     ++count[p.label];
     // Inside the puddle by more than the track's bumps can move a return along its ray.
     const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+    if (onDitchWall(w)) {  // the soil the ditch is dug in: terrain, as its floor
+      ++ditch_wall;
+      ditch_wall_terrain += p.label == sim::kTerrain;
+    }
     puddle_returns += puddle.x0 + 0.05F < w.x() && w.x() < puddle.x1 - 0.05F && puddle.y0 + 0.05F < w.y() &&
                       w.y() < puddle.y1 - 0.05F && std::fabs(w.z()) < 0.05F;
   }
@@ -916,13 +928,14 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
       "[ INFO     ] trail os0-128: track %zu, grass %zu, trunk %zu, undergrowth %zu, vegetation %zu, "
       "ditch walls %zu, person %zu points\n",
       count[sim::kOtherGround], count[sim::kTerrain], count[sim::kTrunk], count[sim::kOtherObject],
-      count[sim::kVegetation], count[sim::kOtherStructure], count[sim::kPerson]);
+      count[sim::kVegetation], ditch_wall, count[sim::kPerson]);
   EXPECT_GT(count[sim::kOtherGround], 10000U);
   EXPECT_GT(count[sim::kTerrain], 50000U);
   EXPECT_GT(count[sim::kTrunk], 2000U);
   EXPECT_GT(count[sim::kOtherObject], 200U);
   EXPECT_GT(count[sim::kVegetation], 1000U);
-  EXPECT_GT(count[sim::kOtherStructure], 50U);
+  EXPECT_GT(ditch_wall, 50U);
+  EXPECT_EQ(ditch_wall_terrain, ditch_wall) << "the ditch's walls are terrain";
   EXPECT_GT(count[sim::kPerson], 100U);
   EXPECT_EQ(count[sim::kUnlabeled], 0U);
   EXPECT_EQ(puddle_returns, 0U);  // the puddle gives no return

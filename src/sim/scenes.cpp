@@ -280,8 +280,9 @@ Scene makeTrail(std::uint32_t seed) {
   const float puddle_x = rng.uniform(5.5F, 6.5F);
   s.add(patch(puddle_x, puddle_x + rng.uniform(1.2F, 1.8F), -1.0F, rng.uniform(0.3F, 0.8F), 0.0F, 0.0F, kUnlabeled,
               kOtherStructure));
-  // A ditch 1 m wide and 0.4 m deep right of the track on the level stretch.
-  s.add(rough(patch(-8.0F, 10.0F, -kHalfTrack - 1.0F, -kHalfTrack, -0.4F, 0.0F, kTerrain, kOtherStructure), 0.03F));
+  // A ditch 1 m wide and 0.4 m deep right of the track on the level stretch; its walls are
+  // the soil it is dug in: terrain, as its floor.
+  s.add(rough(patch(-8.0F, 10.0F, -kHalfTrack - 1.0F, -kHalfTrack, -0.4F, 0.0F, kTerrain, kTerrain), 0.03F));
   // The dirt track: level, the rise, the plateau.
   s.add(rough(patch(kBankX1, kRiseX0, -kHalfTrack, kHalfTrack, 0.0F, 0.0F, kOtherGround, kOtherStructure), kDirt));
   s.add(rough(patch(kRiseX0, kRiseX1, -kHalfTrack, kHalfTrack, 0.0F, kRise, kOtherGround, kOtherStructure), kDirt));
