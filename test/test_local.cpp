@@ -947,17 +947,18 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
 
 // The detector on the trail, default parameters, the 5 frames of hfsd_eval --sim trail
 // --frames 5. Measured 2026-12-24, os0-128 / hdl64 / os0-64 / 64 beams over +-16.6 deg x 1024
-// (an OS1-64 of the first generation):
-//   benchmark IoU 81.70 / 91.00 / 76.73 / 79.13 %, precision 98.92 / 99.15 / 98.63 / 98.95 %;
-//   slope points (20 and 24 deg) ground 40.9 / 72.5 / 11.2 / 55.0 % (the 20 deg rise 71.4 /
-//   96.9 / 15.9 / 93.5 %, the 24 deg bank 4.8 / 35.0 / 5.5 / 9.3 %: max_gradient is 0.35);
-//   trunk points (label 71) more than 0.3 m up taken as ground 40 / 22 / 0 / 80, of which on
-//   the trunks themselves 2 / 0 / 0 / 1 (highest 0.36 / - / - / 0.49 m), the rest on the low
-//   branches 1.2-2.5 m up; the log 1.0 / 2.7 / 1.1 / 1.0 % ground; label 71 up to 0.3 m
-//   (roots) 12.0 / 15.8 / 12.4 / 35.3 % and undergrowth 17.5 / 14.8 / 35.3 / 14.9 % ground.
-// The assertions are floors against regressions (measured - 1 point; ceilings: measured), not
-// the goals (IoU and precision >= 97 %, >= 95 % of the slope points ground, no trunk point
-// more than 0.3 m up ground), which only the precision meets.
+// (an OS1-64 of the first generation), the ditch's walls labelled terrain:
+//   benchmark IoU 86.18 / 95.01 / 84.37 / 93.04 %, precision 99.73 / 99.52 / 99.65 / 99.40 %;
+//   slope points (20 and 24 deg) ground 83.0 / 91.8 / 69.5 / 87.1 % (the 20 deg rise 89.9 /
+//   97.7 / 79.4 / 95.9 %, the 24 deg bank 74.7 / 82.7 / 57.9 / 76.7 %; terrain_slope keeps what
+//   max_gradient 0.35 loses); trunk points (label 71) more than 0.3 m up taken as ground 40 /
+//   22 / 0 / 80, of which on the trunks themselves 2 / 0 / 0 / 1 (highest 0.36 / - / - / 0.49
+//   m), the rest on the low branches 1.2-2.5 m up; the log 1.0 / 2.7 / 1.1 / 1.0 % ground;
+//   label 71 up to 0.3 m (roots) 12.2 / 16.1 / 12.7 / 36.0 % and undergrowth 19.2 / 14.8 / 36.9
+//   / 15.4 % ground. Most of what is missed is the ditch (floor and walls) and the grass beyond it.
+// The assertions are floors against regressions (measured - 0.5 to 1 point; ceilings:
+// measured), not the goals (IoU and precision >= 97 %, >= 95 % of the slope points ground, no
+// trunk point more than 0.3 m up ground), which only the precision meets.
 TEST(LocalSim, TrailFloors) {
   struct Case {
     sim::SensorSpec spec;
@@ -967,10 +968,10 @@ TEST(LocalSim, TrailFloors) {
   sim::SensorSpec os1_64 = sim::customSensor(64, 1024, 16.6F, -16.6F, sim::Layout::Organized);
   os1_64.name = "os1-64 (64 x 1024, +-16.6 deg)";
   const Case cases[] = {
-      {sim::sensorSpec("os0-128"), 0.807, 0.979, 0.399, 0.020, 2},
-      {sim::sensorSpec("hdl64"), 0.900, 0.981, 0.715, 0.037, 0},
-      {sim::sensorSpec("os0-64"), 0.757, 0.976, 0.102, 0.021, 0},
-      {os1_64, 0.781, 0.979, 0.540, 0.020, 1},
+      {sim::sensorSpec("os0-128"), 0.855, 0.992, 0.820, 0.020, 2},
+      {sim::sensorSpec("hdl64"), 0.945, 0.990, 0.910, 0.037, 0},
+      {sim::sensorSpec("os0-64"), 0.838, 0.991, 0.685, 0.021, 0},
+      {os1_64, 0.925, 0.989, 0.860, 0.020, 1},
   };
   for (const Case& c : cases) {
     const TrailScore s = runTrail(c.spec, 5);
