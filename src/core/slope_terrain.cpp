@@ -16,6 +16,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <vector>
 
 namespace hfsd {
 
@@ -88,13 +90,17 @@ void FreeSpaceDetector::keepSteepTerrain(const Eigen::Isometry3f& sensor_to_targ
     ws_->edge_lab_.assign(nc, static_cast<std::uint8_t>(kInvalid));
   }
   std::size_t changed = 0;
+  std::vector<int>& row_changed = ws_->row_has_ref_;  // the neighbourhood's, free again: pixels kept per row
+  row_changed.resize(static_cast<std::size_t>(rows));
   for (int r = rows - 1; r >= 0; --r) {
     const float* d_up = r > 0 ? ws_->dist_.ptr<float>(r - 1) : ws_->edge_d_.data();
     const float* z_up = r > 0 ? res.z_target.ptr<float>(r - 1) : ws_->edge_d_.data();
     const std::uint8_t* lab_up = r > 0 ? res.labels.ptr<std::uint8_t>(r - 1) : ws_->edge_lab_.data();
-    changed += steepRow(q, cols, ws_->dist_.ptr<float>(r), res.z_target.ptr<float>(r), res.normal_z.ptr<float>(r), d_up,
-                        z_up, lab_up, ws_->col_z_.data(), ws_->col_d_.data(), ws_->col_flat_.data(),
-                        res.labels.ptr<std::uint8_t>(r));
+    const std::uint32_t k = steepRow(q, cols, ws_->dist_.ptr<float>(r), res.z_target.ptr<float>(r),
+                                     res.normal_z.ptr<float>(r), d_up, z_up, lab_up, ws_->col_z_.data(),
+                                     ws_->col_d_.data(), ws_->col_flat_.data(), res.labels.ptr<std::uint8_t>(r));
+    row_changed[static_cast<std::size_t>(r)] = static_cast<int>(k);
+    changed += k;
   }
   if (changed == 0) return;
   // The points: a pixel's own point (organized: the point itself) with it; a point sharing a
@@ -102,18 +108,9 @@ void FreeSpaceDetector::keepSteepTerrain(const Eigen::Isometry3f& sensor_to_targ
   std::uint8_t* out = res.point_labels.data();
   std::uint8_t* lab = res.labels.ptr<std::uint8_t>();
   const std::int32_t* P = res.image.point_pixel.data();
-  const std::size_t n_pixels = static_cast<std::size_t>(rows) * nc;
   std::size_t n_points = 0;
+  const bool by_pixel = res.image.projected || res.image.identity;  // a pixel's own point is known
   if (res.image.projected) {
-    const std::int32_t* own = res.image.pixel_point.ptr<std::int32_t>();
-    for (std::size_t p = 0; p < n_pixels; ++p) {
-      if (lab[p] != kSteep) continue;
-      const std::size_t i = static_cast<std::size_t>(own[p]);
-      if (out[i] == kObstacle) {
-        out[i] = kTerrain;
-        ++n_points;
-      }
-    }
     const Eigen::Matrix<float, 1, 4> zr = sensor_to_target.matrix().row(2);
     const float* zt = res.z_target.ptr<float>();
     for (std::size_t s = 0; s < res.image.n_shared; ++s) {
@@ -127,7 +124,7 @@ void FreeSpaceDetector::keepSteepTerrain(const Eigen::Isometry3f& sensor_to_targ
         ++n_points;
       }
     }
-  } else {
+  } else if (!by_pixel) {  // organized and transposed: the points through their pixels
     for (std::size_t i = 0; i < res.point_labels.size(); ++i) {
       if (out[i] == kObstacle && P[i] >= 0 && lab[P[i]] == kSteep) {
         out[i] = kTerrain;
@@ -135,7 +132,34 @@ void FreeSpaceDetector::keepSteepTerrain(const Eigen::Isometry3f& sensor_to_targ
       }
     }
   }
-  for (std::size_t p = 0; p < n_pixels; ++p) lab[p] = lab[p] == kSteep ? static_cast<std::uint8_t>(kTerrain) : lab[p];
+  // The kept pixels become kTerrain, and (projected, or the cloud is the image) their own
+  // points with them; eight labels a word, most of which hold none.
+  const std::int32_t* own = res.image.projected ? res.image.pixel_point.ptr<std::int32_t>() : nullptr;
+  for (int r = 0; r < rows; ++r) {
+    if (row_changed[static_cast<std::size_t>(r)] == 0) continue;
+    std::uint8_t* row = res.labels.ptr<std::uint8_t>(r);
+    const std::size_t row0 = static_cast<std::size_t>(r) * nc;
+    for (int c = 0; c < cols; ++c) {
+      if (c + 8 <= cols) {
+        std::uint64_t w;
+        std::memcpy(&w, row + c, sizeof w);
+        const std::uint64_t x = w ^ (0x0101010101010101ULL * kSteep);
+        if (((x - 0x0101010101010101ULL) & ~x & 0x8080808080808080ULL) == 0) {
+          c += 7;
+          continue;
+        }
+      }
+      if (row[c] != kSteep) continue;
+      row[c] = kTerrain;
+      if (!by_pixel) continue;
+      const std::size_t i =
+          own != nullptr ? static_cast<std::size_t>(own[row0 + c]) : row0 + static_cast<std::size_t>(c);
+      if (out[i] == kObstacle) {
+        out[i] = kTerrain;
+        ++n_points;
+      }
+    }
+  }
   res.n_ground += n_points;
   res.n_obstacle -= n_points;
   res.n_terrain += n_points;
