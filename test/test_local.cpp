@@ -160,6 +160,138 @@ TEST(LocalSim, SlopesAreGround) {
   EXPECT_GT(fl, fp + 0.40);
 }
 
+// Steep ground kept as terrain (terrain_slope): a grass bank of 24 degrees (0.45 m/m, +-5 cm
+// bumps) rising ahead from level grass, 8 m to 16 m out, with a level field on top. The column
+// walk loses it a few rings up (max_gradient 0.35, slopes followed up to 15 %); the rule keeps
+// it as terrain, and every point and pixel it changes goes from obstacle to terrain (label 3),
+// never to paved ground. Measured 2026-12-24: os0-128 93.9 % of the bank's points ground
+// (46.8 % with terrain_slope 0), hdl64 95.7 % (86.4 %).
+TEST(LocalSim, SteepGrassBankIsTerrainNeverPaved) {
+  sim::Scene scene = sim::makeScene("flat");
+  const auto grass = [&](float x0, float x1, float z0, float slope) {
+    sim::GroundPatch g;
+    g.x0 = x0;
+    g.x1 = x1;
+    g.y0 = -10.0F;
+    g.y1 = 10.0F;
+    g.z0 = z0;
+    g.slope = slope;
+    g.label = sim::kTerrain;
+    g.roughness = 0.05F;
+    return g;
+  };
+  const sim::GroundPatch bank = grass(8.0F, 16.0F, 0.0F, 0.45F);
+  scene.add(bank);
+  scene.add(grass(16.0F, 60.0F, 3.6F, 0.0F));
+  scene.add(grass(-60.0F, 8.0F, 0.0F, 0.0F));
+  // os0-128 organized (points through their pixels), hdl64 projected (a pixel's nearest point
+  // and the points sharing it)
+  struct Case {
+    const char* name;
+    double share, gain;  // floors: of the bank's points ground, and more than without the rule
+  };
+  for (const Case& k : {Case{"os0-128", 0.92, 0.40}, Case{"hdl64", 0.94, 0.07}}) {
+    const char* name = k.name;
+    const sim::SensorSpec spec = sim::sensorSpec(name);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(
+        cloud, spec.layout == sim::Layout::Organized ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16);
+    Params p = paramsFor(spec, hfsd::Method::Local);
+    FreeSpaceDetector on(p);
+    p.terrain_slope = 0.0F;
+    FreeSpaceDetector off(p);
+    const Result& a = on.detect(packed.view(), cloud.sensor_to_base);
+    const Result& b = off.detect(packed.view(), cloud.sensor_to_base);
+    ASSERT_TRUE(hfsd_test::countsMatchLabels(a, cloud.points.size())) << name;
+    std::size_t on_bank = 0, ground_a = 0, ground_b = 0, changed = 0, to_terrain = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& pt = cloud.points[i];
+      if (a.point_labels[i] != b.point_labels[i]) {
+        ++changed;
+        to_terrain += b.point_labels[i] == hfsd::kObstacle && a.point_labels[i] == hfsd::kTerrain;
+      }
+      if (pt.range_mm == 0) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(pt.x, pt.y, pt.z);
+      if (!bank.contains(w.x(), w.y())) continue;
+      ++on_bank;
+      ground_a += hfsd::isGround(a.point_labels[i]);
+      ground_b += hfsd::isGround(b.point_labels[i]);
+    }
+    std::size_t pixels = 0, pixels_to_terrain = 0;  // the labels image alike
+    for (int r = 0; r < a.labels.rows; ++r) {
+      for (int c = 0; c < a.labels.cols; ++c) {
+        const std::uint8_t la = a.labels.at<std::uint8_t>(r, c), lb = b.labels.at<std::uint8_t>(r, c);
+        pixels += la != lb;
+        pixels_to_terrain += la != lb && lb == hfsd::kObstacle && la == hfsd::kTerrain;
+      }
+    }
+    ASSERT_GT(on_bank, 5000U) << name;
+    const double share_a = static_cast<double>(ground_a) / on_bank, share_b = static_cast<double>(ground_b) / on_bank;
+    std::printf("[ INFO     ] %s, 24 deg grass bank: %.1f %% of %zu points ground, %.1f %% with terrain_slope 0\n",
+                name, 100 * share_a, on_bank, 100 * share_b);
+    EXPECT_GE(share_a, k.share) << name;
+    EXPECT_GE(share_a, share_b + k.gain) << name;
+    EXPECT_GT(changed, 0U) << name;
+    EXPECT_EQ(to_terrain, changed) << name << ": the rule only turns obstacle points into terrain";
+    EXPECT_GT(pixels, 0U) << name;
+    EXPECT_EQ(pixels_to_terrain, pixels) << name << ": and obstacle pixels";
+  }
+}
+
+// What terrain_slope must not take: a wall, a log-sized box (0.45 m), a pallet-sized box
+// (0.15 m) and a low block (0.3 m) on level grass, near and far. Measured 2026-12-24: of their
+// points above 5 cm, os0-128 114 of 5177 ground (112 with terrain_slope 0), hdl64 89 of 6814
+// (89): the walk's own rim and foot pixels.
+TEST(LocalSim, SteepTerrainRuleTakesNoWallBoxOrLog) {
+  sim::Scene scene = sim::makeScene("flat");
+  sim::GroundPatch grass;
+  grass.x0 = grass.y0 = -60.0F;
+  grass.x1 = grass.y1 = 60.0F;
+  grass.label = sim::kTerrain;
+  grass.roughness = 0.03F;
+  scene.add(grass);
+  const auto add = [&](float x, float y, float sx, float sy, float h, float yaw) {
+    sim::Box b;
+    b.centre = Eigen::Vector3f(x, y, 0.5F * h);
+    b.size = Eigen::Vector3f(sx, sy, h);
+    b.yaw_deg = yaw;
+    b.label = sim::kOtherObject;
+    scene.add(b);
+  };
+  add(12.0F, 0.0F, 0.3F, 8.0F, 3.0F, 0.0F);       // a wall ahead
+  add(-6.0F, 5.0F, 4.0F, 0.45F, 0.45F, 20.0F);    // a log
+  add(5.0F, -6.0F, 1.2F, 0.8F, 0.15F, 30.0F);     // a pallet
+  add(-15.0F, -10.0F, 1.0F, 1.0F, 0.3F, 45.0F);   // a block, far
+  add(25.0F, 12.0F, 3.0F, 0.45F, 0.45F, -30.0F);  // a log, far
+  for (const char* name : {"os0-128", "hdl64"}) {
+    const sim::SensorSpec spec = sim::sensorSpec(name);
+    const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
+    Params p = paramsFor(spec, hfsd::Method::Local);
+    FreeSpaceDetector on(p);
+    p.terrain_slope = 0.0F;
+    FreeSpaceDetector off(p);
+    const Result& a = on.detect(packed.view(), cloud.sensor_to_base);
+    const Result& b = off.detect(packed.view(), cloud.sensor_to_base);
+    std::size_t objects = 0, ground_a = 0, ground_b = 0;
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+      const sim::SimPoint& pt = cloud.points[i];
+      if (pt.range_mm == 0 || pt.label != sim::kOtherObject) continue;
+      const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(pt.x, pt.y, pt.z);
+      if (w.z() < 0.05F) continue;
+      ++objects;
+      ground_a += hfsd::isGround(a.point_labels[i]);
+      ground_b += hfsd::isGround(b.point_labels[i]);
+    }
+    std::printf("[ INFO     ] %s: %zu object points above 5 cm, ground %zu (%zu with terrain_slope 0)\n", name, objects,
+                ground_a, ground_b);
+    ASSERT_GT(objects, 1000U) << name;
+    // at most 1 in 1000 more: a single pixel on a box's side between the grass in front and
+    // behind it, with a normal tilted like a bank's, reads as a bump (2 on os0-128)
+    EXPECT_LE(ground_a, ground_b + objects / 1000) << name;
+  }
+}
+
 // A pallet (0.15 m, flat top) in front of the vehicle is an obstacle, not a step onto a
 // sidewalk: its top ends in a step back down to the floor. Measured 2026-12-12: 8 % of its
 // points (the rim pixels, whose stencils reach the floor) are ground, 72 % without the check.
@@ -698,6 +830,13 @@ bool onBox(const sim::Box& b, const Eigen::Vector3f& w) {
          std::fabs(c.z()) <= 0.5F * b.size.z() + 0.01F;
 }
 
+// True when w lies on a wall of the trail's ditch (1 m wide, 0.4 m deep, y from -2.5 to -1.5
+// m, x from -8 to 10 m), off its floor and its rims.
+bool onDitchWall(const Eigen::Vector3f& w) {
+  return w.x() > -8.0F && w.x() < 10.0F && (std::fabs(w.y() + 1.5F) < 0.03F || std::fabs(w.y() + 2.5F) < 0.03F) &&
+         w.z() > -0.38F && w.z() < -0.02F;
+}
+
 // True when w lies on one of the trail's low branches (thin boxes 1.2 m up or more).
 bool onBranch(const sim::Scene& scene, const Eigen::Vector3f& w) {
   for (const sim::Box& b : scene.boxes())
@@ -736,7 +875,8 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
         const float slope = patch < 0 ? 0.0F : scene.patches()[static_cast<std::size_t>(patch)].slope;
         if (truth && !ground)
           ++s.fn_at[slope != 0.0F                                     ? "slopes"
-                    : w.z() < -0.2F                                   ? "ditch"
+                    : onDitchWall(w)                                  ? "ditch walls"
+                    : w.z() < -0.2F                                   ? "ditch floor"
                     : w.x() > 19.0F                                   ? "plateau"
                     : w.y() < -2.5F && w.x() > -8.0F && w.x() < 10.0F ? "grass beyond the ditch"
                     : p.label == sim::kTerrain                        ? "other level grass"
@@ -747,7 +887,7 @@ TrailScore runTrail(const sim::SensorSpec& spec, int frames) {
                                                                      : "trunk<=0.3")
                     : p.label == sim::kOtherObject ? "undergrowth"
                     : p.label == sim::kPerson      ? "person"
-                                                   : "ditch wall"];
+                                                   : "other"];
         if (truth && patch >= 0 && std::fabs(scene.patches()[static_cast<std::size_t>(patch)].slope) > 0.3F) {
           ++s.slope;
           s.slope_ground += ground;
@@ -813,12 +953,16 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
   const sim::GroundPatch& puddle = scene.patches().front();
   ASSERT_EQ(puddle.label, sim::kUnlabeled);
   std::map<std::uint32_t, std::size_t> count;
-  std::size_t puddle_returns = 0;
+  std::size_t puddle_returns = 0, ditch_wall = 0, ditch_wall_terrain = 0;
   for (const sim::SimPoint& p : cloud.points) {
     if (p.range_mm == 0) continue;
     ++count[p.label];
     // Inside the puddle by more than the track's bumps can move a return along its ray.
     const Eigen::Vector3f w = cloud.sensor_to_base * Eigen::Vector3f(p.x, p.y, p.z);
+    if (onDitchWall(w)) {  // the soil the ditch is dug in: terrain, as its floor
+      ++ditch_wall;
+      ditch_wall_terrain += p.label == sim::kTerrain;
+    }
     puddle_returns += puddle.x0 + 0.05F < w.x() && w.x() < puddle.x1 - 0.05F && puddle.y0 + 0.05F < w.y() &&
                       w.y() < puddle.y1 - 0.05F && std::fabs(w.z()) < 0.05F;
   }
@@ -826,13 +970,14 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
       "[ INFO     ] trail os0-128: track %zu, grass %zu, trunk %zu, undergrowth %zu, vegetation %zu, "
       "ditch walls %zu, person %zu points\n",
       count[sim::kOtherGround], count[sim::kTerrain], count[sim::kTrunk], count[sim::kOtherObject],
-      count[sim::kVegetation], count[sim::kOtherStructure], count[sim::kPerson]);
+      count[sim::kVegetation], ditch_wall, count[sim::kPerson]);
   EXPECT_GT(count[sim::kOtherGround], 10000U);
   EXPECT_GT(count[sim::kTerrain], 50000U);
   EXPECT_GT(count[sim::kTrunk], 2000U);
   EXPECT_GT(count[sim::kOtherObject], 200U);
   EXPECT_GT(count[sim::kVegetation], 1000U);
-  EXPECT_GT(count[sim::kOtherStructure], 50U);
+  EXPECT_GT(ditch_wall, 50U);
+  EXPECT_EQ(ditch_wall_terrain, ditch_wall) << "the ditch's walls are terrain";
   EXPECT_GT(count[sim::kPerson], 100U);
   EXPECT_EQ(count[sim::kUnlabeled], 0U);
   EXPECT_EQ(puddle_returns, 0U);  // the puddle gives no return
@@ -844,17 +989,18 @@ TEST(LocalSim, TrailSceneHasTrackGrassTreesAndAPuddle) {
 
 // The detector on the trail, default parameters, the 5 frames of hfsd_eval --sim trail
 // --frames 5. Measured 2026-12-24, os0-128 / hdl64 / os0-64 / 64 beams over +-16.6 deg x 1024
-// (an OS1-64 of the first generation):
-//   benchmark IoU 81.70 / 91.00 / 76.73 / 79.13 %, precision 98.92 / 99.15 / 98.63 / 98.95 %;
-//   slope points (20 and 24 deg) ground 40.9 / 72.5 / 11.2 / 55.0 % (the 20 deg rise 71.4 /
-//   96.9 / 15.9 / 93.5 %, the 24 deg bank 4.8 / 35.0 / 5.5 / 9.3 %: max_gradient is 0.35);
-//   trunk points (label 71) more than 0.3 m up taken as ground 40 / 22 / 0 / 80, of which on
-//   the trunks themselves 2 / 0 / 0 / 1 (highest 0.36 / - / - / 0.49 m), the rest on the low
-//   branches 1.2-2.5 m up; the log 1.0 / 2.7 / 1.1 / 1.0 % ground; label 71 up to 0.3 m
-//   (roots) 12.0 / 15.8 / 12.4 / 35.3 % and undergrowth 17.5 / 14.8 / 35.3 / 14.9 % ground.
-// The assertions are floors against regressions (measured - 1 point; ceilings: measured), not
-// the goals (IoU and precision >= 97 %, >= 95 % of the slope points ground, no trunk point
-// more than 0.3 m up ground), which only the precision meets.
+// (an OS1-64 of the first generation), the ditch's walls labelled terrain:
+//   benchmark IoU 86.18 / 95.01 / 84.37 / 93.04 %, precision 99.73 / 99.52 / 99.65 / 99.40 %;
+//   slope points (20 and 24 deg) ground 83.0 / 91.8 / 69.5 / 87.1 % (the 20 deg rise 89.9 /
+//   97.7 / 79.4 / 95.9 %, the 24 deg bank 74.7 / 82.7 / 57.9 / 76.7 %; terrain_slope keeps what
+//   max_gradient 0.35 loses); trunk points (label 71) more than 0.3 m up taken as ground 40 /
+//   22 / 0 / 80, of which on the trunks themselves 2 / 0 / 0 / 1 (highest 0.36 / - / - / 0.49
+//   m), the rest on the low branches 1.2-2.5 m up; the log 1.0 / 2.7 / 1.1 / 1.0 % ground;
+//   label 71 up to 0.3 m (roots) 12.2 / 16.1 / 12.7 / 36.0 % and undergrowth 19.2 / 14.8 / 36.9
+//   / 15.4 % ground. Most of what is missed is the ditch (floor and walls) and the grass beyond it.
+// The assertions are floors against regressions (measured - 0.5 to 1 point; ceilings:
+// measured), not the goals (IoU and precision >= 97 %, >= 95 % of the slope points ground, no
+// trunk point more than 0.3 m up ground), which only the precision meets.
 TEST(LocalSim, TrailFloors) {
   struct Case {
     sim::SensorSpec spec;
@@ -864,10 +1010,10 @@ TEST(LocalSim, TrailFloors) {
   sim::SensorSpec os1_64 = sim::customSensor(64, 1024, 16.6F, -16.6F, sim::Layout::Organized);
   os1_64.name = "os1-64 (64 x 1024, +-16.6 deg)";
   const Case cases[] = {
-      {sim::sensorSpec("os0-128"), 0.807, 0.979, 0.399, 0.020, 2},
-      {sim::sensorSpec("hdl64"), 0.900, 0.981, 0.715, 0.037, 0},
-      {sim::sensorSpec("os0-64"), 0.757, 0.976, 0.102, 0.021, 0},
-      {os1_64, 0.781, 0.979, 0.540, 0.020, 1},
+      {sim::sensorSpec("os0-128"), 0.855, 0.992, 0.820, 0.020, 2},
+      {sim::sensorSpec("hdl64"), 0.945, 0.990, 0.910, 0.037, 0},
+      {sim::sensorSpec("os0-64"), 0.838, 0.991, 0.685, 0.021, 0},
+      {os1_64, 0.925, 0.989, 0.860, 0.020, 1},
   };
   for (const Case& c : cases) {
     const TrailScore s = runTrail(c.spec, 5);
