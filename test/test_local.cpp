@@ -238,6 +238,30 @@ TEST(LocalSim, SteepGrassBankIsTerrainNeverPaved) {
   }
 }
 
+// The hall has no slope: whatever the steep-ground rule keeps there is a wrong ground point
+// (the feet of walls and racks, box sides seen by sparse rings). With its rise bounded by the
+// surface's own tilt it costs the sparse-beamed VLP-32C (1.8 m up) and the Pandar64 mounted
+// 2.6 m up at most 0.7 points of IoU. Measured 2026-12-24: VLP-32C 97.92 -> 97.38 %, Pandar64
+// 97.51 -> 96.94 % (96.71 % without the tilt bound).
+TEST(LocalSim, SteepTerrainRuleCostsLittleInAFlatHall) {
+  const sim::Scene scene = sim::makeScene("hall", 1);
+  for (const auto& [sensor, height] : {std::pair<const char*, float>{"vlp32c", 1.8F}, {"pandar64", 2.6F}}) {
+    const sim::SensorSpec spec = sim::sensorSpec(sensor);
+    sim::SimOptions opt;
+    opt.mount_height = height;
+    const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
+    const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
+    Params off = paramsFor(spec, hfsd::Method::Local);
+    off.terrain_slope = 0.0F;
+    FreeSpaceDetector with(paramsFor(spec, hfsd::Method::Local)), without(off);
+    const double iou_with = scoreSim(scene, cloud, with.detect(packed.view(), cloud.sensor_to_base)).iou();
+    const double iou_without = scoreSim(scene, cloud, without.detect(packed.view(), cloud.sensor_to_base)).iou();
+    std::printf("[ INFO     ] hall %s %.1f m up: IoU %.2f %% without the rule, %.2f %% with it\n", sensor, height,
+                100.0 * iou_without, 100.0 * iou_with);
+    EXPECT_GE(iou_with, iou_without - 0.007) << sensor;
+  }
+}
+
 // What terrain_slope must not take: a wall, a log-sized box (0.45 m), a pallet-sized box
 // (0.15 m) and a low block (0.3 m) on level grass, near and far. Measured 2026-12-24: of their
 // points above 5 cm, os0-128 114 of 5177 ground (112 with terrain_slope 0), hdl64 89 of 6814

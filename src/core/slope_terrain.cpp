@@ -4,8 +4,10 @@
 // obstacle a few rings up. Such ground is ground, but not paved. Row by row from the bottom,
 // each column carries its last ground or terrain pixel; an obstacle pixel on a sloped surface
 // facing up (|n_z| from kSteepNormalMin to kSteepNormalMax), within kSteepReach of that pixel,
-// that rises from it no more than terrain_slope per m (plus height_noise), has a return above
-// it and is not the foot of a vertical face, becomes kTerrain, and the column goes on from it. An obstacle pixel
+// that rises from it no more than its own tilt explains (tan of the normal's angle, plus
+// kTiltMargin, at most terrain_slope per m, plus height_noise: sparse rings otherwise climb a
+// wall's or a box's side seen through a tilted stencil), has a return above it and is not the
+// foot of a vertical face, becomes kTerrain, and the column goes on from it. An obstacle pixel
 // without such a normal (a bump's stencil) leaves the column as it was; any other obstacle ends it until the next
 // ground pixel. Nothing becomes paved (kGround): the paved free space does not change.
 #include "hfsd/free_space_detector.hpp"
@@ -27,6 +29,7 @@ constexpr std::uint8_t kSteep = 201;      // a pixel about to become kTerrain fr
 constexpr float kSteepNormalMin = 0.8F;   // |n_z|: the surface faces up (37 degrees at most)
 constexpr float kSteepNormalMax = 0.98F;  // and is sloped (11 degrees at least): a flat top (a box,
                                           // a pallet's deck) is the walk's to decide
+constexpr float kTiltMargin = 0.15F;      // m per m of rise beyond what the normal's tilt explains
 constexpr float kSteepReach = 3.0F;       // m; farthest the column's last ground pixel may be
 
 struct SteepRule {
@@ -49,6 +52,8 @@ HFSD_SIMD_CLONES std::uint32_t steepRow(const SteepRule& q, int n, const float* 
     const float dd = d - cd[c], rise = zt[c] - cz[c];
     const float an = std::abs(nz[c]);
     const bool up = (an >= kSteepNormalMin) & (an <= kSteepNormalMax);  // NaN: no
+    // the rise the surface's own tilt explains, plus a margin, at most terrain_slope
+    const float tilt = std::min(std::sqrt(std::max(1.0F - an * an, 0.0F)) / std::max(an, 0.1F) + kTiltMargin, q.slope);
     // the foot of a vertical face: the pixel above an obstacle as near and higher than the
     // slope allows (a wall, a box's side)
     const float run_up = std::abs(d_up[c] - d);
@@ -58,7 +63,7 @@ HFSD_SIMD_CLONES std::uint32_t steepRow(const SteepRule& q, int n, const float* 
     // the sky): it stays as it is
     const bool seen_above = d_up[c] >= 0.0F;
     const bool steep = valid & (l == kObstacle) & (ok[c] != 0.0F) & up & !foot & seen_above & (dd >= 0.0F) &
-                       (dd <= kSteepReach) & (rise <= q.noise + q.slope * dd) & (rise >= -(q.tight + q.down * dd));
+                       (dd <= kSteepReach) & (rise <= q.noise + tilt * dd) & (rise >= -(q.tight + q.down * dd));
     const bool take = ground | steep;
     // an obstacle pixel without a sloped upward normal (a stencil across a bump) passes the
     // column on; no return leaves it as it was
