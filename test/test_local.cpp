@@ -402,7 +402,7 @@ TEST(LocalSim, WrongMountHeightInTfIsTolerated) {
 // default): the per-cloud ground estimate finds the floor, so the labels score within half a
 // point of IoU of the run told the true height, and the free-space grid's cells differ in under
 // 1 % of its known cells. Measured 2026-12-24 (hall, yard, trail x os0-128, hdl64 x 1.2, 2.6 m):
-// largest IoU difference 0.05 points.
+// largest IoU difference 0.07 points.
 TEST(LocalSim, MountHeightIsRecoveredFromAWrongOneInTf) {
   for (const char* scene_name : {"hall", "yard", "trail"}) {
     const sim::Scene scene = sim::makeScene(scene_name, 1);
