@@ -38,6 +38,16 @@ Params paramsFor(const sim::SensorSpec& spec, hfsd::Method method) {
   return p;
 }
 
+// Method local for `spec` with the steep-ground rule (`on`) and without it (`off`).
+struct WithAndWithoutSteepRule {
+  FreeSpaceDetector on, off;
+  explicit WithAndWithoutSteepRule(const sim::SensorSpec& spec) : on(paramsFor(spec, hfsd::Method::Local)) {
+    Params p = paramsFor(spec, hfsd::Method::Local);
+    p.terrain_slope = 0.0F;
+    off.setParams(p);
+  }
+};
+
 // Scores a simulated cloud in the benchmark sense (outliers unscored).
 SimScore scoreSim(const sim::Scene& scene, const sim::SimCloud& cloud, const Result& res) {
   SimScore s;
@@ -196,12 +206,9 @@ TEST(LocalSim, SteepGrassBankIsTerrainNeverPaved) {
     const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
     const sim::PackedCloud packed = sim::pack(
         cloud, spec.layout == sim::Layout::Organized ? sim::PointLayout::OusterRos48 : sim::PointLayout::Kitti16);
-    Params p = paramsFor(spec, hfsd::Method::Local);
-    FreeSpaceDetector on(p);
-    p.terrain_slope = 0.0F;
-    FreeSpaceDetector off(p);
-    const Result& a = on.detect(packed.view(), cloud.sensor_to_base);
-    const Result& b = off.detect(packed.view(), cloud.sensor_to_base);
+    WithAndWithoutSteepRule d(spec);
+    const Result& a = d.on.detect(packed.view(), cloud.sensor_to_base);
+    const Result& b = d.off.detect(packed.view(), cloud.sensor_to_base);
     ASSERT_TRUE(hfsd_test::countsMatchLabels(a, cloud.points.size())) << name;
     std::size_t on_bank = 0, ground_a = 0, ground_b = 0, changed = 0, to_terrain = 0;
     for (std::size_t i = 0; i < cloud.points.size(); ++i) {
@@ -251,11 +258,9 @@ TEST(LocalSim, SteepTerrainRuleCostsLittleInAFlatHall) {
     opt.mount_height = height;
     const sim::SimCloud cloud = sim::simulate(scene, spec, opt);
     const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::Kitti16);
-    Params off = paramsFor(spec, hfsd::Method::Local);
-    off.terrain_slope = 0.0F;
-    FreeSpaceDetector with(paramsFor(spec, hfsd::Method::Local)), without(off);
-    const double iou_with = scoreSim(scene, cloud, with.detect(packed.view(), cloud.sensor_to_base)).iou();
-    const double iou_without = scoreSim(scene, cloud, without.detect(packed.view(), cloud.sensor_to_base)).iou();
+    WithAndWithoutSteepRule d(spec);
+    const double iou_with = scoreSim(scene, cloud, d.on.detect(packed.view(), cloud.sensor_to_base)).iou();
+    const double iou_without = scoreSim(scene, cloud, d.off.detect(packed.view(), cloud.sensor_to_base)).iou();
     std::printf("[ INFO     ] hall %s %.1f m up: IoU %.2f %% without the rule, %.2f %% with it\n", sensor, height,
                 100.0 * iou_without, 100.0 * iou_with);
     EXPECT_GE(iou_with, iou_without - 0.007) << sensor;
@@ -291,12 +296,9 @@ TEST(LocalSim, SteepTerrainRuleTakesNoWallBoxOrLog) {
     const sim::SensorSpec spec = sim::sensorSpec(name);
     const sim::SimCloud cloud = sim::simulate(scene, spec, sim::SimOptions());
     const sim::PackedCloud packed = sim::pack(cloud, sim::PointLayout::OusterRos48);
-    Params p = paramsFor(spec, hfsd::Method::Local);
-    FreeSpaceDetector on(p);
-    p.terrain_slope = 0.0F;
-    FreeSpaceDetector off(p);
-    const Result& a = on.detect(packed.view(), cloud.sensor_to_base);
-    const Result& b = off.detect(packed.view(), cloud.sensor_to_base);
+    WithAndWithoutSteepRule d(spec);
+    const Result& a = d.on.detect(packed.view(), cloud.sensor_to_base);
+    const Result& b = d.off.detect(packed.view(), cloud.sensor_to_base);
     std::size_t objects = 0, ground_a = 0, ground_b = 0;
     for (std::size_t i = 0; i < cloud.points.size(); ++i) {
       const sim::SimPoint& pt = cloud.points[i];

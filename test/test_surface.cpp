@@ -216,15 +216,21 @@ TEST(Surface, BumpyGrassStaysGroundAWallDoesNot) {
   EXPECT_EQ(wall_ground, wall_ground_b) << "the surface class makes no wall point ground";
 }
 
-// Intensity: a patch only slightly rough (+-1.2 cm, paved-like alone) but twice as bright as the
-// ground under the vehicle is terrain; without the intensity field it is not (roughness alone).
-TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
+// The floor with a patch only slightly rough (+-1.2 cm) but twice as bright as the ground
+// under the vehicle.
+Floor brightSlightlyRoughPatch() {
   Floor f;
   f.rough = kLawn;
   f.amplitude = 0.012F;
   f.intensity = 0.15F;
   f.patch_intensity = 0.40F;
-  const std::vector<float> pts = f.scan();
+  return f;
+}
+
+// Intensity: a patch only slightly rough (+-1.2 cm, paved-like alone) but twice as bright as the
+// ground under the vehicle is terrain; without the intensity field it is not (roughness alone).
+TEST(Surface, BrightSlightlyRoughPatchNeedsTheIntensity) {
+  const std::vector<float> pts = brightSlightlyRoughPatch().scan();
   FreeSpaceDetector det;
   const Result& with = det.detect(floorView(pts), sensorToBase());
   const Split a = split(with, pts, kLawn);
@@ -276,12 +282,7 @@ struct Repacked {
 // the point layout (aligned or not): the plane holds each point's intensity, and the bright
 // patch's split is the same point for point.
 TEST(Surface, OrganizedIntensityPlaneIsTheSameForAnyLayout) {
-  Floor f;
-  f.rough = kLawn;
-  f.amplitude = 0.012F;
-  f.intensity = 0.15F;
-  f.patch_intensity = 0.40F;
-  const std::vector<float> pts = f.scan();
+  const std::vector<float> pts = brightSlightlyRoughPatch().scan();
   FreeSpaceDetector det;
   const Result& packed = det.detect(floorView(pts), sensorToBase());
   ASSERT_GE(split(packed, pts, kLawn).terrainShareIn(), 0.85);  // the intensity decides here
