@@ -97,7 +97,8 @@ TEST(Executables, ReplayFailuresAreNamedOnStderrExit1) {
       {"_scene:=mall __name:=replay_mall",
        "hfsd_replay: unknown scene 'mall' (known: flat, hall, yard, dock, hall_pit, trail)"},
       {"_sim_sensor:=os9 __name:=replay_os9",
-       "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, pandar64, kitti)"},
+       "hfsd_replay: unknown sensor 'os9' (known: hdl64, os0-128, os1-128, os0-64, vlp16, pandar64, pandar40p, vlp32c, "
+       "hdl32, os1-32-g, kitti)"},
       {"_path:=/nonexistent/hfsd_clouds __name:=replay_missing",
        "hfsd_replay: no .bin or .pcd file at '/nonexistent/hfsd_clouds'"},
       {"_sim_layout:=xyz99 __name:=replay_layout", "hfsd_replay: unknown sim_layout 'xyz99'"},
