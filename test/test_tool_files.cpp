@@ -119,4 +119,18 @@ TEST(ToolFiles, GoodFilesOfEveryDataKindAreRead) {
   }
 }
 
+// hfsd_segment_pcd's output folder: a missing one is refused before the input is read, one it
+// cannot write into gets the file named; one line each, exit 1.
+TEST(ToolFiles, SegmentPcdNamesAnOutputItCannotWrite) {
+  const std::string f = std::string(HFSD_SOURCE_DIR) + "/test/fuzz/corpus/pcd/organized_4x64_binary";
+  const Outcome missing = run(kSegmentPcd + " " + f + " --out-dir /nonexistent/hfsd_out");
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_EQ(missing.err, "hfsd_segment_pcd: --out-dir '/nonexistent/hfsd_out': no such directory\n");
+  const std::string dir = hfsd_test::freshDir("segment_out");
+  std::filesystem::create_directory(dir + "/ground.pcd");  // a folder where the file should go
+  const Outcome blocked = run(kSegmentPcd + " " + f + " --out-dir " + dir);
+  EXPECT_EQ(blocked.code, 1);
+  EXPECT_EQ(blocked.err, "hfsd_segment_pcd: cannot write '" + dir + "/ground.pcd'\n");
+}
+
 }  // namespace

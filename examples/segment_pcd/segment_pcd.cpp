@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -96,6 +97,22 @@ int parse(int argc, char** argv, Options& o) {
   return 0;
 }
 
+// Writes `cloud` to `path` (binary PCD); false, with one line naming the file, when it cannot.
+template <typename PointT>
+bool save(const std::string& path, const pcl::PointCloud<PointT>& cloud) {
+  const pcl::console::VERBOSITY_LEVEL level = pcl::console::getVerbosityLevel();
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // our line, not PCL's too
+  bool ok = false;
+  try {
+    ok = pcl::io::savePCDFileBinary(path, cloud) == 0;
+  } catch (const std::exception&) {
+    ok = false;  // PCL's message names neither the file nor the cause
+  }
+  pcl::console::setVerbosityLevel(level);
+  if (!ok) std::cerr << g_prog << ": cannot write '" << path << "'\n";
+  return ok;
+}
+
 template <typename PointT>
 int run(const Options& o, const hfsd::Params& params, const char* type_name, bool compressed) {
   typename pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
@@ -124,9 +141,9 @@ int run(const Options& o, const hfsd::Params& params, const char* type_name, boo
   pcl::PointCloud<PointT> out;
   const std::string ground_path = o.out_dir + "/ground.pcd", obstacles_path = o.out_dir + "/obstacles.pcd";
   pcl::copyPointCloud(*cloud, ground.indices, out);
-  if (pcl::io::savePCDFileBinary(ground_path, out) != 0) return 1;
+  if (!save(ground_path, out)) return 1;
   pcl::copyPointCloud(*cloud, obstacles.indices, out);
-  if (pcl::io::savePCDFileBinary(obstacles_path, out) != 0) return 1;
+  if (!save(obstacles_path, out)) return 1;
 
   const std::size_t n = cloud->size();
   const std::size_t invalid = n - ground.indices.size() - obstacles.indices.size();
@@ -165,6 +182,11 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  std::error_code ec;
+  if (!std::filesystem::is_directory(o.out_dir, ec)) {
+    std::cerr << g_prog << ": --out-dir '" << o.out_dir << "': no such directory\n";
+    return 1;
+  }
   // A file PCL's reader could crash on or allocate too much for is refused first (empty,
   // header only, truncated, a directory, ...).
   if (const std::string problem = hfsd::checkPcdFile(o.input); !problem.empty()) {
