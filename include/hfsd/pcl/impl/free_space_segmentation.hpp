@@ -12,6 +12,7 @@
 
 #include <pcl/console/print.h>
 #include <pcl/impl/pcl_base.hpp>
+#include <pcl/type_traits.h>
 
 #include "hfsd/cloud_view.hpp"
 #include "hfsd/pcl/free_space_segmentation.h"
@@ -52,28 +53,18 @@ struct HasFloatIntensity<T, std::void_t<decltype(std::declval<const T&>().intens
     : std::is_same<std::decay_t<decltype(std::declval<const T&>().intensity)>, float> {};
 
 // A point type with a member `ring` (velodyne_pointcloud's PointXYZIR, ouster_ros::Point,
-// Hesai's points): any integer type of up to 32 bits or a float; the image row with
-// row_source ring / auto.
-template <typename T>
-constexpr FieldType ringType() {
-  if constexpr (std::is_same<T, float>::value) return FieldType::Float32;
-  if constexpr (std::is_same<T, double>::value) return FieldType::Float64;
-  if constexpr (std::is_same<T, std::int8_t>::value) return FieldType::Int8;
-  if constexpr (std::is_same<T, std::uint8_t>::value) return FieldType::UInt8;
-  if constexpr (std::is_same<T, std::int16_t>::value) return FieldType::Int16;
-  if constexpr (std::is_same<T, std::uint16_t>::value) return FieldType::UInt16;
-  if constexpr (std::is_same<T, std::int32_t>::value) return FieldType::Int32;
-  return FieldType::UInt32;
-}
+// Hesai's points) of a type a PointField can describe (pcl::traits::asEnum) and FieldType holds
+// (any integer type of up to 32 bits, float, double): the image row with row_source ring / auto.
 template <typename T>
 using MemberT = std::remove_cv_t<std::remove_reference_t<T>>;
 template <typename T, typename = void>
 struct HasRing : std::false_type {};
 template <typename T>
-struct HasRing<T, std::void_t<decltype(std::declval<const T&>().ring)>> {
+struct HasRing<T, std::void_t<decltype(pcl::traits::asEnum<MemberT<decltype(std::declval<const T&>().ring)>>::value)>> {
   using R = MemberT<decltype(std::declval<const T&>().ring)>;
-  static constexpr bool value = std::is_floating_point<R>::value ||
-                                (std::is_integral<R>::value && sizeof(R) <= 4 && !std::is_same<R, bool>::value);
+  static constexpr bool value =  // the types FieldType has: no bool, no 64-bit integers
+      std::is_floating_point<R>::value ||
+      (std::is_integral<R>::value && sizeof(R) <= 4 && !std::is_same<R, bool>::value);
 };
 
 }  // namespace pcl_detail
@@ -123,7 +114,8 @@ CloudView FreeSpaceSegmentation<PointT>::inputView() const {
   }
   if constexpr (pcl_detail::HasRing<PointT>::value) {
     using R = typename pcl_detail::HasRing<PointT>::R;
-    v.ring = FieldLayout{pcl_detail::memberOffset(p0, p0.ring), pcl_detail::ringType<R>(), true};
+    v.ring = FieldLayout{pcl_detail::memberOffset(p0, p0.ring), FieldType::Float32, true};
+    fieldTypeOfDatatype(pcl::traits::asEnum<R>::value, v.ring.type);  // the PointField code's type
   }
   return v;
 }
